@@ -1,0 +1,296 @@
+"""Simulation configs: typed, frozen, validated in one place, round-tripping through JSON.
+
+Defaults are the paper's Section IV settings, with beta tied to gamma (Eq. 7); see
+`sims.presets` for the named variants. Every leaf field has an entry in
+`sims.parameters.PARAMETERS`, which gives its range, unit and symbol.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from .parameters import (
+    MAX_RECORDED_SAMPLES,
+    MAX_STEPS,
+    BY_NAME,
+    ConfigError,
+    parameter,
+)
+
+CONTROLLERS = ("antsmc", "smc", "ntsmc")
+CONTROLLER_NAMES = {"antsmc": "Proposed ANTSMC", "smc": "SMC", "ntsmc": "NTSMC"}
+MAX_CONFIG_BYTES = 64 * 1024  # a config JSON is a few kB; refuse anything much larger
+
+Triple = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class AntsmcGains:
+    """Proposed adaptive NTSMC, Eq. (7), (29)-(31), dead zone of Eq. (43)."""
+
+    g0: float = 15.0
+    g1: float = 6.0
+    g2: float = 3.0
+    g3: float = 10.0
+    gamma: float = 0.2
+    beta: float | None = None  # None: tied to gamma, beta = 2 gamma / (1 + gamma)
+    upsilon: float = 20.0
+    kappa: float = 0.1
+    eta: float = 0.2
+    dead_zone: float = 0.0
+    initial_gain: float = 0.0
+
+    @property
+    def effective_beta(self) -> float:
+        """The beta in force: free, or 2 gamma / (1 + gamma) when tied (Eq. 7)."""
+        return 2.0 * self.gamma / (1.0 + self.gamma) if self.beta is None else self.beta
+
+
+@dataclass(frozen=True)
+class SmcGains:
+    """Conventional SMC, Eq. (47): s = e' + c e."""
+
+    c: float = 2.0
+    phi: float = 2.0
+    psi: float = 19.8
+    eta: float = 0.2
+
+
+@dataclass(frozen=True)
+class NtsmcGains:
+    """NTSMC of Feng, Yu & Man (2002), Eq. (48): s = e + sig(e')^(l/q) / mu."""
+
+    q: int = 3
+    l: int = 5
+    mu: float = 2.0
+    psi: float = 19.8
+    eta: float = 0.2
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Friction and disturbance of Eq. (45), scaled (0 turns it off)."""
+
+    scale: float = 1.0
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """Plant differences the controllers do not know."""
+
+    payload: float = 0.0
+    mass_error: float = 0.0
+    inertia_error: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Gaussian noise on the angles and rates the controller samples."""
+
+    q_std: float = 0.0
+    qd_std: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Reference: the paper's Eq. (46), a quintic point-to-point move, or a sinusoid
+    `offset + amplitude sin(2 pi t / period)` per joint."""
+
+    kind: str = "paper"
+    amplitude: Triple = (0.5, 0.5, 0.5)
+    period: Triple = (10.0, 10.0, 10.0)
+    offset: Triple = (0.0, 0.0, 0.0)
+    start: Triple = (0.0, 0.0, 0.0)
+    goal: Triple = (0.8, -0.6, 0.5)
+    move_time: float = 4.0
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything that determines one run."""
+
+    controller: str = "antsmc"
+    case: str = "sign"
+    eps: float = 0.15
+    antsmc: AntsmcGains = field(default_factory=AntsmcGains)
+    smc: SmcGains = field(default_factory=SmcGains)
+    ntsmc: NtsmcGains = field(default_factory=NtsmcGains)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    mismatch: Mismatch = field(default_factory=Mismatch)
+    noise: Noise = field(default_factory=Noise)
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    dt: float = 1e-3
+    control_period: float | None = None
+    digital: bool = False
+    duration: float = 20.0
+    window_start: float = 5.0
+    torque_limit: Triple | None = None
+    initial_q: Triple = (-0.5, -0.5, -0.5)
+    initial_qd: Triple = (0.0, 0.0, 0.0)
+    record_every: int | None = None
+
+    def __post_init__(self) -> None:
+        for name, value in _leaves(self):
+            normalised = BY_NAME[name].check(value)
+            if repr(normalised) != repr(value):
+                _set_leaf(self, name, normalised)
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        for name in ("ntsmc.q", "ntsmc.l"):
+            if self.get(name) % 2 == 0:
+                raise ConfigError(name, f"must be odd, got {self.get(name)}")
+        if not 1.0 < self.ntsmc.l / self.ntsmc.q < 2.0:
+            raise ConfigError(
+                "ntsmc.l", f"l/q must be in (1, 2), got {self.ntsmc.l}/{self.ntsmc.q}"
+            )
+        if self.window_start >= self.duration:
+            raise ConfigError(
+                "window_start",
+                f"must be below the horizon duration = {self.duration:g} s, "
+                f"got {self.window_start:g}",
+            )
+        if self.control_period is not None:
+            ratio = self.control_period / self.dt
+            if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+                raise ConfigError(
+                    "control_period",
+                    f"must be a whole multiple of dt = {self.dt:g} s, got {self.control_period:g}",
+                )
+        if self.n_steps > MAX_STEPS:
+            raise ConfigError(
+                "duration",
+                f"duration / dt = {self.n_steps:,} steps exceeds the limit of {MAX_STEPS:,}; "
+                "shorten the horizon or raise dt",
+            )
+
+    # Derived quantities the kernel needs.
+    @property
+    def n_steps(self) -> int:
+        """Number of RK4 steps of size dt in the horizon."""
+        return max(1, round(self.duration / self.dt))
+
+    @property
+    def control_steps(self) -> int:
+        """Plant steps per controller sample."""
+        return 1 if self.control_period is None else round(self.control_period / self.dt)
+
+    @property
+    def record_stride(self) -> int:
+        """Keep every k-th step: `record_every`, or the smallest k that keeps at most
+        MAX_RECORDED_SAMPLES samples."""
+        if self.record_every is not None:
+            return self.record_every
+        return max(1, math.ceil(self.n_steps / MAX_RECORDED_SAMPLES))
+
+    # Access by dotted name.
+    def get(self, name: str) -> Any:
+        """The value of a dotted parameter name, e.g. `config.get("antsmc.g0")`."""
+        parameter(name)
+        value: Any = self
+        for part in name.split("."):
+            value = getattr(value, part)
+        return value
+
+    def with_values(self, values: dict[str, Any]) -> SimulationConfig:
+        """A copy with some dotted parameters replaced; the result is validated."""
+        tree = self.to_dict()
+        for name, value in values.items():
+            parameter(name)
+            *groups, leaf = name.split(".")
+            node = tree
+            for group in groups:
+                node = node[group]
+            node[leaf] = value
+        return SimulationConfig.from_dict(tree)
+
+    # JSON.
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (nested dicts, lists for triples) for JSON."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> SimulationConfig:
+        """Build from plain data. Missing keys take their defaults; unknown keys and bad
+        values raise ConfigError naming the field."""
+        if not isinstance(data, dict):
+            raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
+        groups = {f.name: f for f in dataclasses.fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key not in groups:
+                raise ConfigError(str(key), "unknown parameter (see `python -m sims params`)")
+            group_type = _group_type(groups[key])
+            if group_type is None:
+                kwargs[key] = _from_json_value(key, value)
+                continue
+            if not isinstance(value, dict):
+                raise ConfigError(key, f"must be an object of parameters, got {value!r}")
+            known = {f.name for f in dataclasses.fields(group_type)}
+            for sub in value:
+                if sub not in known:
+                    raise ConfigError(f"{key}.{sub}", "unknown parameter")
+            kwargs[key] = group_type(
+                **{sub: _from_json_value(f"{key}.{sub}", v) for sub, v in value.items()}
+            )
+        try:
+            return cls(**kwargs)
+        except TypeError as error:  # a group field was given a non-hashable value etc.
+            raise ConfigError("config", str(error)) from None
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> SimulationConfig:
+        """Parse a config JSON; oversized or malformed text raises ConfigError."""
+        if len(text) > MAX_CONFIG_BYTES:
+            raise ConfigError(
+                "config", f"file is {len(text):,} bytes, larger than the {MAX_CONFIG_BYTES:,} allowed"
+            )
+        try:
+            data = json.loads(text)
+        except (ValueError, UnicodeDecodeError) as error:
+            raise ConfigError("config", f"not valid JSON ({error})") from None
+        return cls.from_dict(data)
+
+
+def _group_type(f: dataclasses.Field) -> type | None:
+    default = f.default_factory if f.default_factory is not dataclasses.MISSING else None
+    return default if isinstance(default, type) else None
+
+
+def _from_json_value(name: str, value: Any) -> Any:
+    """Lists become tuples so a triple compares equal and hashes; everything else is
+    checked by the parameter table."""
+    if isinstance(value, list):
+        return tuple(value)
+    if isinstance(value, dict):
+        raise ConfigError(name, f"must be {BY_NAME[name].range_text()}, got an object")
+    return value
+
+
+def _leaves(config: SimulationConfig):
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            for sub in dataclasses.fields(value):
+                yield f"{f.name}.{sub.name}", getattr(value, sub.name)
+        else:
+            yield f.name, value
+
+
+def _set_leaf(config: SimulationConfig, name: str, value: Any) -> None:
+    """Store a normalised value (e.g. int 2 -> float 2.0) during __post_init__."""
+    *groups, leaf = name.split(".")
+    if not groups:
+        object.__setattr__(config, leaf, value)
+        return
+    group = getattr(config, groups[0])
+    object.__setattr__(config, groups[0], dataclasses.replace(group, **{leaf: value}))

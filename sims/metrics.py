@@ -1,0 +1,113 @@
+"""Run metrics, accumulated inside the kernel at every step (so recording only every
+k-th sample never changes them) and finished here.
+
+Over the window [window_start, T]: max |e_i| and RMS e_i per joint, and the chattering
+index (mean over joints of the total variation of tau_i, divided by the window length).
+Over the run: peak |tau_i|, and over its first 0.5 s. Settle time: the first time after
+which max_i |e_i| stays below 1e-3 rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from .vector3 import Vec
+
+SETTLE_TOLERANCE = 1e-3  # rad
+INITIAL_PERIOD = 0.5  # s
+
+# Accumulator layout.
+MAX_ERROR, SQUARED_ERROR, WINDOW_SAMPLES = 0, 3, 6
+PEAK_TORQUE, PEAK_TORQUE_INITIAL, VARIATION, PREVIOUS_TORQUE = 7, 10, 13, 16
+HAS_PREVIOUS, LAST_UNSETTLED_STEP = 19, 20
+N_ACCUMULATORS = 21
+
+
+def new_accumulators() -> np.ndarray:
+    acc = np.zeros(N_ACCUMULATORS)
+    acc[LAST_UNSETTLED_STEP] = -1.0
+    return acc
+
+
+@njit(cache=True)
+def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
+    worst = 0.0
+    for j in range(3):
+        magnitude = abs(e[j])
+        worst = max(worst, magnitude)
+        if in_window:
+            acc[MAX_ERROR + j] = max(acc[MAX_ERROR + j], magnitude)
+            acc[SQUARED_ERROR + j] += e[j] * e[j]
+    if in_window:
+        acc[WINDOW_SAMPLES] += 1.0
+    if worst >= SETTLE_TOLERANCE:
+        acc[LAST_UNSETTLED_STEP] = step
+
+
+@njit(cache=True)
+def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec) -> None:
+    for j in range(3):
+        magnitude = abs(tau[j])
+        acc[PEAK_TORQUE + j] = max(acc[PEAK_TORQUE + j], magnitude)
+        if t <= INITIAL_PERIOD:
+            acc[PEAK_TORQUE_INITIAL + j] = max(acc[PEAK_TORQUE_INITIAL + j], magnitude)
+        if in_window and acc[HAS_PREVIOUS] > 0.0:
+            acc[VARIATION + j] += abs(tau[j] - acc[PREVIOUS_TORQUE + j])
+        acc[PREVIOUS_TORQUE + j] = tau[j]
+    acc[HAS_PREVIOUS] = 1.0
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Per-joint values are 3-tuples; None where a value does not exist (no window
+    reached, never settled, no adaptive gain)."""
+
+    max_abs_error: tuple[float, ...] | None
+    rms_error: tuple[float, ...] | None
+    peak_torque: tuple[float, ...]
+    peak_torque_initial: tuple[float, ...]
+    chattering: float | None
+    settle_time: float | None
+    final_adaptive_gain: tuple[float, ...] | None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def finish(
+    acc: np.ndarray,
+    *,
+    dt: float,
+    window_start: float,
+    end_time: float,
+    completed: bool,
+    final_adaptive_gain: np.ndarray | None,
+) -> Metrics:
+    """Turn the accumulators of a run that reached `end_time` into Metrics."""
+    samples = acc[WINDOW_SAMPLES]
+    window_length = end_time - window_start
+    has_window = completed and samples > 0 and window_length > 0
+    last_unsettled = int(acc[LAST_UNSETTLED_STEP])
+    final_step = round(end_time / dt)
+    settled = completed and last_unsettled < final_step
+    return Metrics(
+        max_abs_error=_triple(acc[MAX_ERROR : MAX_ERROR + 3]) if has_window else None,
+        rms_error=_triple(np.sqrt(acc[SQUARED_ERROR : SQUARED_ERROR + 3] / samples))
+        if has_window
+        else None,
+        peak_torque=_triple(acc[PEAK_TORQUE : PEAK_TORQUE + 3]),
+        peak_torque_initial=_triple(acc[PEAK_TORQUE_INITIAL : PEAK_TORQUE_INITIAL + 3]),
+        chattering=float(np.mean(acc[VARIATION : VARIATION + 3]) / window_length)
+        if has_window
+        else None,
+        settle_time=(last_unsettled + 1) * dt if settled else None,
+        final_adaptive_gain=None if final_adaptive_gain is None else _triple(final_adaptive_gain),
+    )
+
+
+def _triple(values: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(v) if math.isfinite(v) else math.nan for v in values)

@@ -1,0 +1,177 @@
+"""PUMA560 parameters (Armstrong, Khatib & Burdick 1986, as tabulated in Corke's toolbox).
+
+The numbers are ERRATA.md's table. This module only holds data and builds the packed
+model arrays the kernels read; the dynamics themselves live in `sims.model`.
+
+A packed model is a float array of shape (3, MODEL_COLUMNS), one row per moving body
+of the 3-DOF arm. Body 3 is link 3 with the locked wrist (links 4-6 at zero angle) and
+any payload merged into it, so the 3x3 M, C and G include them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+GRAVITY = 9.81  # m/s^2, along -z of the base frame
+
+# Standard DH (Corke's convention): a (m), d (m), alpha (rad), one row per joint 1-6.
+DH = np.array(
+    [
+        [0.0, 0.67183, np.pi / 2],
+        [0.4318, 0.0, 0.0],
+        [0.0203, 0.15005, -np.pi / 2],
+        [0.0, 0.4318, np.pi / 2],
+        [0.0, 0.0, -np.pi / 2],
+        [0.0, 0.0, 0.0],
+    ]
+)
+
+LINK_MASS = np.array([0.0, 17.4, 4.8, 0.82, 0.34, 0.09])  # kg
+# Centre of mass of link i in DH frame i (m).
+LINK_COM = np.array(
+    [
+        [0.0, 0.0, 0.0],
+        [-0.3638, 0.006, 0.2275],
+        [-0.0203, -0.0141, 0.070],
+        [0.0, 0.019, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.032],
+    ]
+)
+# Principal inertias about the centre of mass, in DH frame i (kg m^2).
+LINK_INERTIA = np.array(
+    [
+        [0.0, 0.35, 0.0],
+        [0.13, 0.524, 0.539],
+        [0.066, 0.086, 0.0125],
+        [1.8e-3, 1.3e-3, 1.8e-3],
+        [0.3e-3, 0.4e-3, 0.3e-3],
+        [0.15e-3, 0.15e-3, 0.04e-3],
+    ]
+)
+MOTOR_INERTIA = np.array([2.0e-4, 2.0e-4, 2.0e-4, 3.3e-5, 3.3e-5, 3.3e-5])  # Jm, kg m^2
+GEAR_RATIO = np.array([-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686])
+ARMATURE = MOTOR_INERTIA * GEAR_RATIO**2  # reflected motor inertia Jm G^2 (kg m^2)
+
+# Packed model columns.
+A, D, ALPHA, MASS, COM_X, COM_Y, COM_Z = range(7)
+I_XX, I_YY, I_ZZ, I_XY, I_XZ, I_YZ, ARMATURE_COL = range(7, 14)
+MODEL_COLUMNS = 14
+
+
+def dh_transform(theta: float, a: float, d: float, alpha: float) -> np.ndarray:
+    """Standard DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha), as a 4x4 matrix."""
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def link_transforms(q: np.ndarray) -> np.ndarray:
+    """Poses of the DH frames 0..6 in the base frame for joint angles q.
+
+    Args:
+        q: three angles (wrist held at zero) or six angles, in radians.
+
+    Returns:
+        Array (7, 4, 4): frame 0 (the base, identity) through frame 6 (the flange).
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape not in ((3,), (6,)):
+        raise ValueError(f"q must have 3 or 6 joint angles, got shape {q.shape}")
+    angles = np.zeros(6)
+    angles[: q.size] = q
+    frames = np.empty((7, 4, 4))
+    frames[0] = np.eye(4)
+    for i in range(6):
+        frames[i + 1] = frames[i] @ dh_transform(angles[i], *DH[i])
+    return frames
+
+
+def tool_positions(q: np.ndarray) -> np.ndarray:
+    """Flange positions (origin of DH frame 6) for a trajectory of 3-DOF joint angles.
+
+    Args:
+        q: array (N, 3) of joint angles in radians; the wrist is held at zero.
+
+    Returns:
+        Array (N, 3) of positions in the base frame (m).
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    return np.array([link_transforms(row)[6, :3, 3] for row in q])
+
+
+def _merged_wrist_body(
+    link_mass: np.ndarray, link_inertia: np.ndarray, payload_mass: float
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, centre of mass and inertia (about that centre) of links 3-6 plus payload,
+    in DH frame 3, with the wrist joints at zero. The payload is a point mass at the
+    flange (origin of frame 6)."""
+    pose = np.eye(4)  # frame i relative to frame 3
+    masses, centres, inertias = [], [], []
+    for link in range(2, 6):
+        if link > 2:
+            pose = pose @ dh_transform(0.0, *DH[link])
+        rotation = pose[:3, :3]
+        masses.append(link_mass[link])
+        centres.append(pose[:3, 3] + rotation @ LINK_COM[link])
+        inertias.append(rotation @ np.diag(link_inertia[link]) @ rotation.T)
+    if payload_mass > 0.0:
+        masses.append(payload_mass)
+        centres.append(pose[:3, 3])
+        inertias.append(np.zeros((3, 3)))
+    masses_arr = np.array(masses)
+    total = masses_arr.sum()
+    centre = (masses_arr[:, None] * np.array(centres)).sum(axis=0) / total
+    inertia = np.zeros((3, 3))
+    for m, c, inertia_i in zip(masses_arr, centres, inertias):
+        offset = c - centre
+        # Parallel-axis theorem.
+        inertia += inertia_i + m * (offset @ offset * np.eye(3) - np.outer(offset, offset))
+    return total, centre, inertia
+
+
+def packed_model(
+    payload_mass: float = 0.0,
+    mass_error: float = 0.0,
+    inertia_error: float = 0.0,
+    seed: int = 0,
+    armature: bool = True,
+) -> np.ndarray:
+    """Build the packed (3, MODEL_COLUMNS) model array the kernels read.
+
+    Args:
+        payload_mass: point mass at the flange (kg).
+        mass_error: relative error bound on each link mass; each link is scaled by
+            1 + mass_error * u with u uniform in [-1, 1], drawn from `seed`.
+        inertia_error: the same for each link's inertia tensor.
+        seed: seed of the random relative errors.
+        armature: include the reflected motor inertia Jm G^2 on the diagonal of M.
+
+    Returns:
+        The packed model; `packed_model()` is the nominal arm the controllers know.
+    """
+    rng = np.random.default_rng(seed)
+    mass_scale = 1.0 + mass_error * rng.uniform(-1.0, 1.0, size=6)
+    inertia_scale = 1.0 + inertia_error * rng.uniform(-1.0, 1.0, size=6)
+    model = np.zeros((3, MODEL_COLUMNS))
+    model[:, [A, D, ALPHA]] = DH[:3]
+    if armature:
+        model[:, ARMATURE_COL] = ARMATURE[:3]
+    link_mass = LINK_MASS * mass_scale
+    link_inertia = LINK_INERTIA * inertia_scale[:, None]
+    for body in range(2):
+        model[body, MASS] = link_mass[body]
+        model[body, COM_X : COM_Z + 1] = LINK_COM[body]
+        model[body, I_XX : I_ZZ + 1] = link_inertia[body]
+    mass, centre, inertia = _merged_wrist_body(link_mass, link_inertia, payload_mass)
+    model[2, MASS] = mass
+    model[2, COM_X : COM_Z + 1] = centre
+    model[2, [I_XX, I_YY, I_ZZ]] = np.diag(inertia)
+    model[2, [I_XY, I_XZ, I_YZ]] = inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    return model

@@ -1,0 +1,136 @@
+"""Run a config: pack it for the kernel, drive the kernel in chunks, build the result."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from . import integrator as k
+from . import puma560, trajectories
+from .config import CONTROLLERS, SimulationConfig
+from .controllers import ANTSMC, CASES, CODES, pack_gains
+from .metrics import finish, new_accumulators
+from .result import CANCELLED, DIVERGED, OK, SimulationResult
+
+CHUNK_STEPS = 4096  # progress and cancel are checked between chunks of this many steps
+
+ProgressCallback = Callable[[float], None]
+CancelCheck = Callable[[], bool]
+
+
+def plant_model(config: SimulationConfig) -> np.ndarray:
+    """The packed arm the simulation integrates: nominal plus the config's mismatch."""
+    m = config.mismatch
+    return puma560.packed_model(
+        payload_mass=m.payload, mass_error=m.mass_error, inertia_error=m.inertia_error,
+        seed=m.seed,
+    )
+
+
+def simulate(
+    config: SimulationConfig,
+    progress: ProgressCallback | None = None,
+    cancel: CancelCheck | None = None,
+) -> SimulationResult:
+    """Run one controller over the horizon.
+
+    Args:
+        config: a validated config (`SimulationConfig` validates on construction).
+        progress: called with the completed fraction (0..1) between chunks.
+        cancel: called between chunks; returning True stops the run as "cancelled".
+
+    Returns:
+        The result; a diverged or cancelled run keeps the samples up to where it stopped.
+    """
+    started = time.perf_counter()
+    n_steps, stride = config.n_steps, config.record_stride
+    rows = n_steps // stride + 1 + (1 if n_steps % stride else 0)
+    record = np.full((rows, k.RECORD_COLUMNS), np.nan)
+    state = np.zeros(k.STATE_SIZE)
+    state[0:3], state[3:6] = config.initial_q, config.initial_qd
+    state[9:12] = config.antsmc.initial_gain
+    held = np.zeros(6)
+    acc = new_accumulators()
+    trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
+    limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
+    controller = CODES[config.controller]
+    arguments = (
+        n_steps, config.dt, config.control_steps, config.digital, controller,
+        pack_gains(config), CASES[config.case], config.eps, limit, trajectory_kind,
+        trajectory_params, plant_model(config), puma560.packed_model(), puma560.GRAVITY,
+        config.disturbance.scale, np.array([config.noise.q_std, config.noise.qd_std]),
+        config.noise.seed, config.window_start, state, held, acc, stride, record,
+    )
+    status, stopped_at = OK, n_steps
+    step = 0
+    while step <= n_steps:
+        if cancel is not None and cancel():
+            status, stopped_at = CANCELLED, step
+            break
+        last = min(step + CHUNK_STEPS, n_steps + 1)
+        code, reached = k.run_steps(step, last, *arguments)
+        if code == k.DIVERGED:
+            status, stopped_at = DIVERGED, reached
+            break
+        step = last
+        if progress is not None:
+            progress(min(1.0, step / (n_steps + 1)))
+    kept = rows if status == OK else stopped_at // stride + 1
+    return _result(config, status, stopped_at, record[:kept], acc, time.perf_counter() - started)
+
+
+def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationResult:
+    completed = status == OK
+    adaptive = record[:, k.ADAPTIVE : k.ADAPTIVE + 3] if config.controller == "antsmc" else None
+    final_gain = None
+    if adaptive is not None and completed:
+        final_gain = adaptive[-1]
+    return SimulationResult(
+        config=config,
+        status=status,
+        diverged_at=(stopped_at + 1) * config.dt if status == DIVERGED else None,
+        time=record[:, k.TIME],
+        q=record[:, k.Q : k.Q + 3],
+        qd=record[:, k.QD : k.QD + 3],
+        q_des=record[:, k.Q_DES : k.Q_DES + 3],
+        qd_des=record[:, k.QD_DES : k.QD_DES + 3],
+        qdd_des=record[:, k.QDD_DES : k.QDD_DES + 3],
+        torque=record[:, k.TORQUE : k.TORQUE + 3],
+        sliding_variable=record[:, k.SLIDING : k.SLIDING + 3],
+        adaptive_gain=adaptive,
+        metrics=finish(acc, dt=config.dt, window_start=config.window_start,
+                       end_time=config.n_steps * config.dt, completed=completed,
+                       final_adaptive_gain=final_gain),
+        steps=stopped_at if status != OK else config.n_steps,
+        wall_time_s=wall_time,
+    )
+
+
+def simulate_all(
+    config: SimulationConfig,
+    controllers: tuple[str, ...] = CONTROLLERS,
+    progress: ProgressCallback | None = None,
+    cancel: CancelCheck | None = None,
+) -> dict[str, SimulationResult]:
+    """Run the same settings under each controller, in parallel threads (the kernel
+    releases the GIL). `progress` gets the mean completed fraction over the runs."""
+    fractions = dict.fromkeys(controllers, 0.0)
+
+    def run(name: str) -> SimulationResult:
+        def report(fraction: float) -> None:
+            fractions[name] = fraction
+            if progress is not None:
+                progress(sum(fractions.values()) / len(fractions))
+
+        return simulate(dataclasses.replace(config, controller=name), report, cancel)
+
+    with ThreadPoolExecutor(max_workers=len(controllers)) as pool:
+        results = list(pool.map(run, controllers))
+    return dict(zip(controllers, results))
+
+
+__all__ = ["simulate", "simulate_all", "plant_model", "ANTSMC"]
