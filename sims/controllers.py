@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .vector3 import FAST
+
 from .config import SimulationConfig
 from .vector3 import Sym, Vec, add, sym_times
 
@@ -40,13 +42,13 @@ def pack_gains(config: SimulationConfig) -> np.ndarray:
     return gains
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def sig(x: float, exponent: float) -> float:
     """sig(x)^a = |x|^a sign(x)."""
     return np.sign(x) * np.abs(x) ** exponent
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def switch(s: float, case: int, eps: float) -> float:
     """sign(s) (Case 1) or sat(s / eps*) (Case 2, Eq. 44)."""
     if case == SIGN:
@@ -54,7 +56,7 @@ def switch(s: float, case: int, eps: float) -> float:
     return min(1.0, max(-1.0, s / eps))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def surface_rate(gains: np.ndarray, e: float, ed: float) -> float:
     """Integrand of the proposed surface, Eq. (7): g0 sig(e)^gamma + g1 e + g2 e^3
     + g3 sig(e')^beta."""
@@ -66,13 +68,13 @@ def surface_rate(gains: np.ndarray, e: float, ed: float) -> float:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def adaptation_rate(gains: np.ndarray, s: float) -> float:
     """Eq. (31) with the dead zone of Eq. (43): |s| / kappa outside |s| <= v."""
     return 0.0 if np.abs(s) <= gains[DEAD_ZONE] else np.abs(s) / gains[KAPPA]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def _commanded_acceleration(
     controller: int, gains: np.ndarray, case: int, eps: float,
     e: float, ed: float, qdd_ref: float, integral: float, adaptive_gain: float,
@@ -93,7 +95,7 @@ def _commanded_acceleration(
     return v, s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def control(
     controller: int, gains: np.ndarray, case: int, eps: float,
     M: Sym, bias: Vec, e: Vec, ed: Vec, qdd_ref: Vec, integral: Vec, adaptive_gain: Vec,

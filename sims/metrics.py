@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from .vector3 import FAST
+
 from .vector3 import Vec
 
 SETTLE_TOLERANCE = 1e-3  # rad
@@ -33,7 +35,7 @@ def new_accumulators() -> np.ndarray:
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
     worst = 0.0
     for j in range(3):
@@ -48,7 +50,7 @@ def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
         acc[LAST_UNSETTLED_STEP] = step
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec) -> None:
     for j in range(3):
         magnitude = abs(tau[j])

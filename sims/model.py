@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .vector3 import FAST
+
 from . import puma560 as p
 from .vector3 import (
     ZERO,
@@ -31,18 +33,19 @@ from .vector3 import (
 )
 
 
-@njit(cache=True)
-def _dh_rotation(theta: float, alpha: float) -> Rot:
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+@njit(cache=True, fastmath=FAST, inline="always")
+def _dh_rotation(ct: float, st: float, model: np.ndarray, joint: int) -> Rot:
+    ca, sa = model[joint, p.COS_ALPHA], model[joint, p.SIN_ALPHA]
     return (ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
 
 
-@njit(cache=True)
-def _dh_offset(theta: float, a: float, d: float) -> Vec:
-    return (a * np.cos(theta), a * np.sin(theta), d)
+@njit(cache=True, fastmath=FAST, inline="always")
+def _dh_offset(ct: float, st: float, model: np.ndarray, joint: int) -> Vec:
+    a = model[joint, p.A]
+    return (a * ct, a * st, model[joint, p.D])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _body_inertia(model: np.ndarray, body: int) -> Sym:
     return (
         model[body, p.I_XX],
@@ -54,21 +57,22 @@ def _body_inertia(model: np.ndarray, body: int) -> Sym:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _body_com(model: np.ndarray, body: int) -> Vec:
     return (model[body, p.COM_X], model[body, p.COM_Y], model[body, p.COM_Z])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _kinematics(q0: float, q1: float, q2: float, model: np.ndarray):
     """Joint axes z0..z2, frame origins o1..o3, body centres c1..c3 and body inertias
     (about their centres) in the base frame."""
-    R1 = _dh_rotation(q0, model[0, p.ALPHA])
-    o1 = _dh_offset(q0, model[0, p.A], model[0, p.D])
-    R2 = compose(R1, _dh_rotation(q1, model[1, p.ALPHA]))
-    o2 = add(o1, rotate(R1, _dh_offset(q1, model[1, p.A], model[1, p.D])))
-    R3 = compose(R2, _dh_rotation(q2, model[2, p.ALPHA]))
-    o3 = add(o2, rotate(R2, _dh_offset(q2, model[2, p.A], model[2, p.D])))
+    c0, s0, c1, s1, c2, s2 = np.cos(q0), np.sin(q0), np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    R1 = _dh_rotation(c0, s0, model, 0)
+    o1 = _dh_offset(c0, s0, model, 0)
+    R2 = compose(R1, _dh_rotation(c1, s1, model, 1))
+    o2 = add(o1, rotate(R1, _dh_offset(c1, s1, model, 1)))
+    R3 = compose(R2, _dh_rotation(c2, s2, model, 2))
+    o3 = add(o2, rotate(R2, _dh_offset(c2, s2, model, 2)))
     z0 = (0.0, 0.0, 1.0)
     z1 = (R1[2], R1[5], R1[8])
     z2 = (R2[2], R2[5], R2[8])
@@ -81,7 +85,7 @@ def _kinematics(q0: float, q1: float, q2: float, model: np.ndarray):
     return z0, z1, z2, o1, o2, c1, c2, c3, I1, I2, I3
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _mass_matrix(kin, model: np.ndarray) -> Sym:
     """M = sum_i m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i, plus the motor armature."""
     z0, z1, z2, o1, o2, c1, c2, c3, I1, I2, I3 = kin
@@ -116,7 +120,7 @@ def _mass_matrix(kin, model: np.ndarray) -> Sym:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _body_wrench(mass: float, inertia: Sym, w: Vec, wd: Vec, a_com: Vec):
     """Newton-Euler force and moment (about the centre) of one body."""
     force = scale(a_com, mass)
@@ -124,12 +128,12 @@ def _body_wrench(mass: float, inertia: Sym, w: Vec, wd: Vec, a_com: Vec):
     return force, moment
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _point_acceleration(a_ref: Vec, w: Vec, wd: Vec, offset: Vec) -> Vec:
     return add(a_ref, add(cross(wd, offset), cross(w, cross(w, offset))))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _inverse_dynamics(kin, model: np.ndarray, qd: Vec, qdd: Vec, gravity: float) -> Vec:
     """Recursive Newton-Euler in the base frame: M qdd + C qd + G (armature included).
 
@@ -167,14 +171,14 @@ def _inverse_dynamics(kin, model: np.ndarray, qd: Vec, qdd: Vec, gravity: float)
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def dynamics(q: Vec, qd: Vec, model: np.ndarray, gravity: float):
     """Mass matrix (Sym) and bias torque C(q, qd) qd + G(q) (Vec) at one state."""
     kin = _kinematics(q[0], q[1], q[2], model)
     return _mass_matrix(kin, model), _inverse_dynamics(kin, model, qd, ZERO, gravity)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def _inverse_dynamics_at(q: Vec, qd: Vec, qdd: Vec, model: np.ndarray, gravity: float) -> Vec:
     return _inverse_dynamics(_kinematics(q[0], q[1], q[2], model), model, qd, qdd, gravity)
 

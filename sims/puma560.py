@@ -56,7 +56,8 @@ ARMATURE = MOTOR_INERTIA * GEAR_RATIO**2  # reflected motor inertia Jm G^2 (kg m
 # Packed model columns.
 A, D, ALPHA, MASS, COM_X, COM_Y, COM_Z = range(7)
 I_XX, I_YY, I_ZZ, I_XY, I_XZ, I_YZ, ARMATURE_COL = range(7, 14)
-MODEL_COLUMNS = 14
+COS_ALPHA, SIN_ALPHA = 14, 15  # cached so the kernels take no trigonometry of constants
+MODEL_COLUMNS = 16
 
 
 def dh_transform(theta: float, a: float, d: float, alpha: float) -> np.ndarray:
@@ -161,6 +162,7 @@ def packed_model(
     inertia_scale = 1.0 + inertia_error * rng.uniform(-1.0, 1.0, size=6)
     model = np.zeros((3, MODEL_COLUMNS))
     model[:, [A, D, ALPHA]] = DH[:3]
+    model[:, COS_ALPHA], model[:, SIN_ALPHA] = np.cos(DH[:3, 2]), np.sin(DH[:3, 2])
     if armature:
         model[:, ARMATURE_COL] = ARMATURE[:3]
     link_mass = LINK_MASS * mass_scale

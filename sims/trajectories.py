@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .vector3 import FAST
+
 from .config import Trajectory
 from .vector3 import Vec
 
@@ -23,7 +25,7 @@ def pack(trajectory: Trajectory) -> tuple[int, np.ndarray]:
     return KINDS[trajectory.kind], params
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def _joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     if kind == PAPER:
         # Eq. (46): sin(t/(5 pi) + pi/2) - 1 = cos(t/(5 pi)) - 1 on every joint.
@@ -51,7 +53,7 @@ def _joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     return params[3, joint] + span * blend, span * blend_rate, span * blend_acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def reference(kind: int, params: np.ndarray, t: float) -> tuple[Vec, Vec, Vec]:
     """Desired angles, rates and accelerations of joints 1-3 at time t."""
     x0, v0, a0 = _joint_reference(kind, params, t, 0)

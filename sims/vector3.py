@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from numba import njit
 
+FAST = {"contract", "arcp", "reassoc", "nsz", "afn"}
+
 Vec = tuple[float, float, float]
 Rot = tuple[float, float, float, float, float, float, float, float, float]
 Sym = tuple[float, float, float, float, float, float]
@@ -15,27 +17,27 @@ Sym = tuple[float, float, float, float, float, float]
 ZERO: Vec = (0.0, 0.0, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def add(a: Vec, b: Vec) -> Vec:
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def sub(a: Vec, b: Vec) -> Vec:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def scale(a: Vec, k: float) -> Vec:
     return (a[0] * k, a[1] * k, a[2] * k)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def dot(a: Vec, b: Vec) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def cross(a: Vec, b: Vec) -> Vec:
     return (
         a[1] * b[2] - a[2] * b[1],
@@ -44,7 +46,7 @@ def cross(a: Vec, b: Vec) -> Vec:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def rotate(R: Rot, v: Vec) -> Vec:
     return (
         R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
@@ -53,7 +55,7 @@ def rotate(R: Rot, v: Vec) -> Vec:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def compose(R: Rot, S: Rot) -> Rot:
     return (
         R[0] * S[0] + R[1] * S[3] + R[2] * S[6],
@@ -68,7 +70,7 @@ def compose(R: Rot, S: Rot) -> Rot:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def sym_times(I: Sym, v: Vec) -> Vec:
     return (
         I[0] * v[0] + I[3] * v[1] + I[4] * v[2],
@@ -77,7 +79,7 @@ def sym_times(I: Sym, v: Vec) -> Vec:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def rotate_sym(R: Rot, I: Sym) -> Sym:
     """R I R^T for a symmetric I."""
     c0 = sym_times(I, (R[0], R[1], R[2]))
@@ -89,19 +91,19 @@ def rotate_sym(R: Rot, I: Sym) -> Sym:
     return (dot(r0, c0), dot(r1, c1), dot(r2, c2), dot(r0, c1), dot(r0, c2), dot(r1, c2))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST, inline="always")
 def solve_spd(M: Sym, b: Vec) -> Vec:
-    """Solve M x = b for a symmetric positive-definite 3x3 M (Cholesky)."""
-    l00 = M[0] ** 0.5
-    l10 = M[3] / l00
-    l20 = M[4] / l00
-    l11 = (M[1] - l10 * l10) ** 0.5
-    l21 = (M[5] - l20 * l10) / l11
-    l22 = (M[2] - l20 * l20 - l21 * l21) ** 0.5
-    y0 = b[0] / l00
-    y1 = (b[1] - l10 * y0) / l11
-    y2 = (b[2] - l20 * y0 - l21 * y1) / l22
-    x2 = y2 / l22
-    x1 = (y1 - l21 * x2) / l11
-    x0 = (y0 - l10 * x1 - l20 * x2) / l00
-    return (x0, x1, x2)
+    """Solve M x = b for a symmetric positive-definite 3x3 M (adjugate over determinant:
+    independent products, no serial chain of square roots and divisions)."""
+    a00 = M[1] * M[2] - M[5] * M[5]
+    a01 = M[4] * M[5] - M[3] * M[2]
+    a02 = M[3] * M[5] - M[4] * M[1]
+    a11 = M[0] * M[2] - M[4] * M[4]
+    a12 = M[3] * M[4] - M[0] * M[5]
+    a22 = M[0] * M[1] - M[3] * M[3]
+    inverse_det = 1.0 / (M[0] * a00 + M[3] * a01 + M[4] * a02)
+    return (
+        (a00 * b[0] + a01 * b[1] + a02 * b[2]) * inverse_det,
+        (a01 * b[0] + a11 * b[1] + a12 * b[2]) * inverse_det,
+        (a02 * b[0] + a12 * b[1] + a22 * b[2]) * inverse_det,
+    )

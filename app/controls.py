@@ -1,0 +1,253 @@
+"""Widgets generated from `sims.PARAMETERS`: one per parameter, grouped in folders.
+
+Nothing here knows a particular parameter's range: labels, hints, bounds and steps come
+from the table. Open-ended or wide ranges get a slider display range derived from the
+default value (4x, rounded up to 1, 2 or 5 x 10^k); dragging a slider to its end or
+typing past it widens the display range, up to the parameter's own bound. Ranges that
+span decades (the step size dt, for example) and integers get a number field.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from sims import CONTROLLER_NAMES, PARAMETERS, Parameter, SimulationConfig
+
+# The dashboard always runs every controller, and keeps recording automatic.
+SKIPPED = ("controller", "record_every")
+# (folder title, members (a trailing "." is a prefix), expanded at start)
+GROUPS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
+    ("Switching function", ("case", "eps"), True),
+    (CONTROLLER_NAMES["antsmc"], ("antsmc.",), True),
+    (CONTROLLER_NAMES["smc"], ("smc.",), False),
+    (CONTROLLER_NAMES["ntsmc"], ("ntsmc.",), False),
+    ("Reference trajectory", ("trajectory.",), False),
+    ("Initial state", ("initial_q", "initial_qd"), False),
+    ("Disturbance and model mismatch", ("disturbance.", "mismatch.", "noise."), False),
+    ("Simulation", ("duration", "dt", "control_period", "digital", "window_start",
+                    "torque_limit"), False),
+)
+# Trajectory fields that matter for each reference kind (the others are hidden).
+TRAJECTORY_FIELDS = {
+    "paper": (),
+    "sinusoid": ("trajectory.amplitude", "trajectory.period", "trajectory.offset"),
+    "point_to_point": ("trajectory.start", "trajectory.goal", "trajectory.move_time"),
+}
+# What a nullable parameter's widget shows while the parameter is None.
+SHOWN_WHEN_NONE: dict[str, Callable[[SimulationConfig], Any]] = {
+    "antsmc.beta": lambda config: config.antsmc.effective_beta,
+    "control_period": lambda config: config.dt,
+}
+SLIDER_STEPS = 1000  # slider resolution over its display range
+
+
+def nice_up(x: float) -> float:
+    """The smallest 1, 2 or 5 x 10^k at or above x > 0."""
+    power = 10.0 ** math.floor(math.log10(x))
+    for mantissa in (1.0, 2.0, 5.0, 10.0):
+        if mantissa * power >= x * (1 - 1e-12):
+            return mantissa * power
+    return 10.0 * power
+
+
+def nice_down(x: float) -> float:
+    """The largest 1, 2 or 5 x 10^k at or below x > 0."""
+    power = 10.0 ** math.floor(math.log10(x))
+    for mantissa in (5.0, 2.0, 1.0):
+        if mantissa * power <= x * (1 + 1e-12):
+            return mantissa * power
+    return power
+
+
+def grouped_parameters() -> list[tuple[str, list[Parameter], bool]]:
+    """The folders and their parameters, in table order; parameters no group claims
+    land in a final "Other" folder, so a new parameter in `sims` always gets a widget."""
+    claimed: set[str] = set(SKIPPED)
+    groups = []
+    for title, members, expanded in GROUPS:
+        chosen = [p for p in PARAMETERS if p.name not in claimed and any(
+            p.name.startswith(m) if m.endswith(".") else p.name == m for m in members)]
+        claimed.update(p.name for p in chosen)
+        groups.append((title, chosen, expanded))
+    rest = [p for p in PARAMETERS if p.name not in claimed]
+    if rest:
+        groups.append(("Other", rest, False))
+    return groups
+
+
+def _hint(p: Parameter, extra: str = "") -> str:
+    unit = f" [{p.unit}]" if p.unit else ""
+    where = f", {p.equation}" if p.equation else ""
+    return f"{p.label}{unit}{where}. Allowed: {p.range_text()}.{extra} ({p.name})"
+
+
+def _uses_slider(p: Parameter) -> bool:
+    if p.kind != "float" or p.size != 1 or not (math.isfinite(p.low) and math.isfinite(p.high)):
+        return False
+    return not (p.low > 0 and p.high / p.low >= 1e3)  # decades: type the value
+
+
+def _fine_step(values: tuple[float, ...], low: float) -> float:
+    """A number-field step: two decades below the smallest non-zero value shown, and no
+    coarser than the lower bound (so dt = 1e-6 can be typed)."""
+    magnitudes = [abs(v) for v in values if v and math.isfinite(v)]
+    step = 10.0 ** (math.floor(math.log10(min(magnitudes))) - 2) if magnitudes else 0.01
+    if low > 0:
+        step = min(step, 10.0 ** math.floor(math.log10(low)))
+    return step
+
+
+class Field:
+    """The widget (and, for a nullable parameter, its "none" checkbox) of one parameter."""
+
+    def __init__(self, gui, p: Parameter, config: SimulationConfig,
+                 on_change: Callable[[str], None], cap: float | None):
+        self.parameter = p
+        self.none_box = None
+        self._cap = min(p.high, cap) if cap is not None else p.high
+        default = config.get(p.name)
+        if p.nullable:
+            meaning = p.null_meaning.split(":")[0]
+            self.none_box = gui.add_checkbox(
+                f"{p.symbol or p.label}: {meaning}", default is None,
+                hint=f"{p.label}: none means {p.null_meaning}. ({p.name})")
+            self.none_box.on_update(lambda _: on_change(p.name))
+        if default is None:  # a display value for the widget while the parameter is none
+            shown = SHOWN_WHEN_NONE.get(p.name)
+            default = shown(config) if shown else nice_up(self._cap / 100)
+            default = (default,) * 3 if p.size == 3 and not shown else default
+        label = p.symbol or p.label
+        if p.kind == "choice":
+            self._labels = dict(zip(p.choices, _choice_labels(p), strict=True))
+            self._choices = {text: choice for choice, text in self._labels.items()}
+            self.input = gui.add_dropdown(label, tuple(self._labels.values()),
+                                          initial_value=self._labels[default], hint=_hint(p))
+        elif p.kind == "bool":
+            self.input = gui.add_checkbox(label, default, hint=_hint(p))
+        elif p.size == 3:
+            step = _fine_step(default, p.low)
+            self.input = gui.add_vector3(label, default, min=(p.low,) * 3,
+                                         max=(self._cap,) * 3, step=step, hint=_hint(p))
+        elif _uses_slider(p):
+            self.input = gui.add_slider(label, *self._slider_range(default), default,
+                                        hint=_hint(p, " Drag to the end to widen the slider."))
+        elif p.kind == "int":
+            self.input = gui.add_number(label, int(default), min=int(p.low),
+                                        max=int(self._cap), step=1, hint=_hint(p))
+        else:
+            step = _fine_step((default,), p.low)
+            self.input = gui.add_number(label, default, min=p.low, max=self._cap, step=step,
+                                        hint=_hint(p))
+        self.input.on_update(lambda _: self._changed(on_change))
+
+    def _slider_range(self, value: float) -> tuple[float, float, float]:
+        """(min, max, step) of a slider showing `value`."""
+        p = self.parameter
+        reach = max(abs(value) * 4.0, abs(p.low)) or 10.0
+        high = min(self._cap, nice_up(reach))
+        step = nice_down((high - p.low) / SLIDER_STEPS)
+        low = p.low + step if p.low_open else p.low
+        return low, high, step
+
+    def _changed(self, on_change: Callable[[str], None]) -> None:
+        handle = self.input
+        if _uses_slider(self.parameter) and handle.value >= handle.max < self._cap:
+            self._widen(min(self._cap, nice_up(handle.max * 2.0)))
+        on_change(self.parameter.name)
+
+    def _widen(self, value: float) -> None:
+        low, high, step = self._slider_range(value / 4.0)
+        self.input.step = step
+        self.input.precision = max(0, -math.floor(math.log10(step)))
+        self.input.min, self.input.max = low, high
+
+    def read(self) -> Any:
+        """The config value the widgets show."""
+        if self.none_box is not None and self.none_box.value:
+            return None
+        value = self.input.value
+        if self.parameter.kind == "choice":
+            return self._choices[value]
+        if self.parameter.size == 3:
+            return tuple(float(v) for v in value)
+        return int(value) if self.parameter.kind == "int" else value
+
+    def show(self, value: Any, config: SimulationConfig) -> None:
+        """Set the widgets to `value` (callbacks fire: the caller suppresses them)."""
+        p = self.parameter
+        if self.none_box is not None:
+            self.none_box.value = value is None
+            self.input.disabled = value is None
+            if value is None:
+                if p.name not in SHOWN_WHEN_NONE:
+                    return
+                value = SHOWN_WHEN_NONE[p.name](config)
+        if p.kind == "choice":
+            self.input.value = self._labels[value]
+            return
+        if _uses_slider(p) and value > self.input.max:
+            self._widen(value)
+        self.input.value = value
+
+
+def _choice_labels(p: Parameter) -> list[str]:
+    """"sign (Case 1)" when the equation names one case per choice, else the choice."""
+    cases = p.equation.split(" / ")
+    if len(cases) == len(p.choices):
+        return [f"{choice} ({case})" for choice, case in zip(p.choices, cases, strict=True)]
+    return [choice.replace("_", " ") for choice in p.choices]
+
+
+class ParameterControls:
+    """All parameter widgets of one session.
+
+    Args:
+        gui: the client's GUI API; folders are added at its current container.
+        config: the config the widgets start at.
+        on_change: called with the parameter name when the user changes a widget
+            (from viser's callback threads, and when a test sets a handle's value).
+        caps: a tighter display bound per parameter name (the dashboard's limits).
+    """
+
+    def __init__(self, gui, config: SimulationConfig, on_change: Callable[[str], None],
+                 *, caps: dict[str, float] | None = None):
+        caps = caps or {}
+        self.fields: dict[str, Field] = {}
+        self.folders = {}
+        for title, parameters, expanded in grouped_parameters():
+            with gui.add_folder(title, expand_by_default=expanded) as folder:
+                self.folders[title] = folder
+                for p in parameters:
+                    self.fields[p.name] = Field(gui, p, config, on_change, caps.get(p.name))
+        self.show_dependent(config)
+
+    def handle(self, name: str):
+        """The value widget of a parameter (tests set `.value` on it)."""
+        return self.fields[name].input
+
+    def read(self, name: str) -> Any:
+        return self.fields[name].read()
+
+    def show(self, config: SimulationConfig, skip: str | None = None) -> None:
+        """Set every widget (but `skip`) to the config. Callbacks fire: the caller
+        suppresses them."""
+        for name, field in self.fields.items():
+            if name != skip:
+                field.show(config.get(name), config)
+        self.show_dependent(config)
+
+    def show_dependent(self, config: SimulationConfig) -> None:
+        """What depends on other values: the trajectory fields of the chosen kind, and
+        whether beta is tied to gamma (and its value then)."""
+        wanted = TRAJECTORY_FIELDS.get(config.trajectory.kind)
+        for name, field in self.fields.items():
+            if name.startswith("trajectory.") and name != "trajectory.kind" and wanted is not None:
+                field.input.visible = name in wanted
+        field = self.fields.get("antsmc.beta")
+        if field is not None:
+            tied = config.antsmc.beta is None
+            field.input.disabled = tied
+            state = "tied to γ (Eq. 7)" if tied else "free"
+            field.input.label = f"β: {config.antsmc.effective_beta:.4g}, {state}"

@@ -1,0 +1,233 @@
+"""Per-joint uPlot charts of the three controllers, decimated with a min/max envelope.
+
+`envelope` is the one decimation: a pure numpy function of a sampled series and bucket
+edges. Each bucket keeps its minimum and its maximum in the order they occur, so a
+chattering torque still draws as a band of its true width instead of being aliased into
+a thin line, and a smooth signal is drawn as itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
+
+MAX_POINTS = 2000  # per series: two per bucket
+COLORS = {"antsmc": "#d62728", "smc": "#1f77b4", "ntsmc": "#2ca02c"}
+DESIRED_COLOR = "#222222"
+CURSOR_COLOR = "#7048e8"
+SUBSCRIPTS = "₁₂₃"
+
+
+def time_edges(duration: float, n_samples: int, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Bucket edges over [0, duration]: at most max_points / 2 buckets, and at least two
+    samples per bucket so no bucket of a uniformly sampled run is empty."""
+    n_buckets = max(1, min(max_points // 2, n_samples // 2))
+    return np.linspace(0.0, duration, n_buckets + 1)
+
+
+def bucket_times(edges: np.ndarray) -> np.ndarray:
+    """The x position of the two points of each bucket: at a quarter and three quarters."""
+    left, width = edges[:-1], np.diff(edges)
+    return np.column_stack([left + 0.25 * width, left + 0.75 * width]).ravel()
+
+
+def envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Decimate a sampled series to the min and max of each time bucket.
+
+    Args:
+        t: sample times (N,), ascending.
+        y: values (N,); NaN samples are ignored.
+        edges: bucket edges (B + 1,), ascending; bucket i is [edges[i], edges[i+1]), the
+            last bucket also holds samples at edges[-1].
+
+    Returns:
+        Array (2 B,): for each bucket its two extremes, earlier one first (both equal
+        for a one-sample bucket); NaN for a bucket without finite samples.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n_buckets = len(edges) - 1
+    out = np.full((n_buckets, 2), np.nan)
+    bounds = np.searchsorted(t, edges, side="left")
+    bounds[-1] = np.searchsorted(t, edges[-1], side="right")
+    filled = np.diff(bounds) > 0
+    if not filled.any():
+        return out.ravel()
+    starts = bounds[:-1][filled]
+    y = y[starts[0] : bounds[-1]]
+    starts = starts - starts[0]
+    # Consecutive filled buckets tile y exactly: empty buckets between them hold nothing.
+    low = np.fmin.reduceat(y, starts)
+    high = np.fmax.reduceat(y, starts)
+    bucket = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(y))))
+    index = np.arange(len(y))
+    first_low = np.minimum.reduceat(np.where(y == low[bucket], index, len(y)), starts)
+    first_high = np.minimum.reduceat(np.where(y == high[bucket], index, len(y)), starts)
+    low_first = first_low <= first_high
+    out[filled] = np.where(low_first[:, None], np.column_stack([low, high]),
+                           np.column_stack([high, low]))
+    return out.ravel()
+
+
+def upper_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The bucket maximum at both points of each bucket (for a log-magnitude view)."""
+    pairs = envelope(t, y, edges).reshape(-1, 2)
+    return np.repeat(np.fmax(pairs[:, 0], pairs[:, 1]), 2)
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One kind of plot: what to read from a result and how to label it."""
+
+    title: str
+    symbol: str
+    unit: str
+    read: Callable[[SimulationResult], np.ndarray | None]
+    figure: str
+    with_desired: bool = False
+
+
+QUANTITIES: dict[str, Quantity] = {
+    "Angle": Quantity("angle vs desired", "θ", "rad", lambda r: r.q, "Fig. 3/6",
+                      with_desired=True),
+    "Error": Quantity("tracking error", "e", "rad", lambda r: r.tracking_error, "Fig. 4/7"),
+    "Torque": Quantity("torque", "τ", "N m", lambda r: r.torque, "Fig. 5/8"),
+    "Sliding s": Quantity("sliding variable", "s", "", lambda r: r.sliding_variable,
+                          "Fig. 9/10"),
+    "Gain Ψ̂": Quantity("adaptive gain of the proposed law", "Ψ̂", "rad/s²",
+                       lambda r: r.adaptive_gain, "Fig. 11/12"),
+}
+
+
+@dataclass(frozen=True)
+class View:
+    """What the plot panel shows."""
+
+    quantity: str = "Angle"
+    log_error: bool = False
+    visible: tuple[str, ...] = CONTROLLERS
+
+
+def chart_data(
+    results: dict[str, SimulationResult],
+    pinned: dict[str, SimulationResult] | None,
+    view: View,
+    joint: int,
+) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...]]:
+    """The uPlot data arrays and series of one joint's chart.
+
+    Returns:
+        (x, series values...) and the matching uPlot series options, the x series first.
+    """
+    quantity = QUANTITIES[view.quantity]
+    log = view.quantity == "Error" and view.log_error
+    longest = max(results.values(), key=lambda r: len(r.time))
+    edges = time_edges(longest.config.duration, len(longest.time))
+
+    def decimated(result: SimulationResult, values: np.ndarray) -> np.ndarray:
+        column = values[:, joint]
+        if log:
+            return upper_envelope(result.time, np.abs(column), edges)
+        return envelope(result.time, column, edges)
+
+    data = [bucket_times(edges)]
+    series: list[dict] = [{"label": "t (s)"}]
+    if quantity.with_desired:
+        data.append(decimated(longest, longest.q_des))
+        series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
+                       "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
+    runs = [(results, False)] + ([(pinned, True)] if pinned else [])
+    for runs_of, is_pinned in runs:
+        for name in CONTROLLERS:
+            result = runs_of.get(name)
+            if name not in view.visible or result is None:
+                continue
+            values = quantity.read(result)
+            if values is None:
+                continue
+            data.append(decimated(result, values))
+            label = CONTROLLER_NAMES[name] + (" (pinned)" if is_pinned else "")
+            style = {"dash": [8, 5], "width": 1.2, "alpha": 0.8} if is_pinned else {"width": 1.2}
+            series.append({"label": label, "stroke": COLORS[name], "spanGaps": True,
+                           "points": {"show": False}, **style})
+    return tuple(data), tuple(series)
+
+
+def chart_axes(view: View, joint: int, cursor_time: float) -> tuple[dict, ...]:
+    """x axis, y axis with the unit, and a third axis whose only grid line is the
+    playback cursor (a static `splits` list: moving it never resends the data)."""
+    quantity = QUANTITIES[view.quantity]
+    log = view.quantity == "Error" and view.log_error
+    unit = f" ({quantity.unit})" if quantity.unit else ""
+    symbol = f"|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
+    y_label = symbol + unit
+    return (
+        {"label": "t (s)" if joint == 2 else None, "size": 36 if joint == 2 else 28},
+        {"label": y_label, "size": 64},
+        {"scale": "x", "side": 0, "splits": [cursor_time], "size": 2, "ticks": {"show": False},
+         "stroke": "rgba(0,0,0,0)", "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}},
+    )
+
+
+def chart_scales(view: View) -> dict:
+    log = view.quantity == "Error" and view.log_error
+    return {"x": {"time": False}, "y": {"distr": 3, "log": 10} if log else {"auto": True}}
+
+
+def chart_title(view: View, joint: int) -> str:
+    quantity = QUANTITIES[view.quantity]
+    what = "|tracking error|, bucket max, log scale" if (
+        view.quantity == "Error" and view.log_error) else quantity.title
+    return f"Joint {joint + 1}: {what} ({quantity.figure})"
+
+
+class JointCharts:
+    """The three per-joint charts of the plot panel.
+
+    Not thread-safe: the session calls it under its display lock only.
+    """
+
+    def __init__(self, gui, *, height: int = 200):
+        blank = (np.array([0.0, 1.0]), np.array([np.nan, np.nan]))
+        self.handles = [
+            gui.add_uplot(
+                data=blank,
+                series=({"label": "t (s)"}, {"label": "waiting for the first run"}),
+                title=f"Joint {joint + 1}",
+                scales={"x": {"time": False}},
+                cursor={"sync": {"key": "joints"}},
+                height=height,
+            )
+            for joint in range(3)
+        ]
+        self._view: View | None = None
+        self._cursor_time = 0.0
+
+    def show(
+        self,
+        results: dict[str, SimulationResult],
+        pinned: dict[str, SimulationResult] | None,
+        view: View,
+        cursor_time: float,
+    ) -> None:
+        """Redraw every chart for these results and this view."""
+        self._view, self._cursor_time = view, cursor_time
+        for joint, handle in enumerate(self.handles):
+            data, series = chart_data(results, pinned, view, joint)
+            handle.title = chart_title(view, joint)
+            handle.scales = chart_scales(view)
+            handle.axes = chart_axes(view, joint, cursor_time)
+            handle.series = series
+            handle.data = data
+
+    def move_cursor(self, cursor_time: float) -> None:
+        """Move the playback cursor line (a small axes update, not the data)."""
+        if self._view is None or cursor_time == self._cursor_time:
+            return
+        self._cursor_time = cursor_time
+        for joint, handle in enumerate(self.handles):
+            handle.axes = chart_axes(self._view, joint, cursor_time)

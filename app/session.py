@@ -1,0 +1,310 @@
+"""One browser tab: its widgets, its settings, its results and its worker.
+
+Threads and what they may touch:
+- viser's callback threads run the widget callbacks. They read widgets, validate, and
+  hand configs to the worker (under `_config_lock`, which guards `config`), and change
+  what is displayed (under `_display_lock`). They never run a simulation.
+- The worker thread (see `app.worker`) delivers progress and results through
+  `_on_progress`, `_on_result` and `_on_error`: the one place where results reach the GUI.
+- The playback thread (see `app.scene.Playback`) calls `_render` to pose the arm and
+  move the plot cursors, under `_display_lock`.
+`_display_lock` guards `results`, `pinned`, `view` and every display handle (charts,
+metrics, scene). Lock order: `_config_lock` before `_display_lock`.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from concurrent.futures import Executor
+
+import numpy as np
+
+import sims
+from sims import CONTROLLER_NAMES, CONTROLLERS, PRESET_TITLES, ConfigError, SimulationConfig
+
+from . import export, limits
+from .controls import ParameterControls
+from .plots import COLORS, QUANTITIES, JointCharts, View
+from .scene import SPEEDS, ArmScene, Playback
+from .summary import done_text, metrics_html, running_text, status_html
+from .worker import RunOutcome, SimulationWorker
+
+log = logging.getLogger(__name__)
+
+DEFAULT_PRESET = "paper_case_1"
+CURSOR_INTERVAL_S = 0.25  # the plot cursor moves at most this often while playing
+PLOT_PANEL_WIDTH = 620
+
+
+class Session:
+    """Everything one client sees and does.
+
+    Args:
+        client: the viser client handle of the tab.
+        pool: the executor shared by all sessions' simulations.
+    """
+
+    def __init__(self, client, pool: Executor):
+        self._started = time.perf_counter()
+        self.client = client
+        self._config_lock = threading.RLock()
+        self._display_lock = threading.RLock()
+        self._quiet = threading.local()  # set while we write widgets ourselves
+        self.config: SimulationConfig = sims.preset(DEFAULT_PRESET)
+        self.results: dict[str, sims.SimulationResult] | None = None
+        self.pinned: dict[str, sims.SimulationResult] | None = None
+        self.view = View()
+        self.status = "starting"
+        self._arm_controller = "antsmc"
+        self._cursor_shown_at = 0.0
+        self._closed = False
+
+        gui = client.gui
+        with client.atomic():
+            self._build_plot_panel(gui)
+            self._build_control_panel(gui)
+            self.scene = ArmScene(client)
+        self.playback = Playback(self._render)
+        self.worker = SimulationWorker(
+            pool, on_result=self._on_result, on_progress=self._on_progress,
+            on_error=self._on_error, name=f"simulation-worker-{client.client_id}")
+        self.worker.submit(self.config)
+        log.info("tab %d: controls built in %.2f s", client.client_id,
+                 time.perf_counter() - self._started)
+
+    # Construction.
+    def _build_control_panel(self, gui) -> None:
+        gui.add_markdown("**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
+                         "Every change reruns all three controllers.")
+        self._status = gui.add_html(status_html(self.status))
+        self._progress = gui.add_progress_bar(0.0, animated=False)
+        with gui.add_folder("Playback"):
+            self._play = gui.add_button("▶ Play")
+            self._play.on_click(lambda _: self._set_playing(not self.playback.playing))
+            self._time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0)
+            self._time.on_update(self._on_scrub)
+            self._speed = gui.add_dropdown("Speed", tuple(f"x{s}" for s in SPEEDS),
+                                           initial_value="x1",
+                                           hint="The paper's reference has a ~99 s period.")
+            self._speed.on_update(lambda _: self._set_speed())
+            self._loop = gui.add_checkbox("Loop", True)
+            self._loop.on_update(lambda _: setattr(self.playback, "loop", self._loop.value))
+            self._arm = gui.add_dropdown(
+                "Arm shows", tuple(CONTROLLER_NAMES[n] for n in CONTROLLERS),
+                hint="Whose joint angles the arm follows; the ghost follows the reference.")
+            self._arm.on_update(lambda _: self._select_arm())
+        with gui.add_folder("Presets, baseline, files"):
+            titles = tuple(PRESET_TITLES.values())
+            self._preset = gui.add_dropdown("Preset", titles,
+                                            initial_value=PRESET_TITLES[DEFAULT_PRESET])
+            self._preset.on_update(lambda _: self._apply_preset())
+            reset = gui.add_button("Reset to preset")
+            reset.on_click(lambda _: self._apply_preset())
+            self._pin = gui.add_button("Pin current runs as baseline",
+                                       hint="Pinned runs are drawn dashed under the new ones.")
+            self._pin.on_click(lambda _: self._set_pinned(True))
+            self._unpin = gui.add_button("Clear baseline", disabled=True)
+            self._unpin.on_click(lambda _: self._set_pinned(False))
+            for label, kind in (("Download runs (CSV)", "csv"), ("Download runs (NPZ)", "npz"),
+                                ("Download config (JSON)", "json")):
+                button = gui.add_button(label)
+                button.on_click(lambda _, kind=kind: self._download(kind))
+            upload = gui.add_upload_button("Load config (JSON)",
+                                           mime_type="application/json")
+            upload.on_upload(lambda event: self._load_config(event.target.value))
+        self.controls = ParameterControls(
+            gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
+
+    def _build_plot_panel(self, gui) -> None:
+        panel = gui.add_panel()
+        with panel.add_tab("Plots"):
+            self._quantity = gui.add_button_group("Plot", tuple(QUANTITIES))
+            self._quantity.on_click(lambda event: self._set_view(quantity=event.target.value))
+            self._log = gui.add_checkbox("log |e|", False, hint="Error plot: log-magnitude "
+                                         "(upper envelope), errors span 1e-6 to 1e-1 rad.")
+            self._log.on_update(lambda _: self._set_view(log_error=self._log.value))
+            self._visible = {}
+            for name in CONTROLLERS:
+                box = gui.add_checkbox(f"show {CONTROLLER_NAMES[name]}", True,
+                                       hint=f"Line colour {COLORS[name]}")
+                box.on_update(lambda _: self._set_view(visible=tuple(
+                    n for n in CONTROLLERS if self._visible[n].value)))
+                self._visible[name] = box
+            self.charts = JointCharts(gui)
+            self._metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
+        panel.dock_left()
+        panel.set_width(PLOT_PANEL_WIDTH)
+
+    # Settings: viser callback threads.
+    def _writing(self) -> bool:
+        return getattr(self._quiet, "active", False)
+
+    def _show_config(self, config: SimulationConfig, skip: str | None = None) -> None:
+        """Write the widgets from a config without triggering reruns."""
+        self._quiet.active = True
+        try:
+            self.controls.show(config, skip=skip)
+        finally:
+            self._quiet.active = False
+
+    def _on_parameter(self, name: str) -> None:
+        if self._writing():
+            return
+        with self._config_lock:
+            try:
+                config = limits.check(self.config.with_values({name: self.controls.read(name)}))
+            except ConfigError as error:
+                self.notify("Invalid setting", str(error), color="red")
+                self._show_config(self.config)
+                return
+            if config == self.config:
+                return
+            self.config = config
+            self._show_config(config, skip=name)
+            self.worker.submit(config)
+
+    def apply_config(self, config: SimulationConfig) -> bool:
+        """Validate a whole config, show it, and rerun; False (and a notification) if
+        the dashboard refuses it."""
+        try:
+            limits.check(config)
+        except ConfigError as error:
+            self.notify("Invalid config", str(error), color="red")
+            return False
+        with self._config_lock:
+            self.config = config
+            self._show_config(config)
+            self.worker.submit(config)
+        return True
+
+    def _apply_preset(self) -> None:
+        if self._writing():
+            return
+        name = next(n for n, title in PRESET_TITLES.items() if title == self._preset.value)
+        self.apply_config(sims.preset(name))
+
+    def _load_config(self, uploaded) -> None:
+        try:
+            config = SimulationConfig.from_json(uploaded.content)
+        except ConfigError as error:
+            self.notify(f"Could not load {uploaded.name}", str(error), color="red")
+            return
+        if self.apply_config(config):
+            self.notify("Config loaded", uploaded.name, color="green")
+
+    def _download(self, kind: str) -> None:
+        with self._display_lock:
+            results = self.results
+        stem = f"vo_kang_{self.config.case}"
+        if kind == "json":
+            self.client.send_file_download(f"{stem}_config.json", self.config.to_json().encode())
+        elif results is None:
+            self.notify("Nothing to download yet", "Wait for the first run to finish.")
+        elif kind == "csv":
+            self.client.send_file_download(f"{stem}_runs.csv", export.results_csv(results))
+        else:
+            self.client.send_file_download(f"{stem}_runs.npz", export.results_npz(results))
+
+    def notify(self, title: str, body: str, *, color: str = "blue") -> None:
+        if not self._closed:
+            self.client.add_notification(title, body, color=color, auto_close_seconds=8.0)
+
+    # What is displayed: any thread, under the display lock.
+    def _set_view(self, **changes) -> None:
+        with self._display_lock:
+            self.view = View(**{**self.view.__dict__, **changes})
+            self._draw_charts()
+
+    def _set_pinned(self, pin: bool) -> None:
+        with self._display_lock:
+            if pin and self.results is None:
+                return
+            self.pinned = self.results if pin else None
+            self._unpin.disabled = not pin
+            self._draw_charts()
+
+    def _select_arm(self) -> None:
+        with self._display_lock:
+            self._arm_controller = next(
+                n for n in CONTROLLERS if CONTROLLER_NAMES[n] == self._arm.value)
+            self._draw_traces()
+        self.playback.redraw()
+
+    def _draw_charts(self) -> None:
+        if self.results is not None:
+            with self.client.atomic():
+                self.charts.show(self.results, self.pinned, self.view, self.playback.time)
+
+    def _draw_traces(self) -> None:
+        if self.results is not None:
+            name = self._arm_controller
+            self.scene.set_traces(self.results[name], COLORS[name])
+
+    # Playback: callbacks set the clock; the clock's thread renders.
+    def _set_playing(self, playing: bool) -> None:
+        self.playback.playing = playing
+        self._play.label = "❚❚ Pause" if playing else "▶ Play"
+
+    def _set_speed(self) -> None:
+        self.playback.speed = float(self._speed.value.lstrip("x"))
+
+    def _on_scrub(self, event) -> None:
+        if event.client is not None:  # our own writes of the slider come with no client
+            self.playback.seek(self._time.value)
+
+    def _render(self, t: float) -> None:
+        with self._display_lock:
+            if self.results is None or self._closed:
+                return
+            result = self.results[self._arm_controller]
+            i = min(int(np.searchsorted(result.time, t)), len(result.time) - 1)
+            with self.client.atomic():
+                self.scene.pose(result.q[i], result.q_des[i])
+                self._time.value = round(t, 2)
+            now = time.monotonic()
+            if not self.playback.playing or now - self._cursor_shown_at >= CURSOR_INTERVAL_S:
+                self._cursor_shown_at = now
+                self.charts.move_cursor(t)
+
+    # The worker thread: the one place where results reach the GUI.
+    def _on_progress(self, fraction: float) -> None:
+        self._show_status(running_text(fraction), 100.0 * fraction)
+
+    def _on_result(self, outcome: RunOutcome) -> None:
+        first = self.results is None
+        with self._display_lock:
+            self.results = outcome.results
+            duration = outcome.config.duration
+            self.playback.duration = duration
+            self._time.max = duration
+            self._draw_charts()
+            self._metrics.content = metrics_html(outcome.results)
+            self._draw_traces()
+        self.playback.redraw()
+        if first:
+            self._set_playing(True)
+            log.info("tab %d: first results shown %.2f s after connecting",
+                     self.client.client_id, time.perf_counter() - self._started)
+        text = done_text(outcome.results, outcome.wall_time_s)
+        self._show_status(text, 100.0)
+        if text.startswith("diverged"):
+            self.notify("A run diverged", text.removeprefix("diverged: "), color="yellow")
+
+    def _on_error(self, error: BaseException) -> None:
+        self._show_status(f"error: {error}", 0.0)
+        self.notify("Simulation failed", str(error), color="red")
+
+    def _show_status(self, text: str, percent: float) -> None:
+        self.status = text
+        if self._closed:
+            return
+        self._status.content = status_html(text)
+        self._progress.value = min(100.0, max(0.0, percent))
+
+    def close(self) -> None:
+        """Stop the worker and the playback (the tab is gone)."""
+        self._closed = True
+        self.worker.close()
+        self.playback.close()

@@ -1,0 +1,209 @@
+"""One session's simulation worker: requests are coalesced and the latest settings win.
+
+Who touches what:
+- Any thread (GUI callbacks, tests) may call `submit`, `close`, `wait_idle` and read the
+  counters. `submit` only stores the config in a one-slot mailbox; it never blocks on a run.
+- The worker's own thread takes the newest config from the mailbox, runs the controllers
+  on the shared pool and waits for them. It is the only thread that calls `on_progress`,
+  `on_result` and `on_error`, so everything a run reports reaches the session on one
+  thread, in order.
+- Pool threads only run `sims.simulate`. They write their own progress fraction and ask
+  `_Run.should_stop` between chunks of steps.
+
+A newer request cancels the run in progress, unless that run is about to finish (its
+estimated remaining time is below `finish_grace_s`): then it completes and is shown, and
+the newest request runs next. So a slider drag shows intermediate results at the rate
+runs complete, a burst of requests costs a handful of runs, and a slow run never
+delays the latest settings by more than one chunk of steps.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, wait
+from dataclasses import dataclass
+
+import sims
+from sims import CONTROLLERS, SimulationConfig, SimulationResult
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A completed run of every controller under one config."""
+
+    config: SimulationConfig
+    results: dict[str, SimulationResult]
+    wall_time_s: float
+    index: int  # 1 for the first run the worker started, 2 for the next, ...
+
+
+class _Run:
+    """One request in flight. `fractions` is written by pool threads (one slot each)."""
+
+    def __init__(self, worker: SimulationWorker, config: SimulationConfig, index: int):
+        self.worker = worker
+        self.config = config
+        self.index = index
+        self.started = time.perf_counter()
+        self.fractions = dict.fromkeys(worker.controllers, 0.0)
+        self.stopped = False  # sticky: once one controller stops, all of them do
+
+    def fraction(self) -> float:
+        return sum(self.fractions.values()) / len(self.fractions)
+
+    def progress_of(self, name: str) -> Callable[[float], None]:
+        def report(fraction: float) -> None:
+            self.fractions[name] = fraction
+
+        return report
+
+    def should_stop(self) -> bool:
+        if not self.stopped:
+            self.stopped = self.worker._closed or (
+                self.worker._pending is not None
+                and self._remaining_s() > self.worker.finish_grace_s
+            )
+        return self.stopped
+
+    def _remaining_s(self) -> float:
+        done = self.fraction()
+        if done <= 0.0:
+            return float("inf")
+        return (time.perf_counter() - self.started) * (1.0 - done) / done
+
+
+class SimulationWorker:
+    """Runs `sims.simulate` for each controller on a shared pool, latest request first.
+
+    Args:
+        pool: executor shared by all sessions; it bounds how many runs use a core at once.
+        on_result: called with a `RunOutcome` after each completed (not cancelled) run.
+        on_progress: called with the mean completed fraction (0..1) while a run is going.
+        on_error: called with the exception if a run raised.
+        controllers: which controllers to run for each request.
+        finish_grace_s: a run expected to end within this time is not cancelled.
+        progress_interval_s: how often `on_progress` is called during a run.
+    """
+
+    def __init__(
+        self,
+        pool: Executor,
+        *,
+        on_result: Callable[[RunOutcome], None],
+        on_progress: Callable[[float], None] | None = None,
+        on_error: Callable[[BaseException], None] | None = None,
+        controllers: tuple[str, ...] = CONTROLLERS,
+        finish_grace_s: float = 0.25,
+        progress_interval_s: float = 0.1,
+        name: str = "simulation-worker",
+    ):
+        self.controllers = controllers
+        self.finish_grace_s = finish_grace_s
+        self._pool = pool
+        self._on_result = on_result
+        self._on_progress = on_progress
+        self._on_error = on_error
+        self._progress_interval_s = progress_interval_s
+        # Guarded by _cond: the mailbox, the busy flag, the counters, _closed.
+        self._cond = threading.Condition()
+        self._pending: SimulationConfig | None = None
+        self._busy = False
+        self._closed = False
+        self.requests = 0
+        self.runs_started = 0
+        self.runs_finished = 0
+        self.runs_cancelled = 0
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, config: SimulationConfig) -> None:
+        """Ask for a run of `config`, replacing any request not yet started."""
+        with self._cond:
+            if self._closed:
+                return
+            self._pending = config
+            self.requests += 1
+            self._cond.notify_all()
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until no request is pending or running (and its result was delivered).
+
+        Returns:
+            True if idle, False if `timeout` (s) passed first.
+        """
+        with self._cond:
+            return self._cond.wait_for(
+                lambda: self._closed or (self._pending is None and not self._busy), timeout
+            )
+
+    @property
+    def busy(self) -> bool:
+        with self._cond:
+            return self._busy or self._pending is not None
+
+    def close(self, timeout: float | None = 5.0) -> None:
+        """Stop: the run in progress is cancelled and nothing more is reported."""
+        with self._cond:
+            self._closed = True
+            self._pending = None
+            self._cond.notify_all()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                self._cond.wait_for(lambda: self._closed or self._pending is not None)
+                if self._closed:
+                    return
+                config, self._pending = self._pending, None
+                self._busy = True
+                self.runs_started += 1
+                run = _Run(self, config, self.runs_started)
+            try:
+                self._execute(run)
+            except Exception as error:  # the worker outlives any failed run
+                log.exception("simulation run %d failed", run.index)
+                self._report(self._on_error, error)
+            finally:
+                with self._cond:
+                    self._busy = False
+                    self._cond.notify_all()
+
+    def _execute(self, run: _Run) -> None:
+        futures: dict[str, Future[SimulationResult]] = {
+            name: self._pool.submit(
+                sims.simulate,
+                run.config.with_values({"controller": name}),
+                progress=run.progress_of(name),
+                cancel=run.should_stop,
+            )
+            for name in self.controllers
+        }
+        self._report(self._on_progress, 0.0)
+        while wait(futures.values(), timeout=self._progress_interval_s).not_done:
+            if not self._closed:
+                self._report(self._on_progress, run.fraction())
+        results = {name: future.result() for name, future in futures.items()}
+        if run.stopped or any(r.status == "cancelled" for r in results.values()):
+            with self._cond:
+                self.runs_cancelled += 1
+            return
+        outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index)
+        if not self._closed:
+            self._report(self._on_result, outcome)
+        with self._cond:
+            self.runs_finished += 1
+
+    def _report(self, callback: Callable | None, value: object) -> None:
+        if callback is None:
+            return
+        try:
+            callback(value)
+        except Exception:  # a broken display must not stop the simulations
+            log.exception("worker callback %r failed", callback)

@@ -1,0 +1,73 @@
+"""`python -m sims bench`: RK4 steps per second of the compiled kernel, per controller,
+against the plain-NumPy loop of `sims.baseline` measured in the same run.
+
+Medians of several runs after a warm-up; the machine is shared, so read ratios rather
+than absolute figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import time
+
+from .baseline import simulate_numpy
+from .config import CONTROLLERS, SimulationConfig
+from .simulation import simulate, simulate_all
+
+NUMPY_STEPS = 2_000  # the NumPy loop is slow; this many steps give a stable median
+
+
+def _median_seconds(run, repeats: int) -> float:
+    run()  # warm-up: JIT load, caches
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - started)
+    return statistics.median(times)
+
+
+def measure(repeats: int = 7, config: SimulationConfig | None = None) -> dict:
+    """The benchmark figures, as `bench --json` writes them."""
+    config = config or SimulationConfig()
+    steps_per_second = {}
+    for name in CONTROLLERS:
+        single = dataclasses.replace(config, controller=name)
+        steps_per_second[name] = config.n_steps / _median_seconds(lambda c=single: simulate(c),
+                                                                   repeats)
+    compare_wall = _median_seconds(lambda: simulate_all(config), repeats)
+    numpy_config = dataclasses.replace(config, controller="antsmc")
+    numpy_seconds = _median_seconds(lambda: simulate_numpy(numpy_config, NUMPY_STEPS),
+                                    max(3, repeats // 2))
+    numpy_rate = NUMPY_STEPS / numpy_seconds
+    return {
+        "steps_per_second": steps_per_second,
+        "compare_wall_s": compare_wall,
+        "numpy_steps_per_second": numpy_rate,
+        "speedup_vs_numpy": steps_per_second["antsmc"] / numpy_rate,
+        "repeats": repeats,
+        "steps_per_run": config.n_steps,
+        "dt": config.dt,
+        "duration": config.duration,
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--repeats", type=int, default=7, help="timed runs per figure (>= 5)")
+    parser.add_argument("--json", metavar="PATH", help="write the figures as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    figures = measure(max(5, args.repeats))
+    for name, rate in figures["steps_per_second"].items():
+        print(f"{name:7s} {rate:12,.0f} RK4 steps/s")
+    print(f"numpy   {figures['numpy_steps_per_second']:12,.0f} RK4 steps/s (ANTSMC, plain NumPy)")
+    print(f"speed-up vs NumPy (ANTSMC): {figures['speedup_vs_numpy']:.0f}x")
+    print(f"three-controller comparison at default settings: {figures['compare_wall_s']:.3f} s")
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(figures, handle, indent=2)
+    return 0

@@ -1,0 +1,166 @@
+"""`python -m sims`: run, compare, bench, figures, params.
+
+Invalid input exits with code 2 and one line on stderr naming the parameter; a diverged
+run exits with code 3 (its JSON is still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from . import bench, figures
+from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from .parameters import PARAMETERS, ConfigError, parameter
+from .presets import PRESETS, preset
+from .result import DIVERGED, SimulationResult
+from .simulation import simulate, simulate_all
+
+EXIT_INVALID, EXIT_DIVERGED = 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad flag in one line, with exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise ConfigError("arguments", message)
+
+
+def _add_run_settings(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--case", choices=("sign", "sat"), help="switching function")
+    parser.add_argument("--preset", choices=tuple(PRESETS), help="start from a preset")
+    parser.add_argument("--dt", type=float, help="RK4 step (s), default 1e-3")
+    parser.add_argument("--duration", type=float, help="horizon (s), default 20")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE",
+        help="set a parameter by dotted name, e.g. antsmc.g0=20 (list: python -m sims params)",
+    )
+
+
+def build_config(args: argparse.Namespace, controller: str | None = None) -> SimulationConfig:
+    """The config the flags describe: preset, then --case/--dt/--duration, then --set."""
+    config = preset(args.preset) if args.preset else SimulationConfig()
+    values: dict[str, object] = {}
+    if controller is not None:
+        values["controller"] = controller
+    for name in ("case", "dt", "duration"):
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    for item in args.set:
+        name, separator, text = item.partition("=")
+        if not separator:
+            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
+        name = name.strip()
+        values[name] = parameter(name).parse(text)
+    return config.with_values(values)
+
+
+def _write_json(path: str, data: object) -> None:
+    with open(path, "w") as handle:
+        json.dump(data, handle, indent=2)
+        handle.write("\n")
+
+
+def _run(args: argparse.Namespace) -> int:
+    result = simulate(build_config(args, args.controller))
+    print(result.summary())
+    if args.json:
+        _write_json(args.json, result.summary_dict())
+    if args.npz:
+        result.save_npz(args.npz)
+    return EXIT_DIVERGED if result.status == DIVERGED else 0
+
+
+def comparison_table(results: dict[str, SimulationResult]) -> str:
+    """The metrics of several runs side by side, one column per controller."""
+    names = list(results)
+    rows: list[tuple[str, list[str]]] = []
+
+    def per_joint(label: str, attribute: str, fmt: str) -> None:
+        for joint in range(3):
+            cells = []
+            for name in names:
+                values = getattr(results[name].metrics, attribute)
+                cells.append("-" if values is None else format(values[joint], fmt))
+            rows.append((f"{label} j{joint + 1}", cells))
+
+    rows.append(("status", [results[n].status_text() for n in names]))
+    per_joint("max |e| (rad)", "max_abs_error", ".2e")
+    per_joint("rms e (rad)", "rms_error", ".2e")
+    per_joint("peak |tau| (N m)", "peak_torque", ".1f")
+    per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
+    rows.append(("chattering (N m/s)", [
+        "-" if results[n].metrics.chattering is None else f"{results[n].metrics.chattering:.3g}"
+        for n in names
+    ]))
+    rows.append(("settle time (s)", [
+        "never" if results[n].metrics.settle_time is None else f"{results[n].metrics.settle_time:.3f}"
+        for n in names
+    ]))
+    per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
+    rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
+    header = ("", [CONTROLLER_NAMES[results[n].controller] for n in names])
+    width = max(len(label) for label, _ in [header, *rows])
+    column = max(14, *(len(cell) for _, cells in [header, *rows] for cell in cells))
+    lines = [label.ljust(width) + "".join(c.rjust(column + 2) for c in cells)
+             for label, cells in [header, *rows]]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    config = build_config(args)
+    results = simulate_all(config)
+    window = f"window [{config.window_start:g}, {config.duration:g}] s"
+    print(f"case {config.case}, dt = {config.dt:g} s, {window}")
+    print(comparison_table(results))
+    if args.json:
+        _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
+    return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
+
+
+def _params(args: argparse.Namespace) -> int:
+    defaults = SimulationConfig()
+    for p in PARAMETERS:
+        symbol = f" ({p.symbol})" if p.symbol else ""
+        unit = f" [{p.unit}]" if p.unit else ""
+        print(f"{p.name} = {defaults.get(p.name)!r}: {p.label}{symbol}{unit}, {p.range_text()}")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m sims", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = commands.add_parser("run", help="one controller, a summary and optional exports")
+    run.add_argument("--controller", choices=CONTROLLERS, default="antsmc")
+    _add_run_settings(run)
+    run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
+    run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ")
+    run.set_defaults(handler=_run)
+    compare = commands.add_parser("compare", help="all three controllers, metrics side by side")
+    _add_run_settings(compare)
+    compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON")
+    compare.set_defaults(handler=_compare)
+    bench_parser = commands.add_parser("bench", help="kernel speed against a NumPy baseline")
+    bench.add_arguments(bench_parser)
+    bench_parser.set_defaults(handler=bench.main)
+    figures_parser = commands.add_parser("figures", help="the paper's Figures 3-12 and a report")
+    figures.add_arguments(figures_parser)
+    figures_parser.set_defaults(handler=figures.main)
+    params = commands.add_parser("params", help="list every parameter with its range")
+    params.set_defaults(handler=_params)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = make_parser().parse_args(argv)
+        return args.handler(args)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_INVALID
+    except OSError as error:
+        print(f"error: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+        return EXIT_INVALID
