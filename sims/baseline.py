@@ -20,8 +20,9 @@ Z = np.array([0.0, 0.0, 1.0])
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # np.cross is general (broadcasting, axes) and about 20x slower on 3-vectors.
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def dynamics(q: np.ndarray, qd: np.ndarray, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,8 +56,10 @@ def dynamics(q: np.ndarray, qd: np.ndarray, model: np.ndarray) -> tuple[np.ndarr
     for i in range(3):
         wd = wd + _cross(w, axes[i] * qd[i])
         w = w + axes[i] * qd[i]
-        centre_acc = acc + _cross(wd, centres[i] - origins[i]) + _cross(
-            w, _cross(w, centres[i] - origins[i])
+        centre_acc = (
+            acc
+            + _cross(wd, centres[i] - origins[i])
+            + _cross(w, _cross(w, centres[i] - origins[i]))
         )
         arm = origins[i + 1] - origins[i]
         acc = acc + _cross(wd, arm) + _cross(w, _cross(w, arm))
@@ -65,8 +68,12 @@ def dynamics(q: np.ndarray, qd: np.ndarray, model: np.ndarray) -> tuple[np.ndarr
     bias = np.zeros(3)
     force, moment = np.zeros(3), np.zeros(3)
     for i in (2, 1, 0):
-        moment = (moments[i] + _cross(centres[i] - origins[i], forces[i]) + moment
-                  + _cross(origins[i + 1] - origins[i], force))
+        moment = (
+            moments[i]
+            + _cross(centres[i] - origins[i], forces[i])
+            + moment
+            + _cross(origins[i + 1] - origins[i], force)
+        )
         force = forces[i] + force
         bias[i] = moment @ axes[i]
     return M, bias
@@ -83,14 +90,16 @@ def _switch(s: np.ndarray, config: SimulationConfig) -> np.ndarray:
 def _reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     phase = t * PAPER_RATE
     ones = np.ones(3)
-    return ((np.cos(phase) - 1.0) * ones, -PAPER_RATE * np.sin(phase) * ones,
-            -PAPER_RATE**2 * np.cos(phase) * ones)
+    return (
+        (np.cos(phase) - 1.0) * ones,
+        -PAPER_RATE * np.sin(phase) * ones,
+        -(PAPER_RATE**2) * np.cos(phase) * ones,
+    )
 
 
 def _surface_rate(config: SimulationConfig, e: np.ndarray, ed: np.ndarray) -> np.ndarray:
     a = config.antsmc
-    return (a.g0 * _sig(e, a.gamma) + a.g1 * e + a.g2 * e**3
-            + a.g3 * _sig(ed, a.effective_beta))
+    return a.g0 * _sig(e, a.gamma) + a.g1 * e + a.g2 * e**3 + a.g3 * _sig(ed, a.effective_beta)
 
 
 def _control(config, q, qd, integral, gain, t, model):
@@ -99,8 +108,12 @@ def _control(config, q, qd, integral, gain, t, model):
     if config.controller == "antsmc":
         a = config.antsmc
         s = ed + integral
-        v = qdd_des - _surface_rate(config, e, ed) - a.upsilon * s - (gain + a.eta) * _switch(
-            s, config)
+        v = (
+            qdd_des
+            - _surface_rate(config, e, ed)
+            - a.upsilon * s
+            - (gain + a.eta) * _switch(s, config)
+        )
     elif config.controller == "smc":
         g = config.smc
         s = ed + g.c * e
@@ -109,8 +122,11 @@ def _control(config, q, qd, integral, gain, t, model):
         n = config.ntsmc
         exponent = n.l / n.q
         s = e + _sig(ed, exponent) / n.mu
-        v = (qdd_des - n.mu / exponent * _sig(ed, 2.0 - exponent)
-             - (n.psi + n.eta) * _switch(s, config))
+        v = (
+            qdd_des
+            - n.mu / exponent * _sig(ed, 2.0 - exponent)
+            - (n.psi + n.eta) * _switch(s, config)
+        )
     M, bias = dynamics(q, qd, model)
     return bias + M @ v
 
@@ -119,7 +135,9 @@ def _rates(config, t, y, tau, model):
     q, qd, integral = y[0:3], y[3:6], y[6:9]
     M, bias = dynamics(q, qd, model)
     friction = config.disturbance.scale * (
-        np.array(VISCOUS) * qd + np.array(COULOMB) * np.sign(qd) + np.array(DISTURBANCE) * np.sin(qd)
+        np.array(VISCOUS) * qd
+        + np.array(COULOMB) * np.sign(qd)
+        + np.array(DISTURBANCE) * np.sin(qd)
     )
     qdd = np.linalg.solve(M, tau - bias - friction)
     rates = np.concatenate([qd, qdd, np.zeros(6)])
@@ -128,18 +146,26 @@ def _rates(config, t, y, tau, model):
         e, ed = q - q_des, qd - qd_des
         s = ed + integral
         rates[6:9] = _surface_rate(config, e, ed)
-        rates[9:12] = np.where(np.abs(s) <= config.antsmc.dead_zone, 0.0,
-                               np.abs(s) / config.antsmc.kappa)
+        rates[9:12] = np.where(
+            np.abs(s) <= config.antsmc.dead_zone, 0.0, np.abs(s) / config.antsmc.kappa
+        )
     return rates
 
 
 def simulate_numpy(config: SimulationConfig, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     """Integrate `n_steps` RK4 steps; returns the state history (n_steps + 1, 12) and the
     torques (n_steps, 3)."""
-    supported = (config.trajectory.kind == "paper" and config.control_period is None
-                 and not config.digital and config.noise.q_std == 0 and config.noise.qd_std == 0
-                 and config.torque_limit is None and config.mismatch.payload == 0
-                 and config.mismatch.mass_error == 0 and config.mismatch.inertia_error == 0)
+    supported = (
+        config.trajectory.kind == "paper"
+        and config.control_period is None
+        and not config.digital
+        and config.noise.q_std == 0
+        and config.noise.qd_std == 0
+        and config.torque_limit is None
+        and config.mismatch.payload == 0
+        and config.mismatch.mass_error == 0
+        and config.mismatch.inertia_error == 0
+    )
     if not supported:
         raise ValueError("the NumPy baseline covers the paper's setting only")
     model = p.packed_model()

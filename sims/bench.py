@@ -17,7 +17,7 @@ from .baseline import simulate_numpy
 from .config import CONTROLLERS, SimulationConfig
 from .simulation import simulate, simulate_all
 
-NUMPY_STEPS = 2_000  # the NumPy loop is slow; this many steps give a stable median
+NUMPY_STEPS = 2_000  # the NumPy loop is slow (~500 steps/s); enough for a stable median
 
 
 def _median_seconds(run, repeats: int) -> float:
@@ -30,19 +30,23 @@ def _median_seconds(run, repeats: int) -> float:
     return statistics.median(times)
 
 
-def measure(repeats: int = 7, config: SimulationConfig | None = None) -> dict:
+def measure(
+    repeats: int = 7, numpy_steps: int = NUMPY_STEPS, config: SimulationConfig | None = None
+) -> dict:
     """The benchmark figures, as `bench --json` writes them."""
     config = config or SimulationConfig()
     steps_per_second = {}
     for name in CONTROLLERS:
         single = dataclasses.replace(config, controller=name)
-        steps_per_second[name] = config.n_steps / _median_seconds(lambda c=single: simulate(c),
-                                                                   repeats)
+        steps_per_second[name] = config.n_steps / _median_seconds(
+            lambda c=single: simulate(c), repeats
+        )
     compare_wall = _median_seconds(lambda: simulate_all(config), repeats)
     numpy_config = dataclasses.replace(config, controller="antsmc")
-    numpy_seconds = _median_seconds(lambda: simulate_numpy(numpy_config, NUMPY_STEPS),
-                                    max(3, repeats // 2))
-    numpy_rate = NUMPY_STEPS / numpy_seconds
+    numpy_seconds = _median_seconds(
+        lambda: simulate_numpy(numpy_config, numpy_steps), max(3, repeats // 2)
+    )
+    numpy_rate = numpy_steps / numpy_seconds
     return {
         "steps_per_second": steps_per_second,
         "compare_wall_s": compare_wall,
@@ -57,11 +61,14 @@ def measure(repeats: int = 7, config: SimulationConfig | None = None) -> dict:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=7, help="timed runs per figure (>= 5)")
+    parser.add_argument(
+        "--numpy-steps", type=int, default=NUMPY_STEPS, help="RK4 steps of each NumPy baseline run"
+    )
     parser.add_argument("--json", metavar="PATH", help="write the figures as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
-    figures = measure(max(5, args.repeats))
+    figures = measure(max(5, args.repeats), max(10, args.numpy_steps))
     for name, rate in figures["steps_per_second"].items():
         print(f"{name:7s} {rate:12,.0f} RK4 steps/s")
     print(f"numpy   {figures['numpy_steps_per_second']:12,.0f} RK4 steps/s (ANTSMC, plain NumPy)")

@@ -34,7 +34,10 @@ def _add_run_settings(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dt", type=float, help="RK4 step (s), default 1e-3")
     parser.add_argument("--duration", type=float, help="horizon (s), default 20")
     parser.add_argument(
-        "--set", action="append", default=[], metavar="NAME=VALUE",
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
         help="set a parameter by dotted name, e.g. antsmc.g0=20 (list: python -m sims params)",
     )
 
@@ -91,21 +94,37 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
     per_joint("rms e (rad)", "rms_error", ".2e")
     per_joint("peak |tau| (N m)", "peak_torque", ".1f")
     per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
-    rows.append(("chattering (N m/s)", [
-        "-" if results[n].metrics.chattering is None else f"{results[n].metrics.chattering:.3g}"
-        for n in names
-    ]))
-    rows.append(("settle time (s)", [
-        "never" if results[n].metrics.settle_time is None else f"{results[n].metrics.settle_time:.3f}"
-        for n in names
-    ]))
+    rows.append(
+        (
+            "chattering (N m/s)",
+            [
+                "-"
+                if results[n].metrics.chattering is None
+                else f"{results[n].metrics.chattering:.3g}"
+                for n in names
+            ],
+        )
+    )
+    rows.append(
+        (
+            "settle time (s)",
+            [
+                "never"
+                if results[n].metrics.settle_time is None
+                else f"{results[n].metrics.settle_time:.3f}"
+                for n in names
+            ],
+        )
+    )
     per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
     rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
     header = ("", [CONTROLLER_NAMES[results[n].controller] for n in names])
     width = max(len(label) for label, _ in [header, *rows])
     column = max(14, *(len(cell) for _, cells in [header, *rows] for cell in cells))
-    lines = [label.ljust(width) + "".join(c.rjust(column + 2) for c in cells)
-             for label, cells in [header, *rows]]
+    lines = [
+        label.ljust(width) + "".join(c.rjust(column + 2) for c in cells)
+        for label, cells in [header, *rows]
+    ]
     lines.insert(1, "-" * len(lines[0]))
     return "\n".join(lines)
 

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .parameters import (
+    BY_NAME,
     MAX_RECORDED_SAMPLES,
     MAX_STEPS,
-    BY_NAME,
     ConfigError,
     parameter,
 )
@@ -252,7 +252,8 @@ class SimulationConfig:
         """Parse a config JSON; oversized or malformed text raises ConfigError."""
         if len(text) > MAX_CONFIG_BYTES:
             raise ConfigError(
-                "config", f"file is {len(text):,} bytes, larger than the {MAX_CONFIG_BYTES:,} allowed"
+                "config",
+                f"file is {len(text):,} bytes, larger than the {MAX_CONFIG_BYTES:,} allowed",
             )
         try:
             data = json.loads(text)

@@ -10,10 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .vector3 import FAST
-
 from .config import SimulationConfig
-from .vector3 import Sym, Vec, add, sym_times
+from .vector3 import FAST, Sym, Vec, add, sym_times
 
 ANTSMC, SMC, NTSMC = 0, 1, 2
 CODES = {"antsmc": ANTSMC, "smc": SMC, "ntsmc": NTSMC}
@@ -32,8 +30,18 @@ def pack_gains(config: SimulationConfig) -> np.ndarray:
     gains = np.zeros(N_GAINS)
     if config.controller == "antsmc":
         a = config.antsmc
-        gains[:] = (a.g0, a.g1, a.g2, a.g3, a.gamma, a.effective_beta, a.upsilon, a.kappa,
-                    a.eta, a.dead_zone)
+        gains[:] = (
+            a.g0,
+            a.g1,
+            a.g2,
+            a.g3,
+            a.gamma,
+            a.effective_beta,
+            a.upsilon,
+            a.kappa,
+            a.eta,
+            a.dead_zone,
+        )
     elif config.controller == "smc":
         gains[[C, PHI, PSI, ETA]] = config.smc.c, config.smc.phi, config.smc.psi, config.smc.eta
     else:
@@ -76,29 +84,52 @@ def adaptation_rate(gains: np.ndarray, s: float) -> float:
 
 @njit(cache=True, fastmath=FAST)
 def _commanded_acceleration(
-    controller: int, gains: np.ndarray, case: int, eps: float,
-    e: float, ed: float, qdd_ref: float, integral: float, adaptive_gain: float,
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: float,
+    ed: float,
+    qdd_ref: float,
+    integral: float,
+    adaptive_gain: float,
 ):
     """Commanded acceleration v and sliding variable s of one joint."""
     if controller == ANTSMC:
         s = ed + integral  # Eq. (7)
-        v = (qdd_ref - surface_rate(gains, e, ed) - gains[UPSILON] * s
-             - (adaptive_gain + gains[ETA]) * switch(s, case, eps))  # Eq. (21), (29)-(30)
+        v = (
+            qdd_ref
+            - surface_rate(gains, e, ed)
+            - gains[UPSILON] * s
+            - (adaptive_gain + gains[ETA]) * switch(s, case, eps)
+        )  # Eq. (21), (29)-(30)
     elif controller == SMC:
         s = ed + gains[C] * e  # Eq. (47)
         v = qdd_ref - gains[PHI] * ed - (gains[PSI] + gains[ETA]) * switch(s, case, eps)
     else:
         exponent = gains[EXPONENT]
         s = e + sig(ed, exponent) / gains[MU]  # Eq. (48)
-        v = (qdd_ref - gains[MU] / exponent * sig(ed, 2.0 - exponent)
-             - (gains[PSI] + gains[ETA]) * switch(s, case, eps))
+        v = (
+            qdd_ref
+            - gains[MU] / exponent * sig(ed, 2.0 - exponent)
+            - (gains[PSI] + gains[ETA]) * switch(s, case, eps)
+        )
     return v, s
 
 
 @njit(cache=True, fastmath=FAST)
 def control(
-    controller: int, gains: np.ndarray, case: int, eps: float,
-    M: Sym, bias: Vec, e: Vec, ed: Vec, qdd_ref: Vec, integral: Vec, adaptive_gain: Vec,
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    M: Sym,
+    bias: Vec,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    integral: Vec,
+    adaptive_gain: Vec,
 ) -> tuple[Vec, Vec]:
     """Torque tau = bias + M v (N m) and sliding variable s for the measured errors.
 
@@ -108,10 +139,13 @@ def control(
         qdd_ref: desired acceleration (rad/s^2).
         integral, adaptive_gain: the proposed law's states (ignored by SMC and NTSMC).
     """
-    v0, s0 = _commanded_acceleration(controller, gains, case, eps, e[0], ed[0], qdd_ref[0],
-                                     integral[0], adaptive_gain[0])
-    v1, s1 = _commanded_acceleration(controller, gains, case, eps, e[1], ed[1], qdd_ref[1],
-                                     integral[1], adaptive_gain[1])
-    v2, s2 = _commanded_acceleration(controller, gains, case, eps, e[2], ed[2], qdd_ref[2],
-                                     integral[2], adaptive_gain[2])
+    v0, s0 = _commanded_acceleration(
+        controller, gains, case, eps, e[0], ed[0], qdd_ref[0], integral[0], adaptive_gain[0]
+    )
+    v1, s1 = _commanded_acceleration(
+        controller, gains, case, eps, e[1], ed[1], qdd_ref[1], integral[1], adaptive_gain[1]
+    )
+    v2, s2 = _commanded_acceleration(
+        controller, gains, case, eps, e[2], ed[2], qdd_ref[2], integral[2], adaptive_gain[2]
+    )
     return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2)

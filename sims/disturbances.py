@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .vector3 import FAST
-
-from .vector3 import Vec
+from .vector3 import FAST, Vec
 
 # Eq. (45), per joint: viscous, Coulomb and sinusoidal coefficients (N m).
 # sign(3 q1') = sign(q1'), so the printed factors inside sign() are dropped.
@@ -41,5 +39,8 @@ def gaussian(seed: int, sample: int, channel: int) -> float:
     key = np.uint64(seed) * np.uint64(1_000_003) + np.uint64(sample) * np.uint64(8)
     key = key + np.uint64(channel)
     u1 = (float(_splitmix64(key) >> np.uint64(11)) + 1.0) / 9007199254740993.0
-    u2 = float(_splitmix64(key ^ np.uint64(0xD1B54A32D192ED03)) >> np.uint64(11)) / 9007199254740992.0
+    u2 = (
+        float(_splitmix64(key ^ np.uint64(0xD1B54A32D192ED03)) >> np.uint64(11))
+        / 9007199254740992.0
+    )
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)

@@ -27,7 +27,7 @@ from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
 from . import report
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .parameters import ConfigError
+from .parameters import ConfigError, parameter
 from .presets import PRESETS, preset
 from .result import OK, SimulationResult
 from .simulation import simulate_all
@@ -45,8 +45,7 @@ DEFAULT_PRESET = "paper_case_1"
 
 CONTROLLER_COLORS = {"antsmc": "tab:red", "smc": "tab:blue", "ntsmc": "tab:green"}
 DESIRED_COLOR = "black"
-# Drawn last means drawn on top: the proposed law's torque band is the narrowest, so it
-# goes over the others' or it would be hidden.
+# Drawn last means drawn on top (dense plots reorder by band width, see draw_figure).
 DRAW_ORDER = ("smc", "ntsmc", "antsmc")
 FIGURE_SIZE = (7.5, 8.0)  # inches; with DPI the PNGs are 750 x 800 pixels
 DPI = 100
@@ -202,19 +201,23 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
     any_result = next(iter(results.values()))
     config = any_result.config
     for joint, ax in enumerate(axes):
+        lines = []
         for name in quantity.controllers:
             result = results.get(name)
             values = None if result is None else quantity.values(result)
-            if values is None:
-                continue
-            y = np.abs(values[:, joint]) if spec.variant == "log" else values[:, joint]
-            # Switching signals are bands of 1 kHz chatter: thin lines, every sample. In
-            # vector formats they are an embedded raster, or an SVG would be megabytes.
-            # (No transparency: Agg draws long lines in chunks, which would show as stripes.)
-            dense = quantity.dense or spec.variant == "log"
-            ax.plot(result.time, y, color=CONTROLLER_COLORS[name],
-                    linewidth=0.5 if dense else 1.2, label=CONTROLLER_NAMES[name],
-                    rasterized=dense)
+            if values is not None:
+                y = np.abs(values[:, joint]) if spec.variant == "log" else values[:, joint]
+                lines.append((name, result.time, y))
+        # Switching signals are bands of 1 kHz chatter: thin lines, every sample, the
+        # widest band drawn first so the narrower ones stay visible on top of it. In
+        # vector formats they are an embedded raster, or an SVG would be megabytes. (No
+        # transparency: Agg draws long lines in chunks, which would show as stripes.)
+        dense = quantity.dense or spec.variant == "log"
+        if dense:
+            lines.sort(key=lambda line: -_roughness(line[2]))
+        for name, t, y in lines:
+            ax.plot(t, y, color=CONTROLLER_COLORS[name], linewidth=0.5 if dense else 1.2,
+                    label=CONTROLLER_NAMES[name], rasterized=dense)
         if quantity.desired:
             ax.plot(any_result.time, any_result.q_des[:, joint], color=DESIRED_COLOR,
                     linestyle="--", linewidth=1.0, label="Desired")
@@ -227,12 +230,12 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
         else:
             ax.set_ylabel(quantity.ylabel)
         if spec.quantity == "sliding" and spec.variant == "log":
-            ax.axhline(report.SLIDING_TOLERANCE, color="0.3", linestyle=":", linewidth=1.0,
-                       label="Sliding tolerance")
+            ax.axhline(report.SLIDING_TOLERANCE, color="black", linestyle=":", linewidth=1.2,
+                       label="Sliding tolerance", zorder=5)
         if spec.quantity == "errors":
             ax.axvspan(config.window_start, config.duration, color="0.5", alpha=0.12,
                        linewidth=0, label="Metric window")
-        if spec.variant == "log":
+        if spec.quantity == "errors" and spec.variant == "log":
             _annotate(ax, results, "max |e| in window", "rad",
                       lambda m: m.max_abs_error, joint, ".1e")
         if spec.variant == "initial":
@@ -255,6 +258,12 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
     if footnote:
         figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
     return figure
+
+
+def _roughness(y: np.ndarray) -> float:
+    """Mean sample-to-sample change, larger for a wider chattering band."""
+    steps = np.abs(np.diff(y))
+    return float(np.nanmean(steps)) if steps.size and np.isfinite(steps).any() else 0.0
 
 
 def _legend_rank(label: str) -> int:
@@ -372,6 +381,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "paper_case_1_as_printed <-> paper_case_2_as_printed)")
     parser.add_argument("--formats", default="png,svg",
                         help=f"comma-separated image formats, of {', '.join(FORMATS)}")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a parameter of both cases by dotted name, e.g. "
+                             "antsmc.g0=20 (list: python -m sims params)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -380,7 +392,8 @@ def main(args: argparse.Namespace) -> int:
     options."""
     try:
         formats = parse_formats(args.formats)
-        configs = case_configs(args.preset, dt=args.dt, duration=args.duration)
+        configs = case_configs(args.preset, dt=args.dt, duration=args.duration,
+                               values=parse_settings(getattr(args, "set", None) or []))
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -425,6 +438,22 @@ def parse_formats(text: str) -> tuple[str, ...]:
     return formats
 
 
+def parse_settings(items: list[str]) -> dict:
+    """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}. The case and the controller are what the
+    command varies, so they cannot be set."""
+    values = {}
+    for item in items:
+        name, separator, text = item.partition("=")
+        name = name.strip()
+        if not separator:
+            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
+        if name in ("case", "controller"):
+            raise ConfigError(name, "is chosen by the figures command (both cases, all "
+                                    "controllers); use --preset for the pair of presets")
+        values[name] = parameter(name).parse(text)
+    return values
+
+
 def _command_line(args: argparse.Namespace) -> str:
     parts = ["python", "-m", "sims", "figures", "--out", str(args.out), "--preset", args.preset]
     if args.dt is not None:
@@ -432,4 +461,6 @@ def _command_line(args: argparse.Namespace) -> str:
     if args.duration is not None:
         parts += ["--duration", f"{args.duration:g}"]
     parts += ["--formats", args.formats]
+    for item in getattr(args, "set", None) or []:
+        parts += ["--set", item]
     return shlex.join(parts)

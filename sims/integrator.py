@@ -44,8 +44,20 @@ def _store(a: np.ndarray, start: int, v: Vec) -> None:
 
 
 @njit(cache=True)
-def _rates(t, q, qd, integral, tau, plant, gravity, disturbance_scale,
-           integrate_controller, gains, trajectory_kind, trajectory_params):
+def _rates(
+    t,
+    q,
+    qd,
+    integral,
+    tau,
+    plant,
+    gravity,
+    disturbance_scale,
+    integrate_controller,
+    gains,
+    trajectory_kind,
+    trajectory_params,
+):
     """Time derivative of (q, qd, integral, adaptive gain) with the torque held."""
     M, bias = dynamics(q, qd, plant, gravity)
     friction = friction_torque(qd, disturbance_scale)
@@ -55,17 +67,27 @@ def _rates(t, q, qd, integral, tau, plant, gravity, disturbance_scale,
     q_des, qd_des, _ = reference(trajectory_kind, trajectory_params, t)
     e, ed = sub(q, q_des), sub(qd, qd_des)
     s = add(ed, integral)
-    integral_rate = (surface_rate(gains, e[0], ed[0]), surface_rate(gains, e[1], ed[1]),
-                     surface_rate(gains, e[2], ed[2]))
-    gain_rate = (adaptation_rate(gains, s[0]), adaptation_rate(gains, s[1]),
-                 adaptation_rate(gains, s[2]))
+    integral_rate = (
+        surface_rate(gains, e[0], ed[0]),
+        surface_rate(gains, e[1], ed[1]),
+        surface_rate(gains, e[2], ed[2]),
+    )
+    gain_rate = (
+        adaptation_rate(gains, s[0]),
+        adaptation_rate(gains, s[1]),
+        adaptation_rate(gains, s[2]),
+    )
     return qd, qdd, integral_rate, gain_rate
 
 
 @njit(cache=True)
 def _stage(y, k, h):
-    return (add(y[0], scale(k[0], h)), add(y[1], scale(k[1], h)),
-            add(y[2], scale(k[2], h)), add(y[3], scale(k[3], h)))
+    return (
+        add(y[0], scale(k[0], h)),
+        add(y[1], scale(k[1], h)),
+        add(y[2], scale(k[2], h)),
+        add(y[3], scale(k[3], h)),
+    )
 
 
 @njit(cache=True)
@@ -81,8 +103,11 @@ def _rk4_combine(y, k1, k2, k3, k4, dt):
 
 @njit(cache=True)
 def _clip(tau: Vec, limit: np.ndarray) -> Vec:
-    return (min(max(tau[0], -limit[0]), limit[0]), min(max(tau[1], -limit[1]), limit[1]),
-            min(max(tau[2], -limit[2]), limit[2]))
+    return (
+        min(max(tau[0], -limit[0]), limit[0]),
+        min(max(tau[1], -limit[1]), limit[1]),
+        min(max(tau[2], -limit[2]), limit[2]),
+    )
 
 
 @njit(cache=True)
@@ -97,12 +122,31 @@ def _finite(y) -> bool:
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_steps(
-    first_step: int, last_step: int, n_steps: int, dt: float, control_steps: int,
-    digital: bool, controller: int, gains: np.ndarray, case: int, eps: float,
-    torque_limit: np.ndarray, trajectory_kind: int, trajectory_params: np.ndarray,
-    plant: np.ndarray, nominal: np.ndarray, gravity: float, disturbance_scale: float,
-    noise: np.ndarray, noise_seed: int, window_start: float,
-    state: np.ndarray, held: np.ndarray, acc: np.ndarray, stride: int, record: np.ndarray,
+    first_step: int,
+    last_step: int,
+    n_steps: int,
+    dt: float,
+    control_steps: int,
+    digital: bool,
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    torque_limit: np.ndarray,
+    trajectory_kind: int,
+    trajectory_params: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    gravity: float,
+    disturbance_scale: float,
+    noise: np.ndarray,
+    noise_seed: int,
+    window_start: float,
+    state: np.ndarray,
+    held: np.ndarray,
+    acc: np.ndarray,
+    stride: int,
+    record: np.ndarray,
 ):
     """Advance the run through steps first_step .. last_step - 1 (step n_steps only
     samples and records the final state).
@@ -130,24 +174,56 @@ def run_steps(
             q_meas, qd_meas = y[0], y[1]
             if noise[0] > 0.0 or noise[1] > 0.0:
                 sample = step // control_steps
-                q_meas = add(q_meas, scale((gaussian(noise_seed, sample, 0),
-                                            gaussian(noise_seed, sample, 1),
-                                            gaussian(noise_seed, sample, 2)), noise[0]))
-                qd_meas = add(qd_meas, scale((gaussian(noise_seed, sample, 3),
-                                              gaussian(noise_seed, sample, 4),
-                                              gaussian(noise_seed, sample, 5)), noise[1]))
+                q_meas = add(
+                    q_meas,
+                    scale(
+                        (
+                            gaussian(noise_seed, sample, 0),
+                            gaussian(noise_seed, sample, 1),
+                            gaussian(noise_seed, sample, 2),
+                        ),
+                        noise[0],
+                    ),
+                )
+                qd_meas = add(
+                    qd_meas,
+                    scale(
+                        (
+                            gaussian(noise_seed, sample, 3),
+                            gaussian(noise_seed, sample, 4),
+                            gaussian(noise_seed, sample, 5),
+                        ),
+                        noise[1],
+                    ),
+                )
             e, ed = sub(q_meas, q_des), sub(qd_meas, qd_des)
             M, bias = dynamics(q_meas, qd_meas, nominal, gravity)
             tau, s = control(controller, gains, case, eps, M, bias, e, ed, qdd_des, y[2], y[3])
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
             if digital and controller == ANTSMC:
-                integral = add(y[2], scale((surface_rate(gains, e[0], ed[0]),
-                                            surface_rate(gains, e[1], ed[1]),
-                                            surface_rate(gains, e[2], ed[2])), control_dt))
-                gain = add(y[3], scale((adaptation_rate(gains, s[0]),
-                                        adaptation_rate(gains, s[1]),
-                                        adaptation_rate(gains, s[2])), control_dt))
+                integral = add(
+                    y[2],
+                    scale(
+                        (
+                            surface_rate(gains, e[0], ed[0]),
+                            surface_rate(gains, e[1], ed[1]),
+                            surface_rate(gains, e[2], ed[2]),
+                        ),
+                        control_dt,
+                    ),
+                )
+                gain = add(
+                    y[3],
+                    scale(
+                        (
+                            adaptation_rate(gains, s[0]),
+                            adaptation_rate(gains, s[1]),
+                            adaptation_rate(gains, s[2]),
+                        ),
+                        control_dt,
+                    ),
+                )
                 y = (y[0], y[1], integral, gain)
         record_error(acc, step, in_window, sub(y[0], q_des))
         if step % stride == 0 or step == n_steps:
@@ -164,17 +240,65 @@ def run_steps(
         if step == n_steps:
             break
         half = 0.5 * dt
-        k1 = _rates(t, y[0], y[1], y[2], tau, plant, gravity, disturbance_scale,
-                    integrate_controller, gains, trajectory_kind, trajectory_params)
+        k1 = _rates(
+            t,
+            y[0],
+            y[1],
+            y[2],
+            tau,
+            plant,
+            gravity,
+            disturbance_scale,
+            integrate_controller,
+            gains,
+            trajectory_kind,
+            trajectory_params,
+        )
         y2 = _stage(y, k1, half)
-        k2 = _rates(t + half, y2[0], y2[1], y2[2], tau, plant, gravity, disturbance_scale,
-                    integrate_controller, gains, trajectory_kind, trajectory_params)
+        k2 = _rates(
+            t + half,
+            y2[0],
+            y2[1],
+            y2[2],
+            tau,
+            plant,
+            gravity,
+            disturbance_scale,
+            integrate_controller,
+            gains,
+            trajectory_kind,
+            trajectory_params,
+        )
         y3 = _stage(y, k2, half)
-        k3 = _rates(t + half, y3[0], y3[1], y3[2], tau, plant, gravity, disturbance_scale,
-                    integrate_controller, gains, trajectory_kind, trajectory_params)
+        k3 = _rates(
+            t + half,
+            y3[0],
+            y3[1],
+            y3[2],
+            tau,
+            plant,
+            gravity,
+            disturbance_scale,
+            integrate_controller,
+            gains,
+            trajectory_kind,
+            trajectory_params,
+        )
         y4 = _stage(y, k3, dt)
-        k4 = _rates(t + dt, y4[0], y4[1], y4[2], tau, plant, gravity, disturbance_scale,
-                    integrate_controller, gains, trajectory_kind, trajectory_params)
+        k4 = _rates(
+            t + dt,
+            y4[0],
+            y4[1],
+            y4[2],
+            tau,
+            plant,
+            gravity,
+            disturbance_scale,
+            integrate_controller,
+            gains,
+            trajectory_kind,
+            trajectory_params,
+        )
         y_next = _rk4_combine(y, k1, k2, k3, k4, dt)
         if not _finite(y_next):
             _save(state, held, y, tau, s)

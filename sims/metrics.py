@@ -15,9 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from .vector3 import FAST
-
-from .vector3 import Vec
+from .vector3 import FAST, Vec
 
 SETTLE_TOLERANCE = 1e-3  # rad
 INITIAL_PERIOD = 0.5  # s

@@ -13,10 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .vector3 import FAST
-
 from . import puma560 as p
 from .vector3 import (
+    FAST,
     ZERO,
     Rot,
     Sym,
@@ -102,8 +101,12 @@ def _mass_matrix(kin, model: np.ndarray) -> Sym:
     I1z0, I2z0, I2z1 = sym_times(I1, z0), sym_times(I2, z0), sym_times(I2, z1)
     I3z0, I3z1, I3z2 = sym_times(I3, z0), sym_times(I3, z1), sym_times(I3, z2)
     m00 = (
-        m1 * dot(v10, v10) + m2 * dot(v20, v20) + m3 * dot(v30, v30)
-        + dot(z0, I1z0) + dot(z0, I2z0) + dot(z0, I3z0)
+        m1 * dot(v10, v10)
+        + m2 * dot(v20, v20)
+        + m3 * dot(v30, v30)
+        + dot(z0, I1z0)
+        + dot(z0, I2z0)
+        + dot(z0, I3z0)
     )
     m01 = m2 * dot(v20, v21) + m3 * dot(v30, v31) + dot(z0, I2z1) + dot(z0, I3z1)
     m02 = m3 * dot(v30, v32) + dot(z0, I3z2)

@@ -49,7 +49,7 @@ def order_text(*exponents: int) -> str:
     return " ~ ".join(f"10^{k}" for k in sorted(set(exponents), reverse=True))
 
 
-class Unmeasured(Exception):
+class MissingValueError(Exception):
     """A value a claim needs does not exist (the run diverged or never reached the window)."""
 
 
@@ -63,8 +63,8 @@ class Claim:
         source: where it says it, e.g. "Sec. IV, Fig. 4".
         case: "sign", "sat" or "both".
         criterion: how the claim is tested, in words.
-        holds: True when the results satisfy the criterion; may raise Unmeasured.
-        measured: the numbers the verdict rests on, as text; may raise Unmeasured.
+        holds: True when the results satisfy the criterion; may raise MissingValueError.
+        measured: the numbers the verdict rests on, as text; may raise MissingValueError.
     """
 
     id: str
@@ -93,8 +93,9 @@ def evaluate_claims(results: Results, claims: Sequence[Claim] | None = None) -> 
     outcomes = []
     for claim in CLAIMS if claims is None else claims:
         try:
-            outcomes.append(ClaimOutcome(claim, claim.measured(results), bool(claim.holds(results))))
-        except Unmeasured as reason:
+            measured, holds = claim.measured(results), bool(claim.holds(results))
+            outcomes.append(ClaimOutcome(claim, measured, holds))
+        except MissingValueError as reason:
             outcomes.append(ClaimOutcome(claim, str(reason), False))
     return outcomes
 
@@ -104,15 +105,15 @@ def _run(results: Results, case: str, name: str) -> SimulationResult:
     try:
         return results[case][name]
     except KeyError:
-        raise Unmeasured(f"no {CONTROLLER_NAMES[name]} run for {CASE_NAMES[case]}") from None
+        raise MissingValueError(f"no {CONTROLLER_NAMES[name]} run for {CASE_NAMES[case]}") from None
 
 
 def _metric(results: Results, case: str, name: str, field: str):
     run = _run(results, case, name)
     value = getattr(run.metrics, field)
     if value is None:
-        raise Unmeasured(f"{CONTROLLER_NAMES[name]}, {CASE_NAMES[case]}: {run.status_text()}, "
-                         f"no {field.replace('_', ' ')}")
+        raise MissingValueError(f"{CONTROLLER_NAMES[name]}, {CASE_NAMES[case]}: "
+                                f"{run.status_text()}, no {field.replace('_', ' ')}")
     return value
 
 
@@ -128,17 +129,18 @@ def _settle_time(results: Results, case: str, name: str) -> float:
 
 def sliding_time(result: SimulationResult, tolerance: float = SLIDING_TOLERANCE
                  ) -> tuple[float, ...]:
-    """Per joint, the first recorded time after which |s| stays below `tolerance`
-    (inf if it is above it at the last sample or the run did not complete)."""
+    """Per joint, the first recorded time after which |s| stays below `tolerance`; inf
+    ("never") if |s| reaches it inside the metric window or the run did not complete."""
     if result.status != OK:
         return (math.inf,) * 3
     above = np.abs(result.sliding_variable) >= tolerance
+    window_start = result.config.window_start
     times = []
     for joint in range(3):
         indices = np.flatnonzero(above[:, joint])
         if indices.size == 0:
             times.append(0.0)
-        elif indices[-1] + 1 >= result.time.size:
+        elif result.time[indices[-1]] >= window_start:
             times.append(math.inf)
         else:
             times.append(float(result.time[indices[-1] + 1]))
@@ -150,8 +152,8 @@ def gain_growth(result: SimulationResult, span: float = GAIN_LEVEL_SPAN) -> tupl
     as a fraction of its final value."""
     gain = result.adaptive_gain
     if gain is None or result.status != OK:
-        raise Unmeasured(f"{CONTROLLER_NAMES[result.controller]}: {result.status_text()}, "
-                         "no adaptive gain")
+        raise MissingValueError(f"{CONTROLLER_NAMES[result.controller]}: "
+                                f"{result.status_text()}, no adaptive gain")
     start = np.searchsorted(result.time, result.time[-1] * (1.0 - span))
     final = gain[-1]
     growth = (final - gain[start]) / np.where(final != 0.0, np.abs(final), 1.0)
@@ -162,10 +164,16 @@ def _triple(values: Sequence[float], fmt: str = ".1e") -> str:
     return ", ".join("never" if math.isinf(v) else f"{v:{fmt}}" for v in values)
 
 
+def _with_unit(values: Sequence[float], unit: str, fmt: str) -> str:
+    """Values and their unit; no unit after values that are all "never"."""
+    text = _triple(values, fmt)
+    return text if not unit or all(math.isinf(v) for v in values) else f"{text} {unit}"
+
+
 def _per_controller(results: Results, case: str, names: Sequence[str], value, unit: str,
                     fmt: str = ".1e") -> str:
-    return "; ".join(f"{CONTROLLER_NAMES[name]} {_triple(value(results, case, name), fmt)}"
-                     f"{' ' + unit if unit else ''}" for name in names)
+    return "; ".join(f"{CONTROLLER_NAMES[name]} {_with_unit(value(results, case, name), unit, fmt)}"
+                     for name in names)
 
 
 # Claim builders: one per kind of statement.
@@ -241,7 +249,7 @@ def _degradation_claim() -> Claim:
         "Sec. IV, Figs. 6-8", "both",
         "ratio of worst-joint max |e|, Case 2 over Case 1, smallest for the proposed law",
         holds,
-        lambda results: "; ".join(f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.2g}"
+        lambda results: "; ".join(f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.3g}"
                                   for name in CONTROLLERS),
     )
 
@@ -299,7 +307,8 @@ def _response_claim(id: str, case: str) -> Claim:
         "time after which max |e| stays below 1e-3 rad shortest for the proposed law",
         holds,
         lambda results: "; ".join(
-            f"{CONTROLLER_NAMES[name]} {_triple([_settle_time(results, case, name)], '.2f')} s"
+            f"{CONTROLLER_NAMES[name]} "
+            f"{_with_unit([_settle_time(results, case, name)], 's', '.2f')}"
             for name in CONTROLLERS),
     )
 
@@ -522,16 +531,16 @@ def _definitions() -> Bullets:
         "Peak initial torque: max |τ| over the first 0.5 s, per joint.",
         f"Sliding time: first recorded time after which |s| stays below {SLIDING_TOLERANCE:g}; "
         "the proposed and SMC surfaces are in rad/s, the NTSMC surface in rad, as the paper "
-        "overlays them in one plot. \"never\": still above it at the end.",
+        "overlays them in one plot. \"never\": |s| reaches it inside the metric window.",
         "Settle time: first time after which max_i |e_i| stays below 1e-3 rad.",
         f"Constant adaptive gain: growth over the last {100 * GAIN_LEVEL_SPAN:g} % of the "
         f"horizon at most {100 * GAIN_LEVEL_TOLERANCE:g} % of the final value.",
     ))
 
 
-def _value_text(value) -> str:
+def _value_text(value, null_meaning: str = "") -> str:
     if value is None:
-        return "none"
+        return f"none ({null_meaning})" if null_meaning else "none"
     if isinstance(value, tuple):
         return ", ".join(_value_text(v) for v in value)
     if isinstance(value, float):
@@ -543,12 +552,12 @@ def settings_blocks(configs: dict[str, SimulationConfig], presets: dict[str, str
     """The settings section: presets and their pairing, the step, the control period,
     the horizon, the beta reading, then every parameter of both runs."""
     sign, sat = configs["sign"], configs["sat"]
-    beta_lines = []
-    for case, config in configs.items():
-        a = config.antsmc
-        reading = (f"tied to γ by Eq. (7), β = 2γ/(1+γ) = {a.effective_beta:.4g}"
-                   if a.beta is None else f"set freely (as printed in Sec. IV), β = {a.beta:g}")
-        beta_lines.append(f"{CASE_NAMES[case]}: {reading}")
+    readings = {case: (f"tied to γ by Eq. (7), β = 2γ/(1+γ) = {c.antsmc.effective_beta:.4g}"
+                       if c.antsmc.beta is None
+                       else f"set freely (as printed in Sec. IV), β = {c.antsmc.beta:g}")
+                for case, c in configs.items()}
+    beta_lines = ([readings["sign"]] if readings["sign"] == readings["sat"]
+                  else [f"{CASE_NAMES[case]}: {text}" for case, text in readings.items()])
     period = {case: ("every integration step (= dt)" if c.control_period is None
                      else f"{c.control_period:g} s, torque held between samples")
               for case, c in configs.items()}
@@ -566,12 +575,19 @@ def settings_blocks(configs: dict[str, SimulationConfig], presets: dict[str, str
         + ("" if period["sat"] == period["sign"] else f" (Case 2: {period['sat']})")
         + f"; the proposed law's states are {states['sign']}.",
         f"Horizon: {sign.duration:g} s; metric window [{sign.window_start:g}, "
-        f"{sign.duration:g}] s; {sign.n_steps:,} steps per run, every "
-        f"{sign.record_stride}. step recorded for the figures.",
+        f"{sign.duration:g}] s; {sign.n_steps:,} steps per run; "
+        + ("every step recorded for the figures (the metrics use every step regardless)."
+           if sign.record_stride == 1 else
+           f"every {sign.record_stride}th step recorded for the figures and the sliding "
+           "times (the other metrics use every step)."),
     ]
     rows = []
     for p in PARAMETERS:
-        a, b = _value_text(sign.get(p.name)), _value_text(sat.get(p.name))
+        if p.name == "controller":
+            a = b = "each of " + ", ".join(CONTROLLERS)
+        else:
+            a = _value_text(sign.get(p.name), p.null_meaning)
+            b = _value_text(sat.get(p.name), p.null_meaning)
         rows.append((f"`{p.name}`", p.label, p.symbol, a, b, p.unit, p.equation))
     return [
         Bullets(tuple(shared)),
@@ -584,7 +600,8 @@ def errata_blocks(configs: dict[str, SimulationConfig]) -> list[Block]:
     """The choices of ERRATA.md that change the numbers, with the values in force."""
     config = configs["sign"]
     a = config.antsmc
-    beta = ("tied to γ (Eq. 7): β = 1/3 for γ = 0.2" if a.beta is None
+    beta = (f"tied to γ (Eq. 7): β = {a.effective_beta:.4g} for γ = {a.gamma:g}"
+            if a.beta is None
             else f"as printed: β = {a.beta:g}, which Eq. (7) does not give for γ = {a.gamma:g}")
     dead_zone = ("0, i.e. Eq. (31) without the dead zone of Eq. (43): Ψ̂ grows while s ≠ 0"
                  if a.dead_zone == 0 else f"{a.dead_zone:g} rad/s (Eq. 43)")

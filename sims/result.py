@@ -82,10 +82,15 @@ class SimulationResult:
         """A few human-readable lines."""
         m = self.metrics
         name = CONTROLLER_NAMES[self.config.controller]
-        lines = [f"{name}, case {self.config.case}, dt = {self.config.dt:g} s: {self.status_text()}"]
+        lines = [
+            f"{name}, case {self.config.case}, dt = {self.config.dt:g} s: {self.status_text()}"
+        ]
         if m.max_abs_error is not None:
-            lines.append(f"  max |e| over [{self.config.window_start:g}, {self.config.duration:g}] s: "
-                         + ", ".join(f"{v:.2e}" for v in m.max_abs_error) + " rad")
+            lines.append(
+                f"  max |e| over [{self.config.window_start:g}, {self.config.duration:g}] s: "
+                + ", ".join(f"{v:.2e}" for v in m.max_abs_error)
+                + " rad"
+            )
         lines.append("  peak |tau|: " + ", ".join(f"{v:.1f}" for v in m.peak_torque) + " N m")
         if m.chattering is not None:
             lines.append(f"  chattering: {m.chattering:.3g} N m/s")

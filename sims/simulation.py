@@ -26,7 +26,9 @@ def plant_model(config: SimulationConfig) -> np.ndarray:
     """The packed arm the simulation integrates: nominal plus the config's mismatch."""
     m = config.mismatch
     return puma560.packed_model(
-        payload_mass=m.payload, mass_error=m.mass_error, inertia_error=m.inertia_error,
+        payload_mass=m.payload,
+        mass_error=m.mass_error,
+        inertia_error=m.inertia_error,
         seed=m.seed,
     )
 
@@ -59,11 +61,29 @@ def simulate(
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     controller = CODES[config.controller]
     arguments = (
-        n_steps, config.dt, config.control_steps, config.digital, controller,
-        pack_gains(config), CASES[config.case], config.eps, limit, trajectory_kind,
-        trajectory_params, plant_model(config), puma560.packed_model(), puma560.GRAVITY,
-        config.disturbance.scale, np.array([config.noise.q_std, config.noise.qd_std]),
-        config.noise.seed, config.window_start, state, held, acc, stride, record,
+        n_steps,
+        config.dt,
+        config.control_steps,
+        config.digital,
+        controller,
+        pack_gains(config),
+        CASES[config.case],
+        config.eps,
+        limit,
+        trajectory_kind,
+        trajectory_params,
+        plant_model(config),
+        puma560.packed_model(),
+        puma560.GRAVITY,
+        config.disturbance.scale,
+        np.array([config.noise.q_std, config.noise.qd_std]),
+        config.noise.seed,
+        config.window_start,
+        state,
+        held,
+        acc,
+        stride,
+        record,
     )
     status, stopped_at = OK, n_steps
     step = 0
@@ -102,9 +122,14 @@ def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationRes
         torque=record[:, k.TORQUE : k.TORQUE + 3],
         sliding_variable=record[:, k.SLIDING : k.SLIDING + 3],
         adaptive_gain=adaptive,
-        metrics=finish(acc, dt=config.dt, window_start=config.window_start,
-                       end_time=config.n_steps * config.dt, completed=completed,
-                       final_adaptive_gain=final_gain),
+        metrics=finish(
+            acc,
+            dt=config.dt,
+            window_start=config.window_start,
+            end_time=config.n_steps * config.dt,
+            completed=completed,
+            final_adaptive_gain=final_gain,
+        ),
         steps=stopped_at if status != OK else config.n_steps,
         wall_time_s=wall_time,
     )

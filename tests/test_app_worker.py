@@ -1,0 +1,468 @@
+"""The dashboard without a browser: the coalescing worker, the decimation, and a session
+driven by setting widget values from Python and waiting for the worker to go idle."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import viser
+
+import sims
+from app import limits
+from app.controls import SKIPPED, ParameterControls, nice_down, nice_up
+from app.plots import bucket_times, envelope, time_edges, upper_envelope
+from app.server import LocalViserServer
+from app.session import Session
+from app.worker import SimulationWorker
+
+IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
+
+
+# --- The worker, with a stand-in for sims.simulate --------------------------------------
+
+
+class FakeSimulate:
+    """Stands in for `sims.simulate`: a run is `ticks` sleeps of `tick` s (`slow_ticks`
+    for g0 = `slow_g0`), checking `cancel` before each, like the kernel's chunks."""
+
+    def __init__(self, ticks: int = 20, tick: float = 0.01, *, fail_on_g0: float | None = None,
+                 slow_g0: float | None = None, slow_ticks: int = 10_000):
+        self.ticks, self.tick, self.fail_on_g0 = ticks, tick, fail_on_g0
+        self.slow_g0, self.slow_ticks = slow_g0, slow_ticks
+        self.started = threading.Event()
+
+    def __call__(self, config, progress=None, cancel=None):
+        if config.antsmc.g0 == self.fail_on_g0:
+            raise RuntimeError("kernel exploded")
+        ticks = self.slow_ticks if config.antsmc.g0 == self.slow_g0 else self.ticks
+        for i in range(ticks):
+            if cancel is not None and cancel():
+                return SimpleNamespace(config=config, status="cancelled")
+            time.sleep(self.tick)
+            if progress is not None:
+                progress((i + 1) / ticks)
+            self.started.set()  # some progress is known
+        return SimpleNamespace(config=config, status="ok")
+
+
+@pytest.fixture
+def pool():
+    executor = ThreadPoolExecutor(max_workers=3)
+    yield executor
+    executor.shutdown(wait=True, cancel_futures=True)
+
+
+def make_worker(pool, monkeypatch, fake: FakeSimulate, **options):
+    monkeypatch.setattr(sims, "simulate", fake)
+    record = SimpleNamespace(outcomes=[], errors=[], progress=[], threads=set())
+
+    def on_result(outcome):
+        record.threads.add(threading.current_thread().name)
+        record.outcomes.append(outcome)
+
+    def on_progress(fraction):
+        record.threads.add(threading.current_thread().name)
+        record.progress.append(fraction)
+
+    worker = SimulationWorker(pool, on_result=on_result, on_progress=on_progress,
+                              on_error=record.errors.append, name="worker-under-test",
+                              **options)
+    return worker, record
+
+
+def gains(g0: float) -> sims.SimulationConfig:
+    return sims.SimulationConfig().with_values({"antsmc.g0": g0})
+
+
+def test_a_request_runs_every_controller_and_reports_from_the_worker_thread(pool, monkeypatch):
+    worker, record = make_worker(pool, monkeypatch, FakeSimulate())
+    worker.submit(gains(20.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    (outcome,) = record.outcomes
+    assert outcome.config == gains(20.0)
+    assert {name: r.config.controller for name, r in outcome.results.items()} == {
+        name: name for name in sims.CONTROLLERS}
+    assert record.progress[0] == 0.0
+    assert record.threads == {"worker-under-test"}
+    worker.close()
+
+
+def test_a_burst_of_100_requests_costs_a_handful_of_runs_and_the_last_one_wins(
+        pool, monkeypatch):
+    worker, record = make_worker(pool, monkeypatch, FakeSimulate())
+    for i in range(100):
+        worker.submit(gains(10.0 + i))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert worker.requests == 100
+    assert worker.runs_started <= 5
+    assert record.outcomes[-1].config == gains(109.0)
+    worker.close()
+
+
+def test_a_newer_request_cancels_a_slow_run(pool, monkeypatch):
+    fake = FakeSimulate(slow_g0=11.0)  # 100 s: far beyond the finish grace
+    worker, record = make_worker(pool, monkeypatch, fake)
+    worker.submit(gains(11.0))
+    assert fake.started.wait(IDLE_TIMEOUT)
+    worker.submit(gains(12.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert worker.runs_cancelled == 1
+    assert [o.config for o in record.outcomes] == [gains(12.0)]
+    worker.close()
+
+
+def test_a_run_about_to_finish_is_shown_before_the_newer_one(pool, monkeypatch):
+    fake = FakeSimulate(ticks=20, tick=0.01)
+    worker, record = make_worker(pool, monkeypatch, fake, finish_grace_s=1e6)
+    worker.submit(gains(11.0))
+    assert fake.started.wait(IDLE_TIMEOUT)
+    worker.submit(gains(12.0))
+    worker.submit(gains(13.0))  # replaces 12 in the mailbox: coalesced
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert [o.config for o in record.outcomes] == [gains(11.0), gains(13.0)]
+    assert worker.runs_cancelled == 0
+    worker.close()
+
+
+def test_closing_cancels_the_run_in_progress_and_reports_nothing(pool, monkeypatch):
+    fake = FakeSimulate(slow_g0=11.0)
+    worker, record = make_worker(pool, monkeypatch, fake)
+    worker.submit(gains(11.0))
+    assert fake.started.wait(IDLE_TIMEOUT)
+    assert not worker.wait_idle(0.05)
+    worker.close(timeout=IDLE_TIMEOUT)
+    assert not worker._thread.is_alive()
+    assert record.outcomes == []
+    assert worker.runs_cancelled == 1
+    worker.submit(gains(12.0))  # ignored once closed
+    assert worker.requests == 1
+
+
+def test_a_run_that_raises_is_reported_and_the_worker_carries_on(pool, monkeypatch):
+    worker, record = make_worker(pool, monkeypatch, FakeSimulate(fail_on_g0=99.0))
+    worker.submit(gains(99.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert [str(e) for e in record.errors] == ["kernel exploded"]
+    worker.submit(gains(20.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert [o.config for o in record.outcomes] == [gains(20.0)]
+    worker.close()
+
+
+def test_a_failing_result_callback_does_not_stop_the_worker(pool, monkeypatch):
+    monkeypatch.setattr(sims, "simulate", FakeSimulate())
+    calls = []
+
+    def broken(outcome):
+        calls.append(outcome)
+        raise ValueError("display broke")
+
+    worker = SimulationWorker(pool, on_result=broken)
+    worker.submit(gains(11.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    worker.submit(gains(12.0))
+    assert worker.wait_idle(IDLE_TIMEOUT)
+    assert len(calls) == 2
+    worker.close()
+
+
+# --- Decimation ---------------------------------------------------------------------------
+
+
+def test_envelope_keeps_each_buckets_extremes_in_the_order_they_occur():
+    t = np.arange(8.0)
+    y = np.array([0.0, 5.0, -1.0, 2.0, 3.0, 1.0, 9.0, -4.0])
+    edges = np.array([0.0, 4.0, 8.0])
+    np.testing.assert_array_equal(envelope(t, y, edges), [5.0, -1.0, 9.0, -4.0])
+
+
+def test_envelope_keeps_the_width_of_a_chattering_signal():
+    # 20 001 samples of a +-1e-3 sign-chattering torque on a slow ramp, into 1000 buckets:
+    # plain subsampling at a stride of 20 would land on one sign only.
+    t = np.linspace(0.0, 20.0, 20_001)
+    y = t + 1e-3 * np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)
+    edges = time_edges(20.0, t.size)
+    pairs = envelope(t, y, edges).reshape(-1, 2)
+    assert len(pairs) == 1000
+    width = np.abs(pairs[:, 1] - pairs[:, 0])
+    # Each bucket spans 20 ms of ramp (2e-2) plus the 2e-3 chattering band.
+    assert np.all(width >= 2e-3)
+    assert subsample_width(y[::20]) < 1e-6
+
+
+def subsample_width(values: np.ndarray) -> float:
+    return float(np.max(np.abs(np.diff(values) - np.diff(values).mean())))
+
+
+def test_envelope_of_a_monotonic_signal_follows_the_signal():
+    t = np.linspace(0.0, 1.0, 1001)
+    y = np.exp(-3.0 * t)
+    edges = time_edges(1.0, t.size, max_points=100)
+    decimated = envelope(t, y, edges)
+    assert np.all(np.diff(decimated) <= 0.0)
+    np.testing.assert_allclose(decimated, np.exp(-3.0 * bucket_times(edges)), atol=0.02)
+
+
+def test_envelope_marks_buckets_without_samples_as_nan():
+    t = np.array([0.0, 0.5, 3.5])  # a run that stopped early still has a late sample
+    y = np.array([1.0, np.nan, 2.0])
+    edges = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    np.testing.assert_array_equal(envelope(t, y, edges),
+                                  [1.0, 1.0, np.nan, np.nan, np.nan, np.nan, 2.0, 2.0])
+    np.testing.assert_array_equal(upper_envelope(t, y, edges)[:2], [1.0, 1.0])
+
+
+def test_every_series_stays_under_2000_points():
+    for n in (10, 2001, 20_001, 100_001):
+        edges = time_edges(1.0, n)
+        assert 2 <= len(bucket_times(edges)) <= 2000
+
+
+# --- Controls -----------------------------------------------------------------------------
+
+
+def test_nice_numbers_are_1_2_5_times_a_power_of_ten():
+    assert [nice_up(x) for x in (0.6, 15, 60, 100, 101)] == [1.0, 20.0, 100.0, 100.0, 200.0]
+    assert [nice_down(x) for x in (0.06, 0.6, 1.0, 7.0)] == [0.05, 0.5, 1.0, 5.0]
+
+
+def test_every_parameter_but_the_skipped_ones_gets_a_widget():
+    server = viser.ViserServer(port=0, verbose=False)
+    try:
+        controls = ParameterControls(server.gui, sims.SimulationConfig(), lambda name: None)
+        expected = {p.name for p in sims.PARAMETERS} - set(SKIPPED)
+        assert set(controls.fields) == expected
+        for name, field in controls.fields.items():
+            assert field.parameter.range_text() in field.input.hint, name
+    finally:
+        server.stop()
+
+
+def test_the_share_tunnel_is_refused():
+    server = LocalViserServer(port=0, verbose=False)
+    try:
+        assert server.request_share_url() is None
+        assert server._share_tunnel is None
+    finally:
+        server.stop()
+
+
+def test_the_dashboard_limits_name_the_parameter():
+    with pytest.raises(sims.ConfigError, match="^duration: "):
+        limits.check(sims.SimulationConfig(duration=500.0))
+    with pytest.raises(sims.ConfigError, match="^dt: .*400,000"):
+        limits.check(sims.SimulationConfig(duration=100.0, dt=1e-4))
+    with pytest.raises(sims.ConfigError, match="^record_every: "):
+        limits.check(sims.SimulationConfig(duration=100.0, record_every=1))
+    assert limits.check(sims.preset("paper_case_1")) == sims.preset("paper_case_1")
+
+
+# --- A session, driven from Python ---------------------------------------------------------
+
+
+class FakeClient:
+    """What a Session uses of a viser ClientHandle, backed by a server's GUI and scene;
+    notifications and downloads are recorded."""
+
+    def __init__(self, server: viser.ViserServer):
+        self.gui, self.scene, self.client_id = server.gui, server.scene, 0
+        self.camera = SimpleNamespace()
+        self._server = server
+        self.notifications: list[tuple[str, str, str]] = []
+        self.downloads: dict[str, bytes] = {}
+
+    def atomic(self):
+        return self._server.atomic()
+
+    def add_notification(self, title, body, *, color=None, **_):
+        self.notifications.append((title, body, color))
+
+    def send_file_download(self, filename, content, **_):
+        self.downloads[filename] = content
+
+
+@pytest.fixture(scope="module")
+def server():
+    instance = viser.ViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()
+
+
+@pytest.fixture
+def session(server):
+    executor = ThreadPoolExecutor(max_workers=3)
+    client = FakeClient(server)
+    tab = Session(client, executor)
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    yield tab
+    tab.close()
+    executor.shutdown(wait=True)
+    server.gui.reset()
+
+
+def settle(tab: Session) -> None:
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+
+
+def test_a_new_session_shows_all_three_controllers_of_paper_case_1(session):
+    assert session.status.startswith("done: 3 runs in")
+    assert set(session.results) == set(sims.CONTROLLERS)
+    assert session.results["antsmc"].config.case == "sign"
+    labels = [s["label"] for s in session.charts.handles[0].series]
+    assert labels == ["t (s)", "desired", "Proposed ANTSMC", "SMC", "NTSMC"]
+    assert all(len(values) <= 2000 for values in session.charts.handles[0].data)
+    assert "metrics-table" in session._metrics.content
+
+
+def test_moving_g0_reruns_the_controllers_with_the_new_gain(session):
+    session.controls.handle("antsmc.g0").value = 20.0
+    settle(session)
+    assert session.results["antsmc"].config.antsmc.g0 == 20.0
+    assert session.results["smc"].config.antsmc.g0 == 20.0
+
+
+def test_a_burst_of_100_slider_moves_costs_a_handful_of_runs(session):
+    before = session.worker.runs_started
+    slider = session.controls.handle("antsmc.g0")
+    for i in range(100):
+        slider.value = 10.0 + 0.1 * i
+    settle(session)
+    assert session.worker.runs_started - before <= 10
+    assert session.results["antsmc"].config.antsmc.g0 == pytest.approx(19.9)
+
+
+def test_switching_to_saturation_reruns_case_2(session):
+    session.controls.handle("case").value = "sat (Case 2)"
+    settle(session)
+    assert {r.config.case for r in session.results.values()} == {"sat"}
+
+
+def test_an_invalid_value_is_refused_with_a_notification_and_the_widget_reverts(session):
+    runs = session.worker.runs_started
+    session.controls.handle("window_start").value = 25.0  # beyond the 20 s horizon
+    settle(session)
+    title, body, color = session.client.notifications[-1]
+    assert body.startswith("window_start: must be below the horizon")
+    assert color == "red"
+    assert session.controls.handle("window_start").value == 5.0
+    assert session.worker.runs_started == runs
+
+
+def test_a_horizon_beyond_the_dashboard_limit_is_refused(session):
+    session.controls.handle("duration").value = 50.0
+    session.controls.handle("dt").value = 1e-4  # half a million steps
+    settle(session)
+    assert session.client.notifications[-1][1].startswith("dt: duration / dt = 500,000 steps")
+    assert session.config.dt == 1e-3
+
+
+def test_beta_can_be_tied_to_gamma_or_set_free(session):
+    field = session.controls.fields["antsmc.beta"]
+    assert field.none_box.value and field.input.disabled
+    session.controls.handle("antsmc.gamma").value = 0.5
+    settle(session)
+    assert field.input.value == pytest.approx(2 * 0.5 / 1.5)  # Eq. (7)
+    field.none_box.value = False
+    session.controls.handle("antsmc.beta").value = 0.6
+    settle(session)
+    assert session.results["antsmc"].config.antsmc.beta == 0.6
+    assert "free" in field.input.label
+
+
+def test_a_preset_resets_every_widget(session):
+    session.controls.handle("antsmc.g0").value = 30.0
+    settle(session)
+    session._preset.value = sims.PRESET_TITLES["paper_case_2_as_printed"]
+    settle(session)
+    assert session.config == sims.preset("paper_case_2_as_printed")
+    assert session.controls.handle("antsmc.g0").value == 15.0
+    assert session.controls.handle("case").value == "sat (Case 2)"
+
+
+def test_a_diverging_run_is_reported_and_the_others_still_show(session):
+    session.apply_config(sims.preset("paper_case_1").with_values(
+        {"dt": 1e-2, "antsmc.upsilon": 1000.0, "duration": 5.0, "window_start": 1.0}))
+    settle(session)
+    assert session.status.startswith("diverged: Proposed ANTSMC at t = ")
+    assert session.client.notifications[-1][0] == "A run diverged"
+    assert session.results["smc"].status == "ok"
+    time.sleep(0.2)  # let the playback clock render past the divergence
+    assert session.playback._thread.is_alive()
+
+
+def test_pinning_draws_the_baseline_dashed(session):
+    session._set_pinned(True)
+    session.controls.handle("antsmc.g0").value = 25.0
+    settle(session)
+    series = session.charts.handles[0].series
+    pinned = [s for s in series if s["label"].endswith("(pinned)")]
+    assert len(pinned) == 3 and all("dash" in s for s in pinned)
+    session._set_pinned(False)
+    assert not any(s["label"].endswith("(pinned)") for s in session.charts.handles[0].series)
+
+
+def test_the_log_error_view_plots_magnitudes(session):
+    session._set_view(quantity="Error", log_error=True)
+    handle = session.charts.handles[1]
+    assert handle.scales["y"]["distr"] == 3
+    assert all(np.all(values[np.isfinite(values)] >= 0) for values in handle.data[1:])
+
+
+def test_hiding_a_controller_removes_its_series(session):
+    session._visible["smc"].value = False
+    labels = [s["label"] for s in session.charts.handles[2].series]
+    assert "SMC" not in labels and "NTSMC" in labels
+
+
+def test_exports_hold_every_run_and_the_exact_config(session):
+    session._download("csv")
+    session._download("npz")
+    session._download("json")
+    downloads = session.client.downloads
+    text = downloads["vo_kang_sign_runs.csv"].decode()
+    rows = list(csv.reader(io.StringIO(text.split("\n", 1)[1])))
+    assert rows[0][:2] == ["time", "antsmc.q1"]
+    assert len(rows) - 1 == len(session.results["antsmc"].time)
+    with np.load(io.BytesIO(downloads["vo_kang_sign_runs.npz"])) as npz:
+        np.testing.assert_array_equal(npz["smc/torque"], session.results["smc"].torque)
+        summary = json.loads(str(npz["summary"]))
+    assert summary["ntsmc"]["status"] == "ok"
+    config = sims.SimulationConfig.from_json(downloads["vo_kang_sign_config.json"])
+    assert config == session.config
+
+
+def test_loading_a_config_file_applies_it_and_a_bad_file_is_refused(session):
+    good = sims.preset("paper_case_2").with_values({"antsmc.g0": 12.5}).to_json().encode()
+    session.load_config(SimpleNamespace(name="mine.json", content=good))
+    settle(session)
+    assert session.results["antsmc"].config.antsmc.g0 == 12.5
+    assert session.controls.handle("antsmc.g0").value == 12.5
+    for content, message in ((b"{not json", "config: not valid JSON"),
+                             (b'{"antsmc": {"g0": -1}}', "antsmc.g0: must be"),
+                             (b'{"duration": 400}', "duration: must be at most")):
+        session.load_config(SimpleNamespace(name="bad.json", content=content))
+        assert session.client.notifications[-1][1].startswith(message)
+    settle(session)
+    assert session.config.antsmc.g0 == 12.5
+
+
+def test_two_sessions_keep_their_own_settings(session, server):
+    executor = ThreadPoolExecutor(max_workers=3)
+    other = Session(FakeClient(server), executor)
+    try:
+        settle(other)
+        other.controls.handle("antsmc.g0").value = 40.0
+        settle(other)
+        assert other.results["antsmc"].config.antsmc.g0 == 40.0
+        assert session.results["antsmc"].config.antsmc.g0 == 15.0
+    finally:
+        other.close()
+        executor.shutdown(wait=True)

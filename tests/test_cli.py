@@ -1,0 +1,130 @@
+"""`python -m sims`: summaries, JSON keys, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from sims.cli import main
+
+RUN_KEYS = {
+    "controller",
+    "case",
+    "dt",
+    "duration",
+    "status",
+    "diverged_at",
+    "max_abs_error",
+    "rms_error",
+    "peak_torque",
+    "peak_torque_initial",
+    "chattering",
+    "settle_time",
+    "final_adaptive_gain",
+    "wall_time_s",
+    "steps",
+}
+
+
+def test_run_writes_exactly_the_documented_json_keys(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    code = main(
+        [
+            "run",
+            "--controller",
+            "antsmc",
+            "--case",
+            "sat",
+            "--duration",
+            "6",
+            "--set",
+            "antsmc.g0=20",
+            "--json",
+            str(path),
+            "--npz",
+            str(tmp_path / "r.npz"),
+        ]
+    )
+    assert code == 0
+    data = json.loads(path.read_text())
+    assert set(data) == RUN_KEYS
+    assert data["status"] == "ok" and data["steps"] == 6000 and data["case"] == "sat"
+    assert len(data["max_abs_error"]) == 3 and len(data["final_adaptive_gain"]) == 3
+    assert "Proposed ANTSMC" in capsys.readouterr().out
+    assert (tmp_path / "r.npz").stat().st_size > 1000
+
+
+def test_controllers_without_adaptation_report_null_gain(tmp_path):
+    path = tmp_path / "smc.json"
+    assert main(["run", "--controller", "smc", "--duration", "6", "--json", str(path)]) == 0
+    assert json.loads(path.read_text())["final_adaptive_gain"] is None
+
+
+@pytest.mark.parametrize(
+    "arguments, parameter",
+    [
+        (["--set", "antsmc.gamma=1.5"], "antsmc.gamma"),
+        (["--set", "nope=1"], "nope"),
+        (["--dt", "0"], "dt"),
+        (["--set", "ntsmc.l=4"], "ntsmc.l"),
+        (["--set", "eps"], "--set"),
+        (["--set", "antsmc.g0=abc"], "antsmc.g0"),
+        (["--controller", "pid"], "arguments"),
+    ],
+)
+def test_invalid_input_exits_2_with_one_line_naming_the_parameter(arguments, parameter, capsys):
+    assert main(["run", *arguments]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {parameter}")
+    assert len(err.splitlines()) == 1
+
+
+def test_invalid_input_from_a_real_shell_has_no_traceback():
+    process = subprocess.run(
+        [sys.executable, "-m", "sims", "run", "--set", "antsmc.kappa=-1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert process.returncode == 2
+    assert process.stderr.strip().splitlines() == [
+        "error: antsmc.kappa: must be in (0, 100], got -1.0"
+    ]
+    assert "Traceback" not in process.stderr
+
+
+def test_a_diverged_run_exits_3_and_still_writes_its_json(tmp_path):
+    path = tmp_path / "bad.json"
+    code = main(["run", "--dt", "0.01", "--set", "antsmc.upsilon=1000", "--json", str(path)])
+    assert code == 3
+    data = json.loads(path.read_text())
+    assert data["status"] == "diverged" and 0 < data["diverged_at"] < 1.0
+
+
+def test_compare_prints_all_three_controllers_side_by_side(capsys, tmp_path):
+    assert (
+        main(["compare", "--case", "sign", "--duration", "6", "--json", str(tmp_path / "c.json")])
+        == 0
+    )
+    out = capsys.readouterr().out
+    header = [line for line in out.splitlines() if "Proposed ANTSMC" in line][0]
+    assert "SMC" in header and "NTSMC" in header
+    assert "max |e| (rad) j3" in out and "chattering" in out
+    assert set(json.loads((tmp_path / "c.json").read_text())) == {"antsmc", "smc", "ntsmc"}
+
+
+def test_bench_writes_its_figures(tmp_path):
+    path = tmp_path / "bench.json"
+    assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--json", str(path)]) == 0
+    data = json.loads(path.read_text())
+    assert set(data["steps_per_second"]) == {"antsmc", "smc", "ntsmc"}
+    assert data["speedup_vs_numpy"] > 1.0  # the compiled kernel beats the NumPy loop
+    assert data["compare_wall_s"] > 0 and data["numpy_steps_per_second"] > 0
+
+
+def test_params_lists_every_parameter_with_its_range(capsys):
+    assert main(["params"]) == 0
+    out = capsys.readouterr().out
+    assert "antsmc.gamma = 0.2" in out and "in (0, 1)" in out
+    assert "antsmc.beta = None" in out and "tied to γ" in out
