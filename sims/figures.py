@@ -208,10 +208,10 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
             if values is not None:
                 y = np.abs(values[:, joint]) if spec.variant == "log" else values[:, joint]
                 lines.append((name, result.time, y))
-        # Switching signals are bands of 1 kHz chatter: thin lines, every sample, the
-        # widest band drawn first so the narrower ones stay visible on top of it. In
-        # vector formats they are an embedded raster, or an SVG would be megabytes. (No
-        # transparency: Agg draws long lines in chunks, which would show as stripes.)
+        # Switching signals are bands of chatter at the control rate: thin lines, every
+        # sample, the widest band drawn first so the narrower ones stay visible on top of
+        # it. In vector formats they are an embedded raster, or an SVG would be megabytes.
+        # (No transparency: Agg draws long lines in chunks, which would show as stripes.)
         dense = quantity.dense or spec.variant == "log"
         if dense:
             lines.sort(key=lambda line: -_roughness(line[2]))
@@ -295,16 +295,18 @@ def write_figures(
     out: Path,
     *,
     formats: tuple[str, ...] = ("png", "svg"),
-    preset_name: str = DEFAULT_PRESET,
+    presets: dict[str, str] | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> list[Path]:
-    """Draw every figure of FIGURES and save it in each format. Returns the paths."""
+    """Draw every figure of FIGURES and save it in each format. `presets` (case -> preset
+    name, default the paper's pair) only labels the figures. Returns the paths."""
+    presets = preset_pair(DEFAULT_PRESET) if presets is None else presets
     written: list[Path] = []
     for index, spec in enumerate(FIGURES):
         case_results = results[spec.case]
         config = next(iter(case_results.values())).config
         with matplotlib.rc_context(RC_PARAMS):
-            figure = draw_figure(spec, case_results, settings_text(config, preset_name))
+            figure = draw_figure(spec, case_results, settings_text(config, presets[spec.case]))
             for extension in formats:
                 path = out / f"{spec.stem}.{extension}"
                 figure.savefig(path, dpi=DPI, metadata=_metadata(extension))
@@ -401,12 +403,12 @@ def main(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     pair = preset_pair(args.preset)
 
-    # Simulation and drawing take about equally long at the default settings.
+    # At the default settings the six runs take about a second and the drawing ten.
     bar = ProgressBar()
     bar.update(0.0, "running simulations")
-    results = run_cases(configs, lambda f: bar.update(0.5 * f, "running simulations"))
-    paths = write_figures(results, out, formats=formats, preset_name=args.preset,
-                          progress=lambda f: bar.update(0.5 + 0.48 * f, "drawing figures"))
+    results = run_cases(configs, lambda f: bar.update(0.15 * f, "running simulations"))
+    paths = write_figures(results, out, formats=formats, presets=pair,
+                          progress=lambda f: bar.update(0.15 + 0.83 * f, "drawing figures"))
     bar.update(0.98, "writing the report")
     shown = next((f for f in ("png", "svg") if f in formats), None)
     images = [] if shown is None else [(f"{spec.stem}.{shown}", spec.title) for spec in FIGURES]

@@ -44,40 +44,55 @@ def _store(a: np.ndarray, start: int, v: Vec) -> None:
 
 
 @njit(cache=True)
-def _rates(
-    t,
-    q,
-    qd,
-    integral,
-    tau,
-    plant,
-    gravity,
-    disturbance_scale,
-    integrate_controller,
-    gains,
-    trajectory_kind,
-    trajectory_params,
-):
-    """Time derivative of (q, qd, integral, adaptive gain) with the torque held."""
-    M, bias = dynamics(q, qd, plant, gravity)
-    friction = friction_torque(qd, disturbance_scale)
-    qdd = solve_spd(M, sub(sub(tau, bias), friction))  # Eq. (2)
-    if not integrate_controller:
-        return qd, qdd, ZERO, ZERO
-    q_des, qd_des, _ = reference(trajectory_kind, trajectory_params, t)
-    e, ed = sub(q, q_des), sub(qd, qd_des)
-    s = add(ed, integral)
-    integral_rate = (
+def _surface_rates(gains: np.ndarray, e: Vec, ed: Vec) -> Vec:
+    return (
         surface_rate(gains, e[0], ed[0]),
         surface_rate(gains, e[1], ed[1]),
         surface_rate(gains, e[2], ed[2]),
     )
-    gain_rate = (
+
+
+@njit(cache=True)
+def _adaptation_rates(gains: np.ndarray, s: Vec) -> Vec:
+    return (
         adaptation_rate(gains, s[0]),
         adaptation_rate(gains, s[1]),
         adaptation_rate(gains, s[2]),
     )
-    return qd, qdd, integral_rate, gain_rate
+
+
+@njit(cache=True)
+def _noisy(x: Vec, std: float, seed: int, sample: int, first_channel: int) -> Vec:
+    if std == 0.0:
+        return x
+    return (
+        x[0] + std * gaussian(seed, sample, first_channel),
+        x[1] + std * gaussian(seed, sample, first_channel + 1),
+        x[2] + std * gaussian(seed, sample, first_channel + 2),
+    )
+
+
+@njit(cache=True)
+def _rates_with(M, bias, t, y, tau, plant_terms):
+    """Time derivative of y = (q, qd, integral, adaptive gain) with the torque held,
+    given the plant's M and bias at (q, qd)."""
+    _, _, disturbance_scale, integrate_controller, gains, trajectory_kind, trajectory_params = (
+        plant_terms
+    )
+    q, qd = y[0], y[1]
+    qdd = solve_spd(M, sub(sub(tau, bias), friction_torque(qd, disturbance_scale)))  # Eq. (2)
+    if not integrate_controller:
+        return qd, qdd, ZERO, ZERO
+    q_des, qd_des, _ = reference(trajectory_kind, trajectory_params, t)
+    e, ed = sub(q, q_des), sub(qd, qd_des)
+    return qd, qdd, _surface_rates(gains, e, ed), _adaptation_rates(gains, add(ed, y[2]))
+
+
+@njit(cache=True)
+def _rates(t, y, tau, plant_terms):
+    plant, gravity = plant_terms[0], plant_terms[1]
+    M, bias = dynamics(y[0], y[1], plant, gravity)
+    return _rates_with(M, bias, t, y, tau, plant_terms)
 
 
 @njit(cache=True)
@@ -137,6 +152,7 @@ def run_steps(
     trajectory_params: np.ndarray,
     plant: np.ndarray,
     nominal: np.ndarray,
+    plant_is_nominal: bool,
     gravity: float,
     disturbance_scale: float,
     noise: np.ndarray,
@@ -163,142 +179,50 @@ def run_steps(
         non-finite or beyond MAX_JOINT_ANGLE.
     """
     integrate_controller = controller == ANTSMC and not digital
+    plant_terms = (plant, gravity, disturbance_scale, integrate_controller, gains,
+                   trajectory_kind, trajectory_params)  # fmt: skip
+    # Without noise or mismatch the controller's M and bias are the plant's first RK4
+    # stage: compute them once.
+    share_dynamics = plant_is_nominal and noise[0] == 0.0 and noise[1] == 0.0
     control_dt = control_steps * dt
+    half = 0.5 * dt
     y = (_vec(state, 0), _vec(state, 3), _vec(state, 6), _vec(state, 9))
     tau, s = _vec(held, 0), _vec(held, 3)
     for step in range(first_step, last_step):
         t = step * dt
         in_window = t >= window_start - 1e-12
         q_des, qd_des, qdd_des = reference(trajectory_kind, trajectory_params, t)
-        if step % control_steps == 0:
-            q_meas, qd_meas = y[0], y[1]
-            if noise[0] > 0.0 or noise[1] > 0.0:
-                sample = step // control_steps
-                q_meas = add(
-                    q_meas,
-                    scale(
-                        (
-                            gaussian(noise_seed, sample, 0),
-                            gaussian(noise_seed, sample, 1),
-                            gaussian(noise_seed, sample, 2),
-                        ),
-                        noise[0],
-                    ),
-                )
-                qd_meas = add(
-                    qd_meas,
-                    scale(
-                        (
-                            gaussian(noise_seed, sample, 3),
-                            gaussian(noise_seed, sample, 4),
-                            gaussian(noise_seed, sample, 5),
-                        ),
-                        noise[1],
-                    ),
-                )
+        sampled = step % control_steps == 0
+        if sampled:
+            sample = step // control_steps
+            q_meas = _noisy(y[0], noise[0], noise_seed, sample, 0)
+            qd_meas = _noisy(y[1], noise[1], noise_seed, sample, 3)
             e, ed = sub(q_meas, q_des), sub(qd_meas, qd_des)
             M, bias = dynamics(q_meas, qd_meas, nominal, gravity)
             tau, s = control(controller, gains, case, eps, M, bias, e, ed, qdd_des, y[2], y[3])
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
-            if digital and controller == ANTSMC:
-                integral = add(
-                    y[2],
-                    scale(
-                        (
-                            surface_rate(gains, e[0], ed[0]),
-                            surface_rate(gains, e[1], ed[1]),
-                            surface_rate(gains, e[2], ed[2]),
-                        ),
-                        control_dt,
-                    ),
-                )
-                gain = add(
-                    y[3],
-                    scale(
-                        (
-                            adaptation_rate(gains, s[0]),
-                            adaptation_rate(gains, s[1]),
-                            adaptation_rate(gains, s[2]),
-                        ),
-                        control_dt,
-                    ),
-                )
+            if digital and controller == ANTSMC:  # forward Euler at the sample
+                integral = add(y[2], scale(_surface_rates(gains, e, ed), control_dt))
+                gain = add(y[3], scale(_adaptation_rates(gains, s), control_dt))
                 y = (y[0], y[1], integral, gain)
         record_error(acc, step, in_window, sub(y[0], q_des))
         if step % stride == 0 or step == n_steps:
             row = record[step // stride] if step % stride == 0 else record[record.shape[0] - 1]
             row[TIME] = t
-            _store(row, Q, y[0])
-            _store(row, QD, y[1])
-            _store(row, Q_DES, q_des)
-            _store(row, QD_DES, qd_des)
-            _store(row, QDD_DES, qdd_des)
-            _store(row, TORQUE, tau)
-            _store(row, SLIDING, s)
-            _store(row, ADAPTIVE, y[3])
+            for column, value in ((Q, y[0]), (QD, y[1]), (Q_DES, q_des), (QD_DES, qd_des),
+                                  (QDD_DES, qdd_des), (TORQUE, tau), (SLIDING, s),
+                                  (ADAPTIVE, y[3])):  # fmt: skip
+                _store(row, column, value)
         if step == n_steps:
             break
-        half = 0.5 * dt
-        k1 = _rates(
-            t,
-            y[0],
-            y[1],
-            y[2],
-            tau,
-            plant,
-            gravity,
-            disturbance_scale,
-            integrate_controller,
-            gains,
-            trajectory_kind,
-            trajectory_params,
-        )
-        y2 = _stage(y, k1, half)
-        k2 = _rates(
-            t + half,
-            y2[0],
-            y2[1],
-            y2[2],
-            tau,
-            plant,
-            gravity,
-            disturbance_scale,
-            integrate_controller,
-            gains,
-            trajectory_kind,
-            trajectory_params,
-        )
-        y3 = _stage(y, k2, half)
-        k3 = _rates(
-            t + half,
-            y3[0],
-            y3[1],
-            y3[2],
-            tau,
-            plant,
-            gravity,
-            disturbance_scale,
-            integrate_controller,
-            gains,
-            trajectory_kind,
-            trajectory_params,
-        )
-        y4 = _stage(y, k3, dt)
-        k4 = _rates(
-            t + dt,
-            y4[0],
-            y4[1],
-            y4[2],
-            tau,
-            plant,
-            gravity,
-            disturbance_scale,
-            integrate_controller,
-            gains,
-            trajectory_kind,
-            trajectory_params,
-        )
+        if sampled and share_dynamics:
+            k1 = _rates_with(M, bias, t, y, tau, plant_terms)
+        else:
+            k1 = _rates(t, y, tau, plant_terms)
+        k2 = _rates(t + half, _stage(y, k1, half), tau, plant_terms)
+        k3 = _rates(t + half, _stage(y, k2, half), tau, plant_terms)
+        k4 = _rates(t + dt, _stage(y, k3, dt), tau, plant_terms)
         y_next = _rk4_combine(y, k1, k2, k3, k4, dt)
         if not _finite(y_next):
             _save(state, held, y, tau, s)

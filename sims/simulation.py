@@ -60,6 +60,7 @@ def simulate(
     trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     controller = CODES[config.controller]
+    plant, nominal = plant_model(config), puma560.packed_model()
     arguments = (
         n_steps,
         config.dt,
@@ -72,8 +73,9 @@ def simulate(
         limit,
         trajectory_kind,
         trajectory_params,
-        plant_model(config),
-        puma560.packed_model(),
+        plant,
+        nominal,
+        np.array_equal(plant, nominal),
         puma560.GRAVITY,
         config.disturbance.scale,
         np.array([config.noise.q_std, config.noise.qd_std]),
