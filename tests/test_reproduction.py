@@ -57,7 +57,7 @@ def test_case_2_proposed_initial_torque_is_the_smallest_on_every_joint():
 
 def test_case_2_proposed_law_chatters_more_than_the_others():
     # Not the paper's claim: sat() smooths SMC and NTSMC completely, while the proposed
-    # law keeps g3 sig(e')^beta with beta < 1, whose slope is unbounded at e' = 0.
+    # law keeps g0 sig(e)^gamma with gamma = 0.2, whose slope is unbounded at e = 0.
     results = runs("paper_case_2")
     proposed = results["antsmc"].metrics.chattering
     assert proposed > 10 * results["ntsmc"].metrics.chattering
@@ -72,6 +72,11 @@ def test_adaptive_gains_stay_finite_but_keep_drifting_without_a_dead_zone(name):
     assert all(0 < g < 10 for g in result.metrics.final_adaptive_gain)
     late = result.adaptive_gain[result.time >= 15.0]
     assert ((late[-1] - late[0]) / late[-1]).min() > 0.02
+
+
+def test_chattering_with_saturation_comes_from_the_fractional_error_term():
+    smooth = simulate(preset("paper_case_2").with_values({"antsmc.gamma": 0.99}))
+    assert smooth.metrics.chattering * 100 < runs("paper_case_2")["antsmc"].metrics.chattering
 
 
 def test_the_dead_zone_of_eq_43_stops_the_drift_in_case_1():
