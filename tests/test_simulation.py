@@ -116,13 +116,22 @@ def test_disturbance_scale_zero_removes_eq_45():
     )
 
 
-def test_a_destabilising_gain_is_reported_as_diverged_with_the_data_up_to_there():
-    config = SimulationConfig().with_values({"dt": 0.01, "antsmc.upsilon": 1000.0})
+@pytest.mark.parametrize(
+    "values",
+    [
+        {"dt": 0.01, "antsmc.upsilon": 1000.0},  # a gain the 100 Hz step cannot follow
+        {"dt": 0.01, "antsmc.g2": 1000.0, "initial_q": (3.0, 3.0, 3.0)},  # cubic blow-up
+        {"torque_limit": (1e-3, 1e-3, 1e-3), "initial_qd": (10.0, 10.0, 10.0)},  # spins out
+    ],
+    ids=["unstable-gain", "overflow", "torque-starved"],
+)
+def test_a_numerical_fault_is_reported_as_diverged_with_the_data_up_to_there(values):
+    config = SimulationConfig().with_values(values)
     result = simulate(config)
     assert result.status == "diverged"
-    assert 0.0 < result.diverged_at < 1.0
+    assert 0.0 < result.diverged_at < config.duration
     assert result.time[-1] == pytest.approx(result.diverged_at - config.dt)
-    assert np.all(np.isfinite(result.q))
+    assert np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.torque))
     assert result.metrics.max_abs_error is None and result.metrics.settle_time is None
     assert "diverged at t = " in result.summary()
     assert simulate(SHORT).status == "ok"  # the next run is unaffected
