@@ -89,33 +89,17 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
                 cells.append("-" if values is None else format(values[joint], fmt))
             rows.append((f"{label} j{joint + 1}", cells))
 
+    def scalar(label: str, attribute: str, fmt: str, missing: str) -> None:
+        values = [getattr(results[name].metrics, attribute) for name in names]
+        rows.append((label, [missing if v is None else format(v, fmt) for v in values]))
+
     rows.append(("status", [results[n].status_text() for n in names]))
     per_joint("max |e| (rad)", "max_abs_error", ".2e")
     per_joint("rms e (rad)", "rms_error", ".2e")
     per_joint("peak |tau| (N m)", "peak_torque", ".1f")
     per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
-    rows.append(
-        (
-            "chattering (N m/s)",
-            [
-                "-"
-                if results[n].metrics.chattering is None
-                else f"{results[n].metrics.chattering:.3g}"
-                for n in names
-            ],
-        )
-    )
-    rows.append(
-        (
-            "settle time (s)",
-            [
-                "never"
-                if results[n].metrics.settle_time is None
-                else f"{results[n].metrics.settle_time:.3f}"
-                for n in names
-            ],
-        )
-    )
+    scalar("chattering (N m/s)", "chattering", ".3g", "-")
+    scalar("settle time (s)", "settle_time", ".3f", "never")
     per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
     rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
     header = ("", [CONTROLLER_NAMES[results[n].controller] for n in names])

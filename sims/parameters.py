@@ -145,225 +145,90 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
-_GAIN = {"low": 0.0, "low_open": True}
+def _gain(name: str, label: str, symbol: str, unit: str, high: float, equation: str) -> Parameter:
+    """A gain that must be positive, up to `high`."""
+    return Parameter(name, label, symbol, unit, low=0.0, high=high, low_open=True,
+                     equation=equation)  # fmt: skip
+
+
+def _exponent(name: str, label: str, symbol: str, **options) -> Parameter:
+    """An exponent strictly between 0 and 1."""
+    return Parameter(name, label, symbol, low=0.0, high=1.0, low_open=True, high_open=True,
+                     equation="Eq. (7)", **options)  # fmt: skip
+
+
 _SEED = {"kind": "int", "low": 0, "high": 2**31 - 1}
 _ANGLE = {"low": -math.pi, "high": math.pi, "size": 3}
+_BOUND = {"low": 0.0, "high": 1000.0}
 
+# fmt: off
 PARAMETERS: tuple[Parameter, ...] = (
     Parameter("controller", "Controller", kind="choice", choices=("antsmc", "smc", "ntsmc")),
-    Parameter(
-        "case",
-        "Switching function",
-        kind="choice",
-        choices=("sign", "sat"),
-        equation="Case 1 / Case 2",
-    ),
-    Parameter("eps", "Boundary layer", "ε*", "rad/s", high=10.0, equation="Eq. (44)", **_GAIN),
+    Parameter("case", "Switching function", kind="choice", choices=("sign", "sat"),
+              equation="Case 1 / Case 2"),
+    _gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)"),
     # Proposed adaptive NTSMC, Eq. (7), (29)-(31), (43).
-    Parameter(
-        "antsmc.g0",
-        "Fractional-error gain",
-        "g₀",
-        "rad^(1-γ)/s²",
-        high=1000.0,
-        equation="Eq. (7)",
-        **_GAIN,
-    ),
-    Parameter(
-        "antsmc.g1", "Linear-error gain", "g₁", "1/s²", high=1000.0, equation="Eq. (7)", **_GAIN
-    ),
-    Parameter(
-        "antsmc.g2",
-        "Cubic-error gain",
-        "g₂",
-        "1/(rad² s²)",
-        high=1000.0,
-        equation="Eq. (7)",
-        **_GAIN,
-    ),
-    Parameter(
-        "antsmc.g3",
-        "Fractional-rate gain",
-        "g₃",
-        "(rad/s)^(1-β)/s",
-        high=1000.0,
-        equation="Eq. (7)",
-        **_GAIN,
-    ),
-    Parameter(
-        "antsmc.gamma",
-        "Error exponent",
-        "γ",
-        "",
-        low=0.0,
-        high=1.0,
-        low_open=True,
-        high_open=True,
-        equation="Eq. (7)",
-    ),
-    Parameter(
-        "antsmc.beta",
-        "Rate exponent",
-        "β",
-        "",
-        low=0.0,
-        high=1.0,
-        low_open=True,
-        high_open=True,
-        nullable=True,
-        null_meaning="tied to γ: β = 2γ/(1+γ)",
-        equation="Eq. (7)",
-    ),
-    Parameter(
-        "antsmc.upsilon", "Surface feedback", "Υ", "1/s", high=1000.0, equation="Eq. (21)", **_GAIN
-    ),
-    Parameter(
-        "antsmc.kappa",
-        "Adaptation constant",
-        "κ",
-        "s/rad",
-        high=100.0,
-        equation="Eq. (31)",
-        **_GAIN,
-    ),
-    Parameter(
-        "antsmc.eta", "Switching margin", "η", "rad/s²", high=1000.0, equation="Eq. (30)", **_GAIN
-    ),
-    Parameter(
-        "antsmc.dead_zone",
-        "Adaptation dead zone",
-        "v",
-        "rad/s",
-        low=0.0,
-        high=10.0,
-        equation="Eq. (43)",
-    ),
-    Parameter(
-        "antsmc.initial_gain",
-        "Initial adaptive gain",
-        "Ψ̂(0)",
-        "rad/s²",
-        low=0.0,
-        high=1000.0,
-        equation="Sec. IV",
-    ),
+    _gain("antsmc.g0", "Fractional-error gain", "g₀", "rad^(1-γ)/s²", 1000.0, "Eq. (7)"),
+    _gain("antsmc.g1", "Linear-error gain", "g₁", "1/s²", 1000.0, "Eq. (7)"),
+    _gain("antsmc.g2", "Cubic-error gain", "g₂", "1/(rad² s²)", 1000.0, "Eq. (7)"),
+    _gain("antsmc.g3", "Fractional-rate gain", "g₃", "(rad/s)^(1-β)/s", 1000.0, "Eq. (7)"),
+    _exponent("antsmc.gamma", "Error exponent", "γ"),
+    _exponent("antsmc.beta", "Rate exponent", "β", nullable=True,
+              null_meaning="tied to γ: β = 2γ/(1+γ)"),
+    _gain("antsmc.upsilon", "Surface feedback", "Υ", "1/s", 1000.0, "Eq. (21)"),
+    _gain("antsmc.kappa", "Adaptation constant", "κ", "s/rad", 100.0, "Eq. (31)"),
+    _gain("antsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (30)"),
+    Parameter("antsmc.dead_zone", "Adaptation dead zone", "v", "rad/s", low=0.0, high=10.0,
+              equation="Eq. (43)"),
+    Parameter("antsmc.initial_gain", "Initial adaptive gain", "Ψ̂(0)", "rad/s²", **_BOUND,
+              equation="Sec. IV"),
     # Conventional SMC, Eq. (47).
-    Parameter("smc.c", "Surface slope", "c", "1/s", high=100.0, equation="Eq. (47)", **_GAIN),
-    Parameter("smc.phi", "Rate feedback", "φ", "1/s", high=100.0, equation="Eq. (47)", **_GAIN),
-    Parameter(
-        "smc.psi", "Uncertainty bound", "Ψ", "rad/s²", low=0.0, high=1000.0, equation="Eq. (47)"
-    ),
-    Parameter(
-        "smc.eta", "Switching margin", "η", "rad/s²", high=1000.0, equation="Eq. (47)", **_GAIN
-    ),
+    _gain("smc.c", "Surface slope", "c", "1/s", 100.0, "Eq. (47)"),
+    _gain("smc.phi", "Rate feedback", "φ", "1/s", 100.0, "Eq. (47)"),
+    Parameter("smc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (47)"),
+    _gain("smc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (47)"),
     # NTSMC of Feng, Yu & Man (2002), Eq. (48).
-    Parameter(
-        "ntsmc.q",
-        "Exponent denominator (odd)",
-        "q",
-        "",
-        kind="int",
-        low=1,
-        high=99,
-        equation="Eq. (48)",
-    ),
-    Parameter(
-        "ntsmc.l",
-        "Exponent numerator (odd)",
-        "l",
-        "",
-        kind="int",
-        low=1,
-        high=99,
-        equation="Eq. (48)",
-    ),
-    Parameter(
-        "ntsmc.mu",
-        "Surface gain",
-        "μ",
-        "(rad/s)^(l/q)/rad",
-        high=100.0,
-        equation="Eq. (48)",
-        **_GAIN,
-    ),
-    Parameter(
-        "ntsmc.psi", "Uncertainty bound", "Ψ", "rad/s²", low=0.0, high=1000.0, equation="Eq. (48)"
-    ),
-    Parameter(
-        "ntsmc.eta", "Switching margin", "η", "rad/s²", high=1000.0, equation="Eq. (48)", **_GAIN
-    ),
+    Parameter("ntsmc.q", "Exponent denominator (odd)", "q", kind="int", low=1, high=99,
+              equation="Eq. (48)"),
+    Parameter("ntsmc.l", "Exponent numerator (odd)", "l", kind="int", low=1, high=99,
+              equation="Eq. (48)"),
+    _gain("ntsmc.mu", "Surface gain", "μ", "(rad/s)^(l/q)/rad", 100.0, "Eq. (48)"),
+    Parameter("ntsmc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (48)"),
+    _gain("ntsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (48)"),
     # Plant uncertainty the controllers do not know.
-    Parameter(
-        "disturbance.scale",
-        "Friction and disturbance scale",
-        "",
-        "",
-        low=0.0,
-        high=10.0,
-        equation="Eq. (45)",
-    ),
-    Parameter("mismatch.payload", "Payload at the flange", "", "kg", low=0.0, high=20.0),
-    Parameter("mismatch.mass_error", "Link mass error (±)", "", "", low=0.0, high=0.9),
-    Parameter("mismatch.inertia_error", "Link inertia error (±)", "", "", low=0.0, high=0.9),
+    Parameter("disturbance.scale", "Friction and disturbance scale", low=0.0, high=10.0,
+              equation="Eq. (45)"),
+    Parameter("mismatch.payload", "Payload at the flange", unit="kg", low=0.0, high=20.0),
+    Parameter("mismatch.mass_error", "Link mass error (±)", low=0.0, high=0.9),
+    Parameter("mismatch.inertia_error", "Link inertia error (±)", low=0.0, high=0.9),
     Parameter("mismatch.seed", "Mismatch seed", **_SEED),
-    Parameter("noise.q_std", "Angle noise (std)", "", "rad", low=0.0, high=0.1),
-    Parameter("noise.qd_std", "Rate noise (std)", "", "rad/s", low=0.0, high=1.0),
+    Parameter("noise.q_std", "Angle noise (std)", unit="rad", low=0.0, high=0.1),
+    Parameter("noise.qd_std", "Rate noise (std)", unit="rad/s", low=0.0, high=1.0),
     Parameter("noise.seed", "Noise seed", **_SEED),
     # Reference trajectory.
-    Parameter(
-        "trajectory.kind",
-        "Reference",
-        kind="choice",
-        choices=("paper", "point_to_point", "sinusoid"),
-        equation="Eq. (46)",
-    ),
-    Parameter("trajectory.amplitude", "Sinusoid amplitude", "", "rad", **_ANGLE),
-    Parameter("trajectory.period", "Sinusoid period", "", "s", low=0.1, high=1000.0, size=3),
-    Parameter("trajectory.offset", "Sinusoid offset", "", "rad", **_ANGLE),
-    Parameter("trajectory.start", "Move start", "", "rad", **_ANGLE),
-    Parameter("trajectory.goal", "Move goal", "", "rad", **_ANGLE),
-    Parameter("trajectory.move_time", "Move duration", "", "s", low=0.1, high=100.0),
+    Parameter("trajectory.kind", "Reference", kind="choice",
+              choices=("paper", "point_to_point", "sinusoid"), equation="Eq. (46)"),
+    Parameter("trajectory.amplitude", "Sinusoid amplitude", unit="rad", **_ANGLE),
+    Parameter("trajectory.period", "Sinusoid period", unit="s", low=0.1, high=1000.0, size=3),
+    Parameter("trajectory.offset", "Sinusoid offset", unit="rad", **_ANGLE),
+    Parameter("trajectory.start", "Move start", unit="rad", **_ANGLE),
+    Parameter("trajectory.goal", "Move goal", unit="rad", **_ANGLE),
+    Parameter("trajectory.move_time", "Move duration", unit="s", low=0.1, high=100.0),
     # Simulation.
-    Parameter("dt", "Integration step", "", "s", low=1e-6, high=1e-2),
-    Parameter(
-        "control_period",
-        "Control period",
-        "",
-        "s",
-        low=1e-6,
-        high=0.1,
-        nullable=True,
-        null_meaning="every step",
-    ),
+    Parameter("dt", "Integration step", unit="s", low=1e-6, high=1e-2),
+    Parameter("control_period", "Control period", unit="s", low=1e-6, high=0.1, nullable=True,
+              null_meaning="every step"),
     Parameter("digital", "Digital controller states", kind="bool"),
-    Parameter("duration", "Horizon", "", "s", low=0.0, high=600.0, low_open=True),
-    Parameter("window_start", "Metric window start", "", "s", low=0.0, high=600.0),
-    Parameter(
-        "torque_limit",
-        "Torque limit",
-        "",
-        "N m",
-        low=0.0,
-        high=1e4,
-        low_open=True,
-        size=3,
-        nullable=True,
-        null_meaning="no saturation",
-    ),
+    Parameter("duration", "Horizon", unit="s", low=0.0, high=600.0, low_open=True),
+    Parameter("window_start", "Metric window start", unit="s", low=0.0, high=600.0),
+    Parameter("torque_limit", "Torque limit", unit="N m", low=0.0, high=1e4, low_open=True,
+              size=3, nullable=True, null_meaning="no saturation"),
     Parameter("initial_q", "Initial angles", "θ(0)", "rad", **_ANGLE),
     Parameter("initial_qd", "Initial rates", "θ̇(0)", "rad/s", low=-10.0, high=10.0, size=3),
-    Parameter(
-        "record_every",
-        "Keep every k-th sample",
-        "",
-        "",
-        kind="int",
-        low=1,
-        high=1_000_000,
-        nullable=True,
-        null_meaning=f"automatic, at most {MAX_RECORDED_SAMPLES:,} samples",
-    ),
+    Parameter("record_every", "Keep every k-th sample", kind="int", low=1, high=1_000_000,
+              nullable=True, null_meaning=f"automatic, at most {MAX_RECORDED_SAMPLES:,} samples"),
 )
+# fmt: on
 
 BY_NAME: dict[str, Parameter] = {parameter.name: parameter for parameter in PARAMETERS}
 
