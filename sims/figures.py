@@ -25,7 +25,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
-from . import report
+from . import claims, report
+from .claims import Results
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from .parameters import ConfigError, parameter
 from .presets import PRESETS, preset
@@ -55,7 +56,6 @@ INITIAL_PERIOD = 0.5  # s; the span of sims.metrics' peak_torque_initial
 # Agg draws a 20,000-sample chattering line about four times faster in chunks.
 RC_PARAMS = {"agg.path.chunksize": 500}
 
-Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
 ProgressCallback = Callable[[float, str], None]
 
 
@@ -230,7 +230,7 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
         else:
             ax.set_ylabel(quantity.ylabel)
         if spec.quantity == "sliding" and spec.variant == "log":
-            ax.axhline(report.SLIDING_TOLERANCE, color="black", linestyle=":", linewidth=1.2,
+            ax.axhline(claims.SLIDING_TOLERANCE, color="black", linestyle=":", linewidth=1.2,
                        label="Sliding tolerance", zorder=5)
         if spec.quantity == "errors":
             ax.axvspan(config.window_start, config.duration, color="0.5", alpha=0.12,
@@ -417,7 +417,7 @@ def main(args: argparse.Namespace) -> int:
     bar.update(1.0, "done")
     bar.close()
 
-    outcomes = report.evaluate_claims(results)
+    outcomes = claims.evaluate_claims(results)
     reproduced = sum(outcome.reproduced for outcome in outcomes)
     print(f"wrote {len(paths)} images and {', '.join(p.name for p in written)} to {out}")
     print(f"{reproduced} of {len(outcomes)} claims reproduced; see {written[0]}")

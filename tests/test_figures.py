@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from sims import figures, preset, report
+from sims import claims, document, figures, preset, report
 from sims.metrics import Metrics
 from sims.result import DIVERGED
 
@@ -44,7 +44,7 @@ def out(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def short_results() -> report.Results:
+def short_results() -> claims.Results:
     return figures.run_cases(figures.case_configs(duration=SHORT_HORIZON))
 
 
@@ -91,24 +91,24 @@ def test_reports_show_every_png_and_state_the_settings(out):
 def test_markdown_and_html_carry_the_same_claims_and_verdicts(out):
     markdown = (out / "report.md").read_text(encoding="utf-8")
     page = (out / "report.html").read_text(encoding="utf-8")
-    for claim in report.CLAIMS:
+    for claim in claims.CLAIMS:
         assert f"`{claim.id}`" in markdown
         assert f"<code>{claim.id}</code>" in page
     md_verdicts = re.findall(r"\*\*(reproduced|not reproduced)\*\*", markdown)
     html_verdicts = re.findall(r'<strong class="(?:yes|no)">(reproduced|not reproduced)<', page)
     assert md_verdicts == html_verdicts
-    assert len(md_verdicts) == len(report.CLAIMS)
+    assert len(md_verdicts) == len(claims.CLAIMS)
 
 
 def test_claims_table_changes_when_a_gain_changes(short_results):
-    baseline = {o.claim.id: o for o in report.evaluate_claims(short_results)}
+    baseline = {o.claim.id: o for o in claims.evaluate_claims(short_results)}
     assert baseline["c1-proposed-error-order"].reproduced
     assert not baseline["c1-gain-constant"].reproduced
 
     # g0 = 1 weakens the fractional-error term so much that the error stays near 0.3 rad.
     weak = figures.run_cases(figures.case_configs(duration=SHORT_HORIZON,
                                                   values={"antsmc.g0": 1.0}))
-    changed = {o.claim.id: o for o in report.evaluate_claims(weak)}
+    changed = {o.claim.id: o for o in claims.evaluate_claims(weak)}
     assert not changed["c1-proposed-error-order"].reproduced
     assert changed["c1-proposed-error-order"].measured != baseline[
         "c1-proposed-error-order"].measured
@@ -116,15 +116,15 @@ def test_claims_table_changes_when_a_gain_changes(short_results):
     # A dead zone (Eq. 43) larger than the chattering of s stops the gain's growth.
     dead_zone = figures.run_cases(figures.case_configs(duration=SHORT_HORIZON,
                                                        values={"antsmc.dead_zone": 0.05}))
-    levelled = {o.claim.id: o for o in report.evaluate_claims(dead_zone)}
+    levelled = {o.claim.id: o for o in claims.evaluate_claims(dead_zone)}
     assert levelled["c1-gain-constant"].reproduced
 
-    table = report.to_markdown([report.claims_table(report.evaluate_claims(short_results))])
-    assert report.to_markdown([report.claims_table(list(changed.values()))]) != table
+    table = document.to_markdown([report.claims_table(claims.evaluate_claims(short_results))])
+    assert document.to_markdown([report.claims_table(list(changed.values()))]) != table
 
 
 def test_measured_values_in_the_table_are_the_run_metrics(short_results):
-    outcome = next(o for o in report.evaluate_claims(short_results)
+    outcome = next(o for o in claims.evaluate_claims(short_results)
                    if o.claim.id == "c2-initial-torque")
     for run in short_results["sat"].values():
         for value in run.metrics.peak_torque_initial:
@@ -138,7 +138,7 @@ def test_a_diverged_run_makes_its_claims_not_reproduced(short_results):
                     settle_time=None, final_adaptive_gain=None)
     broken = dataclasses.replace(run, status=DIVERGED, diverged_at=1.234, metrics=empty)
     results = {**short_results, "sign": {**short_results["sign"], "antsmc": broken}}
-    outcomes = {o.claim.id: o for o in report.evaluate_claims(results)}
+    outcomes = {o.claim.id: o for o in claims.evaluate_claims(results)}
     assert not outcomes["c1-proposed-error-order"].reproduced
     assert "diverged at t = 1.234 s" in outcomes["c1-proposed-error-order"].measured
     assert not outcomes["c1-gain-finite"].reproduced
@@ -147,10 +147,10 @@ def test_a_diverged_run_makes_its_claims_not_reproduced(short_results):
 
 def test_order_of_magnitude_ranges():
     # "On the order of 10^k": one decade either side, upper end open.
-    np.testing.assert_allclose(report.order_range(-6), (1e-7, 1e-5), rtol=1e-12)
-    np.testing.assert_allclose(report.order_range(-4, -5), (1e-6, 1e-3), rtol=1e-12)
-    np.testing.assert_allclose(report.order_range(-3), (1e-4, 1e-2), rtol=1e-12)
-    assert report.order_text(-5, -4) == "10^-4 ~ 10^-5"
+    np.testing.assert_allclose(claims.order_range(-6), (1e-7, 1e-5), rtol=1e-12)
+    np.testing.assert_allclose(claims.order_range(-4, -5), (1e-6, 1e-3), rtol=1e-12)
+    np.testing.assert_allclose(claims.order_range(-3), (1e-4, 1e-2), rtol=1e-12)
+    assert claims.order_text(-5, -4) == "10^-4 ~ 10^-5"
 
 
 @pytest.mark.parametrize("pair", figures.PRESET_PAIRS)

@@ -1,0 +1,475 @@
+"""The paper's Section IV claims, each checked against the runs of both cases.
+
+Each claim is data (`Claim`): what the paper says, the criterion that tests it, a
+predicate over the results of both cases and a formatter of the measured values. The
+verdicts are computed from the runs every time; nothing is written by hand.
+
+What "on the order of 10^k rad" means is defined once, in `order_range`; the other
+thresholds a criterion needs are the named constants below. The report states them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import CONTROLLER_NAMES, CONTROLLERS
+from .result import OK, SimulationResult
+
+Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
+CASE_NAMES = {"sign": "Case 1 (sign)", "sat": "Case 2 (sat)", "both": "Cases 1 and 2"}
+OTHERS = ("smc", "ntsmc")
+
+# "On the order of 10^k" means within one decade either side of 10^k, upper end open:
+# [10^(k-1), 10^(k+1)). A span "10^a ~ 10^b" is the union of its orders.
+ORDER_HALF_WIDTH = 1  # decades
+SIGNIFICANT_FACTOR = 10.0  # "significantly less": at most a tenth
+SLIDING_TOLERANCE = 1e-2  # |s| below this counts as on the surface (rad/s; NTSMC: rad)
+GAIN_LEVEL_SPAN = 0.25  # "reaches a constant": over the last quarter of the horizon...
+GAIN_LEVEL_TOLERANCE = 0.01  # ...each gain grows by at most 1 % of its final value
+
+
+def order_range(*exponents: int) -> tuple[float, float]:
+    """The [low, high) range of "on the order of 10^k" for k in exponents (their union)."""
+    return (
+        10.0 ** (min(exponents) - ORDER_HALF_WIDTH),
+        10.0 ** (max(exponents) + ORDER_HALF_WIDTH),
+    )
+
+
+def order_text(*exponents: int) -> str:
+    """`order_text(-4, -5)` -> "10^-4 ~ 10^-5", as the paper writes it."""
+    return " ~ ".join(f"10^{k}" for k in sorted(set(exponents), reverse=True))
+
+
+class MissingValueError(Exception):
+    """A value a claim needs does not exist (the run diverged or never reached the window)."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One statement of the paper, testable on the runs.
+
+    Attributes:
+        id: short stable name, e.g. "c1-proposed-error-order".
+        text: what the paper says (quoted or closely paraphrased).
+        source: where it says it, e.g. "Sec. IV, Fig. 4".
+        case: "sign", "sat" or "both".
+        criterion: how the claim is tested, in words.
+        holds: True when the results satisfy the criterion; may raise MissingValueError.
+        measured: the numbers the verdict rests on, as text; may raise MissingValueError.
+    """
+
+    id: str
+    text: str
+    source: str
+    case: str
+    criterion: str
+    holds: Callable[[Results], bool]
+    measured: Callable[[Results], str]
+
+
+@dataclass(frozen=True)
+class ClaimOutcome:
+    claim: Claim
+    measured: str
+    reproduced: bool
+
+    @property
+    def verdict(self) -> str:
+        return "reproduced" if self.reproduced else "not reproduced"
+
+
+def evaluate_claims(results: Results, claims: Sequence[Claim] | None = None) -> list[ClaimOutcome]:
+    """Every claim's measured values and verdict. A claim whose values do not exist
+    (a diverged run) is not reproduced, and its measured text says why."""
+    outcomes = []
+    for claim in CLAIMS if claims is None else claims:
+        try:
+            measured, holds = claim.measured(results), bool(claim.holds(results))
+            outcomes.append(ClaimOutcome(claim, measured, holds))
+        except MissingValueError as reason:
+            outcomes.append(ClaimOutcome(claim, str(reason), False))
+    return outcomes
+
+
+# Measurements the claims use.
+def _run(results: Results, case: str, name: str) -> SimulationResult:
+    try:
+        return results[case][name]
+    except KeyError:
+        raise MissingValueError(f"no {CONTROLLER_NAMES[name]} run for {CASE_NAMES[case]}") from None
+
+
+def _metric(results: Results, case: str, name: str, field: str):
+    run = _run(results, case, name)
+    value = getattr(run.metrics, field)
+    if value is None:
+        raise MissingValueError(
+            f"{CONTROLLER_NAMES[name]}, {CASE_NAMES[case]}: "
+            f"{run.status_text()}, no {field.replace('_', ' ')}"
+        )
+    return value
+
+
+def _max_error(results: Results, case: str, name: str) -> tuple[float, ...]:
+    return _metric(results, case, name, "max_abs_error")
+
+
+def _settle_time(results: Results, case: str, name: str) -> float:
+    """Metrics' settle time; never settling (or diverging) counts as infinitely slow."""
+    run = _run(results, case, name)
+    return math.inf if run.metrics.settle_time is None else run.metrics.settle_time
+
+
+def sliding_time(
+    result: SimulationResult, tolerance: float = SLIDING_TOLERANCE
+) -> tuple[float, ...]:
+    """Per joint, the first recorded time after which |s| stays below `tolerance`; inf
+    ("never") if |s| reaches it inside the metric window or the run did not complete."""
+    if result.status != OK:
+        return (math.inf,) * 3
+    above = np.abs(result.sliding_variable) >= tolerance
+    window_start = result.config.window_start
+    times = []
+    for joint in range(3):
+        indices = np.flatnonzero(above[:, joint])
+        if indices.size == 0:
+            times.append(0.0)
+        elif result.time[indices[-1]] >= window_start:
+            times.append(math.inf)
+        else:
+            times.append(float(result.time[indices[-1] + 1]))
+    return tuple(times)
+
+
+def gain_growth(result: SimulationResult, span: float = GAIN_LEVEL_SPAN) -> tuple[float, ...]:
+    """Per joint, how much the adaptive gain grew over the last `span` of the horizon,
+    as a fraction of its final value."""
+    gain = result.adaptive_gain
+    if gain is None or result.status != OK:
+        raise MissingValueError(
+            f"{CONTROLLER_NAMES[result.controller]}: {result.status_text()}, no adaptive gain"
+        )
+    start = np.searchsorted(result.time, result.time[-1] * (1.0 - span))
+    final = gain[-1]
+    growth = (final - gain[start]) / np.where(final != 0.0, np.abs(final), 1.0)
+    return tuple(float(g) for g in growth)
+
+
+def triple_text(values: Sequence[float], fmt: str = ".1e") -> str:
+    return ", ".join("never" if math.isinf(v) else f"{v:{fmt}}" for v in values)
+
+
+def _with_unit(values: Sequence[float], unit: str, fmt: str) -> str:
+    """Values and their unit; no unit after values that are all "never"."""
+    text = triple_text(values, fmt)
+    return text if not unit or all(math.isinf(v) for v in values) else f"{text} {unit}"
+
+
+def _per_controller(
+    results: Results, case: str, names: Sequence[str], value, unit: str, fmt: str = ".1e"
+) -> str:
+    return "; ".join(
+        f"{CONTROLLER_NAMES[name]} {_with_unit(value(results, case, name), unit, fmt)}"
+        for name in names
+    )
+
+
+# Claim builders: one per kind of statement.
+def _error_order_claim(
+    id: str, case: str, names: Sequence[str], exponents: tuple[int, ...], text: str, source: str
+) -> Claim:
+    low, high = order_range(*exponents)
+    who = " and ".join(CONTROLLER_NAMES[name] for name in names)
+
+    def holds(results: Results) -> bool:
+        return all(low <= v < high for name in names for v in _max_error(results, case, name))
+
+    return Claim(
+        id,
+        text,
+        source,
+        case,
+        f"max |e| of every joint of {who} in [{low:.0e}, {high:.0e}) rad "
+        f"(order {order_text(*exponents)})",
+        holds,
+        lambda results: _per_controller(results, case, names, _max_error, "rad"),
+    )
+
+
+def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _max_error(results, case, "antsmc")
+        return all(
+            proposed[j] < min(_max_error(results, case, name)[j] for name in OTHERS)
+            for j in range(3)
+        )
+
+    return Claim(
+        id,
+        text,
+        source,
+        case,
+        "on every joint, max |e| of the proposed law below both others'",
+        holds,
+        lambda results: _per_controller(results, case, CONTROLLERS, _max_error, "rad"),
+    )
+
+
+def _chattering(results: Results, case: str, name: str) -> float:
+    return _metric(results, case, name, "chattering")
+
+
+def _chattering_text(results: Results, case: str) -> str:
+    return (
+        "; ".join(
+            f"{CONTROLLER_NAMES[name]} {_chattering(results, case, name):.2g}"
+            for name in CONTROLLERS
+        )
+        + " N m/s"
+    )
+
+
+def _chattering_claim(id: str, case: str, factor: float, text: str, source: str) -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _chattering(results, case, "antsmc")
+        return all(factor * proposed <= _chattering(results, case, name) for name in OTHERS)
+
+    criterion = (
+        f"chattering index of the proposed law at most 1/{factor:g} of both others'"
+        if factor != 1.0
+        else "chattering index of the proposed law the lowest of the three"
+    )
+    return Claim(
+        id, text, source, case, criterion, holds, lambda results: _chattering_text(results, case)
+    )
+
+
+def _worst_error(results: Results, case: str, name: str) -> float:
+    return max(_max_error(results, case, name))
+
+
+def _degradation(results: Results, name: str) -> float:
+    return _worst_error(results, "sat", name) / _worst_error(results, "sign", name)
+
+
+def _degradation_claim() -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _degradation(results, "antsmc")
+        return all(proposed < _degradation(results, name) for name in OTHERS)
+
+    return Claim(
+        "c2-smallest-degradation",
+        "The degradation of the tracking accuracy of the proposed method (sat vs sign) "
+        "is the smallest among the three controllers.",
+        "Sec. IV, Figs. 6-8",
+        "both",
+        "ratio of worst-joint max |e|, Case 2 over Case 1, smallest for the proposed law",
+        holds,
+        lambda results: "; ".join(
+            f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.3g}" for name in CONTROLLERS
+        ),
+    )
+
+
+def _initial_torque(results: Results, case: str, name: str) -> tuple[float, ...]:
+    return _metric(results, case, name, "peak_torque_initial")
+
+
+def _initial_torque_claim(id: str, case: str, text: str, source: str) -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _initial_torque(results, case, "antsmc")
+        return all(
+            proposed[j] < min(_initial_torque(results, case, name)[j] for name in OTHERS)
+            for j in range(3)
+        )
+
+    return Claim(
+        id,
+        text,
+        source,
+        case,
+        "on every joint, peak |τ| over the first 0.5 s of the proposed law below both others'",
+        holds,
+        lambda results: _per_controller(results, case, CONTROLLERS, _initial_torque, "N m", ".0f"),
+    )
+
+
+def _sliding(results: Results, case: str, name: str) -> tuple[float, ...]:
+    return sliding_time(_run(results, case, name))
+
+
+def _sliding_claim(id: str, case: str, source: str) -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _sliding(results, case, "antsmc")
+        return all(
+            proposed[j] < min(_sliding(results, case, name)[j] for name in OTHERS) for j in range(3)
+        )
+
+    return Claim(
+        id,
+        "The proposed NTSM surface allows a faster finite-time convergence than the SMC and "
+        "NTSM surfaces.",
+        source,
+        case,
+        f"on every joint, |s| stays below {SLIDING_TOLERANCE:g} (each surface in its own "
+        "unit) from an earlier time for the proposed law than for both others",
+        holds,
+        lambda results: _per_controller(results, case, CONTROLLERS, _sliding, "s", ".2f"),
+    )
+
+
+def _response_claim(id: str, case: str) -> Claim:
+    def holds(results: Results) -> bool:
+        proposed = _settle_time(results, case, "antsmc")
+        return all(proposed < _settle_time(results, case, name) for name in OTHERS)
+
+    return Claim(
+        id,
+        "The proposed controller has the fastest response speed of the three.",
+        "Sec. V",
+        case,
+        "time after which max |e| stays below 1e-3 rad shortest for the proposed law",
+        holds,
+        lambda results: "; ".join(
+            f"{CONTROLLER_NAMES[name]} "
+            f"{_with_unit([_settle_time(results, case, name)], 's', '.2f')}"
+            for name in CONTROLLERS
+        ),
+    )
+
+
+def _final_gain(results: Results, case: str) -> tuple[float, ...]:
+    return _metric(results, case, "antsmc", "final_adaptive_gain")
+
+
+def _gain_finite_claim(id: str, case: str, source: str) -> Claim:
+    def holds(results: Results) -> bool:
+        gain = _run(results, case, "antsmc").adaptive_gain
+        return (
+            gain is not None
+            and bool(np.all(np.isfinite(gain)))
+            and all(math.isfinite(v) for v in _final_gain(results, case))
+        )
+
+    return Claim(
+        id,
+        "The estimated parameter Ψ̂ stays finite.",
+        source,
+        case,
+        "every sample of the adaptive gain finite and the run complete",
+        holds,
+        lambda results: f"final Ψ̂ {triple_text(_final_gain(results, case), '.3g')} rad/s²",
+    )
+
+
+def _gain_constant_claim(id: str, case: str, source: str) -> Claim:
+    def growth(results: Results) -> tuple[float, ...]:
+        return gain_growth(_run(results, case, "antsmc"))
+
+    def measured(results: Results) -> str:
+        run = _run(results, case, "antsmc")
+        span = GAIN_LEVEL_SPAN * run.config.duration
+        return (
+            f"grew {triple_text([100 * g for g in growth(results)], '.2g')} % over the last "
+            f"{span:g} s"
+        )
+
+    return Claim(
+        id,
+        "The estimated parameter will reach a constant when the states converge to the "
+        "sliding surface.",
+        source,
+        case,
+        f"each joint's Ψ̂ grows by at most {100 * GAIN_LEVEL_TOLERANCE:g} % of its final "
+        f"value over the last {100 * GAIN_LEVEL_SPAN:g} % of the horizon",
+        lambda results: all(g <= GAIN_LEVEL_TOLERANCE for g in growth(results)),
+        measured,
+    )
+
+
+CLAIMS: tuple[Claim, ...] = (
+    # Case 1.
+    _error_order_claim(
+        "c1-proposed-error-order",
+        "sign",
+        ("antsmc",),
+        (-6,),
+        "The tracking errors of the proposed controller are on the order of 10^-6 rad.",
+        "Sec. IV, Fig. 4",
+    ),
+    _error_order_claim(
+        "c1-others-error-order",
+        "sign",
+        OTHERS,
+        (-4, -5),
+        "The tracking errors of the other control methods are on the order of 10^-4 ~ 10^-5 rad.",
+        "Sec. IV, Fig. 4",
+    ),
+    _smallest_error_claim(
+        "c1-proposed-error-smallest",
+        "sign",
+        "The tracking errors of the proposed controller are smaller than those of the "
+        "other control methods.",
+        "Sec. IV, Fig. 4",
+    ),
+    _chattering_claim(
+        "c1-chattering",
+        "sign",
+        SIGNIFICANT_FACTOR,
+        "The chattering of the proposed NTSM surface and control law is significantly less "
+        "than that of the other control methods.",
+        "Sec. IV, Fig. 5",
+    ),
+    _sliding_claim("c1-sliding-faster", "sign", "Sec. IV, Fig. 9"),
+    _response_claim("c1-fastest-response", "sign"),
+    _gain_finite_claim("c1-gain-finite", "sign", "Sec. IV, Fig. 11"),
+    _gain_constant_claim("c1-gain-constant", "sign", "Sec. IV, Fig. 11"),
+    # Case 2.
+    _error_order_claim(
+        "c2-proposed-error-order",
+        "sat",
+        ("antsmc",),
+        (-6,),
+        "The tracking errors of the proposed controller are on the order of 10^-6 rad.",
+        "Sec. IV, Fig. 7",
+    ),
+    _error_order_claim(
+        "c2-others-error-order",
+        "sat",
+        OTHERS,
+        (-3,),
+        "The tracking errors of the other control methods are worse, on the order of 10^-3 rad.",
+        "Sec. IV, Fig. 7",
+    ),
+    _smallest_error_claim(
+        "c2-proposed-error-smallest",
+        "sat",
+        "The tracking errors of the proposed controller are smaller than those of the "
+        "other control methods.",
+        "Sec. IV, Fig. 7",
+    ),
+    _degradation_claim(),
+    _initial_torque_claim(
+        "c2-initial-torque",
+        "sat",
+        "The initial control input of the proposed method is of an affordable magnitude, "
+        "while those of the other methods are too high.",
+        "Sec. IV, Fig. 8",
+    ),
+    _chattering_claim(
+        "c2-weakest-chattering",
+        "sat",
+        1.0,
+        "The proposed controller shows the weakest chattering behaviour of the three.",
+        "Sec. V",
+    ),
+    _sliding_claim("c2-sliding-faster", "sat", "Sec. IV, Fig. 10"),
+    _response_claim("c2-fastest-response", "sat"),
+    _gain_finite_claim("c2-gain-finite", "sat", "Sec. IV, Fig. 12"),
+    _gain_constant_claim("c2-gain-constant", "sat", "Sec. IV, Fig. 12"),
+)
