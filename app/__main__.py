@@ -16,7 +16,7 @@ from .server import Dashboard
 
 
 def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
-         max_sessions: int = 32) -> None:
+         max_sessions: int = 32, autoplay: bool = True) -> None:
     """Start the dashboard and serve until interrupted.
 
     Args:
@@ -24,9 +24,12 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         port: TCP port.
         sim_threads: Simulation threads shared by all tabs (default: cores, at least 3).
         max_sessions: Browser tabs served at once.
+        autoplay: Animate the arm as soon as a tab's first runs are done (turn off on
+            machines without GPU rendering in the browser).
     """
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions)
+    dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
+                          autoplay=autoplay)
     try:
         dashboard.server.sleep_forever()
     except KeyboardInterrupt:

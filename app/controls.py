@@ -19,7 +19,7 @@ from sims import CONTROLLER_NAMES, PARAMETERS, Parameter, SimulationConfig
 SKIPPED = ("controller", "record_every")
 # (folder title, members (a trailing "." is a prefix), expanded at start)
 GROUPS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
-    ("Switching function", ("case", "eps"), True),
+    ("Case (Sec. IV)", ("case", "eps"), True),
     (CONTROLLER_NAMES["antsmc"], ("antsmc.",), True),
     (CONTROLLER_NAMES["smc"], ("smc.",), False),
     (CONTROLLER_NAMES["ntsmc"], ("ntsmc.",), False),
@@ -108,13 +108,14 @@ class Field:
         self.none_box = None
         self._cap = min(p.high, cap) if cap is not None else p.high
         default = config.get(p.name)
+        is_none = default is None
         if p.nullable:
             meaning = p.null_meaning.split(":")[0]
             self.none_box = gui.add_checkbox(
-                f"{p.symbol or p.label}: {meaning}", default is None,
+                f"{p.symbol or p.label}: {meaning}", is_none,
                 hint=f"{p.label}: none means {p.null_meaning}. ({p.name})")
             self.none_box.on_update(lambda _: on_change(p.name))
-        if default is None:  # a display value for the widget while the parameter is none
+        if is_none:  # a display value for the widget while the parameter is none
             shown = SHOWN_WHEN_NONE.get(p.name)
             default = shown(config) if shown else nice_up(self._cap / 100)
             default = (default,) * 3 if p.size == 3 and not shown else default
@@ -140,6 +141,7 @@ class Field:
             step = _fine_step((default,), p.low)
             self.input = gui.add_number(label, default, min=p.low, max=self._cap, step=step,
                                         hint=_hint(p))
+        self.input.disabled = is_none
         self.input.on_update(lambda _: self._changed(on_change))
 
     def _slider_range(self, value: float) -> tuple[float, float, float]:

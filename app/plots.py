@@ -13,10 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
+from sims import CONTROLLERS, SimulationResult
 
 MAX_POINTS = 2000  # per series: two per bucket
 COLORS = {"antsmc": "#d62728", "smc": "#1f77b4", "ntsmc": "#2ca02c"}
+# Drawing order: the baselines first, the proposed law last (on top, and last in the
+# legend); pinned runs under the current ones.
+DRAW_ORDER = ("smc", "ntsmc", "antsmc")
 DESIRED_COLOR = "#222222"
 CURSOR_COLOR = "#7048e8"
 SUBSCRIPTS = "₁₂₃"
@@ -79,6 +82,15 @@ def upper_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarra
     return np.repeat(np.fmax(pairs[:, 0], pairs[:, 1]), 2)
 
 
+def log_magnitude(values: np.ndarray) -> np.ndarray:
+    """log10 |values|, NaN where the value is zero (uPlot's own log axis labels small
+    numbers as "0", so the log view plots decades on a linear axis)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.log10(np.abs(values))
+    out[~np.isfinite(out)] = np.nan
+    return out
+
+
 @dataclass(frozen=True)
 class Quantity:
     """One kind of plot: what to read from a result and how to label it."""
@@ -131,7 +143,7 @@ def chart_data(
     def decimated(result: SimulationResult, values: np.ndarray) -> np.ndarray:
         column = values[:, joint]
         if log:
-            return upper_envelope(result.time, np.abs(column), edges)
+            return log_magnitude(upper_envelope(result.time, np.abs(column), edges))
         return envelope(result.time, column, edges)
 
     data = [bucket_times(edges)]
@@ -140,9 +152,9 @@ def chart_data(
         data.append(decimated(longest, longest.q_des))
         series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
                        "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
-    runs = [(results, False)] + ([(pinned, True)] if pinned else [])
+    runs = ([(pinned, True)] if pinned else []) + [(results, False)]
     for runs_of, is_pinned in runs:
-        for name in CONTROLLERS:
+        for name in DRAW_ORDER:
             result = runs_of.get(name)
             if name not in view.visible or result is None:
                 continue
@@ -150,7 +162,7 @@ def chart_data(
             if values is None:
                 continue
             data.append(decimated(result, values))
-            label = CONTROLLER_NAMES[name] + (" (pinned)" if is_pinned else "")
+            label = ("pinned " if is_pinned else "") + name.upper()
             style = {"dash": [8, 5], "width": 1.2, "alpha": 0.8} if is_pinned else {"width": 1.2}
             series.append({"label": label, "stroke": COLORS[name], "spanGaps": True,
                            "points": {"show": False}, **style})
@@ -163,7 +175,7 @@ def chart_axes(view: View, joint: int, cursor_time: float) -> tuple[dict, ...]:
     quantity = QUANTITIES[view.quantity]
     log = view.quantity == "Error" and view.log_error
     unit = f" ({quantity.unit})" if quantity.unit else ""
-    symbol = f"|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
+    symbol = f"log₁₀|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
     y_label = symbol + unit
     return (
         {"label": "t (s)" if joint == 2 else None, "size": 36 if joint == 2 else 28},
@@ -173,16 +185,21 @@ def chart_axes(view: View, joint: int, cursor_time: float) -> tuple[dict, ...]:
     )
 
 
-def chart_scales(view: View) -> dict:
-    log = view.quantity == "Error" and view.log_error
-    return {"x": {"time": False}, "y": {"distr": 3, "log": 10} if log else {"auto": True}}
+def chart_scales(duration: float) -> dict:
+    """A fixed x range: viser then keeps a user's zoom across data updates (with an
+    automatic x range it re-derives the zoom from stale bounds and can show [0, 1])."""
+    return {"x": {"time": False, "range": [0.0, duration]}, "y": {"auto": True}}
 
 
 def chart_title(view: View, joint: int) -> str:
     quantity = QUANTITIES[view.quantity]
-    what = "|tracking error|, bucket max, log scale" if (
+    what = "log₁₀ |tracking error|, bucket max" if (
         view.quantity == "Error" and view.log_error) else quantity.title
     return f"Joint {joint + 1}: {what} ({quantity.figure})"
+
+
+def _duration(results: dict[str, SimulationResult]) -> float:
+    return max(r.config.duration for r in results.values())
 
 
 class JointCharts:
@@ -191,7 +208,7 @@ class JointCharts:
     Not thread-safe: the session calls it under its display lock only.
     """
 
-    def __init__(self, gui, *, height: int = 200):
+    def __init__(self, gui, *, height: int = 175):
         blank = (np.array([0.0, 1.0]), np.array([np.nan, np.nan]))
         self.handles = [
             gui.add_uplot(
@@ -201,6 +218,7 @@ class JointCharts:
                 scales={"x": {"time": False}},
                 cursor={"sync": {"key": "joints"}},
                 height=height,
+                padding=(10, 24, 0, 0),
             )
             for joint in range(3)
         ]
@@ -218,10 +236,14 @@ class JointCharts:
         self._view, self._cursor_time = view, cursor_time
         for joint, handle in enumerate(self.handles):
             data, series = chart_data(results, pinned, view, joint)
-            handle.title = chart_title(view, joint)
-            handle.scales = chart_scales(view)
-            handle.axes = chart_axes(view, joint, cursor_time)
-            handle.series = series
+            # Options are sent only when they change: a new option object makes the
+            # browser rebuild the chart, new data only redraws it.
+            for name, value in (("title", chart_title(view, joint)),
+                                ("scales", chart_scales(_duration(results))),
+                                ("axes", chart_axes(view, joint, cursor_time)),
+                                ("series", series)):
+                if getattr(handle, name) != value:
+                    setattr(handle, name, value)
             handle.data = data
 
     def move_cursor(self, cursor_time: float) -> None:

@@ -3,6 +3,7 @@ the desired angles, the tool-point traces, and the playback clock that animates 
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable
@@ -14,7 +15,9 @@ import assets
 from sims import SimulationResult
 from sims.puma560 import tool_positions
 
-TRACE_POINTS = 600  # samples of the tool path drawn per trace
+log = logging.getLogger(__name__)
+
+TRACE_POINTS = 400  # samples of the tool path drawn per trace
 GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
 DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
@@ -30,32 +33,34 @@ class ArmScene:
 
     def __init__(self, client):
         self._scene = client.scene
+        # Shadows cost far more than they tell here (and software WebGL crawls).
+        self._scene.configure_default_lights(cast_shadow=False)
         self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
-                             plane="xy", position=(0.0, 0.0, 0.0))
+                             plane="xy", shadow_opacity=0.0)
         # Each ViserUrdf gets its own yourdfpy model: update_cfg mutates it.
         self.arm = ViserUrdf(client, assets.load_urdf(), root_node_name="/arm")
         self.ghost = ViserUrdf(client, assets.load_urdf(), root_node_name="/ghost",
                                mesh_color_override=GHOST_COLOR)
-        self._desired_trace = None
-        self._actual_trace = None
-        client.camera.position = (1.9, -2.1, 1.5)
-        client.camera.look_at = (0.15, 0.0, 0.55)
+        self._desired_key = None  # the desired path is redrawn only when it changes
+        client.camera.position = (1.35, -1.55, 1.25)
+        client.camera.look_at = (0.1, 0.0, 0.6)
 
     def set_traces(self, result: SimulationResult, color: str) -> None:
         """Draw the desired and the actual tool path of one run."""
-        stride = max(1, len(result.time) // TRACE_POINTS)
-        rows = slice(None, None, stride)
-        for attribute, angles, rgb, thickness in (
-            ("_desired_trace", result.q_des[rows], DESIRED_TRACE_COLOR, 0.004),
-            ("_actual_trace", result.q[rows], _rgb(color), 0.006),
-        ):
-            finite = angles[np.all(np.isfinite(angles), axis=1)]
-            if len(finite) < 2:
-                continue
+        rows = slice(None, None, max(1, len(result.time) // TRACE_POINTS))
+        desired_key = (result.config.trajectory, result.time[-1], len(result.time))
+        if desired_key != self._desired_key:
+            self._desired_key = desired_key
+            self._trace("/traces/desired", result.q_des[rows], DESIRED_TRACE_COLOR, 0.004)
+        self._trace("/traces/actual", result.q[rows], _rgb(color), 0.006)
+
+    def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int],
+               thickness: float) -> None:
+        finite = angles[np.all(np.isfinite(angles), axis=1)]
+        if len(finite) >= 2:
             points = tool_positions(finite)
             segments = np.stack([points[:-1], points[1:]], axis=1)
-            setattr(self, attribute, self._scene.add_line_segments(
-                f"/traces{attribute}", segments, rgb, thickness=thickness))
+            self._scene.add_line_segments(name, segments, rgb, thickness=thickness)
 
     def pose(self, q: np.ndarray, q_des: np.ndarray) -> None:
         """Put the arm at q and the ghost at q_des (three angles each, rad)."""
@@ -70,12 +75,12 @@ def _rgb(hex_color: str) -> tuple[int, int, int]:
 class Playback:
     """The playback clock of one tab, ticking on its own thread.
 
-    Any thread may call `play`, `pause`, `seek` and set `speed`, `loop`, `duration`; the
-    clock's thread is the only one that calls `render(t)`, at most `fps` times a second
-    and only when the time moved.
+    Any thread may call `seek` and `redraw` and set `playing`, `speed`, `loop` and
+    `duration` (plain attributes, read once per tick); the clock's thread is the only one
+    that calls `render(t)`, at most `fps` times a second and only when the time moved.
     """
 
-    def __init__(self, render: Callable[[float], None], *, fps: float = 20.0):
+    def __init__(self, render: Callable[[float], None], *, fps: float = 15.0):
         self._render = render
         self._period = 1.0 / fps
         self._lock = threading.Lock()  # guards the clock state below
@@ -131,6 +136,7 @@ class Playback:
             if t is not None:
                 try:
                     self._render(t)
-                except Exception:  # a closing tab can fail a render; the clock keeps going
+                except Exception:  # a failed frame must not stop the clock
                     if self._stop.is_set():
                         return
+                    log.exception("playback render failed")

@@ -1,5 +1,11 @@
 """The viser server: one `Session` per browser tab, all sharing one bounded pool of
-simulation threads, bound to loopback by default, with the share tunnel disabled."""
+simulation threads, bound to loopback by default, with the share tunnel disabled.
+
+Each session keeps at most one run (one task per controller) in the pool, and the pool
+serves tasks first come first served, so busy tabs take turns instead of starving the
+others. viser calls `_connect` and `_disconnect` from its own threads; `sessions` is
+guarded by `_lock`.
+"""
 
 from __future__ import annotations
 
@@ -35,15 +41,17 @@ class Dashboard:
         sim_threads: size of the simulation pool shared by all tabs (default: the
             number of cores, at least 3 so one tab's three controllers run at once).
         max_sessions: tabs served at once; more get a notification and no controls.
+        autoplay: new tabs start playing the arm when their first runs are done.
         verbose: let viser print its banner.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *,
                  sim_threads: int | None = None, max_sessions: int = 32,
-                 verbose: bool = True):
+                 autoplay: bool = True, verbose: bool = True):
         threads = sim_threads or max(3, os.cpu_count() or 1)
         self.pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="simulation")
         self.max_sessions = max_sessions
+        self.autoplay = autoplay
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()  # guards `sessions`
         self.server = LocalViserServer(host=host, port=port, verbose=verbose)
@@ -52,8 +60,9 @@ class Dashboard:
         self.server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
-        # Load the compiled kernel now, not when the first tab asks for a run.
-        self.pool.submit(sims.simulate, sims.SimulationConfig(duration=0.01, window_start=0.0))
+        # Load (or on the very first start, compile) the kernel now, not on the first run.
+        self._warm_up = self.pool.submit(
+            sims.simulate, sims.SimulationConfig(duration=0.01, window_start=0.0))
 
     @property
     def port(self) -> int:
@@ -67,7 +76,8 @@ class Dashboard:
                                     "close one and reload.", color="red", with_close_button=False)
             return
         try:
-            session = Session(client, self.pool)
+            session = Session(client, self.pool, autoplay=self.autoplay,
+                              kernel_ready=self._warm_up.done)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             client.add_notification("Could not start", "See the server log.", color="red")

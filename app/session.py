@@ -8,8 +8,9 @@ Threads and what they may touch:
   `_on_progress`, `_on_result` and `_on_error`: the one place where results reach the GUI.
 - The playback thread (see `app.scene.Playback`) calls `_render` to pose the arm and
   move the plot cursors, under `_display_lock`.
-`_display_lock` guards `results`, `pinned`, `view` and every display handle (charts,
-metrics, scene). Lock order: `_config_lock` before `_display_lock`.
+`_display_lock` guards `results`, `pinned`, `view` and the display handles (charts,
+metrics, scene); the status line and progress bar are written by the worker thread only.
+Lock order: `_config_lock` before `_display_lock`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Executor
 
 import numpy as np
@@ -44,9 +46,13 @@ class Session:
     Args:
         client: the viser client handle of the tab.
         pool: the executor shared by all sessions' simulations.
+        autoplay: start the playback when the first results arrive.
+        kernel_ready: says whether the simulation kernel is loaded (it is compiled on
+            the very first start, which takes about a minute); None: it is.
     """
 
-    def __init__(self, client, pool: Executor):
+    def __init__(self, client, pool: Executor, *, autoplay: bool = True,
+                 kernel_ready: Callable[[], bool] | None = None):
         self._started = time.perf_counter()
         self.client = client
         self._config_lock = threading.RLock()
@@ -57,9 +63,12 @@ class Session:
         self.pinned: dict[str, sims.SimulationResult] | None = None
         self.view = View()
         self.status = "starting"
+        self.runs_shown = 0
         self._arm_controller = "antsmc"
         self._cursor_shown_at = 0.0
         self._closed = False
+        self._autoplay = autoplay
+        self._kernel_ready = kernel_ready or (lambda: True)
 
         gui = client.gui
         with client.atomic():
@@ -78,7 +87,7 @@ class Session:
     def _build_control_panel(self, gui) -> None:
         gui.add_markdown("**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
                          "Every change reruns all three controllers.")
-        self._status = gui.add_html(status_html(self.status))
+        self._status = gui.add_html(status_html(self.status, 0))
         self._progress = gui.add_progress_bar(0.0, animated=False)
         with gui.add_folder("Playback"):
             self._play = gui.add_button("▶ Play")
@@ -97,8 +106,9 @@ class Session:
             self._arm.on_update(lambda _: self._select_arm())
         with gui.add_folder("Presets, baseline, files"):
             titles = tuple(PRESET_TITLES.values())
-            self._preset = gui.add_dropdown("Preset", titles,
-                                            initial_value=PRESET_TITLES[DEFAULT_PRESET])
+            self._preset = gui.add_dropdown(
+                "Preset", titles, initial_value=PRESET_TITLES[DEFAULT_PRESET],
+                hint="Choosing one applies it; later changes are yours until a reset.")
             self._preset.on_update(lambda _: self._apply_preset())
             reset = gui.add_button("Reset to preset")
             reset.on_click(lambda _: self._apply_preset())
@@ -113,7 +123,7 @@ class Session:
                 button.on_click(lambda _, kind=kind: self._download(kind))
             upload = gui.add_upload_button("Load config (JSON)",
                                            mime_type="application/json")
-            upload.on_upload(lambda event: self._load_config(event.target.value))
+            upload.on_upload(lambda event: self.load_config(event.target.value))
         self.controls = ParameterControls(
             gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
 
@@ -127,8 +137,8 @@ class Session:
             self._log.on_update(lambda _: self._set_view(log_error=self._log.value))
             self._visible = {}
             for name in CONTROLLERS:
-                box = gui.add_checkbox(f"show {CONTROLLER_NAMES[name]}", True,
-                                       hint=f"Line colour {COLORS[name]}")
+                box = gui.add_checkbox(f"show {name.upper()}", True,
+                                       hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}")
                 box.on_update(lambda _: self._set_view(visible=tuple(
                     n for n in CONTROLLERS if self._visible[n].value)))
                 self._visible[name] = box
@@ -136,6 +146,7 @@ class Session:
             self._metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
         panel.dock_left()
         panel.set_width(PLOT_PANEL_WIDTH)
+        gui.main_panel.dock_right()  # the arm gets the middle of the window
 
     # Settings: viser callback threads.
     def _writing(self) -> bool:
@@ -185,7 +196,8 @@ class Session:
         name = next(n for n, title in PRESET_TITLES.items() if title == self._preset.value)
         self.apply_config(sims.preset(name))
 
-    def _load_config(self, uploaded) -> None:
+    def load_config(self, uploaded) -> None:
+        """Apply an uploaded config JSON (`uploaded.name`, `uploaded.content`)."""
         try:
             config = SimulationConfig.from_json(uploaded.content)
         except ConfigError as error:
@@ -261,8 +273,11 @@ class Session:
             result = self.results[self._arm_controller]
             i = min(int(np.searchsorted(result.time, t)), len(result.time) - 1)
             with self.client.atomic():
-                self.scene.pose(result.q[i], result.q_des[i])
+                if np.all(np.isfinite(result.q[i])):  # a diverged run ends in a wild state
+                    self.scene.pose(result.q[i], result.q_des[i])
                 self._time.value = round(t, 2)
+            if not self.playback.playing and self._play.label != "▶ Play":
+                self._set_playing(False)  # the clock stopped at the end
             now = time.monotonic()
             if not self.playback.playing or now - self._cursor_shown_at >= CURSOR_INTERVAL_S:
                 self._cursor_shown_at = now
@@ -270,25 +285,30 @@ class Session:
 
     # The worker thread: the one place where results reach the GUI.
     def _on_progress(self, fraction: float) -> None:
-        self._show_status(running_text(fraction), 100.0 * fraction)
+        if fraction == 0.0 and not self._kernel_ready():
+            text = "compiling the simulation kernel (first start only, about a minute)"
+        else:
+            text = running_text(fraction)
+        self._show_status(text, 100.0 * fraction)
 
     def _on_result(self, outcome: RunOutcome) -> None:
-        first = self.results is None
+        text = done_text(outcome.results, outcome.wall_time_s)
         with self._display_lock:
+            first = self.results is None
             self.results = outcome.results
-            duration = outcome.config.duration
-            self.playback.duration = duration
-            self._time.max = duration
+            self.runs_shown += 1
+            self.playback.duration = outcome.config.duration
+            self._time.max = outcome.config.duration
+            # Plots and text first: a scene change makes the browser render 3D frames.
             self._draw_charts()
             self._metrics.content = metrics_html(outcome.results)
+            self._show_status(text, 100.0)
             self._draw_traces()
         self.playback.redraw()
-        if first:
+        if first and self._autoplay:
             self._set_playing(True)
             log.info("tab %d: first results shown %.2f s after connecting",
                      self.client.client_id, time.perf_counter() - self._started)
-        text = done_text(outcome.results, outcome.wall_time_s)
-        self._show_status(text, 100.0)
         if text.startswith("diverged"):
             self.notify("A run diverged", text.removeprefix("diverged: "), color="yellow")
 
@@ -300,11 +320,12 @@ class Session:
         self.status = text
         if self._closed:
             return
-        self._status.content = status_html(text)
+        self._status.content = status_html(text, self.runs_shown)
         self._progress.value = min(100.0, max(0.0, percent))
 
     def close(self) -> None:
         """Stop the worker and the playback (the tab is gone)."""
-        self._closed = True
+        with self._display_lock:  # a frame being drawn finishes; later ones see _closed
+            self._closed = True
         self.worker.close()
         self.playback.close()

@@ -73,7 +73,7 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
         for r in results.values())
     rows.append(f'<tr><td style="padding:1px 6px">status</td>{status}</tr>')
     return (
-        '<div style="font-size:0.8em;overflow-x:auto">'
+        '<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
         f"<div>Metrics: errors over the window [{window.window_start:g}, "
         f"{window.duration:g}] s; best value per row highlighted.</div>"
         '<table id="metrics-table" style="border-collapse:collapse;width:100%">'
@@ -81,6 +81,9 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
     )
 
 
-def status_html(text: str) -> str:
+def status_html(text: str, runs_shown: int) -> str:
+    """The status line; `data-runs` counts the runs shown so far (the browser test waits
+    on it)."""
     style = "font-size:0.85em;padding:0 0.5em"
-    return f'<div id="sim-status" style="{style}">{html.escape(text)}</div>'
+    return (f'<div id="sim-status" data-runs="{runs_shown}" style="{style}">'
+            f"{html.escape(text)}</div>")

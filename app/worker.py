@@ -10,11 +10,13 @@ Who touches what:
 - Pool threads only run `sims.simulate`. They write their own progress fraction and ask
   `_Run.should_stop` between chunks of steps.
 
-A newer request cancels the run in progress, unless that run is about to finish (its
-estimated remaining time is below `finish_grace_s`): then it completes and is shown, and
-the newest request runs next. So a slider drag shows intermediate results at the rate
-runs complete, a burst of requests costs a handful of runs, and a slow run never
-delays the latest settings by more than one chunk of steps.
+Coalescing happens in one place, `_take_request`: the worker starts a run once requests
+have paused for `settle_s` (or `max_settle_s` after the first), with the newest config.
+A request arriving during a run cancels it, unless the run is about to finish (its
+estimated remaining time is below `finish_grace_s`): then it completes and is shown,
+and the newest request runs next. So a slider drag shows intermediate results at the
+rate runs complete, a burst of 100 requests costs a handful of runs, and a slow run
+never delays the latest settings by more than one chunk of steps.
 """
 
 from __future__ import annotations
@@ -63,6 +65,8 @@ class _Run:
         return report
 
     def should_stop(self) -> bool:
+        # Reads the worker's mailbox and flag without its lock: a stale read only
+        # delays the stop by one chunk of steps.
         if not self.stopped:
             self.stopped = self.worker._closed or (
                 self.worker._pending is not None
@@ -72,8 +76,8 @@ class _Run:
 
     def _remaining_s(self) -> float:
         done = self.fraction()
-        if done <= 0.0:
-            return float("inf")
+        if done <= 0.0:  # nothing measured yet: assume it takes as long as the last run
+            return self.worker.last_run_s
         return (time.perf_counter() - self.started) * (1.0 - done) / done
 
 
@@ -87,6 +91,8 @@ class SimulationWorker:
         on_error: called with the exception if a run raised.
         controllers: which controllers to run for each request.
         finish_grace_s: a run expected to end within this time is not cancelled.
+        settle_s: a run starts once no new request came for this long...
+        max_settle_s: ...or this long after the request it would serve.
         progress_interval_s: how often `on_progress` is called during a run.
     """
 
@@ -98,12 +104,16 @@ class SimulationWorker:
         on_progress: Callable[[float], None] | None = None,
         on_error: Callable[[BaseException], None] | None = None,
         controllers: tuple[str, ...] = CONTROLLERS,
-        finish_grace_s: float = 0.25,
+        finish_grace_s: float = 0.5,
+        settle_s: float = 0.02,
+        max_settle_s: float = 0.1,
         progress_interval_s: float = 0.1,
         name: str = "simulation-worker",
     ):
         self.controllers = controllers
         self.finish_grace_s = finish_grace_s
+        self.last_run_s = float("inf")  # wall time of the last completed run
+        self._settle_s, self._max_settle_s = settle_s, max_settle_s
         self._pool = pool
         self._on_result = on_result
         self._on_progress = on_progress
@@ -155,16 +165,26 @@ class SimulationWorker:
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
+    def _take_request(self) -> _Run | None:
+        """Wait for a request and for the requests to pause; None once closed."""
+        with self._cond:
+            self._cond.wait_for(lambda: self._closed or self._pending is not None)
+            deadline = time.monotonic() + self._max_settle_s
+            while not self._closed:
+                seen = self.requests
+                wait_s = min(self._settle_s, deadline - time.monotonic())
+                if wait_s <= 0 or not self._cond.wait_for(
+                        lambda seen=seen: self._closed or self.requests != seen, wait_s):
+                    break
+            if self._closed:
+                return None
+            config, self._pending = self._pending, None
+            self._busy = True
+            self.runs_started += 1
+            return _Run(self, config, self.runs_started)
+
     def _loop(self) -> None:
-        while True:
-            with self._cond:
-                self._cond.wait_for(lambda: self._closed or self._pending is not None)
-                if self._closed:
-                    return
-                config, self._pending = self._pending, None
-                self._busy = True
-                self.runs_started += 1
-                run = _Run(self, config, self.runs_started)
+        while (run := self._take_request()) is not None:
             try:
                 self._execute(run)
             except Exception as error:  # the worker outlives any failed run
@@ -195,6 +215,7 @@ class SimulationWorker:
                 self.runs_cancelled += 1
             return
         outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index)
+        self.last_run_s = outcome.wall_time_s
         if not self._closed:
             self._report(self._on_result, outcome)
         with self._cond:

@@ -1,9 +1,12 @@
 """The dashboard in headless Chromium: load the page, see the arm and the plots of paper
 Case 1, move g0 through the page and see a new run, switch to saturation (Case 2).
 
-Screenshots go to test-output/. The slider-to-plot latency (median of 10 arrow-key
-steps of the g0 slider, keypress to the status line showing the new run plus two
-animation frames) is printed and written to test-output/latency.json.
+Screenshots go to test-output/. The slider-to-plot latency is the median over 10 mouse
+clicks on the g0 slider's track (each sets a new value), from the click to the first
+animation frame in which the page shows the new run (plots and status line arrive
+together, plots first); it is printed and written to test-output/latency.json, with how
+many of the 10 clicks visibly changed the first chart's pixels. (Arrow keys on a focused
+slider would also turn viser's camera, so the test uses the mouse.)
 """
 
 from __future__ import annotations
@@ -17,7 +20,11 @@ import pytest
 
 from app.server import Dashboard
 
-pytestmark = pytest.mark.browser
+pytestmark = [
+    pytest.mark.browser,
+    # Closing a tab races its last playback frame; viser warns and drops that frame.
+    pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning"),
+]
 playwright = pytest.importorskip("playwright.sync_api")
 
 CHROMIUM = "/usr/bin/chromium"
@@ -56,6 +63,12 @@ def open_tab(browser, dashboard):
     wait_for_runs(page, 1)
     page.wait_for_function("document.querySelectorAll('.uplot canvas').length >= 3",
                            timeout=WAIT_MS)
+    # Headless Chromium renders WebGL in software; viser says so. Not for screenshots.
+    # (dispatch_event: a click would wait for the busy page to hold still.)
+    page.wait_for_timeout(500)
+    warning = page.locator(".mantine-Notification-root", has_text="Software WebGL")
+    if warning.count():
+        warning.locator("button").first.dispatch_event("click")
     return page, newest_session(dashboard, known), errors
 
 
@@ -85,7 +98,7 @@ def newest_session(dashboard, before: set[int]):
 
 def pause(page, session) -> None:
     if session.playback.playing:
-        page.get_by_role("button", name="❚❚ Pause").click()
+        page.get_by_role("button", name="❚❚ Pause").dispatch_event("click")
         page.wait_for_function("!!document.evaluate(\"//button[contains(., 'Play')]\","
                                "document, null, 9, null).singleNodeValue", timeout=WAIT_MS)
 
@@ -97,41 +110,64 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     assert page.inner_text("#sim-status").startswith("done: 3 runs in")
     assert session.results["antsmc"].config.case == "sign"
     page.wait_for_timeout(1500)  # let the arm move a little
+    assert session.playback.playing and session.playback.time > 0.0
     page.screenshot(path=OUTPUT / "01_case1_angles.png")
 
-    # Change g0 through the page: focus the slider and step it with the keyboard.
+    # The paper's Fig. 4 view, with the arm early on (the ghost at the reference).
     settle(dashboard, session)
     pause(page, session)
+    page.get_by_role("button", name="Error").click()
+    page.get_by_text("log |e|").click()
+    scrubber = page.locator(f'[id="{session._time._impl.uuid}"]').locator("xpath=..")
+    scrubber.locator("input[type=text]").fill("0.4")
+    page.wait_for_function("document.querySelectorAll('.uplot canvas').length >= 3")
+    deadline = time.monotonic() + WAIT_MS / 1000
+    while abs(session.playback.time - 0.4) > 1e-9 and time.monotonic() < deadline:
+        page.wait_for_timeout(50)
+    assert session.playback.time == pytest.approx(0.4)
+    page.wait_for_timeout(1500)
+    page.screenshot(path=OUTPUT / "02_case1_log_errors.png")
+
+    # Change g0 through the page: click its slider's track.
     g0 = session.controls.handle("antsmc.g0")
-    thumb = page.locator(f'[id="{g0._impl.uuid}"] [role="slider"]')
+    track = page.locator(f'[id="{g0._impl.uuid}"]').bounding_box()
+
+    def click_g0(fraction: float) -> float:
+        """Click the track; return the value that point stands for."""
+        page.mouse.click(track["x"] + fraction * track["width"],
+                         track["y"] + track["height"] / 2)
+        return g0.min + fraction * (g0.max - g0.min)
+
     before = runs_shown(page)
-    thumb.focus()
-    page.keyboard.press("ArrowRight")
+    aimed = click_g0(0.25)
     wait_for_runs(page, before + 1)
     settle(dashboard, session)
-    assert session.results["antsmc"].config.antsmc.g0 == pytest.approx(15.1)
+    tolerance = 0.03 * (g0.max - g0.min)  # where the thumb's edges put the track's ends
+    assert session.results["antsmc"].config.antsmc.g0 == pytest.approx(aimed, abs=tolerance)
     assert page.inner_text("#sim-status").startswith("done: 3 runs in")
 
-    # Slider-to-plot latency: keypress until the new run is on the page and painted.
-    latencies = []
-    for _ in range(10):
+    # Slider-to-plot latency: click until a frame shows the new run.
+    first_chart = "document.querySelector('.uplot canvas').toDataURL()"
+    latencies, repainted = [], 0
+    for step in range(10):
         settle(dashboard, session)
-        count = runs_shown(page)
+        page.wait_for_timeout(300)  # let the browser finish drawing the previous run
+        count, pixels = runs_shown(page), page.evaluate(first_chart)
         started = time.perf_counter()
-        page.keyboard.press("ArrowRight")
+        aimed = click_g0(0.12 + 0.01 * step)
         wait_for_runs(page, count + 1)
-        page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         latencies.append(time.perf_counter() - started)
+        repainted += page.evaluate(first_chart) != pixels
     settle(dashboard, session)
-    assert session.config.antsmc.g0 == pytest.approx(16.1)
+    assert session.config.antsmc.g0 == pytest.approx(aimed, abs=tolerance)
+    assert repainted > 0
     median = statistics.median(latencies)
     print(f"slider-to-plot latency: median {1000 * median:.0f} ms over 10 steps "
-          f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f})")
+          f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f}; "
+          f"first chart repainted in {repainted} of 10)")
     (OUTPUT / "latency.json").write_text(json.dumps(
-        {"median_s": median, "all_s": latencies}, indent=2))
-    page.get_by_role("button", name="Error").click()
-    page.wait_for_timeout(500)
-    page.screenshot(path=OUTPUT / "02_g0_changed_errors.png")
+        {"median_s": median, "all_s": latencies, "repainted": repainted}, indent=2))
+    page.screenshot(path=OUTPUT / "03_g0_changed_log_errors.png")
 
     # Switch to saturation (Case 2).
     case = session.controls.handle("case")
@@ -141,23 +177,32 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     wait_for_runs(page, before + 1)
     settle(dashboard, session)
     assert {r.config.case for r in session.results.values()} == {"sat"}
-    page.get_by_text("log |e|").click()
     page.wait_for_timeout(500)
-    page.screenshot(path=OUTPUT / "03_case2_log_errors.png")
+    page.screenshot(path=OUTPUT / "04_case2_log_errors.png")
     page.get_by_role("button", name="Torque").click()
     page.wait_for_timeout(500)
-    page.screenshot(path=OUTPUT / "04_case2_torque.png")
+    page.screenshot(path=OUTPUT / "05_case2_torque.png")
     assert errors == []
     page.close()
 
 
-def test_each_tab_has_its_own_settings(dashboard, browser):
+def g0_box(page, session):
+    """The number field beside the g0 slider."""
+    uuid = session.controls.handle("antsmc.g0")._impl.uuid
+    return page.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]")
+
+
+def test_each_tab_has_its_own_settings(dashboard, browser, monkeypatch):
+    monkeypatch.setattr(dashboard, "autoplay", False)  # software-rendered animations crawl
     first, first_session, _ = open_tab(browser, dashboard)
     second, second_session, _ = open_tab(browser, dashboard)
     assert second_session is not first_session
-    second_session.controls.handle("antsmc.g0").value = 30.0
+    before = runs_shown(second)
+    g0_box(second, second_session).fill("30")
+    wait_for_runs(second, before + 1)
     settle(dashboard, second_session)
     assert second_session.results["antsmc"].config.antsmc.g0 == 30.0
-    assert first_session.config.antsmc.g0 != 30.0
+    assert first_session.config.antsmc.g0 == 15.0
+    assert g0_box(first, first_session).input_value() == "15"
     first.close()
     second.close()

@@ -4,6 +4,7 @@ driven by setting widget values from Python and waiting for the worker to go idl
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import json
 import threading
@@ -17,9 +18,10 @@ import viser
 
 import sims
 from app import limits
+from app.__main__ import main
 from app.controls import SKIPPED, ParameterControls, nice_down, nice_up
 from app.plots import bucket_times, envelope, time_edges, upper_envelope
-from app.server import LocalViserServer
+from app.server import Dashboard, LocalViserServer
 from app.session import Session
 from app.worker import SimulationWorker
 
@@ -255,6 +257,11 @@ def test_the_share_tunnel_is_refused():
         server.stop()
 
 
+def test_the_cli_serves_this_machine_only_by_default():
+    defaults = {name: p.default for name, p in inspect.signature(main).parameters.items()}
+    assert defaults["host"] == "127.0.0.1" and defaults["port"] == 8080
+
+
 def test_the_dashboard_limits_name_the_parameter():
     with pytest.raises(sims.ConfigError, match="^duration: "):
         limits.check(sims.SimulationConfig(duration=500.0))
@@ -317,7 +324,7 @@ def test_a_new_session_shows_all_three_controllers_of_paper_case_1(session):
     assert set(session.results) == set(sims.CONTROLLERS)
     assert session.results["antsmc"].config.case == "sign"
     labels = [s["label"] for s in session.charts.handles[0].series]
-    assert labels == ["t (s)", "desired", "Proposed ANTSMC", "SMC", "NTSMC"]
+    assert labels == ["t (s)", "desired", "SMC", "NTSMC", "ANTSMC"]
     assert all(len(values) <= 2000 for values in session.charts.handles[0].data)
     assert "metrics-table" in session._metrics.content
 
@@ -403,17 +410,20 @@ def test_pinning_draws_the_baseline_dashed(session):
     session.controls.handle("antsmc.g0").value = 25.0
     settle(session)
     series = session.charts.handles[0].series
-    pinned = [s for s in series if s["label"].endswith("(pinned)")]
+    pinned = [s for s in series if s["label"].startswith("pinned")]
     assert len(pinned) == 3 and all("dash" in s for s in pinned)
     session._set_pinned(False)
-    assert not any(s["label"].endswith("(pinned)") for s in session.charts.handles[0].series)
+    assert not any(s["label"].startswith("pinned") for s in session.charts.handles[0].series)
 
 
 def test_the_log_error_view_plots_magnitudes(session):
     session._set_view(quantity="Error", log_error=True)
     handle = session.charts.handles[1]
-    assert handle.scales["y"]["distr"] == 3
-    assert all(np.all(values[np.isfinite(values)] >= 0) for values in handle.data[1:])
+    assert handle.axes[1]["label"] == "log₁₀|e₂| (rad)"
+    labels = [s["label"] for s in handle.series]
+    antsmc = handle.data[labels.index("ANTSMC")]
+    # The proposed law's error spans decades: about 1e-6 rad after it settles (Fig. 4).
+    assert np.nanmax(antsmc) > -1.0 and np.nanmin(antsmc) < -5.0
 
 
 def test_hiding_a_controller_removes_its_series(session):
@@ -452,6 +462,21 @@ def test_loading_a_config_file_applies_it_and_a_bad_file_is_refused(session):
         assert session.client.notifications[-1][1].startswith(message)
     settle(session)
     assert session.config.antsmc.g0 == 12.5
+
+
+def test_tabs_beyond_the_limit_get_a_notification_and_no_session():
+    dashboard = Dashboard("127.0.0.1", 0, max_sessions=1, verbose=False)
+    try:
+        first, second = FakeClient(dashboard.server), FakeClient(dashboard.server)
+        second.client_id = 1
+        dashboard._connect(first)
+        dashboard._connect(second)
+        assert list(dashboard.sessions) == [0]
+        assert second.notifications[0][0] == "Dashboard full"
+        dashboard._disconnect(first)
+        assert dashboard.sessions == {}
+    finally:
+        dashboard.close()
 
 
 def test_two_sessions_keep_their_own_settings(session, server):
