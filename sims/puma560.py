@@ -60,17 +60,19 @@ COS_ALPHA, SIN_ALPHA = 14, 15  # cached so the kernels take no trigonometry of c
 MODEL_COLUMNS = 16
 
 
-def dh_transform(theta: float, a: float, d: float, alpha: float) -> np.ndarray:
-    """Standard DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha), as a 4x4 matrix."""
+def dh_transform(theta, a: float, d: float, alpha: float) -> np.ndarray:
+    """Standard DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha): a 4x4 matrix, or an
+    array (N, 4, 4) when theta is an array of N angles."""
+    theta = np.asarray(theta, dtype=float)
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+    zero, one = np.zeros_like(theta), np.ones_like(theta)
+    rows = [
+        [ct, -st * ca, st * sa, a * ct],
+        [st, ct * ca, -ct * sa, a * st],
+        [zero, zero + sa, zero + ca, zero + d],
+        [zero, zero, zero, one],
+    ]
+    return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
 
 
 def link_transforms(q: np.ndarray) -> np.ndarray:
@@ -104,7 +106,11 @@ def tool_positions(q: np.ndarray) -> np.ndarray:
         Array (N, 3) of positions in the base frame (m).
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    return np.array([link_transforms(row)[6, :3, 3] for row in q])
+    pose = np.broadcast_to(np.eye(4), (len(q), 4, 4))
+    for i in range(6):
+        angle = q[:, i] if i < 3 else np.zeros(len(q))
+        pose = pose @ dh_transform(angle, *DH[i])
+    return pose[:, :3, 3]
 
 
 def _merged_wrist_body(

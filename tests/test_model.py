@@ -148,3 +148,15 @@ def test_mass_errors_are_seeded_and_bounded():
     assert not np.array_equal(a, c)
     ratio = a[1, puma560.MASS] / puma560.LINK_MASS[1]
     assert 0.8 <= ratio <= 1.2
+
+
+def test_tool_positions_are_the_flange_of_the_link_frames():
+    q = POSES[:30]
+    expected = np.array([puma560.link_transforms(row)[6, :3, 3] for row in q])
+    np.testing.assert_allclose(puma560.tool_positions(q), expected, atol=1e-15)
+    # Zero angles are the "L" pose: the flange straight above the shoulder offset.
+    np.testing.assert_allclose(
+        puma560.tool_positions(np.zeros((1, 3)))[0],
+        [0.4521, -0.15005, 0.67183 + 0.4318],
+        atol=1e-12,
+    )
