@@ -201,12 +201,16 @@ def _error_order_claim(
     )
 
 
-def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
+def _lowest_on_every_joint_claim(
+    id: str, case: str, text: str, source: str, quantity: str, measure, unit: str, fmt: str
+) -> Claim:
+    """The proposed law's `measure` (a per-joint triple) is below both others' on every
+    joint."""
+
     def holds(results: Results) -> bool:
-        proposed = _max_error(results, case, "antsmc")
+        proposed = measure(results, case, "antsmc")
         return all(
-            proposed[j] < min(_max_error(results, case, name)[j] for name in OTHERS)
-            for j in range(3)
+            proposed[j] < min(measure(results, case, name)[j] for name in OTHERS) for j in range(3)
         )
 
     return Claim(
@@ -214,10 +218,15 @@ def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
         text,
         source,
         case,
-        "on every joint, max |e| of the proposed law below both others'",
+        f"on every joint, {quantity} of the proposed law below both others'",
         holds,
-        lambda results: _per_controller(results, case, CONTROLLERS, _max_error, "rad"),
+        lambda results: _per_controller(results, case, CONTROLLERS, measure, unit, fmt),
     )
+
+
+def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
+    return _lowest_on_every_joint_claim(id, case, text, source, "max |e|", _max_error, "rad",
+                                        ".1e")  # fmt: skip
 
 
 def _chattering(results: Results, case: str, name: str) -> float:
@@ -281,22 +290,9 @@ def _initial_torque(results: Results, case: str, name: str) -> tuple[float, ...]
 
 
 def _initial_torque_claim(id: str, case: str, text: str, source: str) -> Claim:
-    def holds(results: Results) -> bool:
-        proposed = _initial_torque(results, case, "antsmc")
-        return all(
-            proposed[j] < min(_initial_torque(results, case, name)[j] for name in OTHERS)
-            for j in range(3)
-        )
-
-    return Claim(
-        id,
-        text,
-        source,
-        case,
-        "on every joint, peak |τ| over the first 0.5 s of the proposed law below both others'",
-        holds,
-        lambda results: _per_controller(results, case, CONTROLLERS, _initial_torque, "N m", ".0f"),
-    )
+    return _lowest_on_every_joint_claim(id, case, text, source,
+                                        "peak |τ| over the first 0.5 s", _initial_torque,
+                                        "N m", ".0f")  # fmt: skip
 
 
 def _sliding(results: Results, case: str, name: str) -> tuple[float, ...]:
