@@ -25,7 +25,7 @@ def check(config: SimulationConfig) -> SimulationConfig:
             f"duration / dt = {config.n_steps:,} steps exceeds the dashboard's limit of "
             f"{MAX_STEPS:,}; raise dt or shorten the horizon",
         )
-    samples = config.n_steps // config.record_stride + 1
+    samples = config.recorded_samples
     if samples > MAX_SAMPLES:
         raise ConfigError(
             "record_every",

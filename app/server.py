@@ -52,7 +52,7 @@ class Dashboard:
         self.pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="simulation")
         self.max_sessions = max_sessions
         self.autoplay = autoplay
-        self.sessions: dict[int, Session] = {}
+        self.sessions: dict[int, Session | None] = {}  # None: still being built
         self._lock = threading.Lock()  # guards `sessions`
         self.server = LocalViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
@@ -69,8 +69,13 @@ class Dashboard:
         return self.server.get_port()
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        # The tab's slot is reserved (None) before its session is built, outside the lock:
+        # tabs connecting together cannot pass the limit, and a tab that leaves meanwhile
+        # removes the reservation, which tells us to close what we built.
         with self._lock:
             full = len(self.sessions) >= self.max_sessions
+            if not full:
+                self.sessions[client.client_id] = None
         if full:
             client.add_notification("Dashboard full", f"{self.max_sessions} tabs are open; "
                                     "close one and reload.", color="red", with_close_button=False)
@@ -80,10 +85,16 @@ class Dashboard:
                               kernel_ready=self._warm_up.done)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
+            with self._lock:
+                self.sessions.pop(client.client_id, None)
             client.add_notification("Could not start", "See the server log.", color="red")
             return
         with self._lock:
-            self.sessions[client.client_id] = session
+            still_open = client.client_id in self.sessions
+            if still_open:
+                self.sessions[client.client_id] = session
+        if not still_open:
+            session.close()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -103,6 +114,7 @@ class Dashboard:
         with self._lock:
             sessions, self.sessions = list(self.sessions.values()), {}
         for session in sessions:
-            session.close()
+            if session is not None:
+                session.close()
         self.server.stop()
         self.pool.shutdown(wait=False, cancel_futures=True)

@@ -187,7 +187,13 @@ class SimulationConfig:
         MAX_RECORDED_SAMPLES samples."""
         if self.record_every is not None:
             return self.record_every
-        return max(1, math.ceil(self.n_steps / MAX_RECORDED_SAMPLES))
+        stride = max(1, math.ceil(self.n_steps / (MAX_RECORDED_SAMPLES - 1)))
+        return stride if _samples(self.n_steps, stride) <= MAX_RECORDED_SAMPLES else stride + 1
+
+    @property
+    def recorded_samples(self) -> int:
+        """Samples a run keeps: every `record_stride`-th step and the final state."""
+        return _samples(self.n_steps, self.record_stride)
 
     # Access by dotted name.
     def get(self, name: str) -> Any:
@@ -260,6 +266,10 @@ class SimulationConfig:
         except (ValueError, UnicodeDecodeError) as error:
             raise ConfigError("config", f"not valid JSON ({error})") from None
         return cls.from_dict(data)
+
+
+def _samples(n_steps: int, stride: int) -> int:
+    return n_steps // stride + 1 + (1 if n_steps % stride else 0)
 
 
 def _group_type(f: dataclasses.Field) -> type | None:

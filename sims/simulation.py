@@ -49,8 +49,7 @@ def simulate(
         The result; a diverged or cancelled run keeps the samples up to where it stopped.
     """
     started = time.perf_counter()
-    n_steps, stride = config.n_steps, config.record_stride
-    rows = n_steps // stride + 1 + (1 if n_steps % stride else 0)
+    n_steps, stride, rows = config.n_steps, config.record_stride, config.recorded_samples
     record = np.full((rows, k.RECORD_COLUMNS), np.nan)
     state = np.zeros(k.STATE_SIZE)
     state[0:3], state[3:6] = config.initial_q, config.initial_qd

@@ -89,7 +89,8 @@ def settle(dashboard, session) -> None:
 def newest_session(dashboard, before: set[int]):
     deadline = time.monotonic() + WAIT_MS / 1000
     while time.monotonic() < deadline:
-        added = set(dashboard.sessions) - before
+        built = {i for i, session in dashboard.sessions.items() if session is not None}
+        added = built - before
         if added:
             return dashboard.sessions[max(added)]
         time.sleep(0.05)

@@ -1,0 +1,353 @@
+"""Many tabs at once, without browsers: N headless websocket clients on loopback, each
+waiting for its first results, then changing g₀ a few times and timing each change to
+its finished result (the moment the tab's status line counts one more run).
+
+    python -m bench.load_clients --clients 50            # serves `python -m app` itself
+    python -m bench.load_clients --clients 10 --heavy 2  # two tabs run ~400,000-step horizons
+    python -m bench.load_clients --url ws://127.0.0.1:8080 --clients 5
+
+Prints the median, 90th percentile and worst change-to-result latency (for the tabs with
+small settings and, with `--heavy`, for the heavy ones), the time from connecting to the
+first results, and the server's resident memory (idle, peak, after the tabs closed);
+`--json PATH` writes the same figures. It talks to 127.0.0.1 only and stops by itself:
+every wait has a timeout, and a server it started is stopped (SIGINT, by its pid).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import html
+import json
+import os
+import random
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import tyro
+
+from .viser_client import ViserClient, Widget
+
+GAIN = "g₀"  # the label of antsmc.g0's slider
+# Labels of the horizon and step widgets: 399,800 steps, just under app.limits.MAX_STEPS
+# (a 200 s horizon keeps 100,001 samples, one more than the dashboard allows).
+HEAVY_SETTINGS = (("Horizon", 199.9), ("Integration step", 5e-4))
+STATUS = re.compile(r'id="sim-status" data-runs="(\d+)"[^>]*>(.*?)</div>', re.S)
+
+
+@dataclasses.dataclass(frozen=True)
+class Status:
+    """The tab's status line: runs shown so far, and its text ("done: 3 runs in ...")."""
+
+    runs: int
+    text: str
+    received_at: float  # perf_counter when the frame that carried it arrived
+
+
+def _status_of(widget: Widget) -> Status | None:
+    match = STATUS.search(str(widget.props.get("content", "")))
+    if match is None:
+        return None
+    return Status(int(match.group(1)), html.unescape(match.group(2)), widget.changed_at)
+
+
+class Tab:
+    """One dashboard tab driven over its websocket. Open with `await Tab.open(url)`."""
+
+    def __init__(self, client: ViserClient):
+        self.client = client
+        self.first_result_s: float | None = None
+        self._status_uuid: str | None = None
+
+    @classmethod
+    async def open(cls, url: str, *, timeout: float = 120.0) -> Tab:
+        """Connect, and wait until the first runs are shown."""
+        started = time.perf_counter()
+        tab = cls(await ViserClient.connect(url, timeout=timeout))
+        try:
+            await tab.client.wait_for(lambda: tab.status is not None and tab.status.runs >= 1,
+                                      timeout)
+        except BaseException:
+            await tab.client.drop()
+            raise
+        tab.first_result_s = tab.status.received_at - started
+        return tab
+
+    @property
+    def status(self) -> Status | None:
+        if self._status_uuid is None:
+            for widget in self.client.widgets.values():
+                if widget.kind == "GuiHtmlMessage" and _status_of(widget) is not None:
+                    self._status_uuid = widget.uuid
+                    break
+            else:
+                return None
+        widget = self.client.widgets.get(self._status_uuid)
+        return None if widget is None else _status_of(widget)
+
+    def widget(self, label: str) -> Widget:
+        return self.client.find(label)
+
+    async def set(self, label: str, value) -> None:
+        """Change a widget by its label, without waiting for anything."""
+        await self.client.set_value(self.widget(label).uuid, value)
+
+    async def change(self, label: str, value, *, timeout: float = 120.0) -> float:
+        """Change a widget and wait for the run it causes; return the time (s) from
+        sending the change to the frame that showed the result (or the error)."""
+        before = self.status
+        sent = time.perf_counter()
+        await self.set(label, value)
+
+        def answered() -> bool:
+            now = self.status
+            return now.runs > before.runs or (
+                now.text.startswith("error") and now.received_at > sent)
+
+        await self.client.wait_for(answered, timeout)
+        return self.status.received_at - sent
+
+    async def close(self) -> None:
+        await self.client.close()
+
+    async def drop(self) -> None:
+        await self.client.drop()
+
+
+@dataclasses.dataclass
+class TabReport:
+    index: int
+    heavy: bool
+    first_result_s: float | None = None
+    latencies_s: list[float] = dataclasses.field(default_factory=list)
+    values: list[float] = dataclasses.field(default_factory=list)  # the g₀ sent, in order
+    final_status: str = ""
+    error: str = ""
+
+
+def gain_values(index: int, changes: int, start: float = 15.0) -> list[float]:
+    """g₀ values for one tab, within the slider's range, each different from the one
+    before (starting from the default, 15): an unchanged value starts no run."""
+    rng = random.Random(index)
+    values = [start]
+    for _ in range(changes):
+        value = round(rng.uniform(5.0, 60.0), 1)
+        values.append(value if value != values[-1] else value + 0.1)
+    return values[1:]
+
+
+async def drive(url: str, index: int, *, changes: int, heavy: bool, timeout: float,
+                think_s: float = 0.2) -> TabReport:
+    """One tab's life: open, (apply heavy settings,) change g₀ `changes` times, close."""
+    report = TabReport(index, heavy)
+    rng = random.Random(index)
+    try:
+        tab = await Tab.open(url, timeout=timeout)
+    except Exception as error:  # e.g. a full dashboard sends no controls
+        report.error = f"open: {type(error).__name__}: {error}"
+        return report
+    try:
+        report.first_result_s = tab.first_result_s
+        if heavy:
+            for label, value in HEAVY_SETTINGS:
+                await tab.change(label, value, timeout=timeout)
+        for value in gain_values(index, changes):
+            await asyncio.sleep(rng.uniform(0.0, think_s))  # users do not click in lockstep
+            report.latencies_s.append(await tab.change(GAIN, value, timeout=timeout))
+            report.values.append(value)
+        report.final_status = tab.status.text
+    except Exception as error:
+        report.error = f"{type(error).__name__}: {error}"
+    finally:
+        await tab.close()
+    return report
+
+
+@dataclasses.dataclass
+class LoadReport:
+    clients: int
+    changes: int
+    tabs: list[TabReport]
+    wall_s: float
+    rss_idle_bytes: int | None = None
+    rss_peak_bytes: int | None = None
+    rss_after_bytes: int | None = None
+
+    def latencies(self, heavy: bool) -> list[float]:
+        return [s for tab in self.tabs if tab.heavy == heavy for s in tab.latencies_s]
+
+    def summary(self) -> dict:
+        def stats(values: list[float]) -> dict | None:
+            if not values:
+                return None
+            ordered = sorted(values)
+            return {"count": len(values), "median_s": statistics.median(ordered),
+                    "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
+                    "worst_s": ordered[-1]}
+
+        mib = 1024 * 1024
+        return {
+            "clients": self.clients,
+            "changes_per_client": self.changes,
+            "results": sum(len(t.latencies_s) for t in self.tabs),
+            "expected_results": self.clients * self.changes,
+            "failed_tabs": [f"{t.index}: {t.error}" for t in self.tabs if t.error],
+            "wall_s": self.wall_s,
+            "first_result": stats([t.first_result_s for t in self.tabs
+                                   if t.first_result_s is not None]),
+            "change_to_result_small": stats(self.latencies(False)),
+            "change_to_result_heavy": stats(self.latencies(True)),
+            "server_rss_mib": {name: None if value is None else round(value / mib, 1)
+                               for name, value in (("idle", self.rss_idle_bytes),
+                                                   ("peak", self.rss_peak_bytes),
+                                                   ("after", self.rss_after_bytes))},
+        }
+
+    def describe(self) -> str:
+        s = self.summary()
+        lines = [f"{s['clients']} tabs x {s['changes_per_client']} g0 changes: "
+                 f"{s['results']}/{s['expected_results']} results in {s['wall_s']:.1f} s"]
+        for key, title in (("first_result", "connect to first result"),
+                           ("change_to_result_small", "change to result (small settings)"),
+                           ("change_to_result_heavy", "change to result (heavy settings)")):
+            if s[key]:
+                lines.append(f"  {title}: median {s[key]['median_s']:.2f} s, p90 "
+                             f"{s[key]['p90_s']:.2f} s, worst {s[key]['worst_s']:.2f} s "
+                             f"(n = {s[key]['count']})")
+        rss = s["server_rss_mib"]
+        if rss["peak"] is not None:
+            lines.append(f"  server RSS: idle {rss['idle']} MiB, peak {rss['peak']} MiB, "
+                         f"after {rss['after']} MiB")
+        lines.extend(f"  failed tab {failure}" for failure in s["failed_tabs"])
+        return "\n".join(lines)
+
+
+async def run_load(url: str, clients: int, *, changes: int = 3, heavy: int = 0,
+                   timeout: float = 300.0, rss: Callable[[], int] | None = None,
+                   sample_s: float = 0.05) -> LoadReport:
+    """Open `clients` tabs at once (the first `heavy` of them with heavy settings) and
+    drive them to the end. `rss` reads the server's resident memory; it is sampled every
+    `sample_s` while the tabs run (the peak) and once before and after."""
+    peak = idle = rss() if rss else None
+    done = asyncio.Event()
+
+    async def sample() -> None:
+        nonlocal peak
+        while not done.is_set():
+            peak = max(peak, rss())
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(done.wait(), sample_s)
+
+    sampler = asyncio.create_task(sample()) if rss else None
+    started = time.perf_counter()
+    tabs = await asyncio.gather(*(
+        drive(url, i, changes=changes, heavy=i < heavy, timeout=timeout)
+        for i in range(clients)))
+    wall = time.perf_counter() - started
+    done.set()
+    if sampler is not None:
+        await sampler
+    return LoadReport(clients, changes, list(tabs), wall, idle, peak, rss() if rss else None)
+
+
+def rss_bytes(pid: int | str = "self", field: str = "VmRSS") -> int:
+    """Resident memory of a process (`VmHWM` for its peak), from /proc."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) * 1024
+    raise LookupError(field)
+
+
+@contextlib.contextmanager
+def serve(*, max_sessions: int, sim_threads: int | None, autoplay: bool,
+          timeout: float = 180.0) -> Iterator[tuple[str, int]]:
+    """Run `python -m app` on a free loopback port; yield its websocket URL and pid."""
+    command = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", "0",
+               "--max-sessions", str(max_sessions),
+               "--autoplay" if autoplay else "--no-autoplay"]
+    if sim_threads:
+        command += ["--sim-threads", str(sim_threads)]
+    log_path = Path(tempfile.gettempdir()) / f"load_clients_server_{os.getpid()}.log"
+    with open(log_path, "w") as log:
+        server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=log, text=True,
+                                  cwd=Path(__file__).resolve().parent.parent)
+        try:
+            url = _wait_for_url(server, timeout)
+            threading.Thread(target=server.stdout.read, daemon=True).start()  # keep it drained
+            yield url, server.pid
+        finally:
+            server.send_signal(signal.SIGINT)
+            try:
+                server.wait(30)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+            print(f"server log: {log_path}", file=sys.stderr)
+
+
+def _wait_for_url(server: subprocess.Popen, timeout: float) -> str:
+    found: list[str] = []
+
+    def read() -> None:
+        for line in server.stdout:
+            match = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
+            if match:
+                found.append(match.group(0))
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout)
+    if not found:
+        raise RuntimeError(f"the server printed no websocket URL within {timeout:g} s")
+    return found[0]
+
+
+def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = None,
+         sim_threads: int | None = None, autoplay: bool = True, timeout: float = 600.0,
+         json_path: Path | None = None) -> None:
+    """Drive `clients` concurrent tabs and print the latencies and the server's memory.
+
+    Args:
+        clients: Tabs opened at once.
+        changes: g0 changes per tab, each waited for before the next.
+        heavy: How many of the tabs first set a 199.9 s horizon at dt = 0.5 ms.
+        url: A running dashboard's websocket (ws://127.0.0.1:PORT); default: start one.
+        sim_threads: Simulation threads of the server it starts (default: the app's).
+        autoplay: Let the tabs it serves animate the arm, as browser tabs do.
+        timeout: Seconds any one wait may take.
+        json_path: Also write the figures here.
+    """
+    if url is not None and not re.match(r"wss?://(127\.0\.0\.1|localhost)[:/]", url):
+        raise SystemExit("only loopback servers: ws://127.0.0.1:PORT")
+    with contextlib.ExitStack() as stack:
+        pid = None
+        if url is None:
+            url, pid = stack.enter_context(serve(max_sessions=clients, sim_threads=sim_threads,
+                                                 autoplay=autoplay))
+            # One tab first: the kernel is loaded (or compiled, on a very first start).
+            asyncio.run(run_load(url, 1, changes=0, timeout=timeout))
+        report = asyncio.run(run_load(url, clients, changes=changes, heavy=heavy,
+                                      timeout=timeout,
+                                      rss=(lambda: rss_bytes(pid)) if pid else None))
+        if pid is not None:
+            time.sleep(1.0)  # the last disconnects close their sessions
+            report.rss_after_bytes = rss_bytes(pid)
+            peak = rss_bytes(pid, "VmHWM")  # the kernel's own peak, between samples too
+            report.rss_peak_bytes = max(report.rss_peak_bytes, peak)
+    print(report.describe())
+    if json_path is not None:
+        json_path.write_text(json.dumps(report.summary(), indent=2))
+
+
+if __name__ == "__main__":
+    tyro.cli(main)
