@@ -8,7 +8,7 @@ import pytest
 
 from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, preset
 from sims.config import _leaves
-from sims.parameters import BY_NAME, MAX_STEPS
+from sims.parameters import BY_NAME, MAX_RECORDED_SAMPLES, MAX_STEPS
 
 
 def test_every_config_field_has_exactly_one_table_entry():
@@ -141,3 +141,12 @@ def test_missing_keys_take_their_defaults():
 )
 def test_command_line_values_are_parsed_by_the_table(name, text, value):
     assert BY_NAME[name].parse(text) == value
+
+
+@pytest.mark.parametrize("duration", [99.999, 100.0, 100.001, 200.0, 600.0])
+def test_automatic_recording_keeps_at_most_the_cap_with_the_smallest_stride(duration):
+    config = SimulationConfig(duration=duration)
+    assert config.recorded_samples <= MAX_RECORDED_SAMPLES
+    if config.record_stride > 1:
+        finer = dataclasses.replace(config, record_every=config.record_stride - 1)
+        assert finer.recorded_samples > MAX_RECORDED_SAMPLES
