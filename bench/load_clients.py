@@ -3,7 +3,7 @@ waiting for its first results, then changing g₀ a few times and timing each ch
 its finished result (the moment the tab's status line counts one more run).
 
     python -m bench.load_clients --clients 50            # serves `python -m app` itself
-    python -m bench.load_clients --clients 10 --heavy 2  # two tabs run ~400,000-step horizons
+    python -m bench.load_clients --clients 10 --heavy 2  # two tabs run 400,000-step horizons
     python -m bench.load_clients --url ws://127.0.0.1:8080 --clients 5
 
 Prints the median, 90th percentile and worst change-to-result latency (for the tabs with
@@ -38,9 +38,9 @@ import tyro
 from .viser_client import ViserClient, Widget
 
 GAIN = "g₀"  # the label of antsmc.g0's slider
-# Labels of the horizon and step widgets: 399,800 steps, just under app.limits.MAX_STEPS
-# (a 200 s horizon keeps 100,001 samples, one more than the dashboard allows).
-HEAVY_SETTINGS = (("Horizon", 199.9), ("Integration step", 5e-4))
+# Labels of the horizon and step widgets: 400,000 steps, the dashboard's largest run
+# (app.limits.MAX_STEPS).
+HEAVY_SETTINGS = (("Horizon", 200.0), ("Integration step", 5e-4))
 STATUS = re.compile(r'id="sim-status" data-runs="(\d+)"[^>]*>(.*?)</div>', re.S)
 
 
@@ -320,7 +320,7 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
     Args:
         clients: Tabs opened at once.
         changes: g0 changes per tab, each waited for before the next.
-        heavy: How many of the tabs first set a 199.9 s horizon at dt = 0.5 ms.
+        heavy: How many of the tabs first set a 200 s horizon at dt = 0.5 ms.
         url: A running dashboard's websocket (ws://127.0.0.1:PORT); default: start one.
         sim_threads: Simulation threads of the server it starts (default: the app's).
         autoplay: Let the tabs it serves animate the arm, as browser tabs do.

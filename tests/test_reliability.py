@@ -51,9 +51,9 @@ WAIT_S = 120.0  # generous: a noisy 2-core machine
 OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
 FIGURES: dict[str, dict] = {}
 MIB = 1024 * 1024
-# Nearly the heaviest run the dashboard allows (app.limits.MAX_STEPS = 400,000 steps per
-# controller); 200 s itself is refused, see the test of the longest horizon below.
-HEAVY = sims.preset("paper_case_1").with_values({"duration": 199.9, "dt": 5e-4})
+# Heavy settings: 200,000 steps per controller, half the dashboard's largest run
+# (app.limits.MAX_STEPS) and ten times paper Case 1's, yet quick enough for the suite.
+HEAVY = sims.preset("paper_case_1").with_values({"duration": 100.0, "dt": 5e-4})
 UPLOAD = "Load config (JSON)"
 
 
@@ -133,8 +133,7 @@ def trimmed_rss() -> int:
 
 def run_bytes(config: sims.SimulationConfig) -> int:
     """Memory the record arrays of one run of every controller take."""
-    rows = config.n_steps // config.record_stride + 1
-    return len(sims.CONTROLLERS) * rows * RECORD_COLUMNS * 8  # float64
+    return len(sims.CONTROLLERS) * config.recorded_samples * RECORD_COLUMNS * 8  # float64
 
 
 @dataclass
@@ -419,7 +418,8 @@ def test_a_connection_lost_mid_run_frees_its_work(dashboard, spy, how):
 
 @pytest.fixture
 def small_dashboard():
-    """A dashboard of its own: the races below may leave sessions behind."""
+    """A dashboard of its own, with room for two tabs: if the races below come back,
+    the sessions they leave behind stay out of the shared one."""
     instance = Dashboard("127.0.0.1", 0, sim_threads=3, max_sessions=2, verbose=False)
     yield instance
     instance.close()
@@ -434,7 +434,8 @@ def test_a_tab_gone_before_its_session_is_built_leaves_nothing_behind(small_dash
 
     async def scenario():
         await asyncio.gather(*(connect_and_leave() for _ in range(2)))
-        await asyncio.sleep(3.0)  # well past the time a session takes to build
+        # Nothing to poll for: a leaked session appears once built (0.2 to 1 s here).
+        await asyncio.sleep(3.0)
 
     run(scenario())
     assert small_dashboard.sessions == {}
@@ -445,7 +446,7 @@ def test_tabs_connecting_together_beyond_the_limit_get_no_session(small_dashboar
     async def scenario():
         tabs = await asyncio.gather(*(ViserClient.connect(url(small_dashboard))
                                       for _ in range(4)))
-        await asyncio.sleep(3.0)
+        await asyncio.sleep(3.0)  # every tab has its session or its refusal by then
         built = len(small_dashboard.sessions)
         full = sum(any(n.title == "Dashboard full" for n in t.notifications) for t in tabs)
         for tab in tabs:
