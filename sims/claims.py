@@ -202,7 +202,7 @@ def _error_order_claim(
 
 
 def _lowest_on_every_joint_claim(
-    id: str, case: str, text: str, source: str, quantity: str, measure, unit: str, fmt: str
+    id: str, case: str, text: str, source: str, criterion: str, measure, unit: str, fmt: str
 ) -> Claim:
     """The proposed law's `measure` (a per-joint triple) is below both others' on every
     joint."""
@@ -218,14 +218,15 @@ def _lowest_on_every_joint_claim(
         text,
         source,
         case,
-        f"on every joint, {quantity} of the proposed law below both others'",
+        criterion,
         holds,
         lambda results: _per_controller(results, case, CONTROLLERS, measure, unit, fmt),
     )
 
 
 def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
-    return _lowest_on_every_joint_claim(id, case, text, source, "max |e|", _max_error, "rad",
+    criterion = "on every joint, max |e| of the proposed law below both others'"
+    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _max_error, "rad",
                                         ".1e")  # fmt: skip
 
 
@@ -290,8 +291,9 @@ def _initial_torque(results: Results, case: str, name: str) -> tuple[float, ...]
 
 
 def _initial_torque_claim(id: str, case: str, text: str, source: str) -> Claim:
-    return _lowest_on_every_joint_claim(id, case, text, source,
-                                        "peak |τ| over the first 0.5 s", _initial_torque,
+    criterion = ("on every joint, peak |τ| over the first 0.5 s of the proposed law below "
+                 "both others'")  # fmt: skip
+    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _initial_torque,
                                         "N m", ".0f")  # fmt: skip
 
 
@@ -300,23 +302,12 @@ def _sliding(results: Results, case: str, name: str) -> tuple[float, ...]:
 
 
 def _sliding_claim(id: str, case: str, source: str) -> Claim:
-    def holds(results: Results) -> bool:
-        proposed = _sliding(results, case, "antsmc")
-        return all(
-            proposed[j] < min(_sliding(results, case, name)[j] for name in OTHERS) for j in range(3)
-        )
-
-    return Claim(
-        id,
-        "The proposed NTSM surface allows a faster finite-time convergence than the SMC and "
-        "NTSM surfaces.",
-        source,
-        case,
-        f"on every joint, |s| stays below {SLIDING_TOLERANCE:g} (each surface in its own "
-        "unit) from an earlier time for the proposed law than for both others",
-        holds,
-        lambda results: _per_controller(results, case, CONTROLLERS, _sliding, "s", ".2f"),
-    )
+    text = ("The proposed NTSM surface allows a faster finite-time convergence than the SMC "
+            "and NTSM surfaces.")  # fmt: skip
+    criterion = (f"on every joint, |s| stays below {SLIDING_TOLERANCE:g} (each surface in its "
+                 "own unit) from an earlier time for the proposed law than for both "
+                 "others")  # fmt: skip
+    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _sliding, "s", ".2f")
 
 
 def _response_claim(id: str, case: str) -> Claim:
