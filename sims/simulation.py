@@ -12,7 +12,7 @@ import numpy as np
 from . import integrator as k
 from . import puma560, trajectories
 from .config import CONTROLLERS, SimulationConfig
-from .controllers import ANTSMC, CASES, CODES, pack_gains
+from .controllers import CASES, CODES, pack_gains
 from .metrics import finish, new_accumulators
 from .result import CANCELLED, DIVERGED, OK, SimulationResult
 
@@ -158,5 +158,3 @@ def simulate_all(
         results = list(pool.map(run, controllers))
     return dict(zip(controllers, results))
 
-
-__all__ = ["simulate", "simulate_all", "plant_model", "ANTSMC"]
