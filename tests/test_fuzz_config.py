@@ -59,33 +59,30 @@ def _check_refusal(name: str, error: ConfigError) -> None:
 BASE = SimulationConfig(duration=0.05, window_start=0.0, dt=1e-3)
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(PARAMETERS), ANY_VALUE)
-def test_any_value_for_any_field_runs_or_is_refused_by_name(parameter, value):
+def _runs_or_is_refused_by_name(name: str, value) -> None:
     try:
-        config = BASE.with_values({parameter.name: value})
+        config = BASE.with_values({name: value})
     except ConfigError as error:
-        _check_refusal(parameter.name, error)
-        return
-    if config.n_steps <= 5000:
-        assert simulate(config).status in ("ok", "diverged")
-
-
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.data())
-def test_in_range_values_run_or_are_refused_by_name(data):
-    parameter = data.draw(st.sampled_from(PARAMETERS))
-    value = data.draw(_in_range(parameter))
-    try:
-        config = BASE.with_values({parameter.name: value})
-    except ConfigError as error:
-        _check_refusal(parameter.name, error)
+        _check_refusal(name, error)
         return
     if config.n_steps <= 5000:
         result = simulate(config)
         assert result.status in ("ok", "diverged")
         if result.status == "diverged":
             assert math.isfinite(result.diverged_at)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(PARAMETERS), ANY_VALUE)
+def test_any_value_for_any_field_runs_or_is_refused_by_name(parameter, value):
+    _runs_or_is_refused_by_name(parameter.name, value)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_in_range_values_run_or_are_refused_by_name(data):
+    parameter = data.draw(st.sampled_from(PARAMETERS))
+    _runs_or_is_refused_by_name(parameter.name, data.draw(_in_range(parameter)))
 
 
 @settings(max_examples=300, deadline=None)
