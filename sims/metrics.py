@@ -10,7 +10,7 @@ which max_i |e_i| stays below 1e-3 rad.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -73,9 +73,6 @@ class Metrics:
     chattering: float | None
     settle_time: float | None
     final_adaptive_gain: tuple[float, ...] | None
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def finish(

@@ -14,6 +14,7 @@ from . import puma560, trajectories
 from .config import CONTROLLERS, SimulationConfig
 from .controllers import CASES, CODES, pack_gains
 from .metrics import finish, new_accumulators
+from .model import NOMINAL_MODEL
 from .result import CANCELLED, DIVERGED, OK, SimulationResult
 
 CHUNK_STEPS = 4096  # progress and cancel are checked between chunks of this many steps
@@ -59,7 +60,7 @@ def simulate(
     trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     controller = CODES[config.controller]
-    plant, nominal = plant_model(config), puma560.packed_model()
+    plant, nominal = plant_model(config), NOMINAL_MODEL
     arguments = (
         n_steps,
         config.dt,
