@@ -169,18 +169,20 @@ def chart_data(
     return tuple(data), tuple(series)
 
 
-def chart_axes(view: View, joint: int, cursor_time: float) -> tuple[dict, ...]:
+def chart_axes(view: View, joint: int, cursor_time: float | None) -> tuple[dict, ...]:
     """x axis, y axis with the unit, and a third axis whose only grid line is the
-    playback cursor (a static `splits` list: moving it never resends the data)."""
+    playback cursor (None: no cursor). Axes are options: changing them makes the browser
+    rebuild the chart, so the cursor is only placed while the playback is paused."""
     quantity = QUANTITIES[view.quantity]
     log = view.quantity == "Error" and view.log_error
     unit = f" ({quantity.unit})" if quantity.unit else ""
     symbol = f"log₁₀|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
     y_label = symbol + unit
+    cursor = [] if cursor_time is None else [cursor_time]
     return (
         {"label": "t (s)" if joint == 2 else None, "size": 36 if joint == 2 else 28},
         {"label": y_label, "size": 64},
-        {"scale": "x", "side": 0, "splits": [cursor_time], "size": 2, "ticks": {"show": False},
+        {"scale": "x", "side": 0, "splits": cursor, "size": 2, "ticks": {"show": False},
          "stroke": "rgba(0,0,0,0)", "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}},
     )
 
@@ -223,16 +225,16 @@ class JointCharts:
             for joint in range(3)
         ]
         self._view: View | None = None
-        self._cursor_time = 0.0
+        self._cursor_time: float | None = None
 
     def show(
         self,
         results: dict[str, SimulationResult],
         pinned: dict[str, SimulationResult] | None,
         view: View,
-        cursor_time: float,
+        cursor_time: float | None,
     ) -> None:
-        """Redraw every chart for these results and this view."""
+        """Redraw every chart for these results and this view (cursor: see chart_axes)."""
         self._view, self._cursor_time = view, cursor_time
         for joint, handle in enumerate(self.handles):
             data, series = chart_data(results, pinned, view, joint)
@@ -246,8 +248,9 @@ class JointCharts:
                     setattr(handle, name, value)
             handle.data = data
 
-    def move_cursor(self, cursor_time: float) -> None:
-        """Move the playback cursor line (a small axes update, not the data)."""
+    def move_cursor(self, cursor_time: float | None) -> None:
+        """Move the playback cursor line, or remove it (None): an axes update, not the
+        data; the browser rebuilds the chart for it, so never call it per frame."""
         if self._view is None or cursor_time == self._cursor_time:
             return
         self._cursor_time = cursor_time

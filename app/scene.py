@@ -1,9 +1,19 @@
 """The 3D scene of one tab: the PUMA560 at the simulated angles, a translucent ghost at
-the desired angles, the tool-point traces, and the playback clock that animates them."""
+the desired angles, the tool-point traces, and the playback clock that animates them.
+
+Playback is cheap by construction: when results arrive, `PoseTrack` turns the angles
+into the orientation of every moving joint frame on a fixed grid of playback times
+(`FRAME_RATE` per simulated second), so a frame is a lookup plus one orientation update
+per actuated joint (three for the arm, three for the ghost) sent in one atomic batch. No
+forward kinematics runs while the arm plays, and the wrist joints, held at zero, are
+placed once.
+"""
 
 from __future__ import annotations
 
+import functools
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -21,11 +31,108 @@ TRACE_POINTS = 400  # samples of the tool path drawn per trace
 GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
 DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
+FRAME_RATE = 30.0  # poses per simulated second kept for playback
+_BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
-def _joint_angles(q: np.ndarray) -> np.ndarray:
-    """Six URDF joint angles for three arm angles (the wrist is held at zero)."""
-    return np.concatenate([q, np.zeros(3)])
+@functools.lru_cache(maxsize=1)
+def shared_urdf():
+    """The PUMA560 model with its meshes, loaded once: the scenes only read it (their
+    poses come from `PoseTrack`, never from the model's own configuration)."""
+    return assets.load_urdf()
+
+
+def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of wxyz quaternions, broadcasting over leading axes."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """wxyz of a rotation matrix (Shepperd's method, the largest pivot)."""
+    r = rotation
+    trace = np.trace(r)
+    if trace > 0:
+        k = 2.0 * math.sqrt(1.0 + trace)
+        q = [0.25 * k, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k, (r[1, 0] - r[0, 1]) / k]
+    else:
+        i = int(np.argmax(np.diag(r)))
+        j, l = (i + 1) % 3, (i + 2) % 3
+        k = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[l, l])
+        q = [0.0] * 4
+        q[0] = (r[l, j] - r[j, l]) / k
+        q[1 + i] = 0.25 * k
+        q[1 + j] = (r[j, i] + r[i, j]) / k
+        q[1 + l] = (r[l, i] + r[i, l]) / k
+    return np.array(q)
+
+
+class JointFrames:
+    """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles.
+
+    A frame's pose relative to its parent is the joint origin, then for an actuated
+    joint a rotation of the joint angle about its axis: only its orientation moves.
+    """
+
+    def __init__(self, viser_urdf: ViserUrdf):
+        # ViserUrdf keeps its frame handles in joint-map order (private attributes; its
+        # own update_cfg walks them the same way).
+        self.handles = list(viser_urdf._joint_frames)
+        joints = list(viser_urdf._joint_map_values)
+        actuated_names = viser_urdf._urdf.actuated_joint_names
+        self.actuated = [i for i, joint in enumerate(joints) if joint.name in actuated_names]
+        self.names = [joints[i].name for i in self.actuated]
+        origins = [np.eye(4) if joint.origin is None else joint.origin for joint in joints]
+        self.positions = [origin[:3, 3].copy() for origin in origins]
+        self.origin_wxyz = np.array([_matrix_quaternion(o[:3, :3]) for o in origins])
+        self.axes = np.array([np.asarray(joints[i].axis, dtype=float) for i in self.actuated])
+
+    def orientations(self, angles: np.ndarray) -> np.ndarray:
+        """wxyz of the actuated frames for angles (N, n_actuated): array (N, n_actuated, 4)."""
+        half = 0.5 * np.asarray(angles, dtype=float)[..., None]
+        rotation = np.concatenate([np.cos(half), np.sin(half) * self.axes], axis=-1)
+        return _quaternion_product(self.origin_wxyz[self.actuated], rotation)
+
+    def place(self, angles: np.ndarray) -> None:
+        """Set every frame (fixed ones included) for one set of actuated angles."""
+        wxyz = self.orientations(np.asarray(angles)[None, :])[0]
+        moving = dict(zip(self.actuated, wxyz, strict=True))
+        for i, handle in enumerate(self.handles):
+            handle.position = self.positions[i]
+            handle.wxyz = moving.get(i, self.origin_wxyz[i])
+
+    def set_orientations(self, wxyz: np.ndarray) -> None:
+        """Set the actuated frames' orientations (n_actuated, 4)."""
+        for i, value in zip(self.actuated, wxyz, strict=True):
+            self.handles[i].wxyz = value
+
+
+class PoseTrack:
+    """The arm's and the ghost's frame orientations on a grid of playback times."""
+
+    def __init__(self, result: SimulationResult, frames: JointFrames):
+        duration = float(result.time[-1]) if len(result.time) else 0.0
+        self.times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
+        rows = np.minimum(np.searchsorted(result.time, self.times), len(result.time) - 1)
+        n = len(frames.actuated)
+
+        def track(angles: np.ndarray) -> np.ndarray:
+            full = np.zeros((len(rows), n))
+            full[:, : angles.shape[1]] = angles[rows]
+            finite = np.all(np.isfinite(full), axis=1)
+            # A diverged run ends in a wild state: hold its last finite pose.
+            last = np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))
+            return frames.orientations(full[last])
+
+        self.arm = track(result.q)
+        self.ghost = track(result.q_des)
+
+    def frame(self, t: float) -> int:
+        return min(int(np.searchsorted(self.times, t)), len(self.times) - 1)
 
 
 class ArmScene:
@@ -37,13 +144,37 @@ class ArmScene:
         self._scene.configure_default_lights(cast_shadow=False)
         self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
                              plane="xy", shadow_opacity=0.0)
-        # Each ViserUrdf gets its own yourdfpy model: update_cfg mutates it.
-        self.arm = ViserUrdf(client, assets.load_urdf(), root_node_name="/arm")
-        self.ghost = ViserUrdf(client, assets.load_urdf(), root_node_name="/ghost",
-                               mesh_color_override=GHOST_COLOR)
+        with _BUILD_LOCK:
+            urdf = shared_urdf()
+            self.arm = JointFrames(ViserUrdf(client, urdf, root_node_name="/arm"))
+            self.ghost = JointFrames(ViserUrdf(client, urdf, root_node_name="/ghost",
+                                               mesh_color_override=GHOST_COLOR))
+        zero = np.zeros(len(self.arm.actuated))
+        self.arm.place(zero)
+        self.ghost.place(zero)
+        self.track: PoseTrack | None = None
+        self._shown_frame: int | None = None
         self._desired_key = None  # the desired path is redrawn only when it changes
         client.camera.position = (1.35, -1.55, 1.25)
         client.camera.look_at = (0.1, 0.0, 0.6)
+
+    def follow(self, result: SimulationResult) -> None:
+        """Play this run from now on (its poses are computed here, once)."""
+        self.track = PoseTrack(result, self.arm)
+        self._shown_frame = None
+
+    def pose_at(self, t: float) -> bool:
+        """Put the arm and the ghost where the followed run is at time t; False if that
+        is the frame already shown."""
+        if self.track is None:
+            return False
+        frame = self.track.frame(t)
+        if frame == self._shown_frame:
+            return False
+        self._shown_frame = frame
+        self.arm.set_orientations(self.track.arm[frame])
+        self.ghost.set_orientations(self.track.ghost[frame])
+        return True
 
     def set_traces(self, result: SimulationResult, color: str) -> None:
         """Draw the desired and the actual tool path of one run."""
@@ -62,37 +193,37 @@ class ArmScene:
             segments = np.stack([points[:-1], points[1:]], axis=1)
             self._scene.add_line_segments(name, segments, rgb, thickness=thickness)
 
-    def pose(self, q: np.ndarray, q_des: np.ndarray) -> None:
-        """Put the arm at q and the ghost at q_des (three angles each, rad)."""
-        self.arm.update_cfg(_joint_angles(q))
-        self.ghost.update_cfg(_joint_angles(q_des))
-
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
     return tuple(int(hex_color[i : i + 2], 16) for i in (1, 3, 5))
 
 
 class Playback:
-    """The playback clock of one tab, ticking on its own thread.
+    """The playback clock of one tab. It has no thread: `app.clock.Clock` ticks it.
 
-    Any thread may call `seek` and `redraw` and set `playing`, `speed`, `loop` and
-    `duration` (plain attributes, read once per tick); the clock's thread is the only one
-    that calls `render(t)`, at most `fps` times a second and only when the time moved.
+    Any thread may call `seek`, `redraw` and `touch` and set `playing`, `speed`, `loop`
+    and `duration` (plain attributes, read once per tick); the clock's thread is the only
+    one that calls `render(t)`, and only when the time moved or a redraw was asked for.
+
+    Args:
+        render: draws the tab at a playback time (s).
+        busy: says whether the tab's own run is in flight (the clock then draws less).
+        on_idle: called when the clock paused the tab because nobody used it.
     """
 
-    def __init__(self, render: Callable[[float], None], *, fps: float = 15.0):
-        self._render = render
-        self._period = 1.0 / fps
+    def __init__(self, render: Callable[[float], None], *,
+                 busy: Callable[[], bool] = lambda: False,
+                 on_idle: Callable[[], None] = lambda: None):
+        self.render, self.busy, self.on_idle = render, busy, on_idle
         self._lock = threading.Lock()  # guards the clock state below
         self._time = 0.0
         self._shown: float | None = None
+        self._ticked = time.perf_counter()
+        self.last_interaction = time.monotonic()
         self.duration = 0.0
         self.playing = False
         self.speed = 1.0
         self.loop = True
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._tick, name="playback", daemon=True)
-        self._thread.start()
 
     @property
     def time(self) -> float:
@@ -108,13 +239,15 @@ class Playback:
         with self._lock:
             self._shown = None
 
-    def close(self) -> None:
-        self._stop.set()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(2.0)
+    def touch(self) -> None:
+        """Somebody used the tab: it is not idle."""
+        self.last_interaction = time.monotonic()
 
-    def _advance(self, elapsed: float) -> float | None:
+    def advance(self, now: float) -> float | None:
+        """Move the clock to wall time `now` (perf_counter); the time to render, or None
+        if it did not move and no redraw is due."""
         with self._lock:
+            elapsed, self._ticked = now - self._ticked, now
             if self.playing and self.duration > 0:
                 self._time += elapsed * self.speed
                 if self._time > self.duration:
@@ -126,17 +259,3 @@ class Playback:
                 return None
             self._shown = self._time
             return self._time
-
-    def _tick(self) -> None:
-        last = time.perf_counter()
-        while not self._stop.wait(self._period):
-            now = time.perf_counter()
-            t = self._advance(now - last)
-            last = now
-            if t is not None:
-                try:
-                    self._render(t)
-                except Exception:  # a failed frame must not stop the clock
-                    if self._stop.is_set():
-                        return
-                    log.exception("playback render failed")

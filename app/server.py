@@ -1,14 +1,21 @@
-"""The viser server: one `Session` per browser tab, all sharing one bounded pool of
-simulation threads, bound to loopback by default, with the share tunnel disabled.
-
-Each session keeps at most one run (one task per controller) in the pool, and the pool
-serves tasks first come first served, so busy tabs take turns instead of starving the
-others. viser calls `_connect` and `_disconnect` from its own threads; `sessions` is
-guarded by `_lock`.
+"""The viser server: one `Session` per browser tab, bound to loopback by default, with
+the share tunnel disabled. What the tabs share:
+- the simulation pool: a thread for every run in flight (each session has at most one
+  run, one task per controller), which wait there for their turns of the CPU
+  (`app.fair_share.Turns`: a core per turn, interactive before background work, small
+  runs before heavy ones, first come first served);
+- a cache of finished results (`app.result_cache`): every new tab's first run is the
+  same, so it is computed once;
+- one clock thread that plays every tab's arm within a frame budget (`app.clock`).
+viser calls `_connect` and `_disconnect` from its own threads; `sessions` is guarded by
+`_lock`. A closed tab's session is dropped, and the heap it freed is handed back to the
+system (`malloc_trim`), so the server's memory returns near idle once tabs close.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import logging
 import os
 import threading
@@ -18,7 +25,13 @@ import viser
 
 import sims
 
+from . import viser_fixes
+from .clock import Clock
+from .fair_share import Turns
+from .result_cache import ResultCache
 from .session import Session
+
+viser_fixes.install()  # before any ViserServer is created
 
 log = logging.getLogger(__name__)
 
@@ -38,18 +51,24 @@ class Dashboard:
     Args:
         host: interface to bind (127.0.0.1: this machine only).
         port: TCP port; 0 picks a free one (see `port`).
-        sim_threads: size of the simulation pool shared by all tabs (default: the
-            number of cores, at least 3 so one tab's three controllers run at once).
+        sim_threads: simulation chunks run at once, for all tabs together (default:
+            the number of cores).
         max_sessions: tabs served at once; more get a notification and no controls.
         autoplay: new tabs start playing the arm when their first runs are done.
+        idle_pause_s: a playing tab nobody touched for this long pauses (None: never).
         verbose: let viser print its banner.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *,
                  sim_threads: int | None = None, max_sessions: int = 32,
-                 autoplay: bool = True, verbose: bool = True):
-        threads = sim_threads or max(3, os.cpu_count() or 1)
-        self.pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="simulation")
+                 autoplay: bool = True, idle_pause_s: float | None = 300.0,
+                 verbose: bool = True):
+        self.turns = Turns(sim_threads or os.cpu_count() or 1)
+        # Threads only wait for turns: three per tab (one per controller), and the warm-up.
+        self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions + 1,
+                                       thread_name_prefix="simulation")
+        self.cache = ResultCache()
+        self.clock = Clock(idle_pause_s=idle_pause_s, load=lambda: self.turns.waiting)
         self.max_sessions = max_sessions
         self.autoplay = autoplay
         self.sessions: dict[int, Session | None] = {}  # None: still being built
@@ -82,7 +101,8 @@ class Dashboard:
             return
         try:
             session = Session(client, self.pool, autoplay=self.autoplay,
-                              kernel_ready=self._warm_up.done)
+                              kernel_ready=self._warm_up.done, turns=self.turns,
+                              cache=self.cache, clock=self.clock)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:
@@ -101,6 +121,8 @@ class Dashboard:
             session = self.sessions.pop(client.client_id, None)
         if session is not None:
             session.close()
+            del session
+            _return_freed_memory()
 
     def session(self, client_id: int | None = None) -> Session:
         """A session by client id, or the only one (tests)."""
@@ -116,5 +138,13 @@ class Dashboard:
         for session in sessions:
             if session is not None:
                 session.close()
+        self.clock.close()
         self.server.stop()
         self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _return_freed_memory() -> None:
+    """Hand the heap pages freed by a closed tab back to the system (glibc keeps them
+    otherwise, and the server's resident size would only ever grow)."""
+    with contextlib.suppress(OSError, AttributeError):  # not glibc: nothing to do
+        ctypes.CDLL("libc.so.6").malloc_trim(0)

@@ -6,11 +6,15 @@ Threads and what they may touch:
   what is displayed (under `_display_lock`). They never run a simulation.
 - The worker thread (see `app.worker`) delivers progress and results through
   `_on_progress`, `_on_result` and `_on_error`: the one place where results reach the GUI.
-- The playback thread (see `app.scene.Playback`) calls `_render` to pose the arm and
-  move the plot cursors, under `_display_lock`.
+- The dashboard's clock thread (see `app.clock`) calls `_render` to pose the arm (and,
+  paused, to place the plot cursors), under `_display_lock`, and runs `_revert_invalid`.
 `_display_lock` guards `results`, `pinned`, `view` and the display handles (charts,
 metrics, scene); the status line and progress bar are written by the worker thread only.
 Lock order: `_config_lock` before `_display_lock`.
+
+While the arm plays, nothing but the pose and the time slider is sent: the charts get
+new options (which makes the browser rebuild them and drop a zoom) only when the view
+changes, and the time cursor is drawn on them only while paused.
 """
 
 from __future__ import annotations
@@ -21,14 +25,15 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 
-import numpy as np
-
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, PRESET_TITLES, ConfigError, SimulationConfig
 
 from . import export, limits
+from .clock import Clock
 from .controls import ParameterControls
+from .fair_share import Turns
 from .plots import COLORS, QUANTITIES, JointCharts, View
+from .result_cache import ResultCache
 from .scene import SPEEDS, ArmScene, Playback
 from .summary import done_text, metrics_html, running_text, status_html
 from .worker import RunOutcome, SimulationWorker
@@ -36,8 +41,10 @@ from .worker import RunOutcome, SimulationWorker
 log = logging.getLogger(__name__)
 
 DEFAULT_PRESET = "paper_case_1"
-CURSOR_INTERVAL_S = 0.25  # the plot cursor moves at most this often while playing
 PLOT_PANEL_WIDTH = 620
+# An invalid value is left alone this long before it is refused and the widget reverts:
+# while typing "0.5" into a field that must be above 0, "0" is only a step.
+INVALID_GRACE_S = 1.0
 
 
 class Session:
@@ -49,10 +56,13 @@ class Session:
         autoplay: start the playback when the first results arrive.
         kernel_ready: says whether the simulation kernel is loaded (it is compiled on
             the very first start, which takes about a minute); None: it is.
+        turns, cache, clock: the CPU turns, result cache and clock shared by all tabs
+            (None: this session makes its own, and closes its clock when it closes).
     """
 
     def __init__(self, client, pool: Executor, *, autoplay: bool = True,
-                 kernel_ready: Callable[[], bool] | None = None):
+                 kernel_ready: Callable[[], bool] | None = None, turns: Turns | None = None,
+                 cache: ResultCache | None = None, clock: Clock | None = None):
         self._started = time.perf_counter()
         self.client = client
         self._config_lock = threading.RLock()
@@ -65,8 +75,9 @@ class Session:
         self.status = "starting"
         self.runs_shown = 0
         self._arm_controller = "antsmc"
-        self._cursor_shown_at = 0.0
         self._closed = False
+        self._own_clock = clock is None
+        self._clock = clock or Clock()
         self._autoplay = autoplay
         self._kernel_ready = kernel_ready or (lambda: True)
 
@@ -75,10 +86,13 @@ class Session:
             self._build_plot_panel(gui)
             self._build_control_panel(gui)
             self.scene = ArmScene(client)
-        self.playback = Playback(self._render)
         self.worker = SimulationWorker(
-            pool, on_result=self._on_result, on_progress=self._on_progress,
-            on_error=self._on_error, name=f"simulation-worker-{client.client_id}")
+            pool, turns=turns, cache=cache, on_result=self._on_result,
+            on_progress=self._on_progress, on_error=self._on_error,
+            name=f"simulation-worker-{client.client_id}")
+        self.playback = Playback(self._render, busy=lambda: self.worker.busy,
+                                 on_idle=self._on_idle)
+        self._clock.add(self.playback)
         self.worker.submit(self.config)
         log.info("tab %d: controls built in %.2f s", client.client_id,
                  time.perf_counter() - self._started)
@@ -91,19 +105,19 @@ class Session:
         self._progress = gui.add_progress_bar(0.0, animated=False)
         with gui.add_folder("Playback"):
             self._play = gui.add_button("▶ Play")
-            self._play.on_click(lambda _: self._set_playing(not self.playback.playing))
+            self._play.on_click(self._user(lambda: self._set_playing(not self.playback.playing)))
             self._time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0)
             self._time.on_update(self._on_scrub)
             self._speed = gui.add_dropdown("Speed", tuple(f"x{s}" for s in SPEEDS),
                                            initial_value="x1",
                                            hint="The paper's reference has a ~99 s period.")
-            self._speed.on_update(lambda _: self._set_speed())
+            self._speed.on_update(self._user(self._set_speed))
             self._loop = gui.add_checkbox("Loop", True)
             self._loop.on_update(lambda _: setattr(self.playback, "loop", self._loop.value))
             self._arm = gui.add_dropdown(
                 "Arm shows", tuple(CONTROLLER_NAMES[n] for n in CONTROLLERS),
                 hint="Whose joint angles the arm follows; the ghost follows the reference.")
-            self._arm.on_update(lambda _: self._select_arm())
+            self._arm.on_update(self._user(self._select_arm))
         with gui.add_folder("Presets, baseline, files"):
             titles = tuple(PRESET_TITLES.values())
             self._preset = gui.add_dropdown(
@@ -131,16 +145,17 @@ class Session:
         panel = gui.add_panel()
         with panel.add_tab("Plots"):
             self._quantity = gui.add_button_group("Plot", tuple(QUANTITIES))
-            self._quantity.on_click(lambda event: self._set_view(quantity=event.target.value))
+            self._quantity.on_click(self._user(
+                lambda: self._set_view(quantity=self._quantity.value)))
             self._log = gui.add_checkbox("log |e|", False, hint="Error plot: log-magnitude "
                                          "(upper envelope), errors span 1e-6 to 1e-1 rad.")
-            self._log.on_update(lambda _: self._set_view(log_error=self._log.value))
+            self._log.on_update(self._user(lambda: self._set_view(log_error=self._log.value)))
             self._visible = {}
             for name in CONTROLLERS:
                 box = gui.add_checkbox(f"show {name.upper()}", True,
                                        hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}")
-                box.on_update(lambda _: self._set_view(visible=tuple(
-                    n for n in CONTROLLERS if self._visible[n].value)))
+                box.on_update(self._user(lambda: self._set_view(visible=tuple(
+                    n for n in CONTROLLERS if self._visible[n].value))))
                 self._visible[name] = box
             self.charts = JointCharts(gui)
             self._metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
@@ -149,6 +164,14 @@ class Session:
         gui.main_panel.dock_right()  # the arm gets the middle of the window
 
     # Settings: viser callback threads.
+    def _user(self, action: Callable[[], None]) -> Callable[[object], None]:
+        """A widget callback that counts as somebody using the tab."""
+        def callback(_event: object) -> None:
+            self.playback.touch()
+            action()
+
+        return callback
+
     def _writing(self) -> bool:
         return getattr(self._quiet, "active", False)
 
@@ -163,12 +186,13 @@ class Session:
     def _on_parameter(self, name: str) -> None:
         if self._writing():
             return
+        self.playback.touch()
         with self._config_lock:
             try:
-                config = limits.check(self.config.with_values({name: self.controls.read(name)}))
-            except ConfigError as error:
-                self.notify("Invalid setting", str(error), color="red")
-                self._show_config(self.config)
+                config = self._checked_with(name)
+            except ConfigError:
+                # Maybe a step of what is being typed: judged once the typing pauses.
+                self._clock.call_later(INVALID_GRACE_S, lambda: self._revert_invalid(name))
                 return
             if config == self.config:
                 return
@@ -176,9 +200,24 @@ class Session:
             self._show_config(config, skip=name)
             self.worker.submit(config)
 
+    def _checked_with(self, name: str) -> SimulationConfig:
+        return limits.check(self.config.with_values({name: self.controls.read(name)}))
+
+    def _revert_invalid(self, name: str) -> None:
+        """The clock's thread: if the widget still shows a refused value, say why and
+        show the settings in force again."""
+        with self._config_lock:
+            try:
+                self._checked_with(name)
+                return  # fixed meanwhile (and applied by its own callback)
+            except ConfigError as error:
+                self._show_config(self.config)
+                self.notify("Invalid setting", str(error), color="red")
+
     def apply_config(self, config: SimulationConfig) -> bool:
         """Validate a whole config, show it, and rerun; False (and a notification) if
         the dashboard refuses it."""
+        self.playback.touch()
         try:
             limits.check(config)
         except ConfigError as error:
@@ -246,41 +285,49 @@ class Session:
 
     def _draw_charts(self) -> None:
         if self.results is not None:
+            cursor = None if self.playback.playing else self.playback.time
             with self.client.atomic():
-                self.charts.show(self.results, self.pinned, self.view, self.playback.time)
+                self.charts.show(self.results, self.pinned, self.view, cursor)
 
     def _draw_traces(self) -> None:
         if self.results is not None:
             name = self._arm_controller
+            self.scene.follow(self.results[name])
             self.scene.set_traces(self.results[name], COLORS[name])
 
     # Playback: callbacks set the clock; the clock's thread renders.
     def _set_playing(self, playing: bool) -> None:
-        self.playback.playing = playing
-        self._play.label = "❚❚ Pause" if playing else "▶ Play"
+        with self._display_lock:
+            self.playback.playing = playing
+            self._play.label = "❚❚ Pause" if playing else "▶ Play"
+            if playing:
+                self.charts.move_cursor(None)
+        self.playback.redraw()  # paused: the next frame places the cursor
+
+    def _on_idle(self) -> None:
+        self._set_playing(False)
+        minutes = self._clock.idle_pause_s / 60.0
+        self.notify("Playback paused", f"Nobody used this tab for {minutes:g} min; "
+                    "press Play to go on.")
 
     def _set_speed(self) -> None:
         self.playback.speed = float(self._speed.value.lstrip("x"))
 
     def _on_scrub(self, event) -> None:
         if event.client is not None:  # our own writes of the slider come with no client
+            self.playback.touch()
             self.playback.seek(self._time.value)
 
     def _render(self, t: float) -> None:
         with self._display_lock:
             if self.results is None or self._closed:
                 return
-            result = self.results[self._arm_controller]
-            i = min(int(np.searchsorted(result.time, t)), len(result.time) - 1)
-            with self.client.atomic():
-                if np.all(np.isfinite(result.q[i])):  # a diverged run ends in a wild state
-                    self.scene.pose(result.q[i], result.q_des[i])
+            with self.client.atomic():  # one batch per frame: the pose and the time
+                self.scene.pose_at(t)
                 self._time.value = round(t, 2)
-            if not self.playback.playing and self._play.label != "▶ Play":
-                self._set_playing(False)  # the clock stopped at the end
-            now = time.monotonic()
-            if not self.playback.playing or now - self._cursor_shown_at >= CURSOR_INTERVAL_S:
-                self._cursor_shown_at = now
+            if not self.playback.playing:
+                if self._play.label != "▶ Play":
+                    self._set_playing(False)  # the clock stopped at the end
                 self.charts.move_cursor(t)
 
     # The worker thread: the one place where results reach the GUI.
@@ -327,5 +374,7 @@ class Session:
         """Stop the worker and the playback (the tab is gone)."""
         with self._display_lock:  # a frame being drawn finishes; later ones see _closed
             self._closed = True
+        self._clock.remove(self.playback)
         self.worker.close()
-        self.playback.close()
+        if self._own_clock:
+            self._clock.close()

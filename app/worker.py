@@ -7,8 +7,9 @@ Who touches what:
   on the shared pool and waits for them. It is the only thread that calls `on_progress`,
   `on_result` and `on_error`, so everything a run reports reaches the session on one
   thread, in order.
-- Pool threads only run `sims.simulate`. They write their own progress fraction and ask
-  `_Run.should_stop` between chunks of steps.
+- Pool threads only run `sims.simulate`, taking turns of one chunk of steps with every
+  other run (`app.fair_share`). They write their own progress fraction and ask
+  `_Run.should_stop` between chunks.
 
 Coalescing happens in one place, `_take_request`: the worker starts a run once requests
 have paused for `settle_s` (or `max_settle_s` after the first), with the newest config.
@@ -22,6 +23,7 @@ never delays the latest settings by more than one chunk of steps.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -30,6 +32,9 @@ from dataclasses import dataclass
 
 import sims
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
+
+from .fair_share import INTERACTIVE, Turns, run_in_turns
+from .result_cache import ResultCache
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +90,12 @@ class SimulationWorker:
     """Runs `sims.simulate` for each controller on a shared pool, latest request first.
 
     Args:
-        pool: executor shared by all sessions; it bounds how many runs use a core at once.
+        pool: executor shared by all sessions; it needs a thread for every run in flight
+            (they wait for their turns there, see `app.fair_share`).
+        turns: the turns of the CPU shared by all sessions (default: one per core).
+        priority: this worker's place in those turns (`INTERACTIVE` or `BACKGROUND`).
+        cache: finished results to reuse for a config already run (e.g. a new tab's
+            first run), shared by all sessions.
         on_result: called with a `RunOutcome` after each completed (not cancelled) run.
         on_progress: called with the mean completed fraction (0..1) while a run is going.
         on_error: called with the exception if a run raised.
@@ -100,6 +110,9 @@ class SimulationWorker:
         self,
         pool: Executor,
         *,
+        turns: Turns | None = None,
+        priority: int = INTERACTIVE,
+        cache: ResultCache | None = None,
         on_result: Callable[[RunOutcome], None],
         on_progress: Callable[[float], None] | None = None,
         on_error: Callable[[BaseException], None] | None = None,
@@ -115,6 +128,9 @@ class SimulationWorker:
         self.last_run_s = float("inf")  # wall time of the last completed run
         self._settle_s, self._max_settle_s = settle_s, max_settle_s
         self._pool = pool
+        self._turns = turns or Turns(os.cpu_count() or 1)
+        self._priority = priority
+        self._cache = cache
         self._on_result = on_result
         self._on_progress = on_progress
         self._on_error = on_error
@@ -196,24 +212,30 @@ class SimulationWorker:
                     self._cond.notify_all()
 
     def _execute(self, run: _Run) -> None:
+        configs = {name: run.config.with_values({"controller": name})
+                   for name in self.controllers}
+        cached = {name: self._cache.get(c) for name, c in configs.items()} if self._cache else {}
+        for name, result in cached.items():
+            if result is not None:
+                run.fractions[name] = 1.0
         futures: dict[str, Future[SimulationResult]] = {
-            name: self._pool.submit(
-                sims.simulate,
-                run.config.with_values({"controller": name}),
-                progress=run.progress_of(name),
-                cancel=run.should_stop,
-            )
-            for name in self.controllers
+            name: self._pool.submit(run_in_turns, self._turns, self._priority, sims.simulate,
+                                    config, run.progress_of(name), run.should_stop)
+            for name, config in configs.items() if cached.get(name) is None
         }
         self._report(self._on_progress, 0.0)
-        while wait(futures.values(), timeout=self._progress_interval_s).not_done:
+        while futures and wait(futures.values(), timeout=self._progress_interval_s).not_done:
             if not self._closed:
                 self._report(self._on_progress, run.fraction())
-        results = {name: future.result() for name, future in futures.items()}
-        if run.stopped or any(r.status == "cancelled" for r in results.values()):
+        computed = {name: future.result() for name, future in futures.items()}
+        if run.stopped or any(r.status == "cancelled" for r in computed.values()):
             with self._cond:
                 self.runs_cancelled += 1
             return
+        if self._cache is not None:
+            for result in computed.values():
+                self._cache.put(result)
+        results = {name: cached.get(name) or computed[name] for name in self.controllers}
         outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index)
         self.last_run_s = outcome.wall_time_s
         if not self._closed:

@@ -22,7 +22,7 @@ from app.__main__ import main
 from app.controls import SKIPPED, ParameterControls, nice_down, nice_up
 from app.plots import bucket_times, envelope, time_edges, upper_envelope
 from app.server import Dashboard, LocalViserServer
-from app.session import Session
+from app.session import INVALID_GRACE_S, Session
 from app.worker import SimulationWorker
 
 IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
@@ -319,6 +319,16 @@ def settle(tab: Session) -> None:
     assert tab.worker.wait_idle(IDLE_TIMEOUT)
 
 
+def refusal(tab: Session, seen: int) -> tuple[str, str, str]:
+    """The notification that refuses an invalid value: it comes once the value has stood
+    for `INVALID_GRACE_S` (typing may still be under way before that)."""
+    deadline = time.monotonic() + IDLE_TIMEOUT
+    while len(tab.client.notifications) <= seen:
+        assert time.monotonic() < deadline, "no notification"
+        time.sleep(0.02)
+    return tab.client.notifications[-1]
+
+
 def test_a_new_session_shows_all_three_controllers_of_paper_case_1(session):
     assert session.status.startswith("done: 3 runs in")
     assert set(session.results) == set(sims.CONTROLLERS)
@@ -353,21 +363,33 @@ def test_switching_to_saturation_reruns_case_2(session):
 
 
 def test_an_invalid_value_is_refused_with_a_notification_and_the_widget_reverts(session):
-    runs = session.worker.runs_started
+    runs, seen = session.worker.runs_started, len(session.client.notifications)
     session.controls.handle("window_start").value = 25.0  # beyond the 20 s horizon
-    settle(session)
-    title, body, color = session.client.notifications[-1]
+    title, body, color = refusal(session, seen)
     assert body.startswith("window_start: must be below the horizon")
     assert color == "red"
     assert session.controls.handle("window_start").value == 5.0
     assert session.worker.runs_started == runs
 
 
+def test_an_invalid_step_of_what_is_being_typed_is_not_refused_nor_reverted(session):
+    # Typing "0.05" into the boundary layer, which must be above 0: "0" comes first.
+    seen = len(session.client.notifications)
+    box = session.controls.handle("eps")
+    box.value = 0.0
+    box.value = 0.05
+    settle(session)
+    time.sleep(INVALID_GRACE_S + 0.5)  # past the moment "0" would have been refused
+    assert session.client.notifications[seen:] == []
+    assert box.value == 0.05
+    assert session.results["antsmc"].config.eps == 0.05
+
+
 def test_a_horizon_beyond_the_dashboard_limit_is_refused(session):
     session.controls.handle("duration").value = 50.0
+    seen = len(session.client.notifications)
     session.controls.handle("dt").value = 1e-4  # half a million steps
-    settle(session)
-    assert session.client.notifications[-1][1].startswith("dt: duration / dt = 500,000 steps")
+    assert refusal(session, seen)[1].startswith("dt: duration / dt = 500,000 steps")
     assert session.config.dt == 1e-3
 
 
@@ -401,8 +423,11 @@ def test_a_diverging_run_is_reported_and_the_others_still_show(session):
     assert session.status.startswith("diverged: Proposed ANTSMC at t = ")
     assert session.client.notifications[-1][0] == "A run diverged"
     assert session.results["smc"].status == "ok"
-    time.sleep(0.2)  # let the playback clock render past the divergence
-    assert session.playback._thread.is_alive()
+    frames = session._clock.frames
+    deadline = time.monotonic() + IDLE_TIMEOUT
+    while session._clock.frames <= frames + 3:  # the clock renders past the divergence
+        assert time.monotonic() < deadline, "the clock stopped"
+        time.sleep(0.05)
 
 
 def test_pinning_draws_the_baseline_dashed(session):

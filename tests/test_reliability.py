@@ -113,13 +113,13 @@ async def idle(session: Session) -> None:
 
 
 def session_threads(session: Session) -> list[threading.Thread]:
-    return [session.worker._thread, session.playback._thread]
+    return [session.worker._thread]
 
 
 def tab_threads() -> set[threading.Thread]:
-    """Live threads that belong to sessions (one worker and one playback clock each)."""
-    return {t for t in threading.enumerate()
-            if t.name.startswith(("simulation-worker", "playback"))}
+    """Live threads that belong to sessions (one worker each; the playback clock and the
+    simulation pool are the dashboard's)."""
+    return {t for t in threading.enumerate() if t.name.startswith("simulation-worker")}
 
 
 def trimmed_rss() -> int:

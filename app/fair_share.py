@@ -1,0 +1,127 @@
+"""How the dashboard's simulations share the cores: turns of one kernel chunk each.
+
+A run calls `Turns.checkpoint` between chunks of steps (`sims.simulate` consults its
+`cancel` callback before every chunk). At most `slots` runs hold a turn at once; when a
+run's chunk is done and others wait, it hands its slot on and queues again. Who goes next:
+1. interactive runs (a tab's rerun after a change) before background work (robustness
+   bands, tuning, the other case for the claims);
+2. among interactive runs, those that have used less than `quantum_chunks` chunks before
+   heavy ones past it, so a long horizon cannot hold the cores while a small change waits;
+3. then first come, first served by the time the run started: under load the tabs are
+   answered in the order they asked, not all slowed down together.
+Chunks are 4096 RK4 steps (a few ms), so a freed core is taken within one chunk.
+
+Threads: any pool thread may call `checkpoint` and `leave`; `_cond` guards the state.
+"""
+
+from __future__ import annotations
+
+import itertools
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+INTERACTIVE, BACKGROUND = 0, 1
+POLL_S = 0.05  # a waiting run checks this often whether it was cancelled
+
+
+@dataclass(eq=False)
+class Ticket:
+    """One run's place in the queue."""
+
+    priority: int
+    order: int  # when the run started
+    chunks: int = 0  # chunks run so far
+    holding: bool = False
+    granted: bool = field(default=False, repr=False)
+
+
+class Turns:
+    """Turns of the CPU for simulation chunks.
+
+    Args:
+        slots: chunks that may run at once (the number of cores).
+        quantum_chunks: chunks after which an interactive run counts as heavy.
+    """
+
+    def __init__(self, slots: int, *, quantum_chunks: int = 25):
+        self.slots = max(1, slots)
+        self.quantum_chunks = quantum_chunks
+        self._cond = threading.Condition()
+        self._free = self.slots
+        self._waiting: list[Ticket] = []
+        self._order = itertools.count()
+
+    def ticket(self, priority: int = INTERACTIVE) -> Ticket:
+        with self._cond:
+            return Ticket(priority, next(self._order))
+
+    def checkpoint(self, ticket: Ticket, stop: Callable[[], bool]) -> bool:
+        """Between chunks: keep the slot if nobody waits, else queue for the next turn.
+
+        Returns:
+            True if `stop()` said the run should stop (then it holds no slot).
+        """
+        with self._cond:
+            if ticket.holding:
+                ticket.chunks += 1
+                if not self._waiting:
+                    return stop()
+                self._release(ticket)
+            self._waiting.append(ticket)
+            self._grant()
+            while not ticket.granted:
+                if stop():
+                    self._waiting.remove(ticket)
+                    return True
+                self._cond.wait(POLL_S)
+            ticket.granted, ticket.holding = False, True
+        if stop():
+            self.leave(ticket)
+            return True
+        return False
+
+    def leave(self, ticket: Ticket) -> None:
+        """The run is over: give back its slot, if it holds one."""
+        with self._cond:
+            if ticket in self._waiting:
+                self._waiting.remove(ticket)
+            if ticket.holding:
+                self._release(ticket)
+                self._grant()
+
+    @property
+    def waiting(self) -> int:
+        with self._cond:
+            return len(self._waiting)
+
+    @property
+    def busy(self) -> int:
+        """Slots held right now."""
+        with self._cond:
+            return self.slots - self._free
+
+    def _rank(self, ticket: Ticket) -> tuple[int, bool, int]:
+        return ticket.priority, ticket.chunks >= self.quantum_chunks, ticket.order
+
+    def _release(self, ticket: Ticket) -> None:
+        ticket.holding = False
+        self._free += 1
+
+    def _grant(self) -> None:
+        while self._free and self._waiting:
+            chosen = min(self._waiting, key=self._rank)
+            self._waiting.remove(chosen)
+            chosen.granted = True
+            self._free -= 1
+        self._cond.notify_all()
+
+
+def run_in_turns(turns: Turns, priority: int, simulate: Callable, config, progress,
+                 should_stop: Callable[[], bool]):
+    """`simulate(config, progress, cancel)` taking turns with the other runs."""
+    ticket = turns.ticket(priority)
+    try:
+        return simulate(config, progress, lambda: turns.checkpoint(ticket, should_stop))
+    finally:
+        turns.leave(ticket)
