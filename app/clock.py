@@ -5,7 +5,8 @@ Frames are a shared budget, not a per-tab promise:
   frames a second, so fifty tabs cost the server what a few do;
 - while simulations are waiting for the CPU (`load()` says how many), every tab drops
   to `loaded_fps`: the arm stutters a little and the runs people wait for finish sooner;
-- a tab whose own run is in flight (`Playback.busy()`) draws at most `busy_fps`;
+- a tab that is busy (`Playback.busy()`: its own run is in flight, or its browser is
+  drawing new charts) draws at most `busy_fps`;
 - a tab nobody has touched for `idle_pause_s` stops playing (`on_idle` tells it), so a
   forgotten tab does not animate forever.
 
@@ -89,42 +90,60 @@ class Clock:
         return fps
 
     def _run(self) -> None:
-        while True:
-            with self._cond:
-                if self._closed:
-                    return
-                now = time.monotonic()
-                jobs = []
-                while self._jobs and self._jobs[0][0] <= now:
-                    jobs.append(heapq.heappop(self._jobs)[2])
-                due = [p for p, at in self._playbacks.items() if at <= now]
-                playing = sum(p.playing for p in self._playbacks)
-            for job in jobs:
-                self._safely(job)
-            waiting = self._load() if due else 0
-            for playback in due:
-                self._tick(playback, now, playing, waiting)
-            with self._cond:
-                if self._closed:
-                    return
-                upcoming = [at for at in self._playbacks.values()]
+        while self._step():
+            pass
+
+    def _step(self) -> bool:
+        """Run what is due, then wait for the next due time; False once closed. (A
+        method of its own, so nothing it held, a closed tab's playback say, outlives it
+        while the thread sleeps.)"""
+        with self._cond:
+            if self._closed:
+                return False
+            now = time.monotonic()
+            jobs = []
+            while self._jobs and self._jobs[0][0] <= now:
+                jobs.append(heapq.heappop(self._jobs)[2])
+            due = [p for p, at in self._playbacks.items() if at <= now]
+            playing = sum(p.playing for p in self._playbacks)
+        self._run_all(jobs, due, now, playing)
+        with self._cond:
+            if not self._closed:
+                upcoming = list(self._playbacks.values())
                 upcoming += [self._jobs[0][0]] if self._jobs else []
                 timeout = max(0.0, min(upcoming) - time.monotonic()) if upcoming else None
+                del jobs, due, upcoming
                 self._cond.wait(timeout)
+        return True
+
+    def _run_all(self, jobs: list[Callable[[], None]], due: list[Playback], now: float,
+                 playing: int) -> None:
+        for job in jobs:
+            self._safely(job)
+        waiting = self._load() if due else 0
+        for playback in due:
+            self._tick(playback, now, playing, waiting)
 
     def _tick(self, playback: Playback, now: float, playing: int, waiting: int) -> None:
         idle = self.idle_pause_s
         if playback.playing and idle is not None and now - playback.last_interaction > idle:
             playback.playing = False
             self._safely(playback.on_idle)
-        t = playback.advance(time.perf_counter())
-        if t is not None:
-            self._safely(lambda: playback.render(t))
-            self.frames += 1
         period = 1.0 / self.fps(playback, playing, waiting) if playback.playing else 0.1
+        # A tab that became busy since this frame was scheduled waits out its slower rate;
+        # a paused tab redraws at once (new results, a scrub).
+        if not playback.playing or now - playback.rendered_at >= period:
+            t = playback.advance(time.perf_counter())
+            if t is not None:
+                self._safely(lambda: playback.render(t))
+                playback.rendered_at = now
+                self.frames += 1
+            due = now + period
+        else:
+            due = playback.rendered_at + period
         with self._cond:
             if playback in self._playbacks:
-                self._playbacks[playback] = now + period
+                self._playbacks[playback] = due
 
     @staticmethod
     def _safely(job: Callable[[], None]) -> None:

@@ -27,7 +27,7 @@ GROUPS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
     ("Initial state", ("initial_q", "initial_qd"), False),
     ("Disturbance and model mismatch", ("disturbance.", "mismatch.", "noise."), False),
     ("Simulation", ("duration", "dt", "control_period", "digital", "window_start",
-                    "torque_limit"), False),
+                    "tracking_band", "torque_limit"), False),
 )
 # Trajectory fields that matter for each reference kind (the others are hidden).
 TRAJECTORY_FIELDS = {

@@ -1,39 +1,66 @@
 """Finished runs kept for reuse: the same config always gives the same result (the
 kernel is deterministic), so a new tab's first run of the default preset, or a return
-to settings just seen, costs nothing. Bounded; shared by every session; thread-safe."""
+to settings just seen, costs nothing. Bounded in bytes; shared by every session;
+thread-safe."""
 
 from __future__ import annotations
 
 import threading
 from collections import OrderedDict
 
+import numpy as np
+
 from sims import SimulationConfig, SimulationResult
 from sims.result import OK
 
+CAPACITY_BYTES = 64 * 1024 * 1024  # about five paper-length runs of all three controllers
+
+
+def result_bytes(result: SimulationResult) -> int:
+    """Memory held by a result's time series."""
+    return sum(value.nbytes for value in vars(result).values() if isinstance(value, np.ndarray))
+
 
 class ResultCache:
-    """The `capacity` most recently used finished ("ok") results, by config."""
+    """The most recently used finished ("ok") results, by config, up to `capacity_bytes`."""
 
-    def __init__(self, capacity: int = 12):
-        self.capacity = capacity
+    def __init__(self, capacity_bytes: int = CAPACITY_BYTES):
+        self.capacity_bytes = capacity_bytes
         self._lock = threading.Lock()
-        self._results: OrderedDict[SimulationConfig, SimulationResult] = OrderedDict()
+        self._results: OrderedDict[SimulationConfig, tuple[SimulationResult, int]] = \
+            OrderedDict()
+        self._bytes = 0
 
     def get(self, config: SimulationConfig) -> SimulationResult | None:
         with self._lock:
-            result = self._results.get(config)
-            if result is not None:
-                self._results.move_to_end(config)
-            return result
+            entry = self._results.get(config)
+            if entry is None:
+                return None
+            self._results.move_to_end(config)
+            return entry[0]
 
     def put(self, result: SimulationResult) -> None:
-        if result.status != OK:
+        size = result_bytes(result)
+        if result.status != OK or size > self.capacity_bytes:
             return
         with self._lock:
-            self._results[result.config] = result
-            self._results.move_to_end(result.config)
-            while len(self._results) > self.capacity:
-                self._results.popitem(last=False)
+            old = self._results.pop(result.config, None)
+            self._bytes -= old[1] if old else 0
+            self._results[result.config] = (result, size)
+            self._bytes += size
+            while self._bytes > self.capacity_bytes:
+                _, (_, dropped) = self._results.popitem(last=False)
+                self._bytes -= dropped
+
+    def clear(self) -> None:
+        with self._lock:
+            self._results.clear()
+            self._bytes = 0
+
+    @property
+    def bytes(self) -> int:
+        with self._lock:
+            return self._bytes
 
     def __len__(self) -> int:
         with self._lock:

@@ -6,7 +6,8 @@ into the orientation of every moving joint frame on a fixed grid of playback tim
 (`FRAME_RATE` per simulated second), so a frame is a lookup plus one orientation update
 per actuated joint (three for the arm, three for the ghost) sent in one atomic batch. No
 forward kinematics runs while the arm plays, and the wrist joints, held at zero, are
-placed once.
+placed once. A pose is sent only when some joint moved by `VISIBLE_RAD` since the last
+one: every pose makes the browser draw a 3D frame, and the paper's reference moves slowly.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
 DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
 FRAME_RATE = 30.0  # poses per simulated second kept for playback
+VISIBLE_RAD = 0.004  # a pose is sent only once some joint moved this much (~2 mm at the tool)
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
@@ -120,16 +122,16 @@ class PoseTrack:
         rows = np.minimum(np.searchsorted(result.time, self.times), len(result.time) - 1)
         n = len(frames.actuated)
 
-        def track(angles: np.ndarray) -> np.ndarray:
+        def held(angles: np.ndarray) -> np.ndarray:
             full = np.zeros((len(rows), n))
             full[:, : angles.shape[1]] = angles[rows]
             finite = np.all(np.isfinite(full), axis=1)
             # A diverged run ends in a wild state: hold its last finite pose.
-            last = np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))
-            return frames.orientations(full[last])
+            return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]
 
-        self.arm = track(result.q)
-        self.ghost = track(result.q_des)
+        self.angles = np.concatenate([held(result.q), held(result.q_des)], axis=1)
+        self.arm = frames.orientations(self.angles[:, :n])
+        self.ghost = frames.orientations(self.angles[:, n:])
 
     def frame(self, t: float) -> int:
         return min(int(np.searchsorted(self.times, t)), len(self.times) - 1)
@@ -164,12 +166,14 @@ class ArmScene:
         self._shown_frame = None
 
     def pose_at(self, t: float) -> bool:
-        """Put the arm and the ghost where the followed run is at time t; False if that
-        is the frame already shown."""
+        """Put the arm and the ghost where the followed run is at time t; False (and
+        nothing sent) if no joint moved visibly since the pose shown."""
         if self.track is None:
             return False
         frame = self.track.frame(t)
-        if frame == self._shown_frame:
+        shown = self._shown_frame
+        if shown is not None and np.max(np.abs(
+                self.track.angles[frame] - self.track.angles[shown])) < VISIBLE_RAD:
             return False
         self._shown_frame = frame
         self.arm.set_orientations(self.track.arm[frame])
@@ -220,6 +224,7 @@ class Playback:
         self._shown: float | None = None
         self._ticked = time.perf_counter()
         self.last_interaction = time.monotonic()
+        self.rendered_at = -math.inf  # monotonic time of the last rendered frame
         self.duration = 0.0
         self.playing = False
         self.speed = 1.0

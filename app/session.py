@@ -45,6 +45,10 @@ PLOT_PANEL_WIDTH = 620
 # An invalid value is left alone this long before it is refused and the widget reverts:
 # while typing "0.5" into a field that must be above 0, "0" is only a step.
 INVALID_GRACE_S = 1.0
+# After new charts are sent the arm holds still this long, so the browser draws them
+# before its next 3D frame (in software WebGL a frame takes a large part of a second).
+CHART_QUIET_S = 0.5
+TIME_DISPLAY_S = 0.25  # the time slider follows the playback at least this often
 
 
 class Session:
@@ -76,6 +80,8 @@ class Session:
         self.runs_shown = 0
         self._arm_controller = "antsmc"
         self._closed = False
+        self._quiet_until = 0.0  # monotonic time until which the arm holds still
+        self._time_shown_at = 0.0
         self._own_clock = clock is None
         self._clock = clock or Clock()
         self._autoplay = autoplay
@@ -90,8 +96,7 @@ class Session:
             pool, turns=turns, cache=cache, on_result=self._on_result,
             on_progress=self._on_progress, on_error=self._on_error,
             name=f"simulation-worker-{client.client_id}")
-        self.playback = Playback(self._render, busy=lambda: self.worker.busy,
-                                 on_idle=self._on_idle)
+        self.playback = Playback(self._render, busy=self._busy, on_idle=self._on_idle)
         self._clock.add(self.playback)
         self.worker.submit(self.config)
         log.info("tab %d: controls built in %.2f s", client.client_id,
@@ -288,6 +293,11 @@ class Session:
             cursor = None if self.playback.playing else self.playback.time
             with self.client.atomic():
                 self.charts.show(self.results, self.pinned, self.view, cursor)
+            self._quiet_until = time.monotonic() + CHART_QUIET_S
+
+    def _busy(self) -> bool:
+        """A run is in flight or the browser is drawing new charts: the arm slows down."""
+        return self.worker.busy or time.monotonic() < self._quiet_until
 
     def _draw_traces(self) -> None:
         if self.results is not None:
@@ -322,9 +332,13 @@ class Session:
         with self._display_lock:
             if self.results is None or self._closed:
                 return
+            now = time.monotonic()
             with self.client.atomic():  # one batch per frame: the pose and the time
-                self.scene.pose_at(t)
-                self._time.value = round(t, 2)
+                moved = self.scene.pose_at(t)
+                if moved or not self.playback.playing or \
+                        now - self._time_shown_at >= TIME_DISPLAY_S:
+                    self._time.value = round(t, 2)
+                    self._time_shown_at = now
             if not self.playback.playing:
                 if self._play.label != "▶ Play":
                     self._set_playing(False)  # the clock stopped at the end

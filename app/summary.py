@@ -6,10 +6,13 @@ import html
 import math
 
 from sims import CONTROLLER_NAMES, SimulationResult
+from sims.alarms import ALARM_NAMES
 
 from .plots import COLORS
 
 JOINTS = "₁₂₃"
+ALARM_SEPARATOR = " · "  # between the status and each alarm in the status line
+ALARM_STYLE = "background:#ffe3e3;color:#c92a2a;font-weight:600"
 
 
 def running_text(fraction: float) -> str:
@@ -17,12 +20,23 @@ def running_text(fraction: float) -> str:
 
 
 def done_text(results: dict[str, SimulationResult], wall_time_s: float) -> str:
-    """ "done: 3 runs in 0.31 s", or "diverged: SMC at t = 1.73 s" if any run diverged."""
+    """ "done: 3 runs in 0.31 s", or "diverged: SMC at t = 1.73 s" if any run diverged;
+    then each alarm raised and its runs: "... · tracking lost: SMC, NTSMC"."""
     diverged = [r for r in results.values() if r.status == "diverged"]
     if diverged:
-        return "diverged: " + ", ".join(
+        text = "diverged: " + ", ".join(
             f"{CONTROLLER_NAMES[r.controller]} at t = {r.diverged_at:.2f} s" for r in diverged)
-    return f"done: {len(results)} runs in {wall_time_s:.2f} s"
+    else:
+        text = f"done: {len(results)} runs in {wall_time_s:.2f} s"
+    return ALARM_SEPARATOR.join([text, *alarm_texts(results)])
+
+
+def alarm_texts(results: dict[str, SimulationResult]) -> list[str]:
+    """One "tracking lost: SMC, NTSMC" per alarm some run raises, in `ALARM_NAMES` order."""
+    raised = {name: [r for r in results.values() if name in r.alarm_names]
+              for name in ALARM_NAMES}
+    return [f"{name}: " + ", ".join(CONTROLLER_NAMES[r.controller] for r in runs)
+            for name, runs in raised.items() if runs]
 
 
 # (row label, metric attribute, joint index or None, lower is better)
@@ -72,6 +86,8 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
         f'<td style="text-align:right;padding:1px 6px">{html.escape(r.status_text())}</td>'
         for r in results.values())
     rows.append(f'<tr><td style="padding:1px 6px">status</td>{status}</tr>')
+    rows.append(f'<tr><td style="padding:1px 6px">alarms</td>'
+                f'{"".join(_alarm_cell(r) for r in results.values())}</tr>')
     return (
         '<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
         f"<div>Metrics: errors over the window [{window.window_start:g}, "
@@ -81,9 +97,23 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
     )
 
 
+def _alarm_cell(result: SimulationResult) -> str:
+    """The run's alarm names, its reasons as the tooltip; "–" when it raises none."""
+    style = "text-align:right;padding:1px 6px"
+    if not result.alarms:
+        return f'<td style="{style}">–</td>'
+    names = ", ".join(alarm.name for alarm in result.alarms)
+    reasons = "\n".join(alarm.text for alarm in result.alarms)
+    return (f'<td class="alarm" style="{style};{ALARM_STYLE}" '
+            f'title="{html.escape(reasons)}">{html.escape(names)}</td>')
+
+
 def status_html(text: str, runs_shown: int) -> str:
     """The status line; `data-runs` counts the runs shown so far (the browser test waits
-    on it)."""
+    on it). Alarms after the status (see `done_text`) are highlighted."""
     style = "font-size:0.85em;padding:0 0.5em"
-    return (f'<div id="sim-status" data-runs="{runs_shown}" style="{style}">'
-            f"{html.escape(text)}</div>")
+    status, *alarms = text.split(ALARM_SEPARATOR)
+    shown = html.escape(status) + "".join(
+        f'{ALARM_SEPARATOR}<span class="alarm" style="{ALARM_STYLE}">{html.escape(alarm)}</span>'
+        for alarm in alarms)
+    return f'<div id="sim-status" data-runs="{runs_shown}" style="{style}">{shown}</div>'

@@ -9,7 +9,7 @@ its finished result (the moment the tab's status line counts one more run).
 Prints the median, 90th percentile and worst change-to-result latency (for the tabs with
 small settings and, with `--heavy`, for the heavy ones), the time from connecting to the
 first results, and the server's resident memory (idle, peak, after the tabs closed);
-`--json PATH` writes the same figures. It talks to 127.0.0.1 only and stops by itself:
+`--json-path PATH` writes the same figures. It talks to 127.0.0.1 only and stops by itself:
 every wait has a timeout, and a server it started is stopped (SIGINT, by its pid).
 """
 

@@ -26,6 +26,7 @@ import random
 import socket
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,9 +123,12 @@ def tab_threads() -> set[threading.Thread]:
     return {t for t in threading.enumerate() if t.name.startswith("simulation-worker")}
 
 
-def trimmed_rss() -> int:
-    """Resident memory once garbage is collected and glibc has handed freed heap pages
-    back (without the trim, RSS keeps freed arrays and says nothing about leaks)."""
+def trimmed_rss(dashboard: Dashboard) -> int:
+    """Resident memory once the dashboard's result cache is emptied (it keeps a bounded
+    number of finished runs on purpose: it is not what a leak check is about), garbage
+    is collected and glibc has handed freed heap pages back (without the trim, RSS keeps
+    freed arrays and says nothing about leaks)."""
+    dashboard.cache.clear()
     gc.collect()
     with contextlib.suppress(OSError, AttributeError):  # not glibc: RSS is less tight
         ctypes.CDLL("libc.so.6").malloc_trim(0)
@@ -247,7 +251,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         # message buffers, the widened slider ranges.
         await asyncio.to_thread(storm, session, 50, seed=1)
         await idle(session)
-        rss_before = trimmed_rss()
+        rss_before = trimmed_rss(dashboard)
         worker = session.worker
         requests, started, finished = worker.requests, worker.runs_started, worker.runs_finished
 
@@ -255,7 +259,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         last = await asyncio.to_thread(storm, session, 300, seed=2)
         elapsed = time.perf_counter() - t0
         await idle(session)
-        rss_after = trimmed_rss()
+        rss_after = trimmed_rss(dashboard)
         runs = worker.runs_started - started
 
         assert worker.requests - requests == 300
@@ -301,7 +305,7 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
 
     monkeypatch.setattr(Session, "close", recording_close)
     threads_before = tab_threads()
-    rss_before = trimmed_rss()
+    rss_before = trimmed_rss(dashboard)
     report = run(run_load(url(dashboard), 10, changes=3, timeout=WAIT_S, rss=rss_bytes))
     summary = report.summary()
     print(report.describe())
@@ -318,7 +322,7 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
         assert (runs_started, runs_cancelled) == (1 + 3, 0)
         assert shown == {config.antsmc.g0}
     run(until(lambda: tab_threads() <= threads_before, "the tabs' threads to end"))
-    rss_after = trimmed_rss()
+    rss_after = trimmed_rss(dashboard)
     # Ten closed tabs that kept their results would hold 10 x 12 MB.
     assert rss_after - rss_before < 3 * run_bytes(sims.preset("paper_case_1"))
     FIGURES["load_10"] = {**summary, "rss_before_mib": rss_before / MIB,
@@ -411,6 +415,25 @@ def test_a_connection_lost_mid_run_frees_its_work(dashboard, spy, how):
         print(f"connection {how}: pool free {freed:.2f} s later")
 
     run(scenario())
+
+
+def test_a_closed_tab_leaves_no_session_results_or_scene_behind(dashboard):
+    async def scenario():
+        tab, session = await open_tab(dashboard)
+        await tab.change(GAIN, 19.0)
+        refs = [weakref.ref(session), weakref.ref(session.results["antsmc"]),
+                weakref.ref(session.scene), weakref.ref(session.client)]
+        await tab.close()
+        await until(lambda: session not in dashboard.sessions.values(), "the session to close")
+        return refs
+
+    refs = run(scenario())
+    dashboard.cache.clear()  # the cache may keep the last results on purpose
+    deadline = time.monotonic() + WAIT_S
+    while any(ref() is not None for ref in refs):
+        assert time.monotonic() < deadline, [type(r()).__name__ for r in refs if r()]
+        gc.collect()
+        time.sleep(0.1)
 
 
 # --- Connects and disconnects that race the building of a session --------------------------
