@@ -13,6 +13,7 @@ import json
 import statistics
 import time
 
+from . import bench_sweep
 from .baseline import simulate_numpy
 from .config import CONTROLLERS, SimulationConfig
 from .simulation import simulate, simulate_all
@@ -65,6 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--numpy-steps", type=int, default=NUMPY_STEPS, help="RK4 steps of each NumPy baseline run"
     )
     parser.add_argument("--json", metavar="PATH", help="write the figures as JSON")
+    bench_sweep.add_arguments(parser)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -74,6 +76,9 @@ def main(args: argparse.Namespace) -> int:
     print(f"numpy   {figures['numpy_steps_per_second']:12,.0f} RK4 steps/s (ANTSMC, plain NumPy)")
     print(f"speed-up vs NumPy (ANTSMC): {figures['speedup_vs_numpy']:.0f}x")
     print(f"three-controller comparison at default settings: {figures['compare_wall_s']:.3f} s")
+    if getattr(args, "sweep_runs", 0) > 0:
+        figures["sweep"] = bench_sweep.measure(args.sweep_runs, max(1, args.scaling_runs))
+        print(bench_sweep.report(figures["sweep"]))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(figures, handle, indent=2)

@@ -11,7 +11,8 @@ import json
 import sys
 from collections.abc import Sequence
 
-from . import bench, figures
+from . import bench, figures, sweep_cli, tune_cli
+from .alarms import ALARM_NAMES
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from .parameters import PARAMETERS, ConfigError, parameter
 from .presets import PRESETS, preset
@@ -94,6 +95,8 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
         rows.append((label, [missing if v is None else format(v, fmt) for v in values]))
 
     rows.append(("status", [results[n].status_text() for n in names]))
+    for alarm in ALARM_NAMES:
+        rows.append((alarm, ["yes" if alarm in results[n].alarm_names else "-" for n in names]))
     per_joint("max |e| (rad)", "max_abs_error", ".2e")
     per_joint("rms e (rad)", "rms_error", ".2e")
     per_joint("peak |tau| (N m)", "peak_torque", ".1f")
@@ -152,6 +155,14 @@ def make_parser() -> argparse.ArgumentParser:
     figures_parser = commands.add_parser("figures", help="the paper's Figures 3-12 and a report")
     figures.add_arguments(figures_parser)
     figures_parser.set_defaults(handler=figures.main)
+    sweep_parser = commands.add_parser("sweep", help="many runs: grids, random designs, "
+                                       "Monte Carlo; a table of metrics")
+    sweep_cli.add_arguments(sweep_parser)
+    sweep_parser.set_defaults(handler=sweep_cli.main)
+    tune_parser = commands.add_parser("tune", help="Pareto-optimal gains (NSGA-II), their "
+                                      "fronts and the comparison on equal terms")
+    tune_cli.add_arguments(tune_parser)
+    tune_parser.set_defaults(handler=tune_cli.main)
     params = commands.add_parser("params", help="list every parameter with its range")
     params.set_defaults(handler=_params)
     return parser

@@ -130,6 +130,7 @@ class SimulationConfig:
     digital: bool = False
     duration: float = 20.0
     window_start: float = 5.0
+    tracking_band: float = 0.05  # rad; a larger max |e| in the window flags "tracking lost"
     torque_limit: Triple | None = None
     initial_q: Triple = (-0.5, -0.5, -0.5)
     initial_qd: Triple = (0.0, 0.0, 0.0)

@@ -6,6 +6,14 @@ paper's settings, draws each figure of Section IV in the paper's layout (panels 
 `report.html` (see `sims.report`) beside the images. This module only draws: every
 number comes from `sims.simulate_all` results and their metrics.
 
+The robustness section: a Monte Carlo of the same settings (`sims.robustness`: every
+controller, both cases, by default 200 plants with ±20 % link mass and inertia error and
+up to 5 kg payload) drawn as box plots of max |e|, RMS e, chattering and the initial peak
+torque, its table saved as `monte_carlo.parquet`, and its ranking verdicts in the report.
+`draw_heat_map` draws one metric over any two-parameter grid of a saved sweep table
+(`python -m sims figures --sweep FILE`). pandas and Dask are imported only for these (the
+other commands start without them).
+
 The lead's CLI wires it in as a subcommand with `add_arguments(parser)` and `main(args)`.
 """
 
@@ -18,20 +26,25 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 import matplotlib
 import numpy as np
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
 from . import claims, report
 from .claims import Results
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from .metric_table import metric as metric_info
 from .parameters import ConfigError, parameter
 from .presets import PRESETS, preset
 from .result import OK, SimulationResult
 from .simulation import simulate_all
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 CASES = ("sign", "sat")
 CASE_TITLES = {"sign": "Case 1, sign(s)", "sat": "Case 2, sat(s/ε*)"}
@@ -43,6 +56,7 @@ PRESET_PAIRS: tuple[dict[str, str], ...] = (
     {"sign": "paper_case_1_as_printed", "sat": "paper_case_2_as_printed"},
 )
 DEFAULT_PRESET = "paper_case_1"
+DEFAULT_PLANTS = 200  # as sims.robustness.DEFAULT_PLANTS (tested equal)
 
 CONTROLLER_COLORS = {"antsmc": "tab:red", "smc": "tab:blue", "ntsmc": "tab:green"}
 DESIRED_COLOR = "black"
@@ -55,6 +69,15 @@ FORMATS = ("png", "svg", "pdf")
 INITIAL_PERIOD = 0.5  # s; the span of sims.metrics' peak_torque_initial
 # Agg draws a 20,000-sample chattering line about four times faster in chunks.
 RC_PARAMS = {"agg.path.chunksize": 500}
+# The metrics of the robustness figures and heat maps: those of `sims.sweep_table`'s
+# summary (tested equal), each run's worst joint for the per-joint ones.
+ROBUSTNESS_METRICS = ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
+ROBUSTNESS_SIZE = (7.5, 4.2)  # inches: two panels side by side, Case 1 | Case 2
+HEAT_MAP_PANEL = (3.4, 3.0)  # inches per panel
+HEAT_MAP_ANNOTATED_CELLS = 120  # write each cell's value up to this many cells a panel
+MONTE_CARLO_TABLE = "monte_carlo.parquet"
+NOMINAL_MARKER = {"marker": "D", "color": "black", "markersize": 4.5, "linestyle": "none"}
+NOMINAL_OFFSET = 0.4  # box widths are 0.55: the nominal plant's diamond sits to the right
 
 ProgressCallback = Callable[[float, str], None]
 
@@ -325,6 +348,270 @@ def _metadata(extension: str) -> dict | None:
     return None
 
 
+# Robustness: box plots of a Monte Carlo, heat maps of a grid.
+def robustness_stem(metric: str) -> str:
+    """`robustness_max_abs_error`: the file name of a metric's box plots."""
+    return f"robustness_{metric}"
+
+
+def robustness_title(metric: str, plants: int) -> str:
+    m = metric_info(metric)
+    worst = ", worst joint" if m.per_joint else ""
+    return f"Monte Carlo over {plants} plants: {m.label}{worst}"
+
+
+def draw_robustness(
+    table: pd.DataFrame, metric: str, *, nominal: Results | None = None, footnote: str = ""
+) -> Figure:
+    """Box plots of one metric over a Monte Carlo table (`sims.robustness`): a panel per
+    case, a box per controller over the runs that completed (whiskers 5-95 %, the plants
+    beyond them as points, the worst among them), the nominal plant's value as a diamond
+    when `nominal` is given. The y axis is logarithmic when the values span a decade."""
+    from .sweep_table import run_value
+
+    m = metric_info(metric)
+    cases = [case for case in CASES if (table["case"] == case).any()]
+    figure = Figure(figsize=ROBUSTNESS_SIZE, dpi=DPI)
+    axes = figure.subplots(1, len(cases), sharey=True, squeeze=False,
+                           gridspec_kw={"left": 0.11, "right": 0.98, "top": 0.84,
+                                        "bottom": 0.22, "wspace": 0.06})[0]  # fmt: skip
+    everything = []
+    for ax, case in zip(axes, cases):
+        labels = []
+        for position, name in enumerate(CONTROLLERS, start=1):
+            runs = table[(table["case"] == case) & (table["controller"] == name)]
+            values = run_value(runs[runs["status"] == OK], metric).to_numpy(dtype=float)
+            values = values[np.isfinite(values)]
+            everything.append(values)
+            diverged = len(runs) - int((runs["status"] == OK).sum())
+            labels.append(CONTROLLER_NAMES[name] + (f"\n{diverged} of {len(runs)} diverged"
+                                                    if diverged else ""))  # fmt: skip
+            color = CONTROLLER_COLORS[name]
+            if values.size:
+                ax.boxplot(values, positions=[position], widths=0.55, whis=(5, 95),
+                           patch_artist=True,
+                           boxprops={"facecolor": to_rgba(color, 0.3),
+                                     "edgecolor": color, "linewidth": 1.5},
+                           whiskerprops={"color": color, "linewidth": 1.5},
+                           capprops={"color": color, "linewidth": 1.5},
+                           medianprops={"color": "black", "linewidth": 1.5},
+                           flierprops={"marker": "o", "markersize": 3, "markerfacecolor": color,
+                                       "markeredgecolor": color})  # fmt: skip
+            value = _nominal_value(nominal, case, name, metric)
+            if value is not None:  # beside the box, which it would hide
+                ax.plot([position + NOMINAL_OFFSET], [value], label="Nominal plant",
+                        **NOMINAL_MARKER)  # fmt: skip
+        ax.set_xticks(range(1, len(CONTROLLERS) + 1), labels, fontsize=8.5)
+        ax.set_xlim(0.4, len(CONTROLLERS) + 0.6)
+        ax.set_title(CASE_TITLES[case], loc="left", fontsize=10)
+        ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
+    finite = np.concatenate(everything) if everything else np.array([])
+    positive = finite[finite > 0]
+    if positive.size and positive.size == finite.size and positive.max() >= 10 * positive.min():
+        axes[0].set_yscale("log")
+    axes[0].set_ylabel(f"{m.label} ({m.unit})")
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        axes[-1].legend(handles[:1], labels[:1], loc="lower right", bbox_to_anchor=(1.0, 1.0),
+                        fontsize=8, frameon=False, borderaxespad=0.1)  # fmt: skip
+    plants = int(table["plant"].nunique()) if "plant" in table else len(table)
+    figure.suptitle(robustness_title(metric, plants), fontsize=11)
+    if footnote:
+        figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
+    return figure
+
+
+def _nominal_value(nominal: Results | None, case: str, name: str, metric: str) -> float | None:
+    """The nominal run's value of a metric, the worst joint's for a per-joint one."""
+    run = (nominal or {}).get(case, {}).get(name)
+    value = None if run is None else metric_info(metric).read(run)
+    if value is None:
+        return None
+    return float(max(value)) if isinstance(value, tuple) else float(value)
+
+
+def write_robustness_figures(
+    table: pd.DataFrame,
+    out: Path,
+    *,
+    formats: tuple[str, ...] = ("png", "svg"),
+    nominal: Results | None = None,
+    footnote: str = "",
+) -> list[Path]:
+    """Draw the box plots of every ROBUSTNESS_METRICS metric and save them in each format.
+    Returns the paths."""
+    written = []
+    for metric in ROBUSTNESS_METRICS:
+        figure = draw_robustness(table, metric, nominal=nominal, footnote=footnote)
+        written += _save(figure, out / robustness_stem(metric), formats)
+    return written
+
+
+def heat_map_stem(metric: str) -> str:
+    """`heat_map_max_abs_error`: the file name of a metric's heat map."""
+    return f"heat_map_{metric}"
+
+
+def draw_heat_map(
+    table: pd.DataFrame,
+    metric: str = "max_abs_error",
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    footnote: str = "",
+) -> Figure:
+    """One metric over a two-parameter grid of a sweep table, a panel per controller
+    (columns) and case (rows) in the table.
+
+    Args:
+        table: a sweep table (`sims.sweep.run_sweep`, or `sims.sweep_table.read_table`).
+        metric: a metric of `sims.metric_table`; per-joint ones by their worst joint.
+        x, y: the grid's parameters; by default the table's two grid axes (its metadata).
+
+    Returns:
+        The figure. A cell is the median over its runs that completed (the plants of a
+        Monte Carlo inside the grid), grey when none did; the lowest cell is outlined.
+
+    Raises:
+        ConfigError: no x and y given and the table's grid has not exactly two axes with
+            more than one value.
+    """
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.patches import Rectangle
+
+    from . import robustness
+
+    if x is None or y is None:
+        axes_found = robustness.grid_axes(table)
+        if len(axes_found) != 2:
+            raise ConfigError("--sweep", "a heat map needs a grid of two parameters of more "
+                                         "than one value each (two --grid options); the table "
+                                         f"has {len(axes_found)}")  # fmt: skip
+        (x, _), (y, _) = axes_found
+    cells = robustness.grid_cells(table, metric, x, y)
+    m = metric_info(metric)
+    controllers = [c for c in CONTROLLERS if any(key[0] == c for key in cells.values)]
+    cases = [c for c in CASES if any(key[1] == c for key in cells.values)]
+    width, height = HEAT_MAP_PANEL
+    size = (1.6 + width * len(controllers), 1.0 + height * len(cases))
+    figure = Figure(figsize=size, dpi=DPI, layout="constrained")
+    if footnote:  # room for it below the layout
+        footnote_height = 0.22 * (footnote.count("\n") + 1) / size[1]
+        figure.get_layout_engine().set(rect=(0.0, footnote_height, 1.0, 1.0 - footnote_height))
+    axes = figure.subplots(len(cases), len(controllers), squeeze=False)
+    finite = np.concatenate([v[np.isfinite(v)] for v in cells.values.values()])
+    logarithmic = finite.size > 0 and finite.min() > 0 and finite.max() >= 10 * finite.min()
+    bounds = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    norm = LogNorm(*bounds) if logarithmic else Normalize(*bounds)
+    mesh = None
+    shape = (len(cells.y_values), len(cells.x_values))
+    for row, case in enumerate(cases):
+        for column, controller in enumerate(controllers):
+            ax = axes[row][column]
+            values = cells.values.get((controller, case), np.full(shape, np.nan))
+            diverged = cells.diverged.get((controller, case), np.zeros(shape, dtype=int))
+            ax.set_facecolor("0.85")
+            mesh = ax.pcolormesh(np.arange(shape[1] + 1) - 0.5, np.arange(shape[0] + 1) - 0.5,
+                                 np.ma.masked_invalid(values), cmap="viridis", norm=norm)
+            if values.size <= HEAT_MAP_ANNOTATED_CELLS:
+                _annotate_cells(ax, values, diverged, norm)
+            if np.isfinite(values).any():
+                i, j = np.unravel_index(np.nanargmin(values), values.shape)
+                ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="tab:red",
+                                       linewidth=2.0))  # fmt: skip
+            ax.set_xticks(range(shape[1]), [_tick(v) for v in cells.x_values], fontsize=8,
+                          rotation=45 if shape[1] > 6 else 0)  # fmt: skip
+            ax.set_yticks(range(shape[0]), [_tick(v) for v in cells.y_values], fontsize=8)
+            ax.set_xlabel(cells.x, fontsize=9)
+            if column == 0:
+                ax.set_ylabel(cells.y, fontsize=9)
+            ax.set_title(f"{CONTROLLER_NAMES[controller]}, {CASE_TITLES[case]}", loc="left",
+                         fontsize=9)  # fmt: skip
+    worst = ", worst joint" if m.per_joint else ""
+    over = (f", median over {cells.runs_per_cell} runs a cell" if cells.runs_per_cell > 1
+            else "")  # fmt: skip
+    figure.colorbar(mesh, ax=axes, label=f"{m.label}{worst} ({m.unit})")
+    figure.suptitle(f"{m.label}{worst} over the {cells.x} x {cells.y} grid{over}", fontsize=10)
+    if footnote:
+        figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
+    return figure
+
+
+def _annotate_cells(ax, values: np.ndarray, diverged: np.ndarray, norm) -> None:
+    """Each cell's value (and its diverged runs) in a colour that reads on the cell."""
+    for i, j in np.ndindex(values.shape):
+        value = values[i, j]
+        text = "-" if not np.isfinite(value) else f"{value:.2g}"
+        if diverged[i, j]:
+            text += f"\n{diverged[i, j]} div."
+        dark = np.isfinite(value) and norm(value) < 0.6
+        ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
+                color="white" if dark else "black")  # fmt: skip
+
+
+def _tick(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def write_heat_maps(
+    table: pd.DataFrame,
+    out: Path,
+    *,
+    formats: tuple[str, ...] = ("png", "svg"),
+    x: str | None = None,
+    y: str | None = None,
+    footnote: str = "",
+) -> list[Path]:
+    """The heat map of every ROBUSTNESS_METRICS metric, saved in each format."""
+    written = []
+    for metric in ROBUSTNESS_METRICS:
+        figure = draw_heat_map(table, metric, x=x, y=y, footnote=footnote)
+        written += _save(figure, out / heat_map_stem(metric), formats)
+    return written
+
+
+def _save(figure: Figure, stem: Path, formats: tuple[str, ...]) -> list[Path]:
+    paths = []
+    for extension in formats:
+        path = stem.with_name(f"{stem.name}.{extension}")
+        figure.savefig(path, dpi=DPI, metadata=_metadata(extension))
+        paths.append(path)
+    return paths
+
+
+def sweep_figures(path: Path, out: Path, formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+    """Draw a saved sweep table (`python -m sims sweep --out FILE`): heat maps when its
+    grid has two axes, else box plots when it is a Monte Carlo.
+
+    Raises:
+        ConfigError: the file cannot be read, or holds neither.
+    """
+    from . import robustness, sweep_table
+
+    if Path(path).suffix.lower() not in sweep_table.FORMATS:
+        raise ConfigError("--sweep", f"must end in .parquet or .csv, got {str(path)!r}")
+    if not Path(path).is_file():
+        raise ConfigError("--sweep", f"no such file: {path}")
+    try:
+        table = sweep_table.read_table(path)
+    except (OSError, ValueError, KeyError) as error:
+        raise ConfigError("--sweep", f"cannot read {path}: {error}") from None
+    base = table.attrs.get("base_config")
+    footnote = f"table {Path(path).name}" + (
+        f", base dt = {base.dt:g} s, horizon {base.duration:g} s" if base is not None else "")
+    axes_found = robustness.grid_axes(table)
+    if len(axes_found) != 2 and (axes_found or robustness.PLANT_COLUMN not in table):
+        raise ConfigError("--sweep", f"{path} is neither a two-parameter grid (it has "
+                                     f"{len(axes_found)} grid axes of more than one value) "
+                                     "nor a Monte Carlo")  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    if len(axes_found) == 2:
+        return write_heat_maps(table, out, formats=formats, footnote=footnote)
+    if base is not None:
+        footnote += f"\nplants: {robustness.spread_text(base)}"
+    return write_robustness_figures(table, out, formats=formats, footnote=footnote)
+
+
 # Terminal progress.
 class ProgressBar:
     """A one-line text bar on a terminal stream, e.g.
@@ -386,16 +673,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="set a parameter of both cases by dotted name, e.g. "
                              "antsmc.g0=20 (list: python -m sims params)")
+    parser.add_argument("--monte-carlo", type=int, default=DEFAULT_PLANTS, metavar="N",
+                        help="plants of the robustness Monte Carlo, the same N for every "
+                             f"controller and both cases (default {DEFAULT_PLANTS}; 0 skips "
+                             "it); they spread over ±20 %% link mass and inertia and a "
+                             "payload of up to 5 kg unless --set gives mismatch.mass_error, "
+                             "mismatch.inertia_error or mismatch.payload")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the Monte Carlo plants (default 0)")
+    parser.add_argument("--scheduler", metavar="ADDRESS|FILE",
+                        help="run the Monte Carlo on a Dask cluster: tcp://HOST:PORT or a "
+                             "scheduler file (default: a local cluster on every core)")
+    parser.add_argument("--sweep", type=Path, metavar="FILE",
+                        help="only draw a saved table of python -m sims sweep (.parquet or "
+                             ".csv): heat maps of a two-parameter grid, or box plots of a "
+                             "Monte Carlo; runs nothing, ignores the other run options")
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run both cases, write the figures and the report. Returns the exit status: 0 when
-    every run completed, 1 when one diverged (the files are still written), 2 on bad
-    options."""
+    """Run both cases and the Monte Carlo, write the figures and the report (or, with
+    `--sweep`, only draw a saved table). Returns the exit status: 0 when every nominal run
+    completed, 1 when one diverged (the files are still written), 2 on bad options, 130
+    when interrupted during the Monte Carlo (nothing written)."""
     try:
         formats = parse_formats(args.formats)
+        if getattr(args, "sweep", None) is not None:
+            paths = sweep_figures(args.sweep, Path(args.out), formats)
+            print(f"wrote {len(paths)} images to {args.out}")
+            return 0
+        settings = parse_settings(getattr(args, "set", None) or [])
         configs = case_configs(args.preset, dt=args.dt, duration=args.duration,
-                               values=parse_settings(getattr(args, "set", None) or []))
+                               values=settings)
+        plan = _monte_carlo_plan(args, settings)
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -403,30 +712,97 @@ def main(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     pair = preset_pair(args.preset)
 
-    # At the default settings the six runs take about a second and the drawing ten.
+    # At the default settings the six runs take about a second, the drawing ten, and the
+    # Monte Carlo's 1,200 runs 30-60 s on two cores.
+    shares = (0.1, 0.5) if plan is not None else (0.15, 0.0)
     bar = ProgressBar()
     bar.update(0.0, "running simulations")
-    results = run_cases(configs, lambda f: bar.update(0.15 * f, "running simulations"))
+    results = run_cases(configs, lambda f: bar.update(shares[0] * f, "running simulations"))
+    table = summary = None
+    if plan is not None:
+        from . import robustness, sweep
+
+        monte_carlo, built = plan
+        label = f"Monte Carlo ({len(built[0]):,} runs)"
+        bar.update(shares[0], label)
+        try:
+            table = robustness.run_monte_carlo(
+                monte_carlo, scheduler=getattr(args, "scheduler", None), built=built,
+                on_progress=lambda done, total: bar.update(
+                    shares[0] + shares[1] * done / total, label))  # fmt: skip
+        except sweep.SweepInterrupted:
+            bar.close()
+            print("interrupted during the Monte Carlo; nothing written", file=sys.stderr)
+            return 130
+        summary = robustness.summarise(table, monte_carlo)
+    drawn = shares[0] + shares[1]
     paths = write_figures(results, out, formats=formats, presets=pair,
-                          progress=lambda f: bar.update(0.15 + 0.83 * f, "drawing figures"))
-    bar.update(0.98, "writing the report")
+                          progress=lambda f: bar.update(drawn + 0.8 * (1 - drawn) * f,
+                                                        "drawing figures"))  # fmt: skip
     shown = next((f for f in ("png", "svg") if f in formats), None)
     images = [] if shown is None else [(f"{spec.stem}.{shown}", spec.title) for spec in FIGURES]
+    robustness_images = []
+    if table is not None:
+        bar.update(drawn + 0.8 * (1 - drawn), "drawing the Monte Carlo")
+        from . import sweep_table
+
+        footnote = (settings_text(configs["sign"], pair["sign"]) + f"\n{summary.plants} plants: "
+                    + summary.spread)  # fmt: skip
+        paths += write_robustness_figures(table, out, formats=formats, nominal=results,
+                                          footnote=footnote)  # fmt: skip
+        sweep_table.write_table(table, out / MONTE_CARLO_TABLE, base=plan[0].base,
+                                spec=plan[0].to_dict())  # fmt: skip
+        if shown is not None:
+            robustness_images = [(f"{robustness_stem(metric)}.{shown}",
+                                  robustness_title(metric, summary.plants))
+                                 for metric in ROBUSTNESS_METRICS]  # fmt: skip
+    bar.update(0.98, "writing the report")
     written = report.write_report(out, results, images, presets=pair,
-                                  command=_command_line(args))
+                                  command=_command_line(args), robustness=summary,
+                                  robustness_images=robustness_images)  # fmt: skip
     bar.update(1.0, "done")
     bar.close()
 
     outcomes = claims.evaluate_claims(results)
     reproduced = sum(outcome.reproduced for outcome in outcomes)
-    print(f"wrote {len(paths)} images and {', '.join(p.name for p in written)} to {out}")
-    print(f"{reproduced} of {len(outcomes)} claims reproduced; see {written[0]}")
+    extra = f" and {MONTE_CARLO_TABLE}" if table is not None else ""
+    print(f"wrote {len(paths)} images{extra} and {', '.join(p.name for p in written)} to {out}")
+    print(f"{reproduced} of {len(outcomes)} claims reproduced on the nominal plant; "
+          f"see {written[0]}")
+    if summary is not None:
+        print(f"over the Monte Carlo ({summary.plants} plants): {summary.reproduced} of "
+              f"{len(summary.outcomes)} ranking claims hold on every plant")
     failed = [f"{case}/{name}: {r.status_text()}" for case, runs in results.items()
               for name, r in runs.items() if r.status != OK]
     if failed:
         print("runs that did not complete: " + "; ".join(failed), file=sys.stderr)
         return 1
     return 0
+
+
+def _monte_carlo_plan(args: argparse.Namespace, settings: dict):
+    """The Monte Carlo's spec and its built configs, checked before anything runs; None
+    for `--monte-carlo 0`. The local cluster (or the --scheduler one) is reached here too,
+    so an unreachable one is a bad option."""
+    plants = getattr(args, "monte_carlo", 0)
+    if plants == 0:
+        return None
+    if plants < 0:
+        raise ConfigError("--monte-carlo", f"must be 0 (skip) or at least 1 plant, got {plants}")
+    seed = getattr(args, "seed", 0)
+    from . import engine, robustness, sweep
+
+    if not 0 <= seed <= sweep.SEED_HIGH:
+        raise ConfigError("--seed", f"must be in [0, {sweep.SEED_HIGH}], got {seed}")
+    base = case_configs(args.preset, dt=args.dt, duration=args.duration,
+                        values={**robustness.PLANT_SPREAD, **settings})["sign"]  # fmt: skip
+    spec = robustness.monte_carlo_spec(base, plants, seed)
+    built = sweep.build_sweep(spec)
+    try:
+        engine.get_client(scheduler=getattr(args, "scheduler", None))
+    except engine.EngineError as error:
+        raise ConfigError("--scheduler", str(error)) from None
+    return spec, built
 
 
 def parse_formats(text: str) -> tuple[str, ...]:
@@ -465,4 +841,7 @@ def _command_line(args: argparse.Namespace) -> str:
     parts += ["--formats", args.formats]
     for item in getattr(args, "set", None) or []:
         parts += ["--set", item]
+    parts += ["--monte-carlo", str(getattr(args, "monte_carlo", 0))]
+    if getattr(args, "monte_carlo", 0) and getattr(args, "seed", 0):
+        parts += ["--seed", str(args.seed)]
     return shlex.join(parts)

@@ -221,6 +221,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("digital", "Digital controller states", kind="bool"),
     Parameter("duration", "Horizon", unit="s", low=0.0, high=600.0, low_open=True),
     Parameter("window_start", "Metric window start", unit="s", low=0.0, high=600.0),
+    Parameter("tracking_band", "Tracking band (max error in the window)", unit="rad", low=0.0,
+              high=10.0, low_open=True),
     Parameter("torque_limit", "Torque limit", unit="N m", low=0.0, high=1e4, low_open=True,
               size=3, nullable=True, null_meaning="no saturation"),
     Parameter("initial_q", "Initial angles", "θ(0)", "rad", **_ANGLE),

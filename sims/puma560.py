@@ -52,6 +52,11 @@ LINK_INERTIA = np.array(
 MOTOR_INERTIA = np.array([2.0e-4, 2.0e-4, 2.0e-4, 3.3e-5, 3.3e-5, 3.3e-5])  # Jm, kg m^2
 GEAR_RATIO = np.array([-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686])
 ARMATURE = MOTOR_INERTIA * GEAR_RATIO**2  # reflected motor inertia Jm G^2 (kg m^2)
+# Torque rating of joints 1-3 (N m at the joint): the "maximum torque" of Armstrong, Khatib &
+# Burdick, "The explicit dynamic model and inertial parameters of the PUMA 560 arm", Proc.
+# IEEE ICRA 1986, Table 7 (joints 4-6: 24.2, 20.1, 21.3 N m), as later PUMA 560 work quotes it.
+# Corke's toolbox model (mdl_puma560, Puma560.py) gives no torque limits.
+TORQUE_RATING = np.array([97.6, 186.4, 89.4])
 
 # Packed model columns.
 A, D, ALPHA, MASS, COM_X, COM_Y, COM_Z = range(7)

@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .claims import (
     CASE_NAMES,
@@ -25,7 +27,17 @@ from .document import Block, Bullets, Heading, Image, Paragraph, Table, to_html,
 from .parameters import PARAMETERS
 from .presets import PRESET_TITLES
 
+if TYPE_CHECKING:
+    from .robustness import Robustness
+
 TITLE = "Vo & Kang (2018), Section IV: figures and claims reproduced"
+# The robustness table's metrics, as `sims.sweep_table.SUMMARY_METRICS` (label, unit).
+ROBUSTNESS_COLUMNS = (
+    ("max_abs_error", "max |e|, worst joint", "rad"),
+    ("rms_error", "RMS e, worst joint", "rad"),
+    ("chattering", "chattering", "N m/s"),
+    ("peak_torque_initial", "peak |τ| 0-0.5 s, worst joint", "N m"),
+)
 
 
 def claims_table(outcomes: Sequence[ClaimOutcome]) -> Table:
@@ -230,24 +242,114 @@ def metrics_table(results: Results) -> Table:
     )
 
 
+def ranking_table(robustness: Robustness, nominal: Sequence[ClaimOutcome]) -> Table:
+    """The ranking claims over the Monte Carlo, one row each, beside the nominal verdict."""
+    on_nominal = {o.claim.id: o.verdict for o in nominal}
+    return Table(
+        ("Claim", "Paper says", "Where", "Criterion", "Measured", "Nominal plant", "Verdict"),
+        tuple(
+            (
+                f"`{o.ranking.id}`",
+                o.ranking.claim.text,
+                o.ranking.claim.source,
+                o.criterion,
+                o.measured,
+                on_nominal.get(o.ranking.claim_id, "-"),
+                f"**{o.verdict}**",
+            )
+            for o in robustness.outcomes
+        ),
+    )
+
+
+def spread_table(robustness: Robustness) -> Table:
+    """Median, p95 and worst of each metric per case and controller, and the diverged
+    share, over the runs of the Monte Carlo."""
+    summary = robustness.summary
+    groups = [
+        match.iloc[0]
+        for case in CASE_NAMES
+        for name in CONTROLLERS
+        if not (match := summary[(summary["case"] == case) & (summary["controller"] == name)]).empty
+    ]
+    rows = tuple(
+        (
+            f"{label} ({unit})",
+            CASE_NAMES[row["case"]],
+            CONTROLLER_NAMES[row["controller"]],
+            f"{row['runs']}",
+            f"{100 * row['diverged_share']:.1f} %",
+            *(_statistic(row[f"{metric}_{stat}"]) for stat in ("median", "p95", "worst")),
+        )
+        for metric, label, unit in ROBUSTNESS_COLUMNS
+        for row in groups
+    )
+    return Table(("Metric", "Case", "Controller", "Runs", "Diverged", "Median", "p95", "Worst"),
+                 rows)  # fmt: skip
+
+
+def _statistic(value: float) -> str:
+    return f"{value:.3g}" if math.isfinite(value) else "-"  # NaN: no run completed
+
+
+def robustness_blocks(
+    robustness: Robustness,
+    nominal: Sequence[ClaimOutcome],
+    images: Sequence[tuple[str, str]] = (),
+) -> list[Block]:
+    """The Monte Carlo section: what it is, the ranking verdicts, the spread, the plots."""
+    blocks: list[Block] = [
+        Heading(2, "Robustness: the ranking over a Monte Carlo of the plant"),
+        Paragraph(
+            f"Every controller in both cases on the same {robustness.plants} plants "
+            f"({robustness.runs:,} runs, seed {robustness.seed}): {robustness.spread}, drawn "
+            "per plant by `sims.sweep.monte_carlo_plants`, unknown to the controllers. Each "
+            "claim of the paper that ranks the controllers by their metrics is checked on "
+            "every plant with the criterion of its nominal claim above; it is reproduced "
+            f"over the Monte Carlo when it holds on every plant. **{robustness.reproduced} of "
+            f"{len(robustness.outcomes)}** do. The sliding-time, adaptive-gain and "
+            "error-order claims are checked on the nominal plant only (the first two need "
+            "time series the Monte Carlo does not keep)."
+        ),
+        ranking_table(robustness, nominal),
+        Heading(3, "Spread of the metrics over the plants"),
+        Paragraph("Over the runs that completed; per-joint metrics by each run's worst joint."),
+        spread_table(robustness),
+    ]
+    for path, caption in images:
+        blocks += [Heading(3, caption), Image(path, caption)]
+    return blocks
+
+
 def build_report(
     results: Results,
     images: Sequence[tuple[str, str]],
     *,
     presets: dict[str, str],
     command: str = "",
+    robustness: Robustness | None = None,
+    robustness_images: Sequence[tuple[str, str]] = (),
 ) -> list[Block]:
-    """The report as blocks. `images` are (relative path, caption) pairs."""
+    """The report as blocks. `images` and `robustness_images` are (relative path,
+    caption) pairs; the robustness section appears when a Monte Carlo is given."""
     configs = {case: next(iter(runs.values())).config for case, runs in results.items()}
     outcomes = evaluate_claims(results)
     reproduced = sum(o.reproduced for o in outcomes)
     blocks: list[Block] = [Heading(1, TITLE)]
     if command:
         blocks.append(Paragraph(f"Made by `{command}`."))
+    over_plants = (
+        ""
+        if robustness is None
+        else f" Over a Monte Carlo of {robustness.plants} plants, "
+        f"**{robustness.reproduced} of {len(robustness.outcomes)}** of the claims that rank "
+        "the controllers hold on every plant (see Robustness)."
+    )
     blocks += [
         Paragraph(
             f"**{reproduced} of {len(outcomes)}** claims of the paper reproduced at "
-            "these settings. Every verdict below is computed from the runs."
+            f"these settings on the nominal plant.{over_plants} Every verdict below is "
+            "computed from the runs."
         ),
         Heading(2, "Claims"),
         claims_table(outcomes),
@@ -256,6 +358,8 @@ def build_report(
         Heading(2, "Measured"),
         Paragraph("Per joint 1, 2, 3 where three values are given."),
         metrics_table(results),
+        *([] if robustness is None
+          else robustness_blocks(robustness, outcomes, robustness_images)),
         Heading(2, "Settings"),
         *settings_blocks(configs, presets),
         Heading(2, "Choices from ERRATA.md that affect the result"),
@@ -274,10 +378,13 @@ def write_report(
     *,
     presets: dict[str, str],
     command: str = "",
+    robustness: Robustness | None = None,
+    robustness_images: Sequence[tuple[str, str]] = (),
 ) -> list[Path]:
     """Write `report.md` and `report.html` into `out`. `images` are (path relative to
-    `out`, caption) pairs, shown in order. Returns the two paths."""
-    blocks = build_report(results, images, presets=presets, command=command)
+    `out`, caption) pairs, shown in order; see `build_report`. Returns the two paths."""
+    blocks = build_report(results, images, presets=presets, command=command,
+                          robustness=robustness, robustness_images=robustness_images)
     markdown, page = out / "report.md", out / "report.html"
     markdown.write_text(to_markdown(blocks), encoding="utf-8")
     page.write_text(to_html(blocks, TITLE), encoding="utf-8")

@@ -1,4 +1,4 @@
-"""The one result object of a run: time series, metrics, the config and a status."""
+"""The one result object of a run: time series, metrics, the config, a status and alarms."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .alarms import Alarm
+from .alarms import alarms as alarms_of
 from .config import CONTROLLER_NAMES, SimulationConfig
 from .metrics import Metrics
 
@@ -57,6 +59,17 @@ class SimulationResult:
     def controller(self) -> str:
         return self.config.controller
 
+    @property
+    def alarms(self) -> tuple[Alarm, ...]:
+        """What the run is flagged for beyond its status ("tracking lost", "torque over
+        rating"), each with its reason; empty when none. See `sims.alarms`."""
+        return alarms_of(self.metrics, self.config)
+
+    @property
+    def alarm_names(self) -> tuple[str, ...]:
+        """The names of `alarms`, e.g. ("tracking lost",)."""
+        return tuple(alarm.name for alarm in self.alarms)
+
     def summary_dict(self) -> dict:
         """The CLI's JSON summary: these keys and no others."""
         m = self.metrics
@@ -67,6 +80,7 @@ class SimulationResult:
             "duration": self.config.duration,
             "status": self.status,
             "diverged_at": self.diverged_at,
+            "alarms": [{"name": a.name, "reason": a.reason} for a in self.alarms],
             "max_abs_error": _listed(m.max_abs_error),
             "rms_error": _listed(m.rms_error),
             "peak_torque": _listed(m.peak_torque),
@@ -97,6 +111,7 @@ class SimulationResult:
         settle = "never" if m.settle_time is None else f"{m.settle_time:.3f} s"
         lines.append(f"  settles below 1e-3 rad: {settle}")
         lines.append(f"  {self.steps:,} steps in {self.wall_time_s:.3f} s")
+        lines.extend(f"  ALARM {alarm.text}" for alarm in self.alarms)
         return "\n".join(lines)
 
     def status_text(self) -> str:

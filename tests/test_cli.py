@@ -15,6 +15,7 @@ RUN_KEYS = {
     "duration",
     "status",
     "diverged_at",
+    "alarms",
     "max_abs_error",
     "rms_error",
     "peak_torque",

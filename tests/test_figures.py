@@ -1,5 +1,6 @@
 """`python -m sims figures`: every file written, images of the right size, and a claims
-table computed from the runs rather than written by hand."""
+table computed from the runs rather than written by hand; the Monte Carlo's box plots,
+table and ranking verdicts (counted plant by plant); heat maps of a saved grid."""
 
 from __future__ import annotations
 
@@ -10,11 +11,13 @@ import re
 import struct
 from pathlib import Path
 
+import distributed
 import numpy as np
+import pandas as pd
 import pytest
 from matplotlib.image import imread
 
-from sims import claims, document, figures, preset, report
+from sims import claims, document, engine, figures, preset, report, robustness, sweep, sweep_table
 from sims.metrics import Metrics
 from sims.result import DIVERGED
 
@@ -22,6 +25,10 @@ from sims.result import DIVERGED
 # duration) and for every controller to settle; short enough to keep the suite quick.
 SHORT_HORIZON = 6.0
 PNG_SIZE = tuple(round(inches * figures.DPI) for inches in figures.FIGURE_SIZE)  # (w, h)
+BOX_PNG_SIZE = tuple(round(inches * figures.DPI) for inches in figures.ROBUSTNESS_SIZE)
+PLANTS = 4  # the Monte Carlo of the tests: 24 runs, a few seconds on two workers
+ROBUSTNESS_STEMS = [figures.robustness_stem(m) for m in figures.ROBUSTNESS_METRICS]
+HEAT_MAP_STEMS = [figures.heat_map_stem(m) for m in figures.ROBUSTNESS_METRICS]
 
 
 def _run_command(*argv: str) -> int:
@@ -36,11 +43,45 @@ def _png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", header[16:24])
 
 
+def _colours(path: Path) -> np.ndarray:
+    pixels = np.round(imread(path)[..., :3] * 255).astype(np.int64)
+    return pixels[..., 0] << 16 | pixels[..., 1] << 8 | pixels[..., 2]
+
+
+def _assert_not_blank(path: Path) -> None:
+    colours = _colours(path)
+    # A blank canvas is one colour; axes, lines and antialiased text give hundreds.
+    assert len(np.unique(colours)) > 100, f"{path.name} looks blank"
+
+
 @pytest.fixture(scope="module")
-def out(tmp_path_factory) -> Path:
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as made:
+        yield made
+        engine.close_clients()  # the client the command made for the --scheduler address
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory, cluster) -> Path:
     directory = tmp_path_factory.mktemp("figures")
-    assert _run_command("--out", str(directory), "--duration", str(SHORT_HORIZON)) == 0
+    assert _run_command("--out", str(directory), "--duration", str(SHORT_HORIZON),
+                        "--monte-carlo", str(PLANTS), "--scheduler",
+                        cluster.scheduler_address) == 0
     return directory
+
+
+@pytest.fixture(scope="module")
+def nominal_out(tmp_path_factory) -> Path:
+    directory = tmp_path_factory.mktemp("nominal")
+    assert _run_command("--out", str(directory), "--duration", str(SHORT_HORIZON),
+                        "--monte-carlo", "0", "--formats", "png") == 0
+    return directory
+
+
+@pytest.fixture(scope="module")
+def monte_carlo(out) -> pd.DataFrame:
+    return sweep_table.read_table(out / figures.MONTE_CARLO_TABLE)
 
 
 @pytest.fixture(scope="module")
@@ -49,11 +90,21 @@ def short_results() -> claims.Results:
 
 
 def test_command_writes_every_figure_in_both_formats_and_both_reports(out):
-    expected = {f"{spec.stem}.{ext}" for spec in figures.FIGURES for ext in ("png", "svg")}
-    expected |= {"report.md", "report.html"}
+    stems = [spec.stem for spec in figures.FIGURES] + ROBUSTNESS_STEMS
+    expected = {f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")}
+    expected |= {"report.md", "report.html", figures.MONTE_CARLO_TABLE}
     assert {path.name for path in out.iterdir()} == expected
     for name in expected:
         assert (out / name).stat().st_size > 1000, f"{name} is (nearly) empty"
+
+
+def test_without_the_monte_carlo_there_is_no_robustness_section(nominal_out):
+    expected = {f"{spec.stem}.png" for spec in figures.FIGURES} | {"report.md", "report.html"}
+    assert {path.name for path in nominal_out.iterdir()} == expected
+    markdown = (nominal_out / "report.md").read_text(encoding="utf-8")
+    assert "Robustness" not in markdown and "`mc-" not in markdown
+    assert len(re.findall(r"\*\*(?:reproduced|not reproduced)\*\*", markdown)) == len(
+        claims.CLAIMS)
 
 
 def test_figure_files_cover_the_papers_figures_3_to_12():
@@ -64,40 +115,178 @@ def test_figure_files_cover_the_papers_figures_3_to_12():
             "fig12_adaptive_sat"} <= stems
 
 
+def test_robustness_metrics_are_those_of_the_sweep_summary():
+    assert figures.ROBUSTNESS_METRICS == sweep_table.SUMMARY_METRICS
+    assert figures.DEFAULT_PLANTS == robustness.DEFAULT_PLANTS == 200
+
+
 def test_pngs_have_the_figure_size_and_are_not_blank(out):
-    for spec in figures.FIGURES:
-        path = out / f"{spec.stem}.png"
-        assert _png_size(path) == PNG_SIZE, path.name
-        pixels = np.round(imread(path)[..., :3] * 255).astype(np.int64)
-        colours = pixels[..., 0] << 16 | pixels[..., 1] << 8 | pixels[..., 2]
-        # A blank canvas is one colour; axes, lines and antialiased text give hundreds.
-        assert len(np.unique(colours)) > 100, f"{path.name} looks blank"
+    sizes = {spec.stem: PNG_SIZE for spec in figures.FIGURES}
+    sizes |= dict.fromkeys(ROBUSTNESS_STEMS, BOX_PNG_SIZE)
+    for stem, size in sizes.items():
+        path = out / f"{stem}.png"
+        assert _png_size(path) == size, path.name
+        _assert_not_blank(path)
         # Data, not just furniture: the controllers' colours are there.
-        assert (colours == 0xD62728).any(), f"{path.name} has no tab:red (proposed) line"
+        assert (_colours(path) == 0xD62728).any(), f"{path.name} has no tab:red (proposed) data"
 
 
 def test_reports_show_every_png_and_state_the_settings(out):
     markdown = (out / "report.md").read_text(encoding="utf-8")
     page = (out / "report.html").read_text(encoding="utf-8")
-    for spec in figures.FIGURES:
-        assert f"]({spec.stem}.png)" in markdown
-        assert f'src="{spec.stem}.png"' in page
+    for stem in [spec.stem for spec in figures.FIGURES] + ROBUSTNESS_STEMS:
+        assert f"]({stem}.png)" in markdown
+        assert f'src="{stem}.png"' in page
     for text in ("dt = 0.001 s", f"Horizon: {SHORT_HORIZON:g} s", "β = 2γ/(1+γ) = 0.3333",
                  "`paper_case_1`", "`paper_case_2`", "`antsmc.g0`", "`record_every`",
-                 "--duration 6"):
+                 "--duration 6", f"--monte-carlo {PLANTS}", f"same {PLANTS} plants",
+                 "link masses ±20 %, inertias ±20 %, payload 0-5 kg"):
         assert text in markdown, text
 
 
 def test_markdown_and_html_carry_the_same_claims_and_verdicts(out):
     markdown = (out / "report.md").read_text(encoding="utf-8")
     page = (out / "report.html").read_text(encoding="utf-8")
-    for claim in claims.CLAIMS:
-        assert f"`{claim.id}`" in markdown
-        assert f"<code>{claim.id}</code>" in page
+    ids = [claim.id for claim in claims.CLAIMS] + [r.id for r in robustness.RANKING_CLAIMS]
+    for claim_id in ids:
+        assert f"`{claim_id}`" in markdown
+        assert f"<code>{claim_id}</code>" in page
     md_verdicts = re.findall(r"\*\*(reproduced|not reproduced)\*\*", markdown)
     html_verdicts = re.findall(r'<strong class="(?:yes|no)">(reproduced|not reproduced)<', page)
     assert md_verdicts == html_verdicts
-    assert len(md_verdicts) == len(claims.CLAIMS)
+    assert len(md_verdicts) == len(claims.CLAIMS) + len(robustness.RANKING_CLAIMS)
+
+
+def test_monte_carlo_meets_every_controller_and_case_on_the_same_spread_plants(monte_carlo):
+    assert len(monte_carlo) == PLANTS * 3 * 2
+    base = figures.case_configs(duration=SHORT_HORIZON,
+                                values=robustness.PLANT_SPREAD)["sign"]  # fmt: skip
+    plants = sweep.monte_carlo_plants(base, PLANTS)
+    for _, row in monte_carlo.iterrows():
+        config = sweep.config_of(row)
+        expected = plants[row["plant"]].with_values({"controller": row["controller"],
+                                                     "case": row["case"]})  # fmt: skip
+        assert config == expected
+        assert (config.mismatch.mass_error, config.mismatch.inertia_error) == (0.2, 0.2)
+        assert 0.0 <= config.mismatch.payload <= 5.0
+    seeds = monte_carlo.groupby("plant")["mismatch.seed"].nunique()
+    assert (seeds == 1).all() and monte_carlo["mismatch.seed"].nunique() == PLANTS
+
+
+def _holds_smallest_error(table: pd.DataFrame, case: str) -> np.ndarray:
+    """Per plant, whether the proposed law's max |e| is below both others' on every joint."""
+    columns = [f"max_abs_error_{j}" for j in (1, 2, 3)]
+    runs = table[table["case"] == case].set_index(["controller", "plant"]).sort_index()
+    proposed = runs.loc["antsmc", columns].to_numpy()
+    others = np.minimum(runs.loc["smc", columns].to_numpy(), runs.loc["ntsmc", columns].to_numpy())
+    return (proposed < others).all(axis=1)
+
+
+def test_ranking_verdicts_count_the_plants_on_which_the_claim_holds(monte_carlo):
+    outcomes = {o.ranking.id: o for o in robustness.evaluate_ranking(monte_carlo)}
+    outcome = outcomes["mc-c1-proposed-error-smallest"]
+    holding = _holds_smallest_error(monte_carlo, "sign")
+    assert (outcome.plants, outcome.holding) == (PLANTS, int(holding.sum()))
+    assert outcome.reproduced == bool(holding.all())
+    assert f"holds on {outcome.holding} of {PLANTS} plants" in outcome.measured
+
+    # The proposed law losing on one joint of one plant takes that plant away.
+    plant = int(np.flatnonzero(holding)[0])
+    worse = monte_carlo.copy()
+    at = (worse["case"] == "sign") & (worse["controller"] == "antsmc") & (worse["plant"] == plant)
+    worse.loc[at, "max_abs_error_2"] = 1.0
+    changed = {o.ranking.id: o for o in robustness.evaluate_ranking(worse)}
+    assert changed["mc-c1-proposed-error-smallest"].holding == outcome.holding - 1
+    assert not changed["mc-c1-proposed-error-smallest"].reproduced
+    assert changed["mc-c2-proposed-error-smallest"].holding == outcomes[
+        "mc-c2-proposed-error-smallest"].holding  # the other case is untouched
+
+    # A diverged run counts against the claim on its plant, as on the nominal plant.
+    diverged = monte_carlo.copy()
+    at = (diverged["case"] == "sat") & (diverged["controller"] == "smc") & (diverged["plant"] == 0)
+    diverged.loc[at, "status"] = DIVERGED
+    diverged.loc[at, "diverged_at"] = 2.5
+    diverged.loc[at, [f"max_abs_error_{j}" for j in (1, 2, 3)]] = np.nan
+    after = {o.ranking.id: o for o in robustness.evaluate_ranking(diverged)}
+    before = outcomes["mc-c2-proposed-error-smallest"]
+    assert after["mc-c2-proposed-error-smallest"].holding == before.holding - int(
+        _holds_smallest_error(monte_carlo, "sat")[0])
+
+
+def test_report_states_the_ranking_verdicts_computed_from_the_table(out, monte_carlo,
+                                                                   short_results):
+    markdown = (out / "report.md").read_text(encoding="utf-8")
+    outcomes = robustness.evaluate_ranking(monte_carlo)
+    for outcome in outcomes:
+        assert outcome.measured.replace("|", "\\|") in markdown, outcome.ranking.id
+    held = sum(outcome.reproduced for outcome in outcomes)
+    assert f"**{held} of {len(outcomes)}** of the claims that rank" in markdown
+    # Each row ends with the nominal plant's verdict beside the Monte Carlo's.
+    nominal = {o.claim.id: o.verdict for o in claims.evaluate_claims(short_results)}
+    rows = {line.split(" | ")[0][3:-1]: line for line in markdown.splitlines()
+            if line.startswith("| `mc-")}  # fmt: skip
+    for outcome in outcomes:
+        expected = f" | {nominal[outcome.ranking.claim_id]} | **{outcome.verdict}** |"
+        assert rows[outcome.ranking.id].endswith(expected), outcome.ranking.id
+
+
+@pytest.fixture(scope="module")
+def grid_table(tmp_path_factory, cluster) -> tuple[Path, pd.DataFrame]:
+    spec = sweep.SweepSpec(
+        base=preset("paper_case_1").with_values({"duration": 5.2}),
+        grids=(sweep.parse_grid("antsmc.g0=5:50:3"), sweep.parse_grid("antsmc.gamma=0.1,0.5")),
+    )
+    with distributed.Client(cluster, set_as_default=False) as client:
+        table = sweep.run_sweep(spec, client=client)
+    path = tmp_path_factory.mktemp("grid") / "g.parquet"
+    sweep_table.write_table(table, path, base=spec.base, spec=spec.to_dict())
+    return path, sweep_table.read_table(path)
+
+
+def test_sweep_option_draws_a_heat_map_per_metric_of_a_saved_grid(tmp_path, grid_table):
+    path, _ = grid_table
+    assert _run_command("--out", str(tmp_path / "maps"), "--sweep", str(path)) == 0
+    expected = {f"{stem}.{ext}" for stem in HEAT_MAP_STEMS for ext in ("png", "svg")}
+    assert {p.name for p in (tmp_path / "maps").iterdir()} == expected
+    for stem in HEAT_MAP_STEMS:
+        _assert_not_blank(tmp_path / "maps" / f"{stem}.png")
+
+
+def test_sweep_option_draws_the_box_plots_of_a_saved_monte_carlo(tmp_path, out):
+    table = out / figures.MONTE_CARLO_TABLE
+    assert _run_command("--out", str(tmp_path / "boxes"), "--sweep", str(table),
+                        "--formats", "png") == 0  # fmt: skip
+    assert {p.name for p in (tmp_path / "boxes").iterdir()} == {
+        f"{stem}.png" for stem in ROBUSTNESS_STEMS}
+    for stem in ROBUSTNESS_STEMS:
+        assert _png_size(tmp_path / "boxes" / f"{stem}.png") == BOX_PNG_SIZE
+
+
+def test_heat_map_cells_are_the_runs_of_the_grid(grid_table):
+    _, table = grid_table
+    cells = robustness.grid_cells(table, "max_abs_error", "antsmc.g0", "antsmc.gamma")
+    assert cells.x_values == (5.0, 27.5, 50.0) and cells.y_values == (0.1, 0.5)
+    values = cells.values[("antsmc", "sign")]
+    for _, row in table.iterrows():
+        i, j = cells.y_values.index(row["antsmc.gamma"]), cells.x_values.index(row["antsmc.g0"])
+        worst = max(row[f"max_abs_error_{k}"] for k in (1, 2, 3))
+        assert values[i, j] == worst
+    figure = figures.draw_heat_map(table, "max_abs_error")
+    assert len(figure.axes) == 2  # one panel (one controller, one case) and its colour bar
+
+
+def test_sweep_option_refuses_a_table_without_a_two_parameter_grid(tmp_path, capsys, grid_table):
+    _, table = grid_table
+    one_axis = tmp_path / "one.parquet"
+    spec = table.attrs["sweep_spec"]
+    spec = {**spec, "grids": spec["grids"][:1]}
+    plain = table.copy()
+    plain.attrs = {}  # pyarrow would try to store them
+    sweep_table.write_table(plain, one_axis, base=table.attrs["base_config"], spec=spec)
+    for bad in (one_axis, tmp_path / "missing.parquet", tmp_path / "table.txt"):
+        assert _run_command("--out", str(tmp_path / "never"), "--sweep", str(bad)) == 2
+        assert capsys.readouterr().err.startswith("error: --sweep")
+    assert not (tmp_path / "never").exists()
 
 
 def test_claims_table_changes_when_a_gain_changes(short_results):
@@ -176,6 +365,10 @@ def test_options_pass_through_to_both_cases():
     ("--formats", "jpg"),
     ("--set", "case=sat"),
     ("--set", "antsmc.g0=-1"),
+    ("--monte-carlo", "-1"),
+    ("--monte-carlo", "20000"),  # 120,000 runs: over the sweep limit
+    ("--seed", "-1"),
+    ("--sweep", "table.json"),
 ])
 def test_bad_options_exit_with_2_and_write_nothing(tmp_path, capsys, argv):
     assert _run_command("--out", str(tmp_path / "never"), *argv) == 2

@@ -1,0 +1,101 @@
+"""The one table of run metrics: name, unit, per joint or scalar, which way is better,
+and how to read it from a `SimulationResult`.
+
+Names are the keys of `SimulationResult.summary_dict()`. In a table of runs (a sweep, a
+tuning study) a per-joint metric becomes one column per joint, `max_abs_error_1`,
+`max_abs_error_2`, `max_abs_error_3`; a scalar keeps its name (`chattering`). A value that
+does not exist (no metric window reached, never settled, no adaptive gain) is NaN there.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .result import SimulationResult
+
+JOINTS = (1, 2, 3)
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One metric of a run.
+
+    Attributes:
+        name: the key in `SimulationResult.summary_dict()`.
+        label: short human name for tables.
+        unit: SI unit, "" if dimensionless.
+        per_joint: a 3-tuple (one value per joint) rather than a scalar.
+        lower_is_better: True when smaller is better, None when neither is (a gain).
+        read: the value of a result (tuple, float, or None when it does not exist).
+    """
+
+    name: str
+    label: str
+    unit: str
+    per_joint: bool
+    lower_is_better: bool | None
+    read: Callable[[SimulationResult], tuple[float, ...] | float | None]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Its column names in a table of runs."""
+        return tuple(joint_column(self.name, j) for j in JOINTS) if self.per_joint else (self.name,)
+
+    def values(self, result: SimulationResult) -> dict[str, float]:
+        """Its columns for one run; NaN where the value does not exist."""
+        value = self.read(result)
+        if not self.per_joint:
+            return {self.name: math.nan if value is None else float(value)}
+        if value is None:
+            return dict.fromkeys(self.columns, math.nan)
+        return {column: float(v) for column, v in zip(self.columns, value)}
+
+
+def joint_column(name: str, joint: int) -> str:
+    """`joint_column("max_abs_error", 1)` -> "max_abs_error_1" (joints count from 1)."""
+    return f"{name}_{joint}"
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("max_abs_error", "max |e|", "rad", True, True, lambda r: r.metrics.max_abs_error),
+    Metric("rms_error", "RMS e", "rad", True, True, lambda r: r.metrics.rms_error),
+    Metric("peak_torque", "peak |τ|", "N m", True, True, lambda r: r.metrics.peak_torque),
+    Metric(
+        "peak_torque_initial",
+        "peak |τ| over 0-0.5 s",
+        "N m",
+        True,
+        True,
+        lambda r: r.metrics.peak_torque_initial,
+    ),
+    Metric("chattering", "chattering", "N m/s", False, True, lambda r: r.metrics.chattering),
+    Metric("settle_time", "settle time", "s", False, True, lambda r: r.metrics.settle_time),
+    Metric(
+        "final_adaptive_gain",
+        "final Ψ̂",
+        "rad/s²",
+        True,
+        None,
+        lambda r: r.metrics.final_adaptive_gain,
+    ),
+)
+BY_NAME: dict[str, Metric] = {metric.name: metric for metric in METRICS}
+COLUMNS: tuple[str, ...] = tuple(column for metric in METRICS for column in metric.columns)
+
+
+def metric(name: str) -> Metric:
+    """Look a metric up by name; an unknown name raises KeyError listing the known ones."""
+    try:
+        return BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"unknown metric {name!r}; known: {', '.join(BY_NAME)}") from None
+
+
+def metric_values(result: SimulationResult) -> dict[str, float]:
+    """Every metric column of one run (`COLUMNS`, in order)."""
+    values: dict[str, float] = {}
+    for m in METRICS:
+        values.update(m.values(result))
+    return values

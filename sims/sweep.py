@@ -1,0 +1,559 @@
+"""Sweeps and Monte Carlo: specs -> configs -> one row of metrics per run.
+
+`run_configs(configs)` runs any list of configs on the batch engine (`sims.engine`: every
+core of this machine by default, or a Dask cluster) and returns a `pandas.DataFrame` with
+one row per config, in the order given. Its columns:
+
+- `index` (position in `configs`), `controller`, `case`, `status` ("ok", "diverged"),
+  `diverged_at` (s, NaN unless diverged);
+- every metric of `python -m sims run`, named as in `SimulationResult.summary_dict()`,
+  per-joint metrics one column per joint (`sims.metric_table`): `max_abs_error_1..3`,
+  `rms_error_1..3`, `peak_torque_1..3`, `peak_torque_initial_1..3`, `chattering`,
+  `settle_time`, `final_adaptive_gain_1..3` (NaN where a value does not exist, e.g. the
+  gain of SMC), then `steps` and `wall_time_s` (the run's own time, as in `sims run`);
+- the seeds `mismatch.seed` and `noise.seed`, and `config`: the JSON of the dotted
+  parameters that differ from `SimulationConfig()`, from which `config_of(row)` rebuilds
+  the config exactly.
+
+A local run starts one `LocalCluster` on first use and reuses it for every later call in
+the process (a tuning loop calls `run_configs` hundreds of times); it is closed at exit
+(`atexit`), or earlier by `sims.engine.close_clients()`.
+
+`SweepSpec` describes a sweep as the CLI does (`python -m sims sweep`): a base config and
+any mix of grids (a product of axes), a random design over ranges (scipy.stats.qmc),
+`monte_carlo_plants` and the controllers and cases as product axes. `build_sweep(spec)`
+checks everything and returns the configs with a table of what varies, before anything
+runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import IO, Any
+
+import numpy as np
+import pandas as pd
+from scipy.stats import qmc
+
+from . import engine
+from .config import Disturbance, SimulationConfig
+from .metric_table import COLUMNS, metric_values
+from .parameters import BY_NAME, ConfigError, parameter
+from .simulation import simulate
+
+RUN_COLUMNS = ("index", "controller", "case", "status", "diverged_at", *COLUMNS, "steps",
+               "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
+DESIGNS = ("sobol", "lhs", "uniform")
+CASES = ("sign", "sat")
+MAX_RUNS = 100_000  # per sweep, unless raised (`--max-runs`); configs are built up front
+SEED_HIGH = 2**31 - 1  # the seeds' range in sims.parameters
+
+
+# Running configs.
+def run_configs(
+    configs: Sequence[SimulationConfig],
+    *,
+    client: Any = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    on_rows: Callable[[pd.DataFrame], None] | None = None,
+) -> pd.DataFrame:
+    """Run each config (each names its controller) and return one row per config.
+
+    Args:
+        configs: validated configs.
+        client: a `distributed.Client` to run on (the caller closes it).
+        scheduler: the address (`tcp://HOST:PORT`) or scheduler file of a Dask cluster.
+        progress: draw a progress line (runs done / total, runs/s, ETA) on stderr.
+        on_rows: called with the rows of each finished task (a DataFrame, any order), as
+            they arrive.
+
+    Returns:
+        The rows in the order of `configs` (columns: see the module docstring). Local,
+        on every core, when `client` and `scheduler` are None.
+
+    Raises:
+        SweepInterrupted: on Ctrl-C, with the rows finished so far.
+        sims.engine.EngineError: the cluster cannot be reached or has no workers.
+    """
+    rows: list[dict] = []
+    bar = ProgressLine(len(configs)) if progress else None
+    seen: set[int] = set()
+
+    def receive(chunk_rows: list[dict]) -> None:
+        fresh = [row for row in chunk_rows if row["index"] not in seen]
+        rows.extend(fresh)  # first: an interruption from here on keeps these rows
+        seen.update(row["index"] for row in fresh)
+        if bar is not None:
+            bar.update(len(rows))
+        if on_rows is not None and fresh:
+            on_rows(pd.DataFrame(fresh, columns=RUN_COLUMNS))
+
+    try:
+        engine.run_chunks(
+            run_chunk,
+            list(enumerate(configs)),
+            [config.n_steps for config in configs],
+            receive,
+            client=client,
+            scheduler=scheduler,
+        )
+    except KeyboardInterrupt as stop:
+        raise SweepInterrupted(_table(rows)) from stop
+    finally:
+        if bar is not None:
+            bar.close()
+    return _table(rows)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; `rows` holds the runs that finished (a DataFrame)."""
+
+    def __init__(self, rows: pd.DataFrame):
+        super().__init__(f"sweep interrupted after {len(rows)} runs")
+        self.rows = rows
+
+
+def _table(rows: list[dict]) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=RUN_COLUMNS).sort_values("index", ignore_index=True)
+
+
+def run_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
+    """Runs on a worker: simulate each (index, config), return its row."""
+    return [run_row(index, config) for index, config in items]
+
+
+def run_row(index: int, config: SimulationConfig) -> dict:
+    """One run's row, exactly as `run_configs` returns it."""
+    result = simulate(config)
+    return {
+        "index": index,
+        "controller": config.controller,
+        "case": config.case,
+        "status": result.status,
+        "diverged_at": math.nan if result.diverged_at is None else result.diverged_at,
+        **metric_values(result),
+        "steps": result.steps,
+        "wall_time_s": result.wall_time_s,
+        "mismatch.seed": config.mismatch.seed,
+        "noise.seed": config.noise.seed,
+        "config": overrides_json(config),
+    }
+
+
+# Configs <-> rows.
+_DEFAULT = SimulationConfig()
+_LEAVES: tuple[tuple[str, ...], ...] = tuple(tuple(name.split(".")) for name in BY_NAME)
+
+
+def _leaf(config: SimulationConfig, path: tuple[str, ...]) -> Any:
+    value: Any = config
+    for part in path:
+        value = getattr(value, part)
+    return value
+
+
+def overrides(config: SimulationConfig) -> dict[str, Any]:
+    """The dotted parameters whose values differ from `SimulationConfig()`."""
+    changed = {}
+    for path in _LEAVES:
+        value = _leaf(config, path)
+        if value != _leaf(_DEFAULT, path):
+            changed[".".join(path)] = value
+    return changed
+
+
+def overrides_json(config: SimulationConfig) -> str:
+    """`overrides(config)` as canonical JSON: equal configs give equal strings."""
+    return json.dumps(overrides(config), sort_keys=True, separators=(",", ":"))
+
+
+def config_of(row: Any) -> SimulationConfig:
+    """The config of a row of `run_configs` or of a saved sweep table (its `config`
+    column), e.g. `config_of(table.iloc[3])`."""
+    try:
+        text = row["config"]
+    except (KeyError, IndexError, TypeError):
+        raise ConfigError("row", "has no 'config' column (not a row of a sweep table)") from None
+    return SimulationConfig().with_values(json.loads(text))
+
+
+def with_values(config: SimulationConfig, values: dict[str, Any]) -> SimulationConfig:
+    """`config.with_values(values)` for already-checked values, validating once: much
+    cheaper than the JSON round trip when building thousands of configs."""
+    top: dict[str, Any] = {}
+    groups: dict[str, dict[str, Any]] = {}
+    for name, value in values.items():
+        group, _, leaf = name.partition(".")
+        if leaf:
+            groups.setdefault(group, {})[leaf] = value
+        else:
+            top[name] = value
+    for group, leaves in groups.items():
+        top[group] = dataclasses.replace(getattr(config, group), **leaves)
+    return dataclasses.replace(config, **top)
+
+
+# Monte Carlo over the plant.
+def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[SimulationConfig]:
+    """`n` seeded plants drawn around `base`, the same `n` for any controller or gains
+    (common random numbers: plant i depends only on `seed`, i and base's magnitudes).
+
+    Plant i draws, from `numpy.random.default_rng([seed, i])`:
+
+    - `mismatch.seed`: each link's mass and inertia scaled by 1 + error * U(-1, 1), with
+      base's `mismatch.mass_error` and `mismatch.inertia_error` (`sims.puma560`);
+    - `mismatch.payload`: U(0, base payload), i.e. "up to" base's payload;
+    - `disturbance.scale`: U(0, 2 x base scale), mean at base's (capped at its range);
+    - `noise.seed`: a fresh noise sequence at base's `noise.q_std` and `noise.qd_std`.
+
+    Args:
+        base: the nominal settings (controller, gains, magnitudes).
+        n: number of plants, >= 1.
+        seed: the Monte Carlo's seed.
+
+    Returns:
+        The n configs, plant 0 first.
+    """
+    if n < 1:
+        raise ConfigError("monte-carlo", f"must be at least 1 plant, got {n}")
+    scale_high = BY_NAME["disturbance.scale"].high
+    plants = []
+    for i in range(n):
+        rng = np.random.default_rng([seed, i])
+        mismatch_seed, noise_seed = (int(v) for v in rng.integers(0, SEED_HIGH, size=2))
+        payload_fraction, disturbance_fraction = rng.random(2)
+        mismatch = dataclasses.replace(
+            base.mismatch, seed=mismatch_seed, payload=base.mismatch.payload * payload_fraction
+        )
+        scale = min(scale_high, 2.0 * base.disturbance.scale * disturbance_fraction)
+        plants.append(dataclasses.replace(
+            base, mismatch=mismatch, noise=dataclasses.replace(base.noise, seed=noise_seed),
+            disturbance=Disturbance(scale=scale),
+        ))  # fmt: skip
+    return plants
+
+
+MONTE_CARLO_COLUMNS = ("plant", "mismatch.payload", "disturbance.scale")
+
+
+# Sweep specs.
+@dataclass(frozen=True)
+class GridAxis:
+    """One `--grid NAME=...` axis: the values of one parameter."""
+
+    name: str
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class SampleRange:
+    """One `--sample NAME=LOW:HIGH[:log]` range of a random design."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = False
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: the base config and the axes that multiply it.
+
+    Runs are the product controllers x cases x grid points x design points x plants, in
+    that order (plants innermost). Empty `controllers` / `cases` mean the base's own.
+    """
+
+    base: SimulationConfig
+    grids: tuple[GridAxis, ...] = ()
+    samples: tuple[SampleRange, ...] = ()
+    n_samples: int = 0
+    design: str = "sobol"
+    seed: int = 0
+    monte_carlo: int = 0
+    controllers: tuple[str, ...] = ()
+    cases: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The axes as plain data (the base is stored on its own)."""
+        data = dataclasses.asdict(self)
+        del data["base"]
+        return json.loads(json.dumps(data))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], base: SimulationConfig) -> SweepSpec:
+        return cls(
+            base=base,
+            grids=tuple(GridAxis(g["name"], tuple(g["values"])) for g in data.get("grids", ())),
+            samples=tuple(SampleRange(**s) for s in data.get("samples", ())),
+            n_samples=data.get("n_samples", 0),
+            design=data.get("design", "sobol"),
+            seed=data.get("seed", 0),
+            monte_carlo=data.get("monte_carlo", 0),
+            controllers=tuple(data.get("controllers", ())),
+            cases=tuple(data.get("cases", ())),
+        )
+
+
+def parse_grid(text: str) -> GridAxis:
+    """`"antsmc.g0=5:50:10"` (10 values from 5 to 50) or `"antsmc.gamma=0.1,0.2,0.5"`."""
+    spec = f"--grid {text}"
+    name, separator, values_text = text.partition("=")
+    name = name.strip()
+    if not separator or not values_text.strip():
+        raise ConfigError(spec, "expects NAME=LOW:HIGH:COUNT or NAME=V1,V2,...")
+    p = _known(name, spec)
+    if ":" in values_text:
+        parts = values_text.split(":")
+        if len(parts) != 3:
+            raise ConfigError(spec, "a range is LOW:HIGH:COUNT, e.g. 5:50:10")
+        low, high = (_number(part, spec) for part in parts[:2])
+        count = _number(parts[2], spec)
+        if not count.is_integer() or count < 1:
+            raise ConfigError(spec, f"COUNT must be a whole number >= 1, got {parts[2]!r}")
+        raw = [float(v) for v in np.linspace(low, high, int(count))]
+    else:
+        raw = [part.strip() for part in values_text.split(",")]
+        if any(not part for part in raw):
+            raise ConfigError(spec, "empty value in the list")
+    values = []
+    for value in raw:
+        try:
+            values.append(p.parse(value) if isinstance(value, str) else p.check(value))
+        except ConfigError as error:
+            raise ConfigError(spec, str(error)) from None
+    return GridAxis(name, tuple(dict.fromkeys(values)))
+
+
+def parse_sample(text: str) -> SampleRange:
+    """`"antsmc.g0=5:50"` (uniform) or `"antsmc.kappa=0.01:1:log"` (log-uniform)."""
+    spec = f"--sample {text}"
+    name, separator, range_text = text.partition("=")
+    name = name.strip()
+    parts = range_text.split(":")
+    if not separator or len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != "log"):
+        raise ConfigError(spec, "expects NAME=LOW:HIGH or NAME=LOW:HIGH:log")
+    p = _known(name, spec)
+    if p.kind not in ("float", "int") or p.size != 1:
+        raise ConfigError(spec, "only scalar numeric parameters can be sampled")
+    low, high = (_number(part, spec) for part in parts[:2])
+    for value in (low, high):
+        try:
+            p.check(value)
+        except ConfigError as error:
+            raise ConfigError(spec, str(error)) from None
+    if not low < high:
+        raise ConfigError(spec, f"LOW must be below HIGH, got {low:g}:{high:g}")
+    log = len(parts) == 3
+    if log and low <= 0:
+        raise ConfigError(spec, f"a log range needs LOW > 0, got {low:g}")
+    return SampleRange(name, low, high, log)
+
+
+def _known(name: str, spec: str):
+    try:
+        p = parameter(name)
+    except ConfigError:
+        raise ConfigError(spec, "unknown parameter (see `python -m sims params`)") from None
+    if name in ("controller", "case"):
+        raise ConfigError(spec, f"use --{name}s to vary the {name}")
+    return p
+
+
+def _number(text: str, spec: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(spec, f"not a number: {text.strip()!r}") from None
+    if not math.isfinite(value):
+        raise ConfigError(spec, f"not a finite number: {text.strip()!r}")
+    return value
+
+
+def parse_names(text: str, allowed: Sequence[str], option: str) -> tuple[str, ...]:
+    """`"antsmc,smc"` -> ("antsmc", "smc"), each checked against `allowed`."""
+    names = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
+    unknown = [name for name in names if name not in allowed]
+    if not names or unknown:
+        raise ConfigError(option, f"must be a comma-separated list of {', '.join(allowed)}, "
+                                  f"got {text!r}")  # fmt: skip
+    return names
+
+
+def design_points(spec: SweepSpec) -> list[dict[str, Any]]:
+    """The random design's points (parameter -> value), `spec.n_samples` of them."""
+    if not spec.samples:
+        return [{}]
+    d = len(spec.samples)
+    if spec.design == "sobol":
+        with warnings.catch_warnings():  # balance needs 2^k points; any count still works
+            warnings.simplefilter("ignore", UserWarning)
+            unit = qmc.Sobol(d, scramble=True, rng=spec.seed).random(spec.n_samples)
+    elif spec.design == "lhs":
+        unit = qmc.LatinHypercube(d, rng=spec.seed).random(spec.n_samples)
+    else:
+        unit = np.random.default_rng(spec.seed).random((spec.n_samples, d))
+    points = []
+    for u in unit:
+        point = {}
+        for axis, fraction in zip(spec.samples, u):
+            if axis.log:
+                value = axis.low * (axis.high / axis.low) ** fraction
+            else:
+                value = axis.low + (axis.high - axis.low) * fraction
+            p = BY_NAME[axis.name]
+            point[axis.name] = p.check(round(value) if p.kind == "int" else float(value))
+        points.append(point)
+    return points
+
+
+def build_sweep(
+    spec: SweepSpec, max_runs: int = MAX_RUNS
+) -> tuple[list[SimulationConfig], pd.DataFrame]:
+    """Every config of the sweep, and a table of what varies (`index`, the grid and
+    sample parameters, and for a Monte Carlo `plant`, `mismatch.payload`,
+    `disturbance.scale`), one row per config.
+
+    Raises:
+        ConfigError: naming the spec, for an empty or too large sweep or a bad value.
+    """
+    if spec.design not in DESIGNS:
+        raise ConfigError("--design", f"must be one of {', '.join(DESIGNS)}, got {spec.design!r}")
+    if spec.samples and spec.n_samples < 1:
+        raise ConfigError("--samples", f"must be at least 1 with --sample, got {spec.n_samples}")
+    if spec.n_samples and not spec.samples:
+        raise ConfigError("--samples", "needs at least one --sample NAME=LOW:HIGH")
+    if spec.monte_carlo < 0:
+        raise ConfigError("--monte-carlo", f"must be at least 1 plant, got {spec.monte_carlo}")
+    names = [axis.name for axis in spec.grids] + [axis.name for axis in spec.samples]
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise ConfigError(f"--grid/--sample {repeated[0]}", "the parameter is given twice")
+    controllers = spec.controllers or (spec.base.controller,)
+    cases = spec.cases or (spec.base.case,)
+    grid_points = list(itertools.product(*(axis.values for axis in spec.grids)))
+    samples = max(1, spec.n_samples)
+    runs = len(controllers) * len(cases) * len(grid_points) * samples * max(1, spec.monte_carlo)
+    if runs == 0:
+        raise ConfigError("--grid", "the sweep is empty")
+    if runs > max_runs:
+        raise ConfigError("sweep", f"{runs:,} runs exceed the limit of {max_runs:,} "
+                                   "(raise it with --max-runs)")  # fmt: skip
+    points = design_points(spec)
+    configs: list[SimulationConfig] = []
+    design: list[dict[str, Any]] = []
+    for controller, case in itertools.product(controllers, cases):
+        for grid_point in grid_points:
+            for sample_point in points:
+                values = {"controller": controller, "case": case,
+                          **dict(zip((axis.name for axis in spec.grids), grid_point)),
+                          **sample_point}  # fmt: skip
+                point = with_values(spec.base, values)
+                varied = {name: values[name] for name in names}
+                if not spec.monte_carlo:
+                    configs.append(point)
+                    design.append(varied)
+                    continue
+                for plant, config in enumerate(
+                    monte_carlo_plants(point, spec.monte_carlo, spec.seed)
+                ):
+                    configs.append(config)
+                    design.append(
+                        {
+                            **varied,
+                            "plant": plant,
+                            "mismatch.payload": config.mismatch.payload,
+                            "disturbance.scale": config.disturbance.scale,
+                        }
+                    )
+    table = pd.DataFrame(design, index=pd.RangeIndex(len(design))).reset_index(names="index")
+    return configs, table
+
+
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    client: Any = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    on_rows: Callable[[pd.DataFrame], None] | None = None,
+    skip: set[int] | frozenset[int] = frozenset(),
+    built: tuple[list[SimulationConfig], pd.DataFrame] | None = None,
+) -> pd.DataFrame:
+    """Build and run a sweep: the design columns joined to `run_configs`' rows. Runs
+    whose index is in `skip` (already done, `--resume`) are left out; `built` is
+    `build_sweep(spec)` when the caller has it already."""
+    configs, design = build_sweep(spec) if built is None else built
+    todo = [i for i in range(len(configs)) if i not in skip]
+
+    def renumber(rows: pd.DataFrame) -> pd.DataFrame:
+        rows = rows.assign(index=[todo[i] for i in rows["index"]])
+        return join_design(rows, design)
+
+    try:
+        rows = run_configs(
+            [configs[i] for i in todo],
+            client=client,
+            scheduler=scheduler,
+            progress=progress,
+            on_rows=None if on_rows is None else (lambda chunk: on_rows(renumber(chunk))),
+        )
+    except SweepInterrupted as stop:
+        raise SweepInterrupted(renumber(stop.rows)) from stop.__cause__
+    return renumber(rows)
+
+
+def join_design(rows: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
+    """Rows with the design's varied columns after `case` (those not already there)."""
+    extra = [c for c in design.columns if c not in rows.columns]
+    joined = rows.merge(design[["index", *extra]], on="index", how="left")
+    at = list(rows.columns).index("case") + 1
+    order = [*rows.columns[:at], *extra, *rows.columns[at:]]
+    return joined[order]
+
+
+# Terminal progress.
+class ProgressLine:
+    """`sweep [########............]  412/1000 runs   85.3 runs/s  ETA 7 s` on stderr;
+    redrawn on a terminal, else one line per tenth of the runs."""
+
+    def __init__(self, total: int, stream: IO[str] | None = None):
+        self._total = total
+        self._stream = sys.stderr if stream is None else stream
+        self._started = time.perf_counter()
+        self._interactive = bool(getattr(self._stream, "isatty", lambda: False)())
+        self._tenths = -1
+        self.update(0)
+
+    def text(self, done: int) -> str:
+        elapsed = time.perf_counter() - self._started
+        rate = done / elapsed if elapsed > 0 and done else 0.0
+        eta = f"ETA {(self._total - done) / rate:.0f} s" if rate > 0 else "ETA -"
+        width = len(str(self._total))
+        filled = round(20 * done / self._total) if self._total else 20
+        return (f"sweep [{'#' * filled}{'.' * (20 - filled)}] {done:>{width}}/{self._total} "
+                f"runs  {rate:7.1f} runs/s  {eta}")  # fmt: skip
+
+    def update(self, done: int) -> None:
+        if self._interactive:
+            self._stream.write("\r" + self.text(done) + "   ")
+        else:
+            tenths = 10 * done // self._total if self._total else 10
+            if tenths == self._tenths:
+                return
+            self._tenths = tenths
+            self._stream.write(self.text(done) + "\n")
+        self._stream.flush()
+
+    def close(self) -> None:
+        if self._interactive:
+            self._stream.write("\n")
+            self._stream.flush()

@@ -1,0 +1,191 @@
+"""`python -m sims tune`: Pareto-optimal gains for each controller, and the comparison on
+equal terms.
+
+    python -m sims tune --controller all --case sat --trials 300 --out tuned/
+
+Writes into --out: `study.log` (the optuna journal the studies resume from), `front.csv`
+(the fronts: gains, objectives, a config JSON per point under `configs/`),
+`reference.csv` (the paper's gains on the same objectives), `tuned_<case>.png/.svg`
+and `verdict.md`. Every option is checked before anything runs; a bad one exits with
+code 2 and one line naming it. Ctrl-C keeps the finished generations and exits with 130.
+The work is done by `sims.tune` and `sims.tuned_report`, imported only when the command
+runs (optuna and Dask are not needed by the other commands).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from .config import CONTROLLERS, SimulationConfig
+from .parameters import ConfigError, parameter
+from .presets import PRESETS, preset
+
+EXIT_INTERRUPTED = 130
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of `python -m sims tune`."""
+    add = parser.add_argument
+    add("--controller", default="antsmc", choices=(*CONTROLLERS, "all"),
+        help="the controller to tune, or all (each with the same budget)")
+    add("--case", choices=("sign", "sat"), help="switching function (default: the preset's)")
+    add("--preset", choices=tuple(PRESETS), help="base config (fixed settings, reference gains)")
+    add("--set", action="append", default=[], metavar="NAME=VALUE",
+        help="a fixed setting of the base, e.g. mismatch.mass_error=0.2")
+    add("--dt", type=float, help="RK4 step (s) of the base")
+    add("--duration", type=float, help="horizon (s) of the base")
+    add("--space", action="append", default=[], metavar="NAME=LOW:HIGH[:log]",
+        help="search NAME over [LOW, HIGH] (log-uniform with :log) instead of its default "
+             "range; a gain of another controller applies to that controller only")
+    add("--fix", action="append", default=[], metavar="NAME=VALUE",
+        help="hold a gain at VALUE (removed from the space)")
+    add("--objectives", default="max_abs_error,chattering,peak_torque_initial",
+        help="comma-separated, minimised together (default: all three)")
+    add("--robust", type=int, default=0, metavar="N",
+        help="score each candidate on the same N Monte Carlo plants (default 0: nominal)")
+    add("--robust-stat", default="worst", help="worst (default), p95 or mean over the plants")
+    add("--max-torque", type=float, metavar="N_M",
+        help="constraint: peak |tau| (worst joint, every plant) at most this")
+    add("--trials", type=int, default=300, help="trials per controller (the study's total)")
+    add("--population", type=int, default=50, help="NSGA-II population: candidates per batch")
+    add("--seed", type=int, default=0, help="seed of the sampler and of the plants")
+    add("--scheduler", metavar="ADDRESS|FILE",
+        help="run on a Dask cluster (default: a local cluster on every core)")
+    add("--out", type=Path, required=True, help="output directory")
+    add("--resume", action="store_true", help="continue the studies saved in --out")
+    add("--report", action="store_true",
+        help="run no trials: write the fronts, figures and verdict of the saved studies")
+    add("--quiet", action="store_true", help="no progress bar")  # fmt: skip
+
+
+def base_config(args: argparse.Namespace, fixed: dict[str, object]) -> SimulationConfig:
+    """The fixed settings: preset, then --case/--dt/--duration, --set and --fix."""
+    config = preset(args.preset) if args.preset else SimulationConfig()
+    values: dict[str, object] = {}
+    for name in ("case", "dt", "duration"):
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    values.update(_assignments(args.set, "--set"))
+    values.update(fixed)
+    return config.with_values(values)
+
+
+def _assignments(items: list[str], option: str) -> dict[str, object]:
+    values = {}
+    for item in items:
+        name, separator, text = item.partition("=")
+        name = name.strip()
+        if not separator:
+            raise ConfigError(option, f"expects NAME=VALUE, got {item!r}")
+        if name in ("controller",):
+            raise ConfigError(name, "is chosen with --controller")
+        values[name] = parameter(name).parse(text)
+    return values
+
+
+def build_specs(args: argparse.Namespace) -> list:
+    """One TuneSpec per controller asked for; every error is raised here, before any run."""
+    from .tune import TuneSpec, build_space, parse_dimension, tunable_parameter
+
+    fixed = _assignments(args.fix, "--fix")
+    for name in fixed:
+        tunable_parameter(name)
+    overrides = [parse_dimension(text) for text in args.space]
+    base = base_config(args, fixed)
+    controllers = CONTROLLERS if args.controller == "all" else (args.controller,)
+    tuned_groups = set(controllers)
+    for dimension in overrides:
+        group = dimension.name.split(".")[0]
+        if group in CONTROLLERS and group not in tuned_groups:
+            raise ConfigError(dimension.name, f"is a gain of {group}, which is not tuned here "
+                                              f"(--controller {args.controller})")
+    objectives = tuple(name.strip() for name in args.objectives.split(",") if name.strip())
+    return [
+        TuneSpec(base.with_values({"controller": controller}),
+                 build_space(controller, overrides, tuple(fixed)),
+                 objectives=objectives, robust=args.robust, robust_stat=args.robust_stat,
+                 max_torque=args.max_torque, plant_seed=args.seed,
+                 population=args.population)
+        for controller in controllers
+    ]  # fmt: skip
+
+
+def main(args: argparse.Namespace) -> int:
+    """Tune, then write the report. Returns 0, 2 on bad options, 130 on Ctrl-C."""
+    from . import tune, tuned_report
+
+    if args.trials < 1:
+        raise ConfigError("--trials", f"must be at least 1, got {args.trials}")
+    specs = [] if args.report else build_specs(args)
+    out: Path = args.out
+    storage = out / tune.STUDY_FILE
+    evaluate = tune.default_evaluate(scheduler=args.scheduler)
+    if specs:
+        out.mkdir(parents=True, exist_ok=True)
+    try:
+        for spec in specs:
+            bar = None if args.quiet else _Bar(spec.study_name)
+            tune.tune(spec, trials=args.trials, seed=args.seed, storage=storage,
+                      resume=args.resume, evaluate=evaluate,
+                      on_progress=None if bar is None else bar.update,
+                      command=command_line(args))  # fmt: skip
+            if bar is not None:
+                bar.close()
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished generations are saved in {storage}; "
+              "rerun with --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    results = tune.load_results(storage)
+    report = tuned_report.write_report(results, out, evaluate=evaluate)
+    for result in results:
+        print(f"{result.spec.study_name}: {len(result.trials)} trials, "
+              f"front of {len(result.front)}")
+    print(f"wrote {', '.join(str(p) for p in report.paths if p.suffix != '.svg')}")
+    agree = sum(check.agrees for check in report.checks)
+    print(f"rerun check: {agree} of {len(report.checks)} chosen points agree exactly")
+    return 0
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command that reproduces `args`, for the report."""
+    parts = ["python", "-m", "sims", "tune", "--controller", args.controller]
+    for name in ("case", "preset", "dt", "duration", "max_torque", "scheduler"):
+        if getattr(args, name) is not None:
+            parts += [f"--{name.replace('_', '-')}", str(getattr(args, name))]
+    for option, items in (("--set", args.set), ("--space", args.space), ("--fix", args.fix)):
+        for item in items:
+            parts += [option, item]
+    parts += ["--objectives", args.objectives]
+    if args.robust:
+        parts += ["--robust", str(args.robust), "--robust-stat", args.robust_stat]
+    parts += ["--trials", str(args.trials), "--population", str(args.population),
+              "--seed", str(args.seed), "--out", str(args.out)]
+    return shlex.join(parts)
+
+
+class _Bar:
+    """`tune antsmc-sat [######....] 150/300  front 23  best max |e| 5.1e-07 ...` on stderr,
+    redrawn on a terminal, a line per generation otherwise."""
+
+    def __init__(self, study: str, width: int = 20):
+        self._study, self._width = study, width
+        self._interactive = sys.stderr.isatty()
+
+    def update(self, progress) -> None:
+        from .tune import OBJECTIVE_LABELS
+
+        filled = round(self._width * progress.done / progress.total)
+        best = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g}"
+                         for name, value in progress.best.items())  # fmt: skip
+        text = (f"tune {self._study} [{'#' * filled}{'.' * (self._width - filled)}] "
+                f"{progress.done}/{progress.total}  front {progress.front_size}  best {best}")
+        sys.stderr.write(("\r" + text + "   ") if self._interactive else text + "\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self._interactive:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
