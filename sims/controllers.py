@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .config import SimulationConfig
-from .vector3 import FAST, Sym, Vec, add, sym_times
+from .vector3 import FAST, ZERO, Sym, Vec, add, sym_times
 
 ANTSMC, SMC, NTSMC = 0, 1, 2
 CODES = {"antsmc": ANTSMC, "smc": SMC, "ntsmc": NTSMC}
@@ -50,10 +50,12 @@ def pack_gains(config: SimulationConfig) -> np.ndarray:
     return gains
 
 
-@njit(cache=True, fastmath=FAST)
+# No fast-math for the powers: its 'afn' lets LLVM rewrite exp(a log x) as pow again.
+@njit(cache=True)
 def sig(x: float, exponent: float) -> float:
-    """sig(x)^a = |x|^a sign(x)."""
-    return np.sign(x) * np.abs(x) ** exponent
+    """sig(x)^a = |x|^a sign(x), as exp(a log|x|): two libm calls of ~7 ns each against
+    ~20 ns for `pow`; relative error about |a log|x|| units in the last place."""
+    return np.sign(x) * np.exp(exponent * np.log(np.abs(x)))
 
 
 @njit(cache=True, fastmath=FAST)
@@ -77,9 +79,34 @@ def surface_rate(gains: np.ndarray, e: float, ed: float) -> float:
 
 
 @njit(cache=True, fastmath=FAST)
+def surface_rates(gains: np.ndarray, e: Vec, ed: Vec) -> Vec:
+    """`surface_rate` of joints 1-3."""
+    return (
+        surface_rate(gains, e[0], ed[0]),
+        surface_rate(gains, e[1], ed[1]),
+        surface_rate(gains, e[2], ed[2]),
+    )
+
+
+@njit(cache=True, fastmath=FAST)
 def adaptation_rate(gains: np.ndarray, s: float) -> float:
     """Eq. (31) with the dead zone of Eq. (43): |s| / kappa outside |s| <= v."""
     return 0.0 if np.abs(s) <= gains[DEAD_ZONE] else np.abs(s) / gains[KAPPA]
+
+
+@njit(cache=True, fastmath=FAST)
+def adaptation_rates(gains: np.ndarray, s: Vec) -> Vec:
+    """`adaptation_rate` of joints 1-3."""
+    return (adaptation_rate(gains, s[0]), adaptation_rate(gains, s[1]),
+            adaptation_rate(gains, s[2]))  # fmt: skip
+
+
+@njit(cache=True)
+def _terminal_terms(ed: float, exponent: float) -> tuple[float, float]:
+    """sig(e')^a and sig(e')^(2 - a) of the NTSMC (Eq. 48), sharing log|e'| (see `sig`)."""
+    sign, log_magnitude = np.sign(ed), np.log(np.abs(ed))
+    return (sign * np.exp(exponent * log_magnitude),
+            sign * np.exp((2.0 - exponent) * log_magnitude))  # fmt: skip
 
 
 @njit(cache=True, fastmath=FAST)
@@ -93,13 +120,15 @@ def _commanded_acceleration(
     qdd_ref: float,
     integral: float,
     adaptive_gain: float,
+    surface: float,
 ):
-    """Commanded acceleration v and sliding variable s of one joint."""
+    """Commanded acceleration v and sliding variable s of one joint (`surface`: the
+    ANTSMC's Eq. (7) integrand at e, e')."""
     if controller == ANTSMC:
         s = ed + integral  # Eq. (7)
         v = (
             qdd_ref
-            - surface_rate(gains, e, ed)
+            - surface
             - gains[UPSILON] * s
             - (adaptive_gain + gains[ETA]) * switch(s, case, eps)
         )  # Eq. (21), (29)-(30)
@@ -108,10 +137,11 @@ def _commanded_acceleration(
         v = qdd_ref - gains[PHI] * ed - (gains[PSI] + gains[ETA]) * switch(s, case, eps)
     else:
         exponent = gains[EXPONENT]
-        s = e + sig(ed, exponent) / gains[MU]  # Eq. (48)
+        rate_term, reaching_term = _terminal_terms(ed, exponent)
+        s = e + rate_term / gains[MU]  # Eq. (48)
         v = (
             qdd_ref
-            - gains[MU] / exponent * sig(ed, 2.0 - exponent)
+            - gains[MU] / exponent * reaching_term
             - (gains[PSI] + gains[ETA]) * switch(s, case, eps)
         )
     return v, s
@@ -130,7 +160,7 @@ def control(
     qdd_ref: Vec,
     integral: Vec,
     adaptive_gain: Vec,
-) -> tuple[Vec, Vec]:
+) -> tuple[Vec, Vec, Vec]:
     """Torque tau = bias + M v (N m) and sliding variable s for the measured errors.
 
     Args:
@@ -138,14 +168,16 @@ def control(
         e, ed: tracking error and its rate (rad, rad/s).
         qdd_ref: desired acceleration (rad/s^2).
         integral, adaptive_gain: the proposed law's states (ignored by SMC and NTSMC).
+
+    Returns:
+        tau, s, and the ANTSMC's surface integrand (Eq. 7) at e, e' (zeros for SMC and
+        NTSMC), which the integrator reuses for the controller's states.
     """
-    v0, s0 = _commanded_acceleration(
-        controller, gains, case, eps, e[0], ed[0], qdd_ref[0], integral[0], adaptive_gain[0]
-    )
-    v1, s1 = _commanded_acceleration(
-        controller, gains, case, eps, e[1], ed[1], qdd_ref[1], integral[1], adaptive_gain[1]
-    )
-    v2, s2 = _commanded_acceleration(
-        controller, gains, case, eps, e[2], ed[2], qdd_ref[2], integral[2], adaptive_gain[2]
-    )
-    return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2)
+    surface = surface_rates(gains, e, ed) if controller == ANTSMC else ZERO
+    v0, s0 = _commanded_acceleration(controller, gains, case, eps, e[0], ed[0], qdd_ref[0],
+                                     integral[0], adaptive_gain[0], surface[0])  # fmt: skip
+    v1, s1 = _commanded_acceleration(controller, gains, case, eps, e[1], ed[1], qdd_ref[1],
+                                     integral[1], adaptive_gain[1], surface[1])  # fmt: skip
+    v2, s2 = _commanded_acceleration(controller, gains, case, eps, e[2], ed[2], qdd_ref[2],
+                                     integral[2], adaptive_gain[2], surface[2])  # fmt: skip
+    return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), surface

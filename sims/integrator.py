@@ -6,6 +6,9 @@ adaptive gain of Eq. 31) either ride along in the RK4 state, their rates evaluat
 every stage (`digital=False`), or are stepped by forward Euler at the samples
 (`digital=True`), as firmware would.
 
+The plant and the controller's model are the closed-form dynamics of
+`sims.puma560_dynamics`, their coefficients computed once per call from the packed models.
+
 `run_steps` advances a run from one step index to another and can be called again to
 continue, so the Python driver can report progress and honour a cancel request between
 chunks. It releases the GIL.
@@ -16,11 +19,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .controllers import ANTSMC, adaptation_rate, control, surface_rate
+from .controllers import ANTSMC, adaptation_rates, control, surface_rates
 from .disturbances import friction_torque, gaussian
 from .metrics import record_error, record_torque
-from .model import dynamics
 from .parameters import MAX_JOINT_ANGLE
+from .puma560_dynamics import coefficients, dynamics
 from .trajectories import reference
 from .vector3 import ZERO, Vec, add, scale, solve_spd, sub
 
@@ -44,24 +47,6 @@ def _store(a: np.ndarray, start: int, v: Vec) -> None:
 
 
 @njit(cache=True)
-def _surface_rates(gains: np.ndarray, e: Vec, ed: Vec) -> Vec:
-    return (
-        surface_rate(gains, e[0], ed[0]),
-        surface_rate(gains, e[1], ed[1]),
-        surface_rate(gains, e[2], ed[2]),
-    )
-
-
-@njit(cache=True)
-def _adaptation_rates(gains: np.ndarray, s: Vec) -> Vec:
-    return (
-        adaptation_rate(gains, s[0]),
-        adaptation_rate(gains, s[1]),
-        adaptation_rate(gains, s[2]),
-    )
-
-
-@njit(cache=True)
 def _noisy(x: Vec, std: float, seed: int, sample: int, first_channel: int) -> Vec:
     if std == 0.0:
         return x
@@ -73,26 +58,26 @@ def _noisy(x: Vec, std: float, seed: int, sample: int, first_channel: int) -> Ve
 
 
 @njit(cache=True)
-def _rates_with(M, bias, t, y, tau, plant_terms):
-    """Time derivative of y = (q, qd, integral, adaptive gain) with the torque held,
-    given the plant's M and bias at (q, qd)."""
-    _, _, disturbance_scale, integrate_controller, gains, trajectory_kind, trajectory_params = (
-        plant_terms
-    )
+def _acceleration(M, bias, qd: Vec, tau: Vec, disturbance_scale: float) -> Vec:
+    return solve_spd(M, sub(sub(tau, bias), friction_torque(qd, disturbance_scale)))  # Eq. (2)
+
+
+@njit(cache=True, inline="always")
+def _rates(y, tau, desired, plant_terms):
+    """Time derivative of y = (q, qd, integral, adaptive gain) with the torque held.
+
+    Args:
+        desired: (q_des, qd_des) at the stage's time; only the proposed law's states
+            read it, when they ride along in the RK4 state.
+    """
+    plant_coefficients, disturbance_scale, integrate_controller, gains = plant_terms
     q, qd = y[0], y[1]
-    qdd = solve_spd(M, sub(sub(tau, bias), friction_torque(qd, disturbance_scale)))  # Eq. (2)
+    M, bias = dynamics(q, qd, plant_coefficients)
+    qdd = _acceleration(M, bias, qd, tau, disturbance_scale)
     if not integrate_controller:
         return qd, qdd, ZERO, ZERO
-    q_des, qd_des, _ = reference(trajectory_kind, trajectory_params, t)
-    e, ed = sub(q, q_des), sub(qd, qd_des)
-    return qd, qdd, _surface_rates(gains, e, ed), _adaptation_rates(gains, add(ed, y[2]))
-
-
-@njit(cache=True)
-def _rates(t, y, tau, plant_terms):
-    plant, gravity = plant_terms[0], plant_terms[1]
-    M, bias = dynamics(y[0], y[1], plant, gravity)
-    return _rates_with(M, bias, t, y, tau, plant_terms)
+    e, ed = sub(q, desired[0]), sub(qd, desired[1])
+    return qd, qdd, surface_rates(gains, e, ed), adaptation_rates(gains, add(ed, y[2]))
 
 
 @njit(cache=True)
@@ -179,32 +164,38 @@ def run_steps(
         non-finite or beyond MAX_JOINT_ANGLE.
     """
     integrate_controller = controller == ANTSMC and not digital
-    plant_terms = (plant, gravity, disturbance_scale, integrate_controller, gains,
-                   trajectory_kind, trajectory_params)  # fmt: skip
-    # Without noise or mismatch the controller's M and bias are the plant's first RK4
-    # stage: compute them once.
-    share_dynamics = plant_is_nominal and noise[0] == 0.0 and noise[1] == 0.0
+    # The N_GAINS gains as a tuple: calls pass it in registers, with no reference counting.
+    gain_values = (gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6],
+                   gains[7], gains[8], gains[9])  # fmt: skip
+    plant_coefficients = coefficients(plant, gravity)
+    nominal_coefficients = coefficients(nominal, gravity)
+    plant_terms = (plant_coefficients, disturbance_scale, integrate_controller, gain_values)
+    # Without noise the controller sees the state itself: its surface integrand and
+    # sliding variable are the first RK4 stage's, and without mismatch its M and bias too.
+    measured_is_state = noise[0] == 0.0 and noise[1] == 0.0
     control_dt = control_steps * dt
     half = 0.5 * dt
     y = (_vec(state, 0), _vec(state, 3), _vec(state, 6), _vec(state, 9))
     tau, s = _vec(held, 0), _vec(held, 3)
+    # The reference at the end of a step is the next step's: evaluate it once.
+    q_des, qd_des, qdd_des = reference(trajectory_kind, trajectory_params, first_step * dt)
     for step in range(first_step, last_step):
         t = step * dt
         in_window = t >= window_start - 1e-12
-        q_des, qd_des, qdd_des = reference(trajectory_kind, trajectory_params, t)
         sampled = step % control_steps == 0
         if sampled:
             sample = step // control_steps
             q_meas = _noisy(y[0], noise[0], noise_seed, sample, 0)
             qd_meas = _noisy(y[1], noise[1], noise_seed, sample, 3)
             e, ed = sub(q_meas, q_des), sub(qd_meas, qd_des)
-            M, bias = dynamics(q_meas, qd_meas, nominal, gravity)
-            tau, s = control(controller, gains, case, eps, M, bias, e, ed, qdd_des, y[2], y[3])
+            M, bias = dynamics(q_meas, qd_meas, nominal_coefficients)
+            tau, s, surface = control(controller, gain_values, case, eps, M, bias, e, ed, qdd_des,
+                                      y[2], y[3])  # fmt: skip
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
             if digital and controller == ANTSMC:  # forward Euler at the sample
-                integral = add(y[2], scale(_surface_rates(gains, e, ed), control_dt))
-                gain = add(y[3], scale(_adaptation_rates(gains, s), control_dt))
+                integral = add(y[2], scale(surface, control_dt))
+                gain = add(y[3], scale(adaptation_rates(gain_values, s), control_dt))
                 y = (y[0], y[1], integral, gain)
         record_error(acc, step, in_window, sub(y[0], q_des))
         if step % stride == 0 or step == n_steps:
@@ -216,13 +207,24 @@ def run_steps(
                 _store(row, column, value)
         if step == n_steps:
             break
-        if sampled and share_dynamics:
-            k1 = _rates_with(M, bias, t, y, tau, plant_terms)
+        if sampled and measured_is_state:
+            if not plant_is_nominal:
+                M, bias = dynamics(y[0], y[1], plant_coefficients)
+            qdd = _acceleration(M, bias, y[1], tau, disturbance_scale)
+            if integrate_controller:
+                k1 = (y[1], qdd, surface, adaptation_rates(gain_values, s))
+            else:
+                k1 = (y[1], qdd, ZERO, ZERO)
         else:
-            k1 = _rates(t, y, tau, plant_terms)
-        k2 = _rates(t + half, _stage(y, k1, half), tau, plant_terms)
-        k3 = _rates(t + half, _stage(y, k2, half), tau, plant_terms)
-        k4 = _rates(t + dt, _stage(y, k3, dt), tau, plant_terms)
+            k1 = _rates(y, tau, (q_des, qd_des), plant_terms)
+        if integrate_controller:
+            q_half, qd_half, _ = reference(trajectory_kind, trajectory_params, t + half)
+        else:
+            q_half, qd_half = q_des, qd_des  # not read
+        k2 = _rates(_stage(y, k1, half), tau, (q_half, qd_half), plant_terms)
+        k3 = _rates(_stage(y, k2, half), tau, (q_half, qd_half), plant_terms)
+        q_des, qd_des, qdd_des = reference(trajectory_kind, trajectory_params, (step + 1) * dt)
+        k4 = _rates(_stage(y, k3, dt), tau, (q_des, qd_des), plant_terms)
         y_next = _rk4_combine(y, k1, k2, k3, k4, dt)
         if not _finite(y_next):
             _save(state, held, y, tau, s)

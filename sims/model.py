@@ -5,6 +5,9 @@ a payload or mass errors the controllers do not know. Everything is expressed in
 frame: the mass matrix from the bodies' Jacobians, the bias torque C(q, qd) qd + G(q)
 from a recursive Newton-Euler pass. `dynamics` returns both from one kinematics pass.
 
+This generic code is the reference: the simulation kernel uses the closed form generated
+from it (`sims.puma560_dynamics`, checked against it by `tests/test_fast_dynamics.py`).
+
 The public functions below take length-3 arrays (rad, rad/s) and use the nominal arm.
 """
 
