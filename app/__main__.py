@@ -3,16 +3,57 @@ in a browser, and watch the arm.
 
     python -m app                  # http://127.0.0.1:8080
     python -m app --port 8090
-    python -m app --host 0.0.0.0   # reachable from other machines (e.g. in Docker)
+    python -m app --host 0.0.0.0   # a room: every device on the network can connect
+
+Serving a room keeps every limit of one machine (tabs served at once, run length and
+cost, upload size); each tab has its own settings, runs and uploads.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import socket
 
+import psutil
 import tyro
 
 from .server import Dashboard
+
+
+def local_addresses(host: str) -> list[str]:
+    """The IPv4 addresses other machines can reach this one at, for a bind address.
+
+    Only the local interfaces are read (no network access). A wildcard host gives every
+    interface's non-loopback address; any other host is itself.
+    """
+    if host not in ("0.0.0.0", "", "::"):
+        return [host]
+    found = []
+    for addresses in psutil.net_if_addrs().values():
+        for address in addresses:
+            if address.family == socket.AF_INET and \
+                    not ipaddress.ip_address(address.address).is_loopback:
+                found.append(address.address)
+    return sorted(set(found))
+
+
+def room_banner(host: str, port: int) -> str | None:
+    """The warning printed when the dashboard is reachable beyond this machine, with the
+    URLs to hand out; None when it serves loopback only."""
+    if host in ("127.0.0.1", "localhost", "::1"):
+        return None
+    urls = [f"http://{address}:{port}" for address in local_addresses(host)]
+    lines = [
+        "WARNING: the dashboard is open to the network. Every device that can reach this",
+        f"machine on port {port} can connect (no password). Serve a room only on a network",
+        "you trust, and stop the server (Ctrl+C) after the lesson.",
+        "Give the students:" if urls else "No network interface with an IPv4 address found.",
+        *(f"    {url}" for url in urls),
+    ]
+    width = max(len(line) for line in lines)
+    rule = "=" * width
+    return "\n".join([rule, *lines, rule])
 
 
 def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
@@ -20,7 +61,8 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
     """Start the dashboard and serve until interrupted.
 
     Args:
-        host: Interface to bind. The default serves this machine only.
+        host: Interface to bind. The default serves this machine only; 0.0.0.0 serves a
+            room (every device on the network).
         port: TCP port.
         sim_threads: Simulation threads shared by all tabs (default: cores, at least 3).
         max_sessions: Browser tabs served at once.
@@ -30,6 +72,9 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
                           autoplay=autoplay)
+    banner = room_banner(host, dashboard.port)
+    if banner is not None:
+        print(banner, flush=True)
     try:
         dashboard.server.sleep_forever()
     except KeyboardInterrupt:

@@ -1,50 +1,128 @@
-"""Downloads of the current runs: CSV or NPZ of the time series, JSON of the config."""
+"""Downloads of the current runs (and the pinned baseline): CSV of the time series with
+units in the header, CSV of the metrics, NPZ, the config JSON and the HTML replay, under
+file names that say what they hold (case, controllers, UTC time)."""
 
 from __future__ import annotations
 
+import csv
 import io
 import json
+import math
+from collections.abc import Iterable
+from datetime import datetime, timezone
 
 import numpy as np
 
 from sims import SimulationResult
+from sims.metric_table import METRICS
+
+Runs = dict[str, SimulationResult]
+BASELINE = "baseline"  # the prefix of the pinned runs' columns and arrays
+
+UNITS = {
+    "time": "s", "q": "rad", "qd": "rad/s", "q_des": "rad", "qd_des": "rad/s",
+    "qdd_des": "rad/s^2", "tracking_error": "rad", "torque": "N m",
+    "sliding_variable": "rad/s; NTSMC: rad", "adaptive_gain": "rad/s^2",
+}
+CASE_NAMES = {"sign": "case1-sign", "sat": "case2-sat"}
 
 
-def _columns(results: dict[str, SimulationResult]) -> dict[str, np.ndarray]:
-    """One column per controller, array and joint ("antsmc.q1"), padded with NaN to the
-    longest run (a diverged run stops early)."""
-    longest = max(results.values(), key=lambda r: len(r.time))
-    n = len(longest.time)
-    columns = {"time": longest.time}
-    for name, result in results.items():
+def file_name(case: str, controllers: Iterable[str], what: str, extension: str, *,
+              now: datetime | None = None) -> str:
+    """E.g. "vo_kang_case1-sign_antsmc-smc-ntsmc_runs_20261213T102500Z.csv".
+
+    Args:
+        case: the switching function of the runs, "sign" or "sat".
+        controllers: the controllers the file holds.
+        what: "runs", "metrics", "config" or "replay".
+        extension: without the dot.
+        now: the time stamped in the name (default: now, UTC).
+    """
+    stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
+    return f"vo_kang_{CASE_NAMES[case]}_{'-'.join(controllers)}_{what}_{stamp}.{extension}"
+
+
+def _runs(results: Runs, pinned: Runs | None) -> dict[str, SimulationResult]:
+    """Every run by label: "antsmc", ..., and "baseline.antsmc", ... for pinned ones."""
+    runs = dict(results)
+    for name, result in (pinned or {}).items():
+        runs[f"{BASELINE}.{name}"] = result
+    return runs
+
+
+def _columns(runs: dict[str, SimulationResult]) -> dict[str, np.ndarray]:
+    """One column per run, array and joint, "antsmc.q1 (rad)", on the longest run's
+    times, padded with NaN (a diverged run stops early). A baseline run with other
+    sample times is interpolated onto them."""
+    longest = max(runs.values(), key=lambda r: r.time[-1] if len(r.time) else 0.0)
+    time = longest.time
+    columns = {f"time ({UNITS['time']})": time}
+    for label, result in runs.items():
+        same_grid = len(result.time) <= len(time) and np.array_equal(
+            result.time, time[: len(result.time)])
         for key, values in result.to_arrays().items():
             if key == "time":
                 continue
-            padded = np.full((n, values.shape[1]), np.nan)
-            padded[: len(values)] = values
             for j in range(values.shape[1]):
-                columns[f"{name}.{key}{j + 1}"] = padded[:, j]
+                column = np.full(len(time), np.nan)
+                if same_grid:
+                    column[: len(values)] = values[:, j]
+                else:
+                    inside = time <= result.time[-1]
+                    column[inside] = np.interp(time[inside], result.time, values[:, j])
+                columns[f"{label}.{key}{j + 1} ({UNITS[key]})"] = column
     return columns
 
 
-def results_csv(results: dict[str, SimulationResult]) -> bytes:
-    """All runs side by side, one row per kept sample."""
-    columns = _columns(results)
-    table = np.column_stack(list(columns.values()))
+def results_csv(results: Runs, pinned: Runs | None = None) -> bytes:
+    """All runs side by side, one row per kept sample; the configs as comment lines."""
+    runs = _runs(results, pinned)
+    columns = _columns(runs)
     buffer = io.StringIO()
-    config = next(iter(results.values())).config.to_json().replace("\n", "")
-    buffer.write(f"# config: {config}\n")
-    np.savetxt(buffer, table, delimiter=",", header=",".join(columns), comments="", fmt="%.9g")
+    for label, runs_of in (("config", results), (f"{BASELINE} config", pinned or {})):
+        if runs_of:
+            config = next(iter(runs_of.values())).config.to_json().replace("\n", "")
+            buffer.write(f"# {label}: {config}\n")
+    table = np.column_stack(list(columns.values()))
+    np.savetxt(buffer, table, delimiter=",", header=",".join(columns), comments="",
+               fmt="%.9g")
     return buffer.getvalue().encode()
 
 
-def results_npz(results: dict[str, SimulationResult]) -> bytes:
-    """Arrays named "antsmc/q" etc., plus the config and each run's summary as JSON."""
-    arrays = {f"{name}/{key}": values for name, result in results.items()
+def metrics_csv(results: Runs, pinned: Runs | None = None) -> bytes:
+    """One row per metric (and joint) with its unit, one column per run; empty where a
+    value does not exist (no window reached, never settled, no adaptive gain)."""
+    runs = _runs(results, pinned)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["metric", "joint", "unit", *runs])
+    writer.writerow(["status", "", "", *(r.status_text() for r in runs.values())])
+    for metric in METRICS:
+        values = [metric.values(r) for r in runs.values()]
+        for index, column in enumerate(metric.columns):
+            joint = str(index + 1) if metric.per_joint else ""
+            cells = ["" if math.isnan(v[column]) else f"{v[column]:.9g}" for v in values]
+            writer.writerow([metric.name, joint, metric.unit, *cells])
+    return buffer.getvalue().encode()
+
+
+def results_npz(results: Runs, pinned: Runs | None = None) -> bytes:
+    """Arrays named "antsmc/q", "baseline.antsmc/q" etc., plus the configs and each
+    run's summary as JSON."""
+    runs = _runs(results, pinned)
+    arrays = {f"{label}/{key}": values for label, result in runs.items()
               for key, values in result.to_arrays().items()}
-    first = next(iter(results.values()))
-    arrays["config"] = np.array(first.config.to_json())
-    arrays["summary"] = np.array(json.dumps({n: r.summary_dict() for n, r in results.items()}))
+    arrays["config"] = np.array(next(iter(results.values())).config.to_json())
+    if pinned:
+        arrays[f"{BASELINE}/config"] = np.array(next(iter(pinned.values())).config.to_json())
+    arrays["summary"] = np.array(json.dumps({n: r.summary_dict() for n, r in runs.items()}))
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     return buffer.getvalue()
+
+
+def replay_html(results: Runs) -> bytes:
+    """The self-contained replay page of `sims.replay` (the arm, plots, metrics, config)."""
+    from sims import replay
+
+    return replay.replay_html(results).encode()

@@ -24,6 +24,7 @@ from viser.extras import ViserUrdf
 
 import assets
 from sims import SimulationResult
+from sims.joint_poses import held_angles, joint_frames, joint_orientations
 from sims.puma560 import tool_positions
 
 log = logging.getLogger(__name__)
@@ -44,60 +45,20 @@ def shared_urdf():
     return assets.load_urdf()
 
 
-def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions, broadcasting over leading axes."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _matrix_quaternion(rotation: np.ndarray) -> np.ndarray:
-    """wxyz of a rotation matrix (Shepperd's method, the largest pivot)."""
-    r = rotation
-    trace = np.trace(r)
-    if trace > 0:
-        k = 2.0 * math.sqrt(1.0 + trace)
-        q = [0.25 * k, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k, (r[1, 0] - r[0, 1]) / k]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, l = (i + 1) % 3, (i + 2) % 3
-        k = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[l, l])
-        q = [0.0] * 4
-        q[0] = (r[l, j] - r[j, l]) / k
-        q[1 + i] = 0.25 * k
-        q[1 + j] = (r[j, i] + r[i, j]) / k
-        q[1 + l] = (r[l, i] + r[i, l]) / k
-    return np.array(q)
-
-
 class JointFrames:
-    """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles.
-
-    A frame's pose relative to its parent is the joint origin, then for an actuated
-    joint a rotation of the joint angle about its axis: only its orientation moves.
-    """
+    """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles (see
+    `sims.joint_poses`: only the actuated frames' orientations move)."""
 
     def __init__(self, viser_urdf: ViserUrdf):
-        # ViserUrdf keeps its frame handles in joint-map order (private attributes; its
-        # own update_cfg walks them the same way).
-        self.handles = list(viser_urdf._joint_frames)
+        self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
         joints = list(viser_urdf._joint_map_values)
-        actuated_names = viser_urdf._urdf.actuated_joint_names
-        self.actuated = [i for i, joint in enumerate(joints) if joint.name in actuated_names]
         self.names = [joints[i].name for i in self.actuated]
-        origins = [np.eye(4) if joint.origin is None else joint.origin for joint in joints]
-        self.positions = [origin[:3, 3].copy() for origin in origins]
-        self.origin_wxyz = np.array([_matrix_quaternion(o[:3, :3]) for o in origins])
-        self.axes = np.array([np.asarray(joints[i].axis, dtype=float) for i in self.actuated])
+        self.positions = [np.zeros(3) if joint.origin is None else joint.origin[:3, 3].copy()
+                          for joint in joints]
 
     def orientations(self, angles: np.ndarray) -> np.ndarray:
         """wxyz of the actuated frames for angles (N, n_actuated): array (N, n_actuated, 4)."""
-        half = 0.5 * np.asarray(angles, dtype=float)[..., None]
-        rotation = np.concatenate([np.cos(half), np.sin(half) * self.axes], axis=-1)
-        return _quaternion_product(self.origin_wxyz[self.actuated], rotation)
+        return joint_orientations(self.origin_wxyz[self.actuated], self.axes, angles)
 
     def place(self, angles: np.ndarray) -> None:
         """Set every frame (fixed ones included) for one set of actuated angles."""
@@ -119,17 +80,9 @@ class PoseTrack:
     def __init__(self, result: SimulationResult, frames: JointFrames):
         duration = float(result.time[-1]) if len(result.time) else 0.0
         self.times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
-        rows = np.minimum(np.searchsorted(result.time, self.times), len(result.time) - 1)
         n = len(frames.actuated)
-
-        def held(angles: np.ndarray) -> np.ndarray:
-            full = np.zeros((len(rows), n))
-            full[:, : angles.shape[1]] = angles[rows]
-            finite = np.all(np.isfinite(full), axis=1)
-            # A diverged run ends in a wild state: hold its last finite pose.
-            return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]
-
-        self.angles = np.concatenate([held(result.q), held(result.q_des)], axis=1)
+        self.angles = np.concatenate([held_angles(result, result.q, self.times, n),
+                                      held_angles(result, result.q_des, self.times, n)], axis=1)
         self.arm = frames.orientations(self.angles[:, :n])
         self.ghost = frames.orientations(self.angles[:, n:])
 

@@ -1,21 +1,25 @@
 """The viser server: one `Session` per browser tab, bound to loopback by default, with
 the share tunnel disabled. What the tabs share:
-- the simulation pool: a thread for every run in flight (each session has at most one
-  run, one task per controller), which wait there for their turns of the CPU
+- the simulation pools: a thread for every run in flight (each session has at most one
+  interactive run, one task per controller, and the background work of its panels on a
+  pool of its own), which wait there for their turns of the CPU
   (`app.fair_share.Turns`: a core per turn, interactive before background work, small
   runs before heavy ones, first come first served);
 - a cache of finished results (`app.result_cache`): every new tab's first run is the
   same, so it is computed once;
 - one clock thread that plays every tab's arm within a frame budget (`app.clock`).
 viser calls `_connect` and `_disconnect` from its own threads; `sessions` is guarded by
-`_lock`. A closed tab's session is dropped, and the heap it freed is handed back to the
-system (`malloc_trim`), so the server's memory returns near idle once tabs close.
+`_lock`. A closed tab's session is dropped; a second after the last tab closed, the
+garbage collector frees its cycles (widget callbacks point back at the session) and the
+heap is handed back to the system (`malloc_trim`), so the server's memory returns near
+idle once tabs close.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import gc
 import logging
 import os
 import threading
@@ -32,6 +36,8 @@ from .result_cache import ResultCache
 from .session import Session
 
 viser_fixes.install()  # before any ViserServer is created
+RECLAIM_DELAY_S = 1.0
+BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.background)
 
 log = logging.getLogger(__name__)
 
@@ -67,12 +73,17 @@ class Dashboard:
         # Threads only wait for turns: three per tab (one per controller), and the warm-up.
         self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions + 1,
                                        thread_name_prefix="simulation")
+        # The panels' background runs wait for their turns on threads of their own.
+        self.background_pool = ThreadPoolExecutor(
+            max_workers=BACKGROUND_THREADS_PER_TAB * max_sessions,
+            thread_name_prefix="background")
         self.cache = ResultCache()
         self.clock = Clock(idle_pause_s=idle_pause_s, load=lambda: self.turns.waiting)
         self.max_sessions = max_sessions
         self.autoplay = autoplay
         self.sessions: dict[int, Session | None] = {}  # None: still being built
-        self._lock = threading.Lock()  # guards `sessions`
+        self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
+        self._reclaim_due = False
         self.server = LocalViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         brand_color=(112, 72, 232))
@@ -102,7 +113,8 @@ class Dashboard:
         try:
             session = Session(client, self.pool, autoplay=self.autoplay,
                               kernel_ready=self._warm_up.done, turns=self.turns,
-                              cache=self.cache, clock=self.clock)
+                              cache=self.cache, clock=self.clock,
+                              background_pool=self.background_pool)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:
@@ -121,8 +133,17 @@ class Dashboard:
             session = self.sessions.pop(client.client_id, None)
         if session is not None:
             session.close()
-            del session
-            _return_freed_memory()
+            with self._lock:
+                due, self._reclaim_due = self._reclaim_due, True
+            if not due:  # one reclaim for a wave of closing tabs
+                self.clock.call_later(RECLAIM_DELAY_S, self._reclaim)
+
+    def _reclaim(self) -> None:
+        """The clock's thread: free closed sessions and return their memory."""
+        with self._lock:
+            self._reclaim_due = False
+        gc.collect()
+        _return_freed_memory()
 
     def session(self, client_id: int | None = None) -> Session:
         """A session by client id, or the only one (tests)."""
@@ -141,6 +162,7 @@ class Dashboard:
         self.clock.close()
         self.server.stop()
         self.pool.shutdown(wait=False, cancel_futures=True)
+        self.background_pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _return_freed_memory() -> None:

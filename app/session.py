@@ -20,6 +20,7 @@ changes, and the time cursor is drawn on them only while paused.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -32,10 +33,12 @@ from . import export, limits
 from .clock import Clock
 from .controls import ParameterControls
 from .fair_share import Turns
-from .plots import COLORS, QUANTITIES, JointCharts, View
+from .plots import COLORS, QUANTITIES, View
 from .result_cache import ResultCache
+from .robustness import BandedCharts, RobustnessPanel
 from .scene import SPEEDS, ArmScene, Playback
 from .summary import done_text, metrics_html, running_text, status_html
+from .tuning import TuningPanel
 from .worker import RunOutcome, SimulationWorker
 
 log = logging.getLogger(__name__)
@@ -56,7 +59,10 @@ class Session:
 
     Args:
         client: the viser client handle of the tab.
-        pool: the executor shared by all sessions' simulations.
+        pool: the executor shared by all sessions' interactive runs.
+        background_pool: the executor for the panels' background work (Monte Carlo,
+            tuning): its own threads, so interactive runs never queue behind it
+            (default: `pool`).
         autoplay: start the playback when the first results arrive.
         kernel_ready: says whether the simulation kernel is loaded (it is compiled on
             the very first start, which takes about a minute); None: it is.
@@ -66,7 +72,8 @@ class Session:
 
     def __init__(self, client, pool: Executor, *, autoplay: bool = True,
                  kernel_ready: Callable[[], bool] | None = None, turns: Turns | None = None,
-                 cache: ResultCache | None = None, clock: Clock | None = None):
+                 cache: ResultCache | None = None, clock: Clock | None = None,
+                 background_pool: Executor | None = None):
         self._started = time.perf_counter()
         self.client = client
         self._config_lock = threading.RLock()
@@ -87,13 +94,15 @@ class Session:
         self._autoplay = autoplay
         self._kernel_ready = kernel_ready or (lambda: True)
 
+        self._pool, self.turns = pool, turns or Turns(os.cpu_count() or 1)
+        self._background_pool = background_pool or pool
         gui = client.gui
         with client.atomic():
             self._build_plot_panel(gui)
             self._build_control_panel(gui)
             self.scene = ArmScene(client)
         self.worker = SimulationWorker(
-            pool, turns=turns, cache=cache, on_result=self._on_result,
+            pool, turns=self.turns, cache=cache, on_result=self._on_result,
             on_progress=self._on_progress, on_error=self._on_error,
             name=f"simulation-worker-{client.client_id}")
         self.playback = Playback(self._render, busy=self._busy, on_idle=self._on_idle)
@@ -136,8 +145,11 @@ class Session:
             self._pin.on_click(lambda _: self._set_pinned(True))
             self._unpin = gui.add_button("Clear baseline", disabled=True)
             self._unpin.on_click(lambda _: self._set_pinned(False))
-            for label, kind in (("Download runs (CSV)", "csv"), ("Download runs (NPZ)", "npz"),
-                                ("Download config (JSON)", "json")):
+            for label, kind in (("Download runs (CSV)", "csv"),
+                                ("Download metrics (CSV)", "metrics"),
+                                ("Download runs (NPZ)", "npz"),
+                                ("Download config (JSON)", "json"),
+                                ("Download replay (HTML)", "replay")):
                 button = gui.add_button(label)
                 button.on_click(lambda _, kind=kind: self._download(kind))
             upload = gui.add_upload_button("Load config (JSON)",
@@ -162,8 +174,15 @@ class Session:
                 box.on_update(self._user(lambda: self._set_view(visible=tuple(
                     n for n in CONTROLLERS if self._visible[n].value))))
                 self._visible[name] = box
-            self.charts = JointCharts(gui)
+            self.charts = BandedCharts(gui)
             self._metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
+            self.robustness = RobustnessPanel(gui, panel, self.charts, self._background_pool,
+                                              self.turns,
+                                              current_config=lambda: self.config,
+                                              redraw=self._set_view)
+            self.tuning = TuningPanel(gui, panel, self._background_pool, self.turns,
+                                      current_config=lambda: self.config,
+                                      apply_config=self.apply_config)
         panel.dock_left()
         panel.set_width(PLOT_PANEL_WIDTH)
         gui.main_panel.dock_right()  # the arm gets the middle of the window
@@ -203,6 +222,7 @@ class Session:
                 return
             self.config = config
             self._show_config(config, skip=name)
+            self._mark_preset()
             self.worker.submit(config)
 
     def _checked_with(self, name: str) -> SimulationConfig:
@@ -231,8 +251,16 @@ class Session:
         with self._config_lock:
             self.config = config
             self._show_config(config)
+            self._mark_preset()
             self.worker.submit(config)
         return True
+
+    def _mark_preset(self) -> None:
+        """The preset box says "modified" once a setting differs from the preset."""
+        name = next(n for n, title in PRESET_TITLES.items() if title == self._preset.value)
+        label = "Preset" if self.config == sims.preset(name) else "Preset (modified)"
+        if self._preset.label != label:
+            self._preset.label = label
 
     def _apply_preset(self) -> None:
         if self._writing():
@@ -241,27 +269,52 @@ class Session:
         self.apply_config(sims.preset(name))
 
     def load_config(self, uploaded) -> None:
-        """Apply an uploaded config JSON (`uploaded.name`, `uploaded.content`)."""
-        try:
-            config = SimulationConfig.from_json(uploaded.content)
-        except ConfigError as error:
-            self.notify(f"Could not load {uploaded.name}", str(error), color="red")
-            return
+        """Apply an uploaded config JSON (`uploaded.name`, `uploaded.content`), whole or
+        partial: the settings it leaves out keep their current values."""
+        with self._config_lock:
+            try:
+                config, names = self.config.with_json_overrides(uploaded.content)
+            except ConfigError as error:
+                self.notify(f"Could not load {uploaded.name}", str(error), color="red")
+                return
         if self.apply_config(config):
-            self.notify("Config loaded", uploaded.name, color="green")
+            shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6
+                                            else "")
+            body = (f"{shown} applied over the current settings; the others kept theirs."
+                    if len(names) < len(sims.PARAMETERS) else "Every setting from the file.")
+            self.notify("Config loaded", f"{uploaded.name}: {body}", color="green")
 
     def _download(self, kind: str) -> None:
+        """One click, one file (saved at once), named after its case, controllers, time."""
         with self._display_lock:
-            results = self.results
-        stem = f"vo_kang_{self.config.case}"
+            results, pinned = self.results, self.pinned
+        with self._config_lock:
+            config = self.config
         if kind == "json":
-            self.client.send_file_download(f"{stem}_config.json", self.config.to_json().encode())
-        elif results is None:
+            self._send(export.file_name(config.case, CONTROLLERS, "config", "json"),
+                       config.to_json().encode())
+            return
+        if results is None:
             self.notify("Nothing to download yet", "Wait for the first run to finish.")
+            return
+        case, names = next(iter(results.values())).config.case, tuple(results)
+        if kind == "replay":
+            self.notify("Preparing the replay", "The HTML file downloads in a few seconds.")
+            self._send(export.file_name(case, names, "replay", "html"),
+                       export.replay_html(results))
         elif kind == "csv":
-            self.client.send_file_download(f"{stem}_runs.csv", export.results_csv(results))
+            self._send(export.file_name(case, names, "runs", "csv"),
+                       export.results_csv(results, pinned))
+        elif kind == "metrics":
+            self._send(export.file_name(case, names, "metrics", "csv"),
+                       export.metrics_csv(results, pinned))
         else:
-            self.client.send_file_download(f"{stem}_runs.npz", export.results_npz(results))
+            self._send(export.file_name(case, names, "runs", "npz"),
+                       export.results_npz(results, pinned))
+
+    def _send(self, name: str, content: bytes) -> None:
+        if not self._closed:
+            self.client.send_file_download(name, content, save_immediately=True)
 
     def notify(self, title: str, body: str, *, color: str = "blue") -> None:
         if not self._closed:
@@ -366,6 +419,7 @@ class Session:
             self._show_status(text, 100.0)
             self._draw_traces()
         self.playback.redraw()
+        self.robustness.on_result(outcome)  # after the nominal run is shown
         if first and self._autoplay:
             self._set_playing(True)
             log.info("tab %d: first results shown %.2f s after connecting",
@@ -390,5 +444,7 @@ class Session:
             self._closed = True
         self._clock.remove(self.playback)
         self.worker.close()
+        self.robustness.close()
+        self.tuning.close()
         if self._own_clock:
             self._clock.close()

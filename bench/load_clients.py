@@ -340,7 +340,9 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
                                       timeout=timeout,
                                       rss=(lambda: rss_bytes(pid)) if pid else None))
         if pid is not None:
-            time.sleep(1.0)  # the last disconnects close their sessions
+            # The last disconnects close their sessions; the server frees them a second
+            # after the last one (app.server: RECLAIM_DELAY_S).
+            time.sleep(3.0)
             report.rss_after_bytes = rss_bytes(pid)
             peak = rss_bytes(pid, "VmHWM")  # the kernel's own peak, between samples too
             report.rss_peak_bytes = max(report.rss_peak_bytes, peak)

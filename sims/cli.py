@@ -1,4 +1,4 @@
-"""`python -m sims`: run, compare, bench, figures, params.
+"""`python -m sims`: run, compare, replay, bench, figures, params.
 
 Invalid input exits with code 2 and one line on stderr naming the parameter; a diverged
 run exits with code 3 (its JSON is still written).
@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
-from . import bench, figures, sweep_cli, tune_cli
+from . import bench, figures, replay, sweep_cli, tune_cli
 from .alarms import ALARM_NAMES
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from .parameters import PARAMETERS, ConfigError, parameter
@@ -32,6 +33,8 @@ class _Parser(argparse.ArgumentParser):
 def _add_run_settings(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--case", choices=("sign", "sat"), help="switching function")
     parser.add_argument("--preset", choices=tuple(PRESETS), help="start from a preset")
+    parser.add_argument("--config", metavar="FILE", help="a config JSON, whole or partial "
+                        "(tune's output, the dashboard's download), over the preset")
     parser.add_argument("--dt", type=float, help="RK4 step (s), default 1e-3")
     parser.add_argument("--duration", type=float, help="horizon (s), default 20")
     parser.add_argument(
@@ -44,8 +47,12 @@ def _add_run_settings(parser: argparse.ArgumentParser) -> None:
 
 
 def build_config(args: argparse.Namespace, controller: str | None = None) -> SimulationConfig:
-    """The config the flags describe: preset, then --case/--dt/--duration, then --set."""
+    """The config the flags describe: preset, then --config, then --case/--dt/--duration,
+    then --set."""
     config = preset(args.preset) if args.preset else SimulationConfig()
+    if args.config:
+        with open(args.config, "rb") as handle:
+            config, _ = config.with_json_overrides(handle.read())
     values: dict[str, object] = {}
     if controller is not None:
         values["controller"] = controller
@@ -127,6 +134,13 @@ def _compare(args: argparse.Namespace) -> int:
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    results = replay.write_replay(build_config(args), args.out)
+    size = os.path.getsize(args.out)
+    print(f"wrote {args.out} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
+    return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
+
+
 def _params(args: argparse.Namespace) -> int:
     defaults = SimulationConfig()
     for p in PARAMETERS:
@@ -149,6 +163,12 @@ def make_parser() -> argparse.ArgumentParser:
     _add_run_settings(compare)
     compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON")
     compare.set_defaults(handler=_compare)
+    replay_parser = commands.add_parser("replay", help="all three controllers as one HTML "
+                                        "file: the arm, the plots, metrics and config")
+    _add_run_settings(replay_parser)
+    replay_parser.add_argument("--out", metavar="PATH", default="replay.html",
+                               help="the HTML file to write (default replay.html)")
+    replay_parser.set_defaults(handler=_replay)
     bench_parser = commands.add_parser("bench", help="kernel speed against a NumPy baseline")
     bench.add_arguments(bench_parser)
     bench_parser.set_defaults(handler=bench.main)

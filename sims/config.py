@@ -257,16 +257,42 @@ class SimulationConfig:
     @classmethod
     def from_json(cls, text: str | bytes) -> SimulationConfig:
         """Parse a config JSON; oversized or malformed text raises ConfigError."""
-        if len(text) > MAX_CONFIG_BYTES:
-            raise ConfigError(
-                "config",
-                f"file is {len(text):,} bytes, larger than the {MAX_CONFIG_BYTES:,} allowed",
-            )
-        try:
-            data = json.loads(text)
-        except (ValueError, UnicodeDecodeError) as error:
-            raise ConfigError("config", f"not valid JSON ({error})") from None
-        return cls.from_dict(data)
+        return cls.from_dict(_parse_json(text))
+
+    def with_json_overrides(self, text: str | bytes) -> tuple[SimulationConfig, tuple[str, ...]]:
+        """Apply a config JSON, whole or partial (`{"antsmc": {"g0": 25}}`), over this one.
+
+        Args:
+            text: the JSON; the keys it leaves out keep their values here.
+
+        Returns:
+            The merged, validated config and the dotted names the JSON set.
+        """
+        data = _parse_json(text)
+        if not isinstance(data, dict):
+            raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
+        tree = self.to_dict()
+        names: list[str] = []
+        for key, value in data.items():
+            if isinstance(value, dict) and isinstance(tree.get(key), dict):
+                tree[key].update(value)
+                names.extend(f"{key}.{sub}" for sub in value)
+            else:
+                tree[key] = value
+                names.append(str(key))
+        return SimulationConfig.from_dict(tree), tuple(names)
+
+
+def _parse_json(text: str | bytes) -> Any:
+    if len(text) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            "config",
+            f"file is {len(text):,} bytes, larger than the {MAX_CONFIG_BYTES:,} allowed",
+        )
+    try:
+        return json.loads(text)
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ConfigError("config", f"not valid JSON ({error})") from None
 
 
 def _samples(n_steps: int, stride: int) -> int:

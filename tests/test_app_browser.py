@@ -131,10 +131,11 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
 
     # Change g0 through the page: click its slider's track.
     g0 = session.controls.handle("antsmc.g0")
-    track = page.locator(f'[id="{g0._impl.uuid}"]').bounding_box()
 
     def click_g0(fraction: float) -> float:
-        """Click the track; return the value that point stands for."""
+        """Click the track where it is now (the status line above it grows and shrinks
+        with the alarms it lists); return the value that point stands for."""
+        track = page.locator(f'[id="{g0._impl.uuid}"]').bounding_box()
         page.mouse.click(track["x"] + fraction * track["width"],
                          track["y"] + track["height"] / 2)
         return g0.min + fraction * (g0.max - g0.min)

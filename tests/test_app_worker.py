@@ -461,16 +461,19 @@ def test_exports_hold_every_run_and_the_exact_config(session):
     session._download("csv")
     session._download("npz")
     session._download("json")
-    downloads = session.client.downloads
-    text = downloads["vo_kang_sign_runs.csv"].decode()
+    # Names end in the UTC time: "vo_kang_case1-sign_antsmc-smc-ntsmc_runs_<time>.csv".
+    downloads = {name.rsplit("_", 1)[0] + "." + name.rsplit(".", 1)[1]: content
+                 for name, content in session.client.downloads.items()}
+    text = downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_runs.csv"].decode()
     rows = list(csv.reader(io.StringIO(text.split("\n", 1)[1])))
-    assert rows[0][:2] == ["time", "antsmc.q1"]
+    assert rows[0][:2] == ["time (s)", "antsmc.q1 (rad)"]
     assert len(rows) - 1 == len(session.results["antsmc"].time)
-    with np.load(io.BytesIO(downloads["vo_kang_sign_runs.npz"])) as npz:
+    with np.load(io.BytesIO(downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_runs.npz"])) as npz:
         np.testing.assert_array_equal(npz["smc/torque"], session.results["smc"].torque)
         summary = json.loads(str(npz["summary"]))
     assert summary["ntsmc"]["status"] == "ok"
-    config = sims.SimulationConfig.from_json(downloads["vo_kang_sign_config.json"])
+    config = sims.SimulationConfig.from_json(
+        downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_config.json"])
     assert config == session.config
 
 

@@ -129,3 +129,52 @@ def test_params_lists_every_parameter_with_its_range(capsys):
     out = capsys.readouterr().out
     assert "antsmc.gamma = 0.2" in out and "in (0, 1)" in out
     assert "antsmc.beta = None" in out and "tied to γ" in out
+
+
+def test_config_file_is_loaded_before_set_overrides(tmp_path):
+    from sims import SimulationConfig
+    from sims.cli import build_config, make_parser
+
+    path = tmp_path / "tuned.json"
+    path.write_text(SimulationConfig().with_values(
+        {"antsmc.g0": 25.0, "antsmc.g1": 8.0, "case": "sat"}).to_json())
+    args = make_parser().parse_args(
+        ["run", "--config", str(path), "--set", "antsmc.g1=9", "--duration", "8"])
+    config = build_config(args, args.controller)
+    assert (config.antsmc.g0, config.antsmc.g1, config.case, config.duration) == (
+        25.0, 9.0, "sat", 8.0)
+
+
+def test_a_partial_config_file_changes_only_what_it_names(tmp_path):
+    from sims import SimulationConfig
+    from sims.cli import build_config, make_parser
+    from sims.presets import preset
+
+    path = tmp_path / "g0.json"
+    path.write_text('{"antsmc": {"g0": 25}}')
+    args = make_parser().parse_args(["compare", "--preset", "paper_case_2", "--config",
+                                     str(path)])
+    assert build_config(args) == preset("paper_case_2").with_values({"antsmc.g0": 25.0})
+    merged, names = SimulationConfig().with_json_overrides('{"dt": 0.002, "smc": {"c": 3}}')
+    assert names == ("dt", "smc.c")
+    assert merged == SimulationConfig().with_values({"dt": 0.002, "smc.c": 3.0})
+
+
+@pytest.mark.parametrize("content, parameter", [
+    ('{"antsmc": {"g0": -1}}', "antsmc.g0"),
+    ('{"antsmc": {"zeta": 1}}', "antsmc.zeta"),
+    ("[1, 2]", "config"),
+    ("{not json", "config"),
+])
+def test_a_bad_config_file_exits_2_with_one_line_naming_the_parameter(
+        tmp_path, capsys, content, parameter):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    assert main(["run", "--config", str(path), "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {parameter}")
+
+
+def test_a_missing_config_file_exits_2(tmp_path, capsys):
+    assert main(["run", "--config", str(tmp_path / "none.json")]) == 2
+    assert "none.json" in capsys.readouterr().err

@@ -303,6 +303,11 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
                           session.worker.runs_cancelled))
         close(session)
 
+    # A first, smaller round warms what grows once: the simulation pool and viser's
+    # callback pool start threads as tabs need them (from 8 threads to 21 here, +26 MiB
+    # with their malloc arenas; later rounds add 1-3 MiB), which is not a leak.
+    run(run_load(url(dashboard), 10, changes=1, timeout=WAIT_S))
+    run(until(lambda: not dashboard.sessions, "the warm-up tabs to close"))
     monkeypatch.setattr(Session, "close", recording_close)
     threads_before = tab_threads()
     rss_before = trimmed_rss(dashboard)

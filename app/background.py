@@ -1,0 +1,172 @@
+"""A tab's background simulations: robustness plants and tuning candidates.
+
+They run in-process on the dashboard's shared pool, taking CPU turns at BACKGROUND
+priority (`app.fair_share`), so every tab's interactive reruns go first, chunk by chunk.
+A batch keeps at most `in_flight` runs on the pool at once: a big Monte Carlo never
+floods the pool's threads, which the interactive runs of all tabs need.
+
+Threads: a `JobRunner` owns one thread per panel; the job it runs calls `run_batch`,
+which submits to the pool and collects on that same thread. `start`, `cancel` and `close`
+may be called from any thread; `_cond` guards the mailbox and the flags.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+
+import pandas as pd
+
+import sims
+from sims import SimulationConfig, SimulationResult
+from sims.metric_table import COLUMNS, metric_values
+
+from .fair_share import BACKGROUND, Turns, run_in_turns
+
+log = logging.getLogger(__name__)
+
+Job = Callable[[Callable[[], bool]], None]  # a job gets its `stopped()` check
+
+
+def result_row(config: SimulationConfig, result: SimulationResult | None) -> dict:
+    """A run's row in the columns `sims.sweep.run_configs` uses for its summaries and
+    scores (controller, case, status, diverged_at, every metric); a run that did not
+    happen (None) is "cancelled"."""
+    if result is None:
+        return {"controller": config.controller, "case": config.case, "status": "cancelled",
+                "diverged_at": math.nan, **dict.fromkeys(COLUMNS, math.nan)}
+    return {"controller": config.controller, "case": config.case, "status": result.status,
+            "diverged_at": math.nan if result.diverged_at is None else result.diverged_at,
+            **metric_values(result)}
+
+
+def rows_table(configs: Sequence[SimulationConfig],
+               results: Sequence[SimulationResult | None]) -> pd.DataFrame:
+    """The rows of `result_row`, one per config, in order."""
+    return pd.DataFrame([result_row(c, r) for c, r in zip(configs, results)])
+
+
+def run_batch(
+    pool: Executor,
+    turns: Turns,
+    configs: Sequence[SimulationConfig],
+    *,
+    stopped: Callable[[], bool],
+    on_result: Callable[[int, SimulationResult], None] | None = None,
+    in_flight: int = 2,
+) -> list[SimulationResult | None]:
+    """Simulate `configs` at BACKGROUND priority, at most `in_flight` at once.
+
+    Args:
+        pool, turns: the dashboard's shared executor and CPU turns.
+        configs: validated configs (each names its controller).
+        stopped: checked between chunks; True cancels the runs in flight and the rest.
+        on_result: called on this thread with (index, result) for each completed run.
+        in_flight: runs on the pool at once.
+
+    Returns:
+        The results in the order of `configs`; None for a run cancelled or never started.
+    """
+    results: list[SimulationResult | None] = [None] * len(configs)
+    running: dict[Future, int] = {}
+    queue = iter(enumerate(configs))
+    while True:
+        while len(running) < max(1, in_flight) and not stopped():
+            item = next(queue, None)
+            if item is None:
+                break
+            index, config = item
+            running[pool.submit(run_in_turns, turns, BACKGROUND, sims.simulate, config,
+                                None, stopped)] = index
+        if not running:
+            return results
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for future in done:
+            index = running.pop(future)
+            result = future.result()
+            if result.status != "cancelled" and not stopped():
+                results[index] = result
+                if on_result is not None:
+                    on_result(index, result)
+
+
+class JobRunner:
+    """One background job at a time on its own thread; a new job cancels the running one.
+
+    Args:
+        name: the thread's name.
+        on_error: called (on the runner's thread) with the exception of a failed job.
+    """
+
+    def __init__(self, name: str, on_error: Callable[[BaseException], None] | None = None):
+        self._cond = threading.Condition()
+        self._pending: Job | None = None
+        self._generation = 0  # bumped by every start and cancel: a job sees it change
+        self._running = False
+        self._closed = False
+        self._on_error = on_error
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def start(self, job: Job) -> None:
+        """Run `job(stopped)` next; the job running now is told to stop."""
+        with self._cond:
+            if self._closed:
+                return
+            self._generation += 1
+            self._pending = job
+            self._cond.notify_all()
+
+    def cancel(self) -> None:
+        """Stop the running job and drop a pending one."""
+        with self._cond:
+            self._generation += 1
+            self._pending = None
+            self._cond.notify_all()
+
+    @property
+    def busy(self) -> bool:
+        with self._cond:
+            return self._running or self._pending is not None
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until no job is pending or running; False if `timeout` (s) passed."""
+        with self._cond:
+            return self._cond.wait_for(
+                lambda: self._closed or not (self._running or self._pending), timeout)
+
+    def close(self, timeout: float | None = 5.0) -> None:
+        with self._cond:
+            self._closed = True
+            self._generation += 1
+            self._pending = None
+            self._cond.notify_all()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                self._cond.wait_for(lambda: self._closed or self._pending is not None)
+                if self._closed:
+                    return
+                job, self._pending = self._pending, None
+                generation, self._running = self._generation, True
+
+            def stopped(generation: int = generation) -> bool:
+                # Read without the lock: a stale read only delays the stop by a chunk.
+                return self._closed or self._generation != generation
+
+            try:
+                job(stopped)
+            except Exception as error:  # the runner outlives a failed job
+                log.exception("background job failed")
+                if self._on_error is not None and not stopped():
+                    self._on_error(error)
+            finally:
+                with self._cond:
+                    self._running = False
+                    self._cond.notify_all()

@@ -1,0 +1,373 @@
+"""Robustness bands: the tab's Monte Carlo over the plant, drawn as shaded bands.
+
+After a tab's nominal run is shown, and while the "Monte Carlo" box is ticked, the panel
+runs N plants (`sims.sweep.monte_carlo_plants`: the mismatch, payload, disturbance and
+noise magnitudes of the current settings, the same N plants for every controller) for
+each controller at BACKGROUND priority (`app.background`). Each finished plant is
+reduced at once to the min and max of its error and torque per time bucket (the edges
+of the nominal charts, `app.plots.time_edges`), so N = 500 costs a few tens of MB, not
+the full series. Across the plants, per bucket, the charts get a shaded band from the
+5th to the 95th percentile and a thin line for the worst plant; the metrics get median /
+p95 / worst columns and the diverged share (`sims.sweep_table.summary_table`). The bands
+fill in as plants finish; any newer change of the settings stops the Monte Carlo, and
+the next nominal result starts it again.
+
+Threads: viser's callback threads tick the box or move N (`_restart`); the session's
+worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
+thread runs the plants and computes the band statistics, then publishes them under
+`_lock` and asks the session to redraw (which draws under its display lock and reads the
+published statistics through `bands_of`).
+"""
+
+from __future__ import annotations
+
+import html
+import threading
+import time
+import warnings
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
+from sims.robustness import spread_text
+from sims.sweep import monte_carlo_plants
+from sims.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
+
+from .background import JobRunner, result_row, run_batch
+from .fair_share import Turns
+from .plots import (
+    COLORS,
+    DRAW_ORDER,
+    JointCharts,
+    View,
+    chart_axes,
+    chart_data,
+    chart_scales,
+    chart_title,
+    envelope,
+    log_magnitude,
+    time_edges,
+)
+from .worker import RunOutcome
+
+MIN_PLANTS, MAX_PLANTS, DEFAULT_PLANTS = 10, 500, 50
+BAND_LOW, BAND_HIGH = 0.05, 0.95  # the shaded band: these quantiles over the plants
+REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
+MONTE_CARLO_SEED = 0
+BANDED = ("Error", "Torque")  # the quantities that get bands
+METRIC_LABELS = {"max_abs_error": "max |e| (rad)", "rms_error": "RMS e (rad)",
+                 "chattering": "chattering", "peak_torque_initial": "peak |τ| 0-0.5 s"}
+
+
+def bucket_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:
+    """One plant's error and torque, reduced to (3 joints, buckets, [min, max])."""
+    out = {}
+    for quantity, values in (("Error", result.tracking_error), ("Torque", result.torque)):
+        pairs = np.stack([envelope(result.time, values[:, j], edges).reshape(-1, 2)
+                          for j in range(3)])
+        out[quantity] = np.stack([np.fmin(pairs[..., 0], pairs[..., 1]),
+                                  np.fmax(pairs[..., 0], pairs[..., 1])], axis=-1
+                                 ).astype(np.float32)
+    return out
+
+
+@dataclass(frozen=True)
+class Band:
+    """Per joint and bucket (3, B): the band's edges and the worst plant's envelope
+    (`worst_low` is None for a magnitude, which has only an upper worst)."""
+
+    low: np.ndarray
+    high: np.ndarray
+    worst_high: np.ndarray
+    worst_low: np.ndarray | None
+
+
+def nan_quantile(values: np.ndarray, q: float) -> np.ndarray:
+    """`np.nanquantile(values, q, axis=0)` (linear interpolation), vectorised: numpy's
+    goes column by column, a second for a few hundred plants."""
+    ordered = np.sort(values, axis=0)  # NaN last
+    count = np.sum(~np.isnan(values), axis=0)
+    position = q * np.maximum(count - 1, 0)
+    below = np.floor(position).astype(int)
+    above = np.minimum(below + 1, np.maximum(count - 1, 0))
+    low = np.take_along_axis(ordered, below[None], axis=0)[0]
+    high = np.take_along_axis(ordered, above[None], axis=0)[0]
+    out = low + (position - below) * (high - low)
+    return np.where(count > 0, out, np.nan)
+
+
+def band_of(extremes: list[np.ndarray], magnitude: bool) -> Band:
+    """The band over plants of one controller and quantity.
+
+    Args:
+        extremes: per plant, (3, B, 2) bucket minima and maxima.
+        magnitude: the band of the bucket max |value| (the log view), else of the signed
+            value (the 5th percentile of the bucket minima to the 95th of the maxima).
+    """
+    stacked = np.stack(extremes).astype(float)  # (N, 3, B, 2)
+    with warnings.catch_warnings():  # a bucket no plant reached is NaN, as on the charts
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if magnitude:
+            peak = np.nanmax(np.abs(stacked), axis=-1)
+            return Band(nan_quantile(peak, BAND_LOW),
+                        nan_quantile(peak, BAND_HIGH), np.nanmax(peak, axis=0), None)
+        low, high = stacked[..., 0], stacked[..., 1]
+        return Band(nan_quantile(low, BAND_LOW), nan_quantile(high, BAND_HIGH),
+                    np.nanmax(high, axis=0), np.nanmin(low, axis=0))
+
+
+@dataclass(frozen=True)
+class BandSet:
+    """The published bands of one nominal config: `bands[(controller, view key)]`, where
+    the view key is "Error", "Error log" or "Torque"; `plants` per controller so far."""
+
+    config: SimulationConfig
+    bands: dict[tuple[str, str], Band]
+    plants: dict[str, int]
+
+
+def view_key(view: View) -> str | None:
+    """Which band a view draws, None for a quantity without bands."""
+    if view.quantity not in BANDED:
+        return None
+    return "Error log" if view.quantity == "Error" and view.log_error else view.quantity
+
+
+def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set: BandSet | None,
+               view: View, joint: int) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...],
+                                                tuple[dict, ...] | None]:
+    """A chart's data and series with the bands of the visible controllers appended.
+
+    Returns:
+        (data, series, the uPlot `bands` option or None).
+    """
+    key = view_key(view)
+    if band_set is None or key is None:
+        return data, series, None
+    log = key == "Error log"
+    data, series, fills = list(data), list(series), []
+    for name in DRAW_ORDER:
+        band = band_set.bands.get((name, key))
+        if band is None or name not in view.visible:
+            continue
+        color, label = COLORS[name], name.upper()
+        lines = [(band.high, f"{label} p{100 * BAND_HIGH:g}", {"width": 0.6, "alpha": 0.5}),
+                 (band.low, f"{label} p{100 * BAND_LOW:g}", {"width": 0.6, "alpha": 0.5}),
+                 (band.worst_high, f"{label} worst", {"width": 0.8, "dash": [2, 3]})]
+        if band.worst_low is not None:
+            lines.append((band.worst_low, f"{label} worst", {"width": 0.8, "dash": [2, 3]}))
+        fills.append({"series": (len(series), len(series) + 1), "fill": color + "2e"})
+        for values, text, style in lines:
+            column = np.repeat(values[joint], 2)  # both points of each bucket
+            data.append(log_magnitude(column) if log else column)
+            series.append({"label": text, "stroke": color, "spanGaps": True,
+                           "points": {"show": False}, **style})
+    return tuple(data), tuple(series), tuple(fills) or None
+
+
+def nominal_edges(results: dict[str, SimulationResult]) -> np.ndarray:
+    """The bucket edges of the nominal charts (as `app.plots.chart_data` takes them)."""
+    longest = max(results.values(), key=lambda r: len(r.time))
+    return time_edges(longest.config.duration, len(longest.time))
+
+
+class BandedCharts(JointCharts):
+    """The per-joint charts, with the robustness bands of `bands_of(results)` drawn on
+    the error and torque views. Not thread-safe: called under the session's display lock."""
+
+    def __init__(self, gui, **options):
+        super().__init__(gui, **options)
+        self.bands_of: Callable[[dict[str, SimulationResult]], BandSet | None] = (
+            lambda results: None)
+
+    def show(self, results: dict[str, SimulationResult],
+             pinned: dict[str, SimulationResult] | None, view: View,
+             cursor_time: float | None) -> None:
+        self._view, self._cursor_time = view, cursor_time
+        band_set = self.bands_of(results)
+        duration = max(r.config.duration for r in results.values())
+        for joint, handle in enumerate(self.handles):
+            data, series = chart_data(results, pinned, view, joint)
+            data, series, bands = with_bands(data, series, band_set, view, joint)
+            # Options only when they change (a rebuild in the browser); data always.
+            for name, value in (("title", chart_title(view, joint)),
+                                ("scales", chart_scales(duration)),
+                                ("axes", chart_axes(view, joint, cursor_time)),
+                                ("series", series), ("bands", bands)):
+                if getattr(handle, name) != value:
+                    setattr(handle, name, value)
+            handle.data = data
+
+
+def summary_html(table: pd.DataFrame, plants: int, total: int) -> str:
+    """Median / p95 / worst of each summary metric per controller, and the diverged share."""
+    labels = ("median", f"p{PERCENTILE}", "worst")
+    head = "".join(f'<th colspan="3" style="color:{COLORS[row.controller]}">'
+                   f"{CONTROLLER_NAMES[row.controller]}</th>" for row in table.itertuples())
+    sub = "".join(f'<th style="text-align:right;padding:0 4px">{label}</th>'
+                  for _ in table.itertuples() for label in labels)
+    rows = []
+    for name in SUMMARY_METRICS:
+        cells = "".join(f'<td style="text-align:right;padding:0 4px">'
+                        f"{_number(getattr(row, f'{name}_{label}'))}</td>"
+                        for row in table.itertuples() for label in labels)
+        rows.append(f"<tr><td>{html.escape(METRIC_LABELS[name])}</td>{cells}</tr>")
+    diverged = "".join(f'<td colspan="3" style="text-align:center">{100 * row.diverged_share:.0f} %'
+                       f" of {row.runs}</td>" for row in table.itertuples())
+    rows.append(f"<tr><td>diverged</td>{diverged}</tr>")
+    return ('<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
+            f"<div>Monte Carlo: {plants} of {total} plant runs; worst joint per run.</div>"
+            '<table id="robustness-table" style="border-collapse:collapse;width:100%">'
+            f"<tr><th></th>{head}</tr><tr><th></th>{sub}</tr>{''.join(rows)}</table></div>")
+
+
+def _number(value: float) -> str:
+    if not np.isfinite(value):
+        return "–"
+    return f"{value:.3g}" if 1e-2 <= abs(value) < 1e4 or value == 0 else f"{value:.2e}"
+
+
+class RobustnessPanel:
+    """The "Robustness" tab, the table under the metrics, and the Monte Carlo behind them.
+
+    Construct it inside the plot panel's "Plots" tab, after the metrics: the summary
+    table goes there, the controls into a tab of their own.
+
+    Args:
+        gui: the tab's GUI API.
+        panel: the plot panel (its tabs).
+        charts: the charts that draw the bands (their `bands_of` is set here).
+        pool, turns: the dashboard's shared executor and CPU turns.
+        current_config: the settings the tab runs now (a newer one stops the bands).
+        redraw: redraws the charts (takes the session's display lock).
+    """
+
+    def __init__(self, gui, panel, charts: BandedCharts, pool: Executor, turns: Turns, *,
+                 current_config: Callable[[], SimulationConfig], redraw: Callable[[], None]):
+        self._pool, self._turns = pool, turns
+        self._current_config, self._redraw = current_config, redraw
+        self._lock = threading.Lock()  # guards _nominal, _published and _enabled_n
+        self._nominal: RunOutcome | None = None
+        self._published: BandSet | None = None
+        self._table = gui.add_html("")
+        with panel.add_tab("Robustness"):
+            gui.add_markdown(
+                "**Monte Carlo bands**: after each run, the same N random plants for every "
+                "controller, drawn on the Error and Torque plots as a 5-95 % band and the "
+                "worst plant; summary under the metrics. Set the spread in *Plant*: "
+                "mismatch and noise.")
+            self.enabled = gui.add_checkbox("Monte Carlo", False,
+                                            hint="Runs below every tab's interactive reruns.")
+            self.plants = gui.add_slider("Plants N", MIN_PLANTS, MAX_PLANTS, 10, DEFAULT_PLANTS)
+            self._status = gui.add_html(self._status_html("off"))
+        self._runner = JobRunner("robustness-bands")
+        self._settings = (False, DEFAULT_PLANTS)
+        self.enabled.on_update(lambda _: self._restart())
+        self.plants.on_update(lambda _: self._restart())
+        charts.bands_of = self.bands_of
+
+    # Any thread.
+    def bands_of(self, results: dict[str, SimulationResult]) -> BandSet | None:
+        """The published bands, if they belong to these results' settings."""
+        with self._lock:
+            if self._nominal is None or self._nominal.results is not results:
+                return None
+            return self._published
+
+    @property
+    def busy(self) -> bool:
+        return self._runner.busy
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        return self._runner.wait_idle(timeout)
+
+    def on_result(self, outcome: RunOutcome) -> None:
+        """A nominal result is shown: start its Monte Carlo (if the box is ticked)."""
+        with self._lock:
+            previous, self._nominal = self._nominal, outcome
+            kept = (previous is not None and previous.config == outcome.config
+                    and self._settings == (self.enabled.value, int(self.plants.value))
+                    and (self._published is not None or self._runner.busy))
+        if not kept:
+            self._restart()
+        elif self._published is not None:
+            self._redraw()  # the same settings again: the bands still hold
+
+    def close(self) -> None:
+        self._runner.close()
+
+    # The callback threads and the worker thread.
+    def _restart(self) -> None:
+        enabled, n = self.enabled.value, int(self.plants.value)
+        with self._lock:
+            outcome, had_bands = self._nominal, self._published is not None
+            self._published, self._settings = None, (enabled, n)
+        if enabled and outcome is not None:
+            self._runner.start(lambda stopped: self._run(outcome, n, stopped))
+        else:
+            self._runner.cancel()
+            self._status.content = self._status_html("off" if not enabled else
+                                                     "waiting for the run")
+            self._table.content = ""
+        if had_bands:
+            self._redraw()
+
+    # The runner's thread.
+    def _run(self, outcome: RunOutcome, n: int, stopped: Callable[[], bool]) -> None:
+        config = outcome.config
+        edges = nominal_edges(outcome.results)
+        plants = {name: monte_carlo_plants(config.with_values({"controller": name}), n,
+                                           MONTE_CARLO_SEED) for name in CONTROLLERS}
+        order = [plants[name][i] for i in range(n) for name in CONTROLLERS]
+        extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in CONTROLLERS}
+        rows: list[dict] = []
+        next_draw = time.monotonic() + REDRAW_S
+
+        def stale() -> bool:
+            return stopped() or self._current_config() != config
+
+        def finished(_index: int, result: SimulationResult) -> None:
+            nonlocal next_draw
+            extremes[result.config.controller].append(bucket_extremes(result, edges))
+            rows.append(result_row(result.config, result))
+            if time.monotonic() >= next_draw:
+                self._publish(outcome, extremes, rows, n, stale)
+                next_draw = time.monotonic() + REDRAW_S
+
+        self._status.content = self._status_html(f"0 of {n} plants per controller · "
+                                                 f"{spread_text(config)}")
+        run_batch(self._pool, self._turns, order, stopped=stale, on_result=finished,
+                  in_flight=self._turns.slots)
+        self._publish(outcome, extremes, rows, n, stale)
+
+    def _publish(self, outcome: RunOutcome, extremes: dict[str, list[dict[str, np.ndarray]]],
+                 rows: list[dict], n: int, stale: Callable[[], bool]) -> None:
+        if not rows or stale():
+            return
+        bands = {}
+        for name, per_plant in extremes.items():
+            if per_plant:
+                for key, quantity, magnitude in (("Error", "Error", False),
+                                                 ("Error log", "Error", True),
+                                                 ("Torque", "Torque", False)):
+                    bands[(name, key)] = band_of([p[quantity] for p in per_plant], magnitude)
+        plants = {name: len(per_plant) for name, per_plant in extremes.items()}
+        table = summary_table(pd.DataFrame(rows))
+        with self._lock:
+            if self._nominal is not outcome or stale():
+                return
+            self._published = BandSet(outcome.config, bands, plants)
+        done = min(plants.values())
+        state = "done" if done == n else "running"
+        self._status.content = self._status_html(
+            f"{state}: {done} of {n} plants per controller · {spread_text(outcome.config)}")
+        self._table.content = summary_html(table, len(rows), n * len(CONTROLLERS))
+        self._redraw()
+
+    @staticmethod
+    def _status_html(text: str) -> str:
+        return f'<div id="robustness-status" style="font-size:0.8em">{html.escape(text)}</div>'

@@ -1,0 +1,87 @@
+"""Poses of a URDF's joint frames from joint angles, for drawing an arm in viser: the
+dashboard's playback (`app.scene`) and the replay file (`sims.replay`) share them.
+
+A revolute joint's frame, relative to its parent, is the joint origin followed by a
+rotation of the joint angle about the joint axis, so only its orientation moves:
+orientations for a whole run are one vectorised quaternion product.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .result import SimulationResult
+
+
+def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:
+    """The frame handles `ViserUrdf` drew, which of them are actuated, their origin
+    orientations (wxyz) and the actuated joints' axes.
+
+    ViserUrdf keeps its frame handles in joint-map order (private attributes; its own
+    update_cfg walks them the same way).
+    """
+    handles = list(viser_urdf._joint_frames)
+    joints = list(viser_urdf._joint_map_values)
+    actuated_names = viser_urdf._urdf.actuated_joint_names
+    actuated = [i for i, joint in enumerate(joints) if joint.name in actuated_names]
+    origins = [np.eye(4) if joint.origin is None else joint.origin for joint in joints]
+    origin_wxyz = np.array([_matrix_quaternion(o[:3, :3]) for o in origins])
+    axes = np.array([np.asarray(joints[i].axis, dtype=float) for i in actuated])
+    return handles, actuated, origin_wxyz, axes
+
+
+def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray,
+                       angles: np.ndarray) -> np.ndarray:
+    """wxyz of actuated frames: the joint origin, then the angle about the joint axis.
+
+    Args:
+        origin_wxyz: (n_actuated, 4) orientations of the joint origins.
+        axes: (n_actuated, 3) unit joint axes.
+        angles: (N, n_actuated) joint angles (rad).
+
+    Returns:
+        (N, n_actuated, 4) orientations.
+    """
+    half = 0.5 * np.asarray(angles, dtype=float)[..., None]
+    rotation = np.concatenate([np.cos(half), np.sin(half) * axes], axis=-1)
+    return _quaternion_product(origin_wxyz, rotation)
+
+
+def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _matrix_quaternion(r: np.ndarray) -> np.ndarray:
+    """wxyz of a rotation matrix (Shepperd's method, the largest pivot)."""
+    trace = np.trace(r)
+    if trace > 0:
+        k = 2.0 * math.sqrt(1.0 + trace)
+        return np.array([0.25 * k, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k,
+                         (r[1, 0] - r[0, 1]) / k])
+    i = int(np.argmax(np.diag(r)))
+    j, l = (i + 1) % 3, (i + 2) % 3
+    k = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[l, l])
+    q = np.zeros(4)
+    q[0] = (r[l, j] - r[j, l]) / k
+    q[1 + i] = 0.25 * k
+    q[1 + j] = (r[j, i] + r[i, j]) / k
+    q[1 + l] = (r[l, i] + r[i, l]) / k
+    return q
+
+
+def held_angles(result: SimulationResult, angles: np.ndarray, times: np.ndarray,
+                 n_actuated: int) -> np.ndarray:
+    """Angles at the playback times, padded with zeros for the wrist; a diverged run
+    holds its last finite pose."""
+    rows = np.minimum(np.searchsorted(result.time, times), len(result.time) - 1)
+    full = np.zeros((len(rows), n_actuated))
+    full[:, : angles.shape[1]] = angles[rows]
+    finite = np.all(np.isfinite(full), axis=1)
+    return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]

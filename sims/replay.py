@@ -1,0 +1,181 @@
+"""`python -m sims replay`: one self-contained HTML file of a comparison to hand out.
+
+The page opens offline from disk: the arm's animation recorded with viser's scene
+serializer (the meshes once, then per frame only the orientations of the three actuated
+joints, of the arm and of a ghost at the reference, at `FRAME_RATE`), the run's plots as
+SVGs drawn by `sims.figures`, the metrics, and the config as JSON (which the dashboard's
+"Load config" takes back). viser and the URDF are imported only here.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from . import figures
+from .config import CONTROLLER_NAMES, SimulationConfig
+from .joint_poses import held_angles, joint_frames, joint_orientations
+from .result import SimulationResult
+from .simulation import simulate_all
+
+FRAME_RATE = 30.0  # poses per simulated second, about what a browser draws
+GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
+PLOTTED = ("positions", "errors", "torques")  # the figures of the run's case, errors log
+ARM_SHOWN = "antsmc"
+
+
+def scene_html(result: SimulationResult) -> str:
+    """The viser player page with the arm following `result` and its ghost the reference."""
+    import viser
+    from viser.extras import ViserUrdf
+
+    import assets
+
+    with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner regardless
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        server.scene.configure_default_lights(cast_shadow=False)
+        server.scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy",
+                              shadow_opacity=0.0)
+        server.initial_camera.position = (1.35, -1.55, 1.25)
+        server.initial_camera.look_at = (0.1, 0.0, 0.6)
+        urdf = assets.load_urdf()
+        arms = [joint_frames(ViserUrdf(server, urdf, root_node_name="/arm")),
+                joint_frames(ViserUrdf(server, urdf, root_node_name="/ghost",
+                                       mesh_color_override=GHOST_COLOR))]
+        duration = float(result.time[-1])
+        times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
+        tracks = []
+        for (handles, actuated, origin_wxyz, axes), angles in zip(
+                arms, (result.q, result.q_des), strict=True):
+            held = held_angles(result, angles, times, len(actuated))
+            tracks.append(joint_orientations(origin_wxyz[actuated], axes, held))
+            for i, handle in enumerate(handles):  # every frame at zero, fixed ones for good
+                handle.wxyz = origin_wxyz[i]
+        serializer = server.get_scene_serializer()
+        moving = [(handles, actuated, np.any(np.ptp(track, axis=0) > 0, axis=-1))
+                  for (handles, actuated, _, _), track in zip(arms, tracks, strict=True)]
+        for frame in range(len(times)):
+            if frame:
+                serializer.insert_sleep(float(times[frame] - times[frame - 1]))
+            for (handles, actuated, moves), track in zip(moving, tracks, strict=True):
+                for k, i in enumerate(actuated):
+                    if moves[k]:  # the wrist joints never move: no messages for them
+                        handles[i].wxyz = track[frame, k]
+        return serializer.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+
+
+def plot_svgs(results: dict[str, SimulationResult]) -> list[str]:
+    """The case's figures (positions, |e| on a log axis, torques) as inline SVG."""
+    config = next(iter(results.values())).config
+    svgs = []
+    for quantity in PLOTTED:
+        variant = "log" if quantity == "errors" else ""
+        spec = next(s for s in figures.FIGURES if s.quantity == quantity
+                    and s.case == config.case and s.variant == variant)
+        figure = figures.draw_figure(spec, results)
+        buffer = io.StringIO()
+        figure.savefig(buffer, format="svg", metadata={"Date": None})
+        text = buffer.getvalue()
+        svgs.append(text[text.index("<svg"):])
+    return svgs
+
+
+def metrics_table(results: dict[str, SimulationResult]) -> str:
+    """The metrics side by side, as an HTML table."""
+    names = list(results)
+    rows: list[tuple[str, list[str]]] = [("status", [results[n].status_text() for n in names])]
+
+    def per_joint(label: str, attribute: str, fmt: str) -> None:
+        for joint in range(3):
+            cells = []
+            for name in names:
+                values = getattr(results[name].metrics, attribute)
+                cells.append("-" if values is None else format(values[joint], fmt))
+            rows.append((f"{label} joint {joint + 1}", cells))
+
+    per_joint("max |e| in window (rad)", "max_abs_error", ".2e")
+    per_joint("rms e in window (rad)", "rms_error", ".2e")
+    per_joint("peak |τ| (N m)", "peak_torque", ".1f")
+    chattering = [results[n].metrics.chattering for n in names]
+    rows.append(("chattering (N m/s)", ["-" if v is None else f"{v:.3g}" for v in chattering]))
+    settle = [results[n].metrics.settle_time for n in names]
+    rows.append(("settles below 1e-3 rad at (s)",
+                 ["never" if v is None else f"{v:.3f}" for v in settle]))
+    head = "".join(f"<th>{html.escape(CONTROLLER_NAMES[results[n].controller])}</th>"
+                   for n in names)
+    body = "".join("<tr><th>" + html.escape(label) + "</th>"
+                   + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>"
+                   for label, cells in rows)
+    return f'<table id="metrics"><tr><th></th>{head}</tr>{body}</table>'
+
+
+_STYLE = """
+#replay-panel{position:fixed;top:0;right:0;width:min(46vw,760px);height:calc(100vh - 56px);
+overflow:auto;background:#fff;border-left:1px solid #ccc;z-index:1000;
+font:13px system-ui,sans-serif;
+padding:10px 14px;box-sizing:border-box}
+#replay-panel.closed{width:auto;height:auto;padding:4px}
+#replay-panel.closed>:not(#replay-toggle){display:none}
+#replay-panel svg{width:100%;height:auto}
+#replay-panel table{border-collapse:collapse;margin:6px 0}
+#replay-panel td,#replay-panel th{border:1px solid #ddd;padding:2px 6px;text-align:right}
+#replay-panel pre{background:#f6f6f6;max-height:220px;overflow:auto;font-size:11px}
+"""
+
+
+def replay_html(results: dict[str, SimulationResult]) -> str:
+    """The whole page: the viser player with the arm (following the proposed controller
+    when it ran), and a side panel with the plots, the metrics and the config.
+
+    Args:
+        results: runs of one config, by controller name.
+
+    Returns:
+        An HTML document that needs no network and no server.
+    """
+    shown = results.get(ARM_SHOWN) or next(iter(results.values()))
+    config = shown.config
+    page = scene_html(shown)
+    config_json = config.to_json()
+    config_link = ("data:application/json;base64,"
+                   + base64.b64encode(config_json.encode()).decode("ascii"))
+    title = (f"{figures.CASE_TITLES[config.case]}: "
+             + ", ".join(CONTROLLER_NAMES[n] for n in results))
+    panel = (
+        f'<style>{_STYLE}</style><div id="replay-panel">'
+        '<button id="replay-toggle" onclick="this.parentNode.classList.toggle(\'closed\')">'
+        "plots and metrics ⇄</button>"
+        f"<h3>Vo &amp; Kang (2018) replay: {html.escape(title)}</h3>"
+        f"<p>The arm follows {html.escape(CONTROLLER_NAMES[shown.controller])}; the "
+        f"translucent ghost follows the reference. Horizon {config.duration:g} s, "
+        f"dt = {config.dt:g} s.</p>"
+        "<h4>Metrics</h4>" + metrics_table(results)
+        + "<h4>Plots</h4>"
+        + "".join(f'<div class="plot">{svg}</div>' for svg in plot_svgs(results))
+        + '<h4>Config</h4><p><a id="config-download" download="config.json" '
+        f'href="{config_link}">Download config (JSON)</a>: the dashboard\'s "Load config '
+        '(JSON)" takes it back.</p>'
+        f'<pre id="config">{html.escape(config_json)}</pre></div>'
+    )
+    end = page.rindex("</body>")
+    return page[:end] + panel + page[end:]
+
+
+def write_replay(config: SimulationConfig, path: str | Path) -> dict[str, SimulationResult]:
+    """Run the three controllers on `config` and write their replay page to `path`.
+
+    Returns:
+        The runs, by controller name.
+    """
+    results = simulate_all(config)
+    Path(path).write_text(replay_html(results), encoding="utf-8")
+    return results

@@ -1,0 +1,243 @@
+"""The robustness and tuning panels: driven from Python on a FakeClient (bands computed
+from real plant runs and drawn, cancelled by a newer change; a tiny tuning job whose
+front is shown and loads into the sliders), then once each in headless Chromium with a
+screenshot in test-output/."""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+from test_app_worker import FakeClient
+
+import sims
+from app import robustness
+from app.plots import envelope
+from app.robustness import BAND_HIGH, nominal_edges
+from app.session import Session
+from sims.sweep import monte_carlo_plants
+
+IDLE_TIMEOUT = 120.0  # s: the first run in a process loads the compiled kernel
+SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2,
+         "mismatch.payload": 2.0}
+
+
+@pytest.fixture(scope="module")
+def server():
+    instance = viser.ViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()
+
+
+@pytest.fixture
+def tab(server):
+    executor = ThreadPoolExecutor(max_workers=8)
+    session = Session(FakeClient(server), executor, autoplay=False)
+    assert session.worker.wait_idle(IDLE_TIMEOUT)
+    yield session
+    session.close()
+    executor.shutdown(wait=True)
+    server.gui.reset()
+
+
+def short(tab: Session, **values) -> None:
+    assert tab.apply_config(tab.config.with_values({**SHORT, **values}))
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+
+
+def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
+    short(tab)
+    tab._set_view(quantity="Error", log_error=True)
+    assert tab.charts.handles[0].bands is None  # off by default
+    tab.robustness.plants.value = 10
+    tab.robustness.enabled.value = True
+    time.sleep(0.05)
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    band_set = tab.charts.bands_of(tab.results)
+    assert band_set is not None and band_set.plants == dict.fromkeys(sims.CONTROLLERS, 10)
+
+    # The worst plant's envelope, from the same plants run one by one.
+    edges = nominal_edges(tab.results)
+    peaks = []
+    for plant in monte_carlo_plants(tab.config.with_values({"controller": "smc"}), 10):
+        run = sims.simulate(plant)
+        pairs = envelope(run.time, run.tracking_error[:, 0], edges).reshape(-1, 2)
+        peaks.append(np.fmax(np.abs(pairs[:, 0]), np.abs(pairs[:, 1])))
+    band = band_set.bands[("smc", "Error log")]
+    np.testing.assert_allclose(band.worst_high[0], np.nanmax(peaks, axis=0), rtol=1e-6)
+    np.testing.assert_allclose(band.high[0], np.nanquantile(peaks, BAND_HIGH, axis=0),
+                               rtol=1e-6)
+    assert np.all(band.low <= band.high) and np.all(band.high <= band.worst_high)
+
+    # Drawn: a shaded band between two added series per controller.
+    handle = tab.charts.handles[0]
+    assert len(handle.bands) == 3
+    for fill in handle.bands:
+        upper, lower = fill["series"]
+        assert "p95" in handle.series[upper]["label"] and "p5" in handle.series[lower]["label"]
+    assert len(handle.data) == len(handle.series)
+    table = tab.robustness._table.content
+    assert "robustness-table" in table and "30 of 30 plant runs" in table
+    assert "done: 10 of 10" in tab.robustness._status.content
+
+    # Off again: the bands go.
+    tab.robustness.enabled.value = False
+    assert tab.charts.handles[0].bands is None
+
+
+def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypatch):
+    calls = []
+    real = robustness.run_batch
+
+    def recording(pool, turns, configs, **options):
+        started = time.monotonic()
+        results = real(pool, turns, configs, **options)
+        calls.append((configs[0].antsmc.g0, len(configs), sum(r is not None for r in results),
+                      time.monotonic() - started))
+        return results
+
+    monkeypatch.setattr(robustness, "run_batch", recording)
+    short(tab, duration=4.0)
+    tab.robustness.plants.value = 500  # 1500 runs: far longer than the test waits
+    tab.robustness.enabled.value = True
+    deadline = time.monotonic() + IDLE_TIMEOUT
+    while tab.charts.bands_of(tab.results) is None and time.monotonic() < deadline:
+        time.sleep(0.05)  # the first bands are published
+    assert tab.charts.bands_of(tab.results) is not None
+    tab.controls.handle("antsmc.g0").value = 33.0
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    deadline = time.monotonic() + IDLE_TIMEOUT
+    while len(calls) < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    first_g0, total, done, seconds = calls[0]
+    assert first_g0 != 33.0 and total == 1500 and 0 < done < total
+    tab.robustness.enabled.value = False  # stops the second Monte Carlo too
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    assert [call[0] for call in calls] == [first_g0, 33.0]
+    assert calls[1][2] < 1500
+
+
+def test_a_tiny_tuning_job_shows_its_front_and_a_point_loads_into_the_sliders(tab):
+    short(tab)
+    tuning = tab.tuning
+    tuning.controller.value = "SMC"
+    tuning.trials.value = 8
+    tuning.start()
+    time.sleep(0.05)
+    assert tuning.wait_idle(IDLE_TIMEOUT)
+    front = tuning.fronts()["smc"]
+    assert front and "done" in tuning._status.content
+    values = np.array([(p.error, p.chattering) for p in front])
+    assert sims.pareto.non_dominated(values).all()
+    # Drawn: x is log10 max |e|, the SMC front is the series after x.
+    data = tuning.chart.data
+    shown = np.isfinite(data[2])
+    assert shown.sum() == len(front)
+    np.testing.assert_allclose(sorted(data[0][shown]), sorted(np.log10(values[:, 0])))
+    assert np.isfinite(data[4]).sum() == 1 and np.isfinite(data[5]).sum() == 1  # markers
+    assert len(tuning.choice.options) == len(front) + 1
+
+    # Choosing a point (as the browser does) loads its gains and reruns.
+    label = tuning.choice.options[-1]
+    point = front[-1]
+    assert point.label == label
+    runs = tab.runs_shown
+    tuning.choice.value = label
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    for name, value in point.params.items():
+        assert tab.controls.read(name) == pytest.approx(value)
+        assert tab.config.get(name) == pytest.approx(value)
+    assert tab.runs_shown == runs + 1
+    assert tab.results["smc"].config.smc == tab.config.smc
+
+
+def test_closing_the_tab_cancels_its_tuning_job(server):
+    executor = ThreadPoolExecutor(max_workers=8)
+    session = Session(FakeClient(server), executor, autoplay=False)
+    try:
+        assert session.worker.wait_idle(IDLE_TIMEOUT)
+        session.tuning.trials.value = 500
+        session.tuning.start()
+        time.sleep(0.3)
+        assert session.tuning.busy
+        started = time.monotonic()
+        session.close()
+        assert not session.tuning._runner._thread.is_alive()
+        assert time.monotonic() - started < 5.0
+    finally:
+        executor.shutdown(wait=True)
+        server.gui.reset()
+
+
+# --- In headless Chromium -----------------------------------------------------------
+
+CHROMIUM = "/usr/bin/chromium"
+OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
+WAIT_MS = 90_000
+
+
+@pytest.fixture(scope="module")
+def page():
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    from app.server import Dashboard
+
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
+        tab = browser.new_page(viewport={"width": 1600, "height": 1000})
+        tab.goto(f"http://127.0.0.1:{dashboard.port}")
+        tab.wait_for_function(
+            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
+            timeout=WAIT_MS, polling="raf")
+        session = dashboard.session()
+        assert session.worker.wait_idle(WAIT_MS / 1000)
+        yield tab, session
+        browser.close()
+    dashboard.close()
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_robustness_bands_in_the_browser(page):
+    tab, session = page
+    OUTPUT.mkdir(exist_ok=True)
+    assert session.apply_config(session.config.with_values(
+        {"duration": 5.0, "window_start": 1.0, "mismatch.mass_error": 0.2,
+         "mismatch.payload": 3.0}))
+    assert session.worker.wait_idle(WAIT_MS / 1000)
+    # force: a plain click would wait for the busy page (software WebGL) to hold still.
+    tab.get_by_role("tab", name="Robustness").click(force=True)
+    tab.get_by_text("Monte Carlo", exact=True).click(force=True)
+    tab.wait_for_function("document.querySelector('#robustness-status')?.textContent"
+                          ".startsWith('done')", timeout=WAIT_MS)
+    tab.get_by_role("tab", name="Plots").click(force=True)
+    tab.get_by_role("button", name="Error").dispatch_event("click")
+    tab.get_by_text("log |e|").dispatch_event("click")
+    tab.wait_for_selector("#robustness-table", timeout=WAIT_MS)
+    tab.wait_for_timeout(1500)
+    tab.screenshot(path=OUTPUT / "panels_robustness_bands.png")
+    assert session.robustness.enabled.value and session.view.log_error  # set by the page
+    assert len(session.charts.handles[0].bands) == 3
+    assert "diverged" in tab.inner_text("#robustness-table")
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_tuning_front_in_the_browser(page):
+    tab, session = page
+    OUTPUT.mkdir(exist_ok=True)
+    session.tuning.trials.value = 12
+    tab.get_by_role("tab", name="Tuning").click(force=True)
+    tab.get_by_role("button", name="Start tuning").dispatch_event("click")
+    tab.wait_for_function("document.querySelector('#tuning-status')?.textContent"
+                          ".startsWith('done')", timeout=WAIT_MS)
+    assert all(session.tuning.fronts()[name] for name in sims.CONTROLLERS)
+    tab.wait_for_timeout(1500)
+    tab.screenshot(path=OUTPUT / "panels_tuning_front.png")
