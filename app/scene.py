@@ -30,6 +30,7 @@ from sims.puma560 import tool_positions
 log = logging.getLogger(__name__)
 
 TRACE_POINTS = 400  # samples of the tool path drawn per trace
+ARM_COLOR = (0.80, 0.82, 0.86)  # a plain material: the meshes' own is metallic, dark unlit
 GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
 DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
@@ -95,13 +96,23 @@ class ArmScene:
 
     def __init__(self, client):
         self._scene = client.scene
-        # Shadows cost far more than they tell here (and software WebGL crawls).
+        # What a 3D frame costs decides how interactive the page stays while the arm
+        # plays: in software WebGL (headless Chromium, many school laptops) the
+        # environment map and fat-line traces took ~40 ms each of a ~185 ms frame, so the
+        # arm is lit by the default lights alone, without shadows, and the tool paths are
+        # drawn as points.
+        self._scene.configure_environment_map(None)
         self._scene.configure_default_lights(cast_shadow=False)
+        # Sky above, ground below: lights the arm's sides the way the map did, for less.
+        self._scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                                         ground_color=(120, 120, 130), intensity=2.2,
+                                         wxyz=(0.7071068, 0.7071068, 0.0, 0.0))
         self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
                              plane="xy", shadow_opacity=0.0)
         with _BUILD_LOCK:
             urdf = shared_urdf()
-            self.arm = JointFrames(ViserUrdf(client, urdf, root_node_name="/arm"))
+            self.arm = JointFrames(ViserUrdf(client, urdf, root_node_name="/arm",
+                                             mesh_color_override=ARM_COLOR))
             self.ghost = JointFrames(ViserUrdf(client, urdf, root_node_name="/ghost",
                                                mesh_color_override=GHOST_COLOR))
         zero = np.zeros(len(self.arm.actuated))
@@ -139,16 +150,16 @@ class ArmScene:
         desired_key = (result.config.trajectory, result.time[-1], len(result.time))
         if desired_key != self._desired_key:
             self._desired_key = desired_key
-            self._trace("/traces/desired", result.q_des[rows], DESIRED_TRACE_COLOR, 0.004)
-        self._trace("/traces/actual", result.q[rows], _rgb(color), 0.006)
+            self._trace("/traces/desired", result.q_des[rows], DESIRED_TRACE_COLOR, 0.006)
+        self._trace("/traces/actual", result.q[rows], _rgb(color), 0.009)
 
     def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int],
-               thickness: float) -> None:
+               size: float) -> None:
         finite = angles[np.all(np.isfinite(angles), axis=1)]
         if len(finite) >= 2:
-            points = tool_positions(finite)
-            segments = np.stack([points[:-1], points[1:]], axis=1)
-            self._scene.add_line_segments(name, segments, rgb, thickness=thickness)
+            points = tool_positions(finite).astype(np.float32)
+            self._scene.add_point_cloud(name, points, rgb, point_size=size,
+                                        point_shape="circle", point_shading="flat")
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:

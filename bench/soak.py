@@ -11,6 +11,8 @@ and the page shows the run made with it. Timed, as the user sees them:
   page's status line counts the run made with the value;
 - view switch: from the click to the first frame whose first chart has the new title;
 - play / pause: from the click to the button showing the new label.
+Each figure is reported for the actions started while the arm played (the default
+state, which the soak returns to every few steps) and for those started while paused.
 The server logs, per tab, every widget update it receives and every websocket frame it
 sends (count and bytes), so a tab that stops getting messages (the frozen tab of viser's
 lost wake-up, see `app.viser_fixes`) is seen at once: the run then never shows and the
@@ -102,6 +104,15 @@ def wait_for_runs(page, at_least: int, timeout_s: float) -> None:
         timeout=timeout_s * 1000, polling="raf")
 
 
+def click(page, locator) -> float:
+    """Click the middle of an element as a user does (no waiting for it to hold still
+    first, as Playwright's own click does); return when the click was sent."""
+    box = locator.bounding_box()
+    sent = time.perf_counter()
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    return sent
+
+
 def soak(minutes: float, seed: int, timeout_s: float) -> dict:
     from playwright.sync_api import sync_playwright
 
@@ -109,6 +120,7 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
     install_wire_log(log)
     dashboard = Dashboard("127.0.0.1", 0, verbose=False)
     rng = random.Random(seed)
+    # Each figure: (seconds, whether the arm was playing when the action started).
     figures: dict = {"typed_s": [], "view_s": [], "play_pause_s": [], "lost": None}
     try:
         with sync_playwright() as p:
@@ -130,6 +142,7 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
                 box.click()
                 page.keyboard.press("Control+A")
                 page.keyboard.type(f"{value:g}", delay=rng.uniform(40, 120))
+                playing = session.playback.playing
                 pressed = time.perf_counter()
                 page.keyboard.press("Enter")
                 log.add("typed", value)
@@ -142,26 +155,26 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
                         return figures
                     time.sleep(0.005)
                 wait_for_runs(page, session.runs_shown, timeout_s)
-                figures["typed_s"].append(time.perf_counter() - pressed)
+                figures["typed_s"].append((time.perf_counter() - pressed, playing))
                 page.wait_for_timeout(rng.uniform(300, 1500))
                 if step % 3 == 0:
                     label = "❚❚ Pause" if session.playback.playing else "▶ Play"
                     other = "▶ Play" if label == "❚❚ Pause" else "❚❚ Pause"
-                    clicked = time.perf_counter()
-                    page.get_by_role("button", name=label).click()
+                    clicked = click(page, page.get_by_role("button", name=label))
                     page.get_by_role("button", name=other).wait_for(timeout=timeout_s * 1000)
-                    figures["play_pause_s"].append(time.perf_counter() - clicked)
+                    figures["play_pause_s"].append((time.perf_counter() - clicked,
+                                                    label == "❚❚ Pause"))
                 if step % 2 == 0:
                     name = rng.choice([v for v in VIEWS if v != session.view.quantity])
-                    clicked = time.perf_counter()
-                    page.get_by_role("button", name=name, exact=True).click()
+                    playing = session.playback.playing
+                    clicked = click(page, page.get_by_role("button", name=name, exact=True))
                     page.wait_for_function(
                         "document.querySelector('.uplot .u-title')?.textContent"
                         f".includes({json.dumps(VIEWS[name])})",
                         timeout=timeout_s * 1000, polling="raf")
-                    figures["view_s"].append(time.perf_counter() - clicked)
+                    figures["view_s"].append((time.perf_counter() - clicked, playing))
                 if step % 7 == 0 and not session.playback.playing:  # the default state
-                    page.get_by_role("button", name="▶ Play").click()
+                    click(page, page.get_by_role("button", name="▶ Play"))
             figures["playing_at_end"] = session.playback.playing
             figures["frames_rendered"] = dashboard.clock.frames
             browser.close()
@@ -190,13 +203,14 @@ def main(minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0,
         json_path: write the figures here.
     """
     figures = soak(minutes, seed, timeout_s)
-    summary = {name: _stats(figures[name]) for name in ("typed_s", "view_s", "play_pause_s")}
-    summary["lost"] = figures["lost"]
+    summary: dict = {"lost": figures["lost"]}
     for name in ("typed_s", "view_s", "play_pause_s"):
-        s = summary[name]
-        if s:
-            print(f"{name:13s} n={s['n']:3d} median {s['median']:.3f} s  p90 {s['p90']:.3f} s"
-                  f"  worst {s['worst']:.3f} s")
+        for state, playing in (("playing", True), ("paused", False)):
+            values = [s for s, was_playing in figures[name] if was_playing == playing]
+            stats = summary[f"{name}_{state}"] = _stats(values)
+            if stats:
+                print(f"{name:13s} {state:8s} n={stats['n']:3d} median {stats['median']:.3f} s"
+                      f"  p90 {stats['p90']:.3f} s  worst {stats['worst']:.3f} s")
     if figures["lost"]:
         print(f"LOST: {figures['lost']['value']} never showed; the log's tail:")
         for event in figures["lost"]["log"]:
