@@ -57,21 +57,24 @@ def room_banner(host: str, port: int) -> str | None:
 
 
 def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
-         max_sessions: int = 32, autoplay: bool = True) -> None:
+         max_sessions: int = 32, autoplay: bool = True, idle_pause: float = 300.0) -> None:
     """Start the dashboard and serve until interrupted.
 
     Args:
         host: Interface to bind. The default serves this machine only; 0.0.0.0 serves a
             room (every device on the network).
         port: TCP port.
-        sim_threads: Simulation threads shared by all tabs (default: cores, at least 3).
+        sim_threads: Simulation chunks run at once for all tabs (default: the cores).
         max_sessions: Browser tabs served at once.
-        autoplay: Animate the arm as soon as a tab's first runs are done (turn off on
-            machines without GPU rendering in the browser).
+        autoplay: Animate the arm as soon as a tab's first runs are done.
+        idle_pause: Seconds after which a playing tab nobody touched pauses (0: never).
     """
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    if idle_pause < 0 or max_sessions < 1 or (sim_threads is not None and sim_threads < 1):
+        raise SystemExit("error: --idle-pause must be >= 0 (s), --max-sessions and "
+                         "--sim-threads >= 1")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
-                          autoplay=autoplay)
+                          autoplay=autoplay, idle_pause_s=idle_pause or None)
     banner = room_banner(host, dashboard.port)
     if banner is not None:
         print(banner, flush=True)

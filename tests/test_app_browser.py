@@ -208,3 +208,41 @@ def test_each_tab_has_its_own_settings(dashboard, browser, monkeypatch):
     assert g0_box(first, first_session).input_value() == "15"
     first.close()
     second.close()
+
+
+def test_a_zoom_made_while_the_arm_plays_stays_and_survives_a_rerun(dashboard, browser):
+    # While playing, nothing but the pose and the time is sent: no chart option changes,
+    # which would make the browser rebuild the charts and drop the zoom.
+    page, session, errors = open_tab(browser, dashboard)
+    assert session.playback.playing
+    uuid = session.charts.handles[0]._impl.uuid
+    chart = f"window.__viserTestpoints.uplots[{uuid!r}].chart"
+    page.evaluate(f"window.__zoomed = {chart}")
+    over = page.locator(f'[id="{uuid}"] .u-over').first
+    if not over.count():  # the testpoint's chart is the inline one; find its overlay
+        over = page.locator(".uplot .u-over").first
+    box = over.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 0.2 * box["width"], y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.5 * box["width"], y, steps=5)
+    page.mouse.up()
+    page.wait_for_function(f"{chart}.scales.x.max - {chart}.scales.x.min < 10",
+                           timeout=WAIT_MS)
+    zoom = page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]")
+    played_from = session.playback.time
+    page.wait_for_timeout(3000)
+    assert session.playback.playing and session.playback.time > played_from + 1.0
+    assert page.evaluate(f"window.__zoomed === {chart}")  # not rebuilt
+    assert page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]") == zoom
+
+    # A rerun sends new data, not new options: the zoom stays.
+    before = runs_shown(page)
+    session.controls.handle("antsmc.g0").value = 21.0
+    wait_for_runs(page, before + 1)
+    page.wait_for_timeout(500)
+    assert page.evaluate(f"window.__zoomed === {chart}")
+    assert page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]") == \
+        pytest.approx(zoom)
+    assert errors == []
+    page.close()
