@@ -8,6 +8,7 @@ a thin line, and a smooth signal is drawn as itself.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -124,6 +125,24 @@ class View:
     visible: tuple[str, ...] = CONTROLLERS
 
 
+# Decimated series by result: every new tab shows the same first runs (shared through the
+# result cache), and switching views back and forth redraws the same series. An entry
+# goes when its result is collected.
+_DECIMATED: dict[int, dict[tuple, np.ndarray]] = {}
+
+
+def _remembered(result: SimulationResult, key: tuple, compute: Callable[[], np.ndarray]
+                ) -> np.ndarray:
+    table = _DECIMATED.get(id(result))
+    if table is None:
+        table = _DECIMATED[id(result)] = {}
+        weakref.finalize(result, _DECIMATED.pop, id(result), None)
+    value = table.get(key)
+    if value is None:
+        value = table[key] = compute()
+    return value
+
+
 def chart_data(
     results: dict[str, SimulationResult],
     pinned: dict[str, SimulationResult] | None,
@@ -140,16 +159,19 @@ def chart_data(
     longest = max(results.values(), key=lambda r: len(r.time))
     edges = time_edges(longest.config.duration, len(longest.time))
 
-    def decimated(result: SimulationResult, values: np.ndarray) -> np.ndarray:
-        column = values[:, joint]
-        if log:
-            return log_magnitude(upper_envelope(result.time, np.abs(column), edges))
-        return envelope(result.time, column, edges)
+    def decimated(result: SimulationResult, what: str, values: np.ndarray) -> np.ndarray:
+        def compute() -> np.ndarray:
+            column = values[:, joint]
+            if log:
+                return log_magnitude(upper_envelope(result.time, np.abs(column), edges))
+            return envelope(result.time, column, edges)
+
+        return _remembered(result, (what, joint, log, len(edges), edges[-1]), compute)
 
     data = [bucket_times(edges)]
     series: list[dict] = [{"label": "t (s)"}]
     if quantity.with_desired:
-        data.append(decimated(longest, longest.q_des))
+        data.append(decimated(longest, "desired", longest.q_des))
         series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
                        "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
     runs = ([(pinned, True)] if pinned else []) + [(results, False)]
@@ -161,7 +183,7 @@ def chart_data(
             values = quantity.read(result)
             if values is None:
                 continue
-            data.append(decimated(result, values))
+            data.append(decimated(result, view.quantity, values))
             label = ("pinned " if is_pinned else "") + name.upper()
             style = {"dash": [8, 5], "width": 1.2, "alpha": 0.8} if is_pinned else {"width": 1.2}
             series.append({"label": label, "stroke": COLORS[name], "spanGaps": True,

@@ -84,6 +84,7 @@ class Dashboard:
         self.sessions: dict[int, Session | None] = {}  # None: still being built
         self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
         self._reclaim_due = False
+        self._build_lock = threading.Lock()  # sessions are built one at a time
         self.server = LocalViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         brand_color=(112, 72, 232))
@@ -111,10 +112,13 @@ class Dashboard:
                                     "close one and reload.", color="red", with_close_button=False)
             return
         try:
-            session = Session(client, self.pool, autoplay=self.autoplay,
-                              kernel_ready=self._warm_up.done, turns=self.turns,
-                              cache=self.cache, clock=self.clock,
-                              background_pool=self.background_pool)
+            # One tab is built at a time: built together, fifty tabs all wait for the
+            # slowest; one by one, the first ones are served at once.
+            with self._build_lock:
+                session = Session(client, self.pool, autoplay=self.autoplay,
+                                  kernel_ready=self._warm_up.done, turns=self.turns,
+                                  cache=self.cache, clock=self.clock,
+                                  background_pool=self.background_pool)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:

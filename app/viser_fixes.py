@@ -1,4 +1,5 @@
-"""A workaround for a viser 1.1 bug that froze tabs: a lost wake-up in its message buffer.
+"""Workarounds for viser 1.1: a lost wake-up in its message buffer that froze tabs, and
+type hints recomputed for every widget and scene node a tab creates.
 
 `viser.infra._async_message_buffer.AsyncMessageBuffer.push` runs on whichever thread
 queues a message (our worker, playback and callback threads) and calls
@@ -15,6 +16,12 @@ loop with `call_soon_threadsafe`, so the flag and its waiters are only ever touc
 the loop. It is installed by replacing the `AsyncMessageBuffer` name that
 `viser.infra._infra` instantiates for the broadcast buffer and for each connection; it
 must run before the `ViserServer` is created (`app.server` calls `install()` on import).
+
+Every handle viser creates evaluates `typing.get_type_hints` of its props class once per
+handle (`AssignablePropsBase._prop_hints`, a per-instance cached property): a third of
+the time a new tab's session takes to build (0.06 of 0.18 s for its ~120 handles), which
+fifty tabs connecting at once wait for in turn. The hints of a class do not change, so
+they are kept per class.
 """
 
 from __future__ import annotations
@@ -22,18 +29,24 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import functools
+import typing
 
+import viser._assignable_props_api as viser_props
 import viser.infra._infra as viser_infra
 from viser.infra._async_message_buffer import AsyncMessageBuffer
 
 
 class LoopSafeEvent(asyncio.Event):
     """An `asyncio.Event` that may be set from any thread: off its loop, `set()` is
-    scheduled on the loop instead of mutating the event there and then."""
+    scheduled on the loop instead of mutating the event there and then. Sets from other
+    threads before the loop runs the scheduled one share it (one wake-up of the loop,
+    not one per queued message)."""
 
     def __init__(self, loop: asyncio.AbstractEventLoop):
         super().__init__()
         self._home_loop = loop
+        self._set_scheduled = False
 
     def set(self) -> None:
         try:
@@ -43,8 +56,15 @@ class LoopSafeEvent(asyncio.Event):
         if running is self._home_loop:
             super().set()
             return
+        if self._set_scheduled:  # that set runs after this thread's message was queued
+            return
+        self._set_scheduled = True
         with contextlib.suppress(RuntimeError):  # a closed loop: nobody is left to wake
-            self._home_loop.call_soon_threadsafe(super().set)
+            self._home_loop.call_soon_threadsafe(self._set_on_loop)
+
+    def _set_on_loop(self) -> None:
+        self._set_scheduled = False
+        super().set()
 
 
 @dataclasses.dataclass
@@ -55,6 +75,17 @@ class LoopSafeMessageBuffer(AsyncMessageBuffer):
         self.message_event = LoopSafeEvent(self.event_loop)
 
 
+@functools.cache
+def _class_hints(props_class: type) -> dict[str, typing.Any]:
+    return typing.get_type_hints(props_class)
+
+
+def _prop_hints(handle) -> dict[str, typing.Any]:
+    return _class_hints(type(handle._impl.props))
+
+
 def install() -> None:
-    """Make viser build every message buffer as a `LoopSafeMessageBuffer`."""
+    """Make viser build every message buffer as a `LoopSafeMessageBuffer`, and look up
+    a handle's prop hints per class."""
     viser_infra.AsyncMessageBuffer = LoopSafeMessageBuffer
+    viser_props.AssignablePropsBase._prop_hints = property(_prop_hints)

@@ -181,6 +181,8 @@ class LoadReport:
     rss_idle_bytes: int | None = None
     rss_peak_bytes: int | None = None
     rss_after_bytes: int | None = None
+    server_cpu_s: float | None = None  # CPU time the server used during the run
+    clients_cpu_s: float | None = None  # and these headless clients, on the same cores
 
     def latencies(self, heavy: bool) -> list[float]:
         return [s for tab in self.tabs if tab.heavy == heavy for s in tab.latencies_s]
@@ -210,6 +212,8 @@ class LoadReport:
                                for name, value in (("idle", self.rss_idle_bytes),
                                                    ("peak", self.rss_peak_bytes),
                                                    ("after", self.rss_after_bytes))},
+            "server_cpu_s": self.server_cpu_s,
+            "clients_cpu_s": self.clients_cpu_s,
         }
 
     def describe(self) -> str:
@@ -227,6 +231,10 @@ class LoadReport:
         if rss["peak"] is not None:
             lines.append(f"  server RSS: idle {rss['idle']} MiB, peak {rss['peak']} MiB, "
                          f"after {rss['after']} MiB")
+        if s["server_cpu_s"] is not None:
+            lines.append(f"  CPU time: server {s['server_cpu_s']:.1f} s, these clients "
+                         f"{s['clients_cpu_s']:.1f} s, over {s['wall_s']:.1f} s on "
+                         f"{os.cpu_count()} cores")
         lines.extend(f"  failed tab {failure}" for failure in s["failed_tabs"])
         return "\n".join(lines)
 
@@ -257,6 +265,12 @@ async def run_load(url: str, clients: int, *, changes: int = 3, heavy: int = 0,
     if sampler is not None:
         await sampler
     return LoadReport(clients, changes, list(tabs), wall, idle, peak, rss() if rss else None)
+
+
+def cpu_seconds(pid: int | str = "self") -> float:
+    """User plus system CPU time of a process so far, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def rss_bytes(pid: int | str = "self", field: str = "VmRSS") -> int:
@@ -336,9 +350,13 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
                                                  autoplay=autoplay))
             # One tab first: the kernel is loaded (or compiled, on a very first start).
             asyncio.run(run_load(url, 1, changes=0, timeout=timeout))
+        cpu_before = (cpu_seconds(pid), cpu_seconds()) if pid else None
         report = asyncio.run(run_load(url, clients, changes=changes, heavy=heavy,
                                       timeout=timeout,
                                       rss=(lambda: rss_bytes(pid)) if pid else None))
+        if cpu_before is not None:
+            report.server_cpu_s = cpu_seconds(pid) - cpu_before[0]
+            report.clients_cpu_s = cpu_seconds() - cpu_before[1]
         if pid is not None:
             # The last disconnects close their sessions; the server frees them a second
             # after the last one (app.server: RECLAIM_DELAY_S).
