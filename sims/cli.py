@@ -13,8 +13,8 @@ import sys
 from collections.abc import Sequence
 
 from . import bench, figures, replay, sweep_cli, tune_cli
-from .alarms import ALARM_NAMES
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from .metric_table import comparison_rows
 from .parameters import PARAMETERS, ConfigError, parameter
 from .presets import PRESETS, preset
 from .result import DIVERGED, SimulationResult
@@ -87,31 +87,7 @@ def _run(args: argparse.Namespace) -> int:
 def comparison_table(results: dict[str, SimulationResult]) -> str:
     """The metrics of several runs side by side, one column per controller."""
     names = list(results)
-    rows: list[tuple[str, list[str]]] = []
-
-    def per_joint(label: str, attribute: str, fmt: str) -> None:
-        for joint in range(3):
-            cells = []
-            for name in names:
-                values = getattr(results[name].metrics, attribute)
-                cells.append("-" if values is None else format(values[joint], fmt))
-            rows.append((f"{label} j{joint + 1}", cells))
-
-    def scalar(label: str, attribute: str, fmt: str, missing: str) -> None:
-        values = [getattr(results[name].metrics, attribute) for name in names]
-        rows.append((label, [missing if v is None else format(v, fmt) for v in values]))
-
-    rows.append(("status", [results[n].status_text() for n in names]))
-    for alarm in ALARM_NAMES:
-        rows.append((alarm, ["yes" if alarm in results[n].alarm_names else "-" for n in names]))
-    per_joint("max |e| (rad)", "max_abs_error", ".2e")
-    per_joint("rms e (rad)", "rms_error", ".2e")
-    per_joint("peak |tau| (N m)", "peak_torque", ".1f")
-    per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
-    scalar("chattering (N m/s)", "chattering", ".3g", "-")
-    scalar("settle time (s)", "settle_time", ".3f", "never")
-    per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
-    rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
+    rows = comparison_rows(results)
     header = ("", [CONTROLLER_NAMES[results[n].controller] for n in names])
     width = max(len(label) for label, _ in [header, *rows])
     column = max(14, *(len(cell) for _, cells in [header, *rows] for cell in cells))

@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .alarms import ALARM_NAMES
 from .result import SimulationResult
 
 JOINTS = (1, 2, 3)
@@ -99,3 +100,35 @@ def metric_values(result: SimulationResult) -> dict[str, float]:
     for m in METRICS:
         values.update(m.values(result))
     return values
+
+
+def comparison_rows(results: dict[str, SimulationResult]) -> list[tuple[str, list[str]]]:
+    """The rows of a side-by-side table of runs (the CLI's `compare`, the replay page):
+    a label and one formatted cell per run, "-" where a value does not exist."""
+    names = list(results)
+    rows: list[tuple[str, list[str]]] = []
+
+    def per_joint(label: str, attribute: str, fmt: str) -> None:
+        for joint in range(3):
+            cells = []
+            for name in names:
+                values = getattr(results[name].metrics, attribute)
+                cells.append("-" if values is None else format(values[joint], fmt))
+            rows.append((f"{label} j{joint + 1}", cells))
+
+    def scalar(label: str, attribute: str, fmt: str, missing: str) -> None:
+        values = [getattr(results[name].metrics, attribute) for name in names]
+        rows.append((label, [missing if v is None else format(v, fmt) for v in values]))
+
+    rows.append(("status", [results[n].status_text() for n in names]))
+    for alarm in ALARM_NAMES:
+        rows.append((alarm, ["yes" if alarm in results[n].alarm_names else "-" for n in names]))
+    per_joint("max |e| (rad)", "max_abs_error", ".2e")
+    per_joint("rms e (rad)", "rms_error", ".2e")
+    per_joint("peak |tau| (N m)", "peak_torque", ".1f")
+    per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
+    scalar("chattering (N m/s)", "chattering", ".3g", "-")
+    scalar("settle time (s)", "settle_time", ".3f", "never")
+    per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
+    rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
+    return rows

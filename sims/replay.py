@@ -20,6 +20,7 @@ import numpy as np
 from . import figures
 from .config import CONTROLLER_NAMES, SimulationConfig
 from .joint_poses import held_angles, joint_frames, joint_orientations
+from .metric_table import comparison_rows
 from .result import SimulationResult
 from .simulation import simulate_all
 
@@ -92,24 +93,7 @@ def plot_svgs(results: dict[str, SimulationResult]) -> list[str]:
 def metrics_table(results: dict[str, SimulationResult]) -> str:
     """The metrics side by side, as an HTML table."""
     names = list(results)
-    rows: list[tuple[str, list[str]]] = [("status", [results[n].status_text() for n in names])]
-
-    def per_joint(label: str, attribute: str, fmt: str) -> None:
-        for joint in range(3):
-            cells = []
-            for name in names:
-                values = getattr(results[name].metrics, attribute)
-                cells.append("-" if values is None else format(values[joint], fmt))
-            rows.append((f"{label} joint {joint + 1}", cells))
-
-    per_joint("max |e| in window (rad)", "max_abs_error", ".2e")
-    per_joint("rms e in window (rad)", "rms_error", ".2e")
-    per_joint("peak |τ| (N m)", "peak_torque", ".1f")
-    chattering = [results[n].metrics.chattering for n in names]
-    rows.append(("chattering (N m/s)", ["-" if v is None else f"{v:.3g}" for v in chattering]))
-    settle = [results[n].metrics.settle_time for n in names]
-    rows.append(("settles below 1e-3 rad at (s)",
-                 ["never" if v is None else f"{v:.3f}" for v in settle]))
+    rows = comparison_rows(results)
     head = "".join(f"<th>{html.escape(CONTROLLER_NAMES[results[n].controller])}</th>"
                    for n in names)
     body = "".join("<tr><th>" + html.escape(label) + "</th>"
