@@ -117,7 +117,9 @@ def test_compare_prints_all_three_controllers_side_by_side(capsys, tmp_path):
 
 def test_bench_writes_its_figures(tmp_path):
     path = tmp_path / "bench.json"
-    assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--json", str(path)]) == 0
+    # The sweep section has its own test (tests/test_sweep.py): here the kernel figures.
+    assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0",
+                 "--json", str(path)]) == 0
     data = json.loads(path.read_text())
     assert set(data["steps_per_second"]) == {"antsmc", "smc", "ntsmc"}
     assert data["speedup_vs_numpy"] > 1.0  # the compiled kernel beats the NumPy loop

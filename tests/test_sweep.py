@@ -252,11 +252,14 @@ def test_a_bad_spec_exits_2_with_one_line_before_anything_runs(argv, names, monk
 
 
 def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path):
+    RUNS = 3000  # noqa: N806
     out = tmp_path / "mc.parquet"
-    # One-second runs with metrics over [0.5, 1] s, so that the resumed part is quick.
-    argv = ["sweep", "--preset", "paper_case_1", "--duration", "1", "--set", "window_start=0.5",
+    # About 5 s of work on two workers, rows streaming back after the first second: the
+    # signal must come while it runs. (With 600 one-second runs, under a second of work
+    # for the kernel of today, a fresh CI run finished all of them before the signal.)
+    argv = ["sweep", "--preset", "paper_case_1", "--duration", "4", "--set", "window_start=2",
             "--set", "mismatch.mass_error=0.2", "--controllers", "antsmc,smc",
-            "--monte-carlo", "300", "--out", str(out)]  # fmt: skip
+            "--monte-carlo", str(RUNS // 2), "--out", str(out)]  # fmt: skip
     # A new session, signalled as a whole: what Ctrl-C at a terminal does (the local
     # workers get the SIGINT too).
     process = subprocess.Popen([sys.executable, "-m", "sims", *argv], cwd=ROOT, text=True,
@@ -277,17 +280,17 @@ def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr, stderr
     partial = sweep_table.read_table(out)
-    assert 0 < len(partial) < 600 and partial["index"].is_unique
+    assert 0 < len(partial) < RUNS and partial["index"].is_unique
     assert (partial["status"] == "ok").all()
 
     assert cli.main([*argv, "--resume", "--quiet"]) == 0
     full = sweep_table.read_table(out)
-    assert list(full["index"]) == list(range(600))
+    assert list(full["index"]) == list(range(RUNS))
     kept = full.set_index("index").loc[partial["index"]].reset_index()
     pd.testing.assert_frame_equal(kept, partial)
     spec = sweep.SweepSpec.from_dict(full.attrs["sweep_spec"], full.attrs["base_config"])
     configs, _ = sweep.build_sweep(spec)
-    resumed = sorted(set(range(600)) - set(partial["index"]))[:3]
+    resumed = sorted(set(range(RUNS)) - set(partial["index"]))[:3]
     rows = full.iloc[resumed].assign(index=range(3))
     _assert_rows_equal_runs(rows, [configs[i] for i in resumed])
 
@@ -319,3 +322,13 @@ def test_a_worker_killed_mid_sweep_loses_no_row(client):
     columns = [*COLUMNS, "config"]
     pd.testing.assert_frame_equal(table[columns], reference[columns])
     assert not math.isnan(table["max_abs_error_1"].max())
+
+
+def test_the_bench_sweep_section_reports_its_figures():
+    from sims import bench_sweep
+
+    figures = bench_sweep.measure(runs=24, scaling_runs=8)
+    assert figures["runs"] == 24 and figures["wall_s"] > 0 and figures["runs_per_s"] > 0
+    assert figures["overhead"] > -1.0  # wall x workers over kernel time, minus one
+    assert "1" in figures["scaling"]["runs_per_s"] and figures["scaling"]["ratio_2_over_1"] > 0
+    assert "runs/s" in bench_sweep.report(figures)

@@ -1,0 +1,18 @@
+"""Shared test hygiene: a module that made the sweep engine start its shared local Dask
+cluster (every `sims.sweep.run_configs` call without a client does) closes it when the
+module ends, so no scheduler keeps running in this process behind later modules' memory
+and timing checks."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _close_the_sweep_engines_cluster():
+    yield
+    engine = sys.modules.get("sims.engine")  # never imported: nothing to close
+    if engine is not None:
+        engine.close_clients()
