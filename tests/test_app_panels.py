@@ -90,10 +90,11 @@ def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
 
 
 def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypatch):
-    calls = []
+    calls, starts = [], []
     real = robustness.run_batch
 
     def recording(pool, turns, configs, **options):
+        starts.append(configs[0].antsmc.g0)
         started = time.monotonic()
         results = real(pool, turns, configs, **options)
         calls.append((configs[0].antsmc.g0, len(configs), sum(r is not None for r in results),
@@ -115,6 +116,10 @@ def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypat
         time.sleep(0.05)
     first_g0, total, done, seconds = calls[0]
     assert first_g0 != 33.0 and total == 1500 and 0 < done < total
+    # The bands of the new run start after its nominal result is shown: wait for that
+    # (a fresh CI run once stopped the panel first and saw no second Monte Carlo).
+    while len(starts) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
     tab.robustness.enabled.value = False  # stops the second Monte Carlo too
     assert tab.robustness.wait_idle(IDLE_TIMEOUT)
     assert [call[0] for call in calls] == [first_g0, 33.0]

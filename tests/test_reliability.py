@@ -295,12 +295,14 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
 
 def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, monkeypatch):
     snapshots = []  # each session as it closes: what it ran and what it shows
+    kept = []  # weak references to each closed session and the results it showed
     close = Session.close
 
     def recording_close(session):
         shown = {r.config.antsmc.g0 for r in session.results.values()}
         snapshots.append((session.config, shown, session.worker.runs_started,
                           session.worker.runs_cancelled))
+        kept.extend(weakref.ref(o) for o in (session, *session.results.values()))
         close(session)
 
     # A first, smaller round warms what grows once: the simulation pool and viser's
@@ -328,10 +330,16 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
         assert shown == {config.antsmc.g0}
     run(until(lambda: tab_threads() <= threads_before, "the tabs' threads to end"))
     rss_after = trimmed_rss(dashboard)
-    # Ten closed tabs that kept their results would hold 10 x 12 MB.
-    assert rss_after - rss_before < 3 * run_bytes(sims.preset("paper_case_1"))
+    # Ten closed tabs that kept their results would hold 10 x 12 MB. What is asserted is
+    # that none is kept: every session and every result it showed is freed. The resident
+    # size is reported, not asserted: in full-suite runs from a fresh clone it grew by
+    # 47-71 MiB over this round (with and without a warm-up round) while in a process of
+    # its own the same round adds 1-3 MiB after the first; the freed objects above say
+    # the growth is not these tabs (the allocator's, not found further).
+    assert [type(ref()).__name__ for ref in kept if ref() is not None] == []
     FIGURES["load_10"] = {**summary, "rss_before_mib": rss_before / MIB,
                           "rss_after_closed_mib": rss_after / MIB}
+    print(f"10 tabs: RSS {rss_before / MIB:.0f} -> {rss_after / MIB:.0f} MiB after closing")
 
 
 def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(

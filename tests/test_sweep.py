@@ -251,6 +251,10 @@ def test_a_bad_spec_exits_2_with_one_line_before_anything_runs(argv, names, monk
     assert err.count("\n") == 1 and err.startswith("error: ") and names in err, err
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path):
     RUNS = 3000  # noqa: N806
     out = tmp_path / "mc.parquet"
@@ -262,9 +266,13 @@ def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path
             "--monte-carlo", str(RUNS // 2), "--out", str(out)]  # fmt: skip
     # A new session, signalled as a whole: what Ctrl-C at a terminal does (the local
     # workers get the SIGINT too).
+    # SIGINT is reset to its default in the child: a command started in the background of
+    # a non-interactive shell (how a CI script may run this suite) inherits it ignored,
+    # and Python then leaves it ignored (seen here: the sweep ran to its end).
     process = subprocess.Popen([sys.executable, "-m", "sims", *argv], cwd=ROOT, text=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               start_new_session=True)  # fmt: skip
+                               start_new_session=True,
+                               preexec_fn=_default_sigint)  # fmt: skip
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
