@@ -296,6 +296,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
 def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, monkeypatch):
     snapshots = []  # each session as it closes: what it ran and what it shows
     kept = []  # weak references to each closed session and the results it showed
+    closed = []  # sessions whose close() returned (viser runs it on a callback thread)
     close = Session.close
 
     def recording_close(session):
@@ -304,6 +305,7 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
                           session.worker.runs_cancelled))
         kept.extend(weakref.ref(o) for o in (session, *session.results.values()))
         close(session)
+        closed.append(session.client.client_id)  # close() has returned
 
     # A first, smaller round warms what grows once: the simulation pool and viser's
     # callback pool start threads as tabs need them (from 8 threads to 21 here, +26 MiB
@@ -329,6 +331,10 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
         assert (runs_started, runs_cancelled) == (1 + 3, 0)
         assert shown == {config.antsmc.g0}
     run(until(lambda: tab_threads() <= threads_before, "the tabs' threads to end"))
+    # A session leaves `dashboard.sessions` before its close() runs and returns: until it
+    # has returned, the callback thread running it holds the session (a fresh CI run saw
+    # one session and its three results still alive here).
+    run(until(lambda: len(closed) == 10, "every close() to return"))
     rss_after = trimmed_rss(dashboard)
     # Ten closed tabs that kept their results would hold 10 x 12 MB. What is asserted is
     # that none is kept: every session and every result it showed is freed. The resident
