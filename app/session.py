@@ -220,10 +220,9 @@ class Session:
                 return
             if config == self.config:
                 return
-            self.config = config
+            self._put_in_force(config)
             self._show_config(config, skip=name)
             self._mark_preset()
-            self.worker.submit(config)
 
     def _checked_with(self, name: str) -> SimulationConfig:
         return limits.check(self.config.with_values({name: self.controls.read(name)}))
@@ -249,11 +248,17 @@ class Session:
             self.notify("Invalid config", str(error), color="red")
             return False
         with self._config_lock:
-            self.config = config
+            self._put_in_force(config)
             self._show_config(config)
             self._mark_preset()
-            self.worker.submit(config)
         return True
+
+    def _put_in_force(self, config: SimulationConfig) -> None:
+        """Under `_config_lock`: `config` becomes the settings in force and its run is
+        asked for at once, before the widgets are rewritten (which takes a while), so
+        whoever sees the new `config` also finds its run pending or done."""
+        self.config = config
+        self.worker.submit(config)
 
     def _mark_preset(self) -> None:
         """The preset box says "modified" once a setting differs from the preset."""

@@ -346,6 +346,29 @@ def test_moving_g0_reruns_the_controllers_with_the_new_gain(session):
     assert session.results["smc"].config.antsmc.g0 == 20.0
 
 
+def test_whoever_sees_a_new_setting_in_force_finds_its_run_asked_for(session, monkeypatch):
+    # Rewriting the widgets after a change takes a while (20 ms seen in a browser storm);
+    # a watcher that saw the new config during it and waited for the worker used to
+    # find it idle with the previous results (a CI failure of the typing-storm test).
+    show = session.controls.show
+
+    def slow_show(*args, **kwargs):
+        time.sleep(0.3)
+        show(*args, **kwargs)
+
+    monkeypatch.setattr(session.controls, "show", slow_show)
+    changer = threading.Thread(
+        target=lambda: setattr(session.controls.handle("antsmc.g0"), "value", 21.0))
+    changer.start()
+    deadline = time.monotonic() + IDLE_TIMEOUT
+    while session.config.antsmc.g0 != 21.0:
+        assert time.monotonic() < deadline, "the change never took effect"
+        time.sleep(0.001)
+    settle(session)
+    assert session.results["antsmc"].config.antsmc.g0 == 21.0
+    changer.join()
+
+
 def test_a_burst_of_100_slider_moves_costs_a_handful_of_runs(session):
     before = session.worker.runs_started
     slider = session.controls.handle("antsmc.g0")

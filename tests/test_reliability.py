@@ -728,11 +728,16 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
                 page.keyboard.type(f"{20 + 0.1 * i:.1f}")
             elapsed = time.perf_counter() - t0
             config = sims.preset("paper_case_1").with_values({"antsmc.g0": 25.9})
+            # The last value arrives within 50 ms or so; a run of an earlier one may
+            # still finish and be shown first. Wait for the last value's own results.
             deadline = time.monotonic() + WAIT_S
-            while session.config != config:  # the last value arrives within 50 ms or so
-                assert time.monotonic() < deadline, "the last value never arrived"
+            while session.results["antsmc"].config.antsmc != config.antsmc:
+                assert time.monotonic() < deadline, (
+                    f"the last value's results never came: g0 = {session.config.antsmc.g0} "
+                    f"in force, {session.results['antsmc'].config.antsmc.g0} shown")
                 time.sleep(0.02)
             assert session.worker.wait_idle(WAIT_S)
+            assert session.config == config
             page.wait_for_function(
                 f"Number(document.querySelector('#sim-status').dataset.runs) == "
                 f"{session.runs_shown}", timeout=WAIT_S * 1000)
