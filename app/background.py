@@ -167,6 +167,7 @@ class JobRunner:
                 if self._on_error is not None and not stopped():
                     self._on_error(error)
             finally:
+                del job  # it holds its results: not kept while waiting for the next one
                 with self._cond:
                     self._running = False
                     self._cond.notify_all()

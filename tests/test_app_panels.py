@@ -5,7 +5,9 @@ screenshot in test-output/."""
 
 from __future__ import annotations
 
+import gc
 import time
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -16,6 +18,7 @@ from test_app_worker import FakeClient
 
 import sims
 from app import robustness
+from app.background import JobRunner
 from app.plots import envelope
 from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
@@ -246,3 +249,21 @@ def test_tuning_front_in_the_browser(page):
     assert all(session.tuning.fronts()[name] for name in sims.CONTROLLERS)
     tab.wait_for_timeout(1500)
     tab.screenshot(path=OUTPUT / "panels_tuning_front.png")
+
+
+def test_a_finished_background_job_is_not_kept_while_the_runner_waits():
+    # A job closes over its results (a Monte Carlo's nominal run: about 12 MB).
+    class Results:
+        pass
+
+    held = Results()
+    gone = weakref.ref(held)
+    runner = JobRunner("test-runner")
+    try:
+        runner.start(lambda stopped, held=held: None)
+        del held
+        assert runner.wait_idle(10.0)
+        gc.collect()
+        assert gone() is None
+    finally:
+        runner.close()
