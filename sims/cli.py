@@ -13,10 +13,10 @@ import sys
 from collections.abc import Sequence
 
 from . import bench, figures, replay, sweep_cli, tune_cli
+from .base_flags import add_base_flags, base_config
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from .metric_table import comparison_rows
-from .parameters import PARAMETERS, ConfigError, parameter
-from .presets import PRESETS, preset
+from .parameters import PARAMETERS, ConfigError
 from .result import DIVERGED, SimulationResult
 from .simulation import simulate, simulate_all
 
@@ -30,44 +30,6 @@ class _Parser(argparse.ArgumentParser):
         raise ConfigError("arguments", message)
 
 
-def _add_run_settings(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--case", choices=("sign", "sat"), help="switching function")
-    parser.add_argument("--preset", choices=tuple(PRESETS), help="start from a preset")
-    parser.add_argument("--config", metavar="FILE", help="a config JSON, whole or partial "
-                        "(tune's output, the dashboard's download), over the preset")
-    parser.add_argument("--dt", type=float, help="RK4 step (s), default 1e-3")
-    parser.add_argument("--duration", type=float, help="horizon (s), default 20")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="set a parameter by dotted name, e.g. antsmc.g0=20 (list: python -m sims params)",
-    )
-
-
-def build_config(args: argparse.Namespace, controller: str | None = None) -> SimulationConfig:
-    """The config the flags describe: preset, then --config, then --case/--dt/--duration,
-    then --set."""
-    config = preset(args.preset) if args.preset else SimulationConfig()
-    if args.config:
-        with open(args.config, "rb") as handle:
-            config, _ = config.with_json_overrides(handle.read())
-    values: dict[str, object] = {}
-    if controller is not None:
-        values["controller"] = controller
-    for name in ("case", "dt", "duration"):
-        if getattr(args, name) is not None:
-            values[name] = getattr(args, name)
-    for item in args.set:
-        name, separator, text = item.partition("=")
-        if not separator:
-            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
-        name = name.strip()
-        values[name] = parameter(name).parse(text)
-    return config.with_values(values)
-
-
 def _write_json(path: str, data: object) -> None:
     with open(path, "w") as handle:
         json.dump(data, handle, indent=2)
@@ -75,7 +37,7 @@ def _write_json(path: str, data: object) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    result = simulate(build_config(args, args.controller))
+    result = simulate(base_config(args, {"controller": args.controller}))
     print(result.summary())
     if args.json:
         _write_json(args.json, result.summary_dict())
@@ -100,7 +62,7 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    config = build_config(args)
+    config = base_config(args)
     results = simulate_all(config)
     window = f"window [{config.window_start:g}, {config.duration:g}] s"
     print(f"case {config.case}, dt = {config.dt:g} s, {window}")
@@ -111,7 +73,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    results = replay.write_replay(build_config(args), args.out)
+    results = replay.write_replay(base_config(args), args.out)
     size = os.path.getsize(args.out)
     print(f"wrote {args.out} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
@@ -131,17 +93,17 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = commands.add_parser("run", help="one controller, a summary and optional exports")
     run.add_argument("--controller", choices=CONTROLLERS, default="antsmc")
-    _add_run_settings(run)
+    add_base_flags(run)
     run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
     run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ")
     run.set_defaults(handler=_run)
     compare = commands.add_parser("compare", help="all three controllers, metrics side by side")
-    _add_run_settings(compare)
+    add_base_flags(compare)
     compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON")
     compare.set_defaults(handler=_compare)
     replay_parser = commands.add_parser("replay", help="all three controllers as one HTML "
                                         "file: the arm, the plots, metrics and config")
-    _add_run_settings(replay_parser)
+    add_base_flags(replay_parser)
     replay_parser.add_argument("--out", metavar="PATH", default="replay.html",
                                help="the HTML file to write (default replay.html)")
     replay_parser.set_defaults(handler=_replay)

@@ -35,10 +35,11 @@ from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
 from . import claims, report
+from .base_flags import parse_assignments
 from .claims import Results
 from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from .metric_table import metric as metric_info
-from .parameters import ConfigError, parameter
+from .parameters import ConfigError
 from .presets import PRESETS, preset
 from .result import OK, SimulationResult
 from .simulation import simulate_all
@@ -819,17 +820,9 @@ def parse_formats(text: str) -> tuple[str, ...]:
 def parse_settings(items: list[str]) -> dict:
     """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}. The case and the controller are what the
     command varies, so they cannot be set."""
-    values = {}
-    for item in items:
-        name, separator, text = item.partition("=")
-        name = name.strip()
-        if not separator:
-            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
-        if name in ("case", "controller"):
-            raise ConfigError(name, "is chosen by the figures command (both cases, all "
-                                    "controllers); use --preset for the pair of presets")
-        values[name] = parameter(name).parse(text)
-    return values
+    message = ("is chosen by the figures command (both cases, all controllers); use "
+               "--preset for the pair of presets")
+    return parse_assignments(items, reserved={"case": message, "controller": message})
 
 
 def _command_line(args: argparse.Namespace) -> str:

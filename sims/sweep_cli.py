@@ -16,25 +16,16 @@ import sys
 import time
 from pathlib import Path
 
-from .config import CONTROLLERS, SimulationConfig
-from .parameters import ConfigError, parameter
-from .presets import PRESETS, preset
+from .base_flags import add_base_flags, base_config
+from .config import CONTROLLERS
+from .parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of `python -m sims sweep`."""
-    parser.add_argument("--preset", choices=tuple(PRESETS), help="base config from a preset")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="set a base parameter, e.g. mismatch.mass_error=0.2",
-    )
-    parser.add_argument("--dt", type=float, help="RK4 step (s) of the base")
-    parser.add_argument("--duration", type=float, help="horizon (s) of the base")
+    add_base_flags(parser, "of the base")
     parser.add_argument(
         "--grid",
         action="append",
@@ -88,21 +79,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="refuse sweeps larger than this (default 100,000)",
     )
-
-
-def base_config(args: argparse.Namespace) -> SimulationConfig:
-    """The base: preset, then --dt / --duration, then --set."""
-    config = preset(args.preset) if args.preset else SimulationConfig()
-    values: dict[str, object] = {}
-    for name in ("dt", "duration"):
-        if getattr(args, name) is not None:
-            values[name] = getattr(args, name)
-    for item in args.set:
-        name, separator, text = item.partition("=")
-        if not separator:
-            raise ConfigError("--set", f"expects NAME=VALUE, got {item!r}")
-        values[name.strip()] = parameter(name.strip()).parse(text)
-    return config.with_values(values)
 
 
 def spec_from_args(args: argparse.Namespace):

@@ -19,11 +19,12 @@ import shlex
 import sys
 from pathlib import Path
 
-from .config import CONTROLLERS, SimulationConfig
-from .parameters import ConfigError, parameter
-from .presets import PRESETS, preset
+from .base_flags import add_base_flags, base_config, parse_assignments
+from .config import CONTROLLERS
+from .parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
+RESERVED = {"controller": "is chosen with --controller"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,12 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add = parser.add_argument
     add("--controller", default="antsmc", choices=(*CONTROLLERS, "all"),
         help="the controller to tune, or all (each with the same budget)")
-    add("--case", choices=("sign", "sat"), help="switching function (default: the preset's)")
-    add("--preset", choices=tuple(PRESETS), help="base config (fixed settings, reference gains)")
-    add("--set", action="append", default=[], metavar="NAME=VALUE",
-        help="a fixed setting of the base, e.g. mismatch.mass_error=0.2")
-    add("--dt", type=float, help="RK4 step (s) of the base")
-    add("--duration", type=float, help="horizon (s) of the base")
+    add_base_flags(parser, "of the base")
     add("--space", action="append", default=[], metavar="NAME=LOW:HIGH[:log]",
         help="search NAME over [LOW, HIGH] (log-uniform with :log) instead of its default "
              "range; a gain of another controller applies to that controller only")
@@ -61,40 +57,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--quiet", action="store_true", help="no progress bar")  # fmt: skip
 
 
-def base_config(args: argparse.Namespace, fixed: dict[str, object]) -> SimulationConfig:
-    """The fixed settings: preset, then --case/--dt/--duration, --set and --fix."""
-    config = preset(args.preset) if args.preset else SimulationConfig()
-    values: dict[str, object] = {}
-    for name in ("case", "dt", "duration"):
-        if getattr(args, name) is not None:
-            values[name] = getattr(args, name)
-    values.update(_assignments(args.set, "--set"))
-    values.update(fixed)
-    return config.with_values(values)
-
-
-def _assignments(items: list[str], option: str) -> dict[str, object]:
-    values = {}
-    for item in items:
-        name, separator, text = item.partition("=")
-        name = name.strip()
-        if not separator:
-            raise ConfigError(option, f"expects NAME=VALUE, got {item!r}")
-        if name in ("controller",):
-            raise ConfigError(name, "is chosen with --controller")
-        values[name] = parameter(name).parse(text)
-    return values
-
-
 def build_specs(args: argparse.Namespace) -> list:
     """One TuneSpec per controller asked for; every error is raised here, before any run."""
     from .tune import TuneSpec, build_space, parse_dimension, tunable_parameter
 
-    fixed = _assignments(args.fix, "--fix")
+    fixed = parse_assignments(args.fix, "--fix", RESERVED)
     for name in fixed:
         tunable_parameter(name)
     overrides = [parse_dimension(text) for text in args.space]
-    base = base_config(args, fixed)
+    base = base_config(args, fixed, RESERVED)
     controllers = CONTROLLERS if args.controller == "all" else (args.controller,)
     tuned_groups = set(controllers)
     for dimension in overrides:

@@ -135,28 +135,30 @@ def test_params_lists_every_parameter_with_its_range(capsys):
 
 def test_config_file_is_loaded_before_set_overrides(tmp_path):
     from sims import SimulationConfig
-    from sims.cli import build_config, make_parser
+    from sims.base_flags import base_config
+    from sims.cli import make_parser
 
     path = tmp_path / "tuned.json"
     path.write_text(SimulationConfig().with_values(
         {"antsmc.g0": 25.0, "antsmc.g1": 8.0, "case": "sat"}).to_json())
     args = make_parser().parse_args(
         ["run", "--config", str(path), "--set", "antsmc.g1=9", "--duration", "8"])
-    config = build_config(args, args.controller)
+    config = base_config(args, {"controller": args.controller})
     assert (config.antsmc.g0, config.antsmc.g1, config.case, config.duration) == (
         25.0, 9.0, "sat", 8.0)
 
 
 def test_a_partial_config_file_changes_only_what_it_names(tmp_path):
     from sims import SimulationConfig
-    from sims.cli import build_config, make_parser
+    from sims.base_flags import base_config
+    from sims.cli import make_parser
     from sims.presets import preset
 
     path = tmp_path / "g0.json"
     path.write_text('{"antsmc": {"g0": 25}}')
     args = make_parser().parse_args(["compare", "--preset", "paper_case_2", "--config",
                                      str(path)])
-    assert build_config(args) == preset("paper_case_2").with_values({"antsmc.g0": 25.0})
+    assert base_config(args) == preset("paper_case_2").with_values({"antsmc.g0": 25.0})
     merged, names = SimulationConfig().with_json_overrides('{"dt": 0.002, "smc": {"c": 3}}')
     assert names == ("dt", "smc.c")
     assert merged == SimulationConfig().with_values({"dt": 0.002, "smc.c": 3.0})
@@ -180,3 +182,18 @@ def test_a_bad_config_file_exits_2_with_one_line_naming_the_parameter(
 def test_a_missing_config_file_exits_2(tmp_path, capsys):
     assert main(["run", "--config", str(tmp_path / "none.json")]) == 2
     assert "none.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_sweeps_and_tuning_start_from_the_same_base_flags_as_a_run(tmp_path, command):
+    from sims.base_flags import base_config
+    from sims.cli import make_parser
+    from sims.presets import preset
+
+    path = tmp_path / "g0.json"
+    path.write_text('{"antsmc": {"g0": 25}}')
+    flags = ["--preset", "paper_case_1", "--config", str(path), "--case", "sat",
+             "--set", "smc.c=3", "--out", str(tmp_path / "out")]
+    args = make_parser().parse_args([command, *flags])
+    assert base_config(args) == preset("paper_case_1").with_values(
+        {"antsmc.g0": 25.0, "case": "sat", "smc.c": 3.0})

@@ -1,0 +1,73 @@
+"""The flags every command shares to describe the config it starts from.
+
+`--preset`, then `--config FILE` (whole or partial JSON), then `--case`, `--dt`,
+`--duration`, then each `--set NAME=VALUE`: later ones win. `run`, `compare`, `replay`,
+`sweep` and `tune` take them all; `figures` takes `--set` (it runs both cases itself).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from .config import SimulationConfig
+from .parameters import ConfigError, parameter
+from .presets import PRESETS, preset
+
+DIRECT_FLAGS = ("case", "dt", "duration")  # flags that set the parameter of their name
+
+
+def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
+    """Add the base config's flags; `of` says whose base it is in the help ("of the base")."""
+    suffix = f" {of}" if of else ""
+    add = parser.add_argument
+    add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
+    add("--config", metavar="FILE", help="a config JSON, whole or partial (tune's output, "
+        "the dashboard's download), over the preset")
+    add("--case", choices=("sign", "sat"), help=f"switching function{suffix}")
+    add("--dt", type=float, help=f"RK4 step (s){suffix}, default 1e-3")
+    add("--duration", type=float, help=f"horizon (s){suffix}, default 20")
+    add("--set", action="append", default=[], metavar="NAME=VALUE",
+        help=f"set a parameter{suffix} by dotted name, e.g. antsmc.g0=20 "
+             "(list: python -m sims params)")
+
+
+def parse_assignments(items: list[str], option: str = "--set",
+                      reserved: dict[str, str] | None = None) -> dict[str, object]:
+    """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}, each value parsed by its parameter.
+
+    Args:
+        items: the NAME=VALUE texts.
+        option: the flag they came from, named in errors.
+        reserved: names the command chooses itself, with the error message for each.
+
+    Raises:
+        ConfigError: an item without "=", an unknown name, a bad value, a reserved name.
+    """
+    values: dict[str, object] = {}
+    for item in items:
+        name, separator, text = item.partition("=")
+        name = name.strip()
+        if not separator:
+            raise ConfigError(option, f"expects NAME=VALUE, got {item!r}")
+        if reserved and name in reserved:
+            raise ConfigError(name, reserved[name])
+        values[name] = parameter(name).parse(text)
+    return values
+
+
+def base_config(args: argparse.Namespace, values: dict[str, object] | None = None,
+                reserved: dict[str, str] | None = None) -> SimulationConfig:
+    """The config the base flags describe, then `values` (what the command sets itself).
+
+    Raises:
+        ConfigError: a bad flag, file content or value (the message names it).
+        OSError: the config file cannot be read.
+    """
+    config = preset(args.preset) if args.preset else SimulationConfig()
+    if args.config:
+        with open(args.config, "rb") as handle:
+            config, _ = config.with_json_overrides(handle.read())
+    flags = {name: getattr(args, name) for name in DIRECT_FLAGS
+             if getattr(args, name) is not None}
+    return config.with_values({**flags, **parse_assignments(args.set, reserved=reserved),
+                               **(values or {})})
