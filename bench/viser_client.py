@@ -91,6 +91,9 @@ class ViserClient:
         self.notifications: list[Notification] = []
         self.theme: dict[str, Any] | None = None
         self.share_urls: list[str | None] = []  # every ShareUrlUpdated the server sent
+        # What the server stored in the tab's localStorage. Like a browser, the client
+        # answers reads from it; unlike one, it runs no script the server sends.
+        self.local_storage: dict[str, str] = {}
         self.frames = 0
         self.bytes_received = 0
         self.closed = False
@@ -185,7 +188,9 @@ class ViserClient:
                 self.bytes_received += len(frame)
                 now = time.perf_counter()
                 for message in decode_window(frame):
-                    self._apply(message, now)
+                    reply = self._apply(message, now)
+                    if reply is not None:
+                        await self.send(reply)
                 async with self._changed:
                     self._changed.notify_all()
         except websockets.ConnectionClosed:
@@ -195,8 +200,11 @@ class ViserClient:
             async with self._changed:
                 self._changed.notify_all()
 
-    def _apply(self, message: dict[str, Any], now: float) -> None:
+    def _apply(self, message: dict[str, Any], now: float) -> dict[str, Any] | None:
+        """Take in one message from the server; returns the answer it asks for, if any."""
         kind = message["type"]
+        if kind.startswith("LocalStorage"):
+            return self._local_storage(kind, message)
         if kind == "GuiUpdateMessage":
             widget = self.widgets.get(message["uuid"])
             if widget is not None:
@@ -221,3 +229,17 @@ class ViserClient:
             self.theme = message
         elif kind == "ShareUrlUpdated":
             self.share_urls.append(message["share_url"])
+        return None
+
+    def _local_storage(self, kind: str, message: dict[str, Any]) -> dict[str, Any] | None:
+        if kind == "LocalStorageSetItemMessage":
+            self.local_storage[message["key"]] = message["value"]
+        elif kind == "LocalStorageRemoveItemMessage":
+            self.local_storage.pop(message["key"], None)
+        elif kind == "LocalStorageClearMessage":
+            self.local_storage.clear()
+        elif kind == "LocalStorageGetItemRequestMessage":
+            return {"type": "LocalStorageGetItemResponseMessage", "error": None,
+                    "value": self.local_storage.get(message["key"]),
+                    "request_uuid": message["request_uuid"]}
+        return None
