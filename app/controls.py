@@ -119,7 +119,7 @@ class Field:
             shown = SHOWN_WHEN_NONE.get(p.name)
             default = shown(config) if shown else nice_up(self._cap / 100)
             default = (default,) * 3 if p.size == 3 and not shown else default
-        label = p.symbol or p.label
+        label = p.widget_label
         if p.kind == "choice":
             self._labels = dict(zip(p.choices, _choice_labels(p), strict=True))
             self._choices = {text: choice for choice, text in self._labels.items()}
@@ -242,7 +242,7 @@ class ParameterControls:
 
     def show_dependent(self, config: SimulationConfig) -> None:
         """What depends on other values: the trajectory fields of the chosen kind, and
-        whether beta is tied to gamma (and its value then)."""
+        whether beta is tied to gamma (its slider then shows 2γ/(1+γ), disabled)."""
         wanted = TRAJECTORY_FIELDS.get(config.trajectory.kind)
         for name, field in self.fields.items():
             if name.startswith("trajectory.") and name != "trajectory.kind" and wanted is not None:
@@ -251,5 +251,11 @@ class ParameterControls:
         if field is not None:
             tied = config.antsmc.beta is None
             field.input.disabled = tied
-            state = "tied to γ (Eq. 7)" if tied else "free"
-            field.input.label = f"β: {config.antsmc.effective_beta:.4g}, {state}"
+            # The checkbox above says "tied to γ"; the label only says when it is not.
+            label = field.parameter.widget_label + ("" if tied else ", free")
+            if field.input.label != label:
+                field.input.label = label
+            # Tied, the slider shows 2γ/(1+γ) exactly; its box shows the step's digits.
+            digits = max(0, -math.floor(math.log10(field.input.step)))
+            if field.input.precision != digits:
+                field.input.precision = digits

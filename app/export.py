@@ -1,6 +1,7 @@
-"""Downloads of the current runs (and the pinned baseline): CSV of the time series with
-units in the header, CSV of the metrics, NPZ, the config JSON and the HTML replay, under
-file names that say what they hold (case, controllers, UTC time)."""
+"""Downloads of the current runs and the shown overlays (kept runs of `app.history`): CSV
+of the time series with units in the header, CSV of the metrics, NPZ, the config JSON and
+the HTML replay, under file names that say what they hold (case, controllers, UTC time).
+An overlay's columns and arrays carry its history key: "run7.antsmc.q1 (rad)"."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import csv
 import io
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from datetime import datetime, timezone
 
 import numpy as np
@@ -16,8 +17,9 @@ import numpy as np
 from sims import SimulationResult
 from sims.metric_table import METRICS
 
+from .history import Overlay
+
 Runs = dict[str, SimulationResult]
-BASELINE = "baseline"  # the prefix of the pinned runs' columns and arrays
 
 UNITS = {
     "time": "s", "q": "rad", "qd": "rad/s", "q_des": "rad", "qd_des": "rad/s",
@@ -42,17 +44,18 @@ def file_name(case: str, controllers: Iterable[str], what: str, extension: str, 
     return f"vo_kang_{CASE_NAMES[case]}_{'-'.join(controllers)}_{what}_{stamp}.{extension}"
 
 
-def _runs(results: Runs, pinned: Runs | None) -> dict[str, SimulationResult]:
-    """Every run by label: "antsmc", ..., and "baseline.antsmc", ... for pinned ones."""
+def _runs(results: Runs, overlays: Sequence[Overlay]) -> dict[str, SimulationResult]:
+    """Every run by label: "antsmc", ..., and "run7.antsmc", ... for the overlays."""
     runs = dict(results)
-    for name, result in (pinned or {}).items():
-        runs[f"{BASELINE}.{name}"] = result
+    for overlay in overlays:
+        for name, result in overlay.results.items():
+            runs[f"{overlay.key}.{name}"] = result
     return runs
 
 
 def _columns(runs: dict[str, SimulationResult]) -> dict[str, np.ndarray]:
     """One column per run, array and joint, "antsmc.q1 (rad)", on the longest run's
-    times, padded with NaN (a diverged run stops early). A baseline run with other
+    times, padded with NaN (a diverged run stops early). An overlay run with other
     sample times is interpolated onto them."""
     longest = max(runs.values(), key=lambda r: r.time[-1] if len(r.time) else 0.0)
     time = longest.time
@@ -74,25 +77,31 @@ def _columns(runs: dict[str, SimulationResult]) -> dict[str, np.ndarray]:
     return columns
 
 
-def results_csv(results: Runs, pinned: Runs | None = None) -> bytes:
-    """All runs side by side, one row per kept sample; the configs as comment lines."""
-    runs = _runs(results, pinned)
+def _config_json(results: Runs) -> str:
+    """The config of a run of the controllers (the first one's), on one line."""
+    return next(iter(results.values())).config.to_json().replace("\n", "")
+
+
+def results_csv(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
+    """All runs side by side, one row per kept sample; the configs as comment lines,
+    "# config: {...}" then "# run7 config (Run 7: g₀ 25.9): {...}" per overlay."""
+    runs = _runs(results, overlays)
     columns = _columns(runs)
     buffer = io.StringIO()
-    for label, runs_of in (("config", results), (f"{BASELINE} config", pinned or {})):
-        if runs_of:
-            config = next(iter(runs_of.values())).config.to_json().replace("\n", "")
-            buffer.write(f"# {label}: {config}\n")
+    buffer.write(f"# config: {_config_json(results)}\n")
+    for overlay in overlays:
+        name = " ".join(overlay.label.split())
+        buffer.write(f"# {overlay.key} config ({name}): {_config_json(overlay.results)}\n")
     table = np.column_stack(list(columns.values()))
     np.savetxt(buffer, table, delimiter=",", header=",".join(columns), comments="",
                fmt="%.9g")
     return buffer.getvalue().encode()
 
 
-def metrics_csv(results: Runs, pinned: Runs | None = None) -> bytes:
+def metrics_csv(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
     """One row per metric (and joint) with its unit, one column per run; empty where a
     value does not exist (no window reached, never settled, no adaptive gain)."""
-    runs = _runs(results, pinned)
+    runs = _runs(results, overlays)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["metric", "joint", "unit", *runs])
@@ -106,15 +115,17 @@ def metrics_csv(results: Runs, pinned: Runs | None = None) -> bytes:
     return buffer.getvalue().encode()
 
 
-def results_npz(results: Runs, pinned: Runs | None = None) -> bytes:
-    """Arrays named "antsmc/q", "baseline.antsmc/q" etc., plus the configs and each
-    run's summary as JSON."""
-    runs = _runs(results, pinned)
+def results_npz(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
+    """Arrays named "antsmc/q", "run7.antsmc/q" etc., plus the configs ("config",
+    "run7/config"), the overlays' names ("run7/name") and each run's summary as JSON."""
+    runs = _runs(results, overlays)
     arrays = {f"{label}/{key}": values for label, result in runs.items()
               for key, values in result.to_arrays().items()}
     arrays["config"] = np.array(next(iter(results.values())).config.to_json())
-    if pinned:
-        arrays[f"{BASELINE}/config"] = np.array(next(iter(pinned.values())).config.to_json())
+    for overlay in overlays:
+        arrays[f"{overlay.key}/config"] = np.array(
+            next(iter(overlay.results.values())).config.to_json())
+        arrays[f"{overlay.key}/name"] = np.array(overlay.label)
     arrays["summary"] = np.array(json.dumps({n: r.summary_dict() for n, r in runs.items()}))
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)

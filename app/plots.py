@@ -9,20 +9,31 @@ a thin line, and a smooth signal is drawn as itself.
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sims import CONTROLLERS, SimulationResult
+from sims.claims import order_text, stated_error_orders
+
+if TYPE_CHECKING:
+    from .history import Overlay
 
 MAX_POINTS = 2000  # per series: two per bucket
 COLORS = {"antsmc": "#d62728", "smc": "#1f77b4", "ntsmc": "#2ca02c"}
 # Drawing order: the baselines first, the proposed law last (on top, and last in the
-# legend); pinned runs under the current ones.
+# legend); overlays of kept runs under the current ones.
 DRAW_ORDER = ("smc", "ntsmc", "antsmc")
 DESIRED_COLOR = "#222222"
+# Overlays: dashed and dimmed, one dash pattern per overlay (the colour is the controller's).
+OVERLAY_DASHES = ([8, 5], [2, 3], [12, 4, 2, 4], [5, 2], [1, 4])
+REFERENCE_COLOR = "#495057"  # the paper's stated levels for several controllers
+REFERENCE_STYLE = {"width": 1.0, "dash": [16, 3, 2, 3, 2, 3]}  # thin dash-dot-dot, unlike every run
 CURSOR_COLOR = "#7048e8"
+PRESENTER_AXIS_FONTS = {"font": "16px sans-serif", "labelFont": "bold 15px sans-serif",
+                        "labelSize": 24}
 SUBSCRIPTS = "₁₂₃"
 
 
@@ -123,6 +134,8 @@ class View:
     quantity: str = "Angle"
     log_error: bool = False
     visible: tuple[str, ...] = CONTROLLERS
+    time_range: tuple[float, float] | None = None  # s; None: the whole run
+    presenter: bool = False  # axis fonts for a projector (see app.presenter)
 
 
 # Decimated series by result: every new tab shows the same first runs (shared through the
@@ -145,11 +158,12 @@ def _remembered(result: SimulationResult, key: tuple, compute: Callable[[], np.n
 
 def chart_data(
     results: dict[str, SimulationResult],
-    pinned: dict[str, SimulationResult] | None,
+    overlays: Sequence[Overlay],
     view: View,
     joint: int,
 ) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...]]:
-    """The uPlot data arrays and series of one joint's chart.
+    """The uPlot data arrays and series of one joint's chart; each overlay's runs are
+    drawn dashed before the current ones, labelled "<overlay label> · ANTSMC" etc.
 
     Returns:
         (x, series values...) and the matching uPlot series options, the x series first.
@@ -174,8 +188,10 @@ def chart_data(
         data.append(decimated(longest, "desired", longest.q_des))
         series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
                        "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
-    runs = ([(pinned, True)] if pinned else []) + [(results, False)]
-    for runs_of, is_pinned in runs:
+    runs = [(o.results, o.label + " · ", {"dash": OVERLAY_DASHES[i % len(OVERLAY_DASHES)],
+                                        "width": 1.2, "alpha": 0.6})
+            for i, o in enumerate(overlays)]
+    for runs_of, prefix, style in [*runs, (results, "", {"width": 1.2})]:
         for name in DRAW_ORDER:
             result = runs_of.get(name)
             if name not in view.visible or result is None:
@@ -184,11 +200,27 @@ def chart_data(
             if values is None:
                 continue
             data.append(decimated(result, view.quantity, values))
-            label = ("pinned " if is_pinned else "") + name.upper()
-            style = {"dash": [8, 5], "width": 1.2, "alpha": 0.8} if is_pinned else {"width": 1.2}
-            series.append({"label": label, "stroke": COLORS[name], "spanGaps": True,
-                           "points": {"show": False}, **style})
+            series.append({"label": prefix + name.upper(), "stroke": COLORS[name],
+                           "spanGaps": True, "points": {"show": False}, **style})
+    if log:
+        data, series = _with_references(data, series, longest.config.case, view.visible)
     return tuple(data), tuple(series)
+
+
+def _with_references(data: list[np.ndarray], series: list[dict], case: str,
+                     visible: tuple[str, ...]) -> tuple[list[np.ndarray], list[dict]]:
+    """The log-error chart with the paper's stated error orders of `case` (sims.claims) as
+    thin dash-dot-dot lines at log10 = k, put first so the runs draw over them."""
+    levels, styles = [], []
+    for names, k in stated_error_orders(case):
+        if not set(names) & set(visible):
+            continue
+        who = ", ".join(name.upper() for name in names)
+        levels.append(np.full(len(data[0]), float(k)))
+        styles.append({"label": f"paper: {who} ~{order_text(k)} rad",
+                       "stroke": COLORS[names[0]] if len(names) == 1 else REFERENCE_COLOR,
+                       "points": {"show": False}, **REFERENCE_STYLE})
+    return data[:1] + levels + data[1:], series[:1] + styles + series[1:]
 
 
 def chart_axes(view: View, joint: int, cursor_time: float | None) -> tuple[dict, ...]:
@@ -199,27 +231,42 @@ def chart_axes(view: View, joint: int, cursor_time: float | None) -> tuple[dict,
     log = view.quantity == "Error" and view.log_error
     unit = f" ({quantity.unit})" if quantity.unit else ""
     symbol = f"log₁₀|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
-    y_label = symbol + unit
+    # A presenter chart is too short for a rotated label with its unit: the title has it.
+    y_label = symbol if view.presenter else symbol + unit
     cursor = [] if cursor_time is None else [cursor_time]
+    # uPlot draws axis text on its canvas: page CSS cannot enlarge it, these options do.
+    fonts = PRESENTER_AXIS_FONTS if view.presenter else {}
+    if view.presenter:
+        x_size, y_size = 32, 84
+    else:
+        x_size, y_size = (36 if joint == 2 else 28), 64
     return (
-        {"label": "t (s)" if joint == 2 else None, "size": 36 if joint == 2 else 28},
-        {"label": y_label, "size": 64},
+        {"label": "t (s)" if joint == 2 else None, "size": x_size, **fonts},
+        {"label": y_label, "size": y_size, **fonts},
         {"scale": "x", "side": 0, "splits": cursor, "size": 2, "ticks": {"show": False},
          "stroke": "rgba(0,0,0,0)", "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}},
     )
 
 
-def chart_scales(duration: float) -> dict:
-    """A fixed x range: viser then keeps a user's zoom across data updates (with an
-    automatic x range it re-derives the zoom from stale bounds and can show [0, 1])."""
-    return {"x": {"time": False, "range": [0.0, duration]}, "y": {"auto": True}}
+def chart_scales(duration: float, time_range: tuple[float, float] | None = None) -> dict:
+    """A fixed x range, the whole run or the part of `time_range` inside it: viser then
+    keeps a user's zoom across data updates (with an automatic x range it re-derives the
+    zoom from stale bounds and can show [0, 1])."""
+    start, end = 0.0, duration
+    if time_range is not None and time_range[0] < duration:
+        start, end = time_range[0], min(time_range[1], duration)
+    return {"x": {"time": False, "range": [start, end]}, "y": {"auto": True}}
 
 
 def chart_title(view: View, joint: int) -> str:
     quantity = QUANTITIES[view.quantity]
     what = "log₁₀ |tracking error|, bucket max" if (
         view.quantity == "Error" and view.log_error) else quantity.title
-    return f"Joint {joint + 1}: {what} ({quantity.figure})"
+    if view.presenter and quantity.unit:  # its y label has no room for the unit
+        what += f", {quantity.unit}"
+    span = "" if view.time_range is None else (
+        f", {view.time_range[0]:g}–{view.time_range[1]:g} s")
+    return f"Joint {joint + 1}: {what} ({quantity.figure}){span}"
 
 
 def _duration(results: dict[str, SimulationResult]) -> float:
@@ -252,18 +299,19 @@ class JointCharts:
     def show(
         self,
         results: dict[str, SimulationResult],
-        pinned: dict[str, SimulationResult] | None,
+        overlays: Sequence[Overlay],
         view: View,
         cursor_time: float | None,
     ) -> None:
-        """Redraw every chart for these results and this view (cursor: see chart_axes)."""
+        """Redraw every chart for these results, the overlays (kept runs drawn dashed)
+        and this view (cursor: see chart_axes)."""
         self._view, self._cursor_time = view, cursor_time
         for joint, handle in enumerate(self.handles):
-            data, series = chart_data(results, pinned, view, joint)
+            data, series = chart_data(results, overlays, view, joint)
             # Options are sent only when they change: a new option object makes the
             # browser rebuild the chart, new data only redraws it.
             for name, value in (("title", chart_title(view, joint)),
-                                ("scales", chart_scales(_duration(results))),
+                                ("scales", chart_scales(_duration(results), view.time_range)),
                                 ("axes", chart_axes(view, joint, cursor_time)),
                                 ("series", series)):
                 if getattr(handle, name) != value:

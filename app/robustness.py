@@ -25,7 +25,7 @@ import html
 import threading
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 
@@ -39,6 +39,7 @@ from sims.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
 from .background import JobRunner, result_row, run_batch
 from .fair_share import Turns
+from .history import Overlay
 from .plots import (
     COLORS,
     DRAW_ORDER,
@@ -184,18 +185,17 @@ class BandedCharts(JointCharts):
         self.bands_of: Callable[[dict[str, SimulationResult]], BandSet | None] = (
             lambda results: None)
 
-    def show(self, results: dict[str, SimulationResult],
-             pinned: dict[str, SimulationResult] | None, view: View,
-             cursor_time: float | None) -> None:
+    def show(self, results: dict[str, SimulationResult], overlays: Sequence[Overlay],
+             view: View, cursor_time: float | None) -> None:
         self._view, self._cursor_time = view, cursor_time
         band_set = self.bands_of(results)
         duration = max(r.config.duration for r in results.values())
         for joint, handle in enumerate(self.handles):
-            data, series = chart_data(results, pinned, view, joint)
+            data, series = chart_data(results, overlays, view, joint)
             data, series, bands = with_bands(data, series, band_set, view, joint)
             # Options only when they change (a rebuild in the browser); data always.
             for name, value in (("title", chart_title(view, joint)),
-                                ("scales", chart_scales(duration)),
+                                ("scales", chart_scales(duration, view.time_range)),
                                 ("axes", chart_axes(view, joint, cursor_time)),
                                 ("series", series), ("bands", bands)):
                 if getattr(handle, name) != value:

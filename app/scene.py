@@ -8,6 +8,12 @@ per actuated joint (three for the arm, three for the ghost) sent in one atomic b
 forward kinematics runs while the arm plays, and the wrist joints, held at zero, are
 placed once. A pose is sent only when some joint moved by `VISIBLE_RAD` since the last
 one: every pose makes the browser draw a 3D frame, and the paper's reference moves slowly.
+
+The same holds for the other views (`ArmScene.show`, `ArmScene.teach`): the three arms side
+by side are built once per tab from the model already loaded and then only posed (three
+orientations each per frame, each arm sent only when it moved visibly), a magnified error
+is one more `PoseTrack` of the drawn angles q_d + k (q - q_d), and teaching poses the arm
+at the angles given, no run involved.
 """
 
 from __future__ import annotations
@@ -23,9 +29,11 @@ import numpy as np
 from viser.extras import ViserUrdf
 
 import assets
-from sims import SimulationResult
-from sims.joint_poses import held_angles, joint_frames, joint_orientations
+from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
+from sims.joint_poses import held_angles, joint_frames, joint_orientations, magnified_angles
 from sims.puma560 import tool_positions
+
+from .plots import COLORS
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +44,12 @@ DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
 FRAME_RATE = 30.0  # poses per simulated second kept for playback
 VISIBLE_RAD = 0.004  # a pose is sent only once some joint moved this much (~2 mm at the tool)
+ONE_ARM, SIDE_BY_SIDE = "one arm", "side by side"
+LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
+SIDE_SPACING = 1.8  # m between the side-by-side arms' bases (the arm reaches ~0.9 m)
+LABEL_HEIGHT = 1.3  # m above an arm's base, just over the shoulder
+CAMERAS = {ONE_ARM: ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6)),  # (position, look at)
+           SIDE_BY_SIDE: ((5.6, -0.4, 2.4), (0.0, -0.1, 0.5))}
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
@@ -76,25 +90,64 @@ class JointFrames:
 
 
 class PoseTrack:
-    """The arm's and the ghost's frame orientations on a grid of playback times."""
+    """The arm's and the ghost's frame orientations on a grid of playback times.
 
-    def __init__(self, result: SimulationResult, frames: JointFrames):
+    Args:
+        result: the run to play.
+        frames: the joint frames the orientations are for.
+        magnification: k of `sims.joint_poses.magnified_angles`: the arm is drawn at
+            q_d + k (q - q_d); 1 draws the simulated angles.
+    """
+
+    def __init__(self, result: SimulationResult, frames: JointFrames,
+                 magnification: float = 1.0):
         duration = float(result.time[-1]) if len(result.time) else 0.0
         self.times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
         n = len(frames.actuated)
-        self.angles = np.concatenate([held_angles(result, result.q, self.times, n),
-                                      held_angles(result, result.q_des, self.times, n)], axis=1)
+        self.actual = held_angles(result, result.q, self.times, n)
+        desired = held_angles(result, result.q_des, self.times, n)
+        drawn = self.actual if magnification == 1.0 else magnified_angles(
+            self.actual, desired, magnification)
+        self.angles = np.concatenate([drawn, desired], axis=1)  # the arm's, then the ghost's
         self.arm = frames.orientations(self.angles[:, :n])
         self.ghost = frames.orientations(self.angles[:, n:])
 
     def frame(self, t: float) -> int:
         return min(int(np.searchsorted(self.times, t)), len(self.times) - 1)
 
+    def moved(self, frame: int, shown: int | None, columns: slice = slice(None)) -> bool:
+        """Whether some drawn joint turned by `VISIBLE_RAD` between two frames."""
+        return shown is None or bool(np.max(np.abs(
+            self.angles[frame, columns] - self.angles[shown, columns])) >= VISIBLE_RAD)
+
+
+def arm_joint_limits() -> np.ndarray:
+    """The URDF's position limits of joints 1-3 (rad): array (3, 2), lower then upper."""
+    joints = shared_urdf().actuated_joints[:3]
+    return np.array([(joint.limit.lower, joint.limit.upper) for joint in joints])
+
+
+class SideArm:
+    """One controller's arm of the side-by-side view, built once per tab."""
+
+    def __init__(self, root, frames: JointFrames, label):
+        self.root, self.frames, self.label = root, frames, label
+        self.track: PoseTrack | None = None
+        self.shown_frame: int | None = None
+
 
 class ArmScene:
-    """Scene nodes of one client. Not thread-safe: the session serialises calls."""
+    """Scene nodes of one client. Not thread-safe: the session serialises calls.
+
+    It draws one of three things: the followed run's arm with a ghost at the reference
+    (`ONE_ARM`), the three controllers' arms side by side (`SIDE_BY_SIDE`, built on
+    first use from the meshes already loaded, then shown and hidden), or, while
+    teaching, the arm alone at angles set by hand. Either layout may magnify the
+    tracking error (`show(magnification=k)`).
+    """
 
     def __init__(self, client):
+        self._client = client
         self._scene = client.scene
         # What a 3D frame costs decides how interactive the page stays while the arm
         # plays: in software WebGL (headless Chromium, many school laptops) the
@@ -107,42 +160,167 @@ class ArmScene:
         self._scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
                                          ground_color=(120, 120, 130), intensity=2.2,
                                          wxyz=(0.7071068, 0.7071068, 0.0, 0.0))
-        self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
-                             plane="xy", shadow_opacity=0.0)
+        self._grid = self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
+                                          plane="xy", shadow_opacity=0.0)
+        # Parents of what the layouts show and hide (ViserUrdf makes no root node).
+        self._roots = {name: self._scene.add_frame(name, show_axes=False)
+                       for name in ("/arm", "/ghost", "/traces")}
         with _BUILD_LOCK:
             urdf = shared_urdf()
             self.arm = JointFrames(ViserUrdf(client, urdf, root_node_name="/arm",
                                              mesh_color_override=ARM_COLOR))
             self.ghost = JointFrames(ViserUrdf(client, urdf, root_node_name="/ghost",
                                                mesh_color_override=GHOST_COLOR))
+        self._label = self._scene.add_label("/arm/label", "", position=(0.0, 0.0, LABEL_HEIGHT),
+                                            visible=False, anchor="bottom-center")
         zero = np.zeros(len(self.arm.actuated))
         self.arm.place(zero)
         self.ghost.place(zero)
         self.track: PoseTrack | None = None
         self._shown_frame: int | None = None
         self._desired_key = None  # the desired path is redrawn only when it changes
-        client.camera.position = (1.35, -1.55, 1.25)
-        client.camera.look_at = (0.1, 0.0, 0.6)
+        self._followed: SimulationResult | None = None
+        self._runs: dict[str, SimulationResult] = {}
+        self.side: dict[str, SideArm] = {}
+        self.layout = ONE_ARM
+        self.magnification = 1.0
+        self.teaching = False
+        self._set_camera(ONE_ARM)
 
-    def follow(self, result: SimulationResult) -> None:
-        """Play this run from now on (its poses are computed here, once)."""
-        self.track = PoseTrack(result, self.arm)
-        self._shown_frame = None
+    def follow(self, result: SimulationResult, *,
+               runs: dict[str, SimulationResult] | None = None) -> None:
+        """Play this run from now on (its poses are computed here, once).
+
+        Args:
+            result: the run the arm and the ghost follow.
+            runs: every controller's run, for the side-by-side arms.
+        """
+        self._followed, self._runs = result, dict(runs or {})
+        self._retrack()
+
+    def show(self, *, layout: str | None = None, magnification: float | None = None) -> None:
+        """Switch the layout (`ONE_ARM`, `SIDE_BY_SIDE`) or the error magnification k
+        (the arms drawn at q_d + k (q - q_d)); the next `pose_at` draws the new poses."""
+        if layout is not None and layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+        if magnification is not None and not magnification >= 1.0:
+            raise ValueError(f"magnification must be at least 1, got {magnification}")
+        camera = layout is not None and layout != self.layout
+        if layout is not None:
+            self.layout = layout
+        if magnification is not None:
+            self.magnification = float(magnification)
+        if self.layout == SIDE_BY_SIDE:
+            self._build_side_arms()
+        self._retrack()
+        self._show_layout()
+        if camera:
+            self._set_camera(self.layout)
+
+    def angles_at(self, t: float) -> np.ndarray:
+        """The followed run's simulated joint angles 1-3 at playback time t (rad); zeros
+        before the first run."""
+        if self.track is None:
+            return np.zeros(3)
+        return self.track.actual[self.track.frame(t), :3].copy()
+
+    def teach(self, angles: np.ndarray) -> None:
+        """Pose the arm alone at these joint angles (rad, joints 1-3; the wrist at zero)
+        until `end_teach`; the playback does not move it meanwhile."""
+        if not self.teaching:
+            self.teaching = True
+            self._show_layout()
+        full = np.zeros(len(self.arm.actuated))
+        full[: len(angles)] = angles
+        with self._client.atomic():
+            self.arm.set_orientations(self.arm.orientations(full[None, :])[0])
+
+    def end_teach(self) -> None:
+        """Back to the playback: the next `pose_at` draws the run again."""
+        self.teaching = False
+        self._show_layout()
+        self._forget_shown()
 
     def pose_at(self, t: float) -> bool:
-        """Put the arm and the ghost where the followed run is at time t; False (and
-        nothing sent) if no joint moved visibly since the pose shown."""
+        """Put the arms where their runs are at time t; False (and nothing sent) if no
+        drawn joint moved visibly since the poses shown, or while teaching."""
+        if self.teaching:
+            return False
+        if self.layout == SIDE_BY_SIDE:
+            moved = [self._pose_side(side, t) for side in self.side.values()]
+            return any(moved)
         if self.track is None:
             return False
         frame = self.track.frame(t)
-        shown = self._shown_frame
-        if shown is not None and np.max(np.abs(
-                self.track.angles[frame] - self.track.angles[shown])) < VISIBLE_RAD:
+        if not self.track.moved(frame, self._shown_frame):
             return False
         self._shown_frame = frame
         self.arm.set_orientations(self.track.arm[frame])
         self.ghost.set_orientations(self.track.ghost[frame])
         return True
+
+    def _pose_side(self, side: SideArm, t: float) -> bool:
+        if side.track is None:
+            return False
+        frame = side.track.frame(t)
+        n = len(side.frames.actuated)
+        if not side.track.moved(frame, side.shown_frame, slice(0, n)):
+            return False
+        side.shown_frame = frame
+        side.frames.set_orientations(side.track.arm[frame])
+        return True
+
+    def _retrack(self) -> None:
+        """Poses for the followed run and, when side by side, for every run."""
+        k = self.magnification
+        self.track = None if self._followed is None else PoseTrack(self._followed, self.arm, k)
+        for name, side in self.side.items():
+            run = self._runs.get(name) if self.layout == SIDE_BY_SIDE else None
+            side.track = None if run is None else PoseTrack(run, side.frames, k)
+        self._forget_shown()
+
+    def _forget_shown(self) -> None:
+        self._shown_frame = None
+        for side in self.side.values():
+            side.shown_frame = None
+
+    def _build_side_arms(self) -> None:
+        """The three controllers' arms, once per tab, from the model already loaded."""
+        if self.side:
+            return
+        zero = np.zeros(len(self.arm.actuated))
+        with _BUILD_LOCK:
+            urdf = shared_urdf()
+            for i, name in enumerate(CONTROLLERS):
+                root_name = f"/side/{name}"
+                root = self._scene.add_frame(root_name, show_axes=False, visible=False,
+                                             position=(0.0, (i - 1) * SIDE_SPACING, 0.0))
+                frames = JointFrames(ViserUrdf(self._client, urdf, root_node_name=root_name,
+                                               mesh_color_override=_tint(COLORS[name])))
+                frames.place(zero)
+                label = self._scene.add_label(f"{root_name}/label", CONTROLLER_NAMES[name],
+                                              position=(0.0, 0.0, LABEL_HEIGHT),
+                                              anchor="bottom-center")
+                self.side[name] = SideArm(root, frames, label)
+
+    def _show_layout(self) -> None:
+        side_by_side = self.layout == SIDE_BY_SIDE and not self.teaching
+        one = not side_by_side
+        self._roots["/arm"].visible = one
+        self._roots["/ghost"].visible = one and not self.teaching
+        self._roots["/traces"].visible = one
+        self._grid.height = SIDE_SPACING * len(CONTROLLERS) + 0.6 if side_by_side else 2.0
+        magnified = "" if self.magnification == 1.0 else f"error x{self.magnification:g}"
+        self._label.text = magnified
+        self._label.visible = one and not self.teaching and bool(magnified)
+        for name, side in self.side.items():
+            side.root.visible = side_by_side
+            side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
+
+    def _set_camera(self, layout: str) -> None:
+        position, look_at = CAMERAS[layout]
+        self._client.camera.position = position
+        self._client.camera.look_at = look_at
 
     def set_traces(self, result: SimulationResult, color: str) -> None:
         """Draw the desired and the actual tool path of one run."""
@@ -160,6 +338,12 @@ class ArmScene:
             points = tool_positions(finite).astype(np.float32)
             self._scene.add_point_cloud(name, points, rgb, point_size=size,
                                         point_shape="circle", point_shading="flat")
+
+
+def _tint(hex_color: str) -> tuple[float, float, float]:
+    """A controller's colour, lightened halfway to the arm's so the shading still shows."""
+    return tuple(0.5 * c / 255.0 + 0.5 * a for c, a in zip(_rgb(hex_color), ARM_COLOR,
+                                                            strict=True))
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:

@@ -29,15 +29,18 @@ import viser
 
 import sims
 
-from . import viser_fixes
+from . import history, viser_fixes
 from .clock import Clock
 from .fair_share import Turns
+from .page_link import read_page_url
 from .result_cache import ResultCache
 from .session import Session
 
 viser_fixes.install()  # before any ViserServer is created
 RECLAIM_DELAY_S = 1.0
 BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.background)
+# What the tabs' run histories may hold together (each one's share: this / max_sessions).
+HISTORY_BUDGET_BYTES = 2 * 1024**3
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +63,8 @@ class Dashboard:
         sim_threads: simulation chunks run at once, for all tabs together (default:
             the number of cores).
         max_sessions: tabs served at once; more get a notification and no controls.
+            Their run histories share `HISTORY_BUDGET_BYTES` (at most
+            `app.history.MAX_BYTES` each).
         autoplay: new tabs start playing the arm when their first runs are done.
         idle_pause_s: a playing tab nobody touched for this long pauses (None: never).
         verbose: let viser print its banner.
@@ -80,6 +85,7 @@ class Dashboard:
         self.cache = ResultCache()
         self.clock = Clock(idle_pause_s=idle_pause_s, load=lambda: self.turns.waiting)
         self.max_sessions = max_sessions
+        self.history_bytes = min(history.MAX_BYTES, HISTORY_BUDGET_BYTES // max_sessions)
         self.autoplay = autoplay
         self.sessions: dict[int, Session | None] = {}  # None: still being built
         self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
@@ -112,13 +118,15 @@ class Dashboard:
                                     "close one and reload.", color="red", with_close_button=False)
             return
         try:
+            page_url = read_page_url(client)  # outside the build lock: one round trip
             # One tab is built at a time: built together, fifty tabs all wait for the
             # slowest; one by one, the first ones are served at once.
             with self._build_lock:
                 session = Session(client, self.pool, autoplay=self.autoplay,
                                   kernel_ready=self._warm_up.done, turns=self.turns,
                                   cache=self.cache, clock=self.clock,
-                                  background_pool=self.background_pool)
+                                  background_pool=self.background_pool,
+                                  page_url=page_url, history_bytes=self.history_bytes)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:

@@ -8,9 +8,10 @@ Threads and what they may touch:
   `_on_progress`, `_on_result` and `_on_error`: the one place where results reach the GUI.
 - The dashboard's clock thread (see `app.clock`) calls `_render` to pose the arm (and,
   paused, to place the plot cursors), under `_display_lock`, and runs `_revert_invalid`.
-`_display_lock` guards `results`, `pinned`, `view` and the display handles (charts,
+`_display_lock` guards `results`, `view` and the display handles (charts,
 metrics, scene); the status line and progress bar are written by the worker thread only.
-Lock order: `_config_lock` before `_display_lock`.
+The run history (`app.history`) guards its runs with its own lock.
+Lock order: `_config_lock` before `_display_lock` before the history's lock.
 
 While the arm plays, nothing but the pose and the time slider is sent: the charts get
 new options (which makes the browser rebuild them and drop a zoom) only when the view
@@ -29,15 +30,20 @@ from concurrent.futures import Executor
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, PRESET_TITLES, ConfigError, SimulationConfig
 
-from . import export, limits
+from . import export, limits, links
 from .clock import Clock
 from .controls import ParameterControls
 from .fair_share import Turns
+from .history import MAX_BYTES, HistoryPanel, RunHistory
+from .page_link import PageLink
+from .paper import PaperPanel
 from .plots import COLORS, QUANTITIES, View
+from .presenter import PresenterMode
 from .result_cache import ResultCache
 from .robustness import BandedCharts, RobustnessPanel
 from .scene import SPEEDS, ArmScene, Playback
 from .summary import done_text, metrics_html, running_text, status_html
+from .teach import ArmViewControls
 from .tuning import TuningPanel
 from .worker import RunOutcome, SimulationWorker
 
@@ -68,20 +74,26 @@ class Session:
             the very first start, which takes about a minute); None: it is.
         turns, cache, clock: the CPU turns, result cache and clock shared by all tabs
             (None: this session makes its own, and closes its clock when it closes).
+        page_url: the address the tab opened (`app.page_link.read_page_url`); its
+            query's settings apply from the first run (None: the default preset).
+        history_bytes: what the tab's run history may hold (default
+            `app.history.MAX_BYTES`).
     """
 
     def __init__(self, client, pool: Executor, *, autoplay: bool = True,
                  kernel_ready: Callable[[], bool] | None = None, turns: Turns | None = None,
                  cache: ResultCache | None = None, clock: Clock | None = None,
-                 background_pool: Executor | None = None):
+                 background_pool: Executor | None = None, page_url: str | None = None,
+                 history_bytes: int = MAX_BYTES):
         self._started = time.perf_counter()
         self.client = client
         self._config_lock = threading.RLock()
         self._display_lock = threading.RLock()
         self._quiet = threading.local()  # set while we write widgets ourselves
-        self.config: SimulationConfig = sims.preset(DEFAULT_PRESET)
+        self.page_url = page_url
+        opened, link_error = links.open_link(page_url, DEFAULT_PRESET)
+        self.config: SimulationConfig = opened.config
         self.results: dict[str, sims.SimulationResult] | None = None
-        self.pinned: dict[str, sims.SimulationResult] | None = None
         self.view = View()
         self.status = "starting"
         self.runs_shown = 0
@@ -96,6 +108,8 @@ class Session:
 
         self._pool, self.turns = pool, turns or Turns(os.cpu_count() or 1)
         self._background_pool = background_pool or pool
+        self._cache = cache
+        self._history_bytes = history_bytes
         gui = client.gui
         with client.atomic():
             self._build_plot_panel(gui)
@@ -108,6 +122,10 @@ class Session:
         self.playback = Playback(self._render, busy=self._busy, on_idle=self._on_idle)
         self._clock.add(self.playback)
         self.worker.submit(self.config)
+        self._mark_preset()
+        if link_error is not None:
+            self.notify("Invalid link", f"{link_error}. The default settings are shown.",
+                        color="red")
         log.info("tab %d: controls built in %.2f s", client.client_id,
                  time.perf_counter() - self._started)
 
@@ -117,6 +135,10 @@ class Session:
                          "Every change reruns all three controllers.")
         self._status = gui.add_html(status_html(self.status, 0))
         self._progress = gui.add_progress_bar(0.0, animated=False)
+        self.presenter = PresenterMode(
+            gui, charts=self.charts, plot_panel=self._plot_panel,
+            plot_panel_width=PLOT_PANEL_WIDTH, metrics=self._metrics, lock=self._display_lock,
+            set_presenter=lambda on: self._set_view(presenter=on))
         with gui.add_folder("Playback"):
             self._play = gui.add_button("▶ Play")
             self._play.on_click(self._user(lambda: self._set_playing(not self.playback.playing)))
@@ -132,19 +154,21 @@ class Session:
                 "Arm shows", tuple(CONTROLLER_NAMES[n] for n in CONTROLLERS),
                 hint="Whose joint angles the arm follows; the ghost follows the reference.")
             self._arm.on_update(self._user(self._select_arm))
-        with gui.add_folder("Presets, baseline, files"):
+        self.arm_view = ArmViewControls(
+            gui, self._display_lock, scene=lambda: self.scene, playback=lambda: self.playback,
+            set_playing=self._set_playing, play_button=self._play)
+        with gui.add_folder("Presets, overlays, files"):
             titles = tuple(PRESET_TITLES.values())
             self._preset = gui.add_dropdown(
-                "Preset", titles, initial_value=PRESET_TITLES[DEFAULT_PRESET],
+                "Preset", titles, initial_value=PRESET_TITLES[links.nearest_preset(self.config)],
                 hint="Choosing one applies it; later changes are yours until a reset.")
             self._preset.on_update(lambda _: self._apply_preset())
             reset = gui.add_button("Reset to preset")
             reset.on_click(lambda _: self._apply_preset())
-            self._pin = gui.add_button("Pin current runs as baseline",
-                                       hint="Pinned runs are drawn dashed under the new ones.")
-            self._pin.on_click(lambda _: self._set_pinned(True))
-            self._unpin = gui.add_button("Clear baseline", disabled=True)
-            self._unpin.on_click(lambda _: self._set_pinned(False))
+            keep = gui.add_button("Overlay the current run",
+                                  hint="Drawn dashed under the next runs; the History tab "
+                                  "(left) lists every run, to show, rename and compare.")
+            keep.on_click(self._user(lambda: self.history.show_current()))
             for label, kind in (("Download runs (CSV)", "csv"),
                                 ("Download metrics (CSV)", "metrics"),
                                 ("Download runs (NPZ)", "npz"),
@@ -155,11 +179,13 @@ class Session:
             upload = gui.add_upload_button("Load config (JSON)",
                                            mime_type="application/json")
             upload.on_upload(lambda event: self.load_config(event.target.value))
+            self.link = PageLink(gui, self.client, self.config,
+                                 call_later=self._clock.call_later, page_url=self.page_url)
         self.controls = ParameterControls(
             gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
 
     def _build_plot_panel(self, gui) -> None:
-        panel = gui.add_panel()
+        panel = self._plot_panel = gui.add_panel()
         with panel.add_tab("Plots"):
             self._quantity = gui.add_button_group("Plot", tuple(QUANTITIES))
             self._quantity.on_click(self._user(
@@ -183,6 +209,13 @@ class Session:
             self.tuning = TuningPanel(gui, panel, self._background_pool, self.turns,
                                       current_config=lambda: self.config,
                                       apply_config=self.apply_config)
+            self.paper = PaperPanel(gui, panel, self._background_pool, self.turns,
+                                    cache=self._cache, current_config=lambda: self.config,
+                                    apply_config=self.apply_config, set_view=self._set_view,
+                                    log_box=self._log)
+            self.history = HistoryPanel(gui, panel, redraw=self._show_overlays,
+                                        notify=self.notify,
+                                        history=RunHistory(max_bytes=self._history_bytes))
         panel.dock_left()
         panel.set_width(PLOT_PANEL_WIDTH)
         gui.main_panel.dock_right()  # the arm gets the middle of the window
@@ -259,6 +292,7 @@ class Session:
         whoever sees the new `config` also finds its run pending or done."""
         self.config = config
         self.worker.submit(config)
+        self.link.show(config)
 
     def _mark_preset(self) -> None:
         """The preset box says "modified" once a setting differs from the preset."""
@@ -292,7 +326,7 @@ class Session:
     def _download(self, kind: str) -> None:
         """One click, one file (saved at once), named after its case, controllers, time."""
         with self._display_lock:
-            results, pinned = self.results, self.pinned
+            results, overlays = self.results, self.history.overlays(self.results)
         with self._config_lock:
             config = self.config
         if kind == "json":
@@ -309,13 +343,13 @@ class Session:
                        export.replay_html(results))
         elif kind == "csv":
             self._send(export.file_name(case, names, "runs", "csv"),
-                       export.results_csv(results, pinned))
+                       export.results_csv(results, overlays))
         elif kind == "metrics":
             self._send(export.file_name(case, names, "metrics", "csv"),
-                       export.metrics_csv(results, pinned))
+                       export.metrics_csv(results, overlays))
         else:
             self._send(export.file_name(case, names, "runs", "npz"),
-                       export.results_npz(results, pinned))
+                       export.results_npz(results, overlays))
 
     def _send(self, name: str, content: bytes) -> None:
         if not self._closed:
@@ -331,13 +365,11 @@ class Session:
             self.view = View(**{**self.view.__dict__, **changes})
             self._draw_charts()
 
-    def _set_pinned(self, pin: bool) -> None:
+    def _show_overlays(self) -> None:
+        """The history's overlays changed: redraw the charts and the comparison table."""
         with self._display_lock:
-            if pin and self.results is None:
-                return
-            self.pinned = self.results if pin else None
-            self._unpin.disabled = not pin
             self._draw_charts()
+            self.history.refresh_table(self.results)
 
     def _select_arm(self) -> None:
         with self._display_lock:
@@ -350,7 +382,8 @@ class Session:
         if self.results is not None:
             cursor = None if self.playback.playing else self.playback.time
             with self.client.atomic():
-                self.charts.show(self.results, self.pinned, self.view, cursor)
+                self.charts.show(self.results, self.history.overlays(self.results),
+                                 self.view, cursor)
             self._quiet_until = time.monotonic() + CHART_QUIET_S
 
     def _busy(self) -> bool:
@@ -360,7 +393,7 @@ class Session:
     def _draw_traces(self) -> None:
         if self.results is not None:
             name = self._arm_controller
-            self.scene.follow(self.results[name])
+            self.scene.follow(self.results[name], runs=self.results)
             self.scene.set_traces(self.results[name], COLORS[name])
 
     # Playback: callbacks set the clock; the clock's thread renders.
@@ -418,13 +451,17 @@ class Session:
             self.runs_shown += 1
             self.playback.duration = outcome.config.duration
             self._time.max = outcome.config.duration
+            self.history.on_result(outcome.config, outcome.results)
             # Plots and text first: a scene change makes the browser render 3D frames.
             self._draw_charts()
             self._metrics.content = metrics_html(outcome.results)
+            self.presenter.metrics_changed()
+            self.history.refresh_table(outcome.results)
             self._show_status(text, 100.0)
             self._draw_traces()
         self.playback.redraw()
         self.robustness.on_result(outcome)  # after the nominal run is shown
+        self.paper.on_result(outcome)
         if first and self._autoplay:
             self._set_playing(True)
             log.info("tab %d: first results shown %.2f s after connecting",
@@ -451,5 +488,7 @@ class Session:
         self.worker.close()
         self.robustness.close()
         self.tuning.close()
+        self.paper.close()
+        self.link.close()
         if self._own_clock:
             self._clock.close()

@@ -7,6 +7,7 @@ import math
 
 from sims import CONTROLLER_NAMES, SimulationResult
 from sims.alarms import ALARM_NAMES
+from sims.metrics import SETTLE_TOLERANCE
 
 from .plots import COLORS
 
@@ -63,6 +64,29 @@ def _format(value: float | None) -> str:
     return f"{value:.3g}" if 1e-2 <= abs(value) < 1e4 or value == 0 else f"{value:.2e}"
 
 
+def _decade(value: float) -> str:
+    """1e-3 for 0.001 (two significant digits otherwise: 2.5e-3)."""
+    mantissa, exponent = f"{value:.1e}".split("e")
+    return f"{mantissa.removesuffix('.0')}e{int(exponent)}"
+
+
+def settle_reason(result: SimulationResult) -> tuple[str, str]:
+    """Why a run has no settle time: a short cell text and a longer tooltip.
+
+    Settle time is the first time after which max_i |e_i| stays below
+    `sims.metrics.SETTLE_TOLERANCE`; a run has none when it diverged (or was stopped)
+    or when its error is still at or above the tolerance at the end.
+    """
+    tolerance = f"{_decade(SETTLE_TOLERANCE)} rad"
+    if result.status == "diverged":
+        return "diverged", f"diverged at t = {result.diverged_at:.2f} s: no settle time"
+    if result.status != "ok":
+        return result.status, f"the run is {result.status}: no settle time"
+    end = result.config.duration
+    return (f"never < {tolerance}",
+            f"max |e| is still ≥ {tolerance} at t = {end:g} s: it never stays below it")
+
+
 def metrics_html(results: dict[str, SimulationResult]) -> str:
     """A table, one column per controller and one row per metric; the best value of
     each metric is highlighted (the adaptive gain has no "best")."""
@@ -78,9 +102,10 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
         present = [v for v in values if v is not None]
         best = min(present) if lower_is_better and len(present) > 1 else None
         cells = "".join(
+            _settle_cell(r) if v is None and attribute == "settle_time" else
             '<td style="text-align:right;padding:1px 6px;'
             + ("background:#d3f9d8;font-weight:600" if v is not None and v == best else "")
-            + f'">{_format(v)}</td>' for v in values)
+            + f'">{_format(v)}</td>' for r, v in zip(results.values(), values, strict=True))
         rows.append(f'<tr><td style="padding:1px 6px">{html.escape(label)}</td>{cells}</tr>')
     status = "".join(
         f'<td style="text-align:right;padding:1px 6px">{html.escape(r.status_text())}</td>'
@@ -89,12 +114,18 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
     rows.append(f'<tr><td style="padding:1px 6px">alarms</td>'
                 f'{"".join(_alarm_cell(r) for r in results.values())}</tr>')
     return (
-        '<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
+        '<div class="metrics-block" style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
         f"<div>Metrics: errors over the window [{window.window_start:g}, "
         f"{window.duration:g}] s; best value per row highlighted.</div>"
         '<table id="metrics-table" style="border-collapse:collapse;width:100%">'
         f"<tr><th></th>{head}</tr>{''.join(rows)}</table></div>"
     )
+
+
+def _settle_cell(result: SimulationResult) -> str:
+    text, reason = settle_reason(result)
+    return (f'<td class="settle-reason" style="text-align:right;padding:1px 6px;color:#868e96" '
+            f'title="{html.escape(reason)}">{html.escape(text)}</td>')
 
 
 def _alarm_cell(result: SimulationResult) -> str:

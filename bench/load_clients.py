@@ -35,9 +35,11 @@ from pathlib import Path
 
 import tyro
 
+from sims.parameters import parameter
+
 from .viser_client import ViserClient, Widget
 
-GAIN = "g₀"  # the label of antsmc.g0's slider
+GAIN = parameter("antsmc.g0").widget_label  # the label of its slider
 # Labels of the horizon and step widgets: 400,000 steps, the dashboard's largest run
 # (app.limits.MAX_STEPS).
 HEAVY_SETTINGS = (("Horizon", 200.0), ("Integration step", 5e-4))

@@ -2,7 +2,10 @@
 
 Each claim is data (`Claim`): what the paper says, the criterion that tests it, a
 predicate over the results of both cases and a formatter of the measured values. The
-verdicts are computed from the runs every time; nothing is written by hand.
+verdicts are computed from the runs every time; nothing is written by hand. Each claim
+also names the plot and the span of time that show it (`series`, `log_scale`, `span`)
+and, for the error orders, the orders stated (`orders`), so a UI can show the claim and
+draw the paper's levels (`stated_error_orders`).
 
 What "on the order of 10^k rad" means is defined once, in `order_range`; the other
 thresholds a criterion needs are the named constants below. The report states them.
@@ -16,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import CONTROLLER_NAMES, CONTROLLERS
+from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from .metrics import INITIAL_PERIOD
 from .result import OK, SimulationResult
 
 Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
@@ -61,6 +65,13 @@ class Claim:
         criterion: how the claim is tested, in words.
         holds: True when the results satisfy the criterion; may raise MissingValueError.
         measured: the numbers the verdict rests on, as text; may raise MissingValueError.
+        series: the `SimulationResult` series whose plot shows the claim ("tracking_error",
+            "torque", "sliding_variable" or "adaptive_gain").
+        log_scale: the plot is read as log10 |series| (the error orders).
+        span: the stretch of time the claim is about (see `SPANS`, `span_range`).
+        orders: the orders of magnitude 10^k the paper states for `orders_of` (error-order
+            claims), e.g. (-4, -5); empty for the others.
+        orders_of: the controllers those orders are stated for.
     """
 
     id: str
@@ -70,6 +81,40 @@ class Claim:
     criterion: str
     holds: Callable[[Results], bool]
     measured: Callable[[Results], str]
+    series: str = "tracking_error"
+    log_scale: bool = False
+    span: str = "run"
+    orders: tuple[int, ...] = ()
+    orders_of: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.span not in SPANS:
+            raise ValueError(f"claim {self.id}: span {self.span!r} is not one of {SPANS}")
+
+
+# What `Claim.span` names: the whole run, the metric window [window_start, T], the
+# first INITIAL_PERIOD s (the initial torque), the approach before the window, and the
+# last GAIN_LEVEL_SPAN of the horizon (where the adaptive gain should level off).
+SPANS = ("run", "window", "initial", "approach", "end")
+
+
+def span_range(span: str, config: SimulationConfig) -> tuple[float, float] | None:
+    """The [start, end] time (s) of a claim's span under `config`; None for the whole run."""
+    ranges = {
+        "run": None,
+        "window": (config.window_start, config.duration),
+        "initial": (0.0, min(INITIAL_PERIOD, config.duration)),
+        "approach": (0.0, config.window_start),
+        "end": ((1.0 - GAIN_LEVEL_SPAN) * config.duration, config.duration),
+    }
+    return ranges[span]
+
+
+def stated_error_orders(case: str) -> list[tuple[tuple[str, ...], int]]:
+    """The error orders the paper states for a case: (controllers, exponent k of 10^k),
+    one entry per order, in the order of `CLAIMS`."""
+    return [(claim.orders_of, k) for claim in CLAIMS if claim.case == case
+            for k in claim.orders]
 
 
 @dataclass(frozen=True)
@@ -198,11 +243,16 @@ def _error_order_claim(
         f"(order {order_text(*exponents)})",
         holds,
         lambda results: _per_controller(results, case, names, _max_error, "rad"),
+        log_scale=True,
+        span="window",
+        orders=exponents,
+        orders_of=tuple(names),
     )
 
 
 def _lowest_on_every_joint_claim(
-    id: str, case: str, text: str, source: str, criterion: str, measure, unit: str, fmt: str
+    id: str, case: str, text: str, source: str, criterion: str, measure, unit: str, fmt: str,
+    **view,
 ) -> Claim:
     """The proposed law's `measure` (a per-joint triple) is below both others' on every
     joint."""
@@ -221,13 +271,14 @@ def _lowest_on_every_joint_claim(
         criterion,
         holds,
         lambda results: _per_controller(results, case, CONTROLLERS, measure, unit, fmt),
+        **view,
     )
 
 
 def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
     criterion = "on every joint, max |e| of the proposed law below both others'"
     return _lowest_on_every_joint_claim(id, case, text, source, criterion, _max_error, "rad",
-                                        ".1e")  # fmt: skip
+                                        ".1e", log_scale=True, span="window")  # fmt: skip
 
 
 def _chattering(results: Results, case: str, name: str) -> float:
@@ -255,7 +306,8 @@ def _chattering_claim(id: str, case: str, factor: float, text: str, source: str)
         else "chattering index of the proposed law the lowest of the three"
     )
     return Claim(
-        id, text, source, case, criterion, holds, lambda results: _chattering_text(results, case)
+        id, text, source, case, criterion, holds, lambda results: _chattering_text(results, case),
+        series="torque", span="window",
     )
 
 
@@ -283,6 +335,8 @@ def _degradation_claim() -> Claim:
         lambda results: "; ".join(
             f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.3g}" for name in CONTROLLERS
         ),
+        log_scale=True,
+        span="window",
     )
 
 
@@ -294,7 +348,8 @@ def _initial_torque_claim(id: str, case: str, text: str, source: str) -> Claim:
     criterion = ("on every joint, peak |τ| over the first 0.5 s of the proposed law below "
                  "both others'")  # fmt: skip
     return _lowest_on_every_joint_claim(id, case, text, source, criterion, _initial_torque,
-                                        "N m", ".0f")  # fmt: skip
+                                        "N m", ".0f", series="torque",
+                                        span="initial")  # fmt: skip
 
 
 def _sliding(results: Results, case: str, name: str) -> tuple[float, ...]:
@@ -307,7 +362,8 @@ def _sliding_claim(id: str, case: str, source: str) -> Claim:
     criterion = (f"on every joint, |s| stays below {SLIDING_TOLERANCE:g} (each surface in its "
                  "own unit) from an earlier time for the proposed law than for both "
                  "others")  # fmt: skip
-    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _sliding, "s", ".2f")
+    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _sliding, "s", ".2f",
+                                        series="sliding_variable", span="approach")
 
 
 def _response_claim(id: str, case: str) -> Claim:
@@ -327,6 +383,8 @@ def _response_claim(id: str, case: str) -> Claim:
             f"{_with_unit([_settle_time(results, case, name)], 's', '.2f')}"
             for name in CONTROLLERS
         ),
+        log_scale=True,
+        span="approach",
     )
 
 
@@ -351,6 +409,7 @@ def _gain_finite_claim(id: str, case: str, source: str) -> Claim:
         "every sample of the adaptive gain finite and the run complete",
         holds,
         lambda results: f"final Ψ̂ {triple_text(_final_gain(results, case), '.3g')} rad/s²",
+        series="adaptive_gain",
     )
 
 
@@ -376,6 +435,8 @@ def _gain_constant_claim(id: str, case: str, source: str) -> Claim:
         f"value over the last {100 * GAIN_LEVEL_SPAN:g} % of the horizon",
         lambda results: all(g <= GAIN_LEVEL_TOLERANCE for g in growth(results)),
         measured,
+        series="adaptive_gain",
+        span="end",
     )
 
 

@@ -85,3 +85,27 @@ def held_angles(result: SimulationResult, angles: np.ndarray, times: np.ndarray,
     full[:, : angles.shape[1]] = angles[rows]
     finite = np.all(np.isfinite(full), axis=1)
     return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]
+
+
+def magnified_angles(q: np.ndarray, q_des: np.ndarray, magnification: float, *,
+                     max_deviation: float = math.pi) -> np.ndarray:
+    """Angles that show a tracking error k times larger: q_d + k (q - q_d).
+
+    After the first seconds the three controllers' errors are 1e-6 to 1e-2 rad, far
+    below what a drawn arm shows; drawn at k = 100 or 1000 they part. The magnified
+    deviation is clipped at `max_deviation`: beyond half a turn a drawn angle no longer
+    says how large the error is (the start, where e(0) = 0.5 rad, is clipped at k >= 10).
+
+    Args:
+        q: joint angles (rad), any shape.
+        q_des: desired joint angles (rad), the same shape.
+        magnification: k, at least 1.
+        max_deviation: largest |k (q - q_d)| drawn (rad).
+
+    Returns:
+        The drawn angles (rad), the shape of q.
+    """
+    if not magnification >= 1.0:
+        raise ValueError(f"magnification must be at least 1, got {magnification}")
+    deviation = magnification * (np.asarray(q, dtype=float) - q_des)
+    return q_des + np.clip(deviation, -max_deviation, max_deviation)

@@ -38,6 +38,7 @@ class Parameter:
         size: 1 for a scalar, 3 for a per-joint triple.
         nullable: None is allowed; `null_meaning` says what it means.
         equation: where the paper defines it ("" if not from the paper).
+        words: one or two words a widget shows beside `symbol` ("" without a symbol).
     """
 
     name: str
@@ -54,6 +55,12 @@ class Parameter:
     nullable: bool = False
     null_meaning: str = ""
     equation: str = ""
+    words: str = ""
+
+    @property
+    def widget_label(self) -> str:
+        """The symbol with its words ("Υ surface gain"), or the label without a symbol."""
+        return f"{self.symbol} {self.words}" if self.symbol else self.label
 
     def range_text(self) -> str:
         """The allowed values, as a validation error or a tooltip states them."""
@@ -145,10 +152,11 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
-def _gain(name: str, label: str, symbol: str, unit: str, high: float, equation: str) -> Parameter:
+def _gain(name: str, label: str, symbol: str, unit: str, high: float, equation: str,
+          words: str) -> Parameter:
     """A gain that must be positive, up to `high`."""
     return Parameter(name, label, symbol, unit, low=0.0, high=high, low_open=True,
-                     equation=equation)  # fmt: skip
+                     equation=equation, words=words)  # fmt: skip
 
 
 def _exponent(name: str, label: str, symbol: str, **options) -> Parameter:
@@ -166,35 +174,41 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("controller", "Controller", kind="choice", choices=("antsmc", "smc", "ntsmc")),
     Parameter("case", "Switching function", kind="choice", choices=("sign", "sat"),
               equation="Case 1 / Case 2"),
-    _gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)"),
+    _gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)", "boundary"),
     # Proposed adaptive NTSMC, Eq. (7), (29)-(31), (43).
-    _gain("antsmc.g0", "Fractional-error gain", "g₀", "rad^(1-γ)/s²", 1000.0, "Eq. (7)"),
-    _gain("antsmc.g1", "Linear-error gain", "g₁", "1/s²", 1000.0, "Eq. (7)"),
-    _gain("antsmc.g2", "Cubic-error gain", "g₂", "1/(rad² s²)", 1000.0, "Eq. (7)"),
-    _gain("antsmc.g3", "Fractional-rate gain", "g₃", "(rad/s)^(1-β)/s", 1000.0, "Eq. (7)"),
-    _exponent("antsmc.gamma", "Error exponent", "γ"),
-    _exponent("antsmc.beta", "Rate exponent", "β", nullable=True,
+    _gain("antsmc.g0", "Fractional-error gain", "g₀", "rad^(1-γ)/s²", 1000.0, "Eq. (7)",
+          "frac. error"),
+    _gain("antsmc.g1", "Linear-error gain", "g₁", "1/s²", 1000.0, "Eq. (7)", "linear error"),
+    _gain("antsmc.g2", "Cubic-error gain", "g₂", "1/(rad² s²)", 1000.0, "Eq. (7)",
+          "cubic error"),
+    _gain("antsmc.g3", "Fractional-rate gain", "g₃", "(rad/s)^(1-β)/s", 1000.0, "Eq. (7)",
+          "frac. rate"),
+    _exponent("antsmc.gamma", "Error exponent", "γ", words="error exp."),
+    _exponent("antsmc.beta", "Rate exponent", "β", words="rate exp.", nullable=True,
               null_meaning="tied to γ: β = 2γ/(1+γ)"),
-    _gain("antsmc.upsilon", "Surface feedback", "Υ", "1/s", 1000.0, "Eq. (21)"),
-    _gain("antsmc.kappa", "Adaptation constant", "κ", "s/rad", 100.0, "Eq. (31)"),
-    _gain("antsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (30)"),
+    _gain("antsmc.upsilon", "Surface feedback", "Υ", "1/s", 1000.0, "Eq. (21)", "surface gain"),
+    _gain("antsmc.kappa", "Adaptation constant", "κ", "s/rad", 100.0, "Eq. (31)", "adaptation"),
+    _gain("antsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (30)", "margin"),
     Parameter("antsmc.dead_zone", "Adaptation dead zone", "v", "rad/s", low=0.0, high=10.0,
-              equation="Eq. (43)"),
+              equation="Eq. (43)", words="dead zone"),
     Parameter("antsmc.initial_gain", "Initial adaptive gain", "Ψ̂(0)", "rad/s²", **_BOUND,
-              equation="Sec. IV"),
+              equation="Sec. IV", words="start gain"),
     # Conventional SMC, Eq. (47).
-    _gain("smc.c", "Surface slope", "c", "1/s", 100.0, "Eq. (47)"),
-    _gain("smc.phi", "Rate feedback", "φ", "1/s", 100.0, "Eq. (47)"),
-    Parameter("smc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (47)"),
-    _gain("smc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (47)"),
+    _gain("smc.c", "Surface slope", "c", "1/s", 100.0, "Eq. (47)", "slope"),
+    _gain("smc.phi", "Rate feedback", "φ", "1/s", 100.0, "Eq. (47)", "rate gain"),
+    Parameter("smc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (47)",
+              words="bound"),
+    _gain("smc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (47)", "margin"),
     # NTSMC of Feng, Yu & Man (2002), Eq. (48).
     Parameter("ntsmc.q", "Exponent denominator (odd)", "q", kind="int", low=1, high=99,
-              equation="Eq. (48)"),
+              equation="Eq. (48)", words="exp. denom."),
     Parameter("ntsmc.l", "Exponent numerator (odd)", "l", kind="int", low=1, high=99,
-              equation="Eq. (48)"),
-    _gain("ntsmc.mu", "Surface gain", "μ", "(rad/s)^(l/q)/rad", 100.0, "Eq. (48)"),
-    Parameter("ntsmc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (48)"),
-    _gain("ntsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (48)"),
+              equation="Eq. (48)", words="exp. numer."),
+    _gain("ntsmc.mu", "Surface gain", "μ", "(rad/s)^(l/q)/rad", 100.0, "Eq. (48)",
+          "surface gain"),
+    Parameter("ntsmc.psi", "Uncertainty bound", "Ψ", "rad/s²", **_BOUND, equation="Eq. (48)",
+              words="bound"),
+    _gain("ntsmc.eta", "Switching margin", "η", "rad/s²", 1000.0, "Eq. (48)", "margin"),
     # Plant uncertainty the controllers do not know.
     Parameter("disturbance.scale", "Friction and disturbance scale", low=0.0, high=10.0,
               equation="Eq. (45)"),
@@ -225,8 +239,9 @@ PARAMETERS: tuple[Parameter, ...] = (
               high=10.0, low_open=True),
     Parameter("torque_limit", "Torque limit", unit="N m", low=0.0, high=1e4, low_open=True,
               size=3, nullable=True, null_meaning="no saturation"),
-    Parameter("initial_q", "Initial angles", "θ(0)", "rad", **_ANGLE),
-    Parameter("initial_qd", "Initial rates", "θ̇(0)", "rad/s", low=-10.0, high=10.0, size=3),
+    Parameter("initial_q", "Initial angles", "θ(0)", "rad", **_ANGLE, words="angles"),
+    Parameter("initial_qd", "Initial rates", "θ̇(0)", "rad/s", low=-10.0, high=10.0, size=3,
+              words="rates"),
     Parameter("record_every", "Keep every k-th sample", kind="int", low=1, high=1_000_000,
               nullable=True, null_meaning=f"automatic, at most {MAX_RECORDED_SAMPLES:,} samples"),
 )

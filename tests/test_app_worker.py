@@ -275,6 +275,22 @@ def test_the_dashboard_limits_name_the_parameter():
 # --- A session, driven from Python ---------------------------------------------------------
 
 
+class FakeLocalStorage:
+    """A tab's localStorage as `client.local_storage` reaches it; the tab runs no scripts."""
+
+    def __init__(self):
+        self.items: dict[str, str] = {}
+
+    def set_item(self, key: str, value: str) -> None:
+        self.items[key] = value
+
+    def get_item(self, key: str, timeout: float | None = None) -> str | None:
+        return self.items.get(key)
+
+    def remove_item(self, key: str) -> None:
+        self.items.pop(key, None)
+
+
 class FakeClient:
     """What a Session uses of a viser ClientHandle, backed by a server's GUI and scene;
     notifications and downloads are recorded."""
@@ -285,6 +301,9 @@ class FakeClient:
         self._server = server
         self.notifications: list[tuple[str, str, str]] = []
         self.downloads: dict[str, bytes] = {}
+        self.local_storage = FakeLocalStorage()
+        self.scripts: list = []  # what app.page_link asked the tab to run, through the
+        self._websock_connection = SimpleNamespace(queue_message=self.scripts.append)
 
     def atomic(self):
         return self._server.atomic()
@@ -453,15 +472,16 @@ def test_a_diverging_run_is_reported_and_the_others_still_show(session):
         time.sleep(0.05)
 
 
-def test_pinning_draws_the_baseline_dashed(session):
-    session._set_pinned(True)
+def test_overlaying_the_current_run_draws_it_dashed_under_the_next_one(session):
+    session.history.show_current()  # the "Overlay the current run" button
     session.controls.handle("antsmc.g0").value = 25.0
     settle(session)
     series = session.charts.handles[0].series
-    pinned = [s for s in series if s["label"].startswith("pinned")]
-    assert len(pinned) == 3 and all("dash" in s for s in pinned)
-    session._set_pinned(False)
-    assert not any(s["label"].startswith("pinned") for s in session.charts.handles[0].series)
+    overlaid = [s for s in series if s["label"].startswith("Run 1: ")]
+    assert len(overlaid) == 3 and all("dash" in s for s in overlaid)
+    assert not any("dash" in s for s in series if s["label"] in ("ANTSMC", "SMC", "NTSMC"))
+    session.history.hide_all()
+    assert not any(s["label"].startswith("Run 1: ") for s in session.charts.handles[0].series)
 
 
 def test_the_log_error_view_plots_magnitudes(session):

@@ -87,33 +87,45 @@ def test_the_replay_opens_from_disk_with_the_arm_the_plots_and_the_config(replay
     assert SimulationConfig().with_json_overrides(downloaded)[0] == config
 
 
-def test_downloads_carry_units_the_metrics_and_the_baseline():
+def test_downloads_carry_units_the_metrics_and_the_shown_overlays():
     import io
 
     import numpy as np
 
     from app import export
+    from app.history import RunHistory
     from sims import simulate_all
 
     short = preset("paper_case_1").with_values({"duration": 6.0})
     results = simulate_all(short)
-    pinned = simulate_all(short.with_values({"antsmc.g0": 25.0}))
-    lines = export.results_csv(results, pinned).decode().splitlines()
-    assert lines[0].startswith("# config: ") and lines[1].startswith("# baseline config: ")
+    kept_config = short.with_values({"antsmc.g0": 25.0})
+    kept = simulate_all(kept_config)
+    history = RunHistory()
+    history.add(short, results, now=0.0)
+    second, _ = history.add(kept_config, kept, now=10.0)
+    history.add(short, results, now=20.0)  # the current run
+    history.set_shown(second.number, True)
+    overlays = history.overlays(results)
+    assert [o.key for o in overlays] == ["run2"]
+    lines = export.results_csv(results, overlays).decode().splitlines()
+    assert lines[0].startswith("# config: ")
+    assert lines[1].startswith("# run2 config (Run 2: g₀ 25): ")
+    assert SimulationConfig.from_json(lines[1].split("): ", 1)[1]) == kept["antsmc"].config
     header = lines[2].split(",")
     assert header[0] == "time (s)"
-    assert {"antsmc.q1 (rad)", "smc.torque3 (N m)", "baseline.antsmc.q1 (rad)",
-            "baseline.antsmc.adaptive_gain2 (rad/s^2)"} <= set(header)
+    assert {"antsmc.q1 (rad)", "smc.torque3 (N m)", "run2.antsmc.q1 (rad)",
+            "run2.antsmc.adaptive_gain2 (rad/s^2)"} <= set(header)
     assert len(lines) - 3 == len(results["antsmc"].time)
     table = np.loadtxt(io.StringIO("\n".join(lines[3:])), delimiter=",")
-    column = header.index("baseline.antsmc.q1 (rad)")
+    column = header.index("run2.antsmc.q1 (rad)")
     # Written with 9 significant digits.
-    np.testing.assert_allclose(table[:, column], pinned["antsmc"].q[:, 0], rtol=1e-8)
-    metrics = export.metrics_csv(results, pinned).decode().splitlines()
-    assert metrics[0] == "metric,joint,unit,antsmc,smc,ntsmc,baseline.antsmc,baseline.smc," \
-        "baseline.ntsmc"
+    np.testing.assert_allclose(table[:, column], kept["antsmc"].q[:, 0], rtol=1e-8)
+    metrics = export.metrics_csv(results, overlays).decode().splitlines()
+    assert metrics[0] == "metric,joint,unit,antsmc,smc,ntsmc,run2.antsmc,run2.smc,run2.ntsmc"
     assert any(line.startswith("max_abs_error,1,rad,") for line in metrics)
-    archive = np.load(io.BytesIO(export.results_npz(results, pinned)))
-    assert SimulationConfig.from_json(str(archive["baseline/config"])) == pinned["antsmc"].config
+    archive = np.load(io.BytesIO(export.results_npz(results, overlays)))
+    assert SimulationConfig.from_json(str(archive["run2/config"])) == kept["antsmc"].config
+    assert str(archive["run2/name"]) == "Run 2: g₀ 25"
+    np.testing.assert_array_equal(archive["run2.smc/torque"], kept["smc"].torque)
     name = export.file_name("sat", ("antsmc", "smc"), "runs", "csv")
     assert re.fullmatch(r"vo_kang_case2-sat_antsmc-smc_runs_\d{8}T\d{6}Z\.csv", name)

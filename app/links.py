@@ -1,0 +1,204 @@
+"""Settings in a link: a config as the query string of the settings that differ from a
+named preset, and back, validated as the dashboard validates any config.
+
+`?preset=paper_case_1&antsmc.g0=25.9&case=sat` is paper Case 1 with g0 = 25.9 and the
+saturation switch. Keys are the dotted names of `sims.PARAMETERS`, values are written as
+`python -m sims run --set NAME=VALUE` reads them (`Parameter.parse`): numbers in their
+shortest exact form, triples as `a,b,c`, `true`/`false`, `none` for a nullable setting
+left to its default meaning. Only characters that need no escaping in a query are
+written (viser's client rewrites the address bar unescaped when it connects).
+The query parameters of viser's own client (`darkMode`, `websocket`, ...) are left to it.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import unquote
+
+import sims
+from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig
+from sims.parameters import parameter
+
+from . import limits
+
+PRESET_KEY = "preset"
+MAX_QUERY_CHARS = 8192  # every parameter changed takes about 1.5 kB
+# Search parameters viser 1.1's client reads itself (client/src: App.tsx, GuiState.ts,
+# DevSettingsStore.ts, CameraControls.tsx, SearchParamsUtils.ts).
+VISER_KEYS = frozenset({
+    "websocket", "playbackPath", "darkMode", "hideViserLogo", "showStats", "fixedDpr",
+    "logCamera", "dummyWindowDimensions", "dummyWindowTitle", "forceOrbitOriginTool",
+    "initialCameraPosition", "initialCameraLookAt", "initialCameraUp", "initialCameraFov",
+    "initialCameraNear", "initialCameraFar",
+})
+
+
+class LinkError(ConfigError):
+    """A link that does not give a config the dashboard may run; `str(error)` names
+    every offending parameter and its range, `problems` holds them one by one."""
+
+    def __init__(self, problems: list[ConfigError]):
+        ValueError.__init__(self, "; ".join(str(problem) for problem in problems))
+        self.parameter = problems[0].parameter
+        self.problems = tuple(problems)
+
+
+@dataclass(frozen=True)
+class Link:
+    """What a link asks for: the preset it starts from and the resulting config."""
+
+    preset: str
+    config: SimulationConfig
+
+
+def differences(config: SimulationConfig, base: SimulationConfig) -> dict[str, Any]:
+    """The settings of `config` that differ from `base`, by dotted name, in table order."""
+    return {p.name: config.get(p.name) for p in PARAMETERS
+            if config.get(p.name) != base.get(p.name)}
+
+
+@functools.cache
+def _preset(name: str) -> SimulationConfig:
+    """A preset's config (frozen, so one copy serves every call)."""
+    return sims.preset(name)
+
+
+def nearest_preset(config: SimulationConfig) -> str:
+    """The preset from which `config` differs in the fewest settings (the first such one
+    in `sims.PRESETS` order)."""
+    return min(PRESETS, key=lambda name: len(differences(config, _preset(name))))
+
+
+def query_of(config: SimulationConfig, preset: str | None = None) -> str:
+    """The query string (without "?") of `config`: the preset, then every setting that
+    differs from it.
+
+    Args:
+        config: the settings to put in the link.
+        preset: the preset to start from; None: the nearest one.
+
+    Returns:
+        e.g. "preset=paper_case_1&antsmc.g0=25.9&case=sat".
+    """
+    name = nearest_preset(config) if preset is None else preset
+    changed = differences(config, _preset(name))
+    return "&".join([f"{PRESET_KEY}={name}"] +
+                    [f"{key}={format_value(value)}" for key, value in changed.items()])
+
+
+def format_value(value: Any) -> str:
+    """A parameter value as a link writes it (what `Parameter.parse` reads back)."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, tuple):
+        return ",".join(format_value(v) for v in value)
+    if isinstance(value, float):
+        return _shortest(value)
+    return str(value)
+
+
+def _shortest(x: float) -> str:
+    """The shortest text that reads back as exactly `x`, without a "+" (which a query
+    reads as a space): 25.9, 15, 1e-05, 1e20."""
+    text = repr(x)
+    if math.isfinite(x) and text.endswith(".0"):
+        text = text[:-2]
+    return text.replace("e+", "e")
+
+
+def query_part(link: str) -> str:
+    """The query of a pasted link, address or bare query: what lies between "?" and "#"
+    ("" when there is none)."""
+    text = link.strip().split("#", 1)[0]
+    if "?" in text:
+        return text.split("?", 1)[1]
+    return "" if "://" in text or "=" not in text else text
+
+
+def _pairs(query: str) -> list[tuple[str, str]]:
+    """The key-value pairs of a query, %-decoded; "+" is kept (we never write one, and
+    "1e+5" typed by hand should read as a number, not "1e 5")."""
+    pairs = []
+    for item in query.lstrip("?").split("&"):
+        if item:
+            key, _, value = item.partition("=")
+            pairs.append((unquote(key), unquote(value)))
+    return pairs
+
+
+def viser_query(query: str) -> str:
+    """The part of a query that viser's client reads (kept when the address bar is
+    rewritten), in its original order, as given."""
+    kept = [item for item in query.lstrip("?").split("&")
+            if item and unquote(item.partition("=")[0]) in VISER_KEYS]
+    return "&".join(kept)
+
+
+def parse_query(query: str) -> Link:
+    """The preset and config a link's query asks for, validated like any config the
+    dashboard runs (`Parameter.parse`, `SimulationConfig.with_values`, `limits.check`).
+
+    Args:
+        query: the query string, with or without its leading "?".
+
+    Returns:
+        The link's preset (`paper_case_1` when it names none) and config.
+
+    Raises:
+        LinkError: naming each bad parameter and its range; nothing of the link applies.
+    """
+    if len(query) > MAX_QUERY_CHARS:
+        raise LinkError([ConfigError(
+            "link", f"is {len(query):,} characters long, more than the {MAX_QUERY_CHARS:,} "
+            "allowed")])
+    preset_name = next(iter(PRESETS))
+    values: dict[str, Any] = {}
+    problems: list[ConfigError] = []
+    seen: set[str] = set()
+    for key, text in _pairs(query):
+        if key in VISER_KEYS:
+            continue
+        if key in seen:
+            problems.append(ConfigError(key, "is given twice in the link"))
+            continue
+        seen.add(key)
+        try:
+            if key == PRESET_KEY:
+                sims.preset(text)
+                preset_name = text
+            else:
+                values[key] = parameter(key).parse(text)
+        except ConfigError as error:
+            problems.append(error)
+    if problems:
+        raise LinkError(problems)
+    try:
+        config = limits.check(sims.preset(preset_name).with_values(values))
+    except ConfigError as error:
+        raise LinkError([error]) from None
+    return Link(preset_name, config)
+
+
+def open_link(url: str | None, default_preset: str) -> tuple[Link, LinkError | None]:
+    """What a tab opened at `url` starts with.
+
+    Args:
+        url: the page's address (or a pasted link, or a bare query); None: unknown.
+        default_preset: the preset a tab opens with when the link asks for nothing.
+
+    Returns:
+        The link's preset and config, and None; or, when the link is invalid, the
+        default preset's and the error saying what was wrong.
+    """
+    query = query_part(url or "")
+    if not [key for key, _ in _pairs(query) if key not in VISER_KEYS]:
+        return Link(default_preset, sims.preset(default_preset)), None
+    try:
+        return parse_query(query), None
+    except LinkError as error:
+        return Link(default_preset, sims.preset(default_preset)), error

@@ -1,0 +1,279 @@
+"""The "Paper" tab: every claim of the paper's Section IV-V checked on the tab's runs.
+
+The claims (`sims.claims`) need both cases. The tab's own case is its nominal run
+(`on_result`); the other one, the same settings with `case` switched (one run of the
+three controllers), runs at BACKGROUND priority on the shared pool (`app.background`),
+or comes from the shared result cache when some tab already ran it. Any newer change of
+the settings stops it; until it is in, its claims say "waiting for Case N". Each claim
+shows its verdict, what the paper says and the numbers measured, and has a button that
+sets up the Plots tab to show it: the claim's case (applied through `apply_config`,
+only if different), the plot quantity, the log |e| view for the error orders, and the
+span of time the claim is about (`sims.claims.span_range`).
+
+Threads: the session's worker thread hands over each nominal result (`on_result`); the
+panel's `JobRunner` thread evaluates the claims, runs the other case and writes the
+claims' text; viser's callback threads run the buttons (`show`, `show_whole_run`).
+`_lock` guards `_nominal` and `_complete`.
+"""
+
+from __future__ import annotations
+
+import html
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
+
+from sims import CONTROLLERS, SimulationConfig, SimulationResult
+from sims.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
+
+from .background import JobRunner, run_batch
+from .fair_share import Turns
+from .result_cache import ResultCache
+from .worker import RunOutcome
+
+CASE_NUMBERS = {"sign": 1, "sat": 2}
+OTHER_CASE = {"sign": "sat", "sat": "sign"}
+# The plot (a key of app.plots.QUANTITIES) that shows each series a claim is about.
+PLOTS = {"tracking_error": "Error", "torque": "Torque", "sliding_variable": "Sliding s",
+         "adaptive_gain": "Gain Ψ̂"}
+GROUPS = ("sign", "sat", "both")  # one folder per claim case, in this order
+COLORS = {"reproduced": "#2b8a3e", "not reproduced": "#c92a2a", "waiting": "#868e96"}
+MARKS = {"reproduced": "✓", "not reproduced": "✗", "waiting": "…"}
+CLAIMS_BY_ID = {claim.id: claim for claim in CLAIMS}
+
+
+@dataclass(frozen=True)
+class ClaimView:
+    """What the Plots tab shows for a claim: the case to run, the plot, the log |e| view
+    (None: left as it is, the plot is not the error) and the time range (None: all)."""
+
+    case: str
+    quantity: str
+    log_error: bool | None
+    time_range: tuple[float, float] | None
+
+    def text(self) -> str:
+        """E.g. "Case 2 · Torque · 0–0.5 s"."""
+        plot = "log |e|" if self.quantity == "Error" and self.log_error else self.quantity
+        span = ("whole run" if self.time_range is None
+                else f"{self.time_range[0]:g}–{self.time_range[1]:g} s")
+        return f"Case {CASE_NUMBERS[self.case]} · {plot} · {span}"
+
+
+def claim_view(claim: Claim, config: SimulationConfig) -> ClaimView:
+    """The view that shows `claim` under `config` (a claim of both cases keeps its case)."""
+    quantity = PLOTS[claim.series]
+    return ClaimView(claim.case if claim.case in OTHER_CASE else config.case, quantity,
+                     claim.log_scale if quantity == "Error" else None,
+                     span_range(claim.span, config))
+
+
+def waiting_for(claim: Claim, have: Sequence[str]) -> str | None:
+    """The case a claim still needs ("Case 2"), None when `have` holds every case it needs."""
+    needed = tuple(OTHER_CASE) if claim.case == "both" else (claim.case,)
+    missing = [case for case in needed if case not in have]
+    return f"Case {CASE_NUMBERS[missing[0]]}" if missing else None
+
+
+@dataclass(frozen=True)
+class ClaimState:
+    """One claim as the tab shows it: an outcome, or what it waits for."""
+
+    claim: Claim
+    outcome: ClaimOutcome | None
+    waiting: str | None  # "Case 2", "the first run"
+
+    @property
+    def verdict(self) -> str:
+        return "waiting" if self.outcome is None else self.outcome.verdict
+
+
+def claim_states(results: dict[str, dict[str, SimulationResult]]) -> list[ClaimState]:
+    """Every claim's state for the cases in `results` (case -> controller -> result):
+    evaluated when its cases are all there, else waiting for the missing one."""
+    ready = [c for c in CLAIMS if waiting_for(c, tuple(results)) is None]
+    outcomes = {o.claim.id: o for o in evaluate_claims(results, ready)}
+    return [ClaimState(c, outcomes.get(c.id), waiting_for(c, tuple(results))) for c in CLAIMS]
+
+
+def card_html(state: ClaimState) -> str:
+    """A claim's verdict, what the paper says, the numbers measured and the criterion."""
+    claim, verdict = state.claim, state.verdict
+    color = COLORS[verdict]
+    headline = (f"waiting for {state.waiting}" if state.outcome is None else verdict)
+    measured = ("–" if state.outcome is None else html.escape(state.outcome.measured))
+    return (f'<div id="paper-claim-{claim.id}" data-verdict="{verdict}" '
+            f'style="font-size:0.78em;border-left:3px solid {color};padding:1px 0 1px 6px">'
+            f'<div><b style="color:{color}">{MARKS[verdict]} {html.escape(headline)}</b> · '
+            f"{html.escape(claim.source)}</div>"
+            f"<div><i>paper</i>: {html.escape(claim.text)}</div>"
+            f"<div><i>measured</i>: {measured}</div>"
+            f'<div style="color:#868e96"><i>test</i>: {html.escape(claim.criterion)}</div>'
+            "</div>")
+
+
+def status_text(states: Sequence[ClaimState], config: SimulationConfig) -> str:
+    """E.g. "13 of 18 reproduced (0 waiting) · Case 1 from this tab's run, Case 2 run in
+    the background"."""
+    done = [s for s in states if s.outcome is not None]
+    reproduced = sum(s.outcome.reproduced for s in done)
+    other = CASE_NUMBERS[OTHER_CASE[config.case]]
+    state = "run" if len(done) == len(states) else "running"
+    return (f"{reproduced} of {len(done)} reproduced ({len(states) - len(done)} waiting) · "
+            f"Case {CASE_NUMBERS[config.case]} from this tab's run, Case {other} {state} in "
+            "the background")
+
+
+class PaperPanel:
+    """The "Paper" tab of the plot panel.
+
+    Args:
+        gui: the tab's GUI API.
+        panel: the plot panel (its tabs).
+        pool, turns: the dashboard's shared executor and CPU turns.
+        cache: the dashboard's shared result cache (None: none).
+        current_config: the settings the tab runs now (a newer one stops the other case).
+        apply_config: validates, shows and reruns a config (False if refused).
+        set_view: changes the Plots tab's view (`app.plots.View` fields as keywords).
+        log_box: the Plots tab's "log |e|" checkbox (its callback sets the view).
+    """
+
+    def __init__(self, gui, panel, pool: Executor, turns: Turns, *,
+                 cache: ResultCache | None,
+                 current_config: Callable[[], SimulationConfig],
+                 apply_config: Callable[[SimulationConfig], bool],
+                 set_view: Callable[..., None], log_box):
+        self._pool, self._turns, self._cache = pool, turns, cache
+        self._current_config, self._apply_config = current_config, apply_config
+        self._set_view, self._log_box = set_view, log_box
+        self._lock = threading.Lock()
+        self._nominal: RunOutcome | None = None
+        self._complete: SimulationConfig | None = None  # both cases shown for this config
+        self._cards, self._buttons = {}, {}
+        with panel.add_tab("Paper"):
+            gui.add_markdown(
+                "**The paper's claims** (Sec. IV-V), each checked on this tab's runs at the "
+                "current settings; the other case runs in the background. *Show* sets up the "
+                "**Plots** tab to show the claim (its case, plot and time span).")
+            self._status = gui.add_html(self._status_html("waiting for the first run"))
+            self._shown = gui.add_html(self._shown_html(None))
+            self._whole = gui.add_button("Show the whole run",
+                                         hint="The Plots tab's full time range.")
+            self._whole.on_click(lambda _: self.show_whole_run())
+            config = current_config()
+            for group in GROUPS:
+                with gui.add_folder(CASE_NAMES[group]):
+                    for claim in CLAIMS:
+                        if claim.case != group:
+                            continue
+                        state = ClaimState(claim, None, "the first run")
+                        self._cards[claim.id] = gui.add_html(card_html(state))
+                        button = gui.add_button(self._button_label(claim, config))
+                        button.on_click(lambda _, claim_id=claim.id: self.show(claim_id))
+                        self._buttons[claim.id] = button
+        self._runner = JobRunner("paper-claims", on_error=self._failed)
+
+    # Any thread.
+    @property
+    def busy(self) -> bool:
+        return self._runner.busy
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        return self._runner.wait_idle(timeout)
+
+    def on_result(self, outcome: RunOutcome) -> None:
+        """A nominal result is shown: evaluate its claims and run the other case."""
+        with self._lock:
+            previous, self._nominal = self._nominal, outcome
+            kept = (previous is not None and previous.config == outcome.config
+                    and (self._complete == outcome.config or self._runner.busy))
+            if not kept:
+                self._complete = None
+        if not kept:
+            self._runner.start(lambda stopped: self._run(outcome, stopped))
+
+    def close(self) -> None:
+        self._runner.close()
+
+    # viser's callback threads.
+    def show(self, claim_id: str) -> None:
+        """Set up the Plots tab to show a claim: its case, plot, log view and time span."""
+        config = self._current_config()
+        view = claim_view(CLAIMS_BY_ID[claim_id], config)
+        if view.case != config.case and not self._apply_config(
+                config.with_values({"case": view.case})):
+            return
+        changes = {"quantity": view.quantity, "time_range": view.time_range}
+        if view.log_error is not None:
+            changes["log_error"] = view.log_error
+        self._set_view(**changes)
+        if view.log_error is not None and self._log_box.value != view.log_error:
+            self._log_box.value = view.log_error  # the box shows the view (and redraws it)
+        self._shown.content = self._shown_html(view)
+
+    def show_whole_run(self) -> None:
+        self._set_view(time_range=None)
+        self._shown.content = self._shown_html(None)
+
+    # The runner's thread.
+    def _run(self, outcome: RunOutcome, stopped: Callable[[], bool]) -> None:
+        config = outcome.config
+        other = OTHER_CASE[config.case]
+
+        def stale() -> bool:
+            return stopped() or self._current_config() != config
+
+        results = {config.case: outcome.results}
+        self._publish(config, results, stale)
+        configs = [config.with_values({"case": other, "controller": name})
+                   for name in CONTROLLERS]
+        runs = {c.controller: self._cache.get(c) if self._cache is not None else None
+                for c in configs}
+        missing = [c for c in configs if runs[c.controller] is None]
+        for result in run_batch(self._pool, self._turns, missing, stopped=stale,
+                                in_flight=self._turns.slots):
+            if result is None:
+                return  # stopped: a newer nominal result starts again
+            runs[result.config.controller] = result
+            if self._cache is not None:
+                self._cache.put(result)
+        if stale():
+            return
+        results[other] = runs
+        if self._publish(config, results, stale):
+            with self._lock:
+                if self._nominal is outcome:
+                    self._complete = config
+
+    def _publish(self, config: SimulationConfig, results: dict[str, dict[str, SimulationResult]],
+                 stale: Callable[[], bool]) -> bool:
+        """Show the claims' states for `results`; False (nothing shown) if stale."""
+        states = claim_states(results)
+        if stale():
+            return False
+        for state in states:
+            card, button = self._cards[state.claim.id], self._buttons[state.claim.id]
+            content, label = card_html(state), self._button_label(state.claim, config)
+            if card.content != content:
+                card.content = content
+            if button.label != label:
+                button.label = label
+        self._status.content = self._status_html(status_text(states, config))
+        return True
+
+    def _failed(self, error: BaseException) -> None:
+        self._status.content = self._status_html(f"failed: {error}")
+
+    @staticmethod
+    def _button_label(claim: Claim, config: SimulationConfig) -> str:
+        return f"Show: {claim_view(claim, config).text()}"
+
+    @staticmethod
+    def _status_html(text: str) -> str:
+        return f'<div id="paper-status" style="font-size:0.8em">{html.escape(text)}</div>'
+
+    @staticmethod
+    def _shown_html(view: ClaimView | None) -> str:
+        text = "" if view is None else f"Plots tab set to {view.text()}"
+        return f'<div id="paper-shown" style="font-size:0.8em">{html.escape(text)}</div>'

@@ -1,0 +1,135 @@
+"""The arm's own controls in one tab: teach mode, which poses the arm by hand one joint
+at a time (like `teach()` in Corke's Robotics Toolbox), and the views that tell the three
+controllers apart once their arms look alike (side by side, the error magnified).
+
+Threads: the widget callbacks run on viser's callback threads and change the scene under
+the session's display lock, like every other change of what is displayed. The clock's
+thread keeps posing the arm for the playback (`ArmScene.pose_at`), which leaves it alone
+while teaching. The tool position shown comes from `sims.puma560.tool_positions`.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import numpy as np
+
+from sims.puma560 import tool_positions
+
+from .scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
+
+MAGNIFICATIONS = (1, 10, 100, 1000)  # k: the arms drawn at q_d + k (q - q_d)
+LAYOUT_TITLES = {ONE_ARM: "One, with the reference", SIDE_BY_SIDE: "Three side by side"}
+SLIDER_STEP_DEG = 0.1
+TEACH_HINT = "Tick Teach to pose the arm by hand; the playback pauses meanwhile."
+
+
+class ArmViewControls:
+    """The "Compare arms" and "Teach" folders of one tab.
+
+    Args:
+        gui: where the folders go.
+        display_lock: the session's lock over what is displayed.
+        scene: returns the tab's scene (it is built after the controls).
+        playback: returns the tab's playback clock (likewise).
+        set_playing: plays or pauses the playback and says so on its button.
+        play_button: the Play/Pause button, disabled while teaching.
+    """
+
+    def __init__(self, gui, display_lock: threading.RLock, *, scene: Callable[[], ArmScene],
+                 playback: Callable[[], Playback], set_playing: Callable[[bool], None],
+                 play_button):
+        self._lock, self._scene, self._playback = display_lock, scene, playback
+        self._set_playing, self._play = set_playing, play_button
+        self._writing = False  # set while we write the sliders ourselves
+        self._resume = False  # whether the playback played when teaching began
+        self.limits = arm_joint_limits()
+        with gui.add_folder("Compare arms", expand_by_default=False):
+            self.layout = gui.add_dropdown(
+                "Arms", tuple(LAYOUT_TITLES.values()),
+                hint="After ~2 s the three arms look alike: see them side by side, "
+                     "or magnify their error.")
+            self.layout.on_update(lambda _: self._show())
+            self.magnification = gui.add_dropdown(
+                "Error magnified", tuple(f"x{k}" for k in MAGNIFICATIONS),
+                hint="Arms drawn at q_d + k (q - q_d), k times the tracking error (at most "
+                     "half a turn); the ghost stays at the reference q_d.")
+            self.magnification.on_update(lambda _: self._show())
+        with gui.add_folder("Teach", expand_by_default=False):
+            self.teaching = gui.add_checkbox(
+                "Teach: pose by hand", False,
+                hint="The arm follows the sliders; untick to go back to the playback.")
+            self.teaching.on_update(lambda _: self._set_teaching(self.teaching.value))
+            self.sliders = []
+            for joint, (lower, upper) in enumerate(np.rad2deg(self.limits), start=1):
+                slider = gui.add_slider(f"q{joint} (deg)", round(lower, 1), round(upper, 1),
+                                        SLIDER_STEP_DEG, 0.0, disabled=True,
+                                        hint=f"Joint {joint}, within the URDF's limits.")
+                slider.on_update(lambda _: self._on_slider())
+                self.sliders.append(slider)
+            self.readout = gui.add_html(_readout_html(None))
+
+    @property
+    def angles(self) -> np.ndarray:
+        """The sliders' joint angles (rad)."""
+        return np.deg2rad([slider.value for slider in self.sliders])
+
+    def _show(self) -> None:
+        layout = LAYOUTS[tuple(LAYOUT_TITLES.values()).index(self.layout.value)]
+        k = float(self.magnification.value.lstrip("x"))
+        self._playback().touch()
+        with self._lock:
+            self._scene().show(layout=layout, magnification=k)
+        self._playback().redraw()
+
+    def _set_teaching(self, on: bool) -> None:
+        playback, scene = self._playback(), self._scene()
+        playback.touch()
+        with self._lock:
+            if on == scene.teaching:
+                return
+            if on:
+                self._resume = playback.playing
+                self._set_playing(False)
+                start = np.clip(scene.angles_at(playback.time), *self.limits.T)
+                self._writing = True
+                try:
+                    for slider, angle in zip(self.sliders, np.rad2deg(start), strict=True):
+                        slider.value = round(float(angle), 1)
+                finally:
+                    self._writing = False
+                self._pose()
+            else:
+                scene.end_teach()
+                self.readout.content = _readout_html(None)
+            for slider in self.sliders:
+                slider.disabled = not on
+            self._play.disabled = on
+            if not on:
+                self._set_playing(self._resume or playback.playing)
+        playback.redraw()
+
+    def _on_slider(self) -> None:
+        if self._writing or not self.teaching.value:
+            return
+        self._playback().touch()
+        with self._lock:
+            if self._scene().teaching:
+                self._pose()
+
+    def _pose(self) -> None:
+        """Under the display lock: the arm at the sliders' angles, and where its tool is."""
+        angles = self.angles
+        self._scene().teach(angles)
+        self.readout.content = _readout_html(angles)
+
+
+def _readout_html(angles: np.ndarray | None) -> str:
+    if angles is None:
+        return f'<div id="teach-readout" style="font-size:0.85em">{TEACH_HINT}</div>'
+    x, y, z = tool_positions(angles[None, :])[0]
+    q = ", ".join(f"{a:.3f}" for a in angles)
+    return (f'<div id="teach-readout" style="font-size:0.85em">Tool (flange) at '
+            f"x = {x:.3f} m, y = {y:.3f} m, z = {z:.3f} m<br>q = ({q}) rad"
+            "</div>")

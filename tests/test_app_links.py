@@ -1,0 +1,442 @@
+"""Links that carry the settings: config -> query -> config for every kind of parameter,
+the errors of bad links, and in headless Chromium a tab opened at a link, its Copy link
+control, its address bar following the settings, and a reload keeping them.
+
+Screenshots go to /work/scratch/links_*.png.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import sims
+from app import limits
+from app.links import (
+    MAX_QUERY_CHARS,
+    Link,
+    LinkError,
+    differences,
+    format_value,
+    nearest_preset,
+    open_link,
+    parse_query,
+    query_of,
+    query_part,
+    viser_query,
+)
+from sims import PARAMETERS, PRESETS, ConfigError, Parameter
+
+SAFE_QUERY = re.compile(r"^[A-Za-z0-9_.,=&-]*$")  # nothing a query needs to escape
+
+
+def values_of(p: Parameter) -> st.SearchStrategy:
+    """Valid values of one parameter, within the dashboard's caps."""
+    if p.kind == "choice":
+        value = st.sampled_from(p.choices)
+    elif p.kind == "bool":
+        value = st.booleans()
+    elif p.kind == "int":
+        value = st.integers(int(p.low), int(min(p.high, 10_000)))
+    else:
+        high = min(p.high, limits.MAX_DURATION) if p.name == "duration" else p.high
+        value = st.floats(p.low, high, exclude_min=p.low_open, exclude_max=p.high_open,
+                          allow_nan=False, allow_infinity=False)
+    if p.size == 3:
+        value = st.tuples(value, value, value)
+    return st.one_of(st.none(), value) if p.nullable else value
+
+
+@st.composite
+def configs(draw) -> sims.SimulationConfig:
+    """A preset with a few settings changed; only combinations the dashboard runs."""
+    base = sims.preset(draw(st.sampled_from(tuple(PRESETS))))
+    chosen = draw(st.lists(st.sampled_from(PARAMETERS), unique=True, max_size=6))
+    values = {p.name: draw(values_of(p)) for p in chosen}
+    try:
+        return limits.check(base.with_values(values))
+    except ConfigError:
+        assume(False)
+
+
+def test_every_parameter_kind_is_covered_by_the_round_trips():
+    kinds = {(p.kind, p.size, p.nullable) for p in PARAMETERS}
+    assert {("float", 1, False), ("int", 1, False), ("choice", 1, False), ("bool", 1, False),
+            ("float", 3, False), ("float", 1, True), ("float", 3, True),
+            ("int", 1, True)} <= kinds
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(configs())
+def test_a_config_survives_its_link(config):
+    query = query_of(config)
+    assert SAFE_QUERY.match(query), query
+    link = parse_query(query)
+    assert link.config == config
+    assert link.preset == nearest_preset(config)
+    assert query == query_of(link.config)  # one config, one link
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(configs(), st.sampled_from(tuple(PRESETS)))
+def test_a_config_survives_a_link_from_any_preset(config, preset):
+    link = parse_query("?" + query_of(config, preset))
+    assert (link.preset, link.config) == (preset, config)
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_a_number_is_written_exactly_and_without_a_plus(x):
+    text = format_value(x)
+    assert float(text) == x and "+" not in text
+
+
+def test_every_setting_changed_at_once_comes_back():
+    every = {
+        "controller": "ntsmc", "case": "sat", "eps": 0.3, "antsmc.g0": 25.9,
+        "antsmc.g1": 7.0, "antsmc.g2": 1e-3, "antsmc.g3": 11.5, "antsmc.gamma": 0.7,
+        "antsmc.beta": 0.5, "antsmc.upsilon": 2.5, "antsmc.kappa": 0.05, "antsmc.eta": 0.3,
+        "antsmc.dead_zone": 0.01, "antsmc.initial_gain": 1.5, "smc.c": 3.0, "smc.phi": 3.0,
+        "smc.psi": 10.0, "smc.eta": 0.1, "ntsmc.q": 5, "ntsmc.l": 7, "ntsmc.mu": 1.5,
+        "ntsmc.psi": 5.0, "ntsmc.eta": 0.4, "disturbance.scale": 0.5,
+        "mismatch.payload": 2.0, "mismatch.mass_error": 0.2, "mismatch.inertia_error": 0.1,
+        "mismatch.seed": 3, "noise.q_std": 1e-4, "noise.qd_std": 1e-3, "noise.seed": 9,
+        "trajectory.kind": "sinusoid", "trajectory.amplitude": (0.1, -0.2, 0.3),
+        "trajectory.period": (5.0, 6.0, 7.0), "trajectory.offset": (0.0, 0.1, -0.1),
+        "trajectory.start": (0.1, 0.1, 0.1), "trajectory.goal": (1.0, -1.0, 0.5),
+        "trajectory.move_time": 3.0, "dt": 5e-4, "control_period": 1e-3, "digital": True,
+        "duration": 10.0, "window_start": 2.0, "tracking_band": 0.1,
+        "torque_limit": (100.0, 200.0, 50.5), "initial_q": (-0.4, 0.2, 0.0),
+        "initial_qd": (0.1, 0.0, -0.1), "record_every": 2,
+    }
+    assert set(every) == {p.name for p in PARAMETERS}
+    base = sims.preset("paper_case_1")
+    config = base.with_values(every)
+    assert len(differences(config, base)) == len(PARAMETERS)
+    query = query_of(config, "paper_case_1")
+    assert "antsmc.g0=25.9" in query and "torque_limit=100,200,50.5" in query
+    assert parse_query(query).config == config
+
+
+def test_a_preset_link_is_its_name_and_none_reads_back_as_none():
+    assert query_of(sims.preset("paper_case_2")) == "preset=paper_case_2"
+    printed = sims.preset("paper_case_1_as_printed")
+    assert query_of(printed) == "preset=paper_case_1_as_printed"
+    tied = parse_query("preset=paper_case_1_as_printed&antsmc.beta=none").config
+    assert tied.antsmc.beta is None and tied == sims.preset("paper_case_1")
+    assert query_of(tied) == "preset=paper_case_1"
+
+
+def test_the_readable_example_reads_as_it_says():
+    link = parse_query("?preset=paper_case_1&antsmc.g0=25.9&case=sat")
+    assert link.preset == "paper_case_1"
+    assert link.config == sims.preset("paper_case_1").with_values(
+        {"antsmc.g0": 25.9, "case": "sat"})
+    assert parse_query("initial_q=0.1").config.initial_q == (0.1, 0.1, 0.1)  # as --set
+    assert parse_query("antsmc.g0=2.5e%2B1").config.antsmc.g0 == 25.0  # %-encoded "+"
+    assert parse_query("antsmc.g0=2.5e+1").config.antsmc.g0 == 25.0  # a "+" typed by hand
+
+
+@pytest.mark.parametrize("query, says", [
+    ("antsmc.g0=-1", "antsmc.g0: must be in (0, 1000], got -1.0"),
+    ("antsmc.g0=fast", "antsmc.g0: must be in (0, 1000], got 'fast'"),
+    ("antsmc.gamma=1", "antsmc.gamma: must be in (0, 1), got 1.0"),
+    ("duration=300", "duration: must be at most 200 s in the dashboard, got 300"),
+    ("dt=1e-5", "dt: duration / dt = 2,000,000 steps exceeds the dashboard's limit"),
+    ("window_start=30", "window_start: must be below the horizon duration = 20 s"),
+    ("preset=paper", "preset: must be one of paper_case_1, paper_case_2"),
+    ("antsmc.gg=1", "antsmc.gg: unknown parameter"),
+    ("ntsmc.q=4", "ntsmc.q: must be odd, got 4"),
+    ("ntsmc.q=2.5", "ntsmc.q: must be an integer in [1, 99], got '2.5'"),
+    ("initial_q=1,2", "initial_q: must have 3 values"),
+    ("digital=maybe", "digital: must be true or false, got 'maybe'"),
+    ("case=tanh", "case: must be one of sign, sat, got 'tanh'"),
+    ("antsmc.eta=", "antsmc.eta: must be in (0, 1000], got ''"),
+    ("case=sat&case=sign", "case: is given twice in the link"),
+])
+def test_a_bad_link_names_the_parameter_and_its_range(query, says):
+    with pytest.raises(LinkError) as caught:
+        parse_query(query)
+    assert says in str(caught.value)
+    assert caught.value.parameter == says.split(":")[0]
+
+
+def test_every_bad_parameter_of_a_link_is_named_at_once():
+    with pytest.raises(LinkError) as caught:
+        parse_query("antsmc.g0=0&case=tanh&smc.c=2")
+    assert [p.parameter for p in caught.value.problems] == ["antsmc.g0", "case"]
+    assert str(caught.value).count(":") == 2
+
+
+def test_an_overlong_link_is_refused():
+    with pytest.raises(LinkError, match=f"link: is .* more than the {MAX_QUERY_CHARS:,}"):
+        parse_query("antsmc.g0=1" + "0" * MAX_QUERY_CHARS)
+
+
+def test_a_tab_opens_the_default_settings_with_the_reason_when_its_link_is_bad():
+    default = sims.preset("paper_case_1")
+    link, error = open_link("http://127.0.0.1:8080/?antsmc.g0=-1", "paper_case_1")
+    assert link.config == default and "antsmc.g0: must be in (0, 1000]" in str(error)
+    for quiet in (None, "http://127.0.0.1:8080/", "http://h:1/?darkMode=&websocket=ws://h:2"):
+        assert open_link(quiet, "paper_case_1") == (Link("paper_case_1", default), None)
+    opened, error = open_link("http://h:1/?darkMode&preset=paper_case_2&eps=0.2#x", "paper_case_1")
+    assert error is None and opened.preset == "paper_case_2" and opened.config.eps == 0.2
+
+
+def test_the_query_of_a_pasted_link_and_what_viser_keeps():
+    assert query_part("http://h:8080/?preset=paper_case_2&eps=0.2#top") == \
+        "preset=paper_case_2&eps=0.2"
+    assert query_part("?eps=0.2") == "eps=0.2" and query_part("eps=0.2") == "eps=0.2"
+    assert query_part("http://h:8080/") == "" and query_part("") == ""
+    assert viser_query("darkMode=&preset=paper_case_2&websocket=ws://h:1&eps=1") == \
+        "darkMode=&websocket=ws://h:1"
+
+
+# A session on a fake client (tests/test_app_worker.py), whose scripts are recorded.
+
+SHORT = "duration=1&window_start=0.2"  # a quick first run
+
+
+class ScriptedClient:
+    """A FakeClient that records the scripts sent to the tab."""
+
+    def __init__(self, server):
+        from test_app_worker import FakeClient
+
+        self._fake = FakeClient(server)
+        self.scripts: list[str] = []
+        self._sent = threading.Event()
+        self._websock_connection = self  # where `app.page_link` queues its scripts
+
+    def __getattr__(self, name):
+        return getattr(self._fake, name)
+
+    def queue_message(self, message) -> None:
+        self.scripts.append(message.source)
+        self._sent.set()
+
+
+@pytest.fixture(scope="module")
+def viser_server():
+    import viser
+
+    instance = viser.ViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()
+
+
+@pytest.fixture
+def session_at(viser_server):
+    from app.session import Session
+
+    executor = ThreadPoolExecutor(max_workers=4)
+    opened = []
+
+    def open_session(url: str | None):
+        client = ScriptedClient(viser_server)
+        session = Session(client, executor, autoplay=False, page_url=url)
+        opened.append(session)
+        assert session.worker.wait_idle(120.0)  # the first run in a process loads the kernel
+        return session, client
+
+    yield open_session
+    for session in opened:
+        session.close()
+    executor.shutdown(wait=True)
+    viser_server.gui.reset()
+
+
+def test_a_session_opened_at_a_link_runs_its_settings_first(session_at):
+    url = f"http://127.0.0.1:8080/?preset=paper_case_2&antsmc.g0=25.9&{SHORT}&darkMode="
+    session, client = session_at(url)
+    expected = sims.preset("paper_case_2").with_values(
+        {"antsmc.g0": 25.9, "duration": 1.0, "window_start": 0.2})
+    assert session.config == expected and session.runs_shown == 1
+    assert session.results["antsmc"].config == expected
+    assert session.controls.read("antsmc.g0") == 25.9
+    assert session._preset.label == "Preset (modified)"
+    assert session.link.query == query_of(expected) and not client.notifications
+
+    # A change rewrites the address bar once, with the new settings and viser's darkMode.
+    session.controls.handle("antsmc.g0").value = 30.0
+    assert client._sent.wait(5.0)
+    (script,) = client.scripts
+    assert "history.replaceState" in script
+    assert f"?{query_of(session.config)}&darkMode=" in script and "antsmc.g0=30&" in script
+
+
+def test_a_session_opened_at_a_bad_link_runs_the_defaults_and_says_why(session_at):
+    session, client = session_at(f"http://127.0.0.1:8080/?antsmc.g0=0&{SHORT}")
+    assert session.config == sims.preset("paper_case_1")
+    ((title, body, color),) = client.notifications
+    assert (title, color) == ("Invalid link", "red")
+    assert body.startswith("antsmc.g0: must be in (0, 1000], got 0.0")
+
+
+def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings():
+    from types import SimpleNamespace
+
+    from app.page_link import ADDRESS_UPDATE_S, PageLink
+
+    jobs, scripts = [], []
+    gui = SimpleNamespace(add_html=lambda content: SimpleNamespace(content=content))
+    client = SimpleNamespace(_websock_connection=SimpleNamespace(
+        queue_message=lambda message: scripts.append(message.source)))
+    base = sims.preset("paper_case_1")
+    link = PageLink(gui, client, base, call_later=lambda delay, job: jobs.append((delay, job)),
+                    page_url="http://h:1/?preset=paper_case_1")
+    for g0 in range(1, 101):
+        link.show(base.with_values({"antsmc.g0": float(g0)}))
+    assert [delay for delay, _ in jobs] == [ADDRESS_UPDATE_S]
+    assert 'id="copy-link"' in link._html.content and "antsmc.g0=100" in link._html.content
+    jobs.pop()[1]()
+    (script,) = scripts
+    assert '"?preset=paper_case_1&antsmc.g0=100"' in script
+    link.show(base)
+    link.close()
+    jobs.pop()[1]()
+    assert len(scripts) == 1  # nothing is sent to a closed tab
+
+
+# The browser.
+
+CHROMIUM = "/usr/bin/chromium"
+SCRATCH = Path("/work/scratch")
+WAIT_MS = 90_000  # a noisy 2-core machine with software WebGL
+LINKED = {"case": "sat", "antsmc.g0": 25.9, "antsmc.beta": 0.5, "ntsmc.q": 5, "ntsmc.l": 7,
+          "trajectory.kind": "point_to_point", "trajectory.goal": (0.1, -0.2, 0.3),
+          "digital": True, "torque_limit": (150.0, 250.0, 90.0)}
+
+
+@pytest.fixture(scope="module")
+def dashboard():
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    from app.server import Dashboard
+
+    instance = Dashboard("127.0.0.1", 0, verbose=False)
+    yield instance
+    instance.close()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    playwright = pytest.importorskip("playwright.sync_api")
+    with playwright.sync_playwright() as p:
+        chromium = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=["--headless", "--no-sandbox", "--disable-gpu",
+                  "--disable-background-networking"])
+        context = chromium.new_context(viewport={"width": 1600, "height": 1000})
+        context.grant_permissions(["clipboard-read", "clipboard-write"])
+        yield context
+        chromium.close()
+
+
+def open_tab(context, dashboard, query: str):
+    """A page opened at `?query`, once its first runs are shown; with its session."""
+    known = set(dashboard.sessions)
+    page = context.new_page()
+    page.goto(f"http://127.0.0.1:{dashboard.port}/?{query}")
+    page.wait_for_function(
+        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS)
+    return page, new_session(dashboard, known)
+
+
+def new_session(dashboard, before: set[int]):
+    deadline = time.monotonic() + WAIT_MS / 1000
+    while time.monotonic() < deadline:
+        built = {i for i, s in dashboard.sessions.items() if s is not None} - before
+        if built:
+            return dashboard.sessions[max(built)]
+        time.sleep(0.05)
+    raise AssertionError("no session was created for the tab")
+
+
+def shown(session, name: str):
+    return session.controls.read(name)
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, browser):
+    expected = sims.preset("paper_case_2").with_values(LINKED)
+    query = query_of(expected, "paper_case_1") + "&darkMode"
+    page, session = open_tab(browser, dashboard, query)
+    assert session.config == expected
+    assert session.results["antsmc"].config == expected  # the very first run is the link's
+    for name, value in LINKED.items():
+        assert shown(session, name) == value, name
+    assert session.controls.handle("case").value == "sat (Case 2)"
+    # The page shows it: g0's field holds 25.9, the preset box says which preset.
+    page.wait_for_function("Array.from(document.querySelectorAll('input'))"
+                           ".some(i => i.value === '25.9')", timeout=WAIT_MS)
+    assert session._preset.value == sims.PRESET_TITLES["paper_case_2"]
+    assert session._preset.label == "Preset (modified)"
+    page.screenshot(path=SCRATCH / "links_opened.png")
+
+    page.locator("#copy-link").click()  # a real click: the clipboard wants a gesture
+    page.wait_for_function("document.querySelector('#copy-link').textContent === 'Link copied'",
+                           timeout=WAIT_MS)
+    copied = page.evaluate("navigator.clipboard.readText()")
+    assert copied == f"http://127.0.0.1:{dashboard.port}/?{query_of(expected)}"
+    assert parse_query(query_part(copied)).config == expected
+
+    # A change: the address bar follows (keeping viser's darkMode), and a reload keeps it.
+    session.controls.handle("antsmc.g0").value = 30.0
+    assert session.config.antsmc.g0 == 30.0
+    page.wait_for_function("location.search.includes('antsmc.g0=30&')", timeout=WAIT_MS)
+    address = page.evaluate("location.href")
+    assert "darkMode" in address and parse_query(query_part(address)).config == session.config
+    assert page.inner_text("#page-link") == "?" + query_of(session.config)
+    page.screenshot(path=SCRATCH / "links_changed.png")
+    kept = session.config
+    before = set(dashboard.sessions)
+    page.reload()
+    page.wait_for_function(
+        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS)
+    reloaded = new_session(dashboard, before)
+    assert reloaded.config == kept and shown(reloaded, "antsmc.g0") == 30.0
+    page.close()
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_a_bad_link_opens_the_default_settings_and_says_what_was_wrong(dashboard, browser):
+    page, session = open_tab(browser, dashboard, "antsmc.g0=-1&case=tanh")
+    assert session.config == sims.preset("paper_case_1")
+    note = page.locator(".mantine-Notification-root", has_text="Invalid link")
+    note.wait_for(timeout=WAIT_MS)
+    text = note.inner_text()
+    assert "antsmc.g0: must be in (0, 1000], got -1.0" in text
+    assert "case: must be one of sign, sat, got 'tanh'" in text
+    assert math.isclose(shown(session, "antsmc.g0"), 15.0)
+    page.screenshot(path=SCRATCH / "links_invalid.png")
+    page.close()
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_copy_link_falls_back_where_the_clipboard_api_is_missing(dashboard, browser):
+    """Plain http from another machine is no secure context: no `navigator.clipboard`."""
+    context = browser.browser.new_context(viewport={"width": 1600, "height": 1000})
+    context.grant_permissions(["clipboard-read", "clipboard-write"])
+    reader = context.new_page()
+    reader.goto(f"http://127.0.0.1:{dashboard.port}/?preset=paper_case_2")
+    reader.evaluate("navigator.clipboard.writeText('nothing yet')")
+    context.add_init_script("delete Navigator.prototype.clipboard")
+    page, session = open_tab(context, dashboard, "preset=paper_case_2&eps=0.25")
+    assert page.evaluate("navigator.clipboard === undefined")
+    page.locator("#copy-link").click()
+    page.wait_for_function("document.querySelector('#copy-link').textContent === 'Link copied'",
+                           timeout=WAIT_MS)
+    assert reader.evaluate("navigator.clipboard.readText()") == \
+        f"http://127.0.0.1:{dashboard.port}/?preset=paper_case_2&eps=0.25"
+    context.close()

@@ -1,0 +1,205 @@
+"""A projector: widget labels that say what a control is in words beside its symbol, a
+settle time that says why it is missing, and a presenter mode whose larger text still
+fits the three joints' charts and the metrics table in a 1280x720 window."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+
+import sims
+from app.controls import ParameterControls
+from app.plots import PRESENTER_AXIS_FONTS, JointCharts, View, chart_axes
+from app.presenter import PRESENTER_CHART_HEIGHTS, PresenterMode
+from app.summary import metrics_html, settle_reason
+from sims import PARAMETERS, simulate_all
+from sims.metrics import SETTLE_TOLERANCE
+from sims.presets import paper_case_1
+
+WIDGET_LABEL_CHARACTERS = 16  # what the control panel's label column shows on one line
+
+
+@pytest.fixture(scope="module")
+def server():
+    instance = viser.ViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()
+
+
+@pytest.fixture
+def gui(server):
+    yield server.gui
+    server.gui.reset()
+
+
+def test_every_symbol_has_words_beside_it_on_its_widget():
+    with_symbol = [p for p in PARAMETERS if p.symbol]
+    assert len(with_symbol) > 20
+    for p in with_symbol:
+        symbol, _, words = p.widget_label.partition(" ")
+        assert symbol == p.symbol, p.name
+        assert sum(c.isalpha() for c in words) >= 4, p.name  # a word, not another symbol
+        assert len(p.widget_label) <= WIDGET_LABEL_CHARACTERS, p.widget_label
+    assert sims.parameters.parameter("antsmc.upsilon").widget_label == "Υ surface gain"
+    assert sims.parameters.parameter("mismatch.payload").widget_label == "Payload at the flange"
+
+
+def test_the_widgets_show_the_symbol_and_its_words(gui):
+    controls = ParameterControls(gui, sims.SimulationConfig(), lambda name: None)
+    assert controls.handle("antsmc.upsilon").label == "Υ surface gain"
+    assert controls.handle("antsmc.g0").label == "g₀ frac. error"
+    for name, field in controls.fields.items():
+        if name != "antsmc.beta":
+            assert field.input.label == field.parameter.widget_label, name
+
+
+def test_the_tied_beta_says_tied_once_and_its_box_shows_the_step_digits(gui):
+    config = sims.SimulationConfig()
+    assert config.antsmc.beta is None  # tied to gamma, Eq. (7)
+    controls = ParameterControls(gui, config, lambda name: None)
+    field = controls.fields["antsmc.beta"]
+    assert field.none_box.label == "β: tied to γ"
+    assert field.input.label == "β rate exp."  # no value, no second "tied to γ"
+    assert field.input.value == pytest.approx(config.antsmc.effective_beta)
+    assert field.input.precision == 3  # "0.333" fits the box; "0.3333333" was cut
+    free = config.with_values({"antsmc.beta": 0.6})
+    controls.show(free)
+    assert field.input.label == "β rate exp., free"
+    assert not field.input.disabled and field.input.value == 0.6
+
+
+@pytest.fixture(scope="module")
+def short_runs():
+    """One second of paper Case 1: nobody has settled below the tolerance yet."""
+    return simulate_all(paper_case_1().with_values({"duration": 1.0, "window_start": 0.5}))
+
+
+def test_a_missing_settle_time_says_why_with_the_metrics_tolerance(short_runs):
+    unsettled = [r for r in short_runs.values() if r.metrics.settle_time is None]
+    assert unsettled, "a second is too short to settle"
+    for result in unsettled:
+        last_error = np.max(np.abs(result.tracking_error[-1]))
+        assert last_error >= SETTLE_TOLERANCE  # what "never" means in sims.metrics
+    text, reason = settle_reason(unsettled[0])
+    assert text == "never < 1e-3 rad" and SETTLE_TOLERANCE == 1e-3
+    assert "t = 1 s" in reason
+    table = metrics_html(short_runs)
+    assert table.count('class="settle-reason"') == len(unsettled)
+    assert "never &lt; 1e-3 rad" in table
+
+
+def test_a_diverged_run_has_no_settle_time_because_it_diverged(short_runs):
+    run = short_runs["smc"]
+    diverged = dataclasses.replace(
+        run, status="diverged", diverged_at=0.42,
+        metrics=dataclasses.replace(run.metrics, settle_time=None))
+    assert settle_reason(diverged) == ("diverged", "diverged at t = 0.42 s: no settle time")
+
+
+def test_a_settled_run_shows_its_settle_time():
+    runs = simulate_all(paper_case_1().with_values({"duration": 3.0, "window_start": 2.0}))
+    settled = runs["antsmc"].metrics.settle_time
+    assert settled is not None and settled < 3.0
+    assert f">{settled:.3g}</td>" in metrics_html(runs)
+
+
+def test_presenter_axes_carry_larger_fonts_and_room():
+    normal, presenter = chart_axes(View(), 1, None), chart_axes(View(presenter=True), 1, None)
+    assert "font" not in normal[1]
+    assert presenter[1]["font"] == PRESENTER_AXIS_FONTS["font"]
+    assert presenter[1]["size"] > normal[1]["size"]
+
+
+def test_presenter_mode_switches_on_and_back(gui):
+    charts = JointCharts(gui)
+    panel = gui.add_panel()
+    metrics = gui.add_html("<table id='metrics-table'></table>")
+    shown: list[bool] = []
+    mode = PresenterMode(gui, charts=charts, plot_panel=panel, plot_panel_width=620,
+                         metrics=metrics, set_presenter=shown.append, lock=threading.RLock())
+    mode.checkbox.value = True  # as the tab's checkbox does (callbacks run on assignment)
+    assert mode.on and shown == [True]
+    assert tuple(h.height for h in charts.handles) == PRESENTER_CHART_HEIGHTS
+    assert [h.legend["show"] for h in charts.handles] == [True, False, False]
+    assert not metrics.visible and mode._metrics.visible
+    assert mode._metrics.content == metrics.content
+    metrics.content = "<table id='metrics-table'><tr><td>new</td></tr></table>"
+    mode.metrics_changed()
+    assert "new" in mode._metrics.content
+    mode.checkbox.value = False
+    assert not mode.on and shown == [True, False]
+    assert all(h.height == 175 for h in charts.handles) and metrics.visible
+
+
+# The browser check: the dashboard in headless Chromium, as in tests/test_app_browser.py.
+CHROMIUM = "/usr/bin/chromium"
+OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
+WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
+
+
+@pytest.fixture(scope="module")
+def page_1280x720():
+    """A 1280x720 tab on a fresh dashboard, once its first runs are shown; its session."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    from app.server import Dashboard
+
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False)
+    with playwright.sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
+        page = chromium.new_page(viewport={"width": 1280, "height": 720})
+        page.goto(f"http://127.0.0.1:{dashboard.port}")
+        page.wait_for_function(
+            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
+            timeout=WAIT_MS, polling="raf")
+        (session,) = [s for s in dashboard.sessions.values() if s is not None]
+        yield page, session
+        chromium.close()
+    dashboard.close()
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
+    page, session = page_1280x720
+    box = page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]')
+    box.dispatch_event("click")  # a click would wait for the busy 3D page to hold still
+    page.wait_for_function(
+        """heights => !!document.querySelector('#presenter-style')
+            && !!document.querySelector('#metrics-table')
+            && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
+                              .map(c => c.clientHeight)) === JSON.stringify(heights)""",
+        arg=list(PRESENTER_CHART_HEIGHTS), timeout=WAIT_MS, polling="raf")
+    found = page.evaluate("""() => {
+        const box = e => { const r = e.getBoundingClientRect();
+                           return [r.left, r.top, r.right, r.bottom]; };
+        const font = s => parseFloat(getComputedStyle(document.querySelector(s)).fontSize);
+        return {charts: [...document.querySelectorAll('.uplot')].map(box),
+                metrics: box(document.querySelector('#metrics-table')),
+                scrolled: [scrollX, scrollY],
+                fonts: [font('.uplot .u-title'), font('#metrics-table'), font('#sim-status')]};
+    }""")
+    OUTPUT.mkdir(exist_ok=True)
+    page.screenshot(path=OUTPUT / "presenter_1280x720.png")
+    assert found["scrolled"] == [0, 0]
+    assert len(found["charts"]) == 3
+    for left, top, right, bottom in [*found["charts"], found["metrics"]]:
+        assert 0 <= left < right <= 1280 and 0 <= top < bottom <= 720, found
+    assert found["fonts"] == [17, 15, 17], found  # normal: 14, 12 and 13.6 px
+    assert session.view.presenter
+    assert all(h.axes[1]["font"] == PRESENTER_AXIS_FONTS["font"] for h in session.charts.handles)
+
+    box.dispatch_event("click")  # and back: the normal charts, the metrics under them
+    page.wait_for_function(
+        """() => !document.querySelector('#presenter-style')
+            && [...document.querySelectorAll('.uplot canvas')].every(c => c.clientHeight == 175)
+            && document.querySelector('#metrics-table')?.getBoundingClientRect().left < 620""",
+        timeout=WAIT_MS, polling="raf")
+    assert not session.view.presenter
