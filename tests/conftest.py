@@ -1,4 +1,5 @@
-"""Shared test hygiene: a module that made the sweep engine start its shared local Dask
+"""Shared fixtures: a viser server per module for tabs without a browser (`fakes.py`),
+and test hygiene: a module that made the sweep engine start its shared local Dask
 cluster (every `sims.sweep.run_configs` call without a client does) closes it when the
 module ends, so no scheduler keeps running in this process behind later modules' memory
 and timing checks."""
@@ -8,6 +9,7 @@ from __future__ import annotations
 import sys
 
 import pytest
+import viser
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -16,3 +18,11 @@ def _close_the_sweep_engines_cluster():
     engine = sys.modules.get("sims.engine")  # never imported: nothing to close
     if engine is not None:
         engine.close_clients()
+
+
+@pytest.fixture(scope="module")
+def server():
+    """A viser server whose GUI and scene fake tabs use (`fakes.fake_tab`)."""
+    instance = viser.ViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from chromium import CHROMIUM, OUTPUT, WAIT_MS, chromium_browser
 
 from app.server import Dashboard
 
@@ -27,9 +28,6 @@ pytestmark = [
 ]
 playwright = pytest.importorskip("playwright.sync_api")
 
-CHROMIUM = "/usr/bin/chromium"
-OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
 
 
 @pytest.fixture(scope="module")
@@ -43,13 +41,8 @@ def dashboard():
 
 @pytest.fixture(scope="module")
 def browser():
-    with playwright.sync_playwright() as p:
-        chromium = p.chromium.launch(
-            executable_path=CHROMIUM,
-            args=["--headless", "--no-sandbox", "--disable-gpu",
-                  "--disable-background-networking"])
+    with chromium_browser() as chromium:
         yield chromium
-        chromium.close()
 
 
 def open_tab(browser, dashboard):

@@ -12,13 +12,12 @@ import threading
 import time
 import weakref
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import viser
-from test_app_worker import FakeClient
+from chromium import OUTPUT, WAIT_MS, dashboard_page
+from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
 from app.history import (
@@ -33,7 +32,6 @@ from app.history import (
 )
 from app.session import Session
 
-IDLE_TIMEOUT = 120.0  # s: the first run in a process loads the compiled kernel
 PAPER = sims.preset("paper_case_1")
 SHORT = {"duration": 1.0, "window_start": 0.2}
 
@@ -209,23 +207,11 @@ def test_the_tables_show_the_diff_and_each_overlays_worst_joint_metrics():
 # --- The panel of a session, driven from Python --------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
-
-
 @pytest.fixture
 def tab(server):
-    executor = ThreadPoolExecutor(max_workers=3)
-    session = Session(FakeClient(server), executor, autoplay=False)
-    session.history.history.transient_s = 0.0  # every run is kept, however fast
-    assert session.worker.wait_idle(IDLE_TIMEOUT)
-    yield session
-    session.close()
-    executor.shutdown(wait=True)
-    server.gui.reset()
+    with fake_tab(server, autoplay=False) as session:
+        session.history.history.transient_s = 0.0  # every run is kept, however fast
+        yield session
 
 
 def run(tab: Session, **values) -> None:
@@ -403,27 +389,12 @@ def test_a_closed_tab_frees_every_run_its_history_kept(server):
 
 # --- In the browser --------------------------------------------------------------------------
 
-CHROMIUM = "/usr/bin/chromium"
-SCREENSHOTS = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000
 
 
 @pytest.fixture(scope="module")
 def page():
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
-    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        tab = browser.new_page(viewport={"width": 1600, "height": 1000})
-        tab.goto(f"http://127.0.0.1:{dashboard.port}")
+    with dashboard_page(autoplay=False, wait_for_run=False) as (tab, _, dashboard):
         yield tab, dashboard
-        browser.close()
-    dashboard.close()
 
 
 def wait_for_runs(page, at_least: int) -> None:
@@ -454,23 +425,23 @@ def test_two_runs_and_the_first_shown_as_an_overlay_in_the_browser(page):
     page.wait_for_function("name => [...document.querySelectorAll('.u-legend .u-series')]"
                            ".some(s => s.textContent.includes(name + ' · ANTSMC'))",
                            arg=first, timeout=WAIT_MS)
-    SCREENSHOTS.mkdir(exist_ok=True)
-    page.screenshot(path=SCREENSHOTS / "history_01_tab.png")
+    OUTPUT.mkdir(exist_ok=True)
+    page.screenshot(path=OUTPUT / "history_01_tab.png")
     page.get_by_role("tab", name="Plots").click()
     page.wait_for_selector("#history-comparison", timeout=WAIT_MS)
     legend_texts = page.locator(".u-legend").first.inner_text()
     for name in ("SMC", "NTSMC", "ANTSMC"):
         assert f"{first} · {name}" in legend_texts
-    page.screenshot(path=SCREENSHOTS / "history_02_overlay.png")
+    page.screenshot(path=OUTPUT / "history_02_overlay.png")
     assert page.locator("#history-comparison th[title]").count() == 2  # current, overlay
     # The paper's Fig. 4 view: g₀ = 15 (dashed) against 25.
     page.get_by_role("button", name="Error").click()
     page.get_by_text("log |e|").click()
     page.wait_for_function("[...document.querySelectorAll('.u-title')].some("
                            "t => t.textContent.includes('log₁₀'))", timeout=WAIT_MS)
-    page.locator(".uplot").first.screenshot(path=SCREENSHOTS / "history_03_log_error.png")
+    page.locator(".uplot").first.screenshot(path=OUTPUT / "history_03_log_error.png")
     page.locator("#history-comparison").scroll_into_view_if_needed()
-    page.locator("#history-comparison").screenshot(path=SCREENSHOTS / "history_04_table.png")
+    page.locator("#history-comparison").screenshot(path=OUTPUT / "history_04_table.png")
 
 
 def test_the_tabs_histories_share_one_budget():

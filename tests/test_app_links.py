@@ -2,7 +2,7 @@
 the errors of bad links, and in headless Chromium a tab opened at a link, its Copy link
 control, its address bar following the settings, and a reload keeping them.
 
-Screenshots go to /work/scratch/links_*.png.
+Screenshots go to test-output/links_*.png.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from chromium import CHROMIUM, OUTPUT, WAIT_MS, chromium_browser
+from fakes import FakeClient
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -199,48 +201,34 @@ def test_the_query_of_a_pasted_link_and_what_viser_keeps():
         "darkMode=&websocket=ws://h:1"
 
 
-# A session on a fake client (tests/test_app_worker.py), whose scripts are recorded.
+# A session on a fake client (tests/fakes.py), whose scripts are recorded.
 
 SHORT = "duration=1&window_start=0.2"  # a quick first run
 
 
-class ScriptedClient:
-    """A FakeClient that records the scripts sent to the tab."""
+class ScriptedClient(FakeClient):
+    """A FakeClient that records the source of each script sent to the tab, and says when
+    one came."""
 
     def __init__(self, server):
-        from test_app_worker import FakeClient
-
-        self._fake = FakeClient(server)
-        self.scripts: list[str] = []
+        super().__init__(server)
         self._sent = threading.Event()
         self._websock_connection = self  # where `app.page_link` queues its scripts
-
-    def __getattr__(self, name):
-        return getattr(self._fake, name)
 
     def queue_message(self, message) -> None:
         self.scripts.append(message.source)
         self._sent.set()
 
 
-@pytest.fixture(scope="module")
-def viser_server():
-    import viser
-
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
-
-
 @pytest.fixture
-def session_at(viser_server):
+def session_at(server):
     from app.session import Session
 
     executor = ThreadPoolExecutor(max_workers=4)
     opened = []
 
     def open_session(url: str | None):
-        client = ScriptedClient(viser_server)
+        client = ScriptedClient(server)
         session = Session(client, executor, autoplay=False, page_url=url)
         opened.append(session)
         assert session.worker.wait_idle(120.0)  # the first run in a process loads the kernel
@@ -250,7 +238,7 @@ def session_at(viser_server):
     for session in opened:
         session.close()
     executor.shutdown(wait=True)
-    viser_server.gui.reset()
+    server.gui.reset()
 
 
 def test_a_session_opened_at_a_link_runs_its_settings_first(session_at):
@@ -307,9 +295,6 @@ def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings
 
 # The browser.
 
-CHROMIUM = "/usr/bin/chromium"
-SCRATCH = Path("/work/scratch")
-WAIT_MS = 90_000  # a noisy 2-core machine with software WebGL
 LINKED = {"case": "sat", "antsmc.g0": 25.9, "antsmc.beta": 0.5, "ntsmc.q": 5, "ntsmc.l": 7,
           "trajectory.kind": "point_to_point", "trajectory.goal": (0.1, -0.2, 0.3),
           "digital": True, "torque_limit": (150.0, 250.0, 90.0)}
@@ -328,16 +313,10 @@ def dashboard():
 
 @pytest.fixture(scope="module")
 def browser():
-    playwright = pytest.importorskip("playwright.sync_api")
-    with playwright.sync_playwright() as p:
-        chromium = p.chromium.launch(
-            executable_path=CHROMIUM,
-            args=["--headless", "--no-sandbox", "--disable-gpu",
-                  "--disable-background-networking"])
+    with chromium_browser() as chromium:
         context = chromium.new_context(viewport={"width": 1600, "height": 1000})
         context.grant_permissions(["clipboard-read", "clipboard-write"])
         yield context
-        chromium.close()
 
 
 def open_tab(context, dashboard, query: str):
@@ -380,7 +359,7 @@ def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, brows
                            ".some(i => i.value === '25.9')", timeout=WAIT_MS)
     assert session._preset.value == sims.PRESET_TITLES["paper_case_2"]
     assert session._preset.label == "Preset (modified)"
-    page.screenshot(path=SCRATCH / "links_opened.png")
+    page.screenshot(path=OUTPUT / "links_opened.png")
 
     page.locator("#copy-link").click()  # a real click: the clipboard wants a gesture
     page.wait_for_function("document.querySelector('#copy-link').textContent === 'Link copied'",
@@ -396,7 +375,7 @@ def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, brows
     address = page.evaluate("location.href")
     assert "darkMode" in address and parse_query(query_part(address)).config == session.config
     assert page.inner_text("#page-link") == "?" + query_of(session.config)
-    page.screenshot(path=SCRATCH / "links_changed.png")
+    page.screenshot(path=OUTPUT / "links_changed.png")
     kept = session.config
     before = set(dashboard.sessions)
     page.reload()
@@ -418,7 +397,7 @@ def test_a_bad_link_opens_the_default_settings_and_says_what_was_wrong(dashboard
     assert "antsmc.g0: must be in (0, 1000], got -1.0" in text
     assert "case: must be one of sign, sat, got 'tanh'" in text
     assert math.isclose(shown(session, "antsmc.g0"), 15.0)
-    page.screenshot(path=SCRATCH / "links_invalid.png")
+    page.screenshot(path=OUTPUT / "links_invalid.png")
     page.close()
 
 

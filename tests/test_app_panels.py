@@ -9,12 +9,11 @@ import gc
 import time
 import weakref
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
-import viser
-from test_app_worker import FakeClient
+from chromium import OUTPUT, WAIT_MS, dashboard_page
+from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
 from app import robustness
@@ -24,27 +23,14 @@ from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
 from sims.sweep import monte_carlo_plants
 
-IDLE_TIMEOUT = 120.0  # s: the first run in a process loads the compiled kernel
 SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2,
          "mismatch.payload": 2.0}
 
 
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
-
-
 @pytest.fixture
 def tab(server):
-    executor = ThreadPoolExecutor(max_workers=8)
-    session = Session(FakeClient(server), executor, autoplay=False)
-    assert session.worker.wait_idle(IDLE_TIMEOUT)
-    yield session
-    session.close()
-    executor.shutdown(wait=True)
-    server.gui.reset()
+    with fake_tab(server, threads=8, autoplay=False) as session:
+        yield session
 
 
 def short(tab: Session, **values) -> None:
@@ -183,32 +169,12 @@ def test_closing_the_tab_cancels_its_tuning_job(server):
 
 # --- In headless Chromium -----------------------------------------------------------
 
-CHROMIUM = "/usr/bin/chromium"
-OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000
 
 
 @pytest.fixture(scope="module")
 def page():
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
-    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        tab = browser.new_page(viewport={"width": 1600, "height": 1000})
-        tab.goto(f"http://127.0.0.1:{dashboard.port}")
-        tab.wait_for_function(
-            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-            timeout=WAIT_MS, polling="raf")
-        session = dashboard.session()
-        assert session.worker.wait_idle(WAIT_MS / 1000)
+    with dashboard_page(autoplay=False) as (tab, session, _):
         yield tab, session
-        browser.close()
-    dashboard.close()
 
 
 @pytest.mark.browser

@@ -9,14 +9,11 @@ from __future__ import annotations
 import re
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
-from pathlib import Path
 
 import numpy as np
 import pytest
-import viser
-from test_app_worker import FakeClient
+from chromium import OUTPUT, WAIT_MS, dashboard_page
+from fakes import IDLE_TIMEOUT, fake_tab
 
 import sims
 from app import paper
@@ -25,29 +22,12 @@ from app.plots import QUANTITIES
 from app.session import Session
 from sims.claims import CLAIMS, SPANS, evaluate_claims, order_range, span_range
 
-IDLE_TIMEOUT = 120.0  # s: the first run in a process loads the compiled kernel
 VERDICT = re.compile(r'id="paper-claim-([\w-]+)" data-verdict="([\w ]+)"')
 
 
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
-
-
-@contextmanager
 def open_tab(server):
     """A session on a FakeClient (no result cache: the other case always runs)."""
-    executor = ThreadPoolExecutor(max_workers=8)
-    session = Session(FakeClient(server), executor, autoplay=False)
-    try:
-        assert session.worker.wait_idle(IDLE_TIMEOUT)
-        yield session
-    finally:
-        session.close()
-        executor.shutdown(wait=True)
-        server.gui.reset()
+    return fake_tab(server, threads=8, autoplay=False)
 
 
 def settle(tab: Session) -> None:
@@ -219,67 +199,44 @@ def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
 
 # --- In headless Chromium -----------------------------------------------------------
 
-CHROMIUM = "/usr/bin/chromium"
-OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000
-
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 def test_the_paper_tab_in_the_browser():
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
     OUTPUT.mkdir(exist_ok=True)
-    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
-    try:
-        with playwright.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-                "--headless", "--no-sandbox", "--disable-gpu",
-                "--disable-background-networking"])
-            page = browser.new_page(viewport={"width": 1600, "height": 1000})
-            page.goto(f"http://127.0.0.1:{dashboard.port}")
-            page.wait_for_function(
-                "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-                timeout=WAIT_MS, polling="raf")
-            session = dashboard.session()
-            # force: a plain click would wait for the busy page (software WebGL) to hold still.
-            page.get_by_role("tab", name="Paper").click(force=True)
-            page.wait_for_function(
-                "document.querySelector('#paper-status')?.textContent.includes('(0 waiting)')",
-                timeout=WAIT_MS)
-            verdicts = page.eval_on_selector_all(
-                "[id^=paper-claim-]", "cards => cards.map(c => c.dataset.verdict)")
-            assert len(verdicts) == len(CLAIMS) and "waiting" not in verdicts
-            page.screenshot(path=OUTPUT / "paper_tab.png")
+    with dashboard_page(autoplay=False) as (page, session, _):
+        # force: a plain click would wait for the busy page (software WebGL) to hold still.
+        page.get_by_role("tab", name="Paper").click(force=True)
+        page.wait_for_function(
+            "document.querySelector('#paper-status')?.textContent.includes('(0 waiting)')",
+            timeout=WAIT_MS)
+        verdicts = page.eval_on_selector_all(
+            "[id^=paper-claim-]", "cards => cards.map(c => c.dataset.verdict)")
+        assert len(verdicts) == len(CLAIMS) and "waiting" not in verdicts
+        page.screenshot(path=OUTPUT / "paper_tab.png")
 
-            page.get_by_role("button", name="Show: Case 2 · Torque · 0–0.5 s").dispatch_event(
-                "click")
-            page.wait_for_function(
-                "document.querySelector('#paper-shown')?.textContent.includes('Torque')",
-                timeout=WAIT_MS)
-            page.get_by_role("tab", name="Plots").click(force=True)
-            page.wait_for_function(
-                "[...document.querySelectorAll('.u-title')].some(t => "
-                "t.textContent.includes('torque') && t.textContent.includes('0–0.5 s'))",
-                timeout=WAIT_MS)
-            assert session.worker.wait_idle(WAIT_MS / 1000)
-            assert session.results["antsmc"].config.case == "sat"
-            page.wait_for_function(  # the status line says Case 2's run is shown
-                "Number(document.querySelector('#sim-status')?.dataset.runs) >= 2",
-                timeout=WAIT_MS, polling="raf")
-            page.screenshot(path=OUTPUT / "paper_initial_torque.png")
+        page.get_by_role("button", name="Show: Case 2 · Torque · 0–0.5 s").dispatch_event(
+            "click")
+        page.wait_for_function(
+            "document.querySelector('#paper-shown')?.textContent.includes('Torque')",
+            timeout=WAIT_MS)
+        page.get_by_role("tab", name="Plots").click(force=True)
+        page.wait_for_function(
+            "[...document.querySelectorAll('.u-title')].some(t => "
+            "t.textContent.includes('torque') && t.textContent.includes('0–0.5 s'))",
+            timeout=WAIT_MS)
+        assert session.worker.wait_idle(WAIT_MS / 1000)
+        assert session.results["antsmc"].config.case == "sat"
+        page.wait_for_function(  # the status line says Case 2's run is shown
+            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 2",
+            timeout=WAIT_MS, polling="raf")
+        page.screenshot(path=OUTPUT / "paper_initial_torque.png")
 
-            page.get_by_role("tab", name="Paper").click(force=True)
-            page.get_by_role("button", name=re.compile(r"^Show: Case 1 · log \|e\|")).first \
-                .dispatch_event("click")
-            page.get_by_role("tab", name="Plots").click(force=True)
-            page.wait_for_function(
-                "[...document.querySelectorAll('.u-legend')].some(l => "
-                "l.textContent.includes('paper: ANTSMC'))", timeout=WAIT_MS)
-            page.screenshot(path=OUTPUT / "paper_error_orders.png")
-            browser.close()
-    finally:
-        dashboard.close()
+        page.get_by_role("tab", name="Paper").click(force=True)
+        page.get_by_role("button", name=re.compile(r"^Show: Case 1 · log \|e\|")).first \
+            .dispatch_event("click")
+        page.get_by_role("tab", name="Plots").click(force=True)
+        page.wait_for_function(
+            "[...document.querySelectorAll('.u-legend')].some(l => "
+            "l.textContent.includes('paper: ANTSMC'))", timeout=WAIT_MS)
+        page.screenshot(path=OUTPUT / "paper_error_orders.png")

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
-import viser
+from chromium import OUTPUT, WAIT_MS, dashboard_page
 
 import sims
 from app.controls import ParameterControls
@@ -22,13 +21,6 @@ from sims.metrics import SETTLE_TOLERANCE
 from sims.presets import paper_case_1
 
 WIDGET_LABEL_CHARACTERS = 16  # what the control panel's label column shows on one line
-
-
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
 
 
 @pytest.fixture
@@ -136,33 +128,14 @@ def test_presenter_mode_switches_on_and_back(gui):
     assert all(h.height == 175 for h in charts.handles) and metrics.visible
 
 
-# The browser check: the dashboard in headless Chromium, as in tests/test_app_browser.py.
-CHROMIUM = "/usr/bin/chromium"
-OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
+# The browser check: the dashboard in headless Chromium (tests/chromium.py).
 
 
 @pytest.fixture(scope="module")
 def page_1280x720():
     """A 1280x720 tab on a fresh dashboard, once its first runs are shown; its session."""
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
-    dashboard = Dashboard("127.0.0.1", 0, verbose=False)
-    with playwright.sync_playwright() as p:
-        chromium = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        page = chromium.new_page(viewport={"width": 1280, "height": 720})
-        page.goto(f"http://127.0.0.1:{dashboard.port}")
-        page.wait_for_function(
-            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-            timeout=WAIT_MS, polling="raf")
-        (session,) = [s for s in dashboard.sessions.values() if s is not None]
+    with dashboard_page(width=1280, height=720) as (page, session, _):
         yield page, session
-        chromium.close()
-    dashboard.close()
 
 
 @pytest.mark.browser

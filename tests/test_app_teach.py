@@ -10,14 +10,13 @@ from __future__ import annotations
 import re
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import viser
-from test_app_worker import FakeClient
+from chromium import OUTPUT, WAIT_MS, dashboard_page
+from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import assets
 from app.scene import ONE_ARM, SIDE_BY_SIDE, VISIBLE_RAD, ArmScene, JointFrames
@@ -27,34 +26,21 @@ from sims import CONTROLLERS
 from sims.joint_poses import joint_orientations, magnified_angles
 from sims.puma560 import tool_positions
 
-IDLE_TIMEOUT = 120.0  # s: the first run in a process loads the compiled kernel
 SHORT = {"duration": 4.0, "window_start": 1.0}
-
-
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
 
 
 @pytest.fixture
 def tab(server):
-    executor = ThreadPoolExecutor(max_workers=3)
-    session = Session(FakeClient(server), executor, autoplay=True)
-    assert session.worker.wait_idle(IDLE_TIMEOUT)
-    assert session.apply_config(session.config.with_values(SHORT))
-    assert session.worker.wait_idle(IDLE_TIMEOUT)
-    # The test draws the frames itself: the clock stops ticking this tab, and a job run
-    # on the clock's thread after that says no tick of it is still under way.
-    session._clock.remove(session.playback)
-    detached = threading.Event()
-    session._clock.call_later(0.0, detached.set)
-    assert detached.wait(IDLE_TIMEOUT)
-    yield session
-    session.close()
-    executor.shutdown(wait=True)
-    server.gui.reset()
+    with fake_tab(server, autoplay=True) as session:
+        assert session.apply_config(session.config.with_values(SHORT))
+        assert session.worker.wait_idle(IDLE_TIMEOUT)
+        # The test draws the frames itself: the clock stops ticking this tab, and a job
+        # run on the clock's thread after that says no tick of it is still under way.
+        session._clock.remove(session.playback)
+        detached = threading.Event()
+        session._clock.call_later(0.0, detached.set)
+        assert detached.wait(IDLE_TIMEOUT)
+        yield session
     server.scene.reset()
 
 
@@ -247,33 +233,13 @@ def test_magnified_angles_are_the_reference_plus_k_times_the_error_within_half_a
 
 # --- In the browser -----------------------------------------------------------------------
 
-CHROMIUM = "/usr/bin/chromium"
-OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
-WAIT_MS = 90_000
 TINTS = {"antsmc": (0.75, 0.25, 0.25), "smc": (0.25, 0.45, 0.7), "ntsmc": (0.3, 0.65, 0.3)}
 
 
 @pytest.fixture(scope="module")
 def page():
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
-    dashboard = Dashboard("127.0.0.1", 0, verbose=False)
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        tab = browser.new_page(viewport={"width": 1600, "height": 1000})
-        tab.goto(f"http://127.0.0.1:{dashboard.port}")
-        tab.wait_for_function(
-            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-            timeout=WAIT_MS, polling="raf")
-        session = dashboard.session()
-        assert session.worker.wait_idle(WAIT_MS / 1000)
+    with dashboard_page() as (tab, session, _):
         yield tab, session
-        browser.close()
-    dashboard.close()
 
 
 def wait_until(condition, what: str) -> None:

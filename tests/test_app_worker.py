@@ -15,6 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
+from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
 from app import limits
@@ -24,9 +25,6 @@ from app.plots import bucket_times, envelope, time_edges, upper_envelope
 from app.server import Dashboard, LocalViserServer
 from app.session import INVALID_GRACE_S, Session
 from app.worker import SimulationWorker
-
-IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
-
 
 # --- The worker, with a stand-in for sims.simulate --------------------------------------
 
@@ -275,63 +273,10 @@ def test_the_dashboard_limits_name_the_parameter():
 # --- A session, driven from Python ---------------------------------------------------------
 
 
-class FakeLocalStorage:
-    """A tab's localStorage as `client.local_storage` reaches it; the tab runs no scripts."""
-
-    def __init__(self):
-        self.items: dict[str, str] = {}
-
-    def set_item(self, key: str, value: str) -> None:
-        self.items[key] = value
-
-    def get_item(self, key: str, timeout: float | None = None) -> str | None:
-        return self.items.get(key)
-
-    def remove_item(self, key: str) -> None:
-        self.items.pop(key, None)
-
-
-class FakeClient:
-    """What a Session uses of a viser ClientHandle, backed by a server's GUI and scene;
-    notifications and downloads are recorded."""
-
-    def __init__(self, server: viser.ViserServer):
-        self.gui, self.scene, self.client_id = server.gui, server.scene, 0
-        self.camera = SimpleNamespace()
-        self._server = server
-        self.notifications: list[tuple[str, str, str]] = []
-        self.downloads: dict[str, bytes] = {}
-        self.local_storage = FakeLocalStorage()
-        self.scripts: list = []  # what app.page_link asked the tab to run, through the
-        self._websock_connection = SimpleNamespace(queue_message=self.scripts.append)
-
-    def atomic(self):
-        return self._server.atomic()
-
-    def add_notification(self, title, body, *, color=None, **_):
-        self.notifications.append((title, body, color))
-
-    def send_file_download(self, filename, content, **_):
-        self.downloads[filename] = content
-
-
-@pytest.fixture(scope="module")
-def server():
-    instance = viser.ViserServer(port=0, verbose=False)
-    yield instance
-    instance.stop()
-
-
 @pytest.fixture
 def session(server):
-    executor = ThreadPoolExecutor(max_workers=3)
-    client = FakeClient(server)
-    tab = Session(client, executor)
-    assert tab.worker.wait_idle(IDLE_TIMEOUT)
-    yield tab
-    tab.close()
-    executor.shutdown(wait=True)
-    server.gui.reset()
+    with fake_tab(server) as tab:
+        yield tab
 
 
 def settle(tab: Session) -> None:
@@ -551,14 +496,8 @@ def test_tabs_beyond_the_limit_get_a_notification_and_no_session():
 
 
 def test_two_sessions_keep_their_own_settings(session, server):
-    executor = ThreadPoolExecutor(max_workers=3)
-    other = Session(FakeClient(server), executor)
-    try:
-        settle(other)
+    with fake_tab(server) as other:
         other.controls.handle("antsmc.g0").value = 40.0
         settle(other)
         assert other.results["antsmc"].config.antsmc.g0 == 40.0
         assert session.results["antsmc"].config.antsmc.g0 == 15.0
-    finally:
-        other.close()
-        executor.shutdown(wait=True)

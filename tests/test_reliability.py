@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from chromium import chromium_browser
 
 import sims
 from app import limits
@@ -686,7 +687,6 @@ def test_a_crash_in_one_simulation_is_reported_to_its_tab_which_keeps_working(
 
 # --- The storm, once through the browser ---------------------------------------------------
 
-CHROMIUM = "/usr/bin/chromium"
 # Software WebGL makes every key press wait for a 3D frame (~80 ms instead of ~20 ms);
 # the arm is not what this test watches, so its canvas is hidden (the plots stay).
 HIDE_SCENE = ("for (const c of document.querySelectorAll('canvas'))"
@@ -696,65 +696,57 @@ HIDE_SCENE = ("for (const c of document.querySelectorAll('canvas'))"
 @pytest.mark.browser
 def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         dashboard, monkeypatch):
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
     monkeypatch.setattr(dashboard, "autoplay", False)  # software-rendered animation crawls
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=[
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
-        try:
-            page = browser.new_page(viewport={"width": 1600, "height": 1000})
-            known = set(dashboard.sessions)
-            page.goto(f"http://127.0.0.1:{dashboard.port}")
-            page.wait_for_function(
-                "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-                timeout=WAIT_S * 1000)
-            (client_id,) = set(dashboard.sessions) - known
-            session = dashboard.sessions[client_id]
-            assert session.worker.wait_idle(WAIT_S)
-            page.evaluate(HIDE_SCENE)
-            uuid = session.controls.handle("antsmc.g0")._impl.uuid
-            box = page.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]")
-            box.click()
-            requests, started = session.worker.requests, session.worker.runs_started
+    with chromium_browser() as browser:
+        page = browser.new_page(viewport={"width": 1600, "height": 1000})
+        known = set(dashboard.sessions)
+        page.goto(f"http://127.0.0.1:{dashboard.port}")
+        page.wait_for_function(
+            "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
+            timeout=WAIT_S * 1000)
+        (client_id,) = set(dashboard.sessions) - known
+        session = dashboard.sessions[client_id]
+        assert session.worker.wait_idle(WAIT_S)
+        page.evaluate(HIDE_SCENE)
+        uuid = session.controls.handle("antsmc.g0")._impl.uuid
+        box = page.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]")
+        box.click()
+        requests, started = session.worker.requests, session.worker.runs_started
 
-            # 60 values typed over the old one, Ctrl+A and four characters each: 300 key
-            # presses. Each prefix ("2", "20") is a value too; the page sends the newest
-            # at most every 50 ms (viser's throttle), the last one always.
-            t0 = time.perf_counter()
-            for i in range(60):
-                page.keyboard.press("Control+A")
-                page.keyboard.type(f"{20 + 0.1 * i:.1f}")
-            elapsed = time.perf_counter() - t0
-            config = sims.preset("paper_case_1").with_values({"antsmc.g0": 25.9})
-            # The last value arrives within 50 ms or so; a run of an earlier one may
-            # still finish and be shown first. Wait for the last value's own results.
-            deadline = time.monotonic() + WAIT_S
-            while session.results["antsmc"].config.antsmc != config.antsmc:
-                assert time.monotonic() < deadline, (
-                    f"the last value's results never came: g0 = {session.config.antsmc.g0} "
-                    f"in force, {session.results['antsmc'].config.antsmc.g0} shown")
-                time.sleep(0.02)
-            assert session.worker.wait_idle(WAIT_S)
-            assert session.config == config
-            page.wait_for_function(
-                f"Number(document.querySelector('#sim-status').dataset.runs) == "
-                f"{session.runs_shown}", timeout=WAIT_S * 1000)
-            runs = session.worker.runs_started - started
-            changes = session.worker.requests - requests
-            assert runs <= min(changes, max_runs_for(elapsed + 0.1)), (runs, changes, elapsed)
+        # 60 values typed over the old one, Ctrl+A and four characters each: 300 key
+        # presses. Each prefix ("2", "20") is a value too; the page sends the newest
+        # at most every 50 ms (viser's throttle), the last one always.
+        t0 = time.perf_counter()
+        for i in range(60):
+            page.keyboard.press("Control+A")
+            page.keyboard.type(f"{20 + 0.1 * i:.1f}")
+        elapsed = time.perf_counter() - t0
+        config = sims.preset("paper_case_1").with_values({"antsmc.g0": 25.9})
+        # The last value arrives within 50 ms or so; a run of an earlier one may
+        # still finish and be shown first. Wait for the last value's own results.
+        deadline = time.monotonic() + WAIT_S
+        while session.results["antsmc"].config.antsmc != config.antsmc:
+            assert time.monotonic() < deadline, (
+                f"the last value's results never came: g0 = {session.config.antsmc.g0} "
+                f"in force, {session.results['antsmc'].config.antsmc.g0} shown")
+            time.sleep(0.02)
+        assert session.worker.wait_idle(WAIT_S)
+        assert session.config == config
+        page.wait_for_function(
+            f"Number(document.querySelector('#sim-status').dataset.runs) == "
+            f"{session.runs_shown}", timeout=WAIT_S * 1000)
+        runs = session.worker.runs_started - started
+        changes = session.worker.requests - requests
+        assert runs <= min(changes, max_runs_for(elapsed + 0.1)), (runs, changes, elapsed)
 
-            assert page.inner_text("#sim-status").startswith("done: 3 runs in")
-            direct = sims.simulate_all(config)
-            assert session.results["antsmc"].config == direct["antsmc"].config
-            assert session._metrics.content == metrics_html(direct)
-            rms = page.locator("#metrics-table tr", has_text="RMS e₁").inner_text()
-            assert f"{direct['antsmc'].metrics.rms_error[0]:.2e}" in rms
-            FIGURES["storm_browser"] = {"key_presses": 300, "seconds": elapsed,
-                                        "changes_received": changes, "runs_started": runs}
-            print(f"browser storm: 300 key presses in {elapsed:.2f} s sent {changes} "
-                  f"changes and started {runs} runs")
-            page.close()
-        finally:
-            browser.close()
+        assert page.inner_text("#sim-status").startswith("done: 3 runs in")
+        direct = sims.simulate_all(config)
+        assert session.results["antsmc"].config == direct["antsmc"].config
+        assert session._metrics.content == metrics_html(direct)
+        rms = page.locator("#metrics-table tr", has_text="RMS e₁").inner_text()
+        assert f"{direct['antsmc'].metrics.rms_error[0]:.2e}" in rms
+        FIGURES["storm_browser"] = {"key_presses": 300, "seconds": elapsed,
+                                    "changes_received": changes, "runs_started": runs}
+        print(f"browser storm: 300 key presses in {elapsed:.2f} s sent {changes} "
+              f"changes and started {runs} runs")
+        page.close()

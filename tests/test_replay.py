@@ -15,14 +15,13 @@ import re
 import msgspec
 import pytest
 import zstandard
+from chromium import chromium_browser
 
 from sims import SimulationConfig
 from sims.cli import main
 from sims.presets import preset
 
 MAX_BYTES = 5_000_000
-CHROMIUM = dict(executable_path="/usr/bin/chromium", args=[
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"])
 
 
 @pytest.fixture(scope="module")
@@ -61,25 +60,19 @@ def test_the_paper_run_replay_is_under_5_mb_and_sends_meshes_once(replay):
 
 
 def test_the_replay_opens_from_disk_with_the_arm_the_plots_and_the_config(replay):
-    from playwright.sync_api import sync_playwright
-
     config, path = replay
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(**CHROMIUM)
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 700})
-            requests = []
-            page.on("request", lambda request: requests.append(request.url))
-            page.goto(path.as_uri())
-            canvas = page.wait_for_selector("canvas", state="visible", timeout=30_000)
-            box = canvas.bounding_box()
-            assert box["width"] > 300 and box["height"] > 300
-            assert page.locator("#replay-panel .plot svg").count() == 3
-            assert page.locator("#metrics tr").count() > 10
-            shown = json.loads(page.locator("#config").inner_text())
-            link = page.locator("#config-download").get_attribute("href")
-        finally:
-            browser.close()
+    with chromium_browser() as browser:
+        page = browser.new_page(viewport={"width": 1100, "height": 700})
+        requests = []
+        page.on("request", lambda request: requests.append(request.url))
+        page.goto(path.as_uri())
+        canvas = page.wait_for_selector("canvas", state="visible", timeout=30_000)
+        box = canvas.bounding_box()
+        assert box["width"] > 300 and box["height"] > 300
+        assert page.locator("#replay-panel .plot svg").count() == 3
+        assert page.locator("#metrics tr").count() > 10
+        shown = json.loads(page.locator("#config").inner_text())
+        link = page.locator("#config-download").get_attribute("href")
     assert all(url.startswith(("file:", "data:", "blob:")) for url in requests)
     # What the dashboard's "Load config" reads back is the run's config.
     assert SimulationConfig.from_json(json.dumps(shown)) == config

@@ -1,0 +1,62 @@
+"""Headless Chromium (Debian's, driven by Playwright) for the browser tests: the browser
+with the flags every test uses, and a fresh dashboard with one tab open on it."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
+                 "--disable-background-networking"]
+OUTPUT = Path(__file__).resolve().parent.parent / "test-output"  # screenshots
+WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
+FIRST_RUN_SHOWN = "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1"
+
+
+@contextlib.contextmanager
+def chromium_browser() -> Iterator:
+    """A headless Chromium (skips the test without Chromium or Playwright); closed after."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
+@contextlib.contextmanager
+def dashboard_page(*, width: int = 1600, height: int = 1000, autoplay: bool = True,
+                   wait_for_run: bool = True) -> Iterator[tuple]:
+    """A new dashboard and one Chromium tab on it (skips the test without Chromium or
+    Playwright).
+
+    Args:
+        width, height: the tab's viewport.
+        autoplay: the dashboard's autoplay.
+        wait_for_run: wait until the tab shows its first runs and its worker is idle.
+
+    Yields:
+        (page, session, dashboard); session is None unless `wait_for_run`.
+    """
+    from app.server import Dashboard
+
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=autoplay)
+    try:
+        with chromium_browser() as browser:  # closed before the dashboard, as a user would
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.goto(f"http://127.0.0.1:{dashboard.port}")
+            session = None
+            if wait_for_run:
+                page.wait_for_function(FIRST_RUN_SHOWN, timeout=WAIT_MS, polling="raf")
+                session = dashboard.session()
+                assert session.worker.wait_idle(WAIT_MS / 1000)
+            yield page, session, dashboard
+    finally:
+        dashboard.close()
