@@ -34,7 +34,8 @@ from . import export, limits, links
 from .clock import Clock
 from .controls import ParameterControls
 from .fair_share import Turns
-from .history import MAX_BYTES, HistoryPanel, RunHistory
+from .history import MAX_BYTES, RunHistory
+from .history_panel import HistoryPanel
 from .page_link import PageLink
 from .paper import PaperPanel
 from .plots import COLORS, QUANTITIES, View

@@ -25,11 +25,10 @@ from app.history import (
     MAX_NAME_LENGTH,
     RunHistory,
     auto_name,
-    comparison_html,
-    diff_html,
     result_bytes,
     setting_diff,
 )
+from app.history_panel import comparison_html, diff_html
 from app.session import Session
 
 PAPER = sims.preset("paper_case_1")
