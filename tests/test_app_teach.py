@@ -304,8 +304,11 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     tab.screenshot(path=OUTPUT / "teach_side_by_side.png")
 
     choose(tab, "Error magnified", "x1000")
-    wait_until(lambda: scene.magnification == 1000.0, "the magnification")
-    assert scene.side["ntsmc"].label.text == "NTSMC, error x1000"  # drawn in WebGL, no DOM
+    # The labels are drawn in WebGL (no DOM): the server's say what they show. They are
+    # written after the arms' tracks are recomputed for the new magnification.
+    wait_until(lambda: scene.side["ntsmc"].label.text == "NTSMC, error x1000",
+               "the magnified labels")
+    assert scene.magnification == 1000.0
     next_frames(tab, session)
     tab.screenshot(path=OUTPUT / "teach_side_by_side_x1000.png")
     choose(tab, "Arms", LAYOUT_TITLES[ONE_ARM])

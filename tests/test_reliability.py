@@ -253,6 +253,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         await asyncio.to_thread(storm, session, 50, seed=1)
         await idle(session)
         rss_before = trimmed_rss(dashboard)
+        kept_before = session.history.history.nbytes  # runs the tab keeps on purpose
         worker = session.worker
         requests, started, finished = worker.requests, worker.runs_started, worker.runs_finished
 
@@ -270,9 +271,13 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         assert tab.widget(GAIN).value == last["antsmc.g0"]
         assert_shows_a_direct_run_of(tab, session,
                                      sims.preset("paper_case_1").with_values(last))
-        # A storm that kept any three of its runs alive would show here.
-        tolerance = 3 * run_bytes(session.config)
-        assert rss_after - rss_before < tolerance, (rss_before / MIB, rss_after / MIB)
+        # The run history keeps some of the storm's runs (those the next one followed
+        # by more than `app.history.TRANSIENT_S`, bounded); a storm that kept any three
+        # runs alive beyond those would show here.
+        kept = session.history.history.nbytes - kept_before
+        tolerance = 3 * run_bytes(session.config) + kept
+        assert rss_after - rss_before < tolerance, (rss_before / MIB, rss_after / MIB,
+                                                    kept / MIB)
 
         await tab.close()
         await until(lambda: session not in dashboard.sessions.values(), "the session to close")
@@ -284,7 +289,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
             "runs_finished": worker.runs_finished - finished,
             "runs_bound": max_runs_for(elapsed),
             "rss_before_mib": rss_before / MIB, "rss_after_mib": rss_after / MIB,
-            "rss_tolerance_mib": tolerance / MIB}
+            "rss_tolerance_mib": tolerance / MIB, "history_kept_mib": kept / MIB}
         print(f"storm: 300 changes in {elapsed:.2f} s started {runs} runs; RSS "
               f"{rss_before / MIB:.1f} -> {rss_after / MIB:.1f} MiB")
 
@@ -351,6 +356,9 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
 
 def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         dashboard, spy):
+    # The tabs' own runs, not the Paper tab's background runs of the other case.
+    nominal = HEAVY.case
+
     async def scenario():
         heavy, heavy_session = await open_tab(dashboard)
         small, small_session = await open_tab(dashboard)
@@ -366,11 +374,12 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         # A: the heavy tab's run fills the pool; the small tab asks.
         runs = heavy.status.runs
         await heavy.set(GAIN, 20.0)
-        await until(lambda: len(spy.of(antsmc__g0=20.0)) == 3, "the heavy run to start")
+        await until(lambda: len(spy.of(antsmc__g0=20.0, case=nominal)) == 3,
+                    "the heavy run to start")
         waited = await small.change(GAIN, 21.0)
         await heavy.client.wait_for(lambda: heavy.status.runs > runs, WAIT_S)
-        heavy_a = spy.of(antsmc__g0=20.0)
-        small_a = spy.of(antsmc__g0=21.0)
+        heavy_a = spy.of(antsmc__g0=20.0, case=nominal)
+        small_a = spy.of(antsmc__g0=21.0, case=nominal)
         assert {c.status for c in heavy_a + small_a} == {"ok"}
         # A freed pool thread takes the small run's first task at once: 0.25 s covers
         # the hand-off on a loaded machine and is far less than another heavy run.
@@ -380,7 +389,8 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         # queue, and the small tab's result does not wait for the new heavy run.
         runs = heavy.status.runs
         await heavy.set(GAIN, 22.0)
-        await until(lambda: len(spy.of(antsmc__g0=22.0)) == 3, "the heavy run to start")
+        await until(lambda: len(spy.of(antsmc__g0=22.0, case=nominal)) == 3,
+                    "the heavy run to start")
         small_runs = small_session.worker.runs_started
         small_sent = time.perf_counter()
         await small.set(GAIN, 23.0)
@@ -391,11 +401,11 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         small_result = small.status.received_at
         await heavy.client.wait_for(lambda: heavy.status.runs > runs, WAIT_S)
         await idle(heavy_session)
-        heavy_b = spy.of(antsmc__g0=24.0)
+        heavy_b = spy.of(antsmc__g0=24.0, case=nominal)
         assert heavy_session.results["antsmc"].config.antsmc.g0 == 24.0
         assert small_session.results["antsmc"].config.antsmc.g0 == 23.0
         assert small_result < min(c.ended for c in heavy_b)
-        assert max(c.started for c in spy.of(antsmc__g0=23.0)) <= min(
+        assert max(c.started for c in spy.of(antsmc__g0=23.0, case=nominal)) <= min(
             c.started for c in heavy_b) + 0.25
         FIGURES["fairness"] = {
             "heavy_run_s": heavy_s, "small_alone_s": alone,
