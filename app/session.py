@@ -481,6 +481,19 @@ class Session:
         self._status.content = status_html(text, self.runs_shown)
         self._progress.value = min(100.0, max(0.0, percent))
 
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until the tab's own run and then its panels' background work (the Paper
+        tab's other case, a Monte Carlo, a tuning job) are done; False if `timeout` (s)
+        passed first. A nominal result starts the panels' work before the worker goes
+        idle, so nothing is missed between the two waits."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        for wait in (self.worker.wait_idle, self.paper.wait_idle,
+                     self.robustness.wait_idle, self.tuning.wait_idle):
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            if not wait(left):
+                return False
+        return True
+
     def close(self) -> None:
         """Stop the worker and the playback (the tab is gone)."""
         with self._display_lock:  # a frame being drawn finishes; later ones see _closed

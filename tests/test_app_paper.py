@@ -240,3 +240,12 @@ def test_the_paper_tab_in_the_browser():
             "[...document.querySelectorAll('.u-legend')].some(l => "
             "l.textContent.includes('paper: ANTSMC'))", timeout=WAIT_MS)
         page.screenshot(path=OUTPUT / "paper_error_orders.png")
+
+
+def test_a_tab_is_idle_once_its_run_and_the_other_case_are_done(server):
+    with open_tab(server) as session:
+        assert session.apply_config(session.config.with_values(
+            {"duration": 1.0, "window_start": 0.2, "antsmc.g0": 17.0}))
+        assert session.wait_idle(IDLE_TIMEOUT)
+        assert not session.worker.busy and not session.paper.busy
+        assert session.results["antsmc"].config.antsmc.g0 == 17.0

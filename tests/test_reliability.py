@@ -111,7 +111,9 @@ async def until(predicate, what: str, timeout: float = WAIT_S) -> None:
 
 
 async def idle(session: Session) -> None:
-    assert await asyncio.to_thread(session.worker.wait_idle, WAIT_S)
+    """The tab's run and its panels' background runs are done (memory is measured then:
+    a run in flight holds its arrays)."""
+    assert await asyncio.to_thread(session.wait_idle, WAIT_S)
 
 
 def session_threads(session: Session) -> list[threading.Thread]:
