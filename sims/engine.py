@@ -127,7 +127,8 @@ def _local_cluster(n_workers: int) -> distributed.LocalCluster:
     """Worker processes on 127.0.0.1 with no dashboard. `dashboard_address=None` only
     drops the dashboard: the scheduler still serves HTTP (by default on port 8787, to
     which two clusters would race), so it gets a free loopback port and the health
-    route alone; the workers' HTTP is reduced the same way."""
+    route alone; the workers' HTTP is reduced the same way. Its logs are silenced below
+    CRITICAL."""
     with dask.config.set({
         "distributed.scheduler.http.routes": ["distributed.http.health"],
         "distributed.worker.http.routes": ["distributed.http.health"],
@@ -139,7 +140,10 @@ def _local_cluster(n_workers: int) -> distributed.LocalCluster:
             host="127.0.0.1",
             dashboard_address=None,
             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
+            # Not even the workers' errors: a task's error reaches the caller through
+            # its future, while a heartbeat racing the scheduler's shutdown after Ctrl-C
+            # logged a traceback to the terminal (seen in CI's Ctrl-C sweep test).
+            silence_logs=logging.CRITICAL,
             preload=[__name__],
         )
 

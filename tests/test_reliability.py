@@ -42,7 +42,6 @@ from app.summary import metrics_html
 from app.worker import SimulationWorker
 from bench.load_clients import GAIN, Tab, rss_bytes, run_load
 from bench.viser_client import ViserClient
-from sims.integrator import RECORD_COLUMNS
 
 pytestmark = [
     # A tab's last frames race its disconnect; viser warns and drops them.
@@ -136,11 +135,6 @@ def trimmed_rss(dashboard: Dashboard) -> int:
     with contextlib.suppress(OSError, AttributeError):  # not glibc: RSS is less tight
         ctypes.CDLL("libc.so.6").malloc_trim(0)
     return rss_bytes()
-
-
-def run_bytes(config: sims.SimulationConfig) -> int:
-    """Memory the record arrays of one run of every controller take."""
-    return len(sims.CONTROLLERS) * config.recorded_samples * RECORD_COLUMNS * 8  # float64
 
 
 @dataclass
@@ -246,7 +240,16 @@ def max_runs_for(elapsed_s: float) -> int:
 
 
 def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothing(
-        dashboard):
+        dashboard, monkeypatch):
+    produced = []  # a weak reference to every result the storm's runs made
+
+    def recording(config, progress=None, cancel=None):
+        result = simulate(config, progress, cancel)
+        produced.append(weakref.ref(result))
+        return result
+
+    simulate = sims.simulate
+
     async def scenario():
         threads_before = tab_threads()
         tab, session = await open_tab(dashboard)
@@ -255,15 +258,16 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         await asyncio.to_thread(storm, session, 50, seed=1)
         await idle(session)
         rss_before = trimmed_rss(dashboard)
-        kept_before = session.history.history.nbytes  # runs the tab keeps on purpose
         worker = session.worker
         requests, started, finished = worker.requests, worker.runs_started, worker.runs_finished
 
+        monkeypatch.setattr(sims, "simulate", recording)
         t0 = time.perf_counter()
         last = await asyncio.to_thread(storm, session, 300, seed=2)
         elapsed = time.perf_counter() - t0
         await idle(session)
-        rss_after = trimmed_rss(dashboard)
+        monkeypatch.setattr(sims, "simulate", simulate)
+        rss_after = trimmed_rss(dashboard)  # the result cache emptied, garbage collected
         runs = worker.runs_started - started
 
         assert worker.requests - requests == 300
@@ -273,13 +277,15 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         assert tab.widget(GAIN).value == last["antsmc.g0"]
         assert_shows_a_direct_run_of(tab, session,
                                      sims.preset("paper_case_1").with_values(last))
-        # The run history keeps some of the storm's runs (those the next one followed
-        # by more than `app.history.TRANSIENT_S`, bounded); a storm that kept any three
-        # runs alive beyond those would show here.
-        kept = session.history.history.nbytes - kept_before
-        tolerance = 3 * run_bytes(session.config) + kept
-        assert rss_after - rss_before < tolerance, (rss_before / MIB, rss_after / MIB,
-                                                    kept / MIB)
+        # Of all the storm's results, only those the tab shows or keeps on purpose live:
+        # the current runs (also the Paper tab's nominal ones) and the run history's.
+        # (RSS is reported, not asserted: with constant live results it moved by -10 to
+        # +17 MiB from one storm to the next here, and by +41 MiB in a fresh CI process.)
+        kept = {id(r) for r in session.results.values()}
+        kept |= {id(r) for e in session.history.history.entries for r in e.results.values()}
+        alive = [ref() for ref in produced if ref() is not None]
+        assert produced and [r for r in alive if id(r) not in kept] == []
+        del alive
 
         await tab.close()
         await until(lambda: session not in dashboard.sessions.values(), "the session to close")
@@ -289,9 +295,8 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         FIGURES["storm_python"] = {
             "changes": 300, "seconds": elapsed, "runs_started": runs,
             "runs_finished": worker.runs_finished - finished,
-            "runs_bound": max_runs_for(elapsed),
-            "rss_before_mib": rss_before / MIB, "rss_after_mib": rss_after / MIB,
-            "rss_tolerance_mib": tolerance / MIB, "history_kept_mib": kept / MIB}
+            "runs_bound": max_runs_for(elapsed), "results_made": len(produced),
+            "rss_before_mib": rss_before / MIB, "rss_after_mib": rss_after / MIB}
         print(f"storm: 300 changes in {elapsed:.2f} s started {runs} runs; RSS "
               f"{rss_before / MIB:.1f} -> {rss_after / MIB:.1f} MiB")
 
