@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from .config import SimulationConfig
 from .parameters import ConfigError, parameter
@@ -22,7 +23,7 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     add = parser.add_argument
     add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
     add("--config", metavar="FILE", help="a config JSON, whole or partial (tune's output, "
-        "the dashboard's download), over the preset")
+        "the dashboard's download), over the preset; - reads it from stdin")
     add("--case", choices=("sign", "sat"), help=f"switching function{suffix}")
     add("--dt", type=float, help=f"RK4 step (s){suffix}, default 1e-3")
     add("--duration", type=float, help=f"horizon (s){suffix}, default 20")
@@ -65,9 +66,15 @@ def base_config(args: argparse.Namespace, values: dict[str, object] | None = Non
     """
     config = preset(args.preset) if args.preset else SimulationConfig()
     if args.config:
-        with open(args.config, "rb") as handle:
-            config, _ = config.with_json_overrides(handle.read())
+        config, _ = config.with_json_overrides(_read_config_file(args.config))
     flags = {name: getattr(args, name) for name in DIRECT_FLAGS
              if getattr(args, name) is not None}
     return config.with_values({**flags, **parse_assignments(args.set, reserved=reserved),
                                **(values or {})})
+
+
+def _read_config_file(path: str) -> bytes:
+    if path == "-":
+        return sys.stdin.buffer.read()
+    with open(path, "rb") as handle:
+        return handle.read()

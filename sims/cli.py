@@ -1,15 +1,22 @@
 """`python -m sims`: run, compare, replay, bench, figures, params.
 
 Invalid input exits with code 2 and one line on stderr naming the parameter; a diverged
-run exits with code 3 (its JSON is still written).
+run exits with code 3 (its JSON is still written). `-` as an output PATH (`--json -`,
+`run --npz -`, `replay --out -`) writes that output to stdout and the command's other
+text to stderr. A reader that closes the pipe early (`| head`) ends the command quietly
+with code 141, as a Unix tool killed by SIGPIPE.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import shutil
+import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 
 from . import bench, figures, replay, sweep_cli, tune_cli
@@ -21,6 +28,8 @@ from .result import DIVERGED, SimulationResult
 from .simulation import simulate, simulate_all
 
 EXIT_INVALID, EXIT_DIVERGED = 2, 3
+EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  # what a shell reports for a tool SIGPIPE killed
+STDOUT = "-"  # an output PATH that means stdout
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,11 +47,12 @@ def _write_json(path: str, data: object) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     result = simulate(base_config(args, {"controller": args.controller}))
-    print(result.summary())
+    # The files first: a closed stdout must not cost them.
     if args.json:
         _write_json(args.json, result.summary_dict())
     if args.npz:
         result.save_npz(args.npz)
+    print(result.summary())
     return EXIT_DIVERGED if result.status == DIVERGED else 0
 
 
@@ -64,18 +74,19 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
 def _compare(args: argparse.Namespace) -> int:
     config = base_config(args)
     results = simulate_all(config)
+    if args.json:
+        _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
     window = f"window [{config.window_start:g}, {config.duration:g}] s"
     print(f"case {config.case}, dt = {config.dt:g} s, {window}")
     print(comparison_table(results))
-    if args.json:
-        _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
 
 def _replay(args: argparse.Namespace) -> int:
     results = replay.write_replay(base_config(args), args.out)
     size = os.path.getsize(args.out)
-    print(f"wrote {args.out} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
+    where = "stdout" if args.to_stdout == "out" else args.out
+    print(f"wrote {where} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
 
@@ -94,22 +105,25 @@ def make_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="one controller, a summary and optional exports")
     run.add_argument("--controller", choices=CONTROLLERS, default="antsmc")
     add_base_flags(run)
-    run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
-    run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ")
-    run.set_defaults(handler=_run)
+    run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON "
+                     "(- for stdout)")
+    run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ (- for stdout)")
+    run.set_defaults(handler=_run, stdout_flags={"json": ".json", "npz": ".npz"})
     compare = commands.add_parser("compare", help="all three controllers, metrics side by side")
     add_base_flags(compare)
-    compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON")
-    compare.set_defaults(handler=_compare)
+    compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON "
+                         "(- for stdout)")
+    compare.set_defaults(handler=_compare, stdout_flags={"json": ".json"})
     replay_parser = commands.add_parser("replay", help="all three controllers as one HTML "
                                         "file: the arm, the plots, metrics and config")
     add_base_flags(replay_parser)
     replay_parser.add_argument("--out", metavar="PATH", default="replay.html",
-                               help="the HTML file to write (default replay.html)")
-    replay_parser.set_defaults(handler=_replay)
+                               help="the HTML file to write (default replay.html; - for "
+                               "stdout)")
+    replay_parser.set_defaults(handler=_replay, stdout_flags={"out": ".html"})
     bench_parser = commands.add_parser("bench", help="kernel speed against a NumPy baseline")
     bench.add_arguments(bench_parser)
-    bench_parser.set_defaults(handler=bench.main)
+    bench_parser.set_defaults(handler=bench.main, stdout_flags={"json": ".json"})
     figures_parser = commands.add_parser("figures", help="the paper's Figures 3-12 and a report")
     figures.add_arguments(figures_parser)
     figures_parser.set_defaults(handler=figures.main)
@@ -126,13 +140,49 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _stdout_flag(args: argparse.Namespace) -> str | None:
+    """The output flag given as `-`, if any (at most one: stdout carries one output)."""
+    flags = getattr(args, "stdout_flags", {})
+    chosen = [name for name in flags if getattr(args, name) == STDOUT]
+    if len(chosen) > 1:
+        options = ", ".join(f"--{name}" for name in chosen)
+        raise ConfigError(f"--{chosen[1]}", f"only one output can be - (stdout); got {options}")
+    return chosen[0] if chosen else None
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """Run the command; an output given as `-` is written to a temporary file the command
+    sees as its PATH, then copied to stdout, and the command's own text goes to stderr."""
+    args.to_stdout = _stdout_flag(args)
+    if args.to_stdout is None:
+        return args.handler(args)
+    with tempfile.TemporaryDirectory(prefix="sims-stdout-") as folder:
+        path = os.path.join(folder, "stdout" + args.stdout_flags[args.to_stdout])
+        setattr(args, args.to_stdout, path)
+        with contextlib.redirect_stdout(sys.stderr):
+            code = args.handler(args)
+        sys.stdout.flush()
+        with open(path, "rb") as output:
+            shutil.copyfileobj(output, sys.stdout.buffer)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = make_parser().parse_args(argv)
-        return args.handler(args)
+        code = _handle(args)
+        sys.stdout.flush()  # here, not at exit, so that a closed pipe is caught below
+        return code
+    except BrokenPipeError:
+        # The reader stopped (`| head`): quiet, and nothing left to flush at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_BROKEN_PIPE
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_INVALID
     except OSError as error:
-        print(f"error: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"error: {where}{error.strerror or error}", file=sys.stderr)
         return EXIT_INVALID

@@ -1,12 +1,15 @@
 """`python -m sims`: summaries, JSON keys, exit codes, one-line errors."""
 
+import io
 import json
+import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from sims.cli import main
+from sims.cli import EXIT_BROKEN_PIPE, main
 
 RUN_KEYS = {
     "controller",
@@ -197,3 +200,81 @@ def test_sweeps_and_tuning_start_from_the_same_base_flags_as_a_run(tmp_path, com
     args = make_parser().parse_args([command, *flags])
     assert base_config(args) == preset("paper_case_1").with_values(
         {"antsmc.g0": 25.0, "case": "sat", "smc.c": 3.0})
+
+
+def _run_into_closed_pipe(arguments: list[str], cwd) -> subprocess.CompletedProcess:
+    """The real CLI with stdout a pipe whose reader is gone before the first write (the
+    deterministic form of `| head -1` exiting early)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        return subprocess.run([sys.executable, "-m", "sims", *arguments], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True, timeout=300, cwd=cwd)
+    finally:
+        os.close(write_end)
+
+
+@pytest.mark.parametrize("arguments", [["params"], ["compare", "--duration", "6"]])
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly(arguments, tmp_path):
+    process = _run_into_closed_pipe(arguments, tmp_path)
+    assert process.stderr == ""
+    assert process.returncode == EXIT_BROKEN_PIPE == 141
+
+
+def test_a_closed_stdout_does_not_cost_the_run_its_files(tmp_path):
+    process = _run_into_closed_pipe(["run", "--duration", "6", "--json", "run.json",
+                                     "--npz", "run.npz"], tmp_path)
+    assert (process.returncode, process.stderr) == (EXIT_BROKEN_PIPE, "")
+    assert json.loads((tmp_path / "run.json").read_text())["steps"] == 6000
+    assert (tmp_path / "run.npz").stat().st_size > 1000
+
+
+def test_json_dash_prints_only_the_json_to_stdout_from_a_real_shell(tmp_path):
+    process = subprocess.run([sys.executable, "-m", "sims", "run", "--duration", "6",
+                              "--json", "-"], capture_output=True, text=True, timeout=300,
+                             cwd=tmp_path)  # fmt: skip
+    assert process.returncode == 0
+    assert set(json.loads(process.stdout)) == RUN_KEYS
+    assert "Proposed ANTSMC" in process.stderr  # the summary text moves out of the way
+    assert list(tmp_path.iterdir()) == []  # no file named "-"
+
+
+@pytest.mark.parametrize("arguments, keys", [
+    (["compare", "--duration", "6"], {"antsmc", "smc", "ntsmc"}),
+    (["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0"],
+     {"steps_per_second", "speedup_vs_numpy", "compare_wall_s"}),
+])  # fmt: skip
+def test_every_json_flag_takes_dash_for_stdout(arguments, keys, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main([*arguments, "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    assert keys <= set(json.loads(captured.out))
+    assert captured.err.strip()  # the command's own text, on stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_npz_and_replay_take_dash_for_stdout(tmp_path, monkeypatch, capsysbinary):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--duration", "6", "--npz", "-"]) == 0
+    arrays = np.load(io.BytesIO(capsysbinary.readouterr().out))
+    assert arrays["q"].shape[0] == 6001
+    assert main(["replay", "--duration", "6", "--out", "-"]) == 0
+    captured = capsysbinary.readouterr()
+    assert captured.out.lstrip().lower().startswith(b"<!doctype html")
+    assert b"wrote stdout" in captured.err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_only_one_output_can_be_stdout(capsys):
+    assert main(["run", "--json", "-", "--npz", "-"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "error: --npz: only one output can be - (stdout); got --json, --npz"]
+
+
+def test_config_dash_reads_the_config_from_stdin(tmp_path):
+    process = subprocess.run([sys.executable, "-m", "sims", "run", "--duration", "6",
+                              "--config", "-", "--json", "-"],
+                             input='{"case": "sat", "antsmc": {"g0": 25}}', capture_output=True,
+                             text=True, timeout=300, cwd=tmp_path)  # fmt: skip
+    assert process.returncode == 0
+    assert json.loads(process.stdout)["case"] == "sat"
