@@ -32,6 +32,15 @@ def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:
     return handles, actuated, origin_wxyz, axes
 
 
+def joint_offsets(viser_urdf) -> np.ndarray:
+    """The fixed positions (m) of the frames `ViserUrdf` drew relative to their parents,
+    in the order of `joint_frames`: array (n_frames, 3). A revolute joint turns its
+    frame about its origin, so these never move; ViserUrdf leaves every frame at zero
+    until they are set, which stacks all links at the base."""
+    return np.array([np.zeros(3) if joint.origin is None else joint.origin[:3, 3]
+                     for joint in viser_urdf._joint_map_values], dtype=float)
+
+
 def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray,
                        angles: np.ndarray) -> np.ndarray:
     """wxyz of actuated frames: the joint origin, then the angle about the joint axis.

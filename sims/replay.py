@@ -13,13 +13,14 @@ import base64
 import contextlib
 import html
 import io
+import re
 from pathlib import Path
 
 import numpy as np
 
 from . import figures
 from .config import CONTROLLER_NAMES, SimulationConfig
-from .joint_poses import held_angles, joint_frames, joint_orientations
+from .joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
 from .metric_table import comparison_rows
 from .result import SimulationResult
 from .simulation import simulate_all
@@ -46,18 +47,23 @@ def scene_html(result: SimulationResult) -> str:
         server.initial_camera.position = (1.35, -1.55, 1.25)
         server.initial_camera.look_at = (0.1, 0.0, 0.6)
         urdf = assets.load_urdf()
-        arms = [joint_frames(ViserUrdf(server, urdf, root_node_name="/arm")),
-                joint_frames(ViserUrdf(server, urdf, root_node_name="/ghost",
-                                       mesh_color_override=GHOST_COLOR))]
+        drawn = [ViserUrdf(server, urdf, root_node_name="/arm"),
+                 ViserUrdf(server, urdf, root_node_name="/ghost",
+                           mesh_color_override=GHOST_COLOR)]
+        arms = [joint_frames(arm) for arm in drawn]
         duration = float(result.time[-1])
         times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
         tracks = []
-        for (handles, actuated, origin_wxyz, axes), angles in zip(
-                arms, (result.q, result.q_des), strict=True):
+        for arm, (handles, actuated, origin_wxyz, axes), angles in zip(
+                drawn, arms, (result.q, result.q_des), strict=True):
             held = held_angles(result, angles, times, len(actuated))
             tracks.append(joint_orientations(origin_wxyz[actuated], axes, held))
-            for i, handle in enumerate(handles):  # every frame at zero, fixed ones for good
-                handle.wxyz = origin_wxyz[i]
+            # Every frame at zero angle, fixed ones for good; the serializer's snapshot
+            # below takes these poses as the recording's start.
+            for handle, wxyz, offset in zip(handles, origin_wxyz, joint_offsets(arm),
+                                            strict=True):
+                handle.wxyz = wxyz
+                handle.position = offset
         serializer = server.get_scene_serializer()
         moving = [(handles, actuated, np.any(np.ptp(track, axis=0) > 0, axis=-1))
                   for (handles, actuated, _, _), track in zip(arms, tracks, strict=True)]
@@ -150,6 +156,9 @@ def replay_html(results: dict[str, SimulationResult]) -> str:
         '(JSON)" takes it back.</p>'
         f'<pre id="config">{html.escape(config_json)}</pre></div>'
     )
+    page = re.sub(r"<title>[^<]*</title>",
+                  f"<title>{html.escape(f'Vo & Kang (2018) replay: {title}')}</title>",
+                  page, count=1)  # viser's player page says only "Viser"
     end = page.rindex("</body>")
     return page[:end] + panel + page[end:]
 

@@ -2,8 +2,9 @@
 browser with the arm's animation, the plots, the metrics and the config.
 
 One replay of the paper's 20 s Case 1 run is written through the CLI; the checks read
-its recording (meshes once, then only joint orientations, about 30 poses per second)
-and open it in headless Chromium from file://, with no server running.
+its recording (meshes once, then only joint orientations, about 30 poses per second),
+pose the arm from it as viser's client would, and open it in headless Chromium from
+file://, with no server running.
 """
 
 from __future__ import annotations
@@ -13,13 +14,18 @@ import json
 import re
 
 import msgspec
+import numpy as np
 import pytest
+import viser.transforms
 import zstandard
-from chromium import chromium_browser
+from chromium import OUTPUT, chromium_browser
 
-from sims import SimulationConfig
+from sims import SimulationConfig, figures
 from sims.cli import main
+from sims.config import CONTROLLER_NAMES, CONTROLLERS
 from sims.presets import preset
+from sims.puma560 import tool_positions
+from sims.simulation import simulate
 
 MAX_BYTES = 5_000_000
 
@@ -41,6 +47,58 @@ def recording(page: str) -> dict:
         data[8:], max_output_size=int.from_bytes(data[:8], "little"))
     length = int.from_bytes(inner[:8], "little")
     return msgspec.msgpack.decode(inner[8 : 8 + length])
+
+
+def drawn_tool(record: dict, root: str, t: float) -> np.ndarray:
+    """The flange of the arm under `root` as viser's client draws it at playback time t.
+
+    The client applies every message stamped at or before t in order; a node's pose is
+    its last position and orientation (zero and identity until set), relative to its
+    parent in the name tree. The flange is the origin of the URDF's last link frame,
+    link6, composed from the arm's root down (the world root's y-up turn left out:
+    `tool_positions` is in the robot's base frame).
+    """
+    positions: dict[str, list[float]] = {}
+    orientations: dict[str, list[float]] = {}
+    for stamp, message in record["messages"]:
+        if stamp > t:
+            break
+        if message["type"] == "SetPositionMessage":
+            positions[message["name"]] = message["position"]
+        elif message["type"] == "SetOrientationMessage":
+            orientations[message["name"]] = message["wxyz"]
+    names = {m["name"] for _, m in record["messages"] if m["type"] == "FrameMessage"}
+    (tool,) = [n for n in names if n.startswith(root + "/") and n.endswith("/link6")]
+    parts = tool.split("/")
+    pose = np.eye(4)
+    for depth in range(2, len(parts) + 1):  # "/arm", "/arm/visual", ..., the flange
+        node = "/".join(parts[:depth])
+        step = np.eye(4)
+        step[:3, :3] = viser.transforms.SO3(
+            np.asarray(orientations.get(node, (1.0, 0.0, 0.0, 0.0)))).as_matrix()
+        step[:3, 3] = positions.get(node, (0.0, 0.0, 0.0))
+        pose = pose @ step
+    return pose[:3, 3]
+
+
+def test_the_replay_draws_the_arm_at_the_simulated_and_the_ghost_at_the_reference_pose(
+        replay):
+    config, path = replay
+    record = recording(path.read_text(encoding="utf-8"))
+    run = simulate(config.with_values({"controller": "antsmc"}))
+    frames = sorted({t for t, _ in record["messages"]})
+    for root, angles in (("/arm", run.q), ("/ghost", run.q_des)):
+        expected = tool_positions(angles)
+        # A frame shows the sample at or just after its time; the recording's clock sums
+        # the frame intervals, so round-off can move it one sample on: the flange moves
+        # at most this far between samples (about a millimetre; a dropped link offset
+        # is tens of centimetres).
+        tolerance = np.max(np.linalg.norm(np.diff(expected, axis=0), axis=1)) + 1e-9
+        for fraction in (0.0, 0.1, 0.37, 0.5, 0.8, 1.0):
+            t = frames[round(fraction * (len(frames) - 1))]
+            sample = min(int(np.searchsorted(run.time, t)), len(run.time) - 1)
+            np.testing.assert_allclose(drawn_tool(record, root, t), expected[sample],
+                                       rtol=0, atol=tolerance, err_msg=f"{root} at {t} s")
 
 
 def test_the_paper_run_replay_is_under_5_mb_and_sends_meshes_once(replay):
@@ -67,13 +125,23 @@ def test_the_replay_opens_from_disk_with_the_arm_the_plots_and_the_config(replay
         page.on("request", lambda request: requests.append(request.url))
         page.goto(path.as_uri())
         canvas = page.wait_for_selector("canvas", state="visible", timeout=30_000)
+        title = page.title()
         box = canvas.bounding_box()
+        OUTPUT.mkdir(exist_ok=True)
+        page.wait_for_timeout(3000)  # for the screenshot only: the meshes drawn, some play
+        page.screenshot(path=OUTPUT / "replay_01_arm.png")
         assert box["width"] > 300 and box["height"] > 300
         assert page.locator("#replay-panel .plot svg").count() == 3
         assert page.locator("#metrics tr").count() > 10
         shown = json.loads(page.locator("#config").inner_text())
         link = page.locator("#config-download").get_attribute("href")
+        page.click("#replay-toggle")  # the panel folds away and shows the whole arm
+        assert page.locator("#metrics").is_hidden()
+        page.screenshot(path=OUTPUT / "replay_02_panel_closed.png")
     assert all(url.startswith(("file:", "data:", "blob:")) for url in requests)
+    # The tab says which comparison it is, not "Viser".
+    assert figures.CASE_TITLES[config.case] in title
+    assert title.endswith(": " + ", ".join(CONTROLLER_NAMES[name] for name in CONTROLLERS))
     # What the dashboard's "Load config" reads back is the run's config.
     assert SimulationConfig.from_json(json.dumps(shown)) == config
     downloaded = base64.b64decode(link.split(",", 1)[1])
