@@ -129,6 +129,8 @@ def main(args: argparse.Namespace) -> int:
     parts = [rows] if previous is None else [previous, rows]
     table = pd.concat([p for p in parts if len(p)] or [rows], ignore_index=True)
     table = table.sort_values("index", ignore_index=True)
+    if args.out is not None:  # before any text: a closed stdout must not cost the table
+        sweep_table.write_table(table, args.out, base=spec.base, spec=spec.to_dict())
     ran = len(table) - len(skip)
     where = args.scheduler or f"{engine.available_cores()} local workers"
     print(
@@ -138,7 +140,6 @@ def main(args: argparse.Namespace) -> int:
     if interrupted:
         print(f"interrupted: {len(table):,} of {len(configs):,} runs finished", file=sys.stderr)
     if args.out is not None:
-        sweep_table.write_table(table, args.out, base=spec.base, spec=spec.to_dict())
         print(f"wrote {len(table):,} rows to {args.out}")
     if (args.summary or args.out is None) and len(table):
         print(sweep_table.summary_text(table))

@@ -340,3 +340,20 @@ def test_the_bench_sweep_section_reports_its_figures():
     assert figures["overhead"] > -1.0  # wall x workers over kernel time, minus one
     assert "1" in figures["scaling"]["runs_per_s"] and figures["scaling"]["ratio_2_over_1"] > 0
     assert "runs/s" in bench_sweep.report(figures)
+
+
+def test_a_closed_stdout_does_not_cost_the_sweep_its_table(tmp_path, monkeypatch):
+    def finished_rows(spec, *, built, **kwargs):
+        configs, design = built
+        return design.assign(controller=[c.controller for c in configs], status="ok")
+
+    monkeypatch.setattr(sweep, "run_sweep", finished_rows)
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader of `sims sweep ... | head` is gone
+    with open(write_end, "w", buffering=1) as closed_stdout:  # each line written at once
+        monkeypatch.setattr(sys, "stdout", closed_stdout)
+        code = cli.main(["sweep", "--preset", "paper_case_1", "--monte-carlo", "3", "--quiet",
+                         "--out", str(tmp_path / "mc.csv")])  # fmt: skip
+        monkeypatch.undo()
+    assert code == cli.EXIT_BROKEN_PIPE
+    assert list(sweep_table.read_table(tmp_path / "mc.csv")["plant"]) == [0, 1, 2]
