@@ -76,6 +76,9 @@ ROBUSTNESS_METRICS = ("max_abs_error", "rms_error", "chattering", "peak_torque_i
 ROBUSTNESS_SIZE = (7.5, 4.2)  # inches: two panels side by side, Case 1 | Case 2
 HEAT_MAP_PANEL = (3.4, 3.0)  # inches per panel
 HEAT_MAP_ANNOTATED_CELLS = 120  # write each cell's value up to this many cells a panel
+HEAT_MAP_LABEL_SIZE = 6.5  # pt: a cell's label, shrunk to fit its cell
+HEAT_MAP_MIN_LABEL_SIZE = 4.0  # pt: below this the labels are left out, unreadable
+HEAT_MAP_LABEL_FILL = 0.9  # the share of a cell's width and height its label may take
 MONTE_CARLO_TABLE = "monte_carlo.parquet"
 NOMINAL_MARKER = {"marker": "D", "color": "black", "markersize": 4.5, "linestyle": "none"}
 NOMINAL_OFFSET = 0.4  # box widths are 0.55: the nominal plant's diamond sits to the right
@@ -506,6 +509,7 @@ def draw_heat_map(
     norm = LogNorm(*bounds) if logarithmic else Normalize(*bounds)
     mesh = None
     shape = (len(cells.y_values), len(cells.x_values))
+    labelled = []  # (axes, values, diverged) of the panels whose cells get labels
     for row, case in enumerate(cases):
         for column, controller in enumerate(controllers):
             ax = axes[row][column]
@@ -515,7 +519,7 @@ def draw_heat_map(
             mesh = ax.pcolormesh(np.arange(shape[1] + 1) - 0.5, np.arange(shape[0] + 1) - 0.5,
                                  np.ma.masked_invalid(values), cmap="viridis", norm=norm)
             if values.size <= HEAT_MAP_ANNOTATED_CELLS:
-                _annotate_cells(ax, values, diverged, norm)
+                labelled.append((ax, values, diverged))
             if np.isfinite(values).any():
                 i, j = np.unravel_index(np.nanargmin(values), values.shape)
                 ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="tab:red",
@@ -535,19 +539,46 @@ def draw_heat_map(
     figure.suptitle(f"{m.label}{worst} over the {cells.x} x {cells.y} grid{over}", fontsize=10)
     if footnote:
         figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
+    if labelled:
+        figure.draw_without_rendering()  # the layout, so that the cells have a size
+        for ax, values, diverged in labelled:
+            _annotate_cells(ax, values, diverged, norm)
     return figure
 
 
 def _annotate_cells(ax, values: np.ndarray, diverged: np.ndarray, norm) -> None:
-    """Each cell's value (and its diverged runs) in a colour that reads on the cell."""
+    """Each cell's value (and its diverged runs) in a colour that reads on the cell, in
+    one font size for the panel that fits every label in its cell; none if that size
+    would be unreadable. Needs the figure's layout done."""
+    labels = []
     for i, j in np.ndindex(values.shape):
         value = values[i, j]
-        text = "-" if not np.isfinite(value) else f"{value:.2g}"
+        text = "-" if not np.isfinite(value) else cell_text(value)
         if diverged[i, j]:
             text += f"\n{diverged[i, j]} div."
         dark = np.isfinite(value) and norm(value) < 0.6
-        ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
-                color="white" if dark else "black")  # fmt: skip
+        labels.append(ax.text(j, i, text, ha="center", va="center",
+                              fontsize=HEAT_MAP_LABEL_SIZE, color="white" if dark else "black"))
+    panel = ax.get_window_extent()
+    cell_width, cell_height = panel.width / values.shape[1], panel.height / values.shape[0]
+    extents = [label.get_window_extent() for label in labels]
+    # A label's extent scales with its font size.
+    fit = HEAT_MAP_LABEL_FILL * min(min(cell_width / e.width, cell_height / e.height)
+                                    for e in extents if e.width > 0 and e.height > 0)
+    size = min(HEAT_MAP_LABEL_SIZE, HEAT_MAP_LABEL_SIZE * fit)
+    for label in labels:
+        if size < HEAT_MAP_MIN_LABEL_SIZE:
+            label.remove()
+        else:
+            label.set_fontsize(size)
+
+
+def cell_text(value: float) -> str:
+    """A heat-map cell's value in two significant digits, its exponent without padding:
+    "3.8e-6", "0.25", "1.2e3"."""
+    text = f"{value:.2g}"
+    mantissa, separator, exponent = text.partition("e")
+    return f"{mantissa}e{int(exponent)}" if separator else text
 
 
 def _tick(value) -> str:

@@ -386,3 +386,54 @@ def test_progress_bar_counts_up_to_100_percent():
     lines = stream.getvalue().splitlines()
     # Not a terminal: one line per stage, not one per update.
     assert lines == ["figures   0%  running", "figures  50%  drawing", "figures 100%  done"]
+
+
+OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
+
+
+def _grid_of_small_errors(columns: int, rows: int, controllers=("antsmc",)) -> pd.DataFrame:
+    """A sweep table over a columns x rows grid of gains whose errors print as "3.8e-06"
+    (the issue's labels), one run diverged in each controller's first cell."""
+    runs = []
+    for controller in controllers:
+        for i, gamma in enumerate(np.linspace(0.1, 0.9, rows)):
+            for j, g0 in enumerate(np.linspace(5.0, 50.0, columns)):
+                error = 1e-6 * (1.0 + 8.0 * (i * columns + j) / (rows * columns))
+                runs.append({"controller": controller, "case": "sign", "antsmc.g0": g0,
+                             "antsmc.gamma": gamma, "status": DIVERGED if i == j == 0 else "ok",
+                             **{f"max_abs_error_{k}": error * (1 + k / 10) for k in (1, 2, 3)}})
+    return pd.DataFrame(runs)
+
+
+def _overlapping_pairs(boxes: list) -> list[tuple[int, int]]:
+    return [(a, b) for a in range(len(boxes)) for b in range(a + 1, len(boxes))
+            if boxes[a].overlaps(boxes[b])]
+
+
+def test_heat_map_labels_of_a_ten_column_grid_do_not_overlap():
+    table = _grid_of_small_errors(10, 10)
+    figure = figures.draw_heat_map(table, "max_abs_error", x="antsmc.g0", y="antsmc.gamma")
+    figure.draw_without_rendering()  # the layout the saved file gets
+    panel = figure.axes[0]
+    assert len(panel.texts) == 100  # every cell labelled
+    assert "3.8e-6" in [label.get_text() for label in panel.texts]
+    assert panel.texts[0].get_text() == "-\n1 div."  # its only run diverged
+    boxes = [label.get_window_extent() for label in panel.texts]
+    assert _overlapping_pairs(boxes) == []
+    area = panel.get_window_extent()
+    assert all(area.x0 <= b.x0 and b.x1 <= area.x1 and area.y0 <= b.y0 and b.y1 <= area.y1
+               for b in boxes)  # fmt: skip
+    OUTPUT.mkdir(exist_ok=True)
+    figure.savefig(OUTPUT / "heat_map_10x10.png", dpi=figures.DPI)
+
+
+def test_heat_map_leaves_out_labels_too_small_to_read():
+    table = _grid_of_small_errors(40, 3, controllers=("antsmc", "smc"))
+    figure = figures.draw_heat_map(table, "max_abs_error", x="antsmc.g0", y="antsmc.gamma")
+    assert [len(panel.texts) for panel in figure.axes[:2]] == [0, 0]
+
+
+@pytest.mark.parametrize("value, text", [(3.8e-6, "3.8e-6"), (0.25, "0.25"), (1234.0, "1.2e3"),
+                                         (1.0, "1"), (-4.2e-12, "-4.2e-12")])  # fmt: skip
+def test_heat_map_cell_text_is_short(value, text):
+    assert figures.cell_text(value) == text
