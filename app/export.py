@@ -45,10 +45,11 @@ def file_name(case: str, controllers: Iterable[str], what: str, extension: str, 
 
 
 def _runs(results: Runs, overlays: Sequence[Overlay]) -> dict[str, SimulationResult]:
-    """Every run by label: "antsmc", ..., and "run7.antsmc", ... for the overlays."""
+    """Every run by label: "antsmc", ..., and "run7.antsmc", ... for the overlays (run
+    again in full: the history keeps what the charts draw)."""
     runs = dict(results)
     for overlay in overlays:
-        for name, result in overlay.results.items():
+        for name, result in overlay.in_full().results.items():
             runs[f"{overlay.key}.{name}"] = result
     return runs
 

@@ -2,14 +2,18 @@
 
 `RunHistory` (pure, no GUI) keeps each run of the three controllers that reaches the tab,
 newest last, up to `MAX_RUNS` runs and `MAX_BYTES` of time series; the oldest runs go
-first (shown overlays after the others) and `add` says which went. Each run gets a name
-from what changed since the run before it ("Run 7: g₀ 25.9"), or the preset it equals;
-a name can be changed (one line, unique). A run the next one follows within `TRANSIENT_S`
-(a step of a slider drag) is replaced by it, so a drag leaves its last run and does not
-push the runs worth comparing out (nor hold memory for each step). Any runs can be shown
-as overlays (`Overlay`): the charts draw them dashed under the current run, each with its
-name in the legend, and the downloads carry them (`app.export`). `setting_diff` lists
-the parameters two runs differ in, old → new. The History tab is `app.history_panel`.
+first (shown overlays after the others) and `add` says which went. The tab keeps a run
+in the compact form of `app.kept_runs` (what the charts and tables read), so twenty
+paper-length runs fit. Each run gets a name from what changed since the run before it
+("Run 7: g₀ 25.9"), or the preset it equals; a name can be changed (one line, unique).
+The run of a setting the user changed again within `TRANSIENT_S` (a step of a slider
+drag) is replaced by the next run, so a drag leaves its last run and does not push the
+runs worth comparing out: the rule is on when the user changed the settings
+(`RunHistory.changed`), not on when runs finish, which a loaded machine delays. Any runs
+can be shown as overlays (`Overlay`): the charts draw them dashed under the current run,
+each with its name in the legend, and the downloads carry them in full (`app.export`,
+`Overlay.in_full`). `setting_diff` lists the parameters two runs differ in, old → new.
+The History tab is `app.history_panel`.
 
 Runs of another case than the current one are kept, because comparing the sign switch
 with the saturation is one of the paper's own comparisons, but never silently: their
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -29,19 +34,22 @@ import sims
 from sims import CONTROLLERS, PARAMETERS, SimulationConfig, SimulationResult
 from sims.parameters import Parameter
 
+from . import kept_runs
 from .links import nearest_preset
 from .result_cache import result_bytes as run_bytes
 
 Runs = dict[str, SimulationResult]
 
 MAX_RUNS = 20
-# Six paper-length runs of all three controllers (10.5 MiB each), as much as the shared
-# result cache: what a tab may hold beyond its current run, idle or not.
+# What a tab may hold beyond its current run, idle or not, as much as the shared result
+# cache: MAX_RUNS paper-length runs as kept (0.8 MiB each; 10.5 MiB in full) and more.
 MAX_BYTES = 64 * 1024 * 1024
 MAX_NAME_LENGTH = 60
-# A run followed by the next one within this time was a step of a change under way (a
-# slider drag): the next one replaces it. Typing a value and pressing Enter takes longer.
+# Settings changed again within this time were a step of a change under way (a slider
+# drag): the next run replaces theirs. Typing a value and pressing Enter takes longer.
 TRANSIENT_S = 2.0
+# Changes remembered while no run arrives (every one failing): the oldest are forgotten.
+MAX_NOTED_CHANGES = 1000
 NAMED_CHANGES = 2  # an automatic name lists this many changed settings, then "+N more"
 CASE_LABELS = {"sign": "Case 1", "sat": "Case 2"}
 IGNORED = ("controller",)  # every run holds all three controllers whatever this says
@@ -57,9 +65,10 @@ class HistoryEntry:
             replaces a passing one (see `RunHistory.add`).
         name: shown in the lists and legends.
         config: the settings in force for the run.
-        results: the run of each controller.
+        results: the run of each controller, as kept (`app.kept_runs`, in the tab).
         nbytes: memory held by the runs' time series.
-        arrived: when it was kept (`time.monotonic()`).
+        changed_at: when its settings came into force (`time.monotonic()`; when it
+            arrived if that change was not noted).
         shown: drawn as an overlay.
         renamed: its name is the user's.
     """
@@ -69,7 +78,7 @@ class HistoryEntry:
     config: SimulationConfig
     results: Runs
     nbytes: int
-    arrived: float
+    changed_at: float
     shown: bool = False
     renamed: bool = False
 
@@ -91,6 +100,11 @@ class Overlay:
     key: str
     config: SimulationConfig
     results: Runs
+
+    def in_full(self) -> Overlay:
+        """The overlay with its full runs: the kept ones run again (a second or two for a
+        paper-length run; the kernel is deterministic, so they are the same runs)."""
+        return replace(self, results=kept_runs.in_full(self.results))
 
 
 @dataclass(frozen=True)
@@ -199,6 +213,9 @@ class RunHistory:
         self.max_runs, self.max_bytes, self.transient_s = max_runs, max_bytes, transient_s
         self._entries: list[HistoryEntry] = []
         self._count = 0
+        # (time, settings) of each change since the newest entry's, oldest first.
+        self._changes: deque[tuple[float, SimulationConfig]] = deque(maxlen=MAX_NOTED_CHANGES)
+        self._on_screen: Runs | None = None  # the runs last added, as given
 
     @property
     def entries(self) -> tuple[HistoryEntry, ...]:
@@ -218,19 +235,28 @@ class RunHistory:
     def by_name(self, name: str) -> HistoryEntry | None:
         return next((e for e in self._entries if e.name == name), None)
 
-    def add(self, config: SimulationConfig, results: Runs, *, now: float | None = None
-            ) -> tuple[HistoryEntry, list[HistoryEntry]]:
+    def changed(self, config: SimulationConfig, *, now: float | None = None) -> None:
+        """The user put `config` in force at `now` (`time.monotonic()`, the default): its
+        run, when it arrives, dates from then, and the run before it was passing if this
+        came within `transient_s` of that run's change."""
+        self._changes.append((time.monotonic() if now is None else now, config))
+
+    def add(self, config: SimulationConfig, results: Runs, *, now: float | None = None,
+            kept: Runs | None = None) -> tuple[HistoryEntry, list[HistoryEntry]]:
         """Keep a finished run, named after what changed since the newest kept run.
 
-        A passing run, one that the next run follows within `transient_s` (a step of a
-        slider drag), is replaced by it under its number unless it was shown or renamed
-        meanwhile: a drag leaves its last run, not every step. A run of the newest kept
-        run's settings renews its runs instead (nothing to compare).
+        A passing run, one whose settings the user changed again within `transient_s`
+        (a step of a slider drag; see `changed`), is replaced by the next run under its
+        number unless it was shown or renamed meanwhile: a drag leaves its last run, not
+        every step, however long the runs take. A run of the newest kept run's settings
+        renews its runs instead (nothing to compare).
 
         Args:
             config: the settings of the run.
-            results: its run of each controller.
-            now: the time it arrived (`time.monotonic()`, the default).
+            results: its run of each controller, as shown.
+            now: the time it arrived (`time.monotonic()`, the default): when its settings
+                came into force unless `changed` said so.
+            kept: what to keep of `results` (default: `results` themselves).
 
         Returns:
             The new (or renewed) entry, and the entries dropped to stay within the
@@ -238,22 +264,28 @@ class RunHistory:
             shown; never the new one.
         """
         now = time.monotonic() if now is None else now
+        changed_at = next((t for t, c in reversed(self._changes) if c == config and t <= now),
+                          now)
+        kept = results if kept is None else kept
+        self._on_screen = results
         latest = self.latest
         passing = latest is not None and not (latest.shown or latest.renamed) and (
-            now - latest.arrived < self.transient_s)
+            self._next_change(latest.changed_at, changed_at) - latest.changed_at
+            < self.transient_s)
         if passing:
             self._entries.pop()
         number = latest.number if passing else self._count + 1
         latest = self.latest
         if latest is not None and latest.config == config:
-            return self._replace(latest.number, results=results,
-                                 nbytes=result_bytes(results)), []
+            return self._replace(latest.number, results=kept, nbytes=result_bytes(kept)), []
         self._count = max(self._count, number)
         name = auto_name(number, config, None if latest is None else latest.config)
         while self.by_name(name) is not None:  # a user took it for an older run
             name += "′"
-        entry = HistoryEntry(number, name, config, results, result_bytes(results), now)
+        entry = HistoryEntry(number, name, config, kept, result_bytes(kept), changed_at)
         self._entries.append(entry)
+        while self._changes and self._changes[0][0] < changed_at:
+            self._changes.popleft()
         dropped = []
         for shown in (False, True):
             for old in list(self._entries[:-1]):
@@ -263,6 +295,10 @@ class RunHistory:
                     self._entries.remove(old)
                     dropped.append(old)
         return entry, sorted(dropped, key=lambda e: e.number)
+
+    def _next_change(self, since: float, default: float) -> float:
+        """When the settings first changed after `since`: a noted change, else `default`."""
+        return next((t for t, _ in self._changes if t > since), default)
 
     def _over_bounds(self) -> bool:
         return len(self._entries) > self.max_runs or (
@@ -305,9 +341,10 @@ class RunHistory:
                 for e in self._entries if e.shown and e is not newest]
 
     def current_entry(self, current: Runs | None) -> HistoryEntry | None:
-        """The newest entry, if it holds these runs (the ones on screen)."""
+        """The newest entry, if these runs (the ones on screen) are the ones last added."""
         latest = self.latest
-        return latest if latest is not None and latest.results is current else None
+        on_screen = current is not None and current is self._on_screen
+        return latest if latest is not None and on_screen else None
 
 
 def overlay_label(entry: HistoryEntry, current_case: str | None) -> str:

@@ -1,11 +1,13 @@
 """The "History" tab of the plot panel and the comparison table under the metrics: the
 runs of `app.history.RunHistory` listed, renamed, shown as overlays and compared.
 
-Threads: the session's worker thread hands each run over (`on_result`, under the
-session's display lock); viser's callback threads select, rename and show runs, then ask
-the session to redraw (`redraw` takes the display lock). `_lock` guards the history and
+Threads: viser's callback threads say each change of the settings (`on_change`, under
+the session's config lock); the session's worker thread hands each run over (`on_result`,
+under the session's display lock); viser's callback threads select, rename and show runs,
+then ask the session to redraw (`redraw` takes the display lock). `_lock` guards the history and
 the panel's widgets; lock order: the session's display lock before `_lock`, never the
-other way round (callbacks release `_lock` before they redraw).
+other way round (callbacks release `_lock` before they redraw); likewise the config lock
+before `_lock`.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from .history import (
     Runs,
     setting_diff,
 )
+from .kept_runs import keep
 from .plots import COLORS
 
 # --- Tables ----------------------------------------------------------------------------
@@ -146,9 +149,9 @@ class HistoryPanel:
         with panel.add_tab("History"):
             gui.add_markdown(
                 "**Run history**: each run is kept (the newest "
-                f"{self.history.max_runs}, at most {self.history.max_bytes >> 20} MiB; "
-                f"one followed by the next within {self.history.transient_s:g} s, a step "
-                "of a slider drag, gives way to it). Show any of them dashed under the "
+f"{self.history.max_runs}, at most {self.history.max_bytes >> 20} MiB; a "
+                f"setting changed again within {self.history.transient_s:g} s, a step of "
+                "a slider drag, gives way to the next). Show any of them dashed under the "
                 "current run; the metrics get a column each, the downloads carry them.")
             self._status = gui.add_html(self._status_html(""))
             self.run = gui.add_dropdown("Run", (NONE_SHOWN,))
@@ -167,6 +170,12 @@ class HistoryPanel:
         self.other.on_update(lambda _: self._unless_quiet(
             lambda: self.compare_with(self.other.value)))
 
+    # viser's callback threads, under the session's config lock.
+    def on_change(self, config: SimulationConfig) -> None:
+        """The settings in force changed (a user's change): see `RunHistory.changed`."""
+        with self._lock:
+            self.history.changed(config)
+
     # The session's worker thread, under its display lock.
     def on_result(self, config: SimulationConfig, results: Runs) -> None:
         """A run is shown: keep it, choose it in both lists (unless the user chose an
@@ -174,7 +183,7 @@ class HistoryPanel:
         case when the case changed."""
         with self._lock:
             previous, latest = self._current, self.history.latest
-            entry, dropped = self.history.add(config, results)
+            entry, dropped = self.history.add(config, results, kept=keep(results))
             self._current = results
             if latest is None or self._chosen in (None, latest.number):
                 self._chosen = entry.number

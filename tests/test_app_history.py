@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import gc
 import io
+import queue
 import threading
 import time
 import weakref
@@ -19,16 +20,22 @@ import pytest
 from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
+import app.history
 import sims
 from app.history import (
     CASE_LABELS,
+    MAX_BYTES,
     MAX_NAME_LENGTH,
+    MAX_RUNS,
+    Overlay,
     RunHistory,
     auto_name,
     result_bytes,
     setting_diff,
 )
 from app.history_panel import comparison_html, diff_html
+from app.kept_runs import in_full, keep
+from app.plots import QUANTITIES, View, chart_data
 from app.session import Session
 
 PAPER = sims.preset("paper_case_1")
@@ -137,6 +144,60 @@ def test_a_passing_run_is_replaced_by_the_next_unless_shown_or_renamed():
     assert (entry.number, dropped, len(history.entries)) == (5, [], 5)
 
 
+def test_a_drag_leaves_one_run_however_long_its_runs_take():
+    """Bug 4: a 2 s drag, a change every 0.1 s, on a machine where a run takes 2.5 s: its
+    runs arrive 2.5 s apart, yet they are steps of one change. The baseline, changed 3 s
+    before the drag and arrived 0.95 s before the drag's first run, stays."""
+    history = RunHistory(transient_s=2.0)
+    history.changed(PAPER, now=0.0)
+    history.add(PAPER, stand_in_runs(PAPER), now=2.5)
+    values = [16.0 + i for i in range(21)]
+    for i, value in enumerate(values):
+        history.changed(g0(value), now=3.0 + 0.1 * i)
+        if i == 4:  # the first step's run, the worker then takes the newest change
+            history.add(g0(values[0]), stand_in_runs(g0(values[0])), now=3.45)
+    history.add(g0(values[4]), stand_in_runs(g0(values[4])), now=5.95)
+    history.add(g0(values[-1]), stand_in_runs(g0(values[-1])), now=8.45)
+    assert [(e.number, e.config) for e in history.entries] == [(1, PAPER), (2, g0(36.0))]
+    assert history.latest.name == "Run 2: g₀ 36"
+    # Changes with pauses between them are each kept, however fast their runs.
+    history.changed(g0(40.0), now=20.0)
+    history.add(g0(40.0), stand_in_runs(g0(40.0)), now=20.1)
+    history.changed(g0(41.0), now=23.0)
+    history.add(g0(41.0), stand_in_runs(g0(41.0)), now=23.1)
+    assert [e.number for e in history.entries] == [1, 2, 3, 4]
+
+
+def test_a_kept_run_draws_as_its_full_run_and_reruns_to_it_in_full():
+    current = sims.simulate_all(PAPER)  # a paper-length run: Case 1, 20 s, dt 1e-3
+    other_config = g0(25.0)
+    other = sims.simulate_all(other_config)
+    kept = keep(other)
+    assert result_bytes(kept) * MAX_RUNS <= MAX_BYTES < result_bytes(other) * MAX_RUNS
+    full_overlay = Overlay("Run 2: g₀ 25", "run2", other_config, other)
+    kept_overlay = Overlay("Run 2: g₀ 25", "run2", other_config, kept)
+    views = [View(quantity=q) for q in QUANTITIES] + [View(quantity="Error", log_error=True)]
+    for view in views:
+        for joint in range(3):
+            full_data, full_series = chart_data(current, [full_overlay], view, joint)
+            kept_data, kept_series = chart_data(current, [kept_overlay], view, joint)
+            assert kept_series == full_series
+            assert len(kept_data) == len(full_data)
+            for full_values, kept_values in zip(full_data, kept_data):
+                np.testing.assert_array_equal(kept_values, full_values)
+    # The comparison table reads the same metrics.
+    assert comparison_html("now", current, [kept_overlay]) == \
+        comparison_html("now", current, [full_overlay])
+    # The downloads' full runs: run again, the very same.
+    again = kept_overlay.in_full().results
+    assert list(again) == list(other)
+    for name, result in other.items():
+        assert again[name].config == result.config
+        for key, values in result.to_arrays().items():
+            np.testing.assert_array_equal(again[name].to_arrays()[key], values)
+    assert in_full(current) == current  # full runs are left as they are
+
+
 def test_a_run_can_be_renamed_to_one_unique_line():
     history = RunHistory(transient_s=0.0)
     for i in range(3):
@@ -230,7 +291,7 @@ def test_every_run_is_kept_named_and_listed_newest_first(tab):
                      "Run 2: duration 1, window_start 0.2", "Run 3: g₀ 25"]
     assert tab.history.run.options == tuple(reversed(names))
     assert tab.history.run.value == "Run 3: g₀ 25"  # the list follows the newest run
-    assert tab.history.history.latest.results is tab.results
+    assert tab.history.history.current_entry(tab.results) is tab.history.history.latest
 
 
 def test_a_run_chosen_in_the_list_is_drawn_dashed_with_its_name_and_exported(tab):
@@ -319,8 +380,82 @@ def test_the_steps_of_a_change_under_way_leave_one_run(tab):
     assert tab.runs_shown == 4  # each was shown, one is kept
     (first, last) = tab.history.history.entries
     assert (first.number, last.number) == (1, 2) and last.config == tab.config
-    assert last.results is tab.results
+    assert tab.history.history.current_entry(tab.results) is last
     assert tab.history.run.options == (last.name, first.name)
+
+
+def test_twenty_paper_length_runs_stay_in_a_tabs_history(tab):
+    paper = tab.results  # the tab's first run: the paper's Case 1, 20 s, dt 1e-3
+    assert paper["antsmc"].config.duration == 20.0 and len(paper["antsmc"].time) == 20001
+    history = tab.history.history
+    assert history.max_bytes == MAX_BYTES and history.max_runs == MAX_RUNS
+    for i in range(MAX_RUNS):
+        config = PAPER.with_values({"antsmc.g0": 20.0 + i})
+        tab.history.on_result(config, paper)
+    # All twenty stay (the tab's first run went: the history keeps MAX_RUNS runs).
+    assert [e.config.antsmc.g0 for e in history.entries] == [20.0 + i for i in range(20)]
+    assert history.nbytes <= MAX_BYTES
+
+
+class FakeClock:
+    """`time` as `app.history` reads it, at a time the test sets."""
+
+    def __init__(self, now: float):
+        self.now = now
+
+    def monotonic(self) -> float:
+        return self.now
+
+
+class HeldRuns:
+    """Each run the tab's worker delivers waits at the history's door until the test lets
+    it in, at a time of the test's choosing on `clock`: runs that take that long."""
+
+    def __init__(self, panel, clock: FakeClock):
+        self._deliver, self._clock = panel.on_result, clock
+        self._waiting: queue.Queue = queue.Queue()
+        panel.on_result = self._hold
+
+    def _hold(self, config, results) -> None:
+        arrival: queue.Queue = queue.Queue()
+        done = threading.Event()
+        self._waiting.put((config, arrival, done))
+        self._clock.now = arrival.get(timeout=IDLE_TIMEOUT)
+        self._deliver(config, results)
+        done.set()
+
+    def let_in(self, at: float) -> sims.SimulationConfig:
+        """The next run at the door arrives at `at`; its settings."""
+        config, arrival, done = self._waiting.get(timeout=IDLE_TIMEOUT)
+        arrival.put(at)
+        assert done.wait(IDLE_TIMEOUT)
+        return config
+
+
+def test_a_two_second_drag_with_slow_runs_leaves_one_run(tab, monkeypatch):
+    """Bug 4 as reported: a 2 s drag left 3 runs. Runs take 2.5 s (a loaded machine),
+    the drag changes g₀ every 0.1 s; the baseline was set 3 s before the drag."""
+    tab.history.history.transient_s = app.history.TRANSIENT_S
+    start = time.monotonic() + 1000.0  # after the tab's first run
+    clock = FakeClock(start)
+    monkeypatch.setattr(app.history, "time", clock)
+    held = HeldRuns(tab.history, clock)
+    baseline = tab.config.with_values(SHORT)
+    assert tab.apply_config(baseline)
+    held.let_in(start + 2.5)
+    final = baseline
+    for i in range(21):
+        clock.now = start + 3.0 + 0.1 * i
+        final = baseline.with_values({"antsmc.g0": 16.0 + i})
+        assert tab.apply_config(final)
+        if i == 4:
+            held.let_in(start + 3.45)  # a step's run; the worker takes the newest next
+    if held.let_in(start + 5.95) != final:
+        held.let_in(start + 8.45)  # the last value's own run
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    entries = tab.history.history.entries
+    assert [e.config for e in entries] == [PAPER, baseline, final]
+    assert tab.history.history.current_entry(tab.results) is entries[-1]
 
 
 def test_a_dropped_overlay_is_said_in_a_notification(tab):
