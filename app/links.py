@@ -8,12 +8,24 @@ shortest exact form, triples as `a,b,c`, `true`/`false`, `none` for a nullable s
 left to its default meaning. Only characters that need no escaping in a query are
 written (viser's client rewrites the address bar unescaped when it connects).
 The query parameters of viser's own client (`darkMode`, `websocket`, ...) are left to it.
+
+Given the decimals each widget shows (`decimals`), a number is written as the shortest
+decimal of at least `SIGNIFICANT_DIGITS` digits that the widget shows as it shows the
+value (a gain loaded from a tuning front point, 25.938470123456789, on a slider showing
+one decimal, is written 25.938): a link stays short, and a value a widget cannot resolve
+is still carried to within 5e-5 of itself. Without them every number is written exactly.
+
+The view rides along under `view.` keys, written only where it differs from the default
+view: `view.plot=error&view.log=true&view.presenter=true&view.span=2,5` (the plot, the
+log |e| box, presenter mode and the time span a claim is shown over). A bad view key never
+spoils the settings: `parse_view` says what it skipped.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import unquote
@@ -23,8 +35,13 @@ from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig
 from sims.parameters import parameter
 
 from . import limits
+from .plots import QUANTITIES, View
 
 PRESET_KEY = "preset"
+SIGNIFICANT_DIGITS = 5  # a shortened number keeps at least these (within 5e-5 of it)
+VIEW_PREFIX = "view."
+# The plot's name in a link: the first word of its button, lower case ("Gain Ψ̂": gain).
+PLOT_NAMES = {title.split()[0].lower(): title for title in QUANTITIES}
 MAX_QUERY_CHARS = 8192  # every parameter changed takes about 1.5 kB
 # Search parameters viser 1.1's client reads itself (client/src: App.tsx, GuiState.ts,
 # DevSettingsStore.ts, CameraControls.tsx, SearchParamsUtils.ts).
@@ -72,43 +89,147 @@ def nearest_preset(config: SimulationConfig) -> str:
     return min(PRESETS, key=lambda name: len(differences(config, _preset(name))))
 
 
-def query_of(config: SimulationConfig, preset: str | None = None) -> str:
+def query_of(config: SimulationConfig, preset: str | None = None, *,
+             view: View | None = None,
+             decimals: Callable[[str], int | None] | None = None) -> str:
     """The query string (without "?") of `config`: the preset, then every setting that
-    differs from it.
+    differs from it, then the view's keys.
 
     Args:
         config: the settings to put in the link.
         preset: the preset to start from; None: the nearest one.
+        view: the view to put in the link too (its fields that differ from `View()`).
+        decimals: the decimals the widget of a parameter shows (None: unknown); with
+            it, numbers are shortened (see the module docstring), else written exactly.
 
     Returns:
         e.g. "preset=paper_case_1&antsmc.g0=25.9&case=sat".
     """
     name = nearest_preset(config) if preset is None else preset
     changed = differences(config, _preset(name))
-    return "&".join([f"{PRESET_KEY}={name}"] +
-                    [f"{key}={format_value(value)}" for key, value in changed.items()])
+    parts = [f"{PRESET_KEY}={name}"] + [
+        f"{key}={format_value(value, None if decimals is None else decimals(key))}"
+        for key, value in changed.items()]
+    if view is not None and (written := view_query(view)):
+        parts.append(written)
+    return "&".join(parts)
 
 
-def format_value(value: Any) -> str:
-    """A parameter value as a link writes it (what `Parameter.parse` reads back)."""
+def format_value(value: Any, decimals: int | None = None) -> str:
+    """A parameter value as a link writes it (what `Parameter.parse` reads back).
+
+    Args:
+        value: the value.
+        decimals: the decimals its widget shows: a number is then the shortest decimal
+            of at least `SIGNIFICANT_DIGITS` digits shown the same; None: exactly.
+    """
     if value is None:
         return "none"
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, tuple):
-        return ",".join(format_value(v) for v in value)
+        return ",".join(format_value(v, decimals) for v in value)
     if isinstance(value, float):
-        return _shortest(value)
+        return _written(_shortened(value, decimals))
     return str(value)
 
 
-def _shortest(x: float) -> str:
+def _shortened(x: float, decimals: int | None) -> float:
+    """`x` in its fewest significant digits that read back exactly, or, given the decimals
+    its widget shows, in `SIGNIFICANT_DIGITS` or more that the widget shows as it shows
+    `x`, whichever is shorter."""
+    if decimals is None or not math.isfinite(x) or x == 0:
+        return x
+    for digits in range(1, 18):
+        y = float(f"{x:.{digits}g}")
+        if y == x or (digits >= SIGNIFICANT_DIGITS and round(y, decimals) == round(x, decimals)):
+            return y
+    return x
+
+
+def _written(x: float) -> str:
     """The shortest text that reads back as exactly `x`, without a "+" (which a query
     reads as a space): 25.9, 15, 1e-05, 1e20."""
     text = repr(x)
     if math.isfinite(x) and text.endswith(".0"):
         text = text[:-2]
     return text.replace("e+", "e")
+
+
+def view_query(view: View) -> str:
+    """The view's keys of a link: the fields of `view` that differ from `View()` ("" when
+    none do). Which controllers are shown is not carried."""
+    default, parts = View(), []
+    if view.quantity != default.quantity:
+        parts.append(f"{VIEW_PREFIX}plot={view.quantity.split()[0].lower()}")
+    if view.log_error != default.log_error:
+        parts.append(f"{VIEW_PREFIX}log={format_value(view.log_error)}")
+    if view.presenter != default.presenter:
+        parts.append(f"{VIEW_PREFIX}presenter={format_value(view.presenter)}")
+    if view.time_range is not None:
+        start, end = (_written(_shortened(float(t), 3)) for t in view.time_range)
+        parts.append(f"{VIEW_PREFIX}span={start},{end}")
+    return "&".join(parts)
+
+
+@dataclass(frozen=True)
+class ViewLink:
+    """What a link asks of the view: `changes` as `View` fields (only those it gives and
+    that are valid), and one line per view key it skipped."""
+
+    changes: dict[str, Any]
+    problems: tuple[str, ...]
+
+
+def parse_view(query: str) -> ViewLink:
+    """The view a link's query asks for; bad view keys are skipped, each with a reason
+    (the settings of the link are `parse_query`'s)."""
+    readers: dict[str, tuple[str, Callable[[str], Any]]] = {
+        "plot": ("quantity", _plot), "log": ("log_error", _flag),
+        "presenter": ("presenter", _flag), "span": ("time_range", _span)}
+    changes: dict[str, Any] = {}
+    problems: list[str] = []
+    for key, text in _pairs(query):
+        if not key.startswith(VIEW_PREFIX):
+            continue
+        reader = readers.get(key.removeprefix(VIEW_PREFIX))
+        if reader is None:
+            problems.append(f"{key}: unknown view key (known: "
+                            f"{', '.join(VIEW_PREFIX + name for name in readers)})")
+            continue
+        field, read = reader
+        if field in changes:
+            problems.append(f"{key}: is given twice in the link")
+            continue
+        try:
+            changes[field] = read(text)
+        except ValueError as error:
+            problems.append(f"{key}: {error}, got {text!r}")
+    return ViewLink(changes, tuple(problems))
+
+
+def _plot(text: str) -> str:
+    if text.lower() not in PLOT_NAMES:
+        raise ValueError(f"must be one of {', '.join(PLOT_NAMES)}")
+    return PLOT_NAMES[text.lower()]
+
+
+def _flag(text: str) -> bool:
+    if text.lower() not in ("true", "false"):
+        raise ValueError("must be true or false")
+    return text.lower() == "true"
+
+
+def _span(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        start, end = (float(part) for part in parts)
+    except ValueError:
+        start = end = math.nan
+    if len(parts) != 2 or not (math.isfinite(start) and math.isfinite(end)
+                               and 0 <= start < end):
+        raise ValueError("must be START,END in s with 0 <= START < END")
+    return start, end
 
 
 def query_part(link: str) -> str:
@@ -161,7 +282,7 @@ def parse_query(query: str) -> Link:
     problems: list[ConfigError] = []
     seen: set[str] = set()
     for key, text in _pairs(query):
-        if key in VISER_KEYS:
+        if key in VISER_KEYS or key.startswith(VIEW_PREFIX):
             continue
         if key in seen:
             problems.append(ConfigError(key, "is given twice in the link"))
@@ -196,7 +317,8 @@ def open_link(url: str | None, default_preset: str) -> tuple[Link, LinkError | N
         default preset's and the error saying what was wrong.
     """
     query = query_part(url or "")
-    if not [key for key, _ in _pairs(query) if key not in VISER_KEYS]:
+    if not [key for key, _ in _pairs(query)
+            if key not in VISER_KEYS and not key.startswith(VIEW_PREFIX)]:
         return Link(default_preset, sims.preset(default_preset)), None
     try:
         return parse_query(query), None

@@ -18,9 +18,10 @@ clipboard takes writes only during a user's gesture; where `navigator.clipboard`
 missing (plain http from another machine) it falls back to `document.execCommand`.
 
 Threads: `read_page_url` blocks its caller (viser's connect thread) for one round trip.
-`PageLink.show` may be called from any thread; the address bar is rewritten from the
-clock's thread, at most every `ADDRESS_UPDATE_S`, always with the latest settings
-(Chromium ignores `history.replaceState` beyond about 200 calls in 10 s).
+`PageLink.show` and `show_view` may be called from any thread; the address bar is
+rewritten from the clock's thread, at most every `ADDRESS_UPDATE_S`, always with the
+latest settings and view (Chromium ignores `history.replaceState` beyond about 200 calls
+in 10 s).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from viser import _messages as viser_messages
 from sims import SimulationConfig
 
 from .links import query_of, query_part, viser_query
+from .plots import View
 
 log = logging.getLogger(__name__)
 
@@ -95,6 +97,13 @@ def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
     return None if value in (None, key) else value
 
 
+def widget_decimals(controls, name: str) -> int | None:
+    """The decimals the widget of parameter `name` shows (`precision` of viser's number,
+    slider and vector widgets), None for a widget without (or a parameter without one)."""
+    fields = getattr(controls, "fields", {})
+    return getattr(fields[name].input, "precision", None) if name in fields else None
+
+
 class PageLink:
     """The Copy link control of one tab, and its address bar.
 
@@ -105,43 +114,68 @@ class PageLink:
         call_later: runs a job on another thread after a delay (`Clock.call_later`).
         page_url: the address the tab opened (`read_page_url`); viser's own query
             parameters in it (`darkMode`, ...) stay in the address bar.
+        decimals: the decimals the widget of a parameter shows (`widget_decimals`): the
+            link's numbers are written as short as the widgets allow (`app.links`).
+            Not called before the first `show`, which may come before the widgets.
     """
 
     def __init__(self, gui, client, config: SimulationConfig, *,
                  call_later: Callable[[float, Callable[[], None]], None],
-                 page_url: str | None = None):
+                 page_url: str | None = None,
+                 decimals: Callable[[str], int | None] | None = None):
         self._client = client
         self._call_later = call_later
+        self._decimals = decimals
         # Only an address that was read is rewritten (and keeps viser's parameters).
         self._tracks_address = page_url is not None
         self._kept = viser_query(query_part(page_url or ""))
         self._lock = threading.Lock()  # guards the fields below
+        self._config, self._view = config, View()
         self.query = query_of(config)
-        self._address_due = False  # an address update is scheduled
+        self._refresh_due = False  # a refresh is scheduled
         self._address_shown: str | None = None  # the query last put in the address bar
         self._closed = False
         self._html = gui.add_html(self._content())
 
     def show(self, config: SimulationConfig) -> None:
         """`config` is in force: the control copies it, and the address bar follows."""
-        query = query_of(config)
-        with self._lock:
-            if self._closed or query == self.query:
-                return
-            self.query = query
-            self._html.content = self._content()
-            schedule = self._tracks_address and not self._address_due
-            self._address_due = self._address_due or schedule
-        if schedule:
-            self._call_later(ADDRESS_UPDATE_S, self._update_address)
+        self._follow(config=config)
 
-    def _update_address(self) -> None:
-        """The clock's thread: put the latest settings in the address bar."""
+    def show_view(self, view: View) -> None:
+        """`view` is shown: the link carries it too."""
+        self._follow(view=view)
+
+    def _follow(self, **changes) -> None:
         with self._lock:
-            self._address_due = False
-            if self._closed or self.query == self._address_shown:
+            config = changes.get("config", self._config)
+            view = changes.get("view", self._view)
+            if self._closed or (config, view) == (self._config, self._view):
                 return
-            self._address_shown = query = self.query
+            self._config, self._view = config, view
+            query = query_of(self._config, view=self._view, decimals=self._decimals)
+            if query != self.query:
+                self.query = query
+                self._html.content = self._content()
+            # Again once the widgets are written (a slider may change its decimals).
+            schedule = not self._refresh_due
+            self._refresh_due = True
+        if schedule:
+            self._call_later(ADDRESS_UPDATE_S, self._refresh)
+
+    def _refresh(self) -> None:
+        """The clock's thread: the link of the latest settings and view, as the widgets
+        now show them, in the control and the address bar."""
+        with self._lock:
+            self._refresh_due = False
+            if self._closed:
+                return
+            query = query_of(self._config, view=self._view, decimals=self._decimals)
+            if query != self.query:
+                self.query = query
+                self._html.content = self._content()
+            if not self._tracks_address or query == self._address_shown:
+                return
+            self._address_shown = query
         search = "?" + "&".join(part for part in (query, self._kept) if part)
         _run_script(self._client, f"history.replaceState(history.state,'',"
                                   f"location.pathname+{json.dumps(search)}+location.hash);")

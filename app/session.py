@@ -36,7 +36,7 @@ from .controls import ParameterControls
 from .fair_share import Turns
 from .history import MAX_BYTES, RunHistory
 from .history_panel import HistoryPanel
-from .page_link import PageLink
+from .page_link import PageLink, widget_decimals
 from .paper import PaperPanel
 from .plots import COLORS, QUANTITIES, View
 from .presenter import PresenterMode
@@ -127,6 +127,7 @@ class Session:
         if link_error is not None:
             self.notify("Invalid link", f"{link_error}. The default settings are shown.",
                         color="red")
+        self._open_view(links.parse_view(links.query_part(page_url or "")))
         log.info("tab %d: controls built in %.2f s", client.client_id,
                  time.perf_counter() - self._started)
 
@@ -181,7 +182,8 @@ class Session:
                                            mime_type="application/json")
             upload.on_upload(lambda event: self.load_config(event.target.value))
             self.link = PageLink(gui, self.client, self.config,
-                                 call_later=self._clock.call_later, page_url=self.page_url)
+                                 call_later=self._clock.call_later, page_url=self.page_url,
+                                 decimals=lambda name: widget_decimals(self.controls, name))
         self.controls = ParameterControls(
             gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
 
@@ -365,6 +367,21 @@ class Session:
         with self._display_lock:
             self.view = View(**{**self.view.__dict__, **changes})
             self._draw_charts()
+            self.link.show_view(self.view)
+
+    def _open_view(self, opened: links.ViewLink) -> None:
+        """The view a link asks for, in the widgets too; a bad view key is only said."""
+        changes = opened.changes
+        if "quantity" in changes:
+            self._quantity.value = changes["quantity"]
+        if "log_error" in changes:
+            self._log.value = changes["log_error"]
+        if "presenter" in changes:
+            self.presenter.checkbox.value = changes["presenter"]
+        if changes:
+            self._set_view(**changes)
+        if opened.problems:
+            self.notify("Link: view keys skipped", "; ".join(opened.problems), color="yellow")
 
     def _show_overlays(self) -> None:
         """The history's overlays changed: redraw the charts and the comparison table."""

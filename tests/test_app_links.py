@@ -7,9 +7,9 @@ Screenshots go to test-output/links_*.png.
 
 from __future__ import annotations
 
+import html
 import math
 import re
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -24,6 +24,8 @@ import sims
 from app import limits
 from app.links import (
     MAX_QUERY_CHARS,
+    PLOT_NAMES,
+    SIGNIFICANT_DIGITS,
     Link,
     LinkError,
     differences,
@@ -31,13 +33,19 @@ from app.links import (
     nearest_preset,
     open_link,
     parse_query,
+    parse_view,
     query_of,
     query_part,
+    view_query,
     viser_query,
 )
+from app.page_link import widget_decimals
+from app.plots import QUANTITIES, View
+from app.tuning import NO_CHOICE, Point
 from sims import PARAMETERS, PRESETS, ConfigError, Parameter
 
 SAFE_QUERY = re.compile(r"^[A-Za-z0-9_.,=&-]*$")  # nothing a query needs to escape
+CLOSE = 0.5 * 10.0 ** (1 - SIGNIFICANT_DIGITS)  # relative error of the digits kept
 
 
 def values_of(p: Parameter) -> st.SearchStrategy:
@@ -201,23 +209,91 @@ def test_the_query_of_a_pasted_link_and_what_viser_keeps():
         "darkMode=&websocket=ws://h:1"
 
 
+@given(st.floats(allow_nan=False, allow_infinity=False), st.integers(0, 7))
+def test_a_number_is_written_as_the_widget_shows_it_and_close(x, decimals):
+    text = format_value(x, decimals)
+    y = float(text)
+    assert "+" not in text and round(y, decimals) == round(x, decimals)
+    assert abs(y - x) <= CLOSE * abs(x)
+    assert len(text) <= max(len(format_value(x)), 11)  # never longer; 5 digits at most
+
+
+def test_a_number_the_widget_shows_coarsely_keeps_five_digits():
+    assert format_value(25.938470123456789, 1) == "25.938"  # the slider shows 25.9
+    assert format_value(0.0012345678, 1) == "0.0012346"  # the slider shows 0.0
+    assert format_value(25.900000000000002, 1) == "25.9"  # a slider's sum of steps
+    assert format_value(25.900000000000002) == "25.900000000000002"  # no widget: exact
+
+
+views = st.builds(
+    View, quantity=st.sampled_from(tuple(QUANTITIES)), log_error=st.booleans(),
+    presenter=st.booleans(),
+    time_range=st.one_of(st.none(), st.tuples(st.integers(0, 1000), st.integers(1, 1000))
+                         .map(lambda t: (t[0] / 10, (t[0] + t[1]) / 10))))
+
+
+@given(views)
+def test_a_view_survives_its_link(view):
+    query = query_of(sims.preset("paper_case_2"), view=view)
+    assert SAFE_QUERY.match(query), query
+    assert parse_query(query).config == sims.preset("paper_case_2")
+    opened = parse_view(query)
+    assert opened.problems == ()
+    assert View(**{**View().__dict__, **opened.changes}) == view
+
+
+def test_a_view_link_reads_as_it_says_and_the_default_view_writes_nothing():
+    assert view_query(View()) == ""
+    assert set(PLOT_NAMES) == {"angle", "error", "torque", "sliding", "gain"}
+    opened = parse_view("preset=paper_case_2&view.plot=Error&view.log=true&view.presenter=true"
+                        "&view.span=0,0.5")
+    assert opened.changes == {"quantity": "Error", "log_error": True, "presenter": True,
+                              "time_range": (0.0, 0.5)}
+
+
+@pytest.mark.parametrize("query, says", [
+    ("view.plot=speed", "view.plot: must be one of angle, error, torque, sliding, gain, got "
+                        "'speed'"),
+    ("view.log=yes", "view.log: must be true or false, got 'yes'"),
+    ("view.span=5,2", "view.span: must be START,END in s with 0 <= START < END, got '5,2'"),
+    ("view.span=1,nan", "view.span: must be START,END in s"),
+    ("view.span=1", "view.span: must be START,END in s"),
+    ("view.zoom=2", "view.zoom: unknown view key (known: view.plot, view.log"),
+    ("view.log=true&view.log=false", "view.log: is given twice in the link"),
+])
+def test_a_bad_view_key_is_skipped_with_its_reason_and_the_settings_still_apply(query, says):
+    opened = parse_view(f"preset=paper_case_2&eps=0.2&view.presenter=true&{query}")
+    (problem,) = opened.problems
+    assert problem.startswith(says)
+    assert opened.changes.get("presenter") is True  # the good keys still apply
+    link, error = open_link(f"http://h:1/?preset=paper_case_2&eps=0.2&{query}", "paper_case_1")
+    assert error is None and link.config == sims.preset("paper_case_2").with_values({"eps": 0.2})
+
+
+def test_a_link_of_only_view_keys_opens_the_default_settings():
+    link, error = open_link("http://h:1/?view.plot=torque", "paper_case_1")
+    assert error is None and link == Link("paper_case_1", sims.preset("paper_case_1"))
+
+
 # A session on a fake client (tests/fakes.py), whose scripts are recorded.
 
 SHORT = "duration=1&window_start=0.2"  # a quick first run
 
 
 class ScriptedClient(FakeClient):
-    """A FakeClient that records the source of each script sent to the tab, and says when
-    one came."""
+    """A FakeClient that records the source of each script sent to the tab."""
 
     def __init__(self, server):
         super().__init__(server)
-        self._sent = threading.Event()
         self._websock_connection = self  # where `app.page_link` queues its scripts
 
     def queue_message(self, message) -> None:
         self.scripts.append(message.source)
-        self._sent.set()
+
+
+def address_scripts(client: ScriptedClient) -> list[str]:
+    """The scripts that rewrote the tab's address bar."""
+    return [script for script in client.scripts if "history.replaceState" in script]
 
 
 @pytest.fixture
@@ -254,9 +330,10 @@ def test_a_session_opened_at_a_link_runs_its_settings_first(session_at):
 
     # A change rewrites the address bar once, with the new settings and viser's darkMode.
     session.controls.handle("antsmc.g0").value = 30.0
-    assert client._sent.wait(5.0)
-    (script,) = client.scripts
-    assert "history.replaceState" in script
+    deadline = time.monotonic() + 5.0
+    while not address_scripts(client) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (script,) = address_scripts(client)
     assert f"?{query_of(session.config)}&darkMode=" in script and "antsmc.g0=30&" in script
 
 
@@ -266,6 +343,73 @@ def test_a_session_opened_at_a_bad_link_runs_the_defaults_and_says_why(session_a
     ((title, body, color),) = client.notifications
     assert (title, color) == ("Invalid link", "red")
     assert body.startswith("antsmc.g0: must be in (0, 1000], got 0.0")
+
+
+def wait_for_link(session, timeout_s: float = 5.0) -> None:
+    """Until the link has caught up with the widgets (its refresh on the clock ran)."""
+    deadline = time.monotonic() + timeout_s
+    while session.link._refresh_due and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not session.link._refresh_due
+
+
+def test_a_tuning_front_point_gives_a_short_link_to_the_same_widget_values(session_at):
+    session, _ = session_at(f"http://127.0.0.1:8080/?{SHORT}")
+    base = session.config
+    # Gains as NSGA-II draws them: every digit a float has.
+    gains = {name: base.get(name) * (1 + 0.0123456789123 * (k + 1))
+             for k, name in enumerate(("antsmc.g0", "antsmc.g1", "antsmc.g2", "antsmc.g3",
+                                       "antsmc.gamma", "antsmc.upsilon", "antsmc.kappa",
+                                       "antsmc.eta"))}
+    point = Point("antsmc", gains, 1e-3, 5.0, 7)
+    tuning = session.tuning
+    tuning._choices = {point.label: point}
+    tuning.choice.options = (NO_CHOICE, point.label)
+    tuning.choice.value = point.label  # as the browser chooses it: loaded and rerun
+    assert session.worker.wait_idle(120.0)
+    assert all(session.config.get(name) == value for name, value in gains.items())
+    wait_for_link(session)
+
+    query = session.link.query
+    written = dict(item.split("=") for item in query.split("&"))
+    linked = parse_query(query).config
+    for name, value in gains.items():
+        decimals = widget_decimals(session.controls, name)
+        assert decimals is not None
+        shown = f"{value:.{decimals}f}".rstrip("0").rstrip(".")  # what the widget shows
+        # No longer than the widget's text (or five digits: "-1.2345e-05"), not a float's 17.
+        assert len(written[name]) <= max(len(shown), 11), (name, written[name], shown)
+        assert round(linked.get(name), decimals) == round(session.controls.read(name), decimals)
+        assert linked.get(name) == pytest.approx(value, rel=CLOSE)
+    assert session.link._html.content.count(html.escape(query)) == 2  # button and text
+
+
+def test_a_session_opened_with_view_keys_shows_that_view_and_its_link_carries_it(session_at):
+    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.plot=error&view.log=true"
+                                 "&view.presenter=true&view.span=0.2,1")
+    assert session.view == View(quantity="Error", log_error=True, presenter=True,
+                                time_range=(0.2, 1.0))
+    assert session._log.value and session.presenter.checkbox.value and session.presenter.on
+    assert not client.notifications
+    wait_for_link(session)
+    assert parse_view(session.link.query).changes == {
+        "quantity": "Error", "log_error": True, "presenter": True, "time_range": (0.2, 1.0)}
+    session._set_view(quantity="Torque", time_range=None)  # as the Plot buttons do
+    wait_for_link(session)
+    assert parse_view(session.link.query).changes == {
+        "quantity": "Torque", "log_error": True, "presenter": True}
+    assert address_scripts(client)[-1].count("view.") == 3
+    assert "&view.plot=torque&view.log=true&view.presenter=true" in address_scripts(client)[-1]
+
+
+def test_a_session_opened_with_a_bad_view_key_says_so_and_keeps_the_rest(session_at):
+    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&eps=0.2&view.plot=speed"
+                                 "&view.log=true")
+    assert session.config.eps == 0.2 and session.view.log_error
+    assert session.view.quantity == View().quantity
+    ((title, body, color),) = client.notifications
+    assert (title, color) == ("Link: view keys skipped", "yellow")
+    assert body.startswith("view.plot: must be one of angle, error")
 
 
 def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings():
