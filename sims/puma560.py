@@ -149,6 +149,17 @@ def _merged_wrist_body(
     return total, centre, inertia
 
 
+def link_scales(
+    mass_error: float, inertia_error: float, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The factors `packed_model` scales links 1-6 by: masses (6,) and inertia tensors
+    (6,), each 1 + error * u with u uniform in [-1, 1], drawn from `seed`."""
+    rng = np.random.default_rng(seed)
+    mass_scale = 1.0 + mass_error * rng.uniform(-1.0, 1.0, size=6)
+    inertia_scale = 1.0 + inertia_error * rng.uniform(-1.0, 1.0, size=6)
+    return mass_scale, inertia_scale
+
+
 def packed_model(
     payload_mass: float = 0.0,
     mass_error: float = 0.0,
@@ -169,9 +180,7 @@ def packed_model(
     Returns:
         The packed model; `packed_model()` is the nominal arm the controllers know.
     """
-    rng = np.random.default_rng(seed)
-    mass_scale = 1.0 + mass_error * rng.uniform(-1.0, 1.0, size=6)
-    inertia_scale = 1.0 + inertia_error * rng.uniform(-1.0, 1.0, size=6)
+    mass_scale, inertia_scale = link_scales(mass_error, inertia_error, seed)
     model = np.zeros((3, MODEL_COLUMNS))
     model[:, [A, D, ALPHA]] = DH[:3]
     model[:, COS_ALPHA], model[:, SIN_ALPHA] = np.cos(DH[:3, 2]), np.sin(DH[:3, 2])

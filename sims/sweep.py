@@ -15,6 +15,12 @@ one row per config, in the order given. Its columns:
   parameters that differ from `SimulationConfig()`, from which `config_of(row)` rebuilds
   the config exactly.
 
+A sweep (`run_sweep`) adds after `case` what varies: the grid and sample parameters and,
+for a Monte Carlo, `plant` (its number) and what the plant drew (`MONTE_CARLO_COLUMNS`):
+`mismatch.payload` (kg), `disturbance.scale`, and per link i = 1..6 `mass_scale_i` and
+`inertia_scale_i`, the factors of the nominal mass and inertia tensor, to regress a
+metric on the mismatch.
+
 A local run starts one `LocalCluster` on first use and reuses it for every later call in
 the process (a tuning loop calls `run_configs` hundreds of times); it is closed at exit
 (`atexit`), or earlier by `sims.engine.close_clients()`.
@@ -43,7 +49,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from . import engine
+from . import engine, puma560
 from .config import Disturbance, SimulationConfig
 from .metric_table import COLUMNS, metric_values
 from .parameters import BY_NAME, ConfigError, parameter
@@ -242,7 +248,25 @@ def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[Si
     return plants
 
 
-MONTE_CARLO_COLUMNS = ("plant", "mismatch.payload", "disturbance.scale")
+LINKS = range(1, 7)
+# What each Monte Carlo plant drew, so that a metric can be regressed on the mismatch:
+# link i's mass and inertia tensor are sims.puma560's LINK_MASS[i - 1] and
+# LINK_INERTIA[i - 1] times `mass_scale_i` and `inertia_scale_i` (link 1 has no mass).
+MONTE_CARLO_COLUMNS = ("plant", "mismatch.payload", "disturbance.scale",
+                       *(f"mass_scale_{i}" for i in LINKS),
+                       *(f"inertia_scale_{i}" for i in LINKS))  # fmt: skip
+
+
+def plant_draws(config: SimulationConfig) -> dict[str, float]:
+    """A Monte Carlo plant's MONTE_CARLO_COLUMNS but `plant`: what `config` runs on."""
+    m = config.mismatch
+    mass_scale, inertia_scale = puma560.link_scales(m.mass_error, m.inertia_error, m.seed)
+    return {
+        "mismatch.payload": m.payload,
+        "disturbance.scale": config.disturbance.scale,
+        **{f"mass_scale_{i}": float(v) for i, v in zip(LINKS, mass_scale)},
+        **{f"inertia_scale_{i}": float(v) for i, v in zip(LINKS, inertia_scale)},
+    }
 
 
 # Sweep specs.
@@ -419,8 +443,8 @@ def build_sweep(
     spec: SweepSpec, max_runs: int = MAX_RUNS
 ) -> tuple[list[SimulationConfig], pd.DataFrame]:
     """Every config of the sweep, and a table of what varies (`index`, the grid and
-    sample parameters, and for a Monte Carlo `plant`, `mismatch.payload`,
-    `disturbance.scale`), one row per config.
+    sample parameters, and for a Monte Carlo its MONTE_CARLO_COLUMNS: `plant` and what
+    the plant drew), one row per config.
 
     Raises:
         ConfigError: naming the spec, for an empty or too large sweep or a bad value.
@@ -466,14 +490,7 @@ def build_sweep(
                     monte_carlo_plants(point, spec.monte_carlo, spec.seed)
                 ):
                     configs.append(config)
-                    design.append(
-                        {
-                            **varied,
-                            "plant": plant,
-                            "mismatch.payload": config.mismatch.payload,
-                            "disturbance.scale": config.disturbance.scale,
-                        }
-                    )
+                    design.append({**varied, "plant": plant, **plant_draws(config)})
     table = pd.DataFrame(design, index=pd.RangeIndex(len(design))).reset_index(names="index")
     return configs, table
 

@@ -357,3 +357,32 @@ def test_a_closed_stdout_does_not_cost_the_sweep_its_table(tmp_path, monkeypatch
         monkeypatch.undo()
     assert code == cli.EXIT_BROKEN_PIPE
     assert list(sweep_table.read_table(tmp_path / "mc.csv")["plant"]) == [0, 1, 2]
+
+
+def test_monte_carlo_rows_carry_what_the_plant_they_ran_drew(client, tmp_path):
+    from sims import puma560
+    from sims.simulation import plant_model
+
+    spec = sweep.SweepSpec(base=_base(), monte_carlo=4, seed=7, controllers=("antsmc", "smc"))
+    path = tmp_path / "mc.parquet"
+    sweep_table.write_table(sweep.run_sweep(spec, client=client), path)
+    table = sweep_table.read_table(path)
+    assert set(sweep.MONTE_CARLO_COLUMNS) <= set(table.columns)
+    mass = table[[f"mass_scale_{i}" for i in range(1, 7)]].to_numpy()
+    inertia = table[[f"inertia_scale_{i}" for i in range(1, 7)]].to_numpy()
+    for scales in (mass, inertia):  # +-20 %; 4 plants x 6 links drawn, each run twice
+        assert ((scales >= 0.8) & (scales <= 1.2)).all()
+        assert len(np.unique(scales)) == scales.size // 2
+    for (_, row), mass_scale, inertia_scale in zip(table.iterrows(), mass, inertia):
+        config = sweep.config_of(row)  # the config this row ran
+        model = plant_model(config)
+        assert row["mismatch.payload"] == config.mismatch.payload
+        assert row["disturbance.scale"] == config.disturbance.scale
+        link_mass = puma560.LINK_MASS * mass_scale
+        assert model[1, puma560.MASS] == link_mass[1]
+        wrist = link_mass[2:].sum() + row["mismatch.payload"]  # links 3-6 and the payload
+        assert model[2, puma560.MASS] == pytest.approx(wrist, rel=1e-14)
+        np.testing.assert_array_equal(model[:2, puma560.I_XX:puma560.I_ZZ + 1],
+                                      puma560.LINK_INERTIA[:2] * inertia_scale[:2, None])
+    # Common random numbers: plant i drew the same for both controllers.
+    assert (table.groupby("plant")[list(sweep.MONTE_CARLO_COLUMNS[1:])].nunique() == 1).all().all()
