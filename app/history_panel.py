@@ -149,10 +149,11 @@ class HistoryPanel:
         with panel.add_tab("History"):
             gui.add_markdown(
                 "**Run history**: each run is kept (the newest "
-f"{self.history.max_runs}, at most {self.history.max_bytes >> 20} MiB; a "
-                f"setting changed again within {self.history.transient_s:g} s, a step of "
-                "a slider drag, gives way to the next). Show any of them dashed under the "
-                "current run; the metrics get a column each, the downloads carry them.")
+                f"{self.history.max_runs}, at most {self.history.max_bytes >> 20} MiB; a run "
+                f"whose settings were changed again within {self.history.transient_s:g} s, "
+                "a step of a slider drag, gives way to the next). Show any of them dashed "
+                "under the current run; the metrics get a column each, the downloads "
+                "carry them.")
             self._status = gui.add_html(self._status_html(""))
             self.run = gui.add_dropdown("Run", (NONE_SHOWN,))
             self.name = gui.add_text("Name", "", hint="Press Rename to apply.")
@@ -181,9 +182,10 @@ f"{self.history.max_runs}, at most {self.history.max_bytes >> 20} MiB; a "
         """A run is shown: keep it, choose it in both lists (unless the user chose an
         older one there), and say what was dropped, or which overlays are of the other
         case when the case changed."""
+        kept = keep(results)  # a few hundredths of a second for a paper-length run
         with self._lock:
             previous, latest = self._current, self.history.latest
-            entry, dropped = self.history.add(config, results, kept=keep(results))
+            entry, dropped = self.history.add(config, results, kept=kept)
             self._current = results
             if latest is None or self._chosen in (None, latest.number):
                 self._chosen = entry.number
