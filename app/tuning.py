@@ -1,14 +1,17 @@
 """The tuning panel: a bounded gain-tuning job for the tab's case and settings.
 
-"Start tuning" runs `sims.tune` (NSGA-II on max |e| and chattering) for the chosen
-controller or all three, each with the trial budget, within one time limit for the job
-(split evenly between the controllers). Candidates are run in-process on the
-dashboard's pool at BACKGROUND priority (`app.background`), so the tab's own reruns and
-other tabs go first. The Pareto front so far is drawn live after each generation as a
-scatter in the error-chattering plane (log10 of both, a colour per controller, the front
-of each joined in order of error), with the current gains (black ring) and the paper's
-(orange ring) of each controller evaluated the same way. Choosing a front point in the
-list loads its gains into the sliders (`apply_config`: validated, shown, rerun).
+"Start tuning" runs `sims.tune` (NSGA-II on two or three of `sims.tune.OBJECTIVES`: max
+|e|, chattering, the initial peak torque; optionally under `sims tune`'s `--max-torque`
+constraint) for the chosen controller or all three, each with the trial budget, within
+one time limit for the job (split evenly between the controllers). Candidates are run
+in-process on the dashboard's pool at BACKGROUND priority (`app.background`), so the
+tab's own reruns and other tabs go first. The Pareto front so far is drawn live after
+each generation as a scatter in the plane of the first two objectives (log10 of both, a
+colour per controller, the front of each joined in order of the first; with three
+objectives the front is non-dominated in all three, so in the plane some points lie
+behind others), with the current gains (black ring) and the paper's (orange ring) of
+each controller evaluated the same way. Choosing a front point in the list loads its
+gains into the sliders (`apply_config`: validated, shown, rerun).
 
 One job per tab: a new start cancels the running job, and so does closing the tab.
 
@@ -20,6 +23,7 @@ the panel's `JobRunner` thread runs the job and writes the chart, list and statu
 from __future__ import annotations
 
 import html
+import itertools
 import math
 import threading
 import time
@@ -35,10 +39,12 @@ from sims import CONTROLLER_NAMES, CONTROLLERS, ConfigError, SimulationConfig
 from sims.pareto import non_dominated
 from sims.tune import (
     DEFAULT_POPULATION,
+    OBJECTIVE_LABELS,
+    OBJECTIVES,
     TuneSpec,
     build_space,
     evaluate_point,
-    run_objectives,
+    score,
     tune,
 )
 
@@ -46,7 +52,12 @@ from .background import JobRunner, rows_table, run_batch
 from .fair_share import Turns
 from .plots import COLORS
 
-OBJECTIVES = ("max_abs_error", "chattering")  # the plane the front is drawn in
+# Every choice of two or three of `sims tune`'s objectives; the first two span the chart.
+OBJECTIVE_CHOICES = {
+    " + ".join(OBJECTIVE_LABELS[name][0] for name in chosen): chosen
+    for size in (2, 3) for chosen in itertools.combinations(OBJECTIVES, size)}
+DEFAULT_OBJECTIVES = ("max_abs_error", "chattering")
+NO_TORQUE_BOUND = 0.0  # the constraint's field at this: no bound
 PAPER_PRESETS = {"sign": "paper_case_1", "sat": "paper_case_2"}
 ALL = "all three"
 NO_CHOICE = "–"
@@ -63,14 +74,15 @@ class Point:
 
     controller: str
     params: dict[str, Any]
-    error: float  # max |e| over the window, worst joint (rad)
-    chattering: float
+    values: tuple[float, ...]  # of `objectives`, in their order
     number: int  # the trial's number (-1 for a marker)
+    objectives: tuple[str, ...] = DEFAULT_OBJECTIVES
 
     @property
     def label(self) -> str:
-        return (f"{self.controller.upper()} trial {self.number}: max |e| {self.error:.3g} rad, "
-                f"chattering {self.chattering:.3g}")
+        scores = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g} {OBJECTIVE_LABELS[name][1]}"
+                           for name, value in zip(self.objectives, self.values))
+        return f"{self.controller.upper()} trial {self.number}: {scores}"
 
 
 def population(trials: int) -> int:
@@ -80,20 +92,21 @@ def population(trials: int) -> int:
 
 
 def front_of(points: list[Point]) -> list[Point]:
-    """The mutually non-dominated points, in order of error."""
+    """The mutually non-dominated points (in every objective), in order of the first."""
     if not points:
         return []
-    keep = non_dominated(np.array([(p.error, p.chattering) for p in points]))
-    return sorted((p for p, k in zip(points, keep) if k), key=lambda p: (p.error, p.chattering))
+    keep = non_dominated(np.array([p.values for p in points]))
+    return sorted((p for p, k in zip(points, keep) if k), key=lambda p: p.values)
 
 
 def scatter_data(fronts: dict[str, list[Point]], current: dict[str, Point],
                  paper: dict[str, Point]) -> tuple[np.ndarray, ...]:
-    """Aligned uPlot data: log10 error as x; log10 chattering of each controller's front,
-    then of the current gains, then of the paper's (NaN where a series has no point)."""
+    """Aligned uPlot data: log10 of the first objective as x; log10 of the second for each
+    controller's front, then the current gains, then the paper's (NaN where a series has
+    no point)."""
     groups = [fronts.get(name, []) for name in CONTROLLERS]
     groups += [list(current.values()), list(paper.values())]
-    xs = sorted({math.log10(p.error) for group in groups for p in group})
+    xs = sorted({math.log10(p.values[0]) for group in groups for p in group})
     if not xs:
         return (np.array([0.0, 1.0]), *(np.full(2, np.nan) for _ in groups))
     column = {x: i for i, x in enumerate(xs)}
@@ -101,7 +114,7 @@ def scatter_data(fronts: dict[str, list[Point]], current: dict[str, Point],
     for group in groups:
         ys = np.full(len(xs), np.nan)
         for p in group:
-            ys[column[math.log10(p.error)]] = math.log10(p.chattering)
+            ys[column[math.log10(p.values[0])]] = math.log10(p.values[1])
         data.append(ys)
     return tuple(data)
 
@@ -118,10 +131,10 @@ def scatter_scales(data: tuple[np.ndarray, ...]) -> dict:
     return {"x": {"time": False, "range": ranges[0]}, "y": {"range": ranges[1]}}
 
 
-def scatter_series() -> tuple[dict, ...]:
+def scatter_series(objectives: tuple[str, ...] = DEFAULT_OBJECTIVES) -> tuple[dict, ...]:
     ring = {"stroke": "rgba(0,0,0,0)", "spanGaps": False}
     return (
-        {"label": "log₁₀ max |e|"},
+        {"label": f"log₁₀ {OBJECTIVE_LABELS[objectives[0]][0]}"},
         *({"label": f"{name.upper()} front", "stroke": COLORS[name], "width": 1,
            "spanGaps": True, "points": {"show": True, "size": 7, "fill": COLORS[name]}}
           for name in CONTROLLERS),
@@ -134,12 +147,23 @@ def scatter_series() -> tuple[dict, ...]:
     )
 
 
+def scatter_title(objectives: tuple[str, ...]) -> str:
+    x, y = (OBJECTIVE_LABELS[name][0] for name in objectives[:2])
+    rest = "".join(f", front also in {OBJECTIVE_LABELS[name][0]}" for name in objectives[2:])
+    return f"Pareto front: log₁₀ {y} vs log₁₀ {x}{rest}"
+
+
+def scatter_axes(objectives: tuple[str, ...]) -> tuple[dict, dict]:
+    (x, x_unit), (y, y_unit) = (OBJECTIVE_LABELS[name] for name in objectives[:2])
+    return ({"label": f"log₁₀ {x} ({x_unit}), worst joint", "size": 36},
+            {"label": f"log₁₀ {y} ({y_unit})", "size": 48})
+
+
 def _point(controller: str, params: dict[str, Any], values: tuple[float, ...],
-           number: int) -> Point | None:
-    error, chattering = values
-    if not (math.isfinite(error) and math.isfinite(chattering) and error > 0 and chattering > 0):
+           number: int, objectives: tuple[str, ...]) -> Point | None:
+    if not all(math.isfinite(v) and v > 0 for v in values):
         return None  # infeasible, or nothing to draw on log axes
-    return Point(controller, params, error, chattering, number)
+    return Point(controller, params, tuple(values), number, objectives)
 
 
 class TuningPanel:
@@ -166,10 +190,21 @@ class TuningPanel:
         self._quiet = threading.local()  # set while we write the list ourselves
         with panel.add_tab("Tuning"):
             gui.add_markdown(
-                "**Gain tuning** (NSGA-II) for the current case and settings: the Pareto "
-                "front of max |e| and chattering, live. Pick a point to load its gains.")
+                "**Gain tuning** (NSGA-II, as `python -m sims tune`) for the current case and "
+                "settings: the Pareto front of the objectives, live. Pick a point to load "
+                "its gains.")
             self.controller = gui.add_dropdown(
                 "Tune", (ALL, *(CONTROLLER_NAMES[n] for n in CONTROLLERS)), initial_value=ALL)
+            self.objectives = gui.add_dropdown(
+                "Objectives", tuple(OBJECTIVE_CHOICES),
+                initial_value=next(label for label, chosen in OBJECTIVE_CHOICES.items()
+                                   if chosen == DEFAULT_OBJECTIVES),
+                hint="Minimised together; the chart shows the first two. Peak |τ| is over "
+                     "the first 0.5 s, worst joint.")
+            self.max_torque = gui.add_number(
+                "Max peak |τ| (N m)", NO_TORQUE_BOUND, min=0.0, step=10.0,
+                hint="Constraint (sims tune --max-torque): peak |τ| over the whole run, worst "
+                     "joint, at most this. 0: no bound.")
             self.trials = gui.add_slider("Trials each", MIN_TRIALS, MAX_TRIALS, 4, DEFAULT_TRIALS)
             self.limit = gui.add_slider("Time limit (s)", MIN_LIMIT_S, MAX_LIMIT_S, 5,
                                         DEFAULT_LIMIT_S, hint="For the whole job.")
@@ -180,11 +215,9 @@ class TuningPanel:
             self._status = gui.add_html(self._status_html("no job yet"))
             self.chart = gui.add_uplot(
                 data=scatter_data({}, {}, {}), series=scatter_series(),
-                title="Pareto front: log₁₀ chattering vs log₁₀ max |e|",
+                title=scatter_title(DEFAULT_OBJECTIVES),
                 scales=scatter_scales(scatter_data({}, {}, {})),
-                axes=({"label": "log₁₀ max |e| (rad), window, worst joint", "size": 36},
-                      {"label": "log₁₀ chattering", "size": 48}),
-                height=320, padding=(10, 24, 0, 0))
+                axes=scatter_axes(DEFAULT_OBJECTIVES), height=320, padding=(10, 24, 0, 0))
             self.choice = gui.add_dropdown("Load front point", (NO_CHOICE,),
                                            hint="Loads the point's gains; the tab reruns.")
             self.choice.on_update(self._choose)
@@ -209,11 +242,25 @@ class TuningPanel:
         controllers = CONTROLLERS if chosen == ALL else tuple(
             n for n in CONTROLLERS if CONTROLLER_NAMES[n] == chosen)
         trials, limit_s = int(self.trials.value), float(self.limit.value)
+        objectives = OBJECTIVE_CHOICES[self.objectives.value]
+        bound = float(self.max_torque.value)
+        try:  # the bound as sims tune checks it
+            TuneSpec(base=config, space=build_space(config.controller), objectives=objectives,
+                     max_torque=None if bound == NO_TORQUE_BOUND else bound)
+        except ConfigError as error:
+            self._status.content = self._status_html(f"cannot start: {error}")
+            return
         with self._lock:
             self._fronts, self._current, self._paper = {}, {}, {}
+        for name, value in (("title", scatter_title(objectives)),
+                            ("axes", scatter_axes(objectives)),
+                            ("series", scatter_series(objectives))):
+            if getattr(self.chart, name) != value:
+                setattr(self.chart, name, value)
         self._status.content = self._status_html("starting")
+        max_torque = None if bound == NO_TORQUE_BOUND else bound
         self._runner.start(lambda stopped: self._run(config, controllers, trials, limit_s,
-                                                     stopped))
+                                                     objectives, max_torque, stopped))
 
     def stop(self) -> None:
         if self._runner.busy:
@@ -240,24 +287,26 @@ class TuningPanel:
 
     # The runner's thread.
     def _run(self, config: SimulationConfig, controllers: tuple[str, ...], trials: int,
-             limit_s: float, stopped: Callable[[], bool]) -> None:
+             limit_s: float, objectives: tuple[str, ...], max_torque: float | None,
+             stopped: Callable[[], bool]) -> None:
         started = time.monotonic()
         for k, name in enumerate(controllers):
             deadline = started + limit_s * (k + 1) / len(controllers)
-            self._tune_one(config.with_values({"controller": name}), trials, stopped,
+            base = config.with_values({"controller": name})
+            spec = TuneSpec(base=base, space=build_space(name), objectives=objectives,
+                            max_torque=max_torque, population=population(trials))
+            self._tune_one(spec, trials, stopped,
                            lambda deadline=deadline: stopped() or time.monotonic() > deadline)
             if stopped():
                 return
         self._publish(f"done in {time.monotonic() - started:.1f} s: " + ", ".join(
             f"{n.upper()} front of {len(self._fronts.get(n, []))}" for n in controllers))
 
-    def _tune_one(self, base: SimulationConfig, trials: int, cancelled: Callable[[], bool],
+    def _tune_one(self, spec: TuneSpec, trials: int, cancelled: Callable[[], bool],
                   stop: Callable[[], bool]) -> None:
-        """Mark the current and the paper's gains of `base`'s controller, then tune it
+        """Mark the current and the paper's gains of the spec's controller, then tune it
         until `stop()` (the time limit, or `cancelled()`: then nothing more is shown)."""
-        name = base.controller
-        spec = TuneSpec(base=base, space=build_space(name), objectives=OBJECTIVES,
-                        population=population(trials))
+        base, name, objectives = spec.base, spec.controller, spec.objectives
 
         def evaluate(configs):
             results = run_batch(self._pool, self._turns, configs, stopped=stop,
@@ -268,19 +317,22 @@ class TuningPanel:
         paper = sims.preset(PAPER_PRESETS[base.case])
         for markers, params in ((self._current, current),
                                 (self._paper, {d: paper.get(d) for d in current})):
-            point = _point(name, params, evaluate_point(spec, params, evaluate).values, -1)
+            point = _point(name, params, evaluate_point(spec, params, evaluate).values, -1,
+                           objectives)
             if point is not None and not cancelled():
                 with self._lock:
                     markers[name] = point
         live: list[Point] = []
 
         def evaluate_live(configs):
-            """Evaluate a generation and add its feasible runs to the live front."""
+            """Evaluate a generation and add its feasible runs (as `sims.tune.score` judges
+            them: completed, within the torque bound) to the live front."""
             rows = evaluate(configs)
-            values = run_objectives(rows)[:, :len(OBJECTIVES)]
-            for config, ok, pair in zip(configs, rows["status"] == "ok", values):
+            for k, config in enumerate(configs):
+                scored = score(spec, rows.iloc[[k]])  # one plant per candidate
                 params = {d.name: config.get(d.name) for d in spec.space}
-                point = _point(name, params, tuple(pair), len(live)) if ok else None
+                point = (_point(name, params, scored.values, len(live), objectives)
+                         if scored.feasible else None)
                 if point is not None:
                     live.append(point)
             with self._lock:
@@ -293,7 +345,7 @@ class TuningPanel:
                           f"front of {state.front_size}"))
         if cancelled():
             return
-        points = [_point(name, t.params, t.values, t.number) for t in result.front]
+        points = [_point(name, t.params, t.values, t.number, objectives) for t in result.front]
         with self._lock:
             self._fronts[name] = front_of([p for p in points if p is not None])
         self._publish(f"{name.upper()}: {len(result.trials)} trials in "

@@ -361,7 +361,7 @@ def test_a_tuning_front_point_gives_a_short_link_to_the_same_widget_values(sessi
              for k, name in enumerate(("antsmc.g0", "antsmc.g1", "antsmc.g2", "antsmc.g3",
                                        "antsmc.gamma", "antsmc.upsilon", "antsmc.kappa",
                                        "antsmc.eta"))}
-    point = Point("antsmc", gains, 1e-3, 5.0, 7)
+    point = Point("antsmc", gains, (1e-3, 5.0), 7)
     tuning = session.tuning
     tuning._choices = {point.label: point}
     tuning.choice.options = (NO_CHOICE, point.label)

@@ -6,6 +6,7 @@ screenshot in test-output/."""
 from __future__ import annotations
 
 import gc
+import math
 import time
 import weakref
 from concurrent.futures import ThreadPoolExecutor
@@ -17,11 +18,13 @@ from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
 from app import robustness
+from app import tuning as tuning_module
 from app.background import JobRunner
 from app.plots import envelope
 from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
 from sims.sweep import monte_carlo_plants
+from sims.tune import OBJECTIVES
 
 SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2,
          "mismatch.payload": 2.0}
@@ -125,7 +128,7 @@ def test_a_tiny_tuning_job_shows_its_front_and_a_point_loads_into_the_sliders(ta
     assert tuning.wait_idle(IDLE_TIMEOUT)
     front = tuning.fronts()["smc"]
     assert front and "done" in tuning._status.content
-    values = np.array([(p.error, p.chattering) for p in front])
+    values = np.array([p.values for p in front])
     assert sims.pareto.non_dominated(values).all()
     # Drawn: x is log10 max |e|, the SMC front is the series after x.
     data = tuning.chart.data
@@ -147,6 +150,52 @@ def test_a_tiny_tuning_job_shows_its_front_and_a_point_loads_into_the_sliders(ta
         assert tab.config.get(name) == pytest.approx(value)
     assert tab.runs_shown == runs + 1
     assert tab.results["smc"].config.smc == tab.config.smc
+
+
+def test_tuning_takes_the_cli_objectives_and_torque_bound(tab, monkeypatch):
+    short(tab)
+    specs = []
+    real = tuning_module.tune
+
+    def recording(spec, **options):
+        specs.append(spec)
+        return real(spec, **options)
+
+    monkeypatch.setattr(tuning_module, "tune", recording)
+    tuning = tab.tuning
+    tuning.controller.value = "SMC"
+    tuning.trials.value = 8
+    tuning.objectives.value = "max |e| + chattering + peak |τ| over 0-0.5 s"
+    bound = 400.0
+    tuning.max_torque.value = bound
+    tuning.start()
+    time.sleep(0.05)
+    assert tuning.wait_idle(IDLE_TIMEOUT)
+    (spec,) = specs
+    assert spec.objectives == OBJECTIVES and spec.max_torque == bound  # as sims tune's
+    front = tuning.fronts()["smc"]
+    assert front and "done" in tuning._status.content
+    assert all(len(p.values) == 3 and "peak |τ| over 0-0.5 s" in p.label for p in front)
+    assert sims.pareto.non_dominated(np.array([p.values for p in front])).all()
+    for point in front:  # every point shown keeps the bound over the whole run
+        run = sims.simulate(tab.config.with_values({"controller": "smc", **point.params}))
+        assert np.abs(run.torque).max() <= bound
+    assert "peak |τ| over 0-0.5 s" in tuning.chart.title
+
+    tuning.max_torque.value = 1.0  # below any run's peak: no point is feasible
+    tuning.start()
+    time.sleep(0.05)
+    assert tuning.wait_idle(IDLE_TIMEOUT)
+    assert specs[-1].max_torque == 1.0 and tuning.fronts().get("smc", []) == []
+
+
+@pytest.mark.parametrize("bound, says", [(-5.0, "--max-torque: must be a positive number"),
+                                         (math.inf, "--max-torque: must be a positive number")])
+def test_a_bad_torque_bound_is_refused_in_one_line(tab, bound, says):
+    tab.tuning.max_torque.value = bound
+    tab.tuning.start()
+    assert not tab.tuning.busy
+    assert says in tab.tuning._status.content and "cannot start" in tab.tuning._status.content
 
 
 def test_closing_the_tab_cancels_its_tuning_job(server):
