@@ -41,6 +41,10 @@ SHOWN_WHEN_NONE: dict[str, Callable[[SimulationConfig], Any]] = {
     "control_period": lambda config: config.dt,
 }
 SLIDER_STEPS = 1000  # slider resolution over its display range
+# Decimals a float's box keeps of a typed value (viser's boxes cut what is typed to their
+# `precision`, which it derives from the step: 1e-9 typed into g0's box was 0). Values a
+# slider's drag sets are rounded to its step by the slider itself, so they stay short.
+TYPED_DECIMALS = 12
 
 
 def nice_up(x: float) -> float:
@@ -141,6 +145,8 @@ class Field:
             step = _fine_step((default,), p.low)
             self.input = gui.add_number(label, default, min=p.low, max=self._cap, step=step,
                                         hint=_hint(p))
+        if p.kind == "float":
+            self.input.precision = TYPED_DECIMALS
         self.input.disabled = is_none
         self.input.on_update(lambda _: self._changed(on_change))
 
@@ -155,14 +161,16 @@ class Field:
 
     def _changed(self, on_change: Callable[[str], None]) -> None:
         handle = self.input
-        if _uses_slider(self.parameter) and handle.value >= handle.max < self._cap:
-            self._widen(min(self._cap, nice_up(handle.max * 2.0)))
+        # Dragged to the end: twice the range; typed past it: a range that shows the value.
+        # A value past the parameter's bound widens nothing (it is refused).
+        if _uses_slider(self.parameter) and handle.max <= handle.value <= self._cap \
+                and handle.max < self._cap:
+            self._widen(min(self._cap, nice_up(max(handle.max * 2.0, handle.value))))
         on_change(self.parameter.name)
 
     def _widen(self, value: float) -> None:
         low, high, step = self._slider_range(value / 4.0)
         self.input.step = step
-        self.input.precision = max(0, -math.floor(math.log10(step)))
         self.input.min, self.input.max = low, high
 
     def read(self) -> Any:
@@ -256,6 +264,7 @@ class ParameterControls:
             if field.input.label != label:
                 field.input.label = label
             # Tied, the slider shows 2γ/(1+γ) exactly; its box shows the step's digits.
-            digits = max(0, -math.floor(math.log10(field.input.step)))
+            digits = (max(0, -math.floor(math.log10(field.input.step))) if tied
+                      else TYPED_DECIMALS)
             if field.input.precision != digits:
                 field.input.precision = digits

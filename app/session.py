@@ -30,7 +30,7 @@ from concurrent.futures import Executor
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, PRESET_TITLES, ConfigError, SimulationConfig
 
-from . import export, limits, links
+from . import export, limits, links, typed_input
 from .clock import Clock
 from .controls import ParameterControls
 from .fair_share import Turns
@@ -53,12 +53,23 @@ log = logging.getLogger(__name__)
 DEFAULT_PRESET = "paper_case_1"
 PLOT_PANEL_WIDTH = 620
 # An invalid value is left alone this long before it is refused and the widget reverts:
-# while typing "0.5" into a field that must be above 0, "0" is only a step.
+# a slider dragged across values the other settings forbid is only passing them. (Typed
+# values arrive whole, see `app.typed_input`.)
 INVALID_GRACE_S = 1.0
 # After new charts are sent the arm holds still this long, so the browser draws them
 # before its next 3D frame (in software WebGL a frame takes a large part of a second).
 CHART_QUIET_S = 0.5
 TIME_DISPLAY_S = 0.25  # the time slider follows the playback at least this often
+
+
+def human_duration(seconds: float) -> str:
+    """A duration as people say it: "20 s", "5 min", "1 min 30 s", "2 h"."""
+    if seconds < 60:
+        return f"{seconds:g} s"
+    minutes, rest = divmod(round(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    parts = ((hours, "h"), (minutes, "min"), (rest, "s"))
+    return " ".join(f"{amount} {unit}" for amount, unit in parts if amount)
 
 
 class Session:
@@ -116,6 +127,7 @@ class Session:
             self._build_plot_panel(gui)
             self._build_control_panel(gui)
             self.scene = ArmScene(client)
+        typed_input.install(client)
         self.worker = SimulationWorker(
             pool, turns=self.turns, cache=cache, on_result=self._on_result,
             on_progress=self._on_progress, on_error=self._on_error,
@@ -251,7 +263,7 @@ class Session:
             try:
                 config = self._checked_with(name)
             except ConfigError:
-                # Maybe a step of what is being typed: judged once the typing pauses.
+                # Maybe a drag passing by: judged once the value has stood a while.
                 self._clock.call_later(INVALID_GRACE_S, lambda: self._revert_invalid(name))
                 return
             if config == self.config:
@@ -424,10 +436,15 @@ class Session:
         self.playback.redraw()  # paused: the next frame places the cursor
 
     def _on_idle(self) -> None:
+        """The clock's thread: nobody used the tab for the idle pause, which stopped it."""
+        if self.presenter.on:  # a lesson on a projector is watched, not abandoned
+            with self._display_lock:
+                self.playback.touch()
+                self.playback.playing = True
+            return
         self._set_playing(False)
-        minutes = self._clock.idle_pause_s / 60.0
-        self.notify("Playback paused", f"Nobody used this tab for {minutes:g} min; "
-                    "press Play to go on.")
+        self.notify("Playback paused", "Nobody used this tab for "
+                    f"{human_duration(self._clock.idle_pause_s)}; press Play to go on.")
 
     def _set_speed(self) -> None:
         self.playback.speed = float(self._speed.value.lstrip("x"))

@@ -1,0 +1,170 @@
+"""Typed values are applied whole (never a prefix), in any notation, and a refused one
+leaves the value before it in force and in its box; the idle pause speaks in human units
+and spares presenter mode."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from chromium import dashboard_page
+from fakes import IDLE_TIMEOUT, fake_tab
+
+from app import typed_input
+from app.clock import Clock
+from app.controls import TYPED_DECIMALS
+from app.session import human_duration
+
+
+def wait_until(condition, what: str, timeout: float = IDLE_TIMEOUT) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def session(server):
+    with fake_tab(server, autoplay=False) as tab:
+        yield tab
+
+
+def test_the_tab_gets_the_script_that_keeps_keystrokes_in_the_box(session):
+    sources = [getattr(message, "source", None) for message in session.client.scripts]
+    assert typed_input.SCRIPT in sources
+
+
+def test_every_float_box_keeps_the_decimals_of_a_typed_value(session):
+    for name, field in session.controls.fields.items():
+        tied_beta = name == "antsmc.beta" and session.config.antsmc.beta is None
+        if field.parameter.kind == "float" and not tied_beta:
+            assert field.input.precision == TYPED_DECIMALS, name  # g0's was 1: 1e-9 -> 0
+
+
+def test_a_value_typed_past_the_slider_end_is_in_force_and_on_the_slider(session):
+    box = session.controls.handle("antsmc.g0")
+    assert box.max < 500.0
+    box.value = 500.0
+    assert session.worker.wait_idle(IDLE_TIMEOUT)
+    assert session.results["antsmc"].config.antsmc.g0 == 500.0
+    assert box.min <= 500.0 <= box.max <= 1000.0
+    box.value = 15.0
+    assert session.worker.wait_idle(IDLE_TIMEOUT)
+
+
+def test_a_value_past_the_bound_is_refused_and_widens_nothing(session):
+    box = session.controls.handle("antsmc.g0")
+    shown_range, runs = (box.min, box.max), session.worker.runs_started
+    seen = len(session.client.notifications)
+    box.value = 5000.0
+    wait_until(lambda: len(session.client.notifications) > seen, "no refusal")
+    title, body, color = session.client.notifications[-1]
+    assert body == "antsmc.g0: must be in (0, 1000], got 5000.0" and color == "red"
+    assert box.value == 15.0 and session.config.antsmc.g0 == 15.0
+    assert (box.min, box.max) == shown_range
+    assert session.worker.runs_started == runs
+
+
+@pytest.mark.parametrize(("seconds", "said"), [
+    (20, "20 s"), (0.5, "0.5 s"), (300, "5 min"), (90, "1 min 30 s"), (7200, "2 h")])
+def test_a_duration_is_said_as_people_say_it(seconds, said):
+    assert human_duration(seconds) == said
+
+
+def idle_tab(server, idle_s: float):
+    clock = Clock(idle_pause_s=idle_s)
+    return clock, fake_tab(server, autoplay=True, clock=clock)
+
+
+def test_the_idle_pause_says_how_long_nobody_used_the_tab(server):
+    clock, tab = idle_tab(server, 0.5)
+    try:
+        with tab as session:
+            wait_until(lambda: not session.playback.playing, "never paused")
+            wait_until(lambda: session.client.notifications, "no notice", 5.0)
+            title, body, _ = session.client.notifications[-1]
+            assert title == "Playback paused"
+            assert body == "Nobody used this tab for 0.5 s; press Play to go on."
+    finally:
+        clock.close()
+
+
+def test_presenter_mode_keeps_playing_past_the_idle_pause(server):
+    clock, tab = idle_tab(server, 0.5)
+    try:
+        with tab as session:
+            session.presenter.apply(True)
+            session._set_playing(True)
+            time.sleep(2.0)  # four idle pauses
+            assert session.playback.playing
+            assert session.client.notifications == []
+            assert session._play.label == "❚❚ Pause"
+            session.presenter.apply(False)  # a tab left alone again pauses
+            wait_until(lambda: not session.playback.playing, "never paused", 5.0)
+    finally:
+        clock.close()
+
+
+# --- In Chromium: keys typed into the real boxes -------------------------------------------
+
+def number_box(page, session, name: str):
+    """The number box of a parameter: its own input, or the one beside its slider."""
+    uuid = session.controls.handle(name)._impl.uuid
+    own = page.locator(f'input[id="{uuid}"]')
+    if own.count():
+        return own
+    return page.locator(f'[id="{uuid}"]').locator("xpath=..").locator(
+        "input.mantine-NumberInput-input")
+
+
+def type_into(box, text: str, then: str = "Enter") -> None:
+    box.click()
+    box.press("Control+A")
+    box.type(text, delay=30)
+    box.press(then)
+
+
+@pytest.mark.browser
+def test_typed_values_apply_whole_in_any_notation_in_the_browser():
+    with dashboard_page(autoplay=False) as (page, session, _):
+        received: dict[str, list[float]] = {}
+        for name in ("antsmc.g0", "antsmc.kappa", "dt"):
+            handle = session.controls.handle(name)
+            handle.on_update(lambda _, name=name, handle=handle:
+                             received.setdefault(name, []).append(handle.value))
+        notices: list[str] = []
+        notify = session.notify
+        session.notify = lambda title, body, **options: (notices.append(body),
+                                                         notify(title, body, **options))
+        g0 = number_box(page, session, "antsmc.g0")
+        runs = session.worker.runs_started
+
+        type_into(g0, "5000")  # beyond g0's range: refused, no prefix ran
+        wait_until(lambda: notices, "no refusal")
+        assert notices == ["antsmc.g0: must be in (0, 1000], got 5000.0"]
+        wait_until(lambda: g0.input_value() == "15", "the box kept the refused value")
+        assert session.config.antsmc.g0 == 15.0
+        assert received["antsmc.g0"] == [5000.0, 15.0]  # what it got, and our revert
+        assert session.worker.runs_started == runs
+
+        for name, text, value in (("antsmc.g0", "2.5e1", 25.0),
+                                  ("antsmc.g0", "1.2345e1", 12.345),
+                                  ("antsmc.kappa", "1e-3", 1e-3),
+                                  ("dt", "5e-4", 5e-4)):
+            received.clear()
+            runs = session.worker.runs_started
+            if name == "dt":
+                page.get_by_text("Simulation", exact=True).click()  # open its folder
+            box = number_box(page, session, name)
+            type_into(box, text)
+            wait_until(lambda name=name, value=value: session.config.get(name) == value,
+                       f"{text} never came into force")
+            assert session.worker.wait_idle(IDLE_TIMEOUT)
+            assert received[name] == [value], text  # one value, not its prefixes
+            assert session.worker.runs_started == runs + 1, text
+            assert session.results["antsmc"].config.get(name) == value
+            assert float(box.input_value()) == value
+
+        type_into(g0, "3e1", then="Tab")  # leaving the box applies it too
+        wait_until(lambda: session.config.antsmc.g0 == 30.0, "the blur applied nothing")
+
