@@ -1,9 +1,12 @@
 """Robustness bands: the tab's Monte Carlo over the plant, drawn as shaded bands.
 
 After a tab's nominal run is shown, and while the "Monte Carlo" box is ticked, the panel
-runs N plants (`sims.sweep.monte_carlo_plants`: the mismatch, payload, disturbance and
-noise magnitudes of the current settings, the same N plants for every controller) for
-each controller at BACKGROUND priority (`app.background`). Each finished plant is
+runs N plants (`sims.sweep.monte_carlo_plants` around the current settings, the same N
+plants for every controller) for each controller at BACKGROUND priority
+(`app.background`). The plants spread over the tab's own link mass, inertia and payload
+magnitudes, by default `sims.robustness.PLANT_SPREAD` (what `python -m sims figures`
+draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
+the tab says which (`spread_text`). Each finished plant is
 reduced at once to the min and max of its error and torque per time bucket (the edges
 of the nominal charts, `app.plots.time_edges`), so N = 500 costs a few tens of MB, not
 the full series. Across the plants, per bucket, the charts get a shaded band from the
@@ -33,7 +36,8 @@ import numpy as np
 import pandas as pd
 
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
-from sims.robustness import spread_text
+from sims.parameters import parameter
+from sims.robustness import PLANT_SPREAD, spread_text
 from sims.sweep import monte_carlo_plants
 from sims.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
@@ -52,10 +56,15 @@ from .plots import (
     envelope,
     log_magnitude,
     time_edges,
+    unlisted,
 )
 from .worker import RunOutcome
 
 MIN_PLANTS, MAX_PLANTS, DEFAULT_PLANTS = 10, 500, 50
+# The spread's sliders: (parameter, label, factor from the parameter to the slider, step).
+SPREAD_SLIDERS = (("mismatch.mass_error", "Link masses ± (%)", 100.0, 1.0),
+                  ("mismatch.inertia_error", "Link inertias ± (%)", 100.0, 1.0),
+                  ("mismatch.payload", "Payload up to (kg)", 1.0, 0.1))
 BAND_LOW, BAND_HIGH = 0.05, 0.95  # the shaded band: these quantiles over the plants
 REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
@@ -162,11 +171,14 @@ def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set:
         if band.worst_low is not None:
             lines.append((band.worst_low, f"{label} worst", {"width": 0.8, "dash": [2, 3]}))
         fills.append({"series": (len(series), len(series) + 1), "fill": color + "2e"})
-        for values, text, style in lines:
+        for i, (values, text, style) in enumerate(lines):
             column = np.repeat(values[joint], 2)  # both points of each bucket
             data.append(log_magnitude(column) if log else column)
-            series.append({"label": text, "stroke": color, "spanGaps": True,
-                           "points": {"show": False}, **style})
+            line = {"label": text, "stroke": color, "spanGaps": True,
+                    "points": {"show": False}, **style}
+            # One legend entry per band: its first line names them all.
+            series.append({**line, "label": f"{label} band p{100 * BAND_LOW:g}-"
+                           f"p{100 * BAND_HIGH:g}, worst dotted"} if i == 0 else unlisted(line))
     return tuple(data), tuple(series), tuple(fills) or None
 
 
@@ -258,16 +270,28 @@ class RobustnessPanel:
             gui.add_markdown(
                 "**Monte Carlo bands**: after each run, the same N random plants for every "
                 "controller, drawn on the Error and Torque plots as a 5-95 % band and the "
-                "worst plant; summary under the metrics. Set the spread in *Plant*: "
-                "mismatch and noise.")
+                "worst plant; summary under the metrics. Each plant draws its link masses, "
+                "inertias and payload from the spread below (by default that of "
+                "`python -m sims figures`), its disturbance scale from 0 to twice the "
+                "current one, and fresh sensor noise at the current level.")
             self.enabled = gui.add_checkbox("Monte Carlo", False,
                                             hint="Runs below every tab's interactive reruns.")
             self.plants = gui.add_slider("Plants N", MIN_PLANTS, MAX_PLANTS, 10, DEFAULT_PLANTS)
+            self.spread = {
+                name: gui.add_slider(label, 0.0, parameter(name).high * factor, step,
+                                     PLANT_SPREAD[name] * factor,
+                                     hint=f"{parameter(name).label}: each plant draws "
+                                          "within this. Not the nominal run's plant.")
+                for name, label, factor, step in SPREAD_SLIDERS}
+            self._spread_text = gui.add_html("")
             self._status = gui.add_html(self._status_html("off"))
         self._runner = JobRunner("robustness-bands")
-        self._settings = (False, DEFAULT_PLANTS)
+        self._settings = (False, DEFAULT_PLANTS, self._spread_values())
+        self._show_spread(current_config())
         self.enabled.on_update(lambda _: self._restart())
         self.plants.on_update(lambda _: self._restart())
+        for slider in self.spread.values():
+            slider.on_update(lambda _: self._restart())
         charts.bands_of = self.bands_of
 
     # Any thread.
@@ -285,12 +309,27 @@ class RobustnessPanel:
     def wait_idle(self, timeout: float | None = None) -> bool:
         return self._runner.wait_idle(timeout)
 
+    def plant_base(self, config: SimulationConfig) -> SimulationConfig:
+        """The config the plants are drawn around: `config` with the tab's spread."""
+        return config.with_values(self._spread_values())
+
+    def _spread_values(self) -> dict[str, float]:
+        return {name: float(self.spread[name].value) / factor
+                for name, _, factor, _ in SPREAD_SLIDERS}
+
+    def _show_spread(self, config: SimulationConfig) -> None:
+        self._spread_text.content = (
+            '<div id="robustness-spread" style="font-size:0.8em">Drawn: '
+            f"{html.escape(spread_text(self.plant_base(config)))}</div>")
+
     def on_result(self, outcome: RunOutcome) -> None:
         """A nominal result is shown: start its Monte Carlo (if the box is ticked)."""
+        self._show_spread(outcome.config)
         with self._lock:
             previous, self._nominal = self._nominal, outcome
             kept = (previous is not None and previous.config == outcome.config
-                    and self._settings == (self.enabled.value, int(self.plants.value))
+                    and self._settings == (self.enabled.value, int(self.plants.value),
+                                           self._spread_values())
                     and (self._published is not None or self._runner.busy))
         if not kept:
             self._restart()
@@ -302,12 +341,14 @@ class RobustnessPanel:
 
     # The callback threads and the worker thread.
     def _restart(self) -> None:
-        enabled, n = self.enabled.value, int(self.plants.value)
+        enabled, n, spread = self.enabled.value, int(self.plants.value), self._spread_values()
         with self._lock:
             outcome, had_bands = self._nominal, self._published is not None
-            self._published, self._settings = None, (enabled, n)
+            self._published, self._settings = None, (enabled, n, spread)
+        if outcome is not None:
+            self._show_spread(outcome.config)
         if enabled and outcome is not None:
-            self._runner.start(lambda stopped: self._run(outcome, n, stopped))
+            self._runner.start(lambda stopped: self._run(outcome, n, spread, stopped))
         else:
             self._runner.cancel()
             self._status.content = self._status_html("off" if not enabled else
@@ -317,10 +358,12 @@ class RobustnessPanel:
             self._redraw()
 
     # The runner's thread.
-    def _run(self, outcome: RunOutcome, n: int, stopped: Callable[[], bool]) -> None:
+    def _run(self, outcome: RunOutcome, n: int, spread: dict[str, float],
+             stopped: Callable[[], bool]) -> None:
         config = outcome.config
         edges = nominal_edges(outcome.results)
-        plants = {name: monte_carlo_plants(config.with_values({"controller": name}), n,
+        base = config.with_values(spread)
+        plants = {name: monte_carlo_plants(base.with_values({"controller": name}), n,
                                            MONTE_CARLO_SEED) for name in CONTROLLERS}
         order = [plants[name][i] for i in range(n) for name in CONTROLLERS]
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in CONTROLLERS}
@@ -338,8 +381,7 @@ class RobustnessPanel:
                 self._publish(outcome, extremes, rows, n, stale)
                 next_draw = time.monotonic() + REDRAW_S
 
-        self._status.content = self._status_html(f"0 of {n} plants per controller · "
-                                                 f"{spread_text(config)}")
+        self._status.content = self._status_html(f"0 of {n} plants per controller")
         run_batch(self._pool, self._turns, order, stopped=stale, on_result=finished,
                   in_flight=self._turns.slots)
         self._publish(outcome, extremes, rows, n, stale)
@@ -364,7 +406,7 @@ class RobustnessPanel:
         done = min(plants.values())
         state = "done" if done == n else "running"
         self._status.content = self._status_html(
-            f"{state}: {done} of {n} plants per controller · {spread_text(outcome.config)}")
+            f"{state}: {done} of {n} plants per controller")
         self._table.content = summary_html(table, len(rows), n * len(CONTROLLERS))
         self._redraw()
 

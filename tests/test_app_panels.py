@@ -23,6 +23,7 @@ from app.background import JobRunner
 from app.plots import envelope
 from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
+from sims.robustness import PLANT_SPREAD
 from sims.sweep import monte_carlo_plants
 from sims.tune import OBJECTIVES
 
@@ -55,7 +56,8 @@ def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
     # The worst plant's envelope, from the same plants run one by one.
     edges = nominal_edges(tab.results)
     peaks = []
-    for plant in monte_carlo_plants(tab.config.with_values({"controller": "smc"}), 10):
+    base = tab.robustness.plant_base(tab.config)
+    for plant in monte_carlo_plants(base.with_values({"controller": "smc"}), 10):
         run = sims.simulate(plant)
         pairs = envelope(run.time, run.tracking_error[:, 0], edges).reshape(-1, 2)
         peaks.append(np.fmax(np.abs(pairs[:, 0]), np.abs(pairs[:, 1])))
@@ -79,6 +81,41 @@ def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
     # Off again: the bands go.
     tab.robustness.enabled.value = False
     assert tab.charts.handles[0].bands is None
+
+
+def test_the_bands_spread_as_the_figures_do_by_default_and_say_so(tab, monkeypatch):
+    drawn = []
+    real = robustness.run_batch
+
+    def recording(pool, turns, configs, **options):
+        drawn.append(configs)
+        return real(pool, turns, configs, **options)
+
+    monkeypatch.setattr(robustness, "run_batch", recording)
+    assert tab.apply_config(tab.config.with_values({"duration": 1.0, "window_start": 0.2}))
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    assert tab.config.mismatch.mass_error == 0 and tab.config.mismatch.payload == 0
+    tab.robustness.plants.value = 10
+    tab.robustness.enabled.value = True
+    time.sleep(0.05)
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    # The plants `python -m sims figures` draws around the same settings.
+    figures_base = tab.config.with_values(PLANT_SPREAD)
+    expected = monte_carlo_plants(figures_base.with_values({"controller": "antsmc"}), 10)
+    (first,) = drawn
+    assert [c for c in first if c.controller == "antsmc"] == expected
+    payloads = [c.mismatch.payload for c in first]
+    assert 0 < min(payloads) < max(payloads) < PLANT_SPREAD["mismatch.payload"]
+    spread = tab.robustness._spread_text.content
+    assert "link masses ±20 %, inertias ±20 %, payload 0-5 kg" in spread
+
+    # The tab's spread is its own: none at all leaves only the disturbance and noise.
+    for slider in tab.robustness.spread.values():
+        slider.value = 0.0
+    time.sleep(0.05)
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    assert "link masses ±0 %, inertias ±0 %, payload 0-0 kg" in tab.robustness._spread_text.content
+    assert all(c.mismatch.payload == 0 and c.mismatch.mass_error == 0 for c in drawn[-1])
 
 
 def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypatch):
