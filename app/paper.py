@@ -103,7 +103,7 @@ def card_html(state: ClaimState) -> str:
     color = COLORS[verdict]
     headline = (f"waiting for {state.waiting}" if state.outcome is None else verdict)
     measured = ("–" if state.outcome is None else html.escape(state.outcome.measured))
-    return (f'<div id="paper-claim-{claim.id}" data-verdict="{verdict}" '
+    return (f'<div id="paper-claim-{claim.id}" data-verdict="{verdict}" class="paper-text" '
             f'style="font-size:0.78em;border-left:3px solid {color};padding:1px 0 1px 6px">'
             f'<div><b style="color:{color}">{MARKS[verdict]} {html.escape(headline)}</b> · '
             f"{html.escape(claim.source)}</div>"
@@ -152,10 +152,12 @@ class PaperPanel:
         self._complete: SimulationConfig | None = None  # both cases shown for this config
         self._cards, self._buttons = {}, {}
         with panel.add_tab("Paper"):
-            gui.add_markdown(
-                "**The paper's claims** (Sec. IV-V), each checked on this tab's runs at the "
-                "current settings; the other case runs in the background. *Show* sets up the "
-                "**Plots** tab to show the claim (its case, plot and time span).")
+            # HTML, not markdown: presenter mode enlarges the `paper-text` class.
+            gui.add_html(
+                '<div class="paper-text" style="font-size:0.875em"><b>The paper\'s claims</b> '
+                "(Sec. IV-V), each checked on this tab's runs at the current settings; the "
+                "other case runs in the background. <i>Show</i> sets up the <b>Plots</b> tab "
+                "to show the claim (its case, plot and time span).</div>")
             self._status = gui.add_html(self._status_html("waiting for the first run"))
             self._shown = gui.add_html(self._shown_html(None))
             self._whole = gui.add_button("Show the whole run",
@@ -271,9 +273,11 @@ class PaperPanel:
 
     @staticmethod
     def _status_html(text: str) -> str:
-        return f'<div id="paper-status" style="font-size:0.8em">{html.escape(text)}</div>'
+        return (f'<div id="paper-status" class="paper-text" style="font-size:0.8em">'
+                f"{html.escape(text)}</div>")
 
     @staticmethod
     def _shown_html(view: ClaimView | None) -> str:
         text = "" if view is None else f"Plots tab set to {view.text()}"
-        return f'<div id="paper-shown" style="font-size:0.8em">{html.escape(text)}</div>'
+        return (f'<div id="paper-shown" class="paper-text" style="font-size:0.8em">'
+                f"{html.escape(text)}</div>")

@@ -35,6 +35,16 @@ CURSOR_COLOR = "#7048e8"
 PRESENTER_AXIS_FONTS = {"font": "16px sans-serif", "labelFont": "bold 15px sans-serif",
                         "labelSize": 24}
 SUBSCRIPTS = "₁₂₃"
+# A legend names each group of lines once (an overlay in presenter mode, a controller's
+# Monte Carlo band): uPlot gives a series' `class` to its legend row, and this style
+# hides the rows of the group's other lines. The lines stay drawn.
+UNLISTED = "legend-unlisted"
+LEGEND_CSS = f"<style>.uplot .u-legend .{UNLISTED} {{ display: none !important; }}</style>"
+
+
+def unlisted(series: dict) -> dict:
+    """A series' options with its legend row hidden (see `UNLISTED`)."""
+    return {**series, "class": UNLISTED}
 
 
 def time_edges(duration: float, n_samples: int, max_points: int = MAX_POINTS) -> np.ndarray:
@@ -113,6 +123,7 @@ class Quantity:
     read: Callable[[SimulationResult], np.ndarray | None]
     figure: str
     with_desired: bool = False
+    short_title: str = ""  # presenter mode, if the title is too long for one line
 
 
 QUANTITIES: dict[str, Quantity] = {
@@ -123,7 +134,8 @@ QUANTITIES: dict[str, Quantity] = {
     "Sliding s": Quantity("sliding variable", "s", "", lambda r: r.sliding_variable,
                           "Fig. 9/10"),
     "Gain Ψ̂": Quantity("adaptive gain of the proposed law", "Ψ̂", "rad/s²",
-                       lambda r: r.adaptive_gain, "Fig. 11/12"),
+                       lambda r: r.adaptive_gain, "Fig. 11/12",
+                       short_title="ANTSMC adaptive gain"),
 }
 
 
@@ -188,10 +200,11 @@ def chart_data(
         data.append(decimated(longest, "desired", longest.q_des))
         series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
                        "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
-    runs = [(o.results, o.label + " · ", {"dash": OVERLAY_DASHES[i % len(OVERLAY_DASHES)],
-                                        "width": 1.2, "alpha": 0.6})
+    runs = [(o.results, o.label, {"dash": OVERLAY_DASHES[i % len(OVERLAY_DASHES)],
+                                  "width": 1.2, "alpha": 0.6})
             for i, o in enumerate(overlays)]
-    for runs_of, prefix, style in [*runs, (results, "", {"width": 1.2})]:
+    for runs_of, overlay, style in [*runs, (results, "", {"width": 1.2})]:
+        listed = 0
         for name in DRAW_ORDER:
             result = runs_of.get(name)
             if name not in view.visible or result is None:
@@ -200,24 +213,31 @@ def chart_data(
             if values is None:
                 continue
             data.append(decimated(result, view.quantity, values))
-            series.append({"label": prefix + name.upper(), "stroke": COLORS[name],
-                           "spanGaps": True, "points": {"show": False}, **style})
+            line = {"label": f"{overlay} · {name.upper()}" if overlay else name.upper(),
+                    "stroke": COLORS[name], "spanGaps": True, "points": {"show": False},
+                    **style}
+            if overlay and view.presenter:  # one legend entry per overlay: fewer lines
+                line = {**line, "label": overlay} if listed == 0 else unlisted(line)
+            listed += 1
+            series.append(line)
     if log:
-        data, series = _with_references(data, series, longest.config.case, view.visible)
+        data, series = _with_references(data, series, longest.config.case, view)
     return tuple(data), tuple(series)
 
 
 def _with_references(data: list[np.ndarray], series: list[dict], case: str,
-                     visible: tuple[str, ...]) -> tuple[list[np.ndarray], list[dict]]:
+                     view: View) -> tuple[list[np.ndarray], list[dict]]:
     """The log-error chart with the paper's stated error orders of `case` (sims.claims) as
-    thin dash-dot-dot lines at log10 = k, put first so the runs draw over them."""
+    thin dash-dot-dot lines at log10 = k, put first so the runs draw over them (in
+    presenter mode without the unit: the title has it, and the legend needs the room)."""
     levels, styles = [], []
+    unit = "" if view.presenter else " rad"
     for names, k in stated_error_orders(case):
-        if not set(names) & set(visible):
+        if not set(names) & set(view.visible):
             continue
         who = ", ".join(name.upper() for name in names)
         levels.append(np.full(len(data[0]), float(k)))
-        styles.append({"label": f"paper: {who} ~{order_text(k)} rad",
+        styles.append({"label": f"paper: {who} ~{order_text(k)}{unit}",
                        "stroke": COLORS[names[0]] if len(names) == 1 else REFERENCE_COLOR,
                        "points": {"show": False}, **REFERENCE_STYLE})
     return data[:1] + levels + data[1:], series[:1] + styles + series[1:]
@@ -262,6 +282,9 @@ def chart_title(view: View, joint: int) -> str:
     quantity = QUANTITIES[view.quantity]
     what = "log₁₀ |tracking error|, bucket max" if (
         view.quantity == "Error" and view.log_error) else quantity.title
+    if view.presenter:  # a title of one line at the presenter's font (app.presenter)
+        what = "log₁₀ |error|, bucket max" if what.startswith("log") else (
+            quantity.short_title or what)
     if view.presenter and quantity.unit:  # its y label has no room for the unit
         what += f", {quantity.unit}"
     span = "" if view.time_range is None else (
@@ -293,6 +316,7 @@ class JointCharts:
             )
             for joint in range(3)
         ]
+        self._legend_style = gui.add_html(LEGEND_CSS)
         self._view: View | None = None
         self._cursor_time: float | None = None
 

@@ -15,7 +15,10 @@ What viser 1.1.1 offers, and what this uses of it:
 At a 1280x720 window the three joints' charts fill the plot panel, and the metrics
 table moves next to the status line at the top of the main panel (a copy of the table
 shown while the mode is on), so both are in view without scrolling; the arm in the
-middle gets what is left.
+middle gets what is left, 320 px: enough for the three arms side by side. A chart's
+title is kept to one line (`app.plots.chart_title`) and its legend names an overlay once
+(`app.plots.chart_data`), so no view grows past the window. The Paper tab's text
+(class `paper-text`) is enlarged too.
 """
 
 from __future__ import annotations
@@ -26,20 +29,26 @@ from collections.abc import Callable
 from .plots import JointCharts
 
 NORMAL_MAIN_PANEL_WIDTH = 384  # px: viser's "large" control width, 24 em of 16 px
-PRESENTER_PLOT_PANEL_WIDTH = 600  # px
+# px: 1280 - 520 - 440 leaves the 3D view 320 px, room for the three side-by-side arms
+# and their labels in `app.scene`'s camera framing (tests/test_app_fit.py checks both).
+PRESENTER_PLOT_PANEL_WIDTH = 520
 PRESENTER_MAIN_PANEL_WIDTH = 440  # px: the metrics table at 15 px, row names on one line
-# Canvas heights (px) of joints 1-3 that fit a 720 px window with a legend of two lines
-# (the log-error view's reference levels have long names): the legend is shown once,
+# Canvas heights (px) of joints 1-3 that fit a 720 px window with a legend of four lines
+# (the log-error view with its reference levels, an overlay and bands): it is shown once,
 # under the first chart (the series are the same), the third chart holds the time axis
 # label, and the y axes are labelled without their unit (the titles carry it).
-PRESENTER_CHART_HEIGHTS = (101, 101, 125)
+PRESENTER_CHART_HEIGHTS = (96, 96, 120)
 PRESENTER_CSS = """<style id="presenter-style">
-.uplot .u-title { font-size: 17px !important; padding: 2px 0 0 0 !important; }
-.uplot .u-legend { font-size: 14px !important; margin: -0.4em 0 0 0 !important; }
+.uplot .u-title { font-size: 17px !important; padding: 2px 0 0 0 !important;
+                  white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
+.uplot .u-legend { font-size: 14px !important; margin: -0.4em 0 0 0 !important;
+                   line-height: 1.25; }
+.uplot .u-legend th, .uplot .u-legend td { padding: 0 2px !important; }
 .metrics-block { font-size: 15px !important; }
 #metrics-table td, #metrics-table th { padding: 0 5px !important; line-height: 1.25; }
 #metrics-table td:first-child { white-space: nowrap; }
 #sim-status { font-size: 17px !important; }
+.paper-text { font-size: 15px !important; }
 </style>"""
 
 

@@ -1,0 +1,175 @@
+"""Presenter mode at 1280x720 (issue 15, bug 3): every plot view of the lesson fits the
+window with the three arms side by side at x1000, a run history overlay and the Monte
+Carlo bands on: each chart, its one-line title and its legend inside the viewport, no
+legend row wrapping out of it, one legend entry per overlay and per band; and the 3D
+view shows the three arms, each arm's whole playback and its label inside the canvas
+with the labels apart. Headless Chromium; screenshots of each view in test-output/."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from chromium import OUTPUT, WAIT_MS, dashboard_page
+
+from app.plots import View, chart_title
+from app.robustness import view_key
+from app.scene import CAMERAS, LABEL_HEIGHT, SIDE_BY_SIDE
+from app.teach import LAYOUT_TITLES
+from sims import CONTROLLERS
+from sims.puma560 import tool_positions
+
+WIDTH, HEIGHT = 1280, 720
+# viser's labels (viser/client/src/label): 12 CSS px text in this font stack, padded by
+# 0.2 of a line (taken as 1.2 em) in both directions.
+LABEL_FONT = ('12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", '
+              '"Helvetica Neue", Arial, sans-serif')
+LABEL_LINE_PX = 1.2 * 12
+LABEL_PAD_PX = 0.2 * LABEL_LINE_PX
+VIEWS = {"angle": ("Angle", False), "error": ("Error", False), "log_error": ("Error", True),
+         "torque": ("Torque", False), "sliding": ("Sliding s", False),
+         "gain": ("Gain Ψ̂", False)}
+
+
+def wait_until(condition, what: str) -> None:
+    deadline = time.monotonic() + WAIT_MS / 1000
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def runs_shown(page) -> int:
+    return int(page.evaluate("Number(document.querySelector('#sim-status')?.dataset.runs)"))
+
+
+@pytest.fixture(scope="module")
+def lesson():
+    """Presenter mode on at 1280x720, three arms side by side at x1000, the first run
+    overlaid on a second, and the bands of 10 plants."""
+    with dashboard_page(width=WIDTH, height=HEIGHT) as (page, session, _):
+        page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event("click")
+        wait_until(lambda: session.view.presenter, "presenter mode")
+        session.arm_view.layout.value = LAYOUT_TITLES[SIDE_BY_SIDE]
+        session.arm_view.magnification.value = "x1000"
+        session.history.history.transient_s = 0.0  # the test changes g₀ faster than a user
+        session.history.show_current()
+        assert session.apply_config(session.config.with_values({"antsmc.g0": 25.0}))
+        wait_until(lambda: runs_shown(page) >= 2, "the second run")
+        assert session.worker.wait_idle(WAIT_MS / 1000)
+        session.robustness.plants.value = 10
+        session.robustness.enabled.value = True
+        time.sleep(0.05)
+        assert session.robustness.wait_idle(WAIT_MS / 1000)
+        yield page, session
+
+
+def show_view(page, session, quantity: str, log_error: bool) -> View:
+    """Show a plot view and wait until the page's three chart titles are its titles."""
+    session._set_view(quantity=quantity, log_error=log_error)
+    view = session.view
+    titles = [chart_title(view, joint) for joint in range(3)]
+    page.wait_for_function(
+        """titles => JSON.stringify([...document.querySelectorAll('.uplot .u-title')]
+                                    .map(t => t.textContent)) === JSON.stringify(titles)""",
+        arg=titles, timeout=WAIT_MS, polling="raf")
+    page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    return view
+
+
+LAYOUT_JS = """() => {
+    const box = e => { const r = e.getBoundingClientRect();
+                       return [r.left, r.top, r.right, r.bottom]; };
+    const shown = e => getComputedStyle(e).display !== 'none';
+    return {
+        charts: [...document.querySelectorAll('.uplot')].map(box),
+        titles: [...document.querySelectorAll('.uplot .u-title')].map(
+            t => [t.scrollWidth, t.clientWidth, t.getBoundingClientRect().height]),
+        legends: [...document.querySelectorAll('.uplot .u-legend')].filter(
+            l => l.getBoundingClientRect().height > 0).map(l => ({
+                box: box(l),
+                rows: [...l.querySelectorAll('.u-series')].filter(shown).map(
+                    r => r.textContent.trim())})),
+        scrolled: [scrollX, scrollY],
+    };
+}"""
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+@pytest.mark.parametrize("name", VIEWS)
+def test_every_plot_view_fits_1280x720_in_presenter_mode(lesson, name):
+    page, session = lesson
+    view = show_view(page, session, *VIEWS[name])
+    found = page.evaluate(LAYOUT_JS)
+    OUTPUT.mkdir(exist_ok=True)
+    page.screenshot(path=OUTPUT / f"fit_presenter_{name}.png")
+    assert found["scrolled"] == [0, 0]
+    assert len(found["charts"]) == 3 and len(found["legends"]) == 1, found
+    legend = found["legends"][0]
+    for left, top, right, bottom in [*found["charts"], legend["box"]]:
+        assert 0 <= left < right <= WIDTH and 0 <= top < bottom <= HEIGHT, found
+    title_px = found["titles"][0][2]
+    for scroll_width, client_width, height in found["titles"]:
+        assert scroll_width <= client_width, found  # the whole title shows...
+        assert height == title_px  # ...on one line, as the first's
+    rows = legend["rows"]
+    overlay = session.history.history.entries[0].name
+    assert sum(overlay in row for row in rows) == 1, rows  # one entry for its three lines
+    assert sum(row.endswith("5-95 %") for row in rows) == (3 if view_key(view) else 0), rows
+    assert not any(row.endswith((" p5", " worst")) for row in rows), rows
+
+
+def project(points: np.ndarray, camera, width: float, height: float) -> np.ndarray:
+    """Pixel positions (N, 2) in a canvas of these CSS px of world points (N, 3), as
+    three.js's perspective camera at the client's reported pose draws them."""
+    position, look_at = np.asarray(camera.position), np.asarray(camera.look_at)
+    forward = (look_at - position) / np.linalg.norm(look_at - position)
+    right = np.cross(forward, camera.up_direction)
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    offset = points - position
+    depth = offset @ forward
+    assert np.all(depth > 0), "behind the camera"
+    half_height = np.tan(camera.fov / 2)  # fov: vertical, rad
+    half_width = half_height * width / height
+    x = width / 2 * (1 + (offset @ right) / depth / half_width)
+    y = height / 2 * (1 - (offset @ up) / depth / half_height)
+    return np.column_stack([x, y])
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_the_three_arms_and_their_labels_fit_the_3d_view_in_presenter_mode(lesson):
+    page, session = lesson
+    scene = session.scene
+    wait_until(lambda: scene.side["ntsmc"].label.text.endswith("error x1000"), "the labels")
+    canvas = page.evaluate("""() => { const c = [...document.querySelectorAll('canvas')]
+        .find(c => !c.closest('.uplot')); const r = c.getBoundingClientRect();
+        return [r.left, r.top, r.width, r.height]; }""")
+    _, _, width, height = canvas
+    camera = session.client.camera
+    wait_until(lambda: np.allclose(camera.position, CAMERAS[SIDE_BY_SIDE][0], atol=1e-3),
+               "the client at the side-by-side camera")
+    page.screenshot(path=OUTPUT / "fit_presenter_three_arms.png")
+    labels = []
+    for name in CONTROLLERS:
+        side = scene.side[name]
+        base = np.asarray(side.root.position)
+        # Every pose the arm takes in the playback: its flange, its base and shoulder.
+        flange = tool_positions(side.track.angles[:, :3]) + base
+        drawn = project(np.vstack([flange, base, base + (0, 0, 0.7)]), camera, width, height)
+        assert drawn[:, 0].min() >= 0 and drawn[:, 0].max() <= width, (name, canvas)
+        assert drawn[:, 1].min() >= 0 and drawn[:, 1].max() <= height, (name, canvas)
+        text_px = page.evaluate("""([font, text]) => { const c = document.createElement(
+            'canvas').getContext('2d'); c.font = font; return c.measureText(text).width; }""",
+                                [LABEL_FONT, side.label.text])
+        (x, y), = project((base + (0, 0, LABEL_HEIGHT))[None, :], camera, width, height)
+        half = (text_px + LABEL_PAD_PX) / 2  # anchored at its bottom centre
+        labels.append((x - half, y - LABEL_LINE_PX - LABEL_PAD_PX, x + half, y))
+    for left, top, right, bottom in labels:
+        assert 0 <= left < right <= width and 0 <= top < bottom <= height, (labels, canvas)
+    for i, a in enumerate(labels):
+        for b in labels[i + 1:]:
+            apart = a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
+            assert apart, ("labels overlap", labels)
