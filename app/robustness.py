@@ -177,8 +177,8 @@ def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set:
             line = {"label": text, "stroke": color, "spanGaps": True,
                     "points": {"show": False}, **style}
             # One legend entry per band: its first line names them all.
-            series.append({**line, "label": f"{label} band p{100 * BAND_LOW:g}-"
-                           f"p{100 * BAND_HIGH:g}, worst dotted"} if i == 0 else unlisted(line))
+            series.append({**line, "label": f"{label} {100 * BAND_LOW:g}-{100 * BAND_HIGH:g} %"}
+                          if i == 0 else unlisted(line))
     return tuple(data), tuple(series), tuple(fills) or None
 
 

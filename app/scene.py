@@ -49,7 +49,9 @@ LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
 SIDE_SPACING = 1.8  # m between the side-by-side arms' bases (the arm reaches ~0.9 m)
 LABEL_HEIGHT = 1.3  # m above an arm's base, just over the shoulder
 CAMERAS = {ONE_ARM: ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6)),  # (position, look at)
-           SIDE_BY_SIDE: ((5.6, -0.4, 2.4), (0.0, -0.1, 0.5))}
+           # From behind the first arm, up and aside: the row runs up the screen, so the
+           # three arms and their labels fit a narrow view (presenter mode: 320 px).
+           SIDE_BY_SIDE: ((1.5, -4.5, 3.5), (0.0, -0.6, 0.3))}
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
