@@ -102,8 +102,8 @@ class Overlay:
     results: Runs
 
     def in_full(self) -> Overlay:
-        """The overlay with its full runs: the kept ones run again (a second or two for a
-        paper-length run; the kernel is deterministic, so they are the same runs)."""
+        """The overlay with its full runs: the kept ones run again (0.06 s for a
+        paper-length run here; the kernel is deterministic, so they are the same runs)."""
         return replace(self, results=kept_runs.in_full(self.results))
 
 
