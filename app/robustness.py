@@ -177,7 +177,7 @@ def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set:
             line = {"label": text, "stroke": color, "spanGaps": True,
                     "points": {"show": False}, **style}
             # One legend entry per band: its first line names them all.
-            series.append({**line, "label": f"{label} {100 * BAND_LOW:g}-{100 * BAND_HIGH:g} %"}
+            series.append({**line, "label": f"{label} p{100 * BAND_LOW:g}-p{100 * BAND_HIGH:g}"}
                           if i == 0 else unlisted(line))
     return tuple(data), tuple(series), tuple(fills) or None
 

@@ -116,7 +116,7 @@ def test_every_plot_view_fits_1280x720_in_presenter_mode(lesson, name):
     rows = legend["rows"]
     overlay = session.history.history.entries[0].name
     assert sum(overlay in row for row in rows) == 1, rows  # one entry for its three lines
-    assert sum(row.endswith("5-95 %") for row in rows) == (3 if view_key(view) else 0), rows
+    assert sum(row.endswith(" p5-p95") for row in rows) == (3 if view_key(view) else 0), rows
     assert not any(row.endswith((" p5", " worst")) for row in rows), rows
 
 
