@@ -169,10 +169,10 @@ def _handle(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
-        args = make_parser().parse_args(argv)
-        code = _handle(args)
-        sys.stdout.flush()  # here, not at exit, so that a closed pipe is caught below
-        return code
+        try:
+            return _handle(make_parser().parse_args(argv))
+        finally:  # also after --help: flushed here, not at exit, so a closed pipe is caught
+            sys.stdout.flush()
     except BrokenPipeError:
         # The reader stopped (`| head`): quiet, and nothing left to flush at exit.
         devnull = os.open(os.devnull, os.O_WRONLY)

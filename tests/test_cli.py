@@ -202,23 +202,37 @@ def test_sweeps_and_tuning_start_from_the_same_base_flags_as_a_run(tmp_path, com
         {"antsmc.g0": 25.0, "case": "sat", "smc.c": 3.0})
 
 
-def _run_into_closed_pipe(arguments: list[str], cwd) -> subprocess.CompletedProcess:
+def _run_into_closed_pipe(arguments: list[str], cwd,
+                          unbuffered: bool = True) -> subprocess.CompletedProcess:
     """The real CLI with stdout a pipe whose reader is gone before the first write (the
-    deterministic form of `| head -1` exiting early)."""
+    deterministic form of `| head -1` exiting early); stdout unbuffered (each print
+    fails at once) or buffered (the flush fails)."""
+    env = {name: value for name, value in os.environ.items() if name != "PYTHONUNBUFFERED"}
+    if unbuffered:
+        env["PYTHONUNBUFFERED"] = "1"
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
         return subprocess.run([sys.executable, "-m", "sims", *arguments], stdout=write_end,
-                              stderr=subprocess.PIPE, text=True, timeout=300, cwd=cwd)
+                              stderr=subprocess.PIPE, text=True, timeout=300, cwd=cwd, env=env)
     finally:
         os.close(write_end)
 
 
-@pytest.mark.parametrize("arguments", [["params"], ["compare", "--duration", "6"]])
-def test_a_reader_that_closes_the_pipe_ends_the_command_quietly(arguments, tmp_path):
-    process = _run_into_closed_pipe(arguments, tmp_path)
+@pytest.mark.parametrize("arguments, unbuffered, code", [
+    (["params"], True, 141),
+    (["params"], False, 141),
+    (["compare", "--duration", "6"], True, 141),
+    (["compare", "--duration", "6"], False, 141),
+    (["--help"], True, 0),  # argparse itself ignores a failed write of the help
+    (["--help"], False, 141),
+])  # fmt: skip
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly(arguments, unbuffered, code,
+                                                                 tmp_path):  # fmt: skip
+    process = _run_into_closed_pipe(arguments, tmp_path, unbuffered)
     assert process.stderr == ""
-    assert process.returncode == EXIT_BROKEN_PIPE == 141
+    assert process.returncode == code
+    assert EXIT_BROKEN_PIPE == 141
 
 
 def test_a_closed_stdout_does_not_cost_the_run_its_files(tmp_path):
