@@ -23,11 +23,11 @@ import gc
 import logging
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import viser
 
-import sims
+from sims.warm_up import FIRST_START_TEXT, KernelWarmUp, WarmUp
 
 from . import history, viser_fixes
 from .clock import Clock
@@ -75,8 +75,8 @@ class Dashboard:
                  autoplay: bool = True, idle_pause_s: float | None = 300.0,
                  verbose: bool = True):
         self.turns = Turns(sim_threads or os.cpu_count() or 1)
-        # Threads only wait for turns: three per tab (one per controller), and the warm-up.
-        self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions + 1,
+        # Threads only wait for turns: three per tab (one per controller).
+        self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions,
                                        thread_name_prefix="simulation")
         # The panels' background runs wait for their turns on threads of their own.
         self.background_pool = ThreadPoolExecutor(
@@ -97,9 +97,13 @@ class Dashboard:
         self.server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
-        # Load (or on the very first start, compile) the kernel now, not on the first run.
-        self._warm_up = self.pool.submit(
-            sims.simulate, sims.SimulationConfig(duration=0.01, window_start=0.0))
+        # Load the kernel now, not on the first run; on a first start a child process
+        # compiles it, and the tabs' runs wait for it (`sims.warm_up`).
+        self._warm_up = KernelWarmUp()
+        if self._warm_up.compiling:
+            log.info("%s: tabs opened now show their first results once it is done",
+                     FIRST_START_TEXT)
+        self._warm_up.result.add_done_callback(_log_warm_up)
 
     @property
     def port(self) -> int:
@@ -171,10 +175,20 @@ class Dashboard:
         for session in sessions:
             if session is not None:
                 session.close()
+        self._warm_up.close()
         self.clock.close()
         self.server.stop()
         self.pool.shutdown(wait=False, cancel_futures=True)
         self.background_pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _log_warm_up(result: Future[WarmUp]) -> None:
+    if result.cancelled():
+        return
+    if result.exception() is not None:
+        log.error("could not load the simulation kernel: %s", result.exception())
+        return
+    log.info("simulation kernel %s in %.1f s", result.result().how, result.result().seconds)
 
 
 def _return_freed_memory() -> None:

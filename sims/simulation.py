@@ -16,6 +16,7 @@ from .controllers import CASES, CODES, pack_gains
 from .metrics import finish, new_accumulators
 from .model import NOMINAL_MODEL
 from .result import CANCELLED, DIVERGED, OK, SimulationResult
+from .warm_up import wait_while_compiling
 
 CHUNK_STEPS = 4096  # progress and cancel are checked between chunks of this many steps
 
@@ -48,7 +49,9 @@ def simulate(
 
     Returns:
         The result; a diverged or cancelled run keeps the samples up to where it stopped.
+        While a child process compiles the kernel (`sims.warm_up`), the run waits for it.
     """
+    wait_while_compiling()
     started = time.perf_counter()
     n_steps, stride, rows = config.n_steps, config.record_stride, config.recorded_samples
     record = np.full((rows, k.RECORD_COLUMNS), np.nan)

@@ -1,0 +1,104 @@
+"""The first start as a user sees it: `python -m app` in a process of its own and one
+headless tab (this process) connecting as soon as the server prints its address, timed
+from the server's start to the tab's first results.
+
+    python -m bench.first_start --cold --repeat 3   # fresh numba cache each time
+    python -m bench.first_start --repeat 3          # the cache as it is (warm)
+
+A cold start gets a fresh NUMBA_CACHE_DIR for the server only (the source tree's cache is
+not touched). Prints each start and the median: seconds to the first results, the
+server's CPU seconds and resident memory then, and its log line about the kernel.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import tyro
+
+from .load_clients import Tab, _wait_for_url, cpu_seconds, rss_bytes
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Start:
+    server_up_s: float  # the server printed its address
+    first_result_s: float  # the tab showed its first results, from the server's start
+    server_cpu_s: float
+    server_rss_mib: float
+    kernel_log: str
+
+
+async def _first_result_at(url: str, timeout_s: float) -> float:
+    """Open a tab; the perf_counter time its first results arrived."""
+    tab = await Tab.open(url, timeout=timeout_s)
+    arrived = tab.status.received_at
+    await tab.close()
+    return arrived
+
+
+def one_start(cold: bool, timeout_s: float) -> Start:
+    env = dict(os.environ)
+    if cold:
+        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="first_start_numba_")
+    with tempfile.TemporaryFile("w+") as log:
+        started = time.perf_counter()
+        server = subprocess.Popen([sys.executable, "-m", "app", "--port", "0"], env=env,
+                                  cwd=ROOT, stdout=subprocess.PIPE, stderr=log, text=True)
+        try:
+            url = _wait_for_url(server, timeout_s)
+            up = time.perf_counter() - started
+            threading.Thread(target=server.stdout.read, daemon=True).start()
+            first = asyncio.run(_first_result_at(url, timeout_s)) - started
+            cpu, rss = cpu_seconds(server.pid), rss_bytes(server.pid) / 2**20
+        finally:
+            server.send_signal(signal.SIGINT)
+            try:
+                server.wait(30)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+        log.seek(0)
+        kernel = [line.split(": ", 1)[-1].strip() for line in log
+                  if re.search(r"simulation kernel", line)]
+    return Start(up, first, cpu, rss, " | ".join(kernel))
+
+
+def main(cold: bool = False, repeat: int = 1, timeout_s: float = 300.0) -> None:
+    """Start the dashboard `repeat` times and time its first results.
+
+    Args:
+        cold: Give each start an empty numba cache (the first start after installing).
+        repeat: Starts to time.
+        timeout_s: Longest any one wait may take.
+    """
+    if repeat < 1:
+        raise SystemExit("error: --repeat must be >= 1")
+    starts = []
+    for i in range(repeat):
+        start = one_start(cold, timeout_s)
+        starts.append(start)
+        print(f"start {i + 1}: server up {start.server_up_s:.1f} s, first results "
+              f"{start.first_result_s:.1f} s, server CPU {start.server_cpu_s:.1f} s, "
+              f"RSS {start.server_rss_mib:.0f} MiB; {start.kernel_log}", flush=True)
+    print(f"{'cold' if cold else 'warm'}: median first results "
+          f"{statistics.median(s.first_result_s for s in starts):.1f} s, server CPU "
+          f"{statistics.median(s.server_cpu_s for s in starts):.1f} s, RSS "
+          f"{statistics.median(s.server_rss_mib for s in starts):.0f} MiB over {repeat} "
+          f"start(s); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+
+
+if __name__ == "__main__":
+    tyro.cli(main)

@@ -1,0 +1,150 @@
+"""Load the simulation kernel before the first run; on a first start, compile it in a child
+process.
+
+numba compiles `sims.integrator.run_steps` on first use (about 8 s of one core on a quiet
+machine; it writes its on-disk cache, and later starts load from there in about 0.3 s).
+Compiled inside a server, the compiler holds the GIL for most of that time, so the tabs
+already open stall with it, and it leaves about 90,000 objects and 85 MiB behind in the
+process for good (every full garbage collection walks them). A child process compiles and
+writes the cache instead; this process then loads the kernel from it, as on any later start.
+While the child compiles, `sims.simulate` waits for it rather than compile a second copy.
+
+    python -c "from sims.warm_up import main; main()"   # compile or load it, say which
+"""
+
+from __future__ import annotations
+
+import logging
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import integrator
+
+FROM_CACHE, IN_CHILD, IN_PROCESS = "loaded from cache", "compiled in a child process", \
+    "compiled in this process"
+# Said to whoever waits on a first start: the cold compile on this project's 2-core test
+# machine, busy with other work (quiet: 8-10 s).
+FIRST_START_TEXT = "compiling the simulation kernel (first start only, 10-30 s)"
+CHILD_TIMEOUT_S = 600.0
+CHILD_COMMAND = (sys.executable, "-c", "from sims.warm_up import main; main()")
+_PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+
+log = logging.getLogger(__name__)
+_child_done = threading.Event()  # cleared while a child compiles the kernel
+_child_done.set()
+
+
+@dataclass(frozen=True)
+class WarmUp:
+    """How the kernel came to be loaded, and how long it took (s)."""
+
+    how: str  # FROM_CACHE, IN_CHILD or IN_PROCESS
+    seconds: float
+
+
+def wait_while_compiling() -> None:
+    """Block while a child process compiles the kernel (returns at once otherwise)."""
+    _child_done.wait()
+
+
+def kernel_cached() -> bool:
+    """Whether numba's cache holds the kernel compiled from the current source."""
+    try:  # numba's own index check (source stamp, numba version); not public API
+        return bool(integrator.run_steps._cache._cache_file._load_index())
+    except AttributeError:
+        return False
+
+
+def load_here() -> str:
+    """Load (or compile) the kernel in this process; say which happened."""
+    from .config import SimulationConfig
+    from .simulation import simulate
+
+    misses = integrator.run_steps.stats.cache_misses.total()
+    simulate(SimulationConfig(duration=0.01, window_start=0.0))
+    return FROM_CACHE if integrator.run_steps.stats.cache_misses.total() == misses else IN_PROCESS
+
+
+class KernelWarmUp:
+    """Loads the kernel on a thread of its own, from its start; `done` says when it is.
+
+    Args:
+        child_command: the child that compiles the kernel when it is not cached.
+        cached: says whether it is (default `kernel_cached`).
+    """
+
+    def __init__(self, child_command: Sequence[str] = CHILD_COMMAND,
+                 cached: Callable[[], bool] = kernel_cached):
+        self._child_command = list(child_command)
+        self._child: subprocess.Popen | None = None
+        self._closed = False
+        self._lock = threading.Lock()  # guards _child and _closed
+        self.result: Future[WarmUp] = Future()
+        self.compiling = not cached()
+        if self.compiling:  # before any run can start, so none compiles a copy of its own
+            _child_done.clear()
+        threading.Thread(target=self._run, name="kernel-warm-up", daemon=True).start()
+
+    def done(self) -> bool:
+        return self.result.done()
+
+    def close(self) -> None:
+        """Stop a child still compiling (its partial work is lost, the cache stays valid)."""
+        with self._lock:
+            self._closed = True
+            child = self._child
+        if child is not None and child.poll() is None:
+            child.kill()
+
+    def _run(self) -> None:
+        started = time.perf_counter()
+        try:
+            compiled_in_child = self.compiling and self._compile_in_child()
+            if self._closed:  # stopped meanwhile: compiling here is not wanted either
+                self.result.cancel()
+                return
+            how = load_here()
+            if compiled_in_child and how == FROM_CACHE:
+                how = IN_CHILD
+            self.result.set_result(WarmUp(how, time.perf_counter() - started))
+        except BaseException as error:  # noqa: BLE001 - handed to whoever waits
+            self.result.set_exception(error)
+        finally:
+            _child_done.set()
+
+    def _compile_in_child(self) -> bool:
+        with self._lock:
+            if self._closed:
+                return False
+            self._child = subprocess.Popen(self._child_command, cwd=_PACKAGE_ROOT,
+                                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            _, stderr = self._child.communicate(timeout=CHILD_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self._child.kill()
+            self._child.communicate()
+            log.warning("the kernel's compile took over %.0f s in its child process; "
+                        "compiling it here", CHILD_TIMEOUT_S)
+            return False
+        finally:
+            _child_done.set()  # runs may go: the kernel is in the cache, or they compile it
+        if self._child.returncode != 0:
+            log.warning("the kernel's child compile failed (exit %s); compiling it here: %s",
+                        self._child.returncode, stderr.decode(errors="replace")[-500:])
+            return False
+        return True
+
+
+def main() -> None:
+    started = time.perf_counter()
+    print(f"simulation kernel {load_here()} in {time.perf_counter() - started:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
