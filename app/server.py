@@ -109,6 +109,10 @@ class Dashboard:
     def port(self) -> int:
         return self.server.get_port()
 
+    def wait_for_kernel(self, timeout: float | None = None) -> WarmUp:
+        """Block until the simulation kernel is loaded; how it was, and how long it took."""
+        return self._warm_up.result.result(timeout)
+
     def _connect(self, client: viser.ClientHandle) -> None:
         # The tab's slot is reserved (None) before its session is built, outside the lock:
         # tabs connecting together cannot pass the limit, and a tab that leaves meanwhile

@@ -7,6 +7,9 @@ import csv
 import inspect
 import io
 import json
+import os
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -25,6 +28,7 @@ from app.plots import bucket_times, envelope, time_edges, upper_envelope
 from app.server import Dashboard, LocalViserServer
 from app.session import INVALID_GRACE_S, Session
 from app.worker import SimulationWorker
+from sims.warm_up import IN_CHILD
 
 # --- The worker, with a stand-in for sims.simulate --------------------------------------
 
@@ -501,3 +505,18 @@ def test_two_sessions_keep_their_own_settings(session, server):
         settle(other)
         assert other.results["antsmc"].config.antsmc.g0 == 40.0
         assert session.results["antsmc"].config.antsmc.g0 == 15.0
+
+
+def test_a_first_start_compiles_the_kernel_outside_the_server_process(tmp_path):
+    # An empty numba cache, as after installing: the server's own process must load the
+    # kernel from the cache its child wrote, not compile it (no cache miss here).
+    script = ("from app.server import Dashboard\n"
+              "from sims import integrator\n"
+              "dashboard = Dashboard(port=0, verbose=False)\n"
+              "how = dashboard.wait_for_kernel(600).how\n"
+              "print('kernel:', how, '/', integrator.run_steps.stats.cache_misses.total())\n"
+              "dashboard.close()\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}, timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert f"kernel: {IN_CHILD} / 0\n" in done.stdout

@@ -2,12 +2,15 @@
 sampling, limits, divergence, cancellation, progress."""
 
 import dataclasses
+import sys
+import threading
 
 import numpy as np
 import pytest
 
 from sims import CONTROLLERS, PRESETS, SimulationConfig, preset, simulate, simulate_all
 from sims.baseline import simulate_numpy
+from sims.warm_up import FROM_CACHE, IN_CHILD, IN_PROCESS, KernelWarmUp
 
 SHORT = SimulationConfig(duration=1.0, window_start=0.5)
 
@@ -155,3 +158,25 @@ def test_progress_reaches_one_and_never_goes_back():
     simulate_all(SimulationConfig(), progress=fractions.append)
     assert fractions[-1] == pytest.approx(1.0)
     assert len(fractions) >= 10
+
+
+def test_a_run_waits_while_a_child_process_compiles_the_kernel(tmp_path):
+    go = tmp_path / "go"
+    child = [sys.executable, "-c", "import os, time\n"
+             f"while not os.path.exists({str(go)!r}): time.sleep(0.01)"]
+    warm_up = KernelWarmUp(child_command=child, cached=lambda: False)
+    run = threading.Thread(target=simulate, args=(SHORT,))
+    run.start()
+    run.join(0.5)
+    assert run.is_alive() and not warm_up.done()  # the child has not finished
+    go.touch()
+    run.join(60.0)
+    assert not run.is_alive()
+    assert warm_up.result.result(60.0).how == IN_CHILD
+
+
+def test_a_failed_child_compile_leaves_the_kernel_to_this_process():
+    warm_up = KernelWarmUp(child_command=[sys.executable, "-c", "raise SystemExit(3)"],
+                           cached=lambda: False)
+    assert warm_up.result.result(60.0).how in (FROM_CACHE, IN_PROCESS)
+    assert simulate(SHORT).status == "ok"
