@@ -114,6 +114,7 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     page.get_by_text("log |e|").click()
     scrubber = page.locator(f'[id="{session._time._impl.uuid}"]').locator("xpath=..")
     scrubber.locator("input[type=text]").fill("0.4")
+    scrubber.locator("input[type=text]").press("Enter")  # a typed value applies on Enter
     page.wait_for_function("document.querySelectorAll('.uplot canvas').length >= 3")
     deadline = time.monotonic() + WAIT_MS / 1000
     while abs(session.playback.time - 0.4) > 1e-9 and time.monotonic() < deadline:
@@ -194,6 +195,7 @@ def test_each_tab_has_its_own_settings(dashboard, browser, monkeypatch):
     assert second_session is not first_session
     before = runs_shown(second)
     g0_box(second, second_session).fill("30")
+    g0_box(second, second_session).press("Enter")
     wait_for_runs(second, before + 1)
     settle(dashboard, second_session)
     assert second_session.results["antsmc"].config.antsmc.g0 == 30.0

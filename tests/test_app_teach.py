@@ -322,6 +322,7 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     wait_until(lambda: scene.teaching and not session.playback.playing, "teach mode")
     uuid = session.arm_view.sliders[1]._impl.uuid  # the number field beside q2's slider
     tab.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]").fill("-60")
+    tab.keyboard.press("Enter")  # a typed value applies on Enter
     tab.wait_for_function("document.querySelector('#teach-readout')?.textContent"
                           ".includes('-1.047')", timeout=WAIT_MS)
     assert session.arm_view.angles[1] == pytest.approx(np.deg2rad(-60.0))

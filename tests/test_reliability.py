@@ -730,13 +730,14 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         box.click()
         requests, started = session.worker.requests, session.worker.runs_started
 
-        # 60 values typed over the old one, Ctrl+A and four characters each: 300 key
-        # presses. Each prefix ("2", "20") is a value too; the page sends the newest
-        # at most every 50 ms (viser's throttle), the last one always.
+        # 60 values typed over the old one, Ctrl+A, four characters and Enter each: 360
+        # key presses, 60 values (a value is sent on Enter, see app.typed_input); the
+        # page sends the newest at most every 50 ms (viser's throttle), the last always.
         t0 = time.perf_counter()
         for i in range(60):
             page.keyboard.press("Control+A")
             page.keyboard.type(f"{20 + 0.1 * i:.1f}")
+            page.keyboard.press("Enter")
         elapsed = time.perf_counter() - t0
         config = sims.preset("paper_case_1").with_values({"antsmc.g0": 25.9})
         # The last value arrives within 50 ms or so; a run of an earlier one may
@@ -762,8 +763,8 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         assert session._metrics.content == metrics_html(direct)
         rms = page.locator("#metrics-table tr", has_text="RMS e₁").inner_text()
         assert f"{direct['antsmc'].metrics.rms_error[0]:.2e}" in rms
-        FIGURES["storm_browser"] = {"key_presses": 300, "seconds": elapsed,
+        FIGURES["storm_browser"] = {"key_presses": 360, "seconds": elapsed,
                                     "changes_received": changes, "runs_started": runs}
-        print(f"browser storm: 300 key presses in {elapsed:.2f} s sent {changes} "
+        print(f"browser storm: 360 key presses in {elapsed:.2f} s sent {changes} "
               f"changes and started {runs} runs")
         page.close()
