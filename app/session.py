@@ -307,6 +307,7 @@ class Session:
         whoever sees the new `config` also finds its run pending or done."""
         self.config = config
         self.worker.submit(config)
+        self.history.on_change(config)
         self.link.show(config)
 
     def _mark_preset(self) -> None:
