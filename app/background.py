@@ -32,7 +32,7 @@ Job = Callable[[Callable[[], bool]], None]  # a job gets its `stopped()` check
 
 
 def result_row(config: SimulationConfig, result: SimulationResult | None) -> dict:
-    """A run's row in the columns `sims.sweep.run_configs` uses for its summaries and
+    """A run's row in the columns `sims.study.sweep.run_configs` uses for its summaries and
     scores (controller, case, status, diverged_at, every metric); a run that did not
     happen (None) is "cancelled"."""
     if result is None:

@@ -134,7 +134,7 @@ def results_npz(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
 
 
 def replay_html(results: Runs) -> bytes:
-    """The self-contained replay page of `sims.replay` (the arm, plots, metrics, config)."""
-    from sims import replay
+    """The self-contained replay page of `app.replay` (the arm, plots, metrics, config)."""
+    from app import replay
 
     return replay.replay_html(results).encode()

@@ -1,6 +1,6 @@
 """The "Paper" tab: every claim of the paper's Section IV-V checked on the tab's runs.
 
-The claims (`sims.claims`) need both cases. The tab's own case is its nominal run
+The claims (`sims.paper.claims`) need both cases. The tab's own case is its nominal run
 (`on_result`); the other one, the same settings with `case` switched (one run of the
 three controllers), runs at BACKGROUND priority on the shared pool (`app.background`),
 or comes from the shared result cache when some tab already ran it. Any newer change of
@@ -8,7 +8,7 @@ the settings stops it; until it is in, its claims say "waiting for Case N". Each
 shows its verdict, what the paper says and the numbers measured, and has a button that
 sets up the Plots tab to show it: the claim's case (applied through `apply_config`,
 only if different), the plot quantity, the log |e| view for the error orders, and the
-span of time the claim is about (`sims.claims.span_range`).
+span of time the claim is about (`sims.paper.claims.span_range`).
 
 Threads: the session's worker thread hands over each nominal result (`on_result`); the
 panel's `JobRunner` thread evaluates the claims, runs the other case and writes the
@@ -25,7 +25,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
-from sims.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
+from sims.paper.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
 
 from .background import JobRunner, run_batch
 from .fair_share import Turns

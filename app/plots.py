@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sims import CONTROLLERS, SimulationResult
-from sims.claims import order_text, stated_error_orders
+from sims.paper.claims import order_text, stated_error_orders
 
 if TYPE_CHECKING:
     from .history import Overlay
@@ -227,7 +227,7 @@ def chart_data(
 
 def _with_references(data: list[np.ndarray], series: list[dict], case: str,
                      view: View) -> tuple[list[np.ndarray], list[dict]]:
-    """The log-error chart with the paper's stated error orders of `case` (sims.claims) as
+    """The log-error chart with the paper's stated error orders of `case` (sims.paper.claims) as
     thin dash-dot-dot lines at log10 = k, put first so the runs draw over them (in
     presenter mode without the unit: the title has it, and the legend needs the room)."""
     levels, styles = [], []

@@ -1,17 +1,17 @@
 """Robustness bands: the tab's Monte Carlo over the plant, drawn as shaded bands.
 
 After a tab's nominal run is shown, and while the "Monte Carlo" box is ticked, the panel
-runs N plants (`sims.sweep.monte_carlo_plants` around the current settings, the same N
+runs N plants (`sims.study.sweep.monte_carlo_plants` around the current settings, the same N
 plants for every controller) for each controller at BACKGROUND priority
 (`app.background`). The plants spread over the tab's own link mass, inertia and payload
-magnitudes, by default `sims.robustness.PLANT_SPREAD` (what `python -m sims figures`
+magnitudes, by default `sims.study.robustness.PLANT_SPREAD` (what `python -m sims figures`
 draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
 the tab says which (`spread_text`). Each finished plant is
 reduced at once to the min and max of its error and torque per time bucket (the edges
 of the nominal charts, `app.plots.time_edges`), so N = 500 costs a few tens of MB, not
 the full series. Across the plants, per bucket, the charts get a shaded band from the
 5th to the 95th percentile and a thin line for the worst plant; the metrics get median /
-p95 / worst columns and the diverged share (`sims.sweep_table.summary_table`). The bands
+p95 / worst columns and the diverged share (`sims.study.sweep_table.summary_table`). The bands
 fill in as plants finish; any newer change of the settings stops the Monte Carlo, and
 the next nominal result starts it again.
 
@@ -37,9 +37,9 @@ import pandas as pd
 
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
 from sims.parameters import parameter
-from sims.robustness import PLANT_SPREAD, spread_text
-from sims.sweep import monte_carlo_plants
-from sims.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
+from sims.study.robustness import PLANT_SPREAD, spread_text
+from sims.study.sweep import monte_carlo_plants
+from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
 from .background import JobRunner, result_row, run_batch
 from .fair_share import Turns

@@ -29,9 +29,9 @@ import numpy as np
 from viser.extras import ViserUrdf
 
 import assets
+from app.joint_poses import held_angles, joint_frames, joint_orientations, magnified_angles
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
-from sims.joint_poses import held_angles, joint_frames, joint_orientations, magnified_angles
-from sims.puma560 import tool_positions
+from sims.robots.puma560.parameters import tool_positions
 
 from .plots import COLORS
 
@@ -64,7 +64,7 @@ def shared_urdf():
 
 class JointFrames:
     """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles (see
-    `sims.joint_poses`: only the actuated frames' orientations move)."""
+    `app.joint_poses`: only the actuated frames' orientations move)."""
 
     def __init__(self, viser_urdf: ViserUrdf):
         self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
@@ -97,7 +97,7 @@ class PoseTrack:
     Args:
         result: the run to play.
         frames: the joint frames the orientations are for.
-        magnification: k of `sims.joint_poses.magnified_angles`: the arm is drawn at
+        magnification: k of `app.joint_poses.magnified_angles`: the arm is drawn at
             q_d + k (q - q_d); 1 draws the simulated angles.
     """
 

@@ -5,7 +5,7 @@ controllers apart once their arms look alike (side by side, the error magnified)
 Threads: the widget callbacks run on viser's callback threads and change the scene under
 the session's display lock, like every other change of what is displayed. The clock's
 thread keeps posing the arm for the playback (`ArmScene.pose_at`), which leaves it alone
-while teaching. The tool position shown comes from `sims.puma560.tool_positions`.
+while teaching. The tool position shown comes from `sims.robots.puma560.parameters.tool_positions`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sims.puma560 import tool_positions
+from sims.robots.puma560.parameters import tool_positions
 
 from .scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
 

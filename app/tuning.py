@@ -1,6 +1,6 @@
 """The tuning panel: a bounded gain-tuning job for the tab's case and settings.
 
-"Start tuning" runs `sims.tune` (NSGA-II on two or three of `sims.tune.OBJECTIVES`: max
+"Start tuning" runs `sims.study.tune` (NSGA-II on two or three of `sims.study.tune.OBJECTIVES`: max
 |e|, chattering, the initial peak torque; optionally under `sims tune`'s `--max-torque`
 constraint) for the chosen controller or all three, each with the trial budget, within
 one time limit for the job (split evenly between the controllers). Candidates are run
@@ -36,8 +36,8 @@ import numpy as np
 
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, ConfigError, SimulationConfig
-from sims.pareto import non_dominated
-from sims.tune import (
+from sims.study.pareto import non_dominated
+from sims.study.tune import (
     DEFAULT_POPULATION,
     OBJECTIVE_LABELS,
     OBJECTIVES,
@@ -325,7 +325,7 @@ class TuningPanel:
         live: list[Point] = []
 
         def evaluate_live(configs):
-            """Evaluate a generation and add its feasible runs (as `sims.tune.score` judges
+            """Evaluate a generation and add its feasible runs (as `sims.study.tune.score` judges
             them: completed, within the torque bound) to the live front."""
             rows = evaluate(configs)
             for k, config in enumerate(configs):

@@ -4,8 +4,8 @@ Two alarms, read from a run's metrics and its config:
 - "tracking lost": on some joint, max |e_i| over the metric window [window_start, T] is
   above the config's `tracking_band`.
 - "torque over rating": on some joint, peak |tau_i| over the run is above the PUMA560's
-  rating, `sims.puma560.TORQUE_RATING` (a `torque_limit` at or below the rating saturates
-  the torque, so it never raises this one).
+  rating, `sims.robots.puma560.parameters.TORQUE_RATING` (a `torque_limit` at or below the
+  rating saturates the torque, so it never raises this one).
 
 A metric that does not exist (no window reached: a diverged or cancelled run) raises no
 alarm; the status already says what happened.
@@ -16,9 +16,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from .config import SimulationConfig
-from .metrics import Metrics
-from .puma560 import TORQUE_RATING
+from sims.config import SimulationConfig
+from sims.metrics import Metrics
+from sims.robots.puma560.parameters import TORQUE_RATING
 
 TRACKING_LOST, TORQUE_OVER_RATING = "tracking lost", "torque over rating"
 ALARM_NAMES = (TRACKING_LOST, TORQUE_OVER_RATING)

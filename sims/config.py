@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .parameters import (
+from sims.parameters import (
     BY_NAME,
     MAX_RECORDED_SAMPLES,
     MAX_STEPS,

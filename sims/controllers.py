@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .config import SimulationConfig
-from .vector3 import FAST, ZERO, Sym, Vec, add, sym_times
+from sims.config import SimulationConfig
+from sims.vector3 import FAST, ZERO, Sym, Vec, add, sym_times
 
 ANTSMC, SMC, NTSMC = 0, 1, 2
 CODES = {"antsmc": ANTSMC, "smc": SMC, "ntsmc": NTSMC}

@@ -7,7 +7,7 @@ every stage (`digital=False`), or are stepped by forward Euler at the samples
 (`digital=True`), as firmware would.
 
 The plant and the controller's model are the closed-form dynamics of
-`sims.puma560_dynamics`, their coefficients computed once per call from the packed models.
+`sims.robots.puma560.dynamics`, their coefficients computed once per call from the packed models.
 
 `run_steps` advances a run from one step index to another and can be called again to
 continue, so the Python driver can report progress and honour a cancel request between
@@ -19,13 +19,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .controllers import ANTSMC, adaptation_rates, control, surface_rates
-from .disturbances import friction_torque, gaussian
-from .metrics import record_error, record_torque
-from .parameters import MAX_JOINT_ANGLE
-from .puma560_dynamics import coefficients, dynamics
-from .trajectories import reference
-from .vector3 import ZERO, Vec, add, scale, solve_spd, sub
+from sims.controllers import ANTSMC, adaptation_rates, control, surface_rates
+from sims.metrics import record_error, record_torque
+from sims.parameters import MAX_JOINT_ANGLE
+from sims.robots.puma560.dynamics import coefficients, dynamics
+from sims.robots.puma560.friction import friction_torque, gaussian
+from sims.trajectories import reference
+from sims.vector3 import ZERO, Vec, add, scale, solve_spd, sub
 
 OK, DIVERGED = 0, 1
 

@@ -13,8 +13,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .alarms import ALARM_NAMES
-from .result import SimulationResult
+from sims.alarms import ALARM_NAMES
+from sims.result import SimulationResult
 
 JOINTS = (1, 2, 3)
 

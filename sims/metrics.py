@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .vector3 import FAST, Vec
+from sims.vector3 import FAST, Vec
 
 SETTLE_TOLERANCE = 1e-3  # rad
 INITIAL_PERIOD = 0.5  # s

@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from .config import AntsmcGains, SimulationConfig
-from .parameters import ConfigError
+from sims.config import AntsmcGains, SimulationConfig
+from sims.parameters import ConfigError
 
 PRINTED_BETA = 0.6  # Section IV prints beta = 0.6, which Eq. (7) does not give for gamma = 0.2
 

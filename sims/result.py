@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .alarms import Alarm
-from .alarms import alarms as alarms_of
-from .config import CONTROLLER_NAMES, SimulationConfig
-from .metrics import Metrics
+from sims.alarms import Alarm
+from sims.alarms import alarms as alarms_of
+from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.metrics import Metrics
 
 OK, DIVERGED, CANCELLED = "ok", "diverged", "cancelled"
 

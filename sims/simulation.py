@@ -9,14 +9,15 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from . import integrator as k
-from . import puma560, trajectories
-from .config import CONTROLLERS, SimulationConfig
-from .controllers import CASES, CODES, pack_gains
-from .metrics import finish, new_accumulators
-from .model import NOMINAL_MODEL
-from .result import CANCELLED, DIVERGED, OK, SimulationResult
-from .warm_up import wait_while_compiling
+from sims import integrator as k
+from sims import trajectories
+from sims.config import CONTROLLERS, SimulationConfig
+from sims.controllers import CASES, CODES, pack_gains
+from sims.metrics import finish, new_accumulators
+from sims.result import CANCELLED, DIVERGED, OK, SimulationResult
+from sims.robots.puma560 import parameters as puma560
+from sims.robots.puma560.model import NOMINAL_MODEL
+from sims.warm_up import wait_while_compiling
 
 CHUNK_STEPS = 4096  # progress and cancel are checked between chunks of this many steps
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .config import Trajectory
-from .vector3 import FAST, Vec
+from sims.config import Trajectory
+from sims.vector3 import FAST, Vec
 
 PAPER, POINT_TO_POINT, SINUSOID = 0, 1, 2
 KINDS = {"paper": PAPER, "point_to_point": POINT_TO_POINT, "sinusoid": SINUSOID}

@@ -24,7 +24,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import integrator
+from sims import integrator
 
 FROM_CACHE, IN_CHILD, IN_PROCESS = "loaded from cache", "compiled in a child process", \
     "compiled in this process"
@@ -63,8 +63,8 @@ def kernel_cached() -> bool:
 
 def load_here() -> str:
     """Load (or compile) the kernel in this process; say which happened."""
-    from .config import SimulationConfig
-    from .simulation import simulate
+    from sims.config import SimulationConfig
+    from sims.simulation import simulate
 
     misses = integrator.run_steps.stats.cache_misses.total()
     simulate(SimulationConfig(duration=0.01, window_start=0.0))

@@ -1,6 +1,6 @@
 """Shared fixtures: a viser server per module for tabs without a browser (`fakes.py`),
 and test hygiene: a module that made the sweep engine start its shared local Dask
-cluster (every `sims.sweep.run_configs` call without a client does) closes it when the
+cluster (every `sims.study.sweep.run_configs` call without a client does) closes it when the
 module ends, so no scheduler keeps running in this process behind later modules' memory
 and timing checks."""
 
@@ -15,7 +15,7 @@ import viser
 @pytest.fixture(scope="module", autouse=True)
 def _close_the_sweep_engines_cluster():
     yield
-    engine = sys.modules.get("sims.engine")  # never imported: nothing to close
+    engine = sys.modules.get("sims.study.engine")  # never imported: nothing to close
     if engine is not None:
         engine.close_clients()
 

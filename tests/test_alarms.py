@@ -10,11 +10,11 @@ import pytest
 from app.summary import done_text, metrics_html, status_html
 from sims import ConfigError, SimulationConfig, simulate, simulate_all
 from sims.alarms import TORQUE_OVER_RATING, TRACKING_LOST, Alarm, alarms
-from sims.cli import comparison_table, main
+from sims.cli.main import comparison_table, main
 from sims.metrics import Metrics
 from sims.parameters import parameter
 from sims.presets import paper_case_1, paper_case_2
-from sims.puma560 import TORQUE_RATING
+from sims.robots.puma560.parameters import TORQUE_RATING
 
 # Issue 9: a 20 kg payload, 30 % mass and inertia error (seed 7) and 0.01 noise.
 HEAVY_AND_NOISY = {

@@ -18,7 +18,7 @@ from app.robustness import view_key
 from app.scene import CAMERAS, LABEL_HEIGHT, SIDE_BY_SIDE
 from app.teach import LAYOUT_TITLES
 from sims import CONTROLLERS
-from sims.puma560 import tool_positions
+from sims.robots.puma560.parameters import tool_positions
 
 WIDTH, HEIGHT = 1280, 720
 # viser's labels (viser/client/src/label): 12 CSS px text in this font stack, padded by

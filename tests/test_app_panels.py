@@ -23,9 +23,9 @@ from app.background import JobRunner
 from app.plots import envelope
 from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
-from sims.robustness import PLANT_SPREAD
-from sims.sweep import monte_carlo_plants
-from sims.tune import OBJECTIVES
+from sims.study.robustness import PLANT_SPREAD
+from sims.study.sweep import monte_carlo_plants
+from sims.study.tune import OBJECTIVES
 
 SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2,
          "mismatch.payload": 2.0}
@@ -166,7 +166,7 @@ def test_a_tiny_tuning_job_shows_its_front_and_a_point_loads_into_the_sliders(ta
     front = tuning.fronts()["smc"]
     assert front and "done" in tuning._status.content
     values = np.array([p.values for p in front])
-    assert sims.pareto.non_dominated(values).all()
+    assert sims.study.pareto.non_dominated(values).all()
     # Drawn: x is log10 max |e|, the SMC front is the series after x.
     data = tuning.chart.data
     shown = np.isfinite(data[2])
@@ -213,7 +213,7 @@ def test_tuning_takes_the_cli_objectives_and_torque_bound(tab, monkeypatch):
     front = tuning.fronts()["smc"]
     assert front and "done" in tuning._status.content
     assert all(len(p.values) == 3 and "peak |τ| over 0-0.5 s" in p.label for p in front)
-    assert sims.pareto.non_dominated(np.array([p.values for p in front])).all()
+    assert sims.study.pareto.non_dominated(np.array([p.values for p in front])).all()
     for point in front:  # every point shown keeps the bound over the whole run
         run = sims.simulate(tab.config.with_values({"controller": "smc", **point.params}))
         assert np.abs(run.torque).max() <= bound

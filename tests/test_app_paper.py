@@ -1,5 +1,5 @@
 """The Paper tab: driven from Python on a FakeClient (every claim's verdict once both
-cases have run, equal to `sims.claims` on runs made here; "waiting for Case 2" until the
+cases have run, equal to `sims.paper.claims` on runs made here; "waiting for Case 2" until the
 other case is in; a newer change stops the other case; a claim's button sets up the
 Plots tab and the case; the paper's levels on the log |e| view), then once in headless
 Chromium with a screenshot in test-output/."""
@@ -20,7 +20,7 @@ from app import paper
 from app.paper import CLAIMS_BY_ID, PLOTS, claim_view
 from app.plots import QUANTITIES
 from app.session import Session
-from sims.claims import CLAIMS, SPANS, evaluate_claims, order_range, span_range
+from sims.paper.claims import CLAIMS, SPANS, evaluate_claims, order_range, span_range
 
 VERDICT = re.compile(r'id="paper-claim-([\w-]+)" data-verdict="([\w ]+)"')
 
@@ -97,7 +97,7 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
         gate.set()
         settle(tab)
 
-        # The verdicts and numbers are those of sims.claims on both cases run here.
+        # The verdicts and numbers are those of sims.paper.claims on both cases run here.
         config = tab.config
         expected = evaluate_claims({case: sims.simulate_all(config.with_values({"case": case}))
                                     for case in ("sign", "sat")})

@@ -1,8 +1,9 @@
 """The PUMA560 URDF describes the robot the simulations model.
 
-Frames are checked against `sims.puma560.link_transforms`, and the URDF's inertials are
-run through an independent Newton-Euler pass over the yourdfpy tree and checked against
-`sims.model`. The committed meshes must equal a fresh build of `assets.build_puma560`.
+Frames are checked against `sims.robots.puma560.parameters.link_transforms`, and the URDF's
+inertials are run through an independent Newton-Euler pass over the yourdfpy tree and
+checked against `sims.robots.puma560.model`. The committed meshes must equal a fresh build of
+`assets.build_puma560`.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from numpy.testing import assert_allclose
 
 from assets import ASSET_DIR, JOINT_NAMES, load_urdf
 from assets.build_puma560 import build
-from sims import model as dynamics
-from sims import puma560
+from sims.robots.puma560 import model as dynamics
+from sims.robots.puma560 import parameters as puma560
 
 # The URDF stores sims' numbers as shortest round-trip decimals, so both sides differ only
 # by floating-point rounding (measured: 3e-16 for frames, 1e-15 kg m^2 for M, 2e-14 N m

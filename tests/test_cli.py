@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sims.cli import EXIT_BROKEN_PIPE, main
+from sims.cli.main import EXIT_BROKEN_PIPE, main
 
 RUN_KEYS = {
     "controller",
@@ -138,8 +138,8 @@ def test_params_lists_every_parameter_with_its_range(capsys):
 
 def test_config_file_is_loaded_before_set_overrides(tmp_path):
     from sims import SimulationConfig
-    from sims.base_flags import base_config
-    from sims.cli import make_parser
+    from sims.cli.base_flags import base_config
+    from sims.cli.main import make_parser
 
     path = tmp_path / "tuned.json"
     path.write_text(SimulationConfig().with_values(
@@ -153,8 +153,8 @@ def test_config_file_is_loaded_before_set_overrides(tmp_path):
 
 def test_a_partial_config_file_changes_only_what_it_names(tmp_path):
     from sims import SimulationConfig
-    from sims.base_flags import base_config
-    from sims.cli import make_parser
+    from sims.cli.base_flags import base_config
+    from sims.cli.main import make_parser
     from sims.presets import preset
 
     path = tmp_path / "g0.json"
@@ -189,8 +189,8 @@ def test_a_missing_config_file_exits_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("command", ["sweep", "tune"])
 def test_sweeps_and_tuning_start_from_the_same_base_flags_as_a_run(tmp_path, command):
-    from sims.base_flags import base_config
-    from sims.cli import make_parser
+    from sims.cli.base_flags import base_config
+    from sims.cli.main import make_parser
     from sims.presets import preset
 
     path = tmp_path / "g0.json"

@@ -10,9 +10,12 @@ import distributed
 import numpy as np
 import pytest
 
-from sims import SimulationConfig, model, puma560, puma560_dynamics, simulate, simulate_all
+from sims import SimulationConfig, simulate, simulate_all
 from sims.controllers import _terminal_terms, sig
-from sims.generate_puma560_dynamics import OUTPUT, render
+from sims.robots.puma560 import dynamics as puma560_dynamics
+from sims.robots.puma560 import model
+from sims.robots.puma560 import parameters as puma560
+from sims.robots.puma560.generate_dynamics import OUTPUT, render
 
 RNG = np.random.default_rng(20190101)
 

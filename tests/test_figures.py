@@ -17,9 +17,11 @@ import pandas as pd
 import pytest
 from matplotlib.image import imread
 
-from sims import claims, document, engine, figures, preset, report, robustness, sweep, sweep_table
+from sims import preset
 from sims.metrics import Metrics
+from sims.paper import claims, document, figures, report
 from sims.result import DIVERGED
+from sims.study import engine, robustness, sweep, sweep_table
 
 # Long enough for the 5 s metric window to start (the config requires window_start <
 # duration) and for every controller to settle; short enough to keep the suite quick.

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from sims import model, puma560
+from sims.robots.puma560 import model
+from sims.robots.puma560 import parameters as puma560
 from sims.vector3 import solve_spd
 
 RNG = np.random.default_rng(20181211)

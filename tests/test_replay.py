@@ -20,11 +20,12 @@ import viser.transforms
 import zstandard
 from chromium import OUTPUT, chromium_browser
 
-from sims import SimulationConfig, figures
-from sims.cli import main
+from sims import SimulationConfig
+from sims.cli.main import main
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
+from sims.paper import figures
 from sims.presets import preset
-from sims.puma560 import tool_positions
+from sims.robots.puma560.parameters import tool_positions
 from sims.simulation import simulate
 
 MAX_BYTES = 5_000_000

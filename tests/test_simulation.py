@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sims import CONTROLLERS, PRESETS, SimulationConfig, preset, simulate, simulate_all
-from sims.baseline import simulate_numpy
+from sims.benchmarks.numpy_baseline import simulate_numpy
 from sims.warm_up import FROM_CACHE, IN_CHILD, IN_PROCESS, KernelWarmUp
 
 SHORT = SimulationConfig(duration=1.0, window_start=0.5)

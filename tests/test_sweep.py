@@ -19,8 +19,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sims import cli, engine, preset, simulate, sweep, sweep_table
+from sims import preset, simulate
+from sims.cli import main as cli
 from sims.metric_table import COLUMNS, metric_values
+from sims.study import engine, sweep, sweep_table
 
 ROOT = Path(__file__).resolve().parents[1]
 # Just past the 5 s metric window start: every metric exists, a run takes ~10-20 ms.
@@ -333,7 +335,7 @@ def test_a_worker_killed_mid_sweep_loses_no_row(client):
 
 
 def test_the_bench_sweep_section_reports_its_figures():
-    from sims import bench_sweep
+    from sims.benchmarks import sweep as bench_sweep
 
     figures = bench_sweep.measure(runs=24, scaling_runs=8)
     assert figures["runs"] == 24 and figures["wall_s"] > 0 and figures["runs_per_s"] > 0
@@ -360,7 +362,7 @@ def test_a_closed_stdout_does_not_cost_the_sweep_its_table(tmp_path, monkeypatch
 
 
 def test_monte_carlo_rows_carry_what_the_plant_they_ran_drew(client, tmp_path):
-    from sims import puma560
+    from sims.robots.puma560 import parameters as puma560
     from sims.simulation import plant_model
 
     spec = sweep.SweepSpec(base=_base(), monte_carlo=4, seed=7, controllers=("antsmc", "smc"))

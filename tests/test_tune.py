@@ -1,8 +1,8 @@
-"""Gain tuning (`sims.tune`, `python -m sims tune`): the optimiser finds a known optimum,
+"""Gain tuning (`sims.study.tune`, `python -m sims tune`): the optimiser finds a known optimum,
 fronts are mutually non-dominated and feasible, seeds reproduce, studies resume, bad
 spaces exit 2, and the command writes fronts, loadable configs, a figure and a verdict.
 
-Most tests evaluate in-process with `sims.sweep.run_row` (the engine's own row builder)
+Most tests evaluate in-process with `sims.study.sweep.run_row` (the engine's own row builder)
 on horizons of 1 s, so the whole file stays well under a minute; one test runs the same
 study on a real two-worker `distributed.LocalCluster` and must give identical trials.
 """
@@ -18,12 +18,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sims import SimulationConfig, engine, simulate
-from sims.cli import main
+from sims import SimulationConfig, simulate
+from sims.cli.main import main
 from sims.parameters import ConfigError
-from sims.pareto import dominated_share, dominates, non_dominated
-from sims.sweep import monte_carlo_plants, run_row
-from sims.tune import (
+from sims.study import engine
+from sims.study.pareto import dominated_share, dominates, non_dominated
+from sims.study.sweep import monte_carlo_plants, run_row
+from sims.study.tune import (
     TuneSpec,
     build_space,
     default_evaluate,

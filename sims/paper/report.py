@@ -1,5 +1,5 @@
 """`report.md` and `report.html`: the settings, the claims table and the figures of a
-`python -m sims figures` run (see `sims.claims` for how each verdict is reached)."""
+`python -m sims figures` run (see `sims.paper.claims` for how each verdict is reached)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .claims import (
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.paper.claims import (
     CASE_NAMES,
     GAIN_LEVEL_SPAN,
     GAIN_LEVEL_TOLERANCE,
@@ -22,16 +23,24 @@ from .claims import (
     sliding_time,
     triple_text,
 )
-from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .document import Block, Bullets, Heading, Image, Paragraph, Table, to_html, to_markdown
-from .parameters import PARAMETERS
-from .presets import PRESET_TITLES
+from sims.paper.document import (
+    Block,
+    Bullets,
+    Heading,
+    Image,
+    Paragraph,
+    Table,
+    to_html,
+    to_markdown,
+)
+from sims.parameters import PARAMETERS
+from sims.presets import PRESET_TITLES
 
 if TYPE_CHECKING:
-    from .robustness import Robustness
+    from sims.study.robustness import Robustness
 
 TITLE = "Vo & Kang (2018), Section IV: figures and claims reproduced"
-# The robustness table's metrics, as `sims.sweep_table.SUMMARY_METRICS` (label, unit).
+# The robustness table's metrics, as `sims.study.sweep_table.SUMMARY_METRICS` (label, unit).
 ROBUSTNESS_COLUMNS = (
     ("max_abs_error", "max |e|, worst joint", "rad"),
     ("rms_error", "RMS e, worst joint", "rad"),
@@ -303,7 +312,7 @@ def robustness_blocks(
         Paragraph(
             f"Every controller in both cases on the same {robustness.plants} plants "
             f"({robustness.runs:,} runs, seed {robustness.seed}): {robustness.spread}, drawn "
-            "per plant by `sims.sweep.monte_carlo_plants`, unknown to the controllers. Each "
+            "per plant by `sims.study.sweep.monte_carlo_plants`, unknown to the controllers. Each "
             "claim of the paper that ranks the controllers by their metrics is checked on "
             "every plant with the criterion of its nominal claim above; it is reproduced "
             f"over the Monte Carlo when it holds on every plant. **{robustness.reproduced} of "

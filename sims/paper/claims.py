@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .metrics import INITIAL_PERIOD
-from .result import OK, SimulationResult
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.metrics import INITIAL_PERIOD
+from sims.result import OK, SimulationResult
 
 Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
 CASE_NAMES = {"sign": "Case 1 (sign)", "sat": "Case 2 (sat)", "both": "Cases 1 and 2"}

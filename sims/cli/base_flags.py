@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .config import SimulationConfig
-from .parameters import ConfigError, parameter
-from .presets import PRESETS, preset
+from sims.config import SimulationConfig
+from sims.parameters import ConfigError, parameter
+from sims.presets import PRESETS, preset
 
 DIRECT_FLAGS = ("case", "dt", "duration")  # flags that set the parameter of their name
 

@@ -24,12 +24,12 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from . import pareto
-from .claims import CASE_NAMES
-from .config import CONTROLLER_NAMES, CONTROLLERS
-from .figures import CONTROLLER_COLORS, DPI, _metadata
-from .sweep import run_row
-from .tune import (
+from sims.config import CONTROLLER_NAMES, CONTROLLERS
+from sims.paper.claims import CASE_NAMES
+from sims.paper.figures import CONTROLLER_COLORS, DPI, _metadata
+from sims.study import pareto
+from sims.study.sweep import run_row
+from sims.study.tune import (
     OBJECTIVE_LABELS,
     Evaluate,
     Score,

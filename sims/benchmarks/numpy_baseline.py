@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import puma560 as p
-from .config import SimulationConfig
-from .disturbances import COULOMB, DISTURBANCE, VISCOUS
-from .trajectories import PAPER_RATE
+from sims.config import SimulationConfig
+from sims.robots.puma560 import parameters as p
+from sims.robots.puma560.friction import COULOMB, DISTURBANCE, VISCOUS
+from sims.trajectories import PAPER_RATE
 
 Z = np.array([0.0, 0.0, 1.0])
 

@@ -1,6 +1,6 @@
 """Sweeps and Monte Carlo: specs -> configs -> one row of metrics per run.
 
-`run_configs(configs)` runs any list of configs on the batch engine (`sims.engine`: every
+`run_configs(configs)` runs any list of configs on the batch engine (`sims.study.engine`: every
 core of this machine by default, or a Dask cluster) and returns a `pandas.DataFrame` with
 one row per config, in the order given. Its columns:
 
@@ -23,7 +23,7 @@ metric on the mismatch.
 
 A local run starts one `LocalCluster` on first use and reuses it for every later call in
 the process (a tuning loop calls `run_configs` hundreds of times); it is closed at exit
-(`atexit`), or earlier by `sims.engine.close_clients()`.
+(`atexit`), or earlier by `sims.study.engine.close_clients()`.
 
 `SweepSpec` describes a sweep as the CLI does (`python -m sims sweep`): a base config and
 any mix of grids (a product of axes), a random design over ranges (scipy.stats.qmc),
@@ -49,11 +49,12 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from . import engine, puma560
-from .config import Disturbance, SimulationConfig
-from .metric_table import COLUMNS, metric_values
-from .parameters import BY_NAME, ConfigError, parameter
-from .simulation import simulate
+from sims.config import Disturbance, SimulationConfig
+from sims.metric_table import COLUMNS, metric_values
+from sims.parameters import BY_NAME, ConfigError, parameter
+from sims.robots.puma560 import parameters as puma560
+from sims.simulation import simulate
+from sims.study import engine
 
 RUN_COLUMNS = ("index", "controller", "case", "status", "diverged_at", *COLUMNS, "steps",
                "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
@@ -88,7 +89,7 @@ def run_configs(
 
     Raises:
         SweepInterrupted: on Ctrl-C, with the rows finished so far.
-        sims.engine.EngineError: the cluster cannot be reached or has no workers.
+        sims.study.engine.EngineError: the cluster cannot be reached or has no workers.
     """
     rows: list[dict] = []
     bar = ProgressLine(len(configs)) if progress else None
@@ -216,7 +217,7 @@ def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[Si
     Plant i draws, from `numpy.random.default_rng([seed, i])`:
 
     - `mismatch.seed`: each link's mass and inertia scaled by 1 + error * U(-1, 1), with
-      base's `mismatch.mass_error` and `mismatch.inertia_error` (`sims.puma560`);
+      base's `mismatch.mass_error` and `mismatch.inertia_error` (`sims.robots.puma560.parameters`);
     - `mismatch.payload`: U(0, base payload), i.e. "up to" base's payload;
     - `disturbance.scale`: U(0, 2 x base scale), mean at base's (capped at its range);
     - `noise.seed`: a fresh noise sequence at base's `noise.q_std` and `noise.qd_std`.
@@ -250,7 +251,7 @@ def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[Si
 
 LINKS = range(1, 7)
 # What each Monte Carlo plant drew, so that a metric can be regressed on the mismatch:
-# link i's mass and inertia tensor are sims.puma560's LINK_MASS[i - 1] and
+# link i's mass and inertia tensor are sims.robots.puma560.parameters's LINK_MASS[i - 1] and
 # LINK_INERTIA[i - 1] times `mass_scale_i` and `inertia_scale_i` (link 1 has no mass).
 MONTE_CARLO_COLUMNS = ("plant", "mismatch.payload", "disturbance.scale",
                        *(f"mass_scale_{i}" for i in LINKS),

@@ -19,13 +19,17 @@ import sys
 import tempfile
 from collections.abc import Sequence
 
-from . import bench, figures, replay, sweep_cli, tune_cli
-from .base_flags import add_base_flags, base_config
-from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .metric_table import comparison_rows
-from .parameters import PARAMETERS, ConfigError
-from .result import DIVERGED, SimulationResult
-from .simulation import simulate, simulate_all
+from app import replay
+from sims.benchmarks import kernel as bench
+from sims.cli import sweep as sweep_cli
+from sims.cli import tune as tune_cli
+from sims.cli.base_flags import add_base_flags, base_config
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.metric_table import comparison_rows
+from sims.paper import figures
+from sims.parameters import PARAMETERS, ConfigError
+from sims.result import DIVERGED, SimulationResult
+from sims.simulation import simulate, simulate_all
 
 EXIT_INVALID, EXIT_DIVERGED = 2, 3
 EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  # what a shell reports for a tool SIGPIPE killed

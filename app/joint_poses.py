@@ -1,5 +1,5 @@
 """Poses of a URDF's joint frames from joint angles, for drawing an arm in viser: the
-dashboard's playback (`app.scene`) and the replay file (`sims.replay`) share them.
+dashboard's playback (`app.scene`) and the replay file (`app.replay`) share them.
 
 A revolute joint's frame, relative to its parent, is the joint origin followed by a
 rotation of the joint angle about the joint axis, so only its orientation moves:
@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .result import SimulationResult
+from sims.result import SimulationResult
 
 
 def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:

@@ -21,10 +21,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .config import CONTROLLER_NAMES, SimulationConfig
-from .metric_table import BY_NAME, joint_column
-from .parameters import ConfigError
-from .result import DIVERGED, OK
+from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.metric_table import BY_NAME, joint_column
+from sims.parameters import ConfigError
+from sims.result import DIVERGED, OK
 
 BASE_KEY, SPEC_KEY = "sims.base_config", "sims.sweep_spec"
 FORMATS = (".parquet", ".csv")

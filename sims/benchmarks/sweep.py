@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from .presets import paper_case_1
+from sims.presets import paper_case_1
 
 SWEEP_RUNS = 1_000
 SCALING_RUNS = 200
@@ -24,7 +24,7 @@ WARM_UP_RUNS = 8
 
 def _timed_runs(configs, client) -> tuple[float, float]:
     """Wall time of the sweep and the sum of its runs' kernel times (s)."""
-    from . import sweep
+    from sims.study import sweep
 
     sweep.run_configs(configs[:WARM_UP_RUNS], client=client)
     started = time.perf_counter()
@@ -34,7 +34,8 @@ def _timed_runs(configs, client) -> tuple[float, float]:
 
 def measure(runs: int = SWEEP_RUNS, scaling_runs: int = SCALING_RUNS) -> dict:
     """The sweep figures, as `bench --json` writes them under "sweep"."""
-    from . import engine, sweep  # Dask and pandas only when the section runs
+    from sims import sweep  # Dask and pandas only when the section runs
+    from sims.study import engine
 
     plants = sweep.monte_carlo_plants(paper_case_1(), runs)
     workers = engine.available_cores()

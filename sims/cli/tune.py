@@ -8,7 +8,7 @@ Writes into --out: `study.log` (the optuna journal the studies resume from), `fr
 `reference.csv` (the paper's gains on the same objectives), `tuned_<case>.png/.svg`
 and `verdict.md`. Every option is checked before anything runs; a bad one exits with
 code 2 and one line naming it. Ctrl-C keeps the finished generations and exits with 130.
-The work is done by `sims.tune` and `sims.tuned_report`, imported only when the command
+The work is done by `sims.study.tune` and `sims.paper.tuned_report`, imported only when the command
 runs (optuna and Dask are not needed by the other commands).
 """
 
@@ -19,9 +19,9 @@ import shlex
 import sys
 from pathlib import Path
 
-from .base_flags import add_base_flags, base_config, parse_assignments
-from .config import CONTROLLERS
-from .parameters import ConfigError
+from sims.cli.base_flags import add_base_flags, base_config, parse_assignments
+from sims.config import CONTROLLERS
+from sims.parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
 RESERVED = {"controller": "is chosen with --controller"}
@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_specs(args: argparse.Namespace) -> list:
     """One TuneSpec per controller asked for; every error is raised here, before any run."""
-    from .tune import TuneSpec, build_space, parse_dimension, tunable_parameter
+    from sims.study.tune import TuneSpec, build_space, parse_dimension, tunable_parameter
 
     fixed = parse_assignments(args.fix, "--fix", RESERVED)
     for name in fixed:
@@ -86,7 +86,8 @@ def build_specs(args: argparse.Namespace) -> list:
 
 def main(args: argparse.Namespace) -> int:
     """Tune, then write the report. Returns 0, 2 on bad options, 130 on Ctrl-C."""
-    from . import tune, tuned_report
+    from sims.paper import tuned_report
+    from sims.study import tune
 
     if args.trials < 1:
         raise ConfigError("--trials", f"must be at least 1, got {args.trials}")
@@ -146,7 +147,7 @@ class _Bar:
         self._interactive = sys.stderr.isatty()
 
     def update(self, progress) -> None:
-        from .tune import OBJECTIVE_LABELS
+        from sims.study.tune import OBJECTIVE_LABELS
 
         filled = round(self._width * progress.done / progress.total)
         best = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g}"

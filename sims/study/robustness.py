@@ -2,17 +2,17 @@
 controllers do not know, and whether the paper's ranking of the controllers survives it.
 
 - `monte_carlo_spec(base, n)`: the sweep of the three controllers, both cases and `n`
-  plants drawn around `base` by `sims.sweep.monte_carlo_plants`. Plant i is the same plant
+  plants drawn around `base` by `sims.study.sweep.monte_carlo_plants`. Plant i is the same plant
   for every controller and both cases (common random numbers: it depends only on the
   seed, i and the mismatch magnitudes, which the two cases share).
 - `PLANT_SPREAD`: the magnitudes the plants spread over unless the caller sets others:
   ±20 % link mass and inertia, a payload of up to 5 kg.
-- `evaluate_ranking(table)`: each claim of `sims.claims` that ranks the controllers by
+- `evaluate_ranking(table)`: each claim of `sims.paper.claims` that ranks the controllers by
   their metrics, checked plant by plant with the claim's own predicate, so the Monte Carlo
   verdict and the nominal one cannot use different rules.
 - `grid_cells(table, metric, x, y)`: a two-parameter grid aggregated for a heat map.
 
-Uses pandas and Dask (through `sims.sweep`); `sims.figures` imports it only when a Monte
+Uses pandas and Dask (through `sims.study.sweep`); `sims.paper.figures` imports it only when a Monte
 Carlo runs or a sweep table is drawn.
 """
 
@@ -26,14 +26,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import claims, sweep
-from .claims import Claim, MissingValueError, Results
-from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .metric_table import BY_NAME as METRICS
-from .metric_table import joint_column
-from .metrics import Metrics
-from .result import DIVERGED, OK
-from .sweep_table import PERCENTILE, run_value, summary_table
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.metric_table import BY_NAME as METRICS
+from sims.metric_table import joint_column
+from sims.metrics import Metrics
+from sims.paper import claims
+from sims.paper.claims import Claim, MissingValueError, Results
+from sims.result import DIVERGED, OK
+from sims.study import sweep
+from sims.study.sweep_table import PERCENTILE, run_value, summary_table
 
 DEFAULT_PLANTS = 200
 PLANT_SPREAD: dict[str, float] = {
@@ -107,7 +108,7 @@ def plant_results(table: pd.DataFrame) -> dict[int, Results]:
 # The ranking claims.
 @dataclass(frozen=True)
 class RankingClaim:
-    """A claim of `sims.claims` that ranks the controllers by a metric, checked on every
+    """A claim of `sims.paper.claims` that ranks the controllers by a metric, checked on every
     plant of a Monte Carlo.
 
     Attributes:
@@ -261,7 +262,7 @@ class Robustness:
     runs: int
     spread: str
     seed: int
-    summary: pd.DataFrame  # `sims.sweep_table.summary_table`
+    summary: pd.DataFrame  # `sims.study.sweep_table.summary_table`
     outcomes: tuple[RankingOutcome, ...]
 
     @property
@@ -293,9 +294,9 @@ def run_monte_carlo(
 
     Args:
         spec: the sweep, e.g. `monte_carlo_spec(base, 200)`.
-        client, scheduler: where to run (`sims.sweep.run_configs`).
+        client, scheduler: where to run (`sims.study.sweep.run_configs`).
         on_progress: called with (runs done, runs in all) as rows arrive.
-        built: `sims.sweep.build_sweep(spec)` when the caller has checked it already.
+        built: `sims.study.sweep.build_sweep(spec)` when the caller has checked it already.
 
     Returns:
         The sweep table: one row per run, with its `plant`.

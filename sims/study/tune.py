@@ -5,7 +5,7 @@ up to three objectives, all minimised: max |e| over the metric window (worst joi
 the chattering index, and the peak torque over the first 0.5 s (worst joint). The
 optimiser is optuna's NSGA-II, with the simulated binary crossover and polynomial
 mutation of Deb et al. (2002), driven by ask/tell: each generation (`population`
-candidates) is asked for, run as one batch through `sims.sweep.run_configs` (every core,
+candidates) is asked for, run as one batch through `sims.study.sweep.run_configs` (every core,
 or a Dask cluster), and told. NSGA-II because it is the established evolutionary method
 for Pareto fronts, needs no smooth or scalar objective (chattering and the error floor
 of a sign switch are neither), handles constraints by constrained domination, and
@@ -14,7 +14,7 @@ evaluates a whole generation at once, which is what a batch engine wants.
 A run that diverges is infeasible, not merely bad: it carries a positive constraint
 value and never reaches the front; so does a candidate above `max_torque` (peak |tau|
 over the run, worst joint, on every plant). With `robust=N` every candidate meets the
-same N Monte Carlo plants (`sims.sweep.monte_carlo_plants`: common random numbers) and
+same N Monte Carlo plants (`sims.study.sweep.monte_carlo_plants`: common random numbers) and
 each objective is the worst, the 95th percentile (linear interpolation) or the mean
 over them.
 
@@ -49,9 +49,9 @@ from optuna.samplers.nsgaii import PolynomialMutation, SBXCrossover
 from optuna.storages import JournalStorage
 from optuna.storages.journal import BaseJournalBackend, JournalFileBackend
 
-from . import pareto
-from .config import SimulationConfig
-from .parameters import ConfigError, Parameter, parameter
+from sims.config import SimulationConfig
+from sims.parameters import ConfigError, Parameter, parameter
+from sims.study import pareto
 
 OBJECTIVES = ("max_abs_error", "chattering", "peak_torque_initial")
 OBJECTIVE_LABELS = {
@@ -310,7 +310,7 @@ class TuneSpec:
         """The base config on each plant a candidate meets (the same for every candidate)."""
         if self.robust == 0:
             return [self.base]
-        from .sweep import monte_carlo_plants
+        from sims.study.sweep import monte_carlo_plants
 
         return monte_carlo_plants(self.base, self.robust, seed=self.plant_seed)
 
@@ -385,7 +385,7 @@ def candidate_configs(
 ) -> list[SimulationConfig]:
     """The configs that score a candidate: its gains on every plant. A combination the
     config refuses (e.g. an NTSMC ratio) raises ConfigError."""
-    from .sweep import with_values
+    from sims.study.sweep import with_values
 
     plants = spec.plants() if plants is None else plants
     return [with_values(plant, params) for plant in plants]
@@ -393,7 +393,7 @@ def candidate_configs(
 
 def default_evaluate(client: Any = None, scheduler: str | None = None) -> Evaluate:
     """The sweep engine's `run_configs`, on `client` / `scheduler` (local when None)."""
-    from .sweep import run_configs
+    from sims.study.sweep import run_configs
 
     return lambda configs: run_configs(configs, client=client, scheduler=scheduler)
 

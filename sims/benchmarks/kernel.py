@@ -1,5 +1,5 @@
 """`python -m sims bench`: RK4 steps per second of the compiled kernel, per controller,
-against the plain-NumPy loop of `sims.baseline` measured in the same run.
+against the plain-NumPy loop of `sims.benchmarks.numpy_baseline` measured in the same run.
 
 Medians of several runs after a warm-up; the machine is shared, so read ratios rather
 than absolute figures.
@@ -13,10 +13,10 @@ import json
 import statistics
 import time
 
-from . import bench_sweep
-from .baseline import simulate_numpy
-from .config import CONTROLLERS, SimulationConfig
-from .simulation import simulate, simulate_all
+from sims.benchmarks import sweep as bench_sweep
+from sims.benchmarks.numpy_baseline import simulate_numpy
+from sims.config import CONTROLLERS, SimulationConfig
+from sims.simulation import simulate, simulate_all
 
 NUMPY_STEPS = 2_000  # the NumPy loop is slow (~500 steps/s); enough for a stable median
 

@@ -3,10 +3,10 @@
 Runs Case 1 (sign switching) and Case 2 (saturation) with all three controllers at the
 paper's settings, draws each figure of Section IV in the paper's layout (panels (a), (b),
 (c) for joints 1-3, stacked, the controllers overlaid), and writes `report.md` and
-`report.html` (see `sims.report`) beside the images. This module only draws: every
+`report.html` (see `sims.paper.report`) beside the images. This module only draws: every
 number comes from `sims.simulate_all` results and their metrics.
 
-The robustness section: a Monte Carlo of the same settings (`sims.robustness`: every
+The robustness section: a Monte Carlo of the same settings (`sims.study.robustness`: every
 controller, both cases, by default 200 plants with ±20 % link mass and inertia error and
 up to 5 kg payload) drawn as box plots of max |e|, RMS e, chattering and the initial peak
 torque, its table saved as `monte_carlo.parquet`, and its ranking verdicts in the report.
@@ -34,15 +34,15 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
-from . import claims, report
-from .base_flags import parse_assignments
-from .claims import Results
-from .config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from .metric_table import metric as metric_info
-from .parameters import ConfigError
-from .presets import PRESETS, preset
-from .result import OK, SimulationResult
-from .simulation import simulate_all
+from sims.cli.base_flags import parse_assignments
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.metric_table import metric as metric_info
+from sims.paper import claims, report
+from sims.paper.claims import Results
+from sims.parameters import ConfigError
+from sims.presets import PRESETS, preset
+from sims.result import OK, SimulationResult
+from sims.simulation import simulate_all
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,7 +57,7 @@ PRESET_PAIRS: tuple[dict[str, str], ...] = (
     {"sign": "paper_case_1_as_printed", "sat": "paper_case_2_as_printed"},
 )
 DEFAULT_PRESET = "paper_case_1"
-DEFAULT_PLANTS = 200  # as sims.robustness.DEFAULT_PLANTS (tested equal)
+DEFAULT_PLANTS = 200  # as sims.study.robustness.DEFAULT_PLANTS (tested equal)
 
 CONTROLLER_COLORS = {"antsmc": "tab:red", "smc": "tab:blue", "ntsmc": "tab:green"}
 DESIRED_COLOR = "black"
@@ -70,7 +70,7 @@ FORMATS = ("png", "svg", "pdf")
 INITIAL_PERIOD = 0.5  # s; the span of sims.metrics' peak_torque_initial
 # Agg draws a 20,000-sample chattering line about four times faster in chunks.
 RC_PARAMS = {"agg.path.chunksize": 500}
-# The metrics of the robustness figures and heat maps: those of `sims.sweep_table`'s
+# The metrics of the robustness figures and heat maps: those of `sims.study.sweep_table`'s
 # summary (tested equal), each run's worst joint for the per-joint ones.
 ROBUSTNESS_METRICS = ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
 ROBUSTNESS_SIZE = (7.5, 4.2)  # inches: two panels side by side, Case 1 | Case 2
@@ -367,11 +367,11 @@ def robustness_title(metric: str, plants: int) -> str:
 def draw_robustness(
     table: pd.DataFrame, metric: str, *, nominal: Results | None = None, footnote: str = ""
 ) -> Figure:
-    """Box plots of one metric over a Monte Carlo table (`sims.robustness`): a panel per
+    """Box plots of one metric over a Monte Carlo table (`sims.study.robustness`): a panel per
     case, a box per controller over the runs that completed (whiskers 5-95 %, the plants
     beyond them as points, the worst among them), the nominal plant's value as a diamond
     when `nominal` is given. The y axis is logarithmic when the values span a decade."""
-    from .sweep_table import run_value
+    from sims.study.sweep_table import run_value
 
     m = metric_info(metric)
     cases = [case for case in CASES if (table["case"] == case).any()]
@@ -468,7 +468,7 @@ def draw_heat_map(
     (columns) and case (rows) in the table.
 
     Args:
-        table: a sweep table (`sims.sweep.run_sweep`, or `sims.sweep_table.read_table`).
+        table: a sweep table (`sims.study.sweep.run_sweep`, or `sims.study.sweep_table.read_table`).
         metric: a metric of `sims.metric_table`; per-joint ones by their worst joint.
         x, y: the grid's parameters; by default the table's two grid axes (its metadata).
 
@@ -483,7 +483,7 @@ def draw_heat_map(
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.patches import Rectangle
 
-    from . import robustness
+    from sims.study import robustness
 
     if x is None or y is None:
         axes_found = robustness.grid_axes(table)
@@ -618,7 +618,7 @@ def sweep_figures(path: Path, out: Path, formats: tuple[str, ...] = ("png", "svg
     Raises:
         ConfigError: the file cannot be read, or holds neither.
     """
-    from . import robustness, sweep_table
+    from sims.study import robustness, sweep_table
 
     if Path(path).suffix.lower() not in sweep_table.FORMATS:
         raise ConfigError("--sweep", f"must end in .parquet or .csv, got {str(path)!r}")
@@ -752,7 +752,7 @@ def main(args: argparse.Namespace) -> int:
     results = run_cases(configs, lambda f: bar.update(shares[0] * f, "running simulations"))
     table = summary = None
     if plan is not None:
-        from . import robustness, sweep
+        from sims.study import robustness, sweep
 
         monte_carlo, built = plan
         label = f"Monte Carlo ({len(built[0]):,} runs)"
@@ -776,7 +776,7 @@ def main(args: argparse.Namespace) -> int:
     robustness_images = []
     if table is not None:
         bar.update(drawn + 0.8 * (1 - drawn), "drawing the Monte Carlo")
-        from . import sweep_table
+        from sims.study import sweep_table
 
         footnote = (settings_text(configs["sign"], pair["sign"]) + f"\n{summary.plants} plants: "
                     + summary.spread)  # fmt: skip
@@ -822,7 +822,7 @@ def _monte_carlo_plan(args: argparse.Namespace, settings: dict):
     if plants < 0:
         raise ConfigError("--monte-carlo", f"must be 0 (skip) or at least 1 plant, got {plants}")
     seed = getattr(args, "seed", 0)
-    from . import engine, robustness, sweep
+    from sims.study import engine, robustness, sweep
 
     if not 0 <= seed <= sweep.SEED_HIGH:
         raise ConfigError("--seed", f"must be in [0, {sweep.SEED_HIGH}], got {seed}")

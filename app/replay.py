@@ -3,7 +3,7 @@
 The page opens offline from disk: the arm's animation recorded with viser's scene
 serializer (the meshes once, then per frame only the orientations of the three actuated
 joints, of the arm and of a ghost at the reference, at `FRAME_RATE`), the run's plots as
-SVGs drawn by `sims.figures`, the metrics, and the config as JSON (which the dashboard's
+SVGs drawn by `sims.paper.figures`, the metrics, and the config as JSON (which the dashboard's
 "Load config" takes back). viser and the URDF are imported only here.
 """
 
@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import figures
-from .config import CONTROLLER_NAMES, SimulationConfig
-from .joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
-from .metric_table import comparison_rows
-from .result import SimulationResult
-from .simulation import simulate_all
+from app.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
+from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.metric_table import comparison_rows
+from sims.paper import figures
+from sims.result import SimulationResult
+from sims.simulation import simulate_all
 
 FRAME_RATE = 30.0  # poses per simulated second, about what a browser draws
 GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)

@@ -1,12 +1,13 @@
 """PUMA560 rigid-body dynamics, joints 1-3 (wrist locked): M(q), C(q, qd) qd, G(q).
 
-The kernels read a packed model (see `sims.puma560.packed_model`), so the plant can carry
-a payload or mass errors the controllers do not know. Everything is expressed in the base
-frame: the mass matrix from the bodies' Jacobians, the bias torque C(q, qd) qd + G(q)
-from a recursive Newton-Euler pass. `dynamics` returns both from one kinematics pass.
+The kernels read a packed model (see `sims.robots.puma560.parameters.packed_model`), so the
+plant can carry a payload or mass errors the controllers do not know. Everything is
+expressed in the base frame: the mass matrix from the bodies' Jacobians, the bias torque
+C(q, qd) qd + G(q) from a recursive Newton-Euler pass.
+`dynamics` returns both from one kinematics pass.
 
 This generic code is the reference: the simulation kernel uses the closed form generated
-from it (`sims.puma560_dynamics`, checked against it by `tests/test_fast_dynamics.py`).
+from it (`sims.robots.puma560.dynamics`, checked against it by `tests/test_fast_dynamics.py`).
 
 The public functions below take length-3 arrays (rad, rad/s) and use the nominal arm.
 """
@@ -16,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from . import puma560 as p
-from .vector3 import (
+from sims.robots.puma560 import parameters as p
+from sims.vector3 import (
     FAST,
     ZERO,
     Rot,

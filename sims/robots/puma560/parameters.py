@@ -1,8 +1,9 @@
 """PUMA560 parameters (Armstrong, Khatib & Burdick 1986, as tabulated in Corke's toolbox).
 
-The numbers are ERRATA.md's table. This module only holds data and builds the packed
-model arrays the kernels read; the dynamics themselves live in `sims.model` (the generic
-reference) and `sims.puma560_dynamics` (the closed form the simulation kernel uses).
+The numbers are those of docs/equations.md. This module only holds data and builds the
+packed model arrays the kernels read; the dynamics themselves live in
+`sims.robots.puma560.model` (the generic reference) and `sims.robots.puma560.dynamics`
+(the closed form the simulation kernel uses).
 
 A packed model is a float array of shape (3, MODEL_COLUMNS), one row per moving body
 of the 3-DOF arm. Body 3 is link 3 with the locked wrist (links 4-6 at zero angle) and

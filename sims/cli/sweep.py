@@ -5,7 +5,7 @@
 
 Every option is checked and every config built before anything runs; a bad one exits
 with code 2 and one line naming it. Ctrl-C writes the rows finished so far and exits
-with 130; `--resume` then runs only the rest. The work is done by `sims.sweep` (imported
+with 130; `--resume` then runs only the rest. The work is done by `sims.study.sweep` (imported
 only when the command runs: Dask and pandas are not needed by the other commands).
 """
 
@@ -16,9 +16,9 @@ import sys
 import time
 from pathlib import Path
 
-from .base_flags import add_base_flags, base_config
-from .config import CONTROLLERS
-from .parameters import ConfigError
+from sims.cli.base_flags import add_base_flags, base_config
+from sims.config import CONTROLLERS
+from sims.parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
 
@@ -83,7 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def spec_from_args(args: argparse.Namespace):
     """The SweepSpec the options describe."""
-    from . import sweep
+    from sims.study import sweep
 
     return sweep.SweepSpec(
         base=base_config(args),
@@ -103,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the sweep; 0 when it finished, 130 when interrupted, 2 on a bad option."""
     import pandas as pd
 
-    from . import engine, sweep, sweep_table
+    from sims.study import engine, sweep, sweep_table
 
     spec = spec_from_args(args)
     configs, design = sweep.build_sweep(spec, args.max_runs or sweep.MAX_RUNS)
@@ -148,7 +148,7 @@ def main(args: argparse.Namespace) -> int:
 
 def _previous_rows(out: Path, spec):
     """The rows of an earlier run of the same sweep in `out`, or None if there is none."""
-    from . import sweep_table
+    from sims.study import sweep_table
 
     if not out.exists():
         return None

@@ -1,0 +1,1 @@
+"""Many runs: sweeps and Monte Carlo on Dask, robustness tables, gain tuning."""
