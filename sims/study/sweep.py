@@ -52,6 +52,7 @@ from scipy.stats import qmc
 from sims.config import Disturbance, SimulationConfig
 from sims.metric_table import COLUMNS, metric_values
 from sims.parameters import BY_NAME, ConfigError, parameter
+from sims.result import SimulationResult
 from sims.robots.puma560 import parameters as puma560
 from sims.simulation import simulate
 from sims.study import engine
@@ -138,16 +139,24 @@ def run_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
     return [run_row(index, config) for index, config in items]
 
 
-def run_row(index: int, config: SimulationConfig) -> dict:
-    """One run's row, exactly as `run_configs` returns it."""
-    result = simulate(config)
+def result_row(config: SimulationConfig, result: SimulationResult) -> dict:
+    """The columns of a run's row that its summaries and scores read: controller, case,
+    status, diverged_at and every metric."""
     return {
-        "index": index,
         "controller": config.controller,
         "case": config.case,
         "status": result.status,
         "diverged_at": math.nan if result.diverged_at is None else result.diverged_at,
         **metric_values(result),
+    }
+
+
+def run_row(index: int, config: SimulationConfig) -> dict:
+    """One run's row, exactly as `run_configs` returns it."""
+    result = simulate(config)
+    return {
+        "index": index,
+        **result_row(config, result),
         "steps": result.steps,
         "wall_time_s": result.wall_time_s,
         "mismatch.seed": config.mismatch.seed,
