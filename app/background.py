@@ -5,16 +5,16 @@ priority (`app.fair_share`), so every tab's interactive reruns go first, chunk b
 A batch keeps at most `in_flight` runs on the pool at once: a big Monte Carlo never
 floods the pool's threads, which the interactive runs of all tabs need.
 
-Threads: a `JobRunner` owns one thread per panel; the job it runs calls `run_batch`,
-which submits to the pool and collects on that same thread. `start`, `cancel` and `close`
-may be called from any thread; `_cond` guards the mailbox and the flags.
+Threads: a `JobRunner` owns one thread per panel (an `app.mailbox.MailboxThread`); the
+job it runs calls `run_batch`, which submits to the pool and collects on that same thread.
+`start`, `cancel` and `close` may be called from any thread; `_cond` guards the mailbox,
+the flags and the job's generation.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 
@@ -22,31 +22,29 @@ import pandas as pd
 
 import sims
 from sims import SimulationConfig, SimulationResult
-from sims.metric_table import COLUMNS, metric_values
+from sims.metric_table import COLUMNS
+from sims.study.sweep import result_row
 
 from .fair_share import BACKGROUND, Turns, run_in_turns
+from .mailbox import MailboxThread
 
 log = logging.getLogger(__name__)
 
 Job = Callable[[Callable[[], bool]], None]  # a job gets its `stopped()` check
 
 
-def result_row(config: SimulationConfig, result: SimulationResult | None) -> dict:
-    """A run's row in the columns `sims.study.sweep.run_configs` uses for its summaries and
-    scores (controller, case, status, diverged_at, every metric); a run that did not
-    happen (None) is "cancelled"."""
-    if result is None:
-        return {"controller": config.controller, "case": config.case, "status": "cancelled",
-                "diverged_at": math.nan, **dict.fromkeys(COLUMNS, math.nan)}
-    return {"controller": config.controller, "case": config.case, "status": result.status,
-            "diverged_at": math.nan if result.diverged_at is None else result.diverged_at,
-            **metric_values(result)}
-
-
 def rows_table(configs: Sequence[SimulationConfig],
                results: Sequence[SimulationResult | None]) -> pd.DataFrame:
-    """The rows of `result_row`, one per config, in order."""
-    return pd.DataFrame([result_row(c, r) for c, r in zip(configs, results)])
+    """The rows `sims.study.sweep.run_configs` uses for its summaries and scores
+    (`sims.study.sweep.result_row`), one per config, in order; a run that did not happen
+    (None) is "cancelled", with no metrics."""
+    return pd.DataFrame([result_row(c, r) if r is not None else _cancelled_row(c)
+                         for c, r in zip(configs, results)])
+
+
+def _cancelled_row(config: SimulationConfig) -> dict:
+    return {"controller": config.controller, "case": config.case, "status": "cancelled",
+            "diverged_at": math.nan, **dict.fromkeys(COLUMNS, math.nan)}
 
 
 def run_batch(
@@ -93,7 +91,7 @@ def run_batch(
                     on_result(index, result)
 
 
-class JobRunner:
+class JobRunner(MailboxThread[Job]):
     """One background job at a time on its own thread; a new job cancels the running one.
 
     Args:
@@ -102,23 +100,16 @@ class JobRunner:
     """
 
     def __init__(self, name: str, on_error: Callable[[BaseException], None] | None = None):
-        self._cond = threading.Condition()
-        self._pending: Job | None = None
+        super().__init__(name)
         self._generation = 0  # bumped by every start and cancel: a job sees it change
-        self._running = False
-        self._closed = False
         self._on_error = on_error
-        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-        self._thread.start()
+        self._start_thread()
 
     def start(self, job: Job) -> None:
         """Run `job(stopped)` next; the job running now is told to stop."""
         with self._cond:
-            if self._closed:
-                return
-            self._generation += 1
-            self._pending = job
-            self._cond.notify_all()
+            if self._put(job):
+                self._generation += 1
 
     def cancel(self) -> None:
         """Stop the running job and drop a pending one."""
@@ -127,34 +118,12 @@ class JobRunner:
             self._pending = None
             self._cond.notify_all()
 
-    @property
-    def busy(self) -> bool:
-        with self._cond:
-            return self._running or self._pending is not None
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until no job is pending or running; False if `timeout` (s) passed."""
-        with self._cond:
-            return self._cond.wait_for(
-                lambda: self._closed or not (self._running or self._pending), timeout)
-
-    def close(self, timeout: float | None = 5.0) -> None:
-        with self._cond:
-            self._closed = True
-            self._generation += 1
-            self._pending = None
-            self._cond.notify_all()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout)
-
     def _loop(self) -> None:
         while True:
-            with self._cond:
-                self._cond.wait_for(lambda: self._closed or self._pending is not None)
-                if self._closed:
-                    return
-                job, self._pending = self._pending, None
-                generation, self._running = self._generation, True
+            with self._cond:  # the job and its generation, taken together
+                job, generation = self._take(), self._generation
+            if job is None:
+                return
 
             def stopped(generation: int = generation) -> bool:
                 # Read without the lock: a stale read only delays the stop by a chunk.
@@ -168,6 +137,4 @@ class JobRunner:
                     self._on_error(error)
             finally:
                 del job  # it holds its results: not kept while waiting for the next one
-                with self._cond:
-                    self._running = False
-                    self._cond.notify_all()
+                self._done()

@@ -38,10 +38,10 @@ import pandas as pd
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
-from sims.study.sweep import monte_carlo_plants
+from sims.study.sweep import monte_carlo_plants, result_row
 from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
-from .background import JobRunner, result_row, run_batch
+from .background import JobRunner, run_batch
 from .fair_share import Turns
 from .history import Overlay
 from .plots import (

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import logging
 import os
-import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, wait
@@ -34,6 +33,7 @@ import sims
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
 
 from .fair_share import INTERACTIVE, Turns, run_in_turns
+from .mailbox import MailboxThread
 from .result_cache import ResultCache
 
 log = logging.getLogger(__name__)
@@ -86,7 +86,7 @@ class _Run:
         return (time.perf_counter() - self.started) * (1.0 - done) / done
 
 
-class SimulationWorker:
+class SimulationWorker(MailboxThread[SimulationConfig]):
     """Runs `sims.simulate` for each controller on a shared pool, latest request first.
 
     Args:
@@ -135,51 +135,21 @@ class SimulationWorker:
         self._on_progress = on_progress
         self._on_error = on_error
         self._progress_interval_s = progress_interval_s
-        # Guarded by _cond: the mailbox, the busy flag, the counters, _closed.
-        self._cond = threading.Condition()
-        self._pending: SimulationConfig | None = None
-        self._busy = False
-        self._closed = False
+        super().__init__(name)  # `_cond` guards the mailbox, the busy flag and the counters
         self.requests = 0
         self.runs_started = 0
         self.runs_finished = 0
         self.runs_cancelled = 0
-        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-        self._thread.start()
+        self._start_thread()
 
     def submit(self, config: SimulationConfig) -> None:
         """Ask for a run of `config`, replacing any request not yet started."""
         with self._cond:
-            if self._closed:
-                return
-            self._pending = config
-            self.requests += 1
-            self._cond.notify_all()
+            if self._put(config):
+                self.requests += 1
 
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until no request is pending or running (and its result was delivered).
-
-        Returns:
-            True if idle, False if `timeout` (s) passed first.
-        """
-        with self._cond:
-            return self._cond.wait_for(
-                lambda: self._closed or (self._pending is None and not self._busy), timeout
-            )
-
-    @property
-    def busy(self) -> bool:
-        with self._cond:
-            return self._busy or self._pending is not None
-
-    def close(self, timeout: float | None = 5.0) -> None:
-        """Stop: the run in progress is cancelled and nothing more is reported."""
-        with self._cond:
-            self._closed = True
-            self._pending = None
-            self._cond.notify_all()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout)
+    # `wait_idle` (a result is delivered before the worker is idle) and `close` (the run
+    # in progress is cancelled and nothing more is reported): `MailboxThread`'s.
 
     def _take_request(self) -> _Run | None:
         """Wait for a request and for the requests to pause; None once closed."""
@@ -192,10 +162,9 @@ class SimulationWorker:
                 if wait_s <= 0 or not self._cond.wait_for(
                         lambda seen=seen: self._closed or self.requests != seen, wait_s):
                     break
-            if self._closed:
+            config = self._take()
+            if config is None:
                 return None
-            config, self._pending = self._pending, None
-            self._busy = True
             self.runs_started += 1
             return _Run(self, config, self.runs_started)
 
@@ -207,9 +176,7 @@ class SimulationWorker:
                 log.exception("simulation run %d failed", run.index)
                 self._report(self._on_error, error)
             finally:
-                with self._cond:
-                    self._busy = False
-                    self._cond.notify_all()
+                self._done()
 
     def _execute(self, run: _Run) -> None:
         configs = {name: run.config.with_values({"controller": name})
