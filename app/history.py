@@ -34,8 +34,8 @@ import sims
 from sims import CONTROLLERS, PARAMETERS, SimulationConfig, SimulationResult
 from sims.parameters import Parameter
 
-from . import kept_runs
 from .links import nearest_preset
+from .overlay import Overlay
 from .result_cache import result_bytes as run_bytes
 
 Runs = dict[str, SimulationResult]
@@ -90,21 +90,6 @@ class HistoryEntry:
     @property
     def case(self) -> str:
         return self.config.case
-
-
-@dataclass(frozen=True)
-class Overlay:
-    """A kept run drawn with the current one: its legend label, download prefix, runs."""
-
-    label: str
-    key: str
-    config: SimulationConfig
-    results: Runs
-
-    def in_full(self) -> Overlay:
-        """The overlay with its full runs: the kept ones run again (0.06 s for a
-        paper-length run here; the kernel is deterministic, so they are the same runs)."""
-        return replace(self, results=kept_runs.in_full(self.results))
 
 
 @dataclass(frozen=True)

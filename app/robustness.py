@@ -43,7 +43,7 @@ from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
 from .background import JobRunner, run_batch
 from .fair_share import Turns
-from .history import Overlay
+from .overlay import Overlay
 from .plots import (
     COLORS,
     DRAW_ORDER,

@@ -1,0 +1,66 @@
+"""The one decimation of the charts: a sampled series reduced to the min and max of each
+time bucket, in the order they occur (pure numpy; `app.plots` draws it, `app.kept_runs`
+keeps runs in it)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_POINTS = 2000  # per series: two per bucket
+
+
+def time_edges(duration: float, n_samples: int, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Bucket edges over [0, duration]: at most max_points / 2 buckets, and at least two
+    samples per bucket so no bucket of a uniformly sampled run is empty."""
+    n_buckets = max(1, min(max_points // 2, n_samples // 2))
+    return np.linspace(0.0, duration, n_buckets + 1)
+
+
+def bucket_times(edges: np.ndarray) -> np.ndarray:
+    """The x position of the two points of each bucket: at a quarter and three quarters."""
+    left, width = edges[:-1], np.diff(edges)
+    return np.column_stack([left + 0.25 * width, left + 0.75 * width]).ravel()
+
+
+def envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Decimate a sampled series to the min and max of each time bucket.
+
+    Args:
+        t: sample times (N,), ascending.
+        y: values (N,); NaN samples are ignored.
+        edges: bucket edges (B + 1,), ascending; bucket i is [edges[i], edges[i+1]), the
+            last bucket also holds samples at edges[-1].
+
+    Returns:
+        Array (2 B,): for each bucket its two extremes, earlier one first (both equal
+        for a one-sample bucket); NaN for a bucket without finite samples.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n_buckets = len(edges) - 1
+    out = np.full((n_buckets, 2), np.nan)
+    bounds = np.searchsorted(t, edges, side="left")
+    bounds[-1] = np.searchsorted(t, edges[-1], side="right")
+    filled = np.diff(bounds) > 0
+    if not filled.any():
+        return out.ravel()
+    starts = bounds[:-1][filled]
+    y = y[starts[0] : bounds[-1]]
+    starts = starts - starts[0]
+    # Consecutive filled buckets tile y exactly: empty buckets between them hold nothing.
+    low = np.fmin.reduceat(y, starts)
+    high = np.fmax.reduceat(y, starts)
+    bucket = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(y))))
+    index = np.arange(len(y))
+    first_low = np.minimum.reduceat(np.where(y == low[bucket], index, len(y)), starts)
+    first_high = np.minimum.reduceat(np.where(y == high[bucket], index, len(y)), starts)
+    low_first = first_low <= first_high
+    out[filled] = np.where(low_first[:, None], np.column_stack([low, high]),
+                           np.column_stack([high, low]))
+    return out.ravel()
+
+
+def upper_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The bucket maximum at both points of each bucket (for a log-magnitude view)."""
+    pairs = envelope(t, y, edges).reshape(-1, 2)
+    return np.repeat(np.fmax(pairs[:, 0], pairs[:, 1]), 2)
