@@ -14,17 +14,13 @@ import numpy as np
 
 from sims.result import SimulationResult
 
+from .viser_compat import drawn_joints
+
 
 def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:
     """The frame handles `ViserUrdf` drew, which of them are actuated, their origin
-    orientations (wxyz) and the actuated joints' axes.
-
-    ViserUrdf keeps its frame handles in joint-map order (private attributes; its own
-    update_cfg walks them the same way).
-    """
-    handles = list(viser_urdf._joint_frames)
-    joints = list(viser_urdf._joint_map_values)
-    actuated_names = viser_urdf._urdf.actuated_joint_names
+    orientations (wxyz) and the actuated joints' axes (`app.viser_compat.drawn_joints`)."""
+    handles, joints, actuated_names = drawn_joints(viser_urdf)
     actuated = [i for i, joint in enumerate(joints) if joint.name in actuated_names]
     origins = [np.eye(4) if joint.origin is None else joint.origin for joint in joints]
     origin_wxyz = np.array([_matrix_quaternion(o[:3, :3]) for o in origins])
@@ -38,7 +34,7 @@ def joint_offsets(viser_urdf) -> np.ndarray:
     frame about its origin, so these never move; ViserUrdf leaves every frame at zero
     until they are set, which stacks all links at the base."""
     return np.array([np.zeros(3) if joint.origin is None else joint.origin[:3, 3]
-                     for joint in viser_urdf._joint_map_values], dtype=float)
+                     for joint in drawn_joints(viser_urdf).joints], dtype=float)
 
 
 def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray,

@@ -3,11 +3,10 @@ the "Copy link" control that hands the settings to somebody else.
 
 viser 1.1.1 tells the server nothing about the page's address (the websocket URL is the
 page's without its query, and no message carries `location`), and has no public call
-that runs script in a tab. It has two pieces that together do it:
-- `RunJavascriptMessage`, with which viser itself ships plotly.js to a tab: the client
-  runs its source at once, in the order of the messages around it. It is private
-  (`viser._messages`, sent through `client._websock_connection`); `_run_script` is the
-  one place that uses it.
+that runs script in a tab. Two pieces together do it:
+- `app.viser_compat.run_script`, viser's private message that runs a script in the tab,
+  in the order of the messages around it. Where it fails, the tab keeps working without
+  its address: no link is read and the address bar is left alone.
 - the public `client.local_storage`, whose `get_item` answers the server. To read the
   address, the server writes a marker under a fresh key, a script finds that entry
   (whatever prefix viser gives its keys) and overwrites it with `location.href`, and
@@ -33,12 +32,11 @@ import threading
 import uuid
 from collections.abc import Callable
 
-from viser import _messages as viser_messages
-
 from sims import SimulationConfig
 
 from .links import query_of, query_part, viser_query
 from .plots import View
+from .viser_compat import run_script
 
 log = logging.getLogger(__name__)
 
@@ -65,14 +63,10 @@ _LINK_STYLE = ("display:block;margin:4px 0.75em 0;font-size:0.75em;word-break:br
                "user-select:all;opacity:0.8")
 
 
-def _run_script(client, source: str) -> None:
-    """Run `source` in the tab (see the module docstring: viser's private message)."""
-    client._websock_connection.queue_message(viser_messages.RunJavascriptMessage(source=source))
-
-
 def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
     """The address of the page the tab shows (`location.href`), or None when the tab does
-    not answer in `timeout_s` or keeps no local storage (a private window may refuse it).
+    not answer in `timeout_s`, keeps no local storage (a private window may refuse it), or
+    cannot be sent the script that reads it (`app.viser_compat.run_script`).
 
     Args:
         client: the viser client handle of a connected tab.
@@ -83,11 +77,14 @@ def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
     """
     key = f"page-url-{uuid.uuid4().hex}"
     client.local_storage.set_item(key, key)
-    _run_script(client, (
+    sent = run_script(client, (
         f"const key={json.dumps(key)};"
         "for(const k of Object.keys(localStorage)){"
         "if(k.endsWith(key)&&localStorage.getItem(k)===key){"
         "localStorage.setItem(k,location.href);}}"))
+    if not sent:
+        client.local_storage.remove_item(key)
+        return None
     try:
         value = client.local_storage.get_item(key, timeout=timeout_s)
     except (RuntimeError, TimeoutError) as error:
@@ -177,8 +174,8 @@ class PageLink:
                 return
             self._address_shown = query
         search = "?" + "&".join(part for part in (query, self._kept) if part)
-        _run_script(self._client, f"history.replaceState(history.state,'',"
-                                  f"location.pathname+{json.dumps(search)}+location.hash);")
+        run_script(self._client, f"history.replaceState(history.state,'',"
+                                 f"location.pathname+{json.dumps(search)}+location.hash);")
 
     def _content(self) -> str:
         search = "?" + self.query

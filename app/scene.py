@@ -29,7 +29,14 @@ import numpy as np
 from viser.extras import ViserUrdf
 
 import assets
-from app.joint_poses import held_angles, joint_frames, joint_orientations, magnified_angles
+from app.joint_poses import (
+    held_angles,
+    joint_frames,
+    joint_offsets,
+    joint_orientations,
+    magnified_angles,
+)
+from app.viser_compat import drawn_joints
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
 from sims.robots.puma560.parameters import tool_positions
 
@@ -68,10 +75,9 @@ class JointFrames:
 
     def __init__(self, viser_urdf: ViserUrdf):
         self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
-        joints = list(viser_urdf._joint_map_values)
+        joints = drawn_joints(viser_urdf).joints
         self.names = [joints[i].name for i in self.actuated]
-        self.positions = [np.zeros(3) if joint.origin is None else joint.origin[:3, 3].copy()
-                          for joint in joints]
+        self.positions = joint_offsets(viser_urdf)
 
     def orientations(self, angles: np.ndarray) -> np.ndarray:
         """wxyz of the actuated frames for angles (N, n_actuated): array (N, n_actuated, 4)."""

@@ -29,14 +29,13 @@ import viser
 
 from sims.warm_up import FIRST_START_TEXT, KernelWarmUp, WarmUp
 
-from . import history, viser_fixes
+from . import history, viser_compat
 from .clock import Clock
 from .fair_share import Turns
 from .page_link import read_page_url
 from .result_cache import ResultCache
 from .session import Session
 
-viser_fixes.install()  # before any ViserServer is created
 RECLAIM_DELAY_S = 1.0
 BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.background)
 # What the tabs' run histories may hold together (each one's share: this / max_sessions).
@@ -46,8 +45,13 @@ log = logging.getLogger(__name__)
 
 
 class LocalViserServer(viser.ViserServer):
-    """A ViserServer that never opens a share tunnel. The client can still send a
-    share request; viser dispatches it to `request_share_url`, which refuses here."""
+    """A ViserServer that never opens a share tunnel, with `app.viser_compat`'s fixes
+    installed. The client can still send a share request; viser dispatches it to
+    `request_share_url`, which refuses here."""
+
+    def __init__(self, **options: object) -> None:
+        viser_compat.install()  # before viser builds the server's message buffers
+        super().__init__(**options)
 
     def request_share_url(self, verbose: bool = True) -> str | None:
         log.warning("share URL requested and refused: this dashboard is local only")

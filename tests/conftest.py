@@ -1,8 +1,10 @@
-"""Shared fixtures: a viser server per module for tabs without a browser (`fakes.py`),
-and test hygiene: a module that made the sweep engine start its shared local Dask
-cluster (every `sims.study.sweep.run_configs` call without a client does) closes it when the
-module ends, so no scheduler keeps running in this process behind later modules' memory
-and timing checks."""
+"""Shared fixtures: viser's fixes (`app.viser_compat`) installed for the whole run, as
+the dashboard's server installs them, so a test module run alone runs patched too; a
+viser server per module for tabs without a browser (`fakes.py`); and test hygiene: a
+module that made the sweep engine start its shared local Dask cluster (every
+`sims.study.sweep.run_configs` call without a client does) closes it when the module
+ends, so no scheduler keeps running in this process behind later modules' memory and
+timing checks."""
 
 from __future__ import annotations
 
@@ -10,6 +12,13 @@ import sys
 
 import pytest
 import viser
+
+from app import viser_compat
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _viser_fixes_installed():
+    viser_compat.install()
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -17,11 +17,10 @@ import viser
 from viser import _messages
 from viser.extras import ViserUrdf
 
-import app.server  # noqa: F401  (importing the server installs the viser fix)
 from app.clock import Clock
 from app.fair_share import BACKGROUND, INTERACTIVE, Turns, run_in_turns
 from app.scene import JointFrames, Playback, PoseTrack, shared_urdf
-from app.viser_fixes import LoopSafeEvent, LoopSafeMessageBuffer
+from app.viser_compat import LoopSafeEvent, LoopSafeMessageBuffer
 from bench.viser_wakeup_race import main as race
 
 WAIT_S = 30.0

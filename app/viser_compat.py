@@ -1,0 +1,157 @@
+"""Every private part of viser the dashboard uses, in one place (viser 1.1.1; the
+project pins `viser>=1.1.1,<1.2`). `tests/test_viser_compat.py` checks that each one is
+still there with the shape used here, so an upgrade fails in CI, not in a tab:
+- `viser.infra._infra.AsyncMessageBuffer`, the name `_infra` instantiates for the
+  broadcast buffer and each connection's: replaced by `LoopSafeMessageBuffer` (`install`).
+- `viser._assignable_props_api.AssignablePropsBase._prop_hints`: replaced by a lookup
+  per class (`install`).
+- `ClientHandle._websock_connection.queue_message` and `viser._messages.RunJavascriptMessage`:
+  `run_script`. A failure there costs the features that run script (the address bar,
+  whole typed values), never the tab.
+- `ViserUrdf._joint_frames`, `_joint_map_values` and `_urdf`: `drawn_joints`.
+
+The lost wake-up. `AsyncMessageBuffer.push` runs on whichever thread queues a message
+(our worker, playback and callback threads) and calls `self.message_event.set()` on an
+`asyncio.Event` owned by the server's event loop. asyncio objects are not thread-safe:
+when that `set()` lands between the loop's check of the flag and the registration of
+its waiter in `Event.wait()`, the flag is left set with a waiter nobody wakes. Every
+later `set()` is then a no-op (the flag is already set), so the tab's window generator
+sleeps forever: the server keeps receiving and running but sends the tab nothing but
+websocket pings. `bench/viser_wakeup_race.py` reproduces it in seconds (100 buffers, 4
+pushing threads, a 10 us GIL switch interval) and shows the fix: every buffer gets an
+event whose `set()` from another thread is handed to the loop with
+`call_soon_threadsafe`, so the flag and its waiters are only ever touched on the loop.
+viser sets the flag in `push` itself, not only through the loop, so that "we can read the
+value immediately in synchronous logic": `LoopSafeEvent.is_set()` is true as soon as a
+set is scheduled, so such a read still sees the message.
+
+The prop hints. Every handle viser creates evaluates `typing.get_type_hints` of its
+props class once per handle (a per-instance cached property): a third of the time a new
+tab's session takes to build (0.06 of 0.18 s for its ~120 handles), which fifty tabs
+connecting at once wait for in turn. The hints of a class do not change, so they are
+kept per class.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import functools
+import logging
+import threading
+import typing
+
+import viser._assignable_props_api as viser_props
+import viser.infra._infra as viser_infra
+from viser import _messages as viser_messages
+from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+log = logging.getLogger(__name__)
+
+# What `install` replaces, as viser ships it (the checks compare against these).
+VISER_MESSAGE_BUFFER = AsyncMessageBuffer
+VISER_PROP_HINTS = viser_props.AssignablePropsBase.__dict__["_prop_hints"]
+
+
+class LoopSafeEvent(asyncio.Event):
+    """An `asyncio.Event` that may be set from any thread: off its loop, `set()` is
+    scheduled on the loop instead of mutating the event there and then. Sets from other
+    threads before the loop runs the scheduled one share it (one wake-up of the loop,
+    not one per queued message). `is_set()` counts a scheduled set."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop):
+        super().__init__()
+        self._home_loop = loop
+        self._set_scheduled = False
+
+    def set(self) -> None:
+        try:
+            running = asyncio.get_running_loop()
+        except RuntimeError:
+            running = None
+        if running is self._home_loop:
+            super().set()
+            return
+        if self._set_scheduled:  # that set runs after this thread's message was queued
+            return
+        self._set_scheduled = True
+        with contextlib.suppress(RuntimeError):  # a closed loop: nobody is left to wake
+            self._home_loop.call_soon_threadsafe(self._set_on_loop)
+
+    def is_set(self) -> bool:
+        return self._set_scheduled or super().is_set()
+
+    def _set_on_loop(self) -> None:
+        self._set_scheduled = False
+        super().set()
+
+
+@dataclasses.dataclass
+class LoopSafeMessageBuffer(AsyncMessageBuffer):
+    """viser's message buffer with a `LoopSafeEvent` as its message event."""
+
+    def __post_init__(self) -> None:
+        self.message_event = LoopSafeEvent(self.event_loop)
+
+
+@functools.cache
+def _class_hints(props_class: type) -> dict[str, typing.Any]:
+    return typing.get_type_hints(props_class)
+
+
+def _prop_hints(handle) -> dict[str, typing.Any]:
+    return _class_hints(type(handle._impl.props))
+
+
+def install() -> None:
+    """Make viser build every message buffer as a `LoopSafeMessageBuffer`, and look up
+    a handle's prop hints per class. Call it before creating a `ViserServer` (its
+    buffers are built then); calling it again changes nothing."""
+    viser_infra.AsyncMessageBuffer = LoopSafeMessageBuffer
+    viser_props.AssignablePropsBase._prop_hints = property(_prop_hints)
+
+
+def installed() -> bool:
+    """Whether `install` has run: servers created now get the loop-safe buffers."""
+    return viser_infra.AsyncMessageBuffer is LoopSafeMessageBuffer
+
+
+_script_failure_logged = threading.Event()  # one warning per process, not one per call
+
+
+def run_script(client, source: str) -> bool:
+    """Run JavaScript `source` in the tab of viser client `client`, in the order of the
+    messages around it (viser ships plotly.js to a tab this way). viser has no public
+    call for it: this sends its private `RunJavascriptMessage`.
+
+    Returns:
+        Whether the script was queued; False (and one warning per process) when viser's
+        private API is not what this module expects.
+    """
+    try:
+        message = viser_messages.RunJavascriptMessage(source=source)
+        client._websock_connection.queue_message(message)
+    except Exception as error:  # a moved private API costs the script, never the caller
+        if not _script_failure_logged.is_set():
+            _script_failure_logged.set()
+            log.warning("cannot run script in viser's tabs (%s: %s): the address bar and "
+                        "typed values fall back to viser's own behaviour",
+                        type(error).__name__, error)
+        return False
+    return True
+
+
+class DrawnJoints(typing.NamedTuple):
+    """What `ViserUrdf` drew: its joint frame handles and their URDF joints, in its
+    joint-map order (its own `update_cfg` walks them the same way), and which joints move."""
+
+    frames: list
+    joints: list
+    actuated_names: list[str]
+
+
+def drawn_joints(viser_urdf) -> DrawnJoints:
+    """The frames and joints of a `viser.extras.ViserUrdf` (private attributes)."""
+    return DrawnJoints(list(viser_urdf._joint_frames), list(viser_urdf._joint_map_values),
+                       list(viser_urdf._urdf.actuated_joint_names))

@@ -1,0 +1,180 @@
+"""viser's private parts (`app.viser_compat`) are still there with the shape the dashboard
+uses, so a viser upgrade that moves one fails here and not silently in a tab; the loop-safe
+event keeps the flag viser reads at once; and a tab whose scripts cannot be sent still
+starts, without its address."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import functools
+from types import SimpleNamespace
+
+import pytest
+import viser
+import viser._assignable_props_api as viser_props
+import viser.infra._infra as viser_infra
+from viser import _messages
+from viser.extras import ViserUrdf
+
+import assets
+from app import viser_compat
+from app.server import Dashboard, LocalViserServer
+from app.viser_compat import LoopSafeEvent, LoopSafeMessageBuffer, drawn_joints, run_script
+from bench.load_clients import Tab
+from bench.viser_client import ViserClient
+
+WAIT_S = 120.0  # a first tab waits for the kernel and its first runs on a loaded machine
+
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:Queued a .* on a closed connection:UserWarning")
+
+
+class RecordingClient(ViserClient):
+    """A headless tab that keeps every message the server sent it."""
+
+    def __init__(self, websocket):
+        self.received: list[dict] = []
+        super().__init__(websocket)
+
+    def _apply(self, message, now):
+        self.received.append(message)
+        return super()._apply(message, now)
+
+
+async def until(condition, what: str, timeout: float = WAIT_S) -> None:
+    """Poll `condition` (it may change without a message reaching the tab)."""
+    deadline = asyncio.get_running_loop().time() + timeout
+    while not condition():
+        assert asyncio.get_running_loop().time() < deadline, what
+        await asyncio.sleep(0.02)
+
+
+def sent_scripts(client: RecordingClient) -> list[str]:
+    return [m["source"] for m in client.received if m["type"] == "RunJavascriptMessage"]
+
+
+@pytest.fixture(scope="module")
+def local_server():
+    instance = LocalViserServer(port=0, verbose=False)
+    yield instance
+    instance.stop()
+
+
+# --- What `install` replaces -----------------------------------------------------------------
+
+
+def test_installing_twice_leaves_one_patch():
+    viser_compat.install()
+    viser_compat.install()
+    assert viser_compat.installed()
+    assert viser_infra.AsyncMessageBuffer is LoopSafeMessageBuffer
+    assert isinstance(viser_props.AssignablePropsBase._prop_hints, property)
+
+
+def test_viser_builds_its_buffers_from_the_name_that_is_replaced():
+    buffer = viser_compat.VISER_MESSAGE_BUFFER
+    assert dataclasses.is_dataclass(buffer)
+    fields = [field.name for field in dataclasses.fields(buffer)]
+    assert fields[:3] == ["event_loop", "persistent_messages", "message_event"]
+    # Our subclass sets the event in __post_init__: viser's own would be overridden.
+    assert not hasattr(buffer, "__post_init__")
+    for name in ("push", "window_generator", "atomic_end", "set_done"):
+        assert callable(getattr(buffer, name)), name
+
+
+def test_a_served_tabs_buffers_are_loop_safe_and_a_script_reaches_it(local_server):
+    async def scenario():
+        url = f"ws://127.0.0.1:{local_server.get_port()}"
+        async with await RecordingClient.connect(url, timeout=WAIT_S) as tab:
+            # The server counts the tab once its first camera message is handled.
+            await until(local_server.get_clients, "the server sees the tab")
+            (handle,) = local_server.get_clients().values()
+            state = local_server._websock_server._client_state_from_id[handle.client_id]
+            buffers = (state.message_buffer, local_server._websock_server._broadcast_buffer)
+            assert run_script(handle, "window.x = 1;")
+            await until(lambda: sent_scripts(tab), "the tab gets the script")
+            return buffers, sent_scripts(tab)
+
+    buffers, scripts = asyncio.run(scenario())
+    for buffer in buffers:
+        assert isinstance(buffer, LoopSafeMessageBuffer)
+        assert isinstance(buffer.message_event, LoopSafeEvent)
+    assert scripts == ["window.x = 1;"]
+
+
+def test_the_script_message_carries_only_its_source():
+    message_class = _messages.RunJavascriptMessage
+    assert issubclass(message_class, _messages.Message)
+    assert [field.name for field in dataclasses.fields(message_class)] == ["source"]
+
+
+def test_viser_s_prop_hints_are_the_hints_of_the_props_class_we_keep_per_class(local_server):
+    original = viser_compat.VISER_PROP_HINTS
+    assert isinstance(original, functools.cached_property)
+    handle = local_server.gui.add_number("compat check", initial_value=1.0)
+    try:
+        assert original.func(handle) == handle._prop_hints
+        assert "label" in handle._prop_hints
+        handle.label = "compat checked"  # an assignment goes through the hints
+        assert handle._impl.props.label == "compat checked"
+    finally:
+        handle.remove()
+
+
+def test_the_frames_viser_urdf_drew_pair_with_their_joints(local_server):
+    urdf = assets.load_urdf(load_meshes=False)
+    drawn = drawn_joints(ViserUrdf(local_server, urdf, root_node_name="/compat"))
+    assert len(drawn.frames) == len(drawn.joints) == len(urdf.joint_map)
+    for frame, joint in zip(drawn.frames, drawn.joints, strict=True):
+        assert isinstance(frame, viser.FrameHandle)
+        assert frame.name.endswith("/" + joint.child)  # the frame of the joint's child link
+        assert joint.axis is not None and joint.name in urdf.joint_map
+    assert drawn.actuated_names == list(urdf.actuated_joint_names)
+
+
+# --- The flag viser reads at once --------------------------------------------------------------
+
+
+def test_a_message_pushed_off_the_loop_shows_in_the_event_flag_at_once():
+    # viser's push sets the flag directly "so we can read the value immediately in
+    # synchronous logic"; the loop-safe event hands the set to the loop, and must still
+    # say a message is waiting before the loop has run it.
+    loop = asyncio.new_event_loop()
+    try:
+        buffer = LoopSafeMessageBuffer(loop, persistent_messages=False)
+        assert not buffer.message_event.is_set()
+        buffer.push(_messages.GuiUpdateMessage("x", {"value": 1.0}))  # no loop runs here
+        assert buffer.message_event.is_set()
+        loop.run_until_complete(asyncio.sleep(0))  # the scheduled set runs
+        assert buffer.message_event.is_set()
+        buffer.message_event.clear()
+        assert not buffer.message_event.is_set()
+    finally:
+        loop.close()
+
+
+# --- A tab without scripts -----------------------------------------------------------------------
+
+
+def test_a_tab_starts_without_its_address_when_no_script_can_be_sent(monkeypatch):
+    def moved(**_):
+        raise AttributeError("module 'viser._messages' has no attribute 'RunJavascriptMessage'")
+
+    monkeypatch.setattr(viser_compat, "viser_messages",
+                        SimpleNamespace(RunJavascriptMessage=moved))
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    try:
+        async def scenario():
+            tab = await Tab.open(f"ws://127.0.0.1:{dashboard.port}", timeout=WAIT_S)
+            try:
+                session = dashboard.session()
+                return [n.title for n in tab.client.notifications], session.page_url
+            finally:
+                await tab.client.close()
+
+        titles, page_url = asyncio.run(scenario())  # opening waits for the first runs shown
+        assert "Could not start" not in titles
+        assert page_url is None  # no address read: the tab opens the default settings
+    finally:
+        dashboard.close()
