@@ -126,15 +126,26 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     # Change g0 through the page: click its slider's track.
     g0 = session.controls.handle("antsmc.g0")
 
+    def show_g0() -> None:
+        """Scroll the control panel to the g0 slider, as a user would: the panel is
+        taller than the window once the link and the status line wrap to two lines (a
+        click below the window reaches nothing)."""
+        page.locator(f'[id="{g0._impl.uuid}"]').evaluate(
+            "track => track.scrollIntoView({block: 'center'})")
+
     def click_g0(fraction: float) -> float:
         """Click the track where it is now (the status line above it grows and shrinks
         with the alarms it lists); return the value that point stands for."""
         track = page.locator(f'[id="{g0._impl.uuid}"]').bounding_box()
-        page.mouse.click(track["x"] + fraction * track["width"],
-                         track["y"] + track["height"] / 2)
+        x, y = track["x"] + fraction * track["width"], track["y"] + track["height"] / 2
+        window = page.viewport_size
+        assert 0 <= x < window["width"] and 0 <= y < window["height"], \
+            f"the g0 track's point ({x:.0f}, {y:.0f}) is outside the window {window}"
+        page.mouse.click(x, y)
         return g0.min + fraction * (g0.max - g0.min)
 
     before = runs_shown(page)
+    show_g0()
     aimed = click_g0(0.25)
     wait_for_runs(page, before + 1)
     settle(dashboard, session)
@@ -149,6 +160,7 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
         settle(dashboard, session)
         page.wait_for_timeout(300)  # let the browser finish drawing the previous run
         count, pixels = runs_shown(page), page.evaluate(first_chart)
+        show_g0()
         started = time.perf_counter()
         aimed = click_g0(0.12 + 0.01 * step)
         wait_for_runs(page, count + 1)
