@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from numba import njit
+from scipy.integrate import solve_ivp
 
 from sims.robots.puma560 import model
 from sims.robots.puma560 import parameters as puma560
@@ -90,32 +90,11 @@ def test_coriolis_torque_is_quadratic_in_the_rates():
     )
 
 
-@njit(cache=True)
-def _energy_drift(q0, qd0, dt, n_steps, packed, gravity):
-    def rates(q, qd):
-        M, bias = model.dynamics(q, qd, packed, gravity)
-        return qd, solve_spd(M, (-bias[0], -bias[1], -bias[2]))
-
-    def axpy(a, b, h):
-        return (a[0] + h * b[0], a[1] + h * b[1], a[2] + h * b[2])
-
-    q, qd = q0, qd0
-    for _ in range(n_steps):
-        k1q, k1v = rates(q, qd)
-        k2q, k2v = rates(axpy(q, k1q, dt / 2), axpy(qd, k1v, dt / 2))
-        k3q, k3v = rates(axpy(q, k2q, dt / 2), axpy(qd, k2v, dt / 2))
-        k4q, k4v = rates(axpy(q, k3q, dt), axpy(qd, k3v, dt))
-        q = (
-            q[0] + dt / 6 * (k1q[0] + 2 * k2q[0] + 2 * k3q[0] + k4q[0]),
-            q[1] + dt / 6 * (k1q[1] + 2 * k2q[1] + 2 * k3q[1] + k4q[1]),
-            q[2] + dt / 6 * (k1q[2] + 2 * k2q[2] + 2 * k3q[2] + k4q[2]),
-        )
-        qd = (
-            qd[0] + dt / 6 * (k1v[0] + 2 * k2v[0] + 2 * k3v[0] + k4v[0]),
-            qd[1] + dt / 6 * (k1v[1] + 2 * k2v[1] + 2 * k3v[1] + k4v[1]),
-            qd[2] + dt / 6 * (k1v[2] + 2 * k2v[2] + 2 * k3v[2] + k4v[2]),
-        )
-    return q, qd
+def _unforced_rates(_t: float, state: np.ndarray) -> list[float]:
+    """d/dt (q, qd) with no torque and no friction: M qdd = -(C qd + G)."""
+    q, qd = tuple(state[:3]), tuple(state[3:])
+    M, bias = model.dynamics(q, qd, model.NOMINAL_MODEL, puma560.GRAVITY)
+    return [*qd, *solve_spd(M, (-bias[0], -bias[1], -bias[2]))]
 
 
 def _energy(q, qd):
@@ -124,10 +103,14 @@ def _energy(q, qd):
 
 
 def test_energy_is_conserved_without_friction_or_torque():
-    # A wrong Coriolis term (M' - 2C not skew) injects or removes energy; RK4 at 1e-4 s
-    # over 10 s drifts far less than 1e-8 relative when the model is consistent.
+    # A wrong Coriolis term (M' - 2C not skew) injects or removes energy: 0.1 % too much of
+    # it drifts 5e-5 relative over these 10 s. The model's own kernel, called from Python
+    # (no kernel compiled for the test), under DOP853 at a 1e-12 tolerance drifts ~2e-13.
     q0, qd0 = (0.3, -0.4, 0.9), (1.0, -0.8, 1.5)
-    q, qd = _energy_drift(q0, qd0, 1e-4, 100_000, puma560.packed_model(), puma560.GRAVITY)
+    path = solve_ivp(_unforced_rates, (0.0, 10.0), [*q0, *qd0], method="DOP853", rtol=1e-12,
+                     atol=1e-12)  # fmt: skip
+    assert path.success, path.message
+    q, qd = path.y[:3, -1], path.y[3:, -1]
     start, end = _energy(q0, qd0), _energy(q, qd)
     assert np.isfinite(end)
     assert abs(end - start) / abs(start) < 1e-8
