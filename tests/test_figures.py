@@ -18,8 +18,9 @@ import pytest
 from matplotlib.image import imread
 
 from sims import preset
+from sims.cli import figures as figures_cli
 from sims.metrics import Metrics
-from sims.paper import claims, document, figures, report
+from sims.paper import claims, document, figures, report, runs
 from sims.result import DIVERGED
 from sims.study import engine, robustness, sweep, sweep_table
 
@@ -35,8 +36,8 @@ HEAT_MAP_STEMS = [figures.heat_map_stem(m) for m in figures.ROBUSTNESS_METRICS]
 
 def _run_command(*argv: str) -> int:
     parser = argparse.ArgumentParser()
-    figures.add_arguments(parser)
-    return figures.main(parser.parse_args(list(argv)))
+    figures_cli.add_arguments(parser)
+    return figures_cli.main(parser.parse_args(list(argv)))
 
 
 def _png_size(path: Path) -> tuple[int, int]:
@@ -83,18 +84,18 @@ def nominal_out(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def monte_carlo(out) -> pd.DataFrame:
-    return sweep_table.read_table(out / figures.MONTE_CARLO_TABLE)
+    return sweep_table.read_table(out / figures_cli.MONTE_CARLO_TABLE)
 
 
 @pytest.fixture(scope="module")
 def short_results() -> claims.Results:
-    return figures.run_cases(figures.case_configs(duration=SHORT_HORIZON))
+    return runs.run_cases(runs.case_configs(duration=SHORT_HORIZON))
 
 
 def test_command_writes_every_figure_in_both_formats_and_both_reports(out):
     stems = [spec.stem for spec in figures.FIGURES] + ROBUSTNESS_STEMS
     expected = {f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")}
-    expected |= {"report.md", "report.html", figures.MONTE_CARLO_TABLE}
+    expected |= {"report.md", "report.html", figures_cli.MONTE_CARLO_TABLE}
     assert {path.name for path in out.iterdir()} == expected
     for name in expected:
         assert (out / name).stat().st_size > 1000, f"{name} is (nearly) empty"
@@ -119,7 +120,7 @@ def test_figure_files_cover_the_papers_figures_3_to_12():
 
 def test_robustness_metrics_are_those_of_the_sweep_summary():
     assert figures.ROBUSTNESS_METRICS == sweep_table.SUMMARY_METRICS
-    assert figures.DEFAULT_PLANTS == robustness.DEFAULT_PLANTS == 200
+    assert runs.DEFAULT_PLANTS == robustness.DEFAULT_PLANTS == 200
 
 
 def test_pngs_have_the_figure_size_and_are_not_blank(out):
@@ -146,6 +147,14 @@ def test_reports_show_every_png_and_state_the_settings(out):
         assert text in markdown, text
 
 
+def test_report_cites_the_projects_own_equations_page(nominal_out):
+    # A clone has docs/equations.md, not the paper folder's ERRATA.md.
+    markdown = (nominal_out / "report.md").read_text(encoding="utf-8")
+    assert "## Choices that affect the result (docs/equations.md)" in markdown
+    assert "ERRATA" not in markdown
+    assert (Path(__file__).parents[1] / "docs" / "equations.md").is_file()
+
+
 def test_markdown_and_html_carry_the_same_claims_and_verdicts(out):
     markdown = (out / "report.md").read_text(encoding="utf-8")
     page = (out / "report.html").read_text(encoding="utf-8")
@@ -161,8 +170,8 @@ def test_markdown_and_html_carry_the_same_claims_and_verdicts(out):
 
 def test_monte_carlo_meets_every_controller_and_case_on_the_same_spread_plants(monte_carlo):
     assert len(monte_carlo) == PLANTS * 3 * 2
-    base = figures.case_configs(duration=SHORT_HORIZON,
-                                values=robustness.PLANT_SPREAD)["sign"]  # fmt: skip
+    base = runs.case_configs(duration=SHORT_HORIZON,
+                             values=robustness.PLANT_SPREAD)["sign"]  # fmt: skip
     plants = sweep.monte_carlo_plants(base, PLANTS)
     for _, row in monte_carlo.iterrows():
         config = sweep.config_of(row)
@@ -255,7 +264,7 @@ def test_sweep_option_draws_a_heat_map_per_metric_of_a_saved_grid(tmp_path, grid
 
 
 def test_sweep_option_draws_the_box_plots_of_a_saved_monte_carlo(tmp_path, out):
-    table = out / figures.MONTE_CARLO_TABLE
+    table = out / figures_cli.MONTE_CARLO_TABLE
     assert _run_command("--out", str(tmp_path / "boxes"), "--sweep", str(table),
                         "--formats", "png") == 0  # fmt: skip
     assert {p.name for p in (tmp_path / "boxes").iterdir()} == {
@@ -297,16 +306,16 @@ def test_claims_table_changes_when_a_gain_changes(short_results):
     assert not baseline["c1-gain-constant"].reproduced
 
     # g0 = 1 weakens the fractional-error term so much that the error stays near 0.3 rad.
-    weak = figures.run_cases(figures.case_configs(duration=SHORT_HORIZON,
-                                                  values={"antsmc.g0": 1.0}))
+    weak = runs.run_cases(runs.case_configs(duration=SHORT_HORIZON,
+                                            values={"antsmc.g0": 1.0}))
     changed = {o.claim.id: o for o in claims.evaluate_claims(weak)}
     assert not changed["c1-proposed-error-order"].reproduced
     assert changed["c1-proposed-error-order"].measured != baseline[
         "c1-proposed-error-order"].measured
 
     # A dead zone (Eq. 43) larger than the chattering of s stops the gain's growth.
-    dead_zone = figures.run_cases(figures.case_configs(duration=SHORT_HORIZON,
-                                                       values={"antsmc.dead_zone": 0.05}))
+    dead_zone = runs.run_cases(runs.case_configs(duration=SHORT_HORIZON,
+                                                 values={"antsmc.dead_zone": 0.05}))
     levelled = {o.claim.id: o for o in claims.evaluate_claims(dead_zone)}
     assert levelled["c1-gain-constant"].reproduced
 
@@ -344,17 +353,17 @@ def test_order_of_magnitude_ranges():
     assert claims.order_text(-5, -4) == "10^-4 ~ 10^-5"
 
 
-@pytest.mark.parametrize("pair", figures.PRESET_PAIRS)
+@pytest.mark.parametrize("pair", runs.PRESET_PAIRS)
 def test_preset_pairs_differ_only_in_the_switching_function(pair):
     assert preset(pair["sign"]).case == "sign"
     assert preset(pair["sat"]).with_values({"case": "sign"}) == preset(pair["sign"])
     for name in pair.values():
-        assert figures.preset_pair(name) == pair
+        assert runs.preset_pair(name) == pair
 
 
 def test_options_pass_through_to_both_cases():
-    configs = figures.case_configs("paper_case_2_as_printed", dt=5e-4, duration=8.0,
-                                   values={"antsmc.g0": 20.0})
+    configs = runs.case_configs("paper_case_2_as_printed", dt=5e-4, duration=8.0,
+                                values={"antsmc.g0": 20.0})
     assert [c.case for c in configs.values()] == ["sign", "sat"]
     for config in configs.values():
         assert (config.dt, config.duration, config.antsmc.g0) == (5e-4, 8.0, 20.0)
@@ -380,7 +389,7 @@ def test_bad_options_exit_with_2_and_write_nothing(tmp_path, capsys, argv):
 
 def test_progress_bar_counts_up_to_100_percent():
     stream = io.StringIO()
-    bar = figures.ProgressBar(stream)
+    bar = figures_cli.ProgressBar(stream)
     for fraction, label in ((0.0, "running"), (0.5, "running"), (0.5, "drawing"),
                             (1.0, "done")):
         bar.update(fraction, label)

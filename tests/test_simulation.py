@@ -60,7 +60,7 @@ def test_result_holds_every_series_with_matching_lengths():
         assert series.shape == (n, 3)
     np.testing.assert_allclose(result.q[0], SHORT.initial_q)
     np.testing.assert_allclose(result.tracking_error[0], [-0.5] * 3)
-    # No reaching phase for the proposed surface: s(0) = e'(0) + 0 = 0 (ERRATA, Eq. 46).
+    # No reaching phase for the proposed surface: s(0) = e'(0) + 0 = 0 (docs/equations.md, Eq. 46).
     np.testing.assert_allclose(result.sliding_variable[0], 0.0, atol=1e-15)
 
 

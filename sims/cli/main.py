@@ -21,12 +21,12 @@ from collections.abc import Sequence
 
 from app import replay
 from sims.benchmarks import kernel as bench
+from sims.cli import figures as figures_cli
 from sims.cli import sweep as sweep_cli
 from sims.cli import tune as tune_cli
 from sims.cli.base_flags import add_base_flags, base_config
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.metric_table import comparison_rows
-from sims.paper import figures
 from sims.parameters import PARAMETERS, ConfigError
 from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate, simulate_all
@@ -129,8 +129,8 @@ def make_parser() -> argparse.ArgumentParser:
     bench.add_arguments(bench_parser)
     bench_parser.set_defaults(handler=bench.main, stdout_flags={"json": ".json"})
     figures_parser = commands.add_parser("figures", help="the paper's Figures 3-12 and a report")
-    figures.add_arguments(figures_parser)
-    figures_parser.set_defaults(handler=figures.main)
+    figures_cli.add_arguments(figures_parser)
+    figures_parser.set_defaults(handler=figures_cli.main)
     sweep_parser = commands.add_parser("sweep", help="many runs: grids, random designs, "
                                        "Monte Carlo; a table of metrics")
     sweep_cli.add_arguments(sweep_parser)

@@ -1,32 +1,24 @@
-"""`python -m sims figures`: the counterparts of the paper's Figures 3-12, and a report.
+"""The paper's Figures 3-12 and the robustness figures, drawn from results.
 
-Runs Case 1 (sign switching) and Case 2 (saturation) with all three controllers at the
-paper's settings, draws each figure of Section IV in the paper's layout (panels (a), (b),
-(c) for joints 1-3, stacked, the controllers overlaid), and writes `report.md` and
-`report.html` (see `sims.paper.report`) beside the images. This module only draws: every
-number comes from `sims.simulate_all` results and their metrics.
+Every figure of Section IV in the paper's layout (`draw_figure`: panels (a), (b), (c) for
+joints 1-3, stacked, the controllers overlaid, one case a figure), the box plots of a
+Monte Carlo table (`draw_robustness`: max |e|, RMS e, chattering and the initial peak
+torque, a panel per case) and the heat map of one metric over a two-parameter grid of a
+saved sweep table (`draw_heat_map`); `write_*` save them. This module only draws: every
+number comes from results and their metrics (`sims.paper.runs` makes them) or from a
+sweep table. pandas and Dask are imported only for the tables (the other commands start
+without them).
 
-The robustness section: a Monte Carlo of the same settings (`sims.study.robustness`: every
-controller, both cases, by default 200 plants with ±20 % link mass and inertia error and
-up to 5 kg payload) drawn as box plots of max |e|, RMS e, chattering and the initial peak
-torque, its table saved as `monte_carlo.parquet`, and its ranking verdicts in the report.
-`draw_heat_map` draws one metric over any two-parameter grid of a saved sweep table
-(`python -m sims figures --sweep FILE`). pandas and Dask are imported only for these (the
-other commands start without them).
-
-The lead's CLI wires it in as a subcommand with `add_arguments(parser)` and `main(args)`.
+`python -m sims figures` (`sims.cli.figures`) runs the cases and the Monte Carlo and
+draws everything here beside the report (`sims.paper.report`).
 """
 
 from __future__ import annotations
 
-import argparse
-import shlex
-import sys
-import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, TYPE_CHECKING
+from typing import TYPE_CHECKING
 
 import matplotlib
 import numpy as np
@@ -34,30 +26,19 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
-from sims.cli.base_flags import parse_assignments
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.metric_table import metric as metric_info
-from sims.paper import claims, report
+from sims.paper import claims
 from sims.paper.claims import Results
+from sims.paper.runs import DEFAULT_PRESET, preset_pair
 from sims.parameters import ConfigError
-from sims.presets import PRESETS, preset
 from sims.result import OK, SimulationResult
-from sims.simulation import simulate_all
 
 if TYPE_CHECKING:
     import pandas as pd
 
 CASES = ("sign", "sat")
 CASE_TITLES = {"sign": "Case 1, sign(s)", "sat": "Case 2, sat(s/ε*)"}
-
-# --preset names one member of a pair; the pair gives the Case 1 and Case 2 runs. The
-# members of a pair differ only in the switching function (tested).
-PRESET_PAIRS: tuple[dict[str, str], ...] = (
-    {"sign": "paper_case_1", "sat": "paper_case_2"},
-    {"sign": "paper_case_1_as_printed", "sat": "paper_case_2_as_printed"},
-)
-DEFAULT_PRESET = "paper_case_1"
-DEFAULT_PLANTS = 200  # as sims.study.robustness.DEFAULT_PLANTS (tested equal)
 
 CONTROLLER_COLORS = {"antsmc": "tab:red", "smc": "tab:blue", "ntsmc": "tab:green"}
 DESIRED_COLOR = "black"
@@ -79,11 +60,8 @@ HEAT_MAP_ANNOTATED_CELLS = 120  # write each cell's value up to this many cells 
 HEAT_MAP_LABEL_SIZE = 6.5  # pt: a cell's label, shrunk to fit its cell
 HEAT_MAP_MIN_LABEL_SIZE = 4.0  # pt: below this the labels are left out, unreadable
 HEAT_MAP_LABEL_FILL = 0.9  # the share of a cell's width and height its label may take
-MONTE_CARLO_TABLE = "monte_carlo.parquet"
 NOMINAL_MARKER = {"marker": "D", "color": "black", "markersize": 4.5, "linestyle": "none"}
 NOMINAL_OFFSET = 0.4  # box widths are 0.55: the nominal plant's diamond sits to the right
-
-ProgressCallback = Callable[[float, str], None]
 
 
 @dataclass(frozen=True)
@@ -164,46 +142,6 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec(11, "adaptive", "sign"),
     FigureSpec(12, "adaptive", "sat"),
 )
-
-
-# Runs.
-def preset_pair(name: str) -> dict[str, str]:
-    """The Case 1 and Case 2 preset names of the pair that `name` belongs to."""
-    for pair in PRESET_PAIRS:
-        if name in pair.values():
-            return dict(pair)
-    raise ConfigError("preset", f"must be one of {', '.join(PRESETS)}, got {name!r}")
-
-
-def case_configs(
-    preset_name: str = DEFAULT_PRESET,
-    *,
-    dt: float | None = None,
-    duration: float | None = None,
-    values: dict | None = None,
-) -> dict[str, SimulationConfig]:
-    """The Case 1 and Case 2 configs: the preset pair with the same overrides on both."""
-    overrides = dict(values or {})
-    if dt is not None:
-        overrides["dt"] = dt
-    if duration is not None:
-        overrides["duration"] = duration
-    return {case: preset(name).with_values(overrides)
-            for case, name in preset_pair(preset_name).items()}
-
-
-def run_cases(
-    configs: dict[str, SimulationConfig], progress: Callable[[float], None] | None = None
-) -> Results:
-    """All three controllers on each case's config; `progress` gets the overall fraction."""
-    results: Results = {}
-    for index, (case, config) in enumerate(configs.items()):
-        def report_fraction(fraction: float, index: int = index) -> None:
-            if progress is not None:
-                progress((index + fraction) / len(configs))
-
-        results[case] = simulate_all(config, CONTROLLERS, progress=report_fraction)
-    return results
 
 
 # Drawing.
@@ -642,230 +580,3 @@ def sweep_figures(path: Path, out: Path, formats: tuple[str, ...] = ("png", "svg
     if base is not None:
         footnote += f"\nplants: {robustness.spread_text(base)}"
     return write_robustness_figures(table, out, formats=formats, footnote=footnote)
-
-
-# Terminal progress.
-class ProgressBar:
-    """A one-line text bar on a terminal stream, e.g.
-    `figures [##########..........]  50%  Case 2: running`.
-
-    Safe to update from the simulation worker threads. On a stream that is not a
-    terminal it prints one line per stage instead of redrawing.
-    """
-
-    def __init__(self, stream: IO[str] | None = None, *, width: int = 30, prefix: str = "figures"):
-        self._stream = sys.stderr if stream is None else stream
-        self._width = width
-        self._prefix = prefix
-        self._lock = threading.Lock()
-        self._shown: tuple[int, str] | None = None
-        self._interactive = bool(getattr(self._stream, "isatty", lambda: False)())
-
-    def update(self, fraction: float, label: str) -> None:
-        fraction = min(1.0, max(0.0, fraction))
-        percent = int(100 * fraction)
-        with self._lock:
-            if self._interactive:
-                if self._shown == (percent, label):
-                    return
-                filled = round(self._width * fraction)
-                bar = "#" * filled + "." * (self._width - filled)
-                self._stream.write(f"\r{self._prefix} [{bar}] {percent:3d}%  {label:<32}")
-            else:
-                if self._shown is not None and self._shown[1] == label:
-                    return
-                self._stream.write(f"{self._prefix} {percent:3d}%  {label}\n")
-            self._stream.flush()
-            self._shown = (percent, label)
-
-    def close(self) -> None:
-        with self._lock:
-            if self._interactive and self._shown is not None:
-                self._stream.write("\n")
-                self._stream.flush()
-            self._shown = None
-
-
-# Command line.
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of `python -m sims figures`."""
-    parser.add_argument("--out", required=True, type=Path,
-                        help="directory for the images, report.md and report.html")
-    parser.add_argument("--dt", type=float, default=None,
-                        help="integration step in s (default: the preset's, 1e-3)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="horizon in s (default: the preset's, 20); must exceed the "
-                             "metric window start, 5 s")
-    parser.add_argument("--preset", default=DEFAULT_PRESET, choices=tuple(PRESETS),
-                        help="either preset of a pair; its Case 1 / Case 2 partner is used "
-                             "for the other case (paper_case_1 <-> paper_case_2, "
-                             "paper_case_1_as_printed <-> paper_case_2_as_printed)")
-    parser.add_argument("--formats", default="png,svg",
-                        help=f"comma-separated image formats, of {', '.join(FORMATS)}")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="set a parameter of both cases by dotted name, e.g. "
-                             "antsmc.g0=20 (list: python -m sims params)")
-    parser.add_argument("--monte-carlo", type=int, default=DEFAULT_PLANTS, metavar="N",
-                        help="plants of the robustness Monte Carlo, the same N for every "
-                             f"controller and both cases (default {DEFAULT_PLANTS}; 0 skips "
-                             "it); they spread over ±20 %% link mass and inertia and a "
-                             "payload of up to 5 kg unless --set gives mismatch.mass_error, "
-                             "mismatch.inertia_error or mismatch.payload")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the Monte Carlo plants (default 0)")
-    parser.add_argument("--scheduler", metavar="ADDRESS|FILE",
-                        help="run the Monte Carlo on a Dask cluster: tcp://HOST:PORT or a "
-                             "scheduler file (default: a local cluster on every core)")
-    parser.add_argument("--sweep", type=Path, metavar="FILE",
-                        help="only draw a saved table of python -m sims sweep (.parquet or "
-                             ".csv): heat maps of a two-parameter grid, or box plots of a "
-                             "Monte Carlo; runs nothing, ignores the other run options")
-
-
-def main(args: argparse.Namespace) -> int:
-    """Run both cases and the Monte Carlo, write the figures and the report (or, with
-    `--sweep`, only draw a saved table). Returns the exit status: 0 when every nominal run
-    completed, 1 when one diverged (the files are still written), 2 on bad options, 130
-    when interrupted during the Monte Carlo (nothing written)."""
-    try:
-        formats = parse_formats(args.formats)
-        if getattr(args, "sweep", None) is not None:
-            paths = sweep_figures(args.sweep, Path(args.out), formats)
-            print(f"wrote {len(paths)} images to {args.out}")
-            return 0
-        settings = parse_settings(getattr(args, "set", None) or [])
-        configs = case_configs(args.preset, dt=args.dt, duration=args.duration,
-                               values=settings)
-        plan = _monte_carlo_plan(args, settings)
-    except ConfigError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    pair = preset_pair(args.preset)
-
-    # At the default settings the six runs take about a second, the drawing ten, and the
-    # Monte Carlo's 1,200 runs 30-60 s on two cores.
-    shares = (0.1, 0.5) if plan is not None else (0.15, 0.0)
-    bar = ProgressBar()
-    bar.update(0.0, "running simulations")
-    results = run_cases(configs, lambda f: bar.update(shares[0] * f, "running simulations"))
-    table = summary = None
-    if plan is not None:
-        from sims.study import robustness, sweep
-
-        monte_carlo, built = plan
-        label = f"Monte Carlo ({len(built[0]):,} runs)"
-        bar.update(shares[0], label)
-        try:
-            table = robustness.run_monte_carlo(
-                monte_carlo, scheduler=getattr(args, "scheduler", None), built=built,
-                on_progress=lambda done, total: bar.update(
-                    shares[0] + shares[1] * done / total, label))  # fmt: skip
-        except sweep.SweepInterrupted:
-            bar.close()
-            print("interrupted during the Monte Carlo; nothing written", file=sys.stderr)
-            return 130
-        summary = robustness.summarise(table, monte_carlo)
-    drawn = shares[0] + shares[1]
-    paths = write_figures(results, out, formats=formats, presets=pair,
-                          progress=lambda f: bar.update(drawn + 0.8 * (1 - drawn) * f,
-                                                        "drawing figures"))  # fmt: skip
-    shown = next((f for f in ("png", "svg") if f in formats), None)
-    images = [] if shown is None else [(f"{spec.stem}.{shown}", spec.title) for spec in FIGURES]
-    robustness_images = []
-    if table is not None:
-        bar.update(drawn + 0.8 * (1 - drawn), "drawing the Monte Carlo")
-        from sims.study import sweep_table
-
-        footnote = (settings_text(configs["sign"], pair["sign"]) + f"\n{summary.plants} plants: "
-                    + summary.spread)  # fmt: skip
-        paths += write_robustness_figures(table, out, formats=formats, nominal=results,
-                                          footnote=footnote)  # fmt: skip
-        sweep_table.write_table(table, out / MONTE_CARLO_TABLE, base=plan[0].base,
-                                spec=plan[0].to_dict())  # fmt: skip
-        if shown is not None:
-            robustness_images = [(f"{robustness_stem(metric)}.{shown}",
-                                  robustness_title(metric, summary.plants))
-                                 for metric in ROBUSTNESS_METRICS]  # fmt: skip
-    bar.update(0.98, "writing the report")
-    written = report.write_report(out, results, images, presets=pair,
-                                  command=_command_line(args), robustness=summary,
-                                  robustness_images=robustness_images)  # fmt: skip
-    bar.update(1.0, "done")
-    bar.close()
-
-    outcomes = claims.evaluate_claims(results)
-    reproduced = sum(outcome.reproduced for outcome in outcomes)
-    extra = f" and {MONTE_CARLO_TABLE}" if table is not None else ""
-    print(f"wrote {len(paths)} images{extra} and {', '.join(p.name for p in written)} to {out}")
-    print(f"{reproduced} of {len(outcomes)} claims reproduced on the nominal plant; "
-          f"see {written[0]}")
-    if summary is not None:
-        print(f"over the Monte Carlo ({summary.plants} plants): {summary.reproduced} of "
-              f"{len(summary.outcomes)} ranking claims hold on every plant")
-    failed = [f"{case}/{name}: {r.status_text()}" for case, runs in results.items()
-              for name, r in runs.items() if r.status != OK]
-    if failed:
-        print("runs that did not complete: " + "; ".join(failed), file=sys.stderr)
-        return 1
-    return 0
-
-
-def _monte_carlo_plan(args: argparse.Namespace, settings: dict):
-    """The Monte Carlo's spec and its built configs, checked before anything runs; None
-    for `--monte-carlo 0`. The local cluster (or the --scheduler one) is reached here too,
-    so an unreachable one is a bad option."""
-    plants = getattr(args, "monte_carlo", 0)
-    if plants == 0:
-        return None
-    if plants < 0:
-        raise ConfigError("--monte-carlo", f"must be 0 (skip) or at least 1 plant, got {plants}")
-    seed = getattr(args, "seed", 0)
-    from sims.study import engine, robustness, sweep
-
-    if not 0 <= seed <= sweep.SEED_HIGH:
-        raise ConfigError("--seed", f"must be in [0, {sweep.SEED_HIGH}], got {seed}")
-    base = case_configs(args.preset, dt=args.dt, duration=args.duration,
-                        values={**robustness.PLANT_SPREAD, **settings})["sign"]  # fmt: skip
-    spec = robustness.monte_carlo_spec(base, plants, seed)
-    built = sweep.build_sweep(spec)
-    try:
-        engine.get_client(scheduler=getattr(args, "scheduler", None))
-    except engine.EngineError as error:
-        raise ConfigError("--scheduler", str(error)) from None
-    return spec, built
-
-
-def parse_formats(text: str) -> tuple[str, ...]:
-    """"png,svg" -> ("png", "svg"); unknown formats raise ConfigError."""
-    formats = tuple(dict.fromkeys(part.strip().lower() for part in text.split(",")
-                                  if part.strip()))
-    unknown = [f for f in formats if f not in FORMATS]
-    if not formats or unknown:
-        raise ConfigError("formats", f"must be a comma-separated list of {', '.join(FORMATS)}, "
-                                     f"got {text!r}")
-    return formats
-
-
-def parse_settings(items: list[str]) -> dict:
-    """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}. The case and the controller are what the
-    command varies, so they cannot be set."""
-    message = ("is chosen by the figures command (both cases, all controllers); use "
-               "--preset for the pair of presets")
-    return parse_assignments(items, reserved={"case": message, "controller": message})
-
-
-def _command_line(args: argparse.Namespace) -> str:
-    parts = ["python", "-m", "sims", "figures", "--out", str(args.out), "--preset", args.preset]
-    if args.dt is not None:
-        parts += ["--dt", f"{args.dt:g}"]
-    if args.duration is not None:
-        parts += ["--duration", f"{args.duration:g}"]
-    parts += ["--formats", args.formats]
-    for item in getattr(args, "set", None) or []:
-        parts += ["--set", item]
-    parts += ["--monte-carlo", str(getattr(args, "monte_carlo", 0))]
-    if getattr(args, "monte_carlo", 0) and getattr(args, "seed", 0):
-        parts += ["--seed", str(args.seed)]
-    return shlex.join(parts)

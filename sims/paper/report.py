@@ -171,8 +171,8 @@ def settings_blocks(configs: dict[str, SimulationConfig], presets: dict[str, str
     ]
 
 
-def errata_blocks(configs: dict[str, SimulationConfig]) -> list[Block]:
-    """The choices of ERRATA.md that change the numbers, with the values in force."""
+def choices_blocks(configs: dict[str, SimulationConfig]) -> list[Block]:
+    """The choices of docs/equations.md that change the numbers, with the values in force."""
     config = configs["sign"]
     a = config.antsmc
     beta = (
@@ -371,8 +371,8 @@ def build_report(
           else robustness_blocks(robustness, outcomes, robustness_images)),
         Heading(2, "Settings"),
         *settings_blocks(configs, presets),
-        Heading(2, "Choices from ERRATA.md that affect the result"),
-        *errata_blocks(configs),
+        Heading(2, "Choices that affect the result (docs/equations.md)"),
+        *choices_blocks(configs),
         Heading(2, "Figures"),
     ]
     for path, caption in images:
