@@ -1,24 +1,31 @@
-"""Serve the dashboard: tune the ANTSMC, SMC and NTSMC of Vo & Kang (2018) on a PUMA560
-in a browser, and watch the arm.
+"""`python -m app`: the dashboard. Tune the ANTSMC, SMC and NTSMC of Vo & Kang (2018) on a
+PUMA560 in a browser, and watch the arm.
 
     python -m app                  # http://127.0.0.1:8080
     python -m app --port 8090
     python -m app --host 0.0.0.0   # a room: every device on the network can connect
 
 Serving a room keeps every limit of one machine (tabs served at once, run length and
-cost, upload size); each tab has its own settings, runs and uploads.
+cost, upload size); each tab has its own settings, runs and uploads. Bad input exits
+with code 2 and one line. The manual: docs/dashboard.md.
 """
 
 from __future__ import annotations
 
+import argparse
 import ipaddress
 import logging
 import socket
+import sys
 
 import psutil
-import tyro
+
+from sims.cli.command import calling, manual_parser, run_command
+from sims.parameters import ConfigError
 
 from .server import Dashboard
+
+MAX_PORT = 65535
 
 
 def local_addresses(host: str) -> list[str]:
@@ -68,11 +75,19 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         max_sessions: Browser tabs served at once.
         autoplay: Animate the arm as soon as a tab's first runs are done.
         idle_pause: Seconds after which a playing tab nobody touched pauses (0: never).
+
+    Raises:
+        ConfigError: a value out of its range (the message names its flag).
     """
+    if not 0 <= port <= MAX_PORT:
+        raise ConfigError("--port", f"must be in [0, {MAX_PORT}] (0: any free port), got {port}")
+    if sim_threads is not None and sim_threads < 1:
+        raise ConfigError("--sim-threads", f"must be >= 1, got {sim_threads}")
+    if max_sessions < 1:
+        raise ConfigError("--max-sessions", f"must be >= 1, got {max_sessions}")
+    if idle_pause < 0:
+        raise ConfigError("--idle-pause", f"must be >= 0 s (0: never), got {idle_pause:g}")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    if idle_pause < 0 or max_sessions < 1 or (sim_threads is not None and sim_threads < 1):
-        raise SystemExit("error: --idle-pause must be >= 0 (s), --max-sessions and "
-                         "--sim-threads >= 1")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
                           autoplay=autoplay, idle_pause_s=idle_pause or None)
     banner = room_banner(host, dashboard.port)
@@ -86,5 +101,22 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         dashboard.close()
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m app", __doc__)
+    add = parser.add_argument
+    add("--host", default="127.0.0.1", help="interface to bind; 0.0.0.0 serves a room (every "
+        "device on the network)")
+    add("--port", type=int, default=8080, help="TCP port (0: any free port)")
+    add("--sim-threads", type=int, metavar="N", help="simulation chunks run at once for all "
+        "tabs (default: the cores)")
+    add("--max-sessions", type=int, default=32, metavar="N", help="browser tabs served at once")
+    add("--autoplay", action=argparse.BooleanOptionalAction, default=True,
+        help="animate the arm as soon as a tab's first runs are done")
+    add("--idle-pause", type=float, default=300.0, metavar="SECONDS",
+        help="a playing tab nobody touched pauses after this long (0: never)")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    tyro.cli(main)
+    sys.exit(run_command(make_parser()))

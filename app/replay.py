@@ -1,28 +1,40 @@
-"""`python -m sims replay`: one self-contained HTML file of a comparison to hand out.
+"""`python -m app.replay`: one self-contained HTML file of a comparison to hand out.
 
-The page opens offline from disk: the arm's animation recorded with viser's scene
-serializer (the meshes once, then per frame only the orientations of the three actuated
-joints, of the arm and of a ghost at the reference, at `FRAME_RATE`), the run's plots as
-SVGs drawn by `sims.paper.figures`, the metrics, and the config as JSON (which the dashboard's
-"Load config" takes back). viser and the URDF are imported only here.
+    python -m app.replay --out run.html                       # the default config
+    python -m app.replay --config tuned.json --out run.html   # a config JSON, then the flags
+    python -m app.replay --preset paper_case_2 --out -        # the page to stdout
+
+The three controllers run on the config the base flags describe (those of `python -m
+sims run`); the page opens offline from disk, no server needed: the arm's animation
+recorded with viser's scene serializer (the meshes once, then per frame only the
+orientations of the three actuated joints, of the arm and of a ghost at the reference, at
+`FRAME_RATE`), the run's plots as SVGs drawn by `sims.paper.figures`, the metrics, and the
+config as JSON (which the dashboard's "Load config" takes back). A diverged run exits
+with code 3 (the page is still written); bad input with code 2 and one line.
 """
 
 from __future__ import annotations
 
+import argparse
 import base64
 import contextlib
 import html
 import io
+import os
 import re
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from app.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
+from sims.cli.base_flags import add_base_flags, base_config
+from sims.cli.command import EXIT_DIVERGED, manual_parser, run_command
 from sims.config import CONTROLLER_NAMES, SimulationConfig
 from sims.metric_table import comparison_rows
 from sims.paper import figures
-from sims.result import SimulationResult
+from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate_all
 
 FRAME_RATE = 30.0  # poses per simulated second, about what a browser draws
@@ -172,3 +184,29 @@ def write_replay(config: SimulationConfig, path: str | Path) -> dict[str, Simula
     results = simulate_all(config)
     Path(path).write_text(replay_html(results), encoding="utf-8")
     return results
+
+
+def _write(args: argparse.Namespace) -> int:
+    results = write_replay(base_config(args), args.out)
+    size = os.path.getsize(args.out)
+    where = "stdout" if args.to_stdout == "out" else args.out
+    print(f"wrote {where} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
+    return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m app.replay", __doc__)
+    add_base_flags(parser)
+    parser.add_argument("--out", metavar="PATH", default="replay.html",
+                        help="the HTML file to write (- for stdout)")
+    parser.set_defaults(handler=_write, stdout_flags={"out": ".html"})
+    return parser
+
+
+def cli(argv: Sequence[str] | None = None) -> int:
+    """`python -m app.replay` with `argv`; its exit code."""
+    return run_command(make_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(cli())

@@ -12,6 +12,7 @@ server's CPU seconds and resident memory then, and its log line about the kernel
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import os
 import re
@@ -25,7 +26,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import tyro
+from sims.cli.command import bounded, calling, manual_parser, run_command
+from sims.parameters import ConfigError
 
 from .load_clients import Tab, _wait_for_url, cpu_seconds, rss_bytes
 
@@ -85,7 +87,7 @@ def main(cold: bool = False, repeat: int = 1, timeout_s: float = 300.0) -> None:
         timeout_s: Longest any one wait may take.
     """
     if repeat < 1:
-        raise SystemExit("error: --repeat must be >= 1")
+        raise ConfigError("--repeat", f"must be >= 1, got {repeat}")
     starts = []
     for i in range(repeat):
         start = one_start(cold, timeout_s)
@@ -100,5 +102,18 @@ def main(cold: bool = False, repeat: int = 1, timeout_s: float = 300.0) -> None:
           f"start(s); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.first_start", __doc__)
+    parser.add_argument("--cold", action="store_true",
+                        help="give each start an empty numba cache (the first start after "
+                        "installing)")
+    parser.add_argument("--repeat", type=bounded(int, 1), default=1, metavar="N",
+                        help="starts to time")
+    parser.add_argument("--timeout-s", type=bounded(float, 0, strict=True), default=300.0,
+                        metavar="SECONDS", help="longest any one wait may take")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    tyro.cli(main)
+    sys.exit(run_command(make_parser()))

@@ -15,6 +15,7 @@ every wait has a timeout, and a server it started is stopped (SIGINT, by its pid
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import contextlib
 import dataclasses
@@ -33,9 +34,8 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import tyro
-
-from sims.parameters import parameter
+from sims.cli.command import bounded, calling, manual_parser, run_command
+from sims.parameters import ConfigError, parameter
 
 from .viser_client import ViserClient, Widget
 
@@ -344,7 +344,7 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
         json_path: Also write the figures here.
     """
     if url is not None and not re.match(r"wss?://(127\.0\.0\.1|localhost)[:/]", url):
-        raise SystemExit("only loopback servers: ws://127.0.0.1:PORT")
+        raise ConfigError("--url", f"only loopback servers: ws://127.0.0.1:PORT, got {url}")
     with contextlib.ExitStack() as stack:
         pid = None
         if url is None:
@@ -371,5 +371,26 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
         json_path.write_text(json.dumps(report.summary(), indent=2))
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.load_clients", __doc__)
+    add = parser.add_argument
+    add("--clients", type=bounded(int, 1), default=50, metavar="N", help="tabs opened at once")
+    add("--changes", type=bounded(int, 0), default=3, metavar="N",
+        help="g0 changes per tab, each waited for before the next")
+    add("--heavy", type=bounded(int, 0), default=0, metavar="N",
+        help="how many of the tabs first set a 200 s horizon at dt = 0.5 ms")
+    add("--url", metavar="WS_URL", help="a running dashboard's websocket "
+        "(ws://127.0.0.1:PORT; default: start one)")
+    add("--sim-threads", type=bounded(int, 1), metavar="N",
+        help="simulation threads of the server it starts (default: the app's)")
+    add("--autoplay", action=argparse.BooleanOptionalAction, default=True,
+        help="let the tabs it serves animate the arm, as browser tabs do")
+    add("--timeout", type=bounded(float, 0, strict=True), default=600.0, metavar="SECONDS",
+        help="longest any one wait may take")
+    add("--json-path", type=Path, metavar="PATH", help="also write the figures here as JSON")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    tyro.cli(main)
+    sys.exit(run_command(make_parser()))

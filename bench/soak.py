@@ -21,6 +21,7 @@ soak ends with the log around it. It talks to 127.0.0.1 only and stops by itself
 
 from __future__ import annotations
 
+import argparse
 import json
 import random
 import statistics
@@ -30,11 +31,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import tyro
 import viser._gui_api as viser_gui_api
 import viser.infra._infra as viser_infra
 
 from app.server import Dashboard
+from sims.cli.command import bounded, calling, manual_parser, run_command
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
@@ -220,5 +221,18 @@ def main(minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0,
     return 1 if figures["lost"] else 0
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.soak", __doc__)
+    add = parser.add_argument
+    add("--minutes", type=bounded(float, 0, strict=True), default=3.0,
+        help="how long to keep typing, pausing and switching views")
+    add("--seed", type=int, default=0, help="of the values and the order of the actions")
+    add("--timeout-s", type=bounded(float, 0, strict=True), default=30.0, metavar="SECONDS",
+        help="a typed value or a view not shown within this long is lost")
+    add("--json-path", type=Path, metavar="PATH", help="write the figures here as JSON")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    sys.exit(tyro.cli(main))
+    sys.exit(run_command(make_parser()))

@@ -2,11 +2,13 @@
 beside g0's slider with Playwright's `type`, then Enter, while the arm plays (headless
 Chromium, 1600x1000). Prints the median and writes test-output/typed_latency.json.
 
-    python bench/typed_latency.py [values]
+    python -m bench.typed_latency              # 12 values
+    python -m bench.typed_latency --count 30
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import statistics
 import sys
@@ -16,10 +18,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from chromium import OUTPUT, WAIT_MS, dashboard_page  # noqa: E402
 
+from sims.cli.command import bounded, calling, manual_parser, run_command  # noqa: E402
+
 SHOWN = "Number(document.querySelector('#sim-status')?.dataset.runs) >= {}"
 
 
 def main(count: int = 12) -> None:
+    """Type `count` values into g0's box, each followed by Enter, and time each to shown."""
     with dashboard_page(width=1600, height=1000, autoplay=True) as (page, session, _):
         uuid = session.controls.handle("antsmc.g0")._impl.uuid
         box = page.locator(f'[id="{uuid}"]').locator("xpath=..").locator(
@@ -45,5 +50,13 @@ def main(count: int = 12) -> None:
             {"median_s": median, "all_s": latencies}, indent=2))
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.typed_latency", __doc__)
+    parser.add_argument("--count", type=bounded(int, 1), default=12, metavar="N",
+                        help="values to type")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:]))
+    sys.exit(run_command(make_parser()))

@@ -15,17 +15,18 @@ Exit code 1 on a stall, 0 when none happened within the time.
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import random
 import sys
 import threading
 import time
 
-import tyro
 from viser import _messages
 from viser.infra._async_message_buffer import AsyncMessageBuffer
 
 from app.viser_compat import LoopSafeMessageBuffer
+from sims.cli.command import bounded, calling, manual_parser, run_command
 
 STALL_S = 2.0
 
@@ -98,5 +99,20 @@ def main(seconds: float = 60.0, buffers: int = 100, switch_interval: float = 1e-
     return 1 if verdict else 0
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.viser_wakeup_race", __doc__)
+    add = parser.add_argument
+    add("--seconds", type=bounded(float, 0, strict=True), default=60.0,
+        help="how long to race when nothing stalls")
+    add("--buffers", type=bounded(int, 1), default=100, metavar="N",
+        help="connections served by the one event loop")
+    add("--switch-interval", type=bounded(float, 0, strict=True), default=1e-5,
+        metavar="SECONDS", help="the interpreter's GIL switch interval during the race")
+    add("--fixed", action="store_true",
+        help="use app.viser_compat.LoopSafeMessageBuffer instead of viser's buffer")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    sys.exit(tyro.cli(main))
+    sys.exit(run_command(make_parser()))

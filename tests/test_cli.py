@@ -1,5 +1,8 @@
-"""`python -m sims`: summaries, JSON keys, exit codes, one-line errors."""
+"""`python -m sims` (and the project's other commands): summaries, JSON keys, exit codes,
+one-line errors, help that reads like the manual."""
 
+import argparse
+import importlib
 import io
 import json
 import os
@@ -9,6 +12,8 @@ import sys
 import numpy as np
 import pytest
 
+from app.replay import cli as replay_cli
+from sims.cli.command import run_command
 from sims.cli.main import EXIT_BROKEN_PIPE, main
 
 RUN_KEYS = {
@@ -272,7 +277,7 @@ def test_npz_and_replay_take_dash_for_stdout(tmp_path, monkeypatch, capsysbinary
     assert main(["run", "--duration", "6", "--npz", "-"]) == 0
     arrays = np.load(io.BytesIO(capsysbinary.readouterr().out))
     assert arrays["q"].shape[0] == 6001
-    assert main(["replay", "--duration", "6", "--out", "-"]) == 0
+    assert replay_cli(["--duration", "6", "--out", "-"]) == 0
     captured = capsysbinary.readouterr()
     assert captured.out.lstrip().lower().startswith(b"<!doctype html")
     assert b"wrote stdout" in captured.err
@@ -292,3 +297,81 @@ def test_config_dash_reads_the_config_from_stdin(tmp_path):
                              text=True, timeout=300, cwd=tmp_path)  # fmt: skip
     assert process.returncode == 0
     assert json.loads(process.stdout)["case"] == "sat"
+
+
+# --- One command-line style ----------------------------------------------------------------
+
+COMMANDS = ("sims", "app", "app.replay", "bench.first_start", "bench.load_clients",
+            "bench.soak", "bench.typed_latency", "bench.viser_wakeup_race")
+SIMS_COMMANDS = ("run", "compare", "bench", "figures", "sweep", "tune", "params")
+
+
+def _parsers() -> dict[str, argparse.ArgumentParser]:
+    """Every command's parser and every `python -m sims` subcommand's, by how it is typed."""
+    parsers = {module: importlib.import_module(
+        "sims.cli.main" if module == "sims" else
+        "app.__main__" if module == "app" else module).make_parser() for module in COMMANDS}
+    commands = next(action for action in parsers["sims"]._actions
+                    if isinstance(action, argparse._SubParsersAction))
+    parsers.update({f"sims {name}": parser for name, parser in commands.choices.items()})
+    return parsers
+
+
+@pytest.mark.parametrize("module", COMMANDS)
+def test_every_command_help_starts_with_the_command_as_typed(module):
+    process = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,
+                             text=True, timeout=120)
+    assert (process.returncode, process.stderr) == (0, "")
+    assert process.stdout.startswith(f"usage: python -m {module} ")
+
+
+def test_sims_help_lists_every_subcommand_with_a_one_line_summary(capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(["--help"])
+    assert exited.value.code == 0
+    help_text = capsys.readouterr().out
+    listed = help_text[help_text.index("commands:"):].splitlines()[2:]
+    entries = [line.split(maxsplit=1) for line in listed if not line.startswith(" " * 6)]
+    assert [name for name, _ in entries] == list(SIMS_COMMANDS)
+    assert all(len(summary) > 10 for _, summary in entries)
+    first = help_text.split("\n\n")[1].splitlines()[0]
+    assert "replay" not in first and first.startswith("`python -m sims`: ")
+
+
+def test_the_replay_is_a_command_of_the_app_not_of_sims(capsys):
+    assert main(["replay", "--out", "x.html"]) == 2
+    assert capsys.readouterr().err.startswith("error: arguments: argument COMMAND: invalid")
+    assert replay_cli(["--set", "antsmc.gamma=2", "--out", "x.html"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "error: antsmc.gamma: must be in (0, 1), got 2.0"]
+
+
+@pytest.mark.parametrize("typed, parser", sorted(_parsers().items()))
+def test_every_flag_says_what_it_is_and_its_default(typed, parser):
+    formatter = parser._get_formatter()
+    for action in parser._actions:
+        if not action.option_strings or action.default == argparse.SUPPRESS:
+            continue
+        assert action.help, f"{typed} {action.option_strings[0]} has no help"
+        shown = formatter._expand_help(action)
+        if action.default not in (None, False, []):
+            assert "default" in shown, f"{typed} {action.option_strings[0]}: {shown}"
+    assert parser.description, f"{typed} --help has no description"
+
+
+@pytest.mark.parametrize("module, arguments, message", [
+    ("app.__main__", ["--idle-pause", "-1"], "error: --idle-pause: must be >= 0 s"),
+    ("app.__main__", ["--port", "70000"], "error: --port: must be in [0, 65535]"),
+    ("app.__main__", ["--max-sessions", "0"], "error: --max-sessions: must be >= 1"),
+    ("app.__main__", ["--port", "abc"], "error: arguments: argument --port: invalid int"),
+    ("bench.first_start", ["--repeat", "0"], "error: arguments: argument --repeat: must be"),
+    ("bench.load_clients", ["--url", "ws://example.org:80"], "error: --url: only loopback"),
+    ("bench.soak", ["--minutes", "nan"], "error: arguments: argument --minutes: must be > 0"),
+    ("bench.viser_wakeup_race", ["--buffers", "x"], "error: arguments: argument --buffers:"),
+    ("bench.typed_latency", ["5"], "error: arguments: unrecognized arguments: 5"),
+])  # fmt: skip
+def test_bad_input_to_any_command_is_one_line_and_exit_2(module, arguments, message, capsys):
+    parser = importlib.import_module(module).make_parser()
+    assert run_command(parser, arguments) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(message), err

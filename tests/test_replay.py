@@ -1,4 +1,4 @@
-"""The replay page (`python -m sims replay`): one HTML file that opens from disk in a
+"""The replay page (`python -m app.replay`): one HTML file that opens from disk in a
 browser with the arm's animation, the plots, the metrics and the config.
 
 One replay of the paper's 20 s Case 1 run is written through the CLI; the checks read
@@ -20,8 +20,8 @@ import viser.transforms
 import zstandard
 from chromium import OUTPUT, chromium_browser
 
+from app.replay import cli
 from sims import SimulationConfig
-from sims.cli.main import main
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
 from sims.paper import figures
 from sims.presets import preset
@@ -37,7 +37,7 @@ def replay(tmp_path_factory):
     path = tmp_path_factory.mktemp("replay") / "run.html"
     config_path = path.with_name("config.json")
     config_path.write_text(config.to_json())
-    assert main(["replay", "--config", str(config_path), "--out", str(path)]) == 0
+    assert cli(["--config", str(config_path), "--out", str(path)]) == 0
     return config, path
 
 

@@ -1,8 +1,9 @@
 """The flags every command shares to describe the config it starts from.
 
 `--preset`, then `--config FILE` (whole or partial JSON), then `--case`, `--dt`,
-`--duration`, then each `--set NAME=VALUE`: later ones win. `run`, `compare`, `replay`,
-`sweep` and `tune` take them all; `figures` takes `--set` (it runs both cases itself).
+`--duration`, then each `--set NAME=VALUE`: later ones win. `run`, `compare`, `sweep`,
+`tune` and `python -m app.replay` take them all; `figures` takes `--set` (it runs both
+cases itself).
 """
 
 from __future__ import annotations

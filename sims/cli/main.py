@@ -1,46 +1,35 @@
-"""`python -m sims`: run, compare, replay, bench, figures, params.
+"""`python -m sims`: the simulations of Vo & Kang (2018) on a PUMA560, from the shell.
+
+    python -m sims compare --case sign            # the three controllers side by side
+    python -m sims run --controller antsmc --set antsmc.g0=20 --json run.json
+    python -m sims COMMAND --help                 # a command's flags
 
 Invalid input exits with code 2 and one line on stderr naming the parameter; a diverged
 run exits with code 3 (its JSON is still written). `-` as an output PATH (`--json -`,
-`run --npz -`, `replay --out -`) writes that output to stdout and the command's other
-text to stderr. A reader that closes the pipe early (`| head`) ends the command quietly
-with code 141, as a Unix tool killed by SIGPIPE.
+`run --npz -`) writes that output to stdout and the command's other text to stderr. A
+reader that closes the pipe early (`| head`) ends the command quietly with code 141.
+The manual: docs/cli.md. The dashboard is `python -m app`, a replay page to hand out
+`python -m app.replay`.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
-import shutil
-import signal
-import sys
-import tempfile
 from collections.abc import Sequence
 
-from app import replay
 from sims.benchmarks import kernel as bench
 from sims.cli import figures as figures_cli
 from sims.cli import sweep as sweep_cli
 from sims.cli import tune as tune_cli
 from sims.cli.base_flags import add_base_flags, base_config
+from sims.cli.command import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE  # the tests' name for it
+from sims.cli.command import EXIT_DIVERGED, CommandParser, manual_parser, run_command
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.metric_table import comparison_rows
-from sims.parameters import PARAMETERS, ConfigError
+from sims.parameters import PARAMETERS
 from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate, simulate_all
-
-EXIT_INVALID, EXIT_DIVERGED = 2, 3
-EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  # what a shell reports for a tool SIGPIPE killed
-STDOUT = "-"  # an output PATH that means stdout
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad flag in one line, with exit code 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise ConfigError("arguments", message)
 
 
 def _write_json(path: str, data: object) -> None:
@@ -86,14 +75,6 @@ def _compare(args: argparse.Namespace) -> int:
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
 
-def _replay(args: argparse.Namespace) -> int:
-    results = replay.write_replay(base_config(args), args.out)
-    size = os.path.getsize(args.out)
-    where = "stdout" if args.to_stdout == "out" else args.out
-    print(f"wrote {where} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
-    return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
-
-
 def _params(args: argparse.Namespace) -> int:
     defaults = SimulationConfig()
     for p in PARAMETERS:
@@ -103,90 +84,52 @@ def _params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_command(commands: argparse._SubParsersAction, name: str, summary: str,
+                 manual: str = "docs/cli.md") -> argparse.ArgumentParser:
+    """A subcommand whose one-line summary is listed by `python -m sims --help` and heads
+    its own `--help`, with the manual page that tells the rest."""
+    return commands.add_parser(name, help=summary,
+                               description=f"{summary[0].upper()}{summary[1:]}. "
+                               f"The manual: {manual}.")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m sims", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    run = commands.add_parser("run", help="one controller, a summary and optional exports")
-    run.add_argument("--controller", choices=CONTROLLERS, default="antsmc")
+    parser = manual_parser("python -m sims", __doc__)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser,
+                                     title="commands", metavar="COMMAND")
+    run = _add_command(commands, "run", "one controller, a summary and optional exports")
+    run.add_argument("--controller", choices=CONTROLLERS, default="antsmc",
+                     help="the controller to run")
     add_base_flags(run)
     run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON "
                      "(- for stdout)")
     run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ (- for stdout)")
     run.set_defaults(handler=_run, stdout_flags={"json": ".json", "npz": ".npz"})
-    compare = commands.add_parser("compare", help="all three controllers, metrics side by side")
+    compare = _add_command(commands, "compare", "all three controllers, metrics side by side")
     add_base_flags(compare)
     compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON "
                          "(- for stdout)")
     compare.set_defaults(handler=_compare, stdout_flags={"json": ".json"})
-    replay_parser = commands.add_parser("replay", help="all three controllers as one HTML "
-                                        "file: the arm, the plots, metrics and config")
-    add_base_flags(replay_parser)
-    replay_parser.add_argument("--out", metavar="PATH", default="replay.html",
-                               help="the HTML file to write (default replay.html; - for "
-                               "stdout)")
-    replay_parser.set_defaults(handler=_replay, stdout_flags={"out": ".html"})
-    bench_parser = commands.add_parser("bench", help="kernel speed against a NumPy baseline")
+    bench_parser = _add_command(commands, "bench", "kernel speed against a NumPy baseline",
+                                "docs/performance.md")
     bench.add_arguments(bench_parser)
     bench_parser.set_defaults(handler=bench.main, stdout_flags={"json": ".json"})
-    figures_parser = commands.add_parser("figures", help="the paper's Figures 3-12 and a report")
+    figures_parser = _add_command(commands, "figures", "the paper's Figures 3-12 and a report",
+                                  "docs/reproduction.md")
     figures_cli.add_arguments(figures_parser)
     figures_parser.set_defaults(handler=figures_cli.main)
-    sweep_parser = commands.add_parser("sweep", help="many runs: grids, random designs, "
-                                       "Monte Carlo; a table of metrics")
+    sweep_parser = _add_command(commands, "sweep", "many runs: grids, random designs, Monte "
+                                "Carlo; a table of metrics", "docs/sweeps.md")
     sweep_cli.add_arguments(sweep_parser)
     sweep_parser.set_defaults(handler=sweep_cli.main)
-    tune_parser = commands.add_parser("tune", help="Pareto-optimal gains (NSGA-II), their "
-                                      "fronts and the comparison on equal terms")
+    tune_parser = _add_command(commands, "tune", "Pareto-optimal gains (NSGA-II), their fronts "
+                               "and the comparison on equal terms", "docs/tuning.md")
     tune_cli.add_arguments(tune_parser)
     tune_parser.set_defaults(handler=tune_cli.main)
-    params = commands.add_parser("params", help="list every parameter with its range")
+    params = _add_command(commands, "params", "list every parameter with its range")
     params.set_defaults(handler=_params)
     return parser
 
 
-def _stdout_flag(args: argparse.Namespace) -> str | None:
-    """The output flag given as `-`, if any (at most one: stdout carries one output)."""
-    flags = getattr(args, "stdout_flags", {})
-    chosen = [name for name in flags if getattr(args, name) == STDOUT]
-    if len(chosen) > 1:
-        options = ", ".join(f"--{name}" for name in chosen)
-        raise ConfigError(f"--{chosen[1]}", f"only one output can be - (stdout); got {options}")
-    return chosen[0] if chosen else None
-
-
-def _handle(args: argparse.Namespace) -> int:
-    """Run the command; an output given as `-` is written to a temporary file the command
-    sees as its PATH, then copied to stdout, and the command's own text goes to stderr."""
-    args.to_stdout = _stdout_flag(args)
-    if args.to_stdout is None:
-        return args.handler(args)
-    with tempfile.TemporaryDirectory(prefix="sims-stdout-") as folder:
-        path = os.path.join(folder, "stdout" + args.stdout_flags[args.to_stdout])
-        setattr(args, args.to_stdout, path)
-        with contextlib.redirect_stdout(sys.stderr):
-            code = args.handler(args)
-        sys.stdout.flush()
-        with open(path, "rb") as output:
-            shutil.copyfileobj(output, sys.stdout.buffer)
-    return code
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    try:
-        try:
-            return _handle(make_parser().parse_args(argv))
-        finally:  # also after --help: flushed here, not at exit, so a closed pipe is caught
-            sys.stdout.flush()
-    except BrokenPipeError:
-        # The reader stopped (`| head`): quiet, and nothing left to flush at exit.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
-        return EXIT_BROKEN_PIPE
-    except ConfigError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return EXIT_INVALID
-    except OSError as error:
-        where = f"{error.filename}: " if error.filename else ""
-        print(f"error: {where}{error.strerror or error}", file=sys.stderr)
-        return EXIT_INVALID
+    return run_command(make_parser(), argv)
