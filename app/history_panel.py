@@ -33,6 +33,7 @@ from .history import (
     setting_diff,
 )
 from .kept_runs import keep
+from .panel import QuietWrites
 from .plots import COLORS
 
 # --- Tables ----------------------------------------------------------------------------
@@ -139,7 +140,7 @@ class HistoryPanel:
                  notify: Callable[[str, str], None], history: RunHistory | None = None):
         self._redraw, self._notify = redraw, notify
         self._lock = threading.RLock()
-        self._quiet = threading.local()  # set while we write our own widgets
+        self._quiet = QuietWrites()  # our own writes of the lists and the box
         self.history = history or RunHistory()
         self._current: Runs | None = None
         # The runs chosen in the two lists, by number: names change, numbers do not.
@@ -163,12 +164,12 @@ class HistoryPanel:
             self._hide = gui.add_button("Hide all overlays")
             self.other = gui.add_dropdown("Compare settings with", (NONE_SHOWN,))
             self._diff = gui.add_html(diff_html(None, None))
-        self.run.on_update(lambda _: self._unless_quiet(lambda: self.choose(self.run.value)))
+        self.run.on_update(self._quiet.unless_writing(lambda: self.choose(self.run.value)))
         self._rename.on_click(lambda _: self.rename(self.name.value))
-        self.shown.on_update(lambda _: self._unless_quiet(
+        self.shown.on_update(self._quiet.unless_writing(
             lambda: self.show_run(self._chosen, self.shown.value)))
         self._hide.on_click(lambda _: self.hide_all())
-        self.other.on_update(lambda _: self._unless_quiet(
+        self.other.on_update(self._quiet.unless_writing(
             lambda: self.compare_with(self.other.value)))
 
     # viser's callback threads, under the session's config lock.
@@ -284,15 +285,10 @@ class HistoryPanel:
             self._status.content = self._status_html("")
         self._redraw()
 
-    def _unless_quiet(self, action: Callable[[], None]) -> None:
-        if not getattr(self._quiet, "active", False):
-            action()
-
     # Under `_lock`.
     def _write_widgets(self) -> None:
         """The lists, the chosen run's name and overlay box, and the settings diff."""
-        self._quiet.active = True
-        try:
+        with self._quiet.writing():
             entries = self.history.entries[::-1]  # newest first
             options = tuple(e.name for e in entries) or (NONE_SHOWN,)
             chosen = self.history.get(self._chosen) if self._chosen else None
@@ -306,8 +302,6 @@ class HistoryPanel:
             self.name.value = chosen.name if chosen is not None else ""
             self.shown.value = bool(chosen is not None and chosen.shown)
             self._diff.content = diff_html(chosen, compared)
-        finally:
-            self._quiet.active = False
 
     def _status_html(self, text: str) -> str:
         entries = self.history.entries

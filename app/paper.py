@@ -11,9 +11,9 @@ only if different), the plot quantity, the log |e| view for the error orders, an
 span of time the claim is about (`sims.paper.claims.span_range`).
 
 Threads: the session's worker thread hands over each nominal result (`on_result`); the
-panel's `JobRunner` thread evaluates the claims, runs the other case and writes the
-claims' text; viser's callback threads run the buttons (`show`, `show_whole_run`).
-`_lock` guards `_nominal` and `_complete`.
+panel's `JobRunner` thread (`app.panel.BackgroundPanel`) evaluates the claims, runs the
+other case and writes the claims' text; viser's callback threads run the buttons
+(`show`, `show_whole_run`). `_lock` guards `_nominal` and `_complete`.
 """
 
 from __future__ import annotations
@@ -21,15 +21,13 @@ from __future__ import annotations
 import html
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass
 
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
 from sims.paper.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
 
-from .background import JobRunner, run_batch
-from .fair_share import Turns
-from .result_cache import ResultCache
+from .background import run_batch
+from .panel import BackgroundPanel, PanelContext, line_html
 from .worker import RunOutcome
 
 CASE_NUMBERS = {"sign": 1, "sat": 2}
@@ -125,28 +123,15 @@ def status_text(states: Sequence[ClaimState], config: SimulationConfig) -> str:
             "the background")
 
 
-class PaperPanel:
-    """The "Paper" tab of the plot panel.
+class PaperPanel(BackgroundPanel):
+    """The "Paper" tab of the plot panel (it uses the context's cache, `apply_config`,
+    `set_view` and `log_box`; the settings in force stop the other case's run)."""
 
-    Args:
-        gui: the tab's GUI API.
-        panel: the plot panel (its tabs).
-        pool, turns: the dashboard's shared executor and CPU turns.
-        cache: the dashboard's shared result cache (None: none).
-        current_config: the settings the tab runs now (a newer one stops the other case).
-        apply_config: validates, shows and reruns a config (False if refused).
-        set_view: changes the Plots tab's view (`app.plots.View` fields as keywords).
-        log_box: the Plots tab's "log |e|" checkbox (its callback sets the view).
-    """
-
-    def __init__(self, gui, panel, pool: Executor, turns: Turns, *,
-                 cache: ResultCache | None,
-                 current_config: Callable[[], SimulationConfig],
-                 apply_config: Callable[[SimulationConfig], bool],
-                 set_view: Callable[..., None], log_box):
-        self._pool, self._turns, self._cache = pool, turns, cache
-        self._current_config, self._apply_config = current_config, apply_config
-        self._set_view, self._log_box = set_view, log_box
+    def __init__(self, context: PanelContext):
+        super().__init__(context, "paper-claims", on_error=self._failed)
+        gui, panel, self._cache = context.gui, context.tabs, context.cache
+        self._apply_config = context.apply_config
+        self._set_view, self._log_box = context.set_view, context.log_box
         self._lock = threading.Lock()
         self._nominal: RunOutcome | None = None
         self._complete: SimulationConfig | None = None  # both cases shown for this config
@@ -163,7 +148,7 @@ class PaperPanel:
             self._whole = gui.add_button("Show the whole run",
                                          hint="The Plots tab's full time range.")
             self._whole.on_click(lambda _: self.show_whole_run())
-            config = current_config()
+            config = context.current_config()
             for group in GROUPS:
                 with gui.add_folder(CASE_NAMES[group]):
                     for claim in CLAIMS:
@@ -174,16 +159,8 @@ class PaperPanel:
                         button = gui.add_button(self._button_label(claim, config))
                         button.on_click(lambda _, claim_id=claim.id: self.show(claim_id))
                         self._buttons[claim.id] = button
-        self._runner = JobRunner("paper-claims", on_error=self._failed)
 
-    # Any thread.
-    @property
-    def busy(self) -> bool:
-        return self._runner.busy
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        return self._runner.wait_idle(timeout)
-
+    # The session's worker thread.
     def on_result(self, outcome: RunOutcome) -> None:
         """A nominal result is shown: evaluate its claims and run the other case."""
         with self._lock:
@@ -194,9 +171,6 @@ class PaperPanel:
                 self._complete = None
         if not kept:
             self._runner.start(lambda stopped: self._run(outcome, stopped))
-
-    def close(self) -> None:
-        self._runner.close()
 
     # viser's callback threads.
     def show(self, claim_id: str) -> None:
@@ -222,10 +196,7 @@ class PaperPanel:
     def _run(self, outcome: RunOutcome, stopped: Callable[[], bool]) -> None:
         config = outcome.config
         other = OTHER_CASE[config.case]
-
-        def stale() -> bool:
-            return stopped() or self._current_config() != config
-
+        stale = self._stale_check(config, stopped)
         results = {config.case: outcome.results}
         self._publish(config, results, stale)
         configs = [config.with_values({"case": other, "controller": name})
@@ -273,11 +244,9 @@ class PaperPanel:
 
     @staticmethod
     def _status_html(text: str) -> str:
-        return (f'<div id="paper-status" class="paper-text" style="font-size:0.8em">'
-                f"{html.escape(text)}</div>")
+        return line_html("paper-status", text, "paper-text")
 
     @staticmethod
     def _shown_html(view: ClaimView | None) -> str:
-        text = "" if view is None else f"Plots tab set to {view.text()}"
-        return (f'<div id="paper-shown" class="paper-text" style="font-size:0.8em">'
-                f"{html.escape(text)}</div>")
+        return line_html("paper-shown", "" if view is None else f"Plots tab set to {view.text()}",
+                         "paper-text")

@@ -17,9 +17,9 @@ the next nominal result starts it again.
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
-thread runs the plants and computes the band statistics, then publishes them under
-`_lock` and asks the session to redraw (which draws under its display lock and reads the
-published statistics through `bands_of`).
+thread (`app.panel.BackgroundPanel`) runs the plants and computes the band statistics,
+then publishes them under `_lock` and asks the session to redraw (which draws under its
+display lock and reads the published statistics through `bands_of`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,9 +40,9 @@ from sims.study.robustness import PLANT_SPREAD, spread_text
 from sims.study.sweep import monte_carlo_plants, result_row
 from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
-from .background import JobRunner, run_batch
-from .fair_share import Turns
+from .background import run_batch
 from .overlay import Overlay
+from .panel import BackgroundPanel, PanelContext, line_html
 from .plots import (
     COLORS,
     DRAW_ORDER,
@@ -243,25 +242,19 @@ def _number(value: float) -> str:
     return f"{value:.3g}" if 1e-2 <= abs(value) < 1e4 or value == 0 else f"{value:.2e}"
 
 
-class RobustnessPanel:
+class RobustnessPanel(BackgroundPanel):
     """The "Robustness" tab, the table under the metrics, and the Monte Carlo behind them.
 
     Construct it inside the plot panel's "Plots" tab, after the metrics: the summary
-    table goes there, the controls into a tab of their own.
-
-    Args:
-        gui: the tab's GUI API.
-        panel: the plot panel (its tabs).
-        charts: the charts that draw the bands (their `bands_of` is set here).
-        pool, turns: the dashboard's shared executor and CPU turns.
-        current_config: the settings the tab runs now (a newer one stops the bands).
-        redraw: redraws the charts (takes the session's display lock).
+    table goes there, the controls into a tab of their own. The context's charts (a
+    `BandedCharts`) draw the bands (their `bands_of` is set here); its `set_view()`
+    redraws them; the settings in force stop the bands.
     """
 
-    def __init__(self, gui, panel, charts: BandedCharts, pool: Executor, turns: Turns, *,
-                 current_config: Callable[[], SimulationConfig], redraw: Callable[[], None]):
-        self._pool, self._turns = pool, turns
-        self._current_config, self._redraw = current_config, redraw
+    def __init__(self, context: PanelContext):
+        super().__init__(context, "robustness-bands")
+        gui, panel, charts = context.gui, context.tabs, context.charts
+        self._redraw = context.set_view
         self._lock = threading.Lock()  # guards _nominal, _published and _enabled_n
         self._nominal: RunOutcome | None = None
         self._published: BandSet | None = None
@@ -285,9 +278,8 @@ class RobustnessPanel:
                 for name, label, factor, step in SPREAD_SLIDERS}
             self._spread_text = gui.add_html("")
             self._status = gui.add_html(self._status_html("off"))
-        self._runner = JobRunner("robustness-bands")
         self._settings = (False, DEFAULT_PLANTS, self._spread_values())
-        self._show_spread(current_config())
+        self._show_spread(context.current_config())
         self.enabled.on_update(lambda _: self._restart())
         self.plants.on_update(lambda _: self._restart())
         for slider in self.spread.values():
@@ -301,13 +293,6 @@ class RobustnessPanel:
             if self._nominal is None or self._nominal.results is not results:
                 return None
             return self._published
-
-    @property
-    def busy(self) -> bool:
-        return self._runner.busy
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        return self._runner.wait_idle(timeout)
 
     def plant_base(self, config: SimulationConfig) -> SimulationConfig:
         """The config the plants are drawn around: `config` with the tab's spread."""
@@ -335,9 +320,6 @@ class RobustnessPanel:
             self._restart()
         elif self._published is not None:
             self._redraw()  # the same settings again: the bands still hold
-
-    def close(self) -> None:
-        self._runner.close()
 
     # The callback threads and the worker thread.
     def _restart(self) -> None:
@@ -369,9 +351,7 @@ class RobustnessPanel:
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in CONTROLLERS}
         rows: list[dict] = []
         next_draw = time.monotonic() + REDRAW_S
-
-        def stale() -> bool:
-            return stopped() or self._current_config() != config
+        stale = self._stale_check(config, stopped)
 
         def finished(_index: int, result: SimulationResult) -> None:
             nonlocal next_draw
@@ -412,4 +392,4 @@ class RobustnessPanel:
 
     @staticmethod
     def _status_html(text: str) -> str:
-        return f'<div id="robustness-status" style="font-size:0.8em">{html.escape(text)}</div>'
+        return line_html("robustness-status", text)

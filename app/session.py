@@ -29,14 +29,16 @@ from concurrent.futures import Executor
 
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, PRESET_TITLES, ConfigError, SimulationConfig
+from sims.warm_up import FIRST_START_TEXT
 
-from . import export, limits, links, typed_input
+from . import downloads, limits, links, typed_input
 from .clock import Clock
 from .controls import ParameterControls
 from .fair_share import Turns
 from .history import MAX_BYTES, RunHistory
 from .history_panel import HistoryPanel
 from .page_link import PageLink, widget_decimals
+from .panel import Panel, PanelContext, QuietWrites
 from .paper import PaperPanel
 from .plots import COLORS, QUANTITIES, View
 from .presenter import PresenterMode
@@ -83,7 +85,7 @@ class Session:
             (default: `pool`).
         autoplay: start the playback when the first results arrive.
         kernel_ready: says whether the simulation kernel is loaded (it is compiled on
-            the very first start, which takes about a minute); None: it is.
+            the very first start: `sims.warm_up.FIRST_START_TEXT` says so); None: it is.
         turns, cache, clock: the CPU turns, result cache and clock shared by all tabs
             (None: this session makes its own, and closes its clock when it closes).
         page_url: the address the tab opened (`app.page_link.read_page_url`); its
@@ -101,7 +103,7 @@ class Session:
         self.client = client
         self._config_lock = threading.RLock()
         self._display_lock = threading.RLock()
-        self._quiet = threading.local()  # set while we write widgets ourselves
+        self._quiet = QuietWrites()  # our own writes of the parameter widgets
         self.page_url = page_url
         opened, link_error = links.open_link(page_url, DEFAULT_PRESET)
         self.config: SimulationConfig = opened.config
@@ -183,11 +185,7 @@ class Session:
                                   hint="Drawn dashed under the next runs; the History tab "
                                   "(left) lists every run, to show, rename and compare.")
             keep.on_click(self._user(lambda: self.history.show_current()))
-            for label, kind in (("Download runs (CSV)", "csv"),
-                                ("Download metrics (CSV)", "metrics"),
-                                ("Download runs (NPZ)", "npz"),
-                                ("Download config (JSON)", "json"),
-                                ("Download replay (HTML)", "replay")):
+            for kind, label in downloads.KINDS.items():
                 button = gui.add_button(label)
                 button.on_click(lambda _, kind=kind: self._download(kind))
             upload = gui.add_upload_button("Load config (JSON)",
@@ -217,17 +215,15 @@ class Session:
                 self._visible[name] = box
             self.charts = BandedCharts(gui)
             self._metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
-            self.robustness = RobustnessPanel(gui, panel, self.charts, self._background_pool,
-                                              self.turns,
-                                              current_config=lambda: self.config,
-                                              redraw=self._set_view)
-            self.tuning = TuningPanel(gui, panel, self._background_pool, self.turns,
-                                      current_config=lambda: self.config,
-                                      apply_config=self.apply_config)
-            self.paper = PaperPanel(gui, panel, self._background_pool, self.turns,
-                                    cache=self._cache, current_config=lambda: self.config,
-                                    apply_config=self.apply_config, set_view=self._set_view,
-                                    log_box=self._log)
+            context = PanelContext(
+                gui, panel, self._background_pool, self.turns, self._cache,
+                current_config=lambda: self.config, apply_config=self.apply_config,
+                set_view=self._set_view, charts=self.charts, log_box=self._log)
+            self.robustness = RobustnessPanel(context)
+            self.tuning = TuningPanel(context)
+            self.paper = PaperPanel(context)
+            # In this order they get each result (the bands first) and are waited for.
+            self.panels: tuple[Panel, ...] = (self.robustness, self.paper, self.tuning)
             self.history = HistoryPanel(gui, panel, redraw=self._show_overlays,
                                         notify=self.notify,
                                         history=RunHistory(max_bytes=self._history_bytes))
@@ -244,19 +240,13 @@ class Session:
 
         return callback
 
-    def _writing(self) -> bool:
-        return getattr(self._quiet, "active", False)
-
     def _show_config(self, config: SimulationConfig, skip: str | None = None) -> None:
         """Write the widgets from a config without triggering reruns."""
-        self._quiet.active = True
-        try:
+        with self._quiet.writing():
             self.controls.show(config, skip=skip)
-        finally:
-            self._quiet.active = False
 
     def _on_parameter(self, name: str) -> None:
-        if self._writing():
+        if self._quiet.active:
             return
         self.playback.touch()
         with self._config_lock:
@@ -318,7 +308,7 @@ class Session:
             self._preset.label = label
 
     def _apply_preset(self) -> None:
-        if self._writing():
+        if self._quiet.active:
             return
         name = next(n for n, title in PRESET_TITLES.items() if title == self._preset.value)
         self.apply_config(sims.preset(name))
@@ -340,32 +330,11 @@ class Session:
             self.notify("Config loaded", f"{uploaded.name}: {body}", color="green")
 
     def _download(self, kind: str) -> None:
-        """One click, one file (saved at once), named after its case, controllers, time."""
         with self._display_lock:
             results, overlays = self.results, self.history.overlays(self.results)
         with self._config_lock:
             config = self.config
-        if kind == "json":
-            self._send(export.file_name(config.case, CONTROLLERS, "config", "json"),
-                       config.to_json().encode())
-            return
-        if results is None:
-            self.notify("Nothing to download yet", "Wait for the first run to finish.")
-            return
-        case, names = next(iter(results.values())).config.case, tuple(results)
-        if kind == "replay":
-            self.notify("Preparing the replay", "The HTML file downloads in a few seconds.")
-            self._send(export.file_name(case, names, "replay", "html"),
-                       export.replay_html(results))
-        elif kind == "csv":
-            self._send(export.file_name(case, names, "runs", "csv"),
-                       export.results_csv(results, overlays))
-        elif kind == "metrics":
-            self._send(export.file_name(case, names, "metrics", "csv"),
-                       export.metrics_csv(results, overlays))
-        else:
-            self._send(export.file_name(case, names, "runs", "npz"),
-                       export.results_npz(results, overlays))
+        downloads.download(kind, config, results, overlays, send=self._send, notify=self.notify)
 
     def _send(self, name: str, content: bytes) -> None:
         if not self._closed:
@@ -474,7 +443,7 @@ class Session:
     # The worker thread: the one place where results reach the GUI.
     def _on_progress(self, fraction: float) -> None:
         if fraction == 0.0 and not self._kernel_ready():
-            text = "compiling the simulation kernel (first start only, about a minute)"
+            text = FIRST_START_TEXT
         else:
             text = running_text(fraction)
         self._show_status(text, 100.0 * fraction)
@@ -496,8 +465,8 @@ class Session:
             self._show_status(text, 100.0)
             self._draw_traces()
         self.playback.redraw()
-        self.robustness.on_result(outcome)  # after the nominal run is shown
-        self.paper.on_result(outcome)
+        for panel in self.panels:  # after the nominal run is shown
+            panel.on_result(outcome)
         if first and self._autoplay:
             self._set_playing(True)
             log.info("tab %d: first results shown %.2f s after connecting",
@@ -522,8 +491,7 @@ class Session:
         passed first. A nominal result starts the panels' work before the worker goes
         idle, so nothing is missed between the two waits."""
         deadline = None if timeout is None else time.monotonic() + timeout
-        for wait in (self.worker.wait_idle, self.paper.wait_idle,
-                     self.robustness.wait_idle, self.tuning.wait_idle):
+        for wait in (self.worker.wait_idle, *(panel.wait_idle for panel in self.panels)):
             left = None if deadline is None else max(0.0, deadline - time.monotonic())
             if not wait(left):
                 return False
@@ -535,9 +503,8 @@ class Session:
             self._closed = True
         self._clock.remove(self.playback)
         self.worker.close()
-        self.robustness.close()
-        self.tuning.close()
-        self.paper.close()
+        for panel in self.panels:
+            panel.close()
         self.link.close()
         if self._own_clock:
             self._clock.close()

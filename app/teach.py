@@ -17,6 +17,7 @@ import numpy as np
 
 from sims.robots.puma560.parameters import tool_positions
 
+from .panel import QuietWrites
 from .scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
 
 MAGNIFICATIONS = (1, 10, 100, 1000)  # k: the arms drawn at q_d + k (q - q_d)
@@ -42,7 +43,7 @@ class ArmViewControls:
                  play_button):
         self._lock, self._scene, self._playback = display_lock, scene, playback
         self._set_playing, self._play = set_playing, play_button
-        self._writing = False  # set while we write the sliders ourselves
+        self._quiet = QuietWrites()  # our own writes of the sliders
         self._resume = False  # whether the playback played when teaching began
         self.limits = arm_joint_limits()
         with gui.add_folder("Compare arms", expand_by_default=False):
@@ -93,12 +94,9 @@ class ArmViewControls:
                 self._resume = playback.playing
                 self._set_playing(False)
                 start = np.clip(scene.angles_at(playback.time), *self.limits.T)
-                self._writing = True
-                try:
+                with self._quiet.writing():
                     for slider, angle in zip(self.sliders, np.rad2deg(start), strict=True):
                         slider.value = round(float(angle), 1)
-                finally:
-                    self._writing = False
                 self._pose()
             else:
                 scene.end_teach()
@@ -111,7 +109,7 @@ class ArmViewControls:
         playback.redraw()
 
     def _on_slider(self) -> None:
-        if self._writing or not self.teaching.value:
+        if self._quiet.active or not self.teaching.value:
             return
         self._playback().touch()
         with self._lock:

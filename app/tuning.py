@@ -16,19 +16,17 @@ gains into the sliders (`apply_config`: validated, shown, rerun).
 One job per tab: a new start cancels the running job, and so does closing the tab.
 
 Threads: viser's callback threads start, stop and choose (`start`, `stop`, `_choose`);
-the panel's `JobRunner` thread runs the job and writes the chart, list and status line;
-`_lock` guards the points and the list's choices.
+the panel's `JobRunner` thread (`app.panel.BackgroundPanel`) runs the job and writes the
+chart, list and status line; `_lock` guards the points and the list's choices.
 """
 
 from __future__ import annotations
 
-import html
 import itertools
 import math
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,8 +46,8 @@ from sims.study.tune import (
     tune,
 )
 
-from .background import JobRunner, rows_table, run_batch
-from .fair_share import Turns
+from .background import rows_table, run_batch
+from .panel import BackgroundPanel, PanelContext, QuietWrites, line_html
 from .plots import COLORS
 
 # Every choice of two or three of `sims tune`'s objectives; the first two span the chart.
@@ -166,28 +164,19 @@ def _point(controller: str, params: dict[str, Any], values: tuple[float, ...],
     return Point(controller, params, tuple(values), number, objectives)
 
 
-class TuningPanel:
-    """The "Tuning" tab of the plot panel.
+class TuningPanel(BackgroundPanel):
+    """The "Tuning" tab of the plot panel: it tunes the context's current settings and
+    loads a front point through its `apply_config`."""
 
-    Args:
-        gui: the tab's GUI API.
-        panel: the plot panel (its tabs).
-        pool, turns: the dashboard's shared executor and CPU turns.
-        current_config: the settings the tab runs now.
-        apply_config: validates, shows and reruns a config (False if refused).
-    """
-
-    def __init__(self, gui, panel, pool: Executor, turns: Turns, *,
-                 current_config: Callable[[], SimulationConfig],
-                 apply_config: Callable[[SimulationConfig], bool]):
-        self._pool, self._turns = pool, turns
-        self._current_config, self._apply_config = current_config, apply_config
+    def __init__(self, context: PanelContext):
+        super().__init__(context, "tuning-job", on_error=self._failed)
+        gui, panel, self._apply_config = context.gui, context.tabs, context.apply_config
         self._lock = threading.Lock()
         self._fronts: dict[str, list[Point]] = {}
         self._current: dict[str, Point] = {}
         self._paper: dict[str, Point] = {}
         self._choices: dict[str, Point] = {}
-        self._quiet = threading.local()  # set while we write the list ourselves
+        self._quiet = QuietWrites()  # our own writes of the list
         with panel.add_tab("Tuning"):
             gui.add_markdown(
                 "**Gain tuning** (NSGA-II, as `python -m sims tune`) for the current case and "
@@ -220,17 +209,9 @@ class TuningPanel:
                 axes=scatter_axes(DEFAULT_OBJECTIVES), height=320, padding=(10, 24, 0, 0))
             self.choice = gui.add_dropdown("Load front point", (NO_CHOICE,),
                                            hint="Loads the point's gains; the tab reruns.")
-            self.choice.on_update(self._choose)
-        self._runner = JobRunner("tuning-job", on_error=self._failed)
+            self.choice.on_update(self._quiet.unless_writing(self._choose))
 
     # Any thread.
-    @property
-    def busy(self) -> bool:
-        return self._runner.busy
-
-    def wait_idle(self, timeout: float | None = None) -> bool:
-        return self._runner.wait_idle(timeout)
-
     def fronts(self) -> dict[str, list[Point]]:
         with self._lock:
             return {name: list(points) for name, points in self._fronts.items()}
@@ -267,13 +248,8 @@ class TuningPanel:
             self._runner.cancel()
             self._status.content = self._status_html("stopped")
 
-    def close(self) -> None:
-        self._runner.close()
-
     # viser's callback threads.
-    def _choose(self, _event) -> None:
-        if getattr(self._quiet, "active", False):  # our own write of the list
-            return
+    def _choose(self) -> None:
         with self._lock:
             point = self._choices.get(self.choice.value)
         if point is None:
@@ -362,11 +338,8 @@ class TuningPanel:
             self.chart.scales = scales
         self.chart.data = data
         if tuple(self.choice.options) != options:
-            self._quiet.active = True
-            try:
+            with self._quiet.writing():
                 self.choice.options = options
-            finally:
-                self._quiet.active = False
         self._status.content = self._status_html(text)
 
     def _failed(self, error: BaseException) -> None:
@@ -374,4 +347,4 @@ class TuningPanel:
 
     @staticmethod
     def _status_html(text: str) -> str:
-        return f'<div id="tuning-status" style="font-size:0.8em">{html.escape(text)}</div>'
+        return line_html("tuning-status", text)
