@@ -9,6 +9,11 @@ draw the paper's levels (`stated_error_orders`).
 
 What "on the order of 10^k rad" means is defined once, in `order_range`; the other
 thresholds a criterion needs are the named constants below. The report states them.
+
+The results are `Results`, case -> controller -> run: `sims.paper.runs.run_cases` for the
+report (`sims.paper.report`), a tab's runs of both cases for the dashboard's Paper tab
+(`app.paper`), each plant's runs of a Monte Carlo for the ranking verdicts
+(`sims.study.robustness`).
 """
 
 from __future__ import annotations
