@@ -5,7 +5,11 @@ Threads and what they may touch:
   hand configs to the worker (under `_config_lock`, which guards `config`), and change
   what is displayed (under `_display_lock`). They never run a simulation.
 - The worker thread (see `app.worker`) delivers progress and results through
-  `_on_progress`, `_on_result` and `_on_error`: the one place where results reach the GUI.
+  `_on_progress`, `_on_result` and `_on_error`: the one place where the tab's own runs
+  reach the GUI; it hands each result to the panels (`panels`, see `app.panel`).
+- Each background panel's `JobRunner` thread (Paper, Robustness, Tuning) writes that
+  panel's own widgets (its status, cards, table, chart) and draws the charts only
+  through `_set_view`, under `_display_lock`.
 - The dashboard's clock thread (see `app.clock`) calls `_render` to pose the arm (and,
   paused, to place the plot cursors), under `_display_lock`, and runs `_revert_invalid`.
 `_display_lock` guards `results`, `view` and the display handles (charts,
