@@ -2,7 +2,8 @@
 
 Defaults are the paper's Section IV settings, with beta tied to gamma (Eq. 7); see
 `sims.presets` for the named variants. Every leaf field has an entry in
-`sims.parameters.PARAMETERS`, which gives its range, unit and symbol.
+`sims.parameters.PARAMETERS`, which gives its range, unit and symbol. Each law's group of
+gains is its module's dataclass (`sims.controllers`), one field per row of its table.
 """
 
 from __future__ import annotations
@@ -13,6 +14,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from sims.controllers import CONTROLLER_NAMES, CONTROLLERS, TABLE  # noqa: F401 - their old home
+from sims.controllers.antsmc import AntsmcGains
+from sims.controllers.ntsmc import NtsmcGains
+from sims.controllers.smc import SmcGains
 from sims.parameters import (
     BY_NAME,
     MAX_RECORDED_SAMPLES,
@@ -21,54 +26,9 @@ from sims.parameters import (
     parameter,
 )
 
-CONTROLLERS = ("antsmc", "smc", "ntsmc")
-CONTROLLER_NAMES = {"antsmc": "Proposed ANTSMC", "smc": "SMC", "ntsmc": "NTSMC"}
 MAX_CONFIG_BYTES = 64 * 1024  # a config JSON is a few kB; refuse anything much larger
 
 Triple = tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class AntsmcGains:
-    """Proposed adaptive NTSMC, Eq. (7), (29)-(31), dead zone of Eq. (43)."""
-
-    g0: float = 15.0
-    g1: float = 6.0
-    g2: float = 3.0
-    g3: float = 10.0
-    gamma: float = 0.2
-    beta: float | None = None  # None: tied to gamma, beta = 2 gamma / (1 + gamma)
-    upsilon: float = 20.0
-    kappa: float = 0.1
-    eta: float = 0.2
-    dead_zone: float = 0.0
-    initial_gain: float = 0.0
-
-    @property
-    def effective_beta(self) -> float:
-        """The beta in force: free, or 2 gamma / (1 + gamma) when tied (Eq. 7)."""
-        return 2.0 * self.gamma / (1.0 + self.gamma) if self.beta is None else self.beta
-
-
-@dataclass(frozen=True)
-class SmcGains:
-    """Conventional SMC, Eq. (47): s = e' + c e."""
-
-    c: float = 2.0
-    phi: float = 2.0
-    psi: float = 19.8
-    eta: float = 0.2
-
-
-@dataclass(frozen=True)
-class NtsmcGains:
-    """NTSMC of Feng, Yu & Man (2002), Eq. (48): s = e + sig(e')^(l/q) / mu."""
-
-    q: int = 3
-    l: int = 5
-    mu: float = 2.0
-    psi: float = 19.8
-    eta: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -144,13 +104,8 @@ class SimulationConfig:
         self._check_relations()
 
     def _check_relations(self) -> None:
-        for name in ("ntsmc.q", "ntsmc.l"):
-            if self.get(name) % 2 == 0:
-                raise ConfigError(name, f"must be odd, got {self.get(name)}")
-        if not 1.0 < self.ntsmc.l / self.ntsmc.q < 2.0:
-            raise ConfigError(
-                "ntsmc.l", f"l/q must be in (1, 2), got {self.ntsmc.l}/{self.ntsmc.q}"
-            )
+        for law in TABLE:
+            law.check(getattr(self, law.name))
         if self.window_start >= self.duration:
             raise ConfigError(
                 "window_start",

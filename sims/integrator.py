@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sims.controllers import ANTSMC, adaptation_rates, control, surface_rates
+from sims.controllers.kernel import control, has_states, sampled_state_rates, state_rates
 from sims.metrics import record_error, record_torque
 from sims.parameters import MAX_JOINT_ANGLE
 from sims.robots.puma560.dynamics import coefficients, dynamics
@@ -67,17 +67,17 @@ def _rates(y, tau, desired, plant_terms):
     """Time derivative of y = (q, qd, integral, adaptive gain) with the torque held.
 
     Args:
-        desired: (q_des, qd_des) at the stage's time; only the proposed law's states
+        desired: (q_des, qd_des) at the stage's time; only the controller's states
             read it, when they ride along in the RK4 state.
     """
-    plant_coefficients, disturbance_scale, integrate_controller, gains = plant_terms
+    plant_coefficients, disturbance_scale, integrate_controller, controller, gains = plant_terms
     q, qd = y[0], y[1]
     M, bias = dynamics(q, qd, plant_coefficients)
     qdd = _acceleration(M, bias, qd, tau, disturbance_scale)
     if not integrate_controller:
         return qd, qdd, ZERO, ZERO
-    e, ed = sub(q, desired[0]), sub(qd, desired[1])
-    return qd, qdd, surface_rates(gains, e, ed), adaptation_rates(gains, add(ed, y[2]))
+    rates = state_rates(controller, gains, sub(q, desired[0]), sub(qd, desired[1]), (y[2], y[3]))
+    return qd, qdd, rates[0], rates[1]
 
 
 @njit(cache=True)
@@ -163,15 +163,17 @@ def run_steps(
         (status, step): OK and last_step, or DIVERGED and the step whose result was
         non-finite or beyond MAX_JOINT_ANGLE.
     """
-    integrate_controller = controller == ANTSMC and not digital
+    controller_has_states = has_states(controller)  # raises for an unknown code
+    integrate_controller = controller_has_states and not digital
     # The N_GAINS gains as a tuple: calls pass it in registers, with no reference counting.
     gain_values = (gains[0], gains[1], gains[2], gains[3], gains[4], gains[5], gains[6],
                    gains[7], gains[8], gains[9])  # fmt: skip
     plant_coefficients = coefficients(plant, gravity)
     nominal_coefficients = coefficients(nominal, gravity)
-    plant_terms = (plant_coefficients, disturbance_scale, integrate_controller, gain_values)
-    # Without noise the controller sees the state itself: its surface integrand and
-    # sliding variable are the first RK4 stage's, and without mismatch its M and bias too.
+    plant_terms = (plant_coefficients, disturbance_scale, integrate_controller, controller,
+                   gain_values)
+    # Without noise the controller sees the state itself: its states' rates are the
+    # first RK4 stage's, and without mismatch its M and bias too.
     measured_is_state = noise[0] == 0.0 and noise[1] == 0.0
     control_dt = control_steps * dt
     half = 0.5 * dt
@@ -193,10 +195,10 @@ def run_steps(
                                       y[2], y[3])  # fmt: skip
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
-            if digital and controller == ANTSMC:  # forward Euler at the sample
-                integral = add(y[2], scale(surface, control_dt))
-                gain = add(y[3], scale(adaptation_rates(gain_values, s), control_dt))
-                y = (y[0], y[1], integral, gain)
+            if digital and controller_has_states:  # forward Euler at the sample
+                rates = sampled_state_rates(controller, gain_values, surface, s)
+                y = (y[0], y[1], add(y[2], scale(rates[0], control_dt)),
+                     add(y[3], scale(rates[1], control_dt)))
         record_error(acc, step, in_window, sub(y[0], q_des))
         if step % stride == 0 or step == n_steps:
             row = record[step // stride] if step % stride == 0 else record[record.shape[0] - 1]
@@ -212,7 +214,8 @@ def run_steps(
                 M, bias = dynamics(y[0], y[1], plant_coefficients)
             qdd = _acceleration(M, bias, y[1], tau, disturbance_scale)
             if integrate_controller:
-                k1 = (y[1], qdd, surface, adaptation_rates(gain_values, s))
+                rates = sampled_state_rates(controller, gain_values, surface, s)
+                k1 = (y[1], qdd, rates[0], rates[1])
             else:
                 k1 = (y[1], qdd, ZERO, ZERO)
         else:

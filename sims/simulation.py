@@ -11,13 +11,13 @@ import numpy as np
 
 from sims import integrator as k
 from sims import trajectories
-from sims.config import CONTROLLERS, SimulationConfig
-from sims.controllers import CASES, CODES, pack_gains
+from sims.compile_wait import wait_while_compiling
+from sims.config import SimulationConfig
+from sims.controllers import CONTROLLERS, case, controller, pack_gains
 from sims.metrics import finish, new_accumulators
 from sims.result import CANCELLED, DIVERGED, OK, SimulationResult
 from sims.robots.puma560 import parameters as puma560
 from sims.robots.puma560.model import NOMINAL_MODEL
-from sims.warm_up import wait_while_compiling
 
 CHUNK_STEPS = 4096  # progress and cancel are checked between chunks of this many steps
 
@@ -63,16 +63,16 @@ def simulate(
     acc = new_accumulators()
     trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
-    controller = CODES[config.controller]
+    law = controller(config.controller)
     plant, nominal = plant_model(config), NOMINAL_MODEL
     arguments = (
         n_steps,
         config.dt,
         config.control_steps,
         config.digital,
-        controller,
+        law.code,
         pack_gains(config),
-        CASES[config.case],
+        case(config.case).code,
         config.eps,
         limit,
         trajectory_kind,
@@ -111,7 +111,8 @@ def simulate(
 
 def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationResult:
     completed = status == OK
-    adaptive = record[:, k.ADAPTIVE : k.ADAPTIVE + 3] if config.controller == "antsmc" else None
+    adaptive = record[:, k.ADAPTIVE : k.ADAPTIVE + 3] if controller(config.controller).adaptive \
+        else None
     final_gain = None
     if adaptive is not None and completed:
         final_gain = adaptive[-1]

@@ -24,7 +24,9 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
-from sims import integrator
+from sims import compile_wait, integrator
+from sims.config import SimulationConfig
+from sims.simulation import simulate
 
 FROM_CACHE, IN_CHILD, IN_PROCESS = "loaded from cache", "compiled in a child process", \
     "compiled in this process"
@@ -36,8 +38,6 @@ CHILD_COMMAND = (sys.executable, "-c", "from sims.warm_up import main; main()")
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
 log = logging.getLogger(__name__)
-_child_done = threading.Event()  # cleared while a child compiles the kernel
-_child_done.set()
 
 
 @dataclass(frozen=True)
@@ -46,11 +46,6 @@ class WarmUp:
 
     how: str  # FROM_CACHE, IN_CHILD or IN_PROCESS
     seconds: float
-
-
-def wait_while_compiling() -> None:
-    """Block while a child process compiles the kernel (returns at once otherwise)."""
-    _child_done.wait()
 
 
 def kernel_cached() -> bool:
@@ -63,9 +58,6 @@ def kernel_cached() -> bool:
 
 def load_here() -> str:
     """Load (or compile) the kernel in this process; say which happened."""
-    from sims.config import SimulationConfig
-    from sims.simulation import simulate
-
     misses = integrator.run_steps.stats.cache_misses.total()
     simulate(SimulationConfig(duration=0.01, window_start=0.0))
     return FROM_CACHE if integrator.run_steps.stats.cache_misses.total() == misses else IN_PROCESS
@@ -88,7 +80,7 @@ class KernelWarmUp:
         self.result: Future[WarmUp] = Future()
         self.compiling = not cached()
         if self.compiling:  # before any run can start, so none compiles a copy of its own
-            _child_done.clear()
+            compile_wait.close()
         threading.Thread(target=self._run, name="kernel-warm-up", daemon=True).start()
 
     def done(self) -> bool:
@@ -116,7 +108,7 @@ class KernelWarmUp:
         except BaseException as error:  # noqa: BLE001 - handed to whoever waits
             self.result.set_exception(error)
         finally:
-            _child_done.set()
+            compile_wait.reopen()
 
     def _compile_in_child(self) -> bool:
         with self._lock:
@@ -133,7 +125,7 @@ class KernelWarmUp:
                         "compiling it here", CHILD_TIMEOUT_S)
             return False
         finally:
-            _child_done.set()  # runs may go: the kernel is in the cache, or they compile it
+            compile_wait.reopen()  # runs may go: the kernel is in the cache, or they compile it
         if self._child.returncode != 0:
             log.warning("the kernel's child compile failed (exit %s); compiling it here: %s",
                         self._child.returncode, stderr.decode(errors="replace")[-500:])

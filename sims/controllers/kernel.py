@@ -1,0 +1,100 @@
+"""The dispatch the integrator calls: from a law's kernel code to its module's functions.
+
+A law's states per joint (at most two: the ANTSMC's surface integral and adaptive gain)
+ride in the integrator's state vector; `state_rates` gives their rates. An unknown code
+raises ValueError.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from sims.controllers import ANTSMC, SMC, TABLE, antsmc, ntsmc, smc
+from sims.vector3 import FAST, ZERO, Sym, Vec, add, sym_times
+
+_STATES = tuple(row.states for row in TABLE)  # frozen into the kernel as a constant
+
+
+@njit(cache=True)
+def check_code(controller: int) -> None:
+    """Raise ValueError for a code that is no law's."""
+    if controller < 0 or controller >= len(_STATES):
+        raise ValueError("unknown controller code")
+
+
+@njit(cache=True)
+def has_states(controller: int) -> bool:
+    """Whether the law has states of its own to integrate."""
+    check_code(controller)
+    return _STATES[controller] > 0
+
+
+@njit(cache=True, fastmath=FAST)
+def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: float, e: float,
+                            ed: float, qdd_ref: float, integral: float, adaptive_gain: float,
+                            surface: float) -> tuple[float, float]:
+    """v and s of one joint under the law `controller`."""
+    if controller == ANTSMC:
+        return antsmc.commanded_acceleration(gains, case, eps, ed, qdd_ref, integral,
+                                             adaptive_gain, surface)  # fmt: skip
+    if controller == SMC:
+        return smc.commanded_acceleration(gains, case, eps, e, ed, qdd_ref)
+    return ntsmc.commanded_acceleration(gains, case, eps, e, ed, qdd_ref)  # `control` checked
+
+
+@njit(cache=True, fastmath=FAST)
+def control(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    M: Sym,
+    bias: Vec,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    integral: Vec,
+    adaptive_gain: Vec,
+) -> tuple[Vec, Vec, Vec]:
+    """Torque tau = bias + M v (N m) and sliding variable s for the measured errors.
+
+    Args:
+        M, bias: the nominal mass matrix and C(q, qd) qd + G(q) at the measured state.
+        e, ed: tracking error and its rate (rad, rad/s).
+        qdd_ref: desired acceleration (rad/s^2).
+        integral, adaptive_gain: the law's states (ignored by a law without).
+
+    Returns:
+        tau, s, and the ANTSMC's surface integrand (Eq. 7) at e, e' (zeros for the
+        others), which `sampled_state_rates` reuses.
+    """
+    # One branch per joint, as the kernel has always been written: fast-math lets LLVM
+    # contract and reassociate, so another shape of this code changes the last bits.
+    check_code(controller)
+    surface = antsmc.surface_rates(gains, e, ed) if controller == ANTSMC else ZERO
+    v0, s0 = _commanded_acceleration(controller, gains, case, eps, e[0], ed[0], qdd_ref[0],
+                                     integral[0], adaptive_gain[0], surface[0])  # fmt: skip
+    v1, s1 = _commanded_acceleration(controller, gains, case, eps, e[1], ed[1], qdd_ref[1],
+                                     integral[1], adaptive_gain[1], surface[1])  # fmt: skip
+    v2, s2 = _commanded_acceleration(controller, gains, case, eps, e[2], ed[2], qdd_ref[2],
+                                     integral[2], adaptive_gain[2], surface[2])  # fmt: skip
+    return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), surface
+
+
+@njit(cache=True, fastmath=FAST)
+def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
+                        s: Vec) -> tuple[Vec, Vec]:
+    """Rates of the law's states at a sample, from what `control` returned there."""
+    if controller == ANTSMC:
+        return surface, antsmc.adaptation_rates(gains, s)
+    return ZERO, ZERO
+
+
+@njit(cache=True, fastmath=FAST)
+def state_rates(controller: int, gains: np.ndarray, e: Vec, ed: Vec,
+                states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+    """Rates of the law's states at e, e' (zeros for a law without)."""
+    if controller == ANTSMC:
+        return antsmc.state_rates(gains, e, ed, states)
+    return ZERO, ZERO
