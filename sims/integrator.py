@@ -16,12 +16,20 @@ chunks. It releases the GIL.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from numba import njit
 
+from sims import controllers, kernel_cache, metrics, parameters, trajectories, vector3
+from sims.controllers import antsmc, ntsmc, smc, switching
+from sims.controllers import kernel as controller_kernel
 from sims.controllers.kernel import control, has_states, sampled_state_rates, state_rates
 from sims.metrics import record_error, record_torque
 from sims.parameters import MAX_JOINT_ANGLE
+from sims.robots.puma560 import dynamics as puma560_dynamics
+from sims.robots.puma560 import friction
+from sims.robots.puma560 import parameters as puma560_parameters
 from sims.robots.puma560.dynamics import coefficients, dynamics
 from sims.robots.puma560.friction import friction_torque, gaussian
 from sims.trajectories import reference
@@ -243,3 +251,9 @@ def _save(state: np.ndarray, held: np.ndarray, y, tau: Vec, s: Vec) -> None:
         _store(state, 3 * i, y[i])
     _store(held, 0, tau)
     _store(held, 3, s)
+
+
+KERNEL_MODULES = (sys.modules[__name__], controllers, switching, antsmc, smc, ntsmc,
+                  controller_kernel, metrics, parameters, puma560_dynamics, puma560_parameters,
+                  friction, trajectories, vector3)  # fmt: skip
+kernel_cache.cover(KERNEL_MODULES)

@@ -50,6 +50,8 @@ from optuna.storages import JournalStorage
 from optuna.storages.journal import BaseJournalBackend, JournalFileBackend
 
 from sims.config import SimulationConfig
+from sims.controllers import CONTROLLERS
+from sims.controllers import TABLE as CONTROLLER_TABLE
 from sims.parameters import ConfigError, Parameter, parameter
 from sims.study import pareto
 
@@ -68,14 +70,9 @@ STUDY_FILE = "study.log"
 
 # Settings that define the problem (plant, reference, step, horizon) are not gains:
 # tuning them would change the question, not answer it.
-TUNABLE_GROUPS = ("antsmc", "smc", "ntsmc")
+TUNABLE_GROUPS = CONTROLLERS
 TUNABLE_TOP = ("eps",)
-DEFAULT_GAINS = {
-    "antsmc": ("antsmc.g0", "antsmc.g1", "antsmc.g2", "antsmc.g3", "antsmc.gamma",
-               "antsmc.upsilon", "antsmc.kappa", "antsmc.eta"),
-    "smc": ("smc.c", "smc.phi", "smc.psi", "smc.eta"),
-    "ntsmc": ("ntsmc.q", "ntsmc.l", "ntsmc.mu", "ntsmc.psi", "ntsmc.eta"),
-}  # fmt: skip
+DEFAULT_GAINS = {law.name: law.tuned for law in CONTROLLER_TABLE}
 
 Evaluate = Callable[[Sequence[SimulationConfig]], pd.DataFrame]
 

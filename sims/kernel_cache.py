@@ -1,0 +1,39 @@
+"""numba's on-disk cache keyed on every source the kernel compiles in, not only its own file.
+
+numba checks only the defining file of a cached function (its mtime and size), so an edit
+to a module the kernel inlines (a control law) would load a stale kernel. `cover` stamps
+each cached function of the kernel's modules with a hash of all their sources as well.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from types import ModuleType
+
+from numba.core.dispatcher import Dispatcher
+
+
+def sources_digest(modules: tuple[ModuleType, ...]) -> str:
+    """sha256 of the modules' source files, in the given order."""
+    digest = hashlib.sha256()
+    for module in modules:
+        digest.update(Path(module.__file__).read_bytes())
+    return digest.hexdigest()
+
+
+def cover(modules: tuple[ModuleType, ...]) -> int:
+    """Key the cache of every cached numba function of `modules` on all their sources;
+    returns how many functions it stamped."""
+    digest = sources_digest(modules)
+    stamped = 0
+    for module in modules:
+        for value in vars(module).values():
+            # numba's index check compares this stamp; not public API (sims.warm_up reads it too)
+            cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
+            if isinstance(value, Dispatcher) and cache_file is not None:
+                stamp = cache_file._source_stamp
+                if not (isinstance(stamp, tuple) and stamp[-1] == digest):  # seen via an import
+                    cache_file._source_stamp = (stamp, digest)
+                    stamped += 1
+    return stamped
