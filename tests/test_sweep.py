@@ -258,11 +258,14 @@ def _default_sigint() -> None:
 
 
 def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path):
-    RUNS = 3000  # noqa: N806
+    RUNS = 1200  # noqa: N806
     out = tmp_path / "mc.parquet"
-    # About 5 s of work on two workers, rows streaming back after the first second: the
-    # signal must come while it runs. (With 600 one-second runs, under a second of work
-    # for the kernel of today, a fresh CI run finished all of them before the signal.)
+    # The signal must come while the sweep runs. Rows come back a chunk at a time and the
+    # first progress line past 0 is at a tenth: the first chunks hold 125 four-second runs
+    # (the engine's first guess of their cost makes them about a second long), so that
+    # line leaves nine tenths, ~4 CPU-s here, still to run. (With 600 one-second runs,
+    # chunks of 150 and all of them in flight at once, a fresh CI run finished every run
+    # before the signal.) Every run beyond that margin would cost the resume its time too.
     argv = ["sweep", "--preset", "paper_case_1", "--duration", "4", "--set", "window_start=2",
             "--set", "mismatch.mass_error=0.2", "--controllers", "antsmc,smc",
             "--monte-carlo", str(RUNS // 2), "--out", str(out)]  # fmt: skip
