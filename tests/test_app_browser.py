@@ -112,7 +112,8 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     pause(page, session)
     page.get_by_role("button", name="Error").click()
     page.get_by_text("log |e|").click()
-    scrubber = page.locator(f'[id="{session._time._impl.uuid}"]').locator("xpath=..")
+    time_slider = session.playback_controls.time
+    scrubber = page.locator(f'[id="{time_slider._impl.uuid}"]').locator("xpath=..")
     scrubber.locator("input[type=text]").fill("0.4")
     scrubber.locator("input[type=text]").press("Enter")  # a typed value applies on Enter
     page.wait_for_function("document.querySelectorAll('.uplot canvas').length >= 3")

@@ -66,7 +66,7 @@ def lesson():
 
 def show_view(page, session, quantity: str, log_error: bool) -> View:
     """Show a plot view and wait until the page's three chart titles are its titles."""
-    session._set_view(quantity=quantity, log_error=log_error)
+    session.view_controls.set_view(quantity=quantity, log_error=log_error)
     view = session.view
     titles = [chart_title(view, joint) for joint in range(3)]
     page.wait_for_function(

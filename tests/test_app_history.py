@@ -312,8 +312,8 @@ def test_a_run_chosen_in_the_list_is_drawn_dashed_with_its_name_and_exported(tab
     assert 'id="history-comparison"' in tab.history._table.content
     assert tab.history._table.content.count("<th ") == 2
 
-    tab._download("csv")
-    tab._download("metrics")
+    tab.files.download("csv")
+    tab.files.download("metrics")
     text = next(c for n, c in tab.client.downloads.items() if "_runs_" in n).decode()
     assert f"# {first.key} config ({first.name}): " in text
     header = next(csv.reader(io.StringIO(text.split("\n", 2)[2])))

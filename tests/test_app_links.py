@@ -325,7 +325,7 @@ def test_a_session_opened_at_a_link_runs_its_settings_first(session_at):
     assert session.config == expected and session.runs_shown == 1
     assert session.results["antsmc"].config == expected
     assert session.controls.read("antsmc.g0") == 25.9
-    assert session._preset.label == "Preset (modified)"
+    assert session.files.preset.label == "Preset (modified)"
     assert session.link.query == query_of(expected) and not client.notifications
 
     # A change rewrites the address bar once, with the new settings and viser's darkMode.
@@ -389,12 +389,13 @@ def test_a_session_opened_with_view_keys_shows_that_view_and_its_link_carries_it
                                  "&view.presenter=true&view.span=0.2,1")
     assert session.view == View(quantity="Error", log_error=True, presenter=True,
                                 time_range=(0.2, 1.0))
-    assert session._log.value and session.presenter.checkbox.value and session.presenter.on
+    assert session.view_controls.log_box.value
+    assert session.presenter.checkbox.value and session.presenter.on
     assert not client.notifications
     wait_for_link(session)
     assert parse_view(session.link.query).changes == {
         "quantity": "Error", "log_error": True, "presenter": True, "time_range": (0.2, 1.0)}
-    session._set_view(quantity="Torque", time_range=None)  # as the Plot buttons do
+    session.view_controls.set_view(quantity="Torque", time_range=None)  # as the Plot buttons do
     wait_for_link(session)
     assert parse_view(session.link.query).changes == {
         "quantity": "Torque", "log_error": True, "presenter": True}
@@ -501,8 +502,8 @@ def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, brows
     # The page shows it: g0's field holds 25.9, the preset box says which preset.
     page.wait_for_function("Array.from(document.querySelectorAll('input'))"
                            ".some(i => i.value === '25.9')", timeout=WAIT_MS)
-    assert session._preset.value == sims.PRESET_TITLES["paper_case_2"]
-    assert session._preset.label == "Preset (modified)"
+    assert session.files.preset.value == sims.PRESET_TITLES["paper_case_2"]
+    assert session.files.preset.label == "Preset (modified)"
     page.screenshot(path=OUTPUT / "links_opened.png")
 
     page.locator("#copy-link").click()  # a real click: the clipboard wants a gesture

@@ -44,7 +44,7 @@ def short(tab: Session, **values) -> None:
 
 def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
     short(tab)
-    tab._set_view(quantity="Error", log_error=True)
+    tab.view_controls.set_view(quantity="Error", log_error=True)
     assert tab.charts.handles[0].bands is None  # off by default
     tab.robustness.plants.value = 10
     tab.robustness.enabled.value = True

@@ -162,7 +162,8 @@ def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
         click(tab, "c1-proposed-error-order")
         settle(tab)
         assert tab.config.case == "sign"
-        assert tab.view.quantity == "Error" and tab.view.log_error and tab._log.value
+        assert tab.view.quantity == "Error" and tab.view.log_error
+        assert tab.view_controls.log_box.value
         window = (tab.config.window_start, tab.config.duration)
         assert tab.view.time_range == window
         assert handle.scales["x"]["range"] == list(window)
@@ -172,10 +173,11 @@ def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
                           "paper: SMC, NTSMC ~10^-4 rad": [-4.0],
                           "paper: SMC, NTSMC ~10^-5 rad": [-5.0]}
         assert all("dash" in s for s in handle.series if s["label"].startswith("paper:"))
-        tab._visible["antsmc"].value = False  # a hidden controller's level goes with it
+        # A hidden controller's level goes with it.
+        tab.view_controls.visible["antsmc"].value = False
         assert [s["label"] for s in handle.series if s["label"].startswith("paper:")] == [
             "paper: SMC, NTSMC ~10^-4 rad", "paper: SMC, NTSMC ~10^-5 rad"]
-        tab._visible["antsmc"].value = True
+        tab.view_controls.visible["antsmc"].value = True
 
         # A claim of both cases keeps the case: no new run is asked for.
         requests = tab.worker.requests
@@ -184,9 +186,9 @@ def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
         assert tab.worker.requests == requests and tab.config.case == "sign"
 
         # The levels are the log view's only; Case 2 has its own.
-        tab._log.value = False
+        tab.view_controls.log_box.value = False
         assert not any(s["label"].startswith("paper:") for s in handle.series)
-        tab._log.value = True
+        tab.view_controls.log_box.value = True
         assert tab.apply_config(tab.config.with_values({"case": "sat"}))
         settle(tab)
         labels = {s["label"] for s in handle.series if s["label"].startswith("paper:")}

@@ -36,9 +36,9 @@ def tab(server):
         assert session.worker.wait_idle(IDLE_TIMEOUT)
         # The test draws the frames itself: the clock stops ticking this tab, and a job
         # run on the clock's thread after that says no tick of it is still under way.
-        session._clock.remove(session.playback)
+        session.clock.remove(session.playback)
         detached = threading.Event()
-        session._clock.call_later(0.0, detached.set)
+        session.clock.call_later(0.0, detached.set)
         assert detached.wait(IDLE_TIMEOUT)
         yield session
     server.scene.reset()
@@ -66,16 +66,16 @@ def samples(run, times: np.ndarray) -> np.ndarray:
 
 def paused_at(tab: Session, t: float) -> None:
     """Pause and draw the frame at playback time t (as the clock would)."""
-    tab._set_playing(False)
+    tab.playback_controls.set_playing(False)
     tab.playback.seek(t)
-    tab._render(t)
+    tab.playback_controls.render(t)
 
 
 def test_teach_poses_the_joints_at_the_slider_angles_and_shows_the_drawn_flange(tab):
     scene, view = tab.scene, tab.arm_view
     assert tab.playback.playing  # autoplay
     view.teaching.value = True
-    assert not tab.playback.playing and tab._play.disabled
+    assert not tab.playback.playing and tab.playback_controls.play.disabled
     assert not any(slider.disabled for slider in view.sliders)
     assert not scene._roots["/ghost"].visible  # the arm alone
     for slider, degrees in zip(view.sliders, (30.0, -45.5, 60.0), strict=True):
@@ -104,11 +104,11 @@ def test_teach_poses_the_joints_at_the_slider_angles_and_shows_the_drawn_flange(
 
     # The playback leaves the taught pose alone (a scrub, a redraw).
     tab.playback.seek(2.0)
-    tab._render(2.0)
+    tab.playback_controls.render(2.0)
     np.testing.assert_array_equal(actuated_wxyz(scene.arm), expected)
 
     view.teaching.value = False
-    assert tab.playback.playing and not tab._play.disabled  # back to the playback
+    assert tab.playback.playing and not tab.playback_controls.play.disabled  # back to the playback
     assert all(slider.disabled for slider in view.sliders)
     paused_at(tab, 2.0)
     track = scene.track
@@ -163,7 +163,7 @@ def test_side_by_side_draws_three_arms_each_following_its_controllers_run(tab, m
     queue = interface.queue_message
     monkeypatch.setattr(interface, "queue_message",
                         lambda message: (sent.append(type(message).__name__), queue(message)))
-    tab._render(3.0)
+    tab.playback_controls.render(3.0)
     assert set(sent) <= {"SetOrientationMessage", "GuiUpdateMessage"}, sent
     assert 1 <= sent.count("SetOrientationMessage") <= 3 * 3  # three joints per arm
 
@@ -273,7 +273,7 @@ def next_frames(tab, session) -> None:
 
 
 def shown_side_by_side(session) -> bool:
-    with session._display_lock:  # the callback thread builds and shows the arms under it
+    with session.display_lock:  # the callback thread builds and shows the arms under it
         scene = session.scene
         return scene.layout == SIDE_BY_SIDE and len(scene.side) == len(CONTROLLERS) and \
             all(side.root.visible for side in scene.side.values())

@@ -13,7 +13,7 @@ from fakes import IDLE_TIMEOUT, fake_tab
 from app import typed_input
 from app.clock import Clock
 from app.controls import TYPED_DECIMALS
-from app.session import human_duration
+from app.playback_controls import human_duration
 
 
 def wait_until(condition, what: str, timeout: float = IDLE_TIMEOUT) -> None:
@@ -94,11 +94,11 @@ def test_presenter_mode_keeps_playing_past_the_idle_pause(server):
     try:
         with tab as session:
             session.presenter.apply(True)
-            session._set_playing(True)
+            session.playback_controls.set_playing(True)
             time.sleep(2.0)  # four idle pauses
             assert session.playback.playing
             assert session.client.notifications == []
-            assert session._play.label == "❚❚ Pause"
+            assert session.playback_controls.play.label == "❚❚ Pause"
             session.presenter.apply(False)  # a tab left alone again pauses
             wait_until(lambda: not session.playback.playing, "never paused", 5.0)
     finally:

@@ -304,7 +304,7 @@ def test_a_new_session_shows_all_three_controllers_of_paper_case_1(session):
     labels = [s["label"] for s in session.charts.handles[0].series]
     assert labels == ["t (s)", "desired", "SMC", "NTSMC", "ANTSMC"]
     assert all(len(values) <= 2000 for values in session.charts.handles[0].data)
-    assert "metrics-table" in session._metrics.content
+    assert "metrics-table" in session.view_controls.metrics.content
 
 
 def test_moving_g0_reruns_the_controllers_with_the_new_gain(session):
@@ -400,7 +400,7 @@ def test_beta_can_be_tied_to_gamma_or_set_free(session):
 def test_a_preset_resets_every_widget(session):
     session.controls.handle("antsmc.g0").value = 30.0
     settle(session)
-    session._preset.value = sims.PRESET_TITLES["paper_case_2_as_printed"]
+    session.files.preset.value = sims.PRESET_TITLES["paper_case_2_as_printed"]
     settle(session)
     assert session.config == sims.preset("paper_case_2_as_printed")
     assert session.controls.handle("antsmc.g0").value == 15.0
@@ -414,9 +414,9 @@ def test_a_diverging_run_is_reported_and_the_others_still_show(session):
     assert session.status.startswith("diverged: Proposed ANTSMC at t = ")
     assert session.client.notifications[-1][0] == "A run diverged"
     assert session.results["smc"].status == "ok"
-    frames = session._clock.frames
+    frames = session.clock.frames
     deadline = time.monotonic() + IDLE_TIMEOUT
-    while session._clock.frames <= frames + 3:  # the clock renders past the divergence
+    while session.clock.frames <= frames + 3:  # the clock renders past the divergence
         assert time.monotonic() < deadline, "the clock stopped"
         time.sleep(0.05)
 
@@ -434,7 +434,7 @@ def test_overlaying_the_current_run_draws_it_dashed_under_the_next_one(session):
 
 
 def test_the_log_error_view_plots_magnitudes(session):
-    session._set_view(quantity="Error", log_error=True)
+    session.view_controls.set_view(quantity="Error", log_error=True)
     handle = session.charts.handles[1]
     assert handle.axes[1]["label"] == "log₁₀|e₂| (rad)"
     labels = [s["label"] for s in handle.series]
@@ -444,15 +444,15 @@ def test_the_log_error_view_plots_magnitudes(session):
 
 
 def test_hiding_a_controller_removes_its_series(session):
-    session._visible["smc"].value = False
+    session.view_controls.visible["smc"].value = False
     labels = [s["label"] for s in session.charts.handles[2].series]
     assert "SMC" not in labels and "NTSMC" in labels
 
 
 def test_exports_hold_every_run_and_the_exact_config(session):
-    session._download("csv")
-    session._download("npz")
-    session._download("json")
+    session.files.download("csv")
+    session.files.download("npz")
+    session.files.download("json")
     # Names end in the UTC time: "vo_kang_case1-sign_antsmc-smc-ntsmc_runs_<time>.csv".
     downloads = {name.rsplit("_", 1)[0] + "." + name.rsplit(".", 1)[1]: content
                  for name, content in session.client.downloads.items()}
@@ -471,14 +471,14 @@ def test_exports_hold_every_run_and_the_exact_config(session):
 
 def test_loading_a_config_file_applies_it_and_a_bad_file_is_refused(session):
     good = sims.preset("paper_case_2").with_values({"antsmc.g0": 12.5}).to_json().encode()
-    session.load_config(SimpleNamespace(name="mine.json", content=good))
+    session.files.load_config(SimpleNamespace(name="mine.json", content=good))
     settle(session)
     assert session.results["antsmc"].config.antsmc.g0 == 12.5
     assert session.controls.handle("antsmc.g0").value == 12.5
     for content, message in ((b"{not json", "config: not valid JSON"),
                              (b'{"antsmc": {"g0": -1}}', "antsmc.g0: must be"),
                              (b'{"duration": 400}', "duration: must be at most")):
-        session.load_config(SimpleNamespace(name="bad.json", content=content))
+        session.files.load_config(SimpleNamespace(name="bad.json", content=content))
         assert session.client.notifications[-1][1].startswith(message)
     settle(session)
     assert session.config.antsmc.g0 == 12.5

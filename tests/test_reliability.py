@@ -760,7 +760,7 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         assert page.inner_text("#sim-status").startswith("done: 3 runs in")
         direct = sims.simulate_all(config)
         assert session.results["antsmc"].config == direct["antsmc"].config
-        assert session._metrics.content == metrics_html(direct)
+        assert session.view_controls.metrics.content == metrics_html(direct)
         rms = page.locator("#metrics-table tr", has_text="RMS e₁").inner_text()
         assert f"{direct['antsmc'].metrics.rms_error[0]:.2e}" in rms
         FIGURES["storm_browser"] = {"key_presses": 360, "seconds": elapsed,

@@ -1,0 +1,94 @@
+"""The "Presets, overlays, files" folder of one tab: the preset box (marked "modified"
+once a setting differs from its preset), "Reset to preset", "Overlay the current run",
+the download buttons (`app.downloads`) and "Load config (JSON)" (whole or partial).
+
+Threads: viser's callback threads run the buttons; a download reads the config in force
+and the runs shown through the callables it is given (which take the session's locks).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import sims
+from sims import PRESET_TITLES, ConfigError, SimulationConfig, SimulationResult
+
+from . import downloads
+from .overlay import Overlay
+from .panel import QuietWrites
+from .view_controls import UserCallback
+
+Shown = tuple[dict[str, SimulationResult] | None, Sequence[Overlay]]
+
+
+class PresetsAndFiles:
+    """The folder's widgets (build it inside the folder).
+
+    Args:
+        gui: the tab's GUI API, in the folder.
+        preset: the preset the box starts at (a key of `sims.PRESET_TITLES`).
+        quiet: the session's own writes of the settings (the box does not act on them).
+        user: wraps a widget callback so it counts as somebody using the tab.
+        apply_config: validates, shows and reruns a config (False, and said, if refused).
+        keep_overlay: overlays the current run.
+        current_config: the settings in force.
+        shown: the runs shown and their overlays.
+        send: sends the tab a file (name, content).
+        notify: shows the tab a notification (title, body, color=...).
+    """
+
+    def __init__(self, gui, preset: str, *, quiet: QuietWrites, user: UserCallback,
+                 apply_config: Callable[[SimulationConfig], bool],
+                 keep_overlay: Callable[[], None],
+                 current_config: Callable[[], SimulationConfig], shown: Callable[[], Shown],
+                 send: Callable[[str, bytes], None], notify: Callable[..., None]):
+        self._apply_config, self._current_config, self._shown = apply_config, current_config, shown
+        self._send, self._notify = send, notify
+        self.preset = gui.add_dropdown(
+            "Preset", tuple(PRESET_TITLES.values()), initial_value=PRESET_TITLES[preset],
+            hint="Choosing one applies it; later changes are yours until a reset.")
+        self.preset.on_update(quiet.unless_writing(self._apply_preset))
+        reset = gui.add_button("Reset to preset")
+        reset.on_click(quiet.unless_writing(self._apply_preset))
+        keep = gui.add_button("Overlay the current run",
+                              hint="Drawn dashed under the next runs; the History tab "
+                              "(left) lists every run, to show, rename and compare.")
+        keep.on_click(user(keep_overlay))
+        for kind, label in downloads.KINDS.items():
+            button = gui.add_button(label)
+            button.on_click(lambda _, kind=kind: self.download(kind))
+        upload = gui.add_upload_button("Load config (JSON)", mime_type="application/json")
+        upload.on_upload(lambda event: self.load_config(event.target.value))
+
+    def mark_preset(self, config: SimulationConfig) -> None:
+        """The preset box says "modified" once a setting of `config` differs from it."""
+        label = "Preset" if config == sims.preset(self._preset_name()) else "Preset (modified)"
+        if self.preset.label != label:
+            self.preset.label = label
+
+    def load_config(self, uploaded) -> None:
+        """Apply an uploaded config JSON (`uploaded.name`, `uploaded.content`), whole or
+        partial: the settings it leaves out keep their current values."""
+        try:
+            config, names = self._current_config().with_json_overrides(uploaded.content)
+        except ConfigError as error:
+            self._notify(f"Could not load {uploaded.name}", str(error), color="red")
+            return
+        if self._apply_config(config):
+            shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6
+                                            else "")
+            body = (f"{shown} applied over the current settings; the others kept theirs."
+                    if len(names) < len(sims.PARAMETERS) else "Every setting from the file.")
+            self._notify("Config loaded", f"{uploaded.name}: {body}", color="green")
+
+    def download(self, kind: str) -> None:
+        """Send the file of `kind` (a key of `app.downloads.KINDS`)."""
+        results, overlays = self._shown()
+        downloads.download(kind, self._current_config(), results, overlays, send=self._send,
+                           notify=self._notify)
+
+    def _preset_name(self) -> str:
+        return next(n for n, title in PRESET_TITLES.items() if title == self.preset.value)
+
+    def _apply_preset(self) -> None:
+        self._apply_config(sims.preset(self._preset_name()))
