@@ -257,6 +257,7 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow
 def test_ctrl_c_writes_the_finished_rows_exits_130_and_resume_completes(tmp_path):
     RUNS = 1200  # noqa: N806
     out = tmp_path / "mc.parquet"
@@ -315,6 +316,7 @@ def test_resume_refuses_a_table_of_another_sweep(tmp_path, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_sweep_loses_no_row(client):
     configs = _small_monte_carlo(60)
     killed: list[int] = []
@@ -337,6 +339,7 @@ def test_a_worker_killed_mid_sweep_loses_no_row(client):
     assert not math.isnan(table["max_abs_error_1"].max())
 
 
+@pytest.mark.slow
 def test_the_bench_sweep_section_reports_its_figures():
     from sims.benchmarks import sweep as bench_sweep
 

@@ -177,6 +177,7 @@ def test_robust_score_is_the_worst_over_the_same_plants():
     assert mean.values[1] == pytest.approx(np.mean([m.chattering for m in runs]), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_the_engine_on_a_local_cluster_gives_the_same_trials(cluster_address):
     spec = short_spec(population=6)
     local = tune(spec, trials=6, seed=3, evaluate=evaluate_in_process)
@@ -216,6 +217,7 @@ def test_bad_spaces_and_options_exit_2_with_one_line_naming_them(flags, named, t
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster_address, capsys):
     out = tmp_path / "tuned"
     flags = ["--case", "sat", "--duration", "1", "--set", "window_start=0.5", "--population", "6",
