@@ -15,6 +15,7 @@ from datetime import datetime, timezone
 import numpy as np
 
 from sims import SimulationResult
+from sims.controllers import CASES
 from sims.metric_table import METRICS
 
 from .history import Overlay
@@ -26,7 +27,7 @@ UNITS = {
     "qdd_des": "rad/s^2", "tracking_error": "rad", "torque": "N m",
     "sliding_variable": "rad/s; NTSMC: rad", "adaptive_gain": "rad/s^2",
 }
-CASE_NAMES = {"sign": "case1-sign", "sat": "case2-sat"}
+CASE_NAMES = {case.name: case.file_stem for case in CASES}
 
 
 def file_name(case: str, controllers: Iterable[str], what: str, extension: str, *,

@@ -32,6 +32,7 @@ from typing import Any
 
 import sims
 from sims import CONTROLLERS, PARAMETERS, SimulationConfig, SimulationResult
+from sims.controllers import CASES
 from sims.parameters import Parameter
 
 from .links import nearest_preset
@@ -51,7 +52,7 @@ TRANSIENT_S = 2.0
 # Changes remembered while no run arrives (every one failing): the oldest are forgotten.
 MAX_NOTED_CHANGES = 1000
 NAMED_CHANGES = 2  # an automatic name lists this many changed settings, then "+N more"
-CASE_LABELS = {"sign": "Case 1", "sat": "Case 2"}
+CASE_LABELS = {case.name: f"Case {case.number}" for case in CASES}
 IGNORED = ("controller",)  # every run holds all three controllers whatever this says
 NONE_SHOWN = "–"
 

@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
+from sims.metric_table import metric
 from sims.parameters import BY_NAME, Parameter
 
 from .history import (
@@ -41,9 +42,8 @@ from .plots import COLORS
 CELL = "text-align:right;padding:1px 6px"
 BEST = ";background:#d3f9d8;font-weight:600"  # as in the metrics table
 # (row label, metric attribute): worst joint for the per-joint ones.
-COMPARED = (("max |e| (rad)", "max_abs_error"), ("RMS e (rad)", "rms_error"),
-            ("chattering (N m/s)", "chattering"), ("peak |τ| 0-0.5 s (N m)",
-                                                   "peak_torque_initial"))
+COMPARED = tuple((metric(name).titled, name) for name in
+                 ("max_abs_error", "rms_error", "chattering", "peak_torque_initial"))
 
 
 def _worst(result: SimulationResult | None, attribute: str) -> float | None:

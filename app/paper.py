@@ -24,18 +24,19 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
+from sims.controllers import CASES
 from sims.paper.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
 
 from .background import run_batch
 from .panel import BackgroundPanel, PanelContext, line_html
 from .worker import RunOutcome
 
-CASE_NUMBERS = {"sign": 1, "sat": 2}
-OTHER_CASE = {"sign": "sat", "sat": "sign"}
+CASE_NUMBERS = {case.name: case.number for case in CASES}
+OTHER_CASE = {a.name: b.name for a, b in zip(CASES, reversed(CASES), strict=True)}  # two cases
 # The plot (a key of app.plots.QUANTITIES) that shows each series a claim is about.
 PLOTS = {"tracking_error": "Error", "torque": "Torque", "sliding_variable": "Sliding s",
          "adaptive_gain": "Gain Ψ̂"}
-GROUPS = ("sign", "sat", "both")  # one folder per claim case, in this order
+GROUPS = (*CASE_NUMBERS, "both")  # one folder per claim case, in this order
 COLORS = {"reproduced": "#2b8a3e", "not reproduced": "#c92a2a", "waiting": "#868e96"}
 MARKS = {"reproduced": "✓", "not reproduced": "✗", "waiting": "…"}
 CLAIMS_BY_ID = {claim.id: claim for claim in CLAIMS}

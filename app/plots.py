@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sims import CONTROLLERS, SimulationResult
+from sims.controllers import COLOURS, OTHERS, PROPOSED
+from sims.joints import SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
 
 from .envelope import bucket_times, envelope, time_edges, upper_envelope
@@ -23,10 +25,10 @@ from .envelope import bucket_times, envelope, time_edges, upper_envelope
 if TYPE_CHECKING:
     from .overlay import Overlay
 
-COLORS = {"antsmc": "#d62728", "smc": "#1f77b4", "ntsmc": "#2ca02c"}
+COLORS = COLOURS
 # Drawing order: the baselines first, the proposed law last (on top, and last in the
 # legend); overlays of kept runs under the current ones.
-DRAW_ORDER = ("smc", "ntsmc", "antsmc")
+DRAW_ORDER = (*OTHERS, PROPOSED)
 DESIRED_COLOR = "#222222"
 # Overlays: dashed and dimmed, one dash pattern per overlay (the colour is the controller's).
 OVERLAY_DASHES = ([8, 5], [2, 3], [12, 4, 2, 4], [5, 2], [1, 4])
@@ -35,7 +37,6 @@ REFERENCE_STYLE = {"width": 1.0, "dash": [16, 3, 2, 3, 2, 3]}  # thin dash-dot-d
 CURSOR_COLOR = "#7048e8"
 PRESENTER_AXIS_FONTS = {"font": "16px sans-serif", "labelFont": "bold 15px sans-serif",
                         "labelSize": 24}
-SUBSCRIPTS = "₁₂₃"
 # A legend names each group of lines once (an overlay in presenter mode, a controller's
 # Monte Carlo band): uPlot gives a series' `class` to its legend row, and this style
 # hides the rows of the group's other lines. The lines stay drawn.

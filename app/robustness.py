@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
+from sims.metric_table import metric
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
 from sims.study.sweep import monte_carlo_plants, result_row
@@ -68,8 +69,7 @@ BAND_LOW, BAND_HIGH = 0.05, 0.95  # the shaded band: these quantiles over the pl
 REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
 BANDED = ("Error", "Torque")  # the quantities that get bands
-METRIC_LABELS = {"max_abs_error": "max |e| (rad)", "rms_error": "RMS e (rad)",
-                 "chattering": "chattering", "peak_torque_initial": "peak |τ| 0-0.5 s"}
+METRIC_LABELS = {name: metric(name).titled for name in SUMMARY_METRICS}
 
 
 def bucket_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:

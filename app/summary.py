@@ -7,11 +7,12 @@ import math
 
 from sims import CONTROLLER_NAMES, SimulationResult
 from sims.alarms import ALARM_NAMES
+from sims.joints import JOINTS
+from sims.metric_table import metric
 from sims.metrics import SETTLE_TOLERANCE
 
 from .plots import COLORS
 
-JOINTS = "₁₂₃"
 ALARM_SEPARATOR = " · "  # between the status and each alarm in the status line
 ALARM_STYLE = "background:#ffe3e3;color:#c92a2a;font-weight:600"
 
@@ -40,15 +41,14 @@ def alarm_texts(results: dict[str, SimulationResult]) -> list[str]:
             for name, runs in raised.items() if runs]
 
 
+SHOWN = ("max_abs_error", "rms_error", "peak_torque", "chattering", "settle_time",
+         "final_adaptive_gain")  # the table's metrics (`sims.metric_table`), in order
 # (row label, metric attribute, joint index or None, lower is better)
-_ROWS = (
-    *((f"max |e{JOINTS[j]}| (rad)", "max_abs_error", j, True) for j in range(3)),
-    *((f"RMS e{JOINTS[j]} (rad)", "rms_error", j, True) for j in range(3)),
-    *((f"peak |τ{JOINTS[j]}| (N m)", "peak_torque", j, True) for j in range(3)),
-    ("chattering (N m/s)", "chattering", None, True),
-    ("settle time (s)", "settle_time", None, True),
-    *((f"final Ψ̂{JOINTS[j]} (rad/s²)", "final_adaptive_gain", j, False) for j in range(3)),
-)
+_ROWS = tuple(
+    row for m in map(metric, SHOWN) for row in (
+        [(f"{m.joint_label(j)} ({m.unit})", m.name, j, m.lower_is_better)
+         for j in range(len(JOINTS))] if m.per_joint
+        else [(f"{m.label} ({m.unit})", m.name, None, m.lower_is_better)]))
 
 
 def _value(result: SimulationResult, attribute: str, joint: int | None) -> float | None:

@@ -34,6 +34,7 @@ import numpy as np
 
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, ConfigError, SimulationConfig
+from sims.paper.runs import PRESET_PAIRS
 from sims.study.pareto import non_dominated
 from sims.study.tune import (
     DEFAULT_POPULATION,
@@ -56,7 +57,7 @@ OBJECTIVE_CHOICES = {
     for size in (2, 3) for chosen in itertools.combinations(OBJECTIVES, size)}
 DEFAULT_OBJECTIVES = ("max_abs_error", "chattering")
 NO_TORQUE_BOUND = 0.0  # the constraint's field at this: no bound
-PAPER_PRESETS = {"sign": "paper_case_1", "sat": "paper_case_2"}
+PAPER_PRESETS = PRESET_PAIRS[0]
 ALL = "all three"
 NO_CHOICE = "–"
 MIN_TRIALS, MAX_TRIALS, DEFAULT_TRIALS = 8, 500, 60

@@ -17,12 +17,12 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 from sims.config import SimulationConfig
+from sims.joints import SUBSCRIPTS
 from sims.metrics import Metrics
 from sims.robots.puma560.parameters import TORQUE_RATING
 
 TRACKING_LOST, TORQUE_OVER_RATING = "tracking lost", "torque over rating"
 ALARM_NAMES = (TRACKING_LOST, TORQUE_OVER_RATING)
-JOINTS = "₁₂₃"
 
 
 class Alarm(NamedTuple):
@@ -59,14 +59,15 @@ def alarms(metrics: Metrics, config: SimulationConfig) -> tuple[Alarm, ...]:
         band = config.tracking_band
         joints = _beyond(errors, [band] * 3)
         if joints:
-            worst = ", ".join(f"|e{JOINTS[j]}| {errors[j]:.3g} rad" for j in joints)
+            worst = ", ".join(f"|e{SUBSCRIPTS[j]}| {errors[j]:.3g} rad" for j in joints)
             window = f"[{config.window_start:g}, {config.duration:g}] s"
             raised.append(Alarm(TRACKING_LOST, f"max {worst} > {band:g} rad band over {window}"))
     peaks = metrics.peak_torque
     joints = _beyond(peaks, TORQUE_RATING)
     if joints:
         worst = ", ".join(
-            f"|τ{JOINTS[j]}| {peaks[j]:.4g} N m > {TORQUE_RATING[j]:g} N m rated" for j in joints
+            f"|τ{SUBSCRIPTS[j]}| {peaks[j]:.4g} N m > {TORQUE_RATING[j]:g} N m rated"
+            for j in joints
         )
         raised.append(Alarm(TORQUE_OVER_RATING, f"peak {worst}"))
     return tuple(raised)

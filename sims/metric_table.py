@@ -14,9 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sims.alarms import ALARM_NAMES
+from sims.joints import JOINTS, SUBSCRIPTS
+from sims.metrics import INITIAL_PERIOD
 from sims.result import SimulationResult
-
-JOINTS = (1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -25,11 +25,15 @@ class Metric:
 
     Attributes:
         name: the key in `SimulationResult.summary_dict()`.
-        label: short human name for tables.
+        label: short human name for figures and reports.
         unit: SI unit, "" if dimensionless.
         per_joint: a 3-tuple (one value per joint) rather than a scalar.
         lower_is_better: True when smaller is better, None when neither is (a gain).
         read: the value of a result (tuple, float, or None when it does not exist).
+        text: its plain-text row label on the command line (`comparison_rows`).
+        fmt: the format of its value there.
+        missing: its cell there when the value does not exist.
+        short: its label in a narrow table column ("" : `label`).
     """
 
     name: str
@@ -38,6 +42,21 @@ class Metric:
     per_joint: bool
     lower_is_better: bool | None
     read: Callable[[SimulationResult], tuple[float, ...] | float | None]
+    text: str
+    fmt: str
+    missing: str = "-"
+    short: str = ""
+
+    @property
+    def titled(self) -> str:
+        """Its narrow label and unit, "max |e| (rad)", as the app's tables head a row."""
+        return f"{self.short or self.label} ({self.unit})"
+
+    def joint_label(self, index: int) -> str:
+        """Its label for the joint at `index` (from 0): the subscript goes on the symbol,
+        inside closing bars: "max |e₁|", "RMS e₁", "final Ψ̂₁"."""
+        sub = SUBSCRIPTS[index]
+        return f"{self.label[:-1]}{sub}|" if self.label.endswith("|") else self.label + sub
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -59,29 +78,25 @@ def joint_column(name: str, joint: int) -> str:
     return f"{name}_{joint}"
 
 
+# fmt: off
 METRICS: tuple[Metric, ...] = (
-    Metric("max_abs_error", "max |e|", "rad", True, True, lambda r: r.metrics.max_abs_error),
-    Metric("rms_error", "RMS e", "rad", True, True, lambda r: r.metrics.rms_error),
-    Metric("peak_torque", "peak |τ|", "N m", True, True, lambda r: r.metrics.peak_torque),
-    Metric(
-        "peak_torque_initial",
-        "peak |τ| over 0-0.5 s",
-        "N m",
-        True,
-        True,
-        lambda r: r.metrics.peak_torque_initial,
-    ),
-    Metric("chattering", "chattering", "N m/s", False, True, lambda r: r.metrics.chattering),
-    Metric("settle_time", "settle time", "s", False, True, lambda r: r.metrics.settle_time),
-    Metric(
-        "final_adaptive_gain",
-        "final Ψ̂",
-        "rad/s²",
-        True,
-        None,
-        lambda r: r.metrics.final_adaptive_gain,
-    ),
+    Metric("max_abs_error", "max |e|", "rad", True, True, lambda r: r.metrics.max_abs_error,
+           text="max |e| (rad)", fmt=".2e"),
+    Metric("rms_error", "RMS e", "rad", True, True, lambda r: r.metrics.rms_error,
+           text="rms e (rad)", fmt=".2e"),
+    Metric("peak_torque", "peak |τ|", "N m", True, True, lambda r: r.metrics.peak_torque,
+           text="peak |tau| (N m)", fmt=".1f"),
+    Metric("peak_torque_initial", f"peak |τ| over 0-{INITIAL_PERIOD:g} s", "N m", True, True,
+           lambda r: r.metrics.peak_torque_initial, text=f"peak |tau| t<{INITIAL_PERIOD:g}s",
+           fmt=".1f", short=f"peak |τ| 0-{INITIAL_PERIOD:g} s"),
+    Metric("chattering", "chattering", "N m/s", False, True, lambda r: r.metrics.chattering,
+           text="chattering (N m/s)", fmt=".3g"),
+    Metric("settle_time", "settle time", "s", False, True, lambda r: r.metrics.settle_time,
+           text="settle time (s)", fmt=".3f", missing="never"),
+    Metric("final_adaptive_gain", "final Ψ̂", "rad/s²", True, None,
+           lambda r: r.metrics.final_adaptive_gain, text="final adaptive gain", fmt=".3g"),
 )
+# fmt: on
 BY_NAME: dict[str, Metric] = {metric.name: metric for metric in METRICS}
 COLUMNS: tuple[str, ...] = tuple(column for metric in METRICS for column in metric.columns)
 
@@ -107,28 +122,16 @@ def comparison_rows(results: dict[str, SimulationResult]) -> list[tuple[str, lis
     a label and one formatted cell per run, "-" where a value does not exist."""
     names = list(results)
     rows: list[tuple[str, list[str]]] = []
-
-    def per_joint(label: str, attribute: str, fmt: str) -> None:
-        for joint in range(3):
-            cells = []
-            for name in names:
-                values = getattr(results[name].metrics, attribute)
-                cells.append("-" if values is None else format(values[joint], fmt))
-            rows.append((f"{label} j{joint + 1}", cells))
-
-    def scalar(label: str, attribute: str, fmt: str, missing: str) -> None:
-        values = [getattr(results[name].metrics, attribute) for name in names]
-        rows.append((label, [missing if v is None else format(v, fmt) for v in values]))
-
     rows.append(("status", [results[n].status_text() for n in names]))
     for alarm in ALARM_NAMES:
         rows.append((alarm, ["yes" if alarm in results[n].alarm_names else "-" for n in names]))
-    per_joint("max |e| (rad)", "max_abs_error", ".2e")
-    per_joint("rms e (rad)", "rms_error", ".2e")
-    per_joint("peak |tau| (N m)", "peak_torque", ".1f")
-    per_joint("peak |tau| t<0.5s", "peak_torque_initial", ".1f")
-    scalar("chattering (N m/s)", "chattering", ".3g", "-")
-    scalar("settle time (s)", "settle_time", ".3f", "never")
-    per_joint("final adaptive gain", "final_adaptive_gain", ".3g")
+    for m in METRICS:
+        values = [m.read(results[name]) for name in names]
+        if not m.per_joint:
+            rows.append((m.text, [m.missing if v is None else format(v, m.fmt) for v in values]))
+            continue
+        for index, joint in enumerate(JOINTS):
+            cells = [m.missing if v is None else format(v[index], m.fmt) for v in values]
+            rows.append((f"{m.text} j{joint}", cells))
     rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
     return rows

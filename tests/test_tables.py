@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sims
+import sims.metric_table
 from sims import controllers, integrator, kernel_cache, trajectories
 from sims.config import SimulationConfig
 from sims.controllers import CASES, TABLE, pack_gains
@@ -69,3 +70,76 @@ def test_the_kernel_cache_is_keyed_on_every_controller_module():
     assert law_modules | {"sims.controllers"} <= covered
     digest = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
     assert integrator.run_steps._cache._cache_file._source_stamp[-1] == digest
+
+
+def test_every_table_of_colours_others_and_draw_order_derives_from_the_controllers():
+    from matplotlib.colors import to_hex
+
+    from app import plots
+    from sims.paper import claims, figures, tuned_report
+
+    colours = {row.name: row.colour for row in TABLE}
+    assert colours == plots.COLORS
+    assert {name: to_hex(colour) for name, colour in figures.CONTROLLER_COLORS.items()} == colours
+    others = tuple(row.name for row in TABLE if not row.proposed)
+    assert claims.OTHERS == tuned_report.OTHERS == others
+    assert figures.DRAW_ORDER == plots.DRAW_ORDER == (*others, controllers.PROPOSED)
+
+
+def test_every_table_of_case_names_derives_from_the_cases():
+    import argparse
+
+    from app import export, history, paper, tuning
+    from sims.cli.base_flags import add_base_flags
+    from sims.paper import claims, figures, runs
+    from sims.study import robustness, sweep
+
+    names = tuple(case.name for case in CASES)
+    assert figures.CASES == robustness.CASES == sweep.CASES == names
+    assert {c.name: f"Case {c.number}, {c.function}" for c in CASES} == figures.CASE_TITLES
+    assert {name: claims.CASE_NAMES[name] for name in names} == {
+        c.name: f"Case {c.number} ({c.name})" for c in CASES}
+    assert {c.name: f"case{c.number}-{c.name}" for c in CASES} == export.CASE_NAMES
+    assert {c.name: f"Case {c.number}" for c in CASES} == history.CASE_LABELS
+    assert {c.name: c.number for c in CASES} == paper.CASE_NUMBERS
+    assert (*names, "both") == paper.GROUPS and set(paper.OTHER_CASE) == set(names)
+    assert all(paper.OTHER_CASE[name] != name for name in names)
+    assert all(tuple(pair) == names for pair in runs.PRESET_PAIRS)
+    assert runs.PRESET_PAIRS[0] == tuning.PAPER_PRESETS
+    parser = argparse.ArgumentParser()
+    add_base_flags(parser)
+    case_flag = next(a for a in parser._actions if a.dest == "case")
+    assert tuple(case_flag.choices) == names
+
+
+def test_every_metric_label_derives_from_the_metric_table():
+    from app import history_panel, robustness, summary
+    from sims.metric_table import METRICS, comparison_rows, metric
+
+    compared = ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
+    labels = tuple((f"{metric(n).short or metric(n).label} ({metric(n).unit})", n)
+                   for n in compared)
+    assert labels == history_panel.COMPARED
+    assert {n: metric(n).titled for n in robustness.SUMMARY_METRICS} == robustness.METRIC_LABELS
+    for label, name, joint, lower_is_better in summary._ROWS:
+        m = metric(name)
+        assert label.endswith(f" ({m.unit})") and lower_is_better == m.lower_is_better
+        assert (joint is None) == (not m.per_joint)
+    config = SimulationConfig(duration=0.05, window_start=0.0)
+    rows = [label for label, _ in comparison_rows({"antsmc": simulate(config)})]
+    expected = [f"{m.text} j{j}" if m.per_joint else m.text for m in METRICS
+                for j in (sims.metric_table.JOINTS if m.per_joint else (0,))]
+    assert rows[-1 - len(expected):-1] == expected
+
+
+def test_every_joint_subscript_and_joint_column_derives_from_the_joints_table():
+    from app import plots
+    from sims import alarms, joints, metric_table
+
+    assert metric_table.JOINTS is joints.JOINTS
+    assert plots.SUBSCRIPTS is joints.SUBSCRIPTS and len(joints.SUBSCRIPTS) == len(joints.JOINTS)
+    assert not hasattr(alarms, "JOINTS")  # its subscripts are the table's
+    m = metric_table.metric("max_abs_error")
+    assert m.columns == tuple(f"max_abs_error_{j}" for j in joints.JOINTS)
+    assert [m.joint_label(i) for i in range(3)] == ["max |e₁|", "max |e₂|", "max |e₃|"]
+    assert metric_table.metric("rms_error").joint_label(1) == "RMS e₂"

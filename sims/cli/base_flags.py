@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from sims.config import SimulationConfig
+from sims.controllers import CASE_NAMES
 from sims.parameters import ConfigError, parameter
 from sims.presets import PRESETS, preset
 
@@ -25,7 +26,7 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
     add("--config", metavar="FILE", help="a config JSON, whole or partial (tune's output, "
         "the dashboard's download), over the preset; - reads it from stdin")
-    add("--case", choices=("sign", "sat"), help=f"switching function{suffix}")
+    add("--case", choices=CASE_NAMES, help=f"switching function{suffix}")
     add("--dt", type=float, help=f"RK4 step (s){suffix}, default 1e-3")
     add("--duration", type=float, help=f"horizon (s){suffix}, default 20")
     add("--set", action="append", default=[], metavar="NAME=VALUE",

@@ -25,12 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.controllers import CASES, OTHERS
 from sims.metrics import INITIAL_PERIOD
 from sims.result import OK, SimulationResult
 
 Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
-CASE_NAMES = {"sign": "Case 1 (sign)", "sat": "Case 2 (sat)", "both": "Cases 1 and 2"}
-OTHERS = ("smc", "ntsmc")
+CASE_NAMES = {**{case.name: case.short_title for case in CASES},
+              "both": "Cases " + " and ".join(str(case.number) for case in CASES)}
 
 # "On the order of 10^k" means within one decade either side of 10^k, upper end open:
 # [10^(k-1), 10^(k+1)). A span "10^a ~ 10^b" is the union of its orders.

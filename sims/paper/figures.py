@@ -27,6 +27,9 @@ from matplotlib.figure import Figure
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.controllers import CASE_NAMES, COLOURS, OTHERS, PROPOSED
+from sims.controllers import CASES as CASE_TABLE
+from sims.metric_table import Metric
 from sims.metric_table import metric as metric_info
 from sims.paper import claims
 from sims.paper.claims import Results
@@ -37,13 +40,13 @@ from sims.result import OK, SimulationResult
 if TYPE_CHECKING:
     import pandas as pd
 
-CASES = ("sign", "sat")
-CASE_TITLES = {"sign": "Case 1, sign(s)", "sat": "Case 2, sat(s/ε*)"}
+CASES = CASE_NAMES
+CASE_TITLES = {case.name: case.title for case in CASE_TABLE}
 
-CONTROLLER_COLORS = {"antsmc": "tab:red", "smc": "tab:blue", "ntsmc": "tab:green"}
+CONTROLLER_COLORS = COLOURS
 DESIRED_COLOR = "black"
 # Drawn last means drawn on top (dense plots reorder by band width, see draw_figure).
-DRAW_ORDER = ("smc", "ntsmc", "antsmc")
+DRAW_ORDER = (*OTHERS, PROPOSED)
 FIGURE_SIZE = (7.5, 8.0)  # inches; with DPI the PNGs are 750 x 800 pixels
 DPI = 100
 MARGINS = {"left": 0.115, "right": 0.975, "top": 0.915, "bottom": 0.075, "hspace": 0.28}
@@ -201,12 +204,10 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
             ax.axvspan(config.window_start, config.duration, color="0.5", alpha=0.12,
                        linewidth=0, label="Metric window")
         if spec.quantity == "errors" and spec.variant == "log":
-            _annotate(ax, results, "max |e| in window", "rad",
-                      lambda m: m.max_abs_error, joint, ".1e")
+            _annotate(ax, results, metric_info("max_abs_error"), joint, ".1e", " in window")
         if spec.variant == "initial":
             ax.set_xlim(0.0, INITIAL_PERIOD)
-            _annotate(ax, results, f"peak |τ| over 0-{INITIAL_PERIOD:g} s", "N m",
-                      lambda m: m.peak_torque_initial, joint, ".1f")
+            _annotate(ax, results, metric_info("peak_torque_initial"), joint, ".1f")
         else:
             ax.set_xlim(0.0, config.duration)
     axes[-1].set_xlabel("Time (s)")
@@ -237,15 +238,15 @@ def _legend_rank(label: str) -> int:
     return names.index(label) if label in names else len(names)
 
 
-def _annotate(ax, results, what: str, unit: str, metric, joint: int, fmt: str) -> None:
+def _annotate(ax, results, m: Metric, joint: int, fmt: str, where: str = "") -> None:
     """A small box in the top right listing one metric per controller, each line in the
-    controller's colour."""
-    rows = [TextArea(what, textprops={"fontsize": 7.5})]
+    controller's colour, headed by its label and `where` (" in window")."""
+    rows = [TextArea(m.label + where, textprops={"fontsize": 7.5})]
     for name in CONTROLLERS:
         result = results.get(name)
-        values = None if result is None else metric(result.metrics)
+        values = None if result is None else m.read(result)
         if values is not None:
-            rows.append(TextArea(f"{CONTROLLER_NAMES[name]}: {values[joint]:{fmt}} {unit}",
+            rows.append(TextArea(f"{CONTROLLER_NAMES[name]}: {values[joint]:{fmt}} {m.unit}",
                                  textprops={"fontsize": 7.5, "color": CONTROLLER_COLORS[name]}))
     if len(rows) == 1:
         return

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from sims.config import CONTROLLERS, SimulationConfig
+from sims.controllers import CASES
 from sims.paper.claims import Results
 from sims.parameters import ConfigError
 from sims.presets import PRESETS, preset
@@ -28,10 +29,9 @@ if TYPE_CHECKING:
     from sims.study.sweep import SweepSpec
 
 # The members of a pair differ only in the switching function (tested).
-PRESET_PAIRS: tuple[dict[str, str], ...] = (
-    {"sign": "paper_case_1", "sat": "paper_case_2"},
-    {"sign": "paper_case_1_as_printed", "sat": "paper_case_2_as_printed"},
-)
+PRESET_PAIRS: tuple[dict[str, str], ...] = tuple(
+    {case.name: f"paper_case_{case.number}{suffix}" for case in CASES}
+    for suffix in ("", "_as_printed"))
 DEFAULT_PRESET = "paper_case_1"
 DEFAULT_PLANTS = 200  # as sims.study.robustness.DEFAULT_PLANTS (tested equal)
 

@@ -25,6 +25,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
+from sims.controllers import CASE_NAMES as CASES
+from sims.controllers import OTHERS
 from sims.paper.claims import CASE_NAMES
 from sims.paper.figures import CONTROLLER_COLORS, DPI, _metadata
 from sims.study import pareto
@@ -41,7 +43,6 @@ from sims.study.tune import (
 )
 
 PLANE = ("max_abs_error", "chattering")  # the figure's and the Case 2 question's axes
-OTHERS = ("smc", "ntsmc")
 LOG_FLOOR = 1e-12  # a zero on a log axis is drawn here
 FIGURE_SIZE = (7.0, 5.2)
 
@@ -350,7 +351,7 @@ def write_report(
     verdicts = tuple(
         case_verdict(case, by_case[case],
                      {n: references[r.spec.study_name] for n, r in by_case[case].items()})
-        for case in ("sign", "sat") if case in by_case
+        for case in CASES if case in by_case
     )  # fmt: skip
     checks = tuple(rerun(result, trial) for result in results
                    for trial in chosen_points(result, verdicts))  # fmt: skip

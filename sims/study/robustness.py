@@ -27,8 +27,8 @@ import numpy as np
 import pandas as pd
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.controllers import CASE_NAMES
 from sims.metric_table import BY_NAME as METRICS
-from sims.metric_table import joint_column
 from sims.metrics import Metrics
 from sims.paper import claims
 from sims.paper.claims import Claim, MissingValueError, Results
@@ -42,7 +42,7 @@ PLANT_SPREAD: dict[str, float] = {
     "mismatch.inertia_error": 0.2,
     "mismatch.payload": 5.0,  # kg; each plant draws U(0, this)
 }
-CASES = ("sign", "sat")
+CASES = CASE_NAMES
 PLANT_COLUMN = "plant"  # the Monte Carlo's plant number in a sweep table
 
 
@@ -86,7 +86,7 @@ def metrics_of(row: pd.Series) -> Metrics:
         if not m.per_joint:
             value = float(row[name])
             return None if math.isnan(value) else value
-        values = tuple(float(row[joint_column(name, j)]) for j in (1, 2, 3))
+        values = tuple(float(row[column]) for column in m.columns)
         return None if all(math.isnan(v) for v in values) else values
 
     return Metrics(**{name: read(name) for name in Metrics.__dataclass_fields__})

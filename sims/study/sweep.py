@@ -50,6 +50,7 @@ import pandas as pd
 from scipy.stats import qmc
 
 from sims.config import Disturbance, SimulationConfig
+from sims.controllers import CASE_NAMES
 from sims.metric_table import COLUMNS, metric_values
 from sims.parameters import BY_NAME, ConfigError, parameter
 from sims.result import SimulationResult
@@ -60,7 +61,7 @@ from sims.study import engine
 RUN_COLUMNS = ("index", "controller", "case", "status", "diverged_at", *COLUMNS, "steps",
                "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
 DESIGNS = ("sobol", "lhs", "uniform")
-CASES = ("sign", "sat")
+CASES = CASE_NAMES
 MAX_RUNS = 100_000  # per sweep, unless raised (`--max-runs`); configs are built up front
 SEED_HIGH = 2**31 - 1  # the seeds' range in sims.parameters
 

@@ -22,7 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sims.config import CONTROLLER_NAMES, SimulationConfig
-from sims.metric_table import BY_NAME, joint_column
+from sims.metric_table import BY_NAME
 from sims.parameters import ConfigError
 from sims.result import DIVERGED, OK
 
@@ -92,7 +92,7 @@ def run_value(table: pd.DataFrame, name: str) -> pd.Series:
     m = BY_NAME[name]
     if not m.per_joint:
         return table[name]
-    return table[[joint_column(name, j) for j in (1, 2, 3)]].max(axis=1, skipna=False)
+    return table[list(m.columns)].max(axis=1, skipna=False)
 
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:

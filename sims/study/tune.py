@@ -52,6 +52,7 @@ from optuna.storages.journal import BaseJournalBackend, JournalFileBackend
 from sims.config import SimulationConfig
 from sims.controllers import CONTROLLERS
 from sims.controllers import TABLE as CONTROLLER_TABLE
+from sims.metric_table import metric
 from sims.parameters import ConfigError, Parameter, parameter
 from sims.study import pareto
 
@@ -338,7 +339,7 @@ def run_objectives(rows: pd.DataFrame) -> np.ndarray:
     """Per run (row of `run_configs`): the columns of RUN_COLUMNS, i.e. each objective of
     OBJECTIVES and the peak torque, worst joint."""
     def worst(name: str) -> np.ndarray:
-        return rows[[f"{name}_{j}" for j in (1, 2, 3)]].to_numpy(dtype=float).max(axis=1)
+        return rows[list(metric(name).columns)].to_numpy(dtype=float).max(axis=1)
 
     chattering = rows["chattering"].to_numpy(dtype=float)
     return np.column_stack([worst("max_abs_error"), chattering, worst("peak_torque_initial"),
