@@ -1,6 +1,7 @@
 """Shared fixtures: viser's fixes (`app.viser_compat`) installed for the whole run, as
 the dashboard's server installs them, so a test module run alone runs patched too; a
-viser server per module for tabs without a browser (`fakes.py`); and test hygiene: a
+viser server per module for tabs without a browser (`fakes.py`); a dashboard per module
+for tabs in Chromium (`chromium.py`); and test hygiene: a
 module that made the sweep engine start its shared local Dask cluster (every
 `sims.study.sweep.run_configs` call without a client does) closes it when the module
 ends, so no scheduler keeps running in this process behind later modules' memory and
@@ -9,9 +10,11 @@ timing checks."""
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import pytest
 import viser
+from chromium import CHROMIUM
 
 from app import viser_compat
 
@@ -35,3 +38,16 @@ def server():
     instance = viser.ViserServer(port=0, verbose=False)
     yield instance
     instance.stop()
+
+
+@pytest.fixture(scope="module")
+def dashboard():
+    """A dashboard on a free loopback port whose tabs a module opens in Chromium (skips
+    without Chromium). Modules that need other settings define a `dashboard` of their own."""
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {CHROMIUM}")
+    from app.server import Dashboard
+
+    instance = Dashboard("127.0.0.1", 0, verbose=False)
+    yield instance
+    instance.close()

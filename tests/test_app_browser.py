@@ -14,12 +14,9 @@ from __future__ import annotations
 import json
 import statistics
 import time
-from pathlib import Path
 
 import pytest
-from chromium import CHROMIUM, OUTPUT, WAIT_MS, chromium_browser
-
-from app.server import Dashboard
+from chromium import OUTPUT, WAIT_MS, chromium_browser
 
 pytestmark = [
     pytest.mark.browser,
@@ -28,15 +25,6 @@ pytestmark = [
 ]
 playwright = pytest.importorskip("playwright.sync_api")
 
-
-
-@pytest.fixture(scope="module")
-def dashboard():
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    instance = Dashboard("127.0.0.1", 0, verbose=False)
-    yield instance
-    instance.close()
 
 
 @pytest.fixture(scope="module")

@@ -12,10 +12,9 @@ import math
 import re
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import pytest
-from chromium import CHROMIUM, OUTPUT, WAIT_MS, chromium_browser
+from chromium import OUTPUT, WAIT_MS, chromium_browser
 from fakes import FakeClient
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -443,17 +442,6 @@ def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings
 LINKED = {"case": "sat", "antsmc.g0": 25.9, "antsmc.beta": 0.5, "ntsmc.q": 5, "ntsmc.l": 7,
           "trajectory.kind": "point_to_point", "trajectory.goal": (0.1, -0.2, 0.3),
           "digital": True, "torque_limit": (150.0, 250.0, 90.0)}
-
-
-@pytest.fixture(scope="module")
-def dashboard():
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"no Chromium at {CHROMIUM}")
-    from app.server import Dashboard
-
-    instance = Dashboard("127.0.0.1", 0, verbose=False)
-    yield instance
-    instance.close()
 
 
 @pytest.fixture(scope="module")
