@@ -34,8 +34,7 @@ def _timed_runs(configs, client) -> tuple[float, float]:
 
 def measure(runs: int = SWEEP_RUNS, scaling_runs: int = SCALING_RUNS) -> dict:
     """The sweep figures, as `bench --json` writes them under "sweep"."""
-    from sims import sweep  # Dask and pandas only when the section runs
-    from sims.study import engine
+    from sims.study import engine, sweep  # Dask and pandas only when the section runs
 
     plants = sweep.monte_carlo_plants(paper_case_1(), runs)
     workers = engine.available_cores()
