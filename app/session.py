@@ -3,8 +3,9 @@
 The parts: the view wiring (`app.view_controls`: the Plots tab's view widgets, charts,
 metrics and the arm's traces), the playback wiring (`app.playback_controls`), the panels
 of the plot panel (`app.panel`), the run history (`app.history_panel`), the arm's own
-controls (`app.teach`), the presenter mode, the page link and the parameter widgets.
-The session holds the settings and hands runs and results between the parts.
+controls (`app.teach`), the presenter mode, the presets and files folder
+(`app.presets_and_files`), the page link and the parameter widgets. The session holds
+the settings in force and hands runs and results between the parts.
 
 Threads and what they may touch:
 - viser's callback threads run the widget callbacks. They read widgets, validate, and
@@ -17,8 +18,8 @@ Threads and what they may touch:
   panel's own widgets (its status, cards, table, chart) and draws the charts only
   through `ViewControls.set_view`, under `display_lock`.
 - The dashboard's clock thread (see `app.clock`) calls `PlaybackControls.render` to pose
-  the arm (and, paused, to place the plot cursors), under `display_lock`, and runs
-  `_revert_invalid`.
+  the arm (and, paused, to place the plot cursors) and `PlaybackControls.on_idle`, under
+  `display_lock`, and runs `_revert_invalid`.
 `display_lock` guards what is displayed (`ViewControls`: the results, the view and the
 display handles: charts, metrics, scene); the status line and progress bar are written
 by the worker thread only. The run history (`app.history`) guards its runs with its own
