@@ -16,12 +16,10 @@ import argparse
 import asyncio
 import os
 import re
-import signal
 import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +27,7 @@ from pathlib import Path
 from sims.cli.command import bounded, calling, manual_parser, run_command
 from sims.parameters import ConfigError
 
-from .load_clients import Tab, _wait_for_url, cpu_seconds, rss_bytes
+from .load_clients import Tab, cpu_seconds, rss_bytes, served_url, stop
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -60,18 +58,12 @@ def one_start(cold: bool, timeout_s: float) -> Start:
         server = subprocess.Popen([sys.executable, "-m", "app", "--port", "0"], env=env,
                                   cwd=ROOT, stdout=subprocess.PIPE, stderr=log, text=True)
         try:
-            url = _wait_for_url(server, timeout_s)
+            url = served_url(server, timeout_s)
             up = time.perf_counter() - started
-            threading.Thread(target=server.stdout.read, daemon=True).start()
             first = asyncio.run(_first_result_at(url, timeout_s)) - started
             cpu, rss = cpu_seconds(server.pid), rss_bytes(server.pid) / 2**20
         finally:
-            server.send_signal(signal.SIGINT)
-            try:
-                server.wait(30)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+            stop(server)
         log.seek(0)
         kernel = [line.split(": ", 1)[-1].strip() for line in log
                   if re.search(r"simulation kernel", line)]

@@ -297,17 +297,27 @@ def serve(*, max_sessions: int, sim_threads: int | None, autoplay: bool,
         server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=log, text=True,
                                   cwd=Path(__file__).resolve().parent.parent)
         try:
-            url = _wait_for_url(server, timeout)
-            threading.Thread(target=server.stdout.read, daemon=True).start()  # keep it drained
-            yield url, server.pid
+            yield served_url(server, timeout), server.pid
         finally:
-            server.send_signal(signal.SIGINT)
-            try:
-                server.wait(30)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+            stop(server)
             print(f"server log: {log_path}", file=sys.stderr)
+
+
+def served_url(server: subprocess.Popen, timeout: float) -> str:
+    """The websocket URL a starting `python -m app` prints; its stdout kept drained after."""
+    url = _wait_for_url(server, timeout)
+    threading.Thread(target=server.stdout.read, daemon=True).start()
+    return url
+
+
+def stop(server: subprocess.Popen) -> None:
+    """Ctrl-C the server as a user would; kill it if it has not ended 30 s later."""
+    server.send_signal(signal.SIGINT)
+    try:
+        server.wait(30)
+    except subprocess.TimeoutExpired:
+        server.kill()
+        server.wait()
 
 
 def _wait_for_url(server: subprocess.Popen, timeout: float) -> str:
