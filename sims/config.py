@@ -14,10 +14,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from sims.controllers import CONTROLLER_NAMES, CONTROLLERS, TABLE  # noqa: F401 - their old home
+from sims.controllers import (  # noqa: F401 - their old home
+    ALL_CONTROLLERS,
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    TABLE,
+)
 from sims.controllers.antsmc import AntsmcGains
+from sims.controllers.ctpd import CtpdGains
 from sims.controllers.ntsmc import NtsmcGains
 from sims.controllers.smc import SmcGains
+from sims.controllers.sta import StaGains
 from sims.parameters import (
     BY_NAME,
     MAX_RECORDED_SAMPLES,
@@ -81,6 +88,8 @@ class SimulationConfig:
     antsmc: AntsmcGains = field(default_factory=AntsmcGains)
     smc: SmcGains = field(default_factory=SmcGains)
     ntsmc: NtsmcGains = field(default_factory=NtsmcGains)
+    sta: StaGains = field(default_factory=StaGains)
+    ctpd: CtpdGains = field(default_factory=CtpdGains)
     disturbance: Disturbance = field(default_factory=Disturbance)
     mismatch: Mismatch = field(default_factory=Mismatch)
     noise: Noise = field(default_factory=Noise)

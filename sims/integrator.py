@@ -1,10 +1,10 @@
 """The compiled inner loop: fixed-step RK4 of the plant under a sampled controller.
 
 The controller runs every `control_steps` plant steps and its torque is held between
-samples (zero-order hold). The proposed law's states (the integral of Eq. 7 and the
-adaptive gain of Eq. 31) either ride along in the RK4 state, their rates evaluated in
-every stage (`digital=False`), or are stepped by forward Euler at the samples
-(`digital=True`), as firmware would.
+samples (zero-order hold). A law's states (the proposed law's integral of Eq. 7 and
+adaptive gain of Eq. 31, the super-twisting's integral term w) either ride along in the
+RK4 state, their rates evaluated in every stage (`digital=False`), or are stepped by
+forward Euler at the samples (`digital=True`), as firmware would.
 
 The plant and the controller's model are the closed-form dynamics of
 `sims.robots.puma560.dynamics`, their coefficients computed once per call from the packed models.
@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from sims import controllers, kernel_cache, metrics, parameters, trajectories, vector3
-from sims.controllers import antsmc, ntsmc, smc, switching
+from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
 from sims.controllers import kernel as controller_kernel
 from sims.controllers.kernel import control, has_states, sampled_state_rates, state_rates
 from sims.metrics import record_error, record_torque
@@ -40,7 +40,7 @@ OK, DIVERGED = 0, 1
 # Columns of the record array.
 TIME, Q, QD, Q_DES, QD_DES, QDD_DES, TORQUE, SLIDING, ADAPTIVE = 0, 1, 4, 7, 10, 13, 16, 19, 22
 RECORD_COLUMNS = 25
-# Layout of the state vector: q, qd, surface integral, adaptive gain.
+# Layout of the state vector: q, qd, surface integral, adaptive gain (or the STA's w).
 STATE_SIZE = 12
 
 
@@ -78,13 +78,15 @@ def _rates(y, tau, desired, plant_terms):
         desired: (q_des, qd_des) at the stage's time; only the controller's states
             read it, when they ride along in the RK4 state.
     """
-    plant_coefficients, disturbance_scale, integrate_controller, controller, gains = plant_terms
+    (plant_coefficients, disturbance_scale, integrate_controller, controller, gains, case,
+     eps) = plant_terms
     q, qd = y[0], y[1]
     M, bias = dynamics(q, qd, plant_coefficients)
     qdd = _acceleration(M, bias, qd, tau, disturbance_scale)
     if not integrate_controller:
         return qd, qdd, ZERO, ZERO
-    rates = state_rates(controller, gains, sub(q, desired[0]), sub(qd, desired[1]), (y[2], y[3]))
+    rates = state_rates(controller, gains, case, eps, sub(q, desired[0]), sub(qd, desired[1]),
+                        (y[2], y[3]))
     return qd, qdd, rates[0], rates[1]
 
 
@@ -161,7 +163,8 @@ def run_steps(
     samples and records the final state).
 
     Args:
-        state: (12,) q, qd, surface integral, adaptive gain; updated in place.
+        state: (12,) q, qd, surface integral, adaptive gain (the super-twisting's w);
+            updated in place.
         held: (6,) the held torque and the sliding variable of the last sample.
         acc: metric accumulators (see `sims.metrics`), updated in place.
         record: (rows, RECORD_COLUMNS) output; row k // stride gets step k.
@@ -179,7 +182,7 @@ def run_steps(
     plant_coefficients = coefficients(plant, gravity)
     nominal_coefficients = coefficients(nominal, gravity)
     plant_terms = (plant_coefficients, disturbance_scale, integrate_controller, controller,
-                   gain_values)
+                   gain_values, case, eps)
     # Without noise the controller sees the state itself: its states' rates are the
     # first RK4 stage's, and without mismatch its M and bias too.
     measured_is_state = noise[0] == 0.0 and noise[1] == 0.0
@@ -253,7 +256,7 @@ def _save(state: np.ndarray, held: np.ndarray, y, tau: Vec, s: Vec) -> None:
     _store(held, 3, s)
 
 
-KERNEL_MODULES = (sys.modules[__name__], controllers, switching, antsmc, smc, ntsmc,
+KERNEL_MODULES = (sys.modules[__name__], controllers, switching, antsmc, smc, ntsmc, sta, ctpd,
                   controller_kernel, metrics, parameters, puma560_dynamics, puma560_parameters,
                   friction, trajectories, vector3)  # fmt: skip
 kernel_cache.cover(KERNEL_MODULES)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from sims.controllers import CASE_NAMES, CONTROLLERS, TABLE
+from sims.controllers import ALL_CONTROLLERS, CASE_NAMES, TABLE
 from sims.parameter import ConfigError, Parameter, gain
 
 MAX_STEPS = 5_000_000  # RK4 steps in one run: a few seconds of one core
@@ -20,7 +20,7 @@ _ANGLE = {"low": -math.pi, "high": math.pi, "size": 3}
 
 # fmt: off
 PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("controller", "Controller", kind="choice", choices=CONTROLLERS),
+    Parameter("controller", "Controller", kind="choice", choices=ALL_CONTROLLERS),
     Parameter("case", "Switching function", kind="choice", choices=CASE_NAMES,
               equation="Case 1 / Case 2"),
     gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)", "boundary"),

@@ -10,6 +10,7 @@ import numpy as np
 from sims.alarms import Alarm
 from sims.alarms import alarms as alarms_of
 from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.controllers import case_text
 from sims.metrics import Metrics
 
 OK, DIVERGED, CANCELLED = "ok", "diverged", "cancelled"
@@ -28,10 +29,11 @@ class SimulationResult:
         q_des, qd_des, qdd_des: the reference and its derivatives.
         torque: applied (held, saturated) torque (N m).
         sliding_variable: s of the controller at its last sample.
-        adaptive_gain: PsiHat of the proposed law (rad/s^2); None for SMC and NTSMC.
+        adaptive_gain: PsiHat of the proposed law (rad/s^2); None for the others.
         metrics: see `sims.metrics.Metrics`.
         steps: RK4 steps taken.
         wall_time_s: wall-clock time of the run.
+        integral_term: the super-twisting's w (rad/s^2); None for the others.
     """
 
     config: SimulationConfig
@@ -49,6 +51,7 @@ class SimulationResult:
     metrics: Metrics
     steps: int
     wall_time_s: float
+    integral_term: np.ndarray | None = None
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -96,9 +99,8 @@ class SimulationResult:
         """A few human-readable lines."""
         m = self.metrics
         name = CONTROLLER_NAMES[self.config.controller]
-        lines = [
-            f"{name}, case {self.config.case}, dt = {self.config.dt:g} s: {self.status_text()}"
-        ]
+        case = case_text(self.config.controller, self.config.case)
+        lines = [f"{name}, {case}, dt = {self.config.dt:g} s: {self.status_text()}"]
         if m.max_abs_error is not None:
             lines.append(
                 f"  max |e| over [{self.config.window_start:g}, {self.config.duration:g}] s: "
@@ -134,6 +136,8 @@ class SimulationResult:
         }
         if self.adaptive_gain is not None:
             arrays["adaptive_gain"] = self.adaptive_gain
+        if self.integral_term is not None:
+            arrays["integral_term"] = self.integral_term
         return arrays
 
     def save_npz(self, path: str) -> None:

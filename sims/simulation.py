@@ -58,12 +58,13 @@ def simulate(
     record = np.full((rows, k.RECORD_COLUMNS), np.nan)
     state = np.zeros(k.STATE_SIZE)
     state[0:3], state[3:6] = config.initial_q, config.initial_qd
-    state[9:12] = config.antsmc.initial_gain
+    law = controller(config.controller)
+    if law.adaptive:  # the slot is the super-twisting's w otherwise, w(0) = 0
+        state[9:12] = config.antsmc.initial_gain
     held = np.zeros(6)
     acc = new_accumulators()
     trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
-    law = controller(config.controller)
     plant, nominal = plant_model(config), NOMINAL_MODEL
     arguments = (
         n_steps,
@@ -111,8 +112,10 @@ def simulate(
 
 def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationResult:
     completed = status == OK
-    adaptive = record[:, k.ADAPTIVE : k.ADAPTIVE + 3] if controller(config.controller).adaptive \
-        else None
+    law = controller(config.controller)
+    state = record[:, k.ADAPTIVE : k.ADAPTIVE + 3]
+    adaptive = state if law.adaptive else None
+    integral_term = state if law.name == "sta" else None
     final_gain = None
     if adaptive is not None and completed:
         final_gain = adaptive[-1]
@@ -129,6 +132,7 @@ def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationRes
         torque=record[:, k.TORQUE : k.TORQUE + 3],
         sliding_variable=record[:, k.SLIDING : k.SLIDING + 3],
         adaptive_gain=adaptive,
+        integral_term=integral_term,
         metrics=finish(
             acc,
             dt=config.dt,

@@ -32,7 +32,9 @@ def test_every_controller_has_a_colour_title_gains_and_parameter_rows():
 
 def test_what_lists_controllers_and_cases_equals_the_tables():
     names = tuple(row.name for row in TABLE)
-    assert names == sims.CONTROLLERS
+    assert names == controllers.ALL_CONTROLLERS
+    assert tuple(row.name for row in TABLE if row.paper) == sims.CONTROLLERS
+    assert tuple(row.name for row in TABLE if not row.paper) == controllers.RIVALS
     assert {row.name: row.title for row in TABLE} == sims.CONTROLLER_NAMES
     assert BY_NAME["controller"].choices == names
     assert BY_NAME["case"].choices == tuple(case.name for case in CASES)
@@ -43,6 +45,14 @@ def test_what_lists_controllers_and_cases_equals_the_tables():
     gain_rows = [p.name for p in PARAMETERS if p.name.split(".")[0] in names]
     assert gain_rows == [p.name for row in TABLE for p in row.parameters]
     assert {row.name: row.tuned for row in TABLE} == tune.DEFAULT_GAINS
+
+
+def test_the_default_set_is_the_papers_three_and_the_rivals_follow():
+    assert sims.CONTROLLERS == ("antsmc", "smc", "ntsmc")
+    assert controllers.RIVALS == ("sta", "ctpd")
+    assert [row.name for row in TABLE if not row.switching] == ["ctpd"]
+    assert controllers.case_text("ctpd", "sign") == "no switching"
+    assert controllers.case_text("sta", "sat") == "case sat"
 
 
 def test_an_unknown_controller_raises():
@@ -81,7 +91,7 @@ def test_every_table_of_colours_others_and_draw_order_derives_from_the_controlle
     colours = {row.name: row.colour for row in TABLE}
     assert colours == plots.COLORS
     assert {name: to_hex(colour) for name, colour in figures.CONTROLLER_COLORS.items()} == colours
-    others = tuple(row.name for row in TABLE if not row.proposed)
+    others = tuple(row.name for row in TABLE if row.paper and not row.proposed)
     assert claims.OTHERS == tuned_report.OTHERS == others
     assert figures.DRAW_ORDER == plots.DRAW_ORDER == (*others, controllers.PROPOSED)
 

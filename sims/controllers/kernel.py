@@ -1,8 +1,8 @@
 """The dispatch the integrator calls: from a law's kernel code to its module's functions.
 
-A law's states per joint (at most two: the ANTSMC's surface integral and adaptive gain)
-ride in the integrator's state vector; `state_rates` gives their rates. An unknown code
-raises ValueError.
+A law's states per joint (at most two: the ANTSMC's surface integral and adaptive gain;
+the super-twisting's w rides in the adaptive gain's slot) ride in the integrator's state
+vector; `state_rates` gives their rates. An unknown code raises ValueError.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sims.controllers import ANTSMC, SMC, TABLE, antsmc, ntsmc, smc
+from sims.controllers import ANTSMC, SMC, STA, TABLE, antsmc, ctpd, ntsmc, smc, sta
 from sims.vector3 import FAST, ZERO, Sym, Vec, add, sym_times
 
 _STATES = tuple(row.states for row in TABLE)  # frozen into the kernel as a constant
@@ -44,6 +44,23 @@ def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: 
 
 
 @njit(cache=True, fastmath=FAST)
+def _rival_control(controller: int, gains: np.ndarray, case: int, eps: float, M: Sym,
+                   bias: Vec, e: Vec, ed: Vec, qdd_ref: Vec,
+                   w: Vec) -> tuple[Vec, Vec, Vec]:
+    """`control` for the laws beyond the paper's three: tau, s and the super-twisting's w'
+    (zeros for the CT-PD)."""
+    if controller == STA:
+        v0, s0, w0 = sta.commanded_acceleration(gains, case, eps, e[0], ed[0], qdd_ref[0], w[0])
+        v1, s1, w1 = sta.commanded_acceleration(gains, case, eps, e[1], ed[1], qdd_ref[1], w[1])
+        v2, s2, w2 = sta.commanded_acceleration(gains, case, eps, e[2], ed[2], qdd_ref[2], w[2])
+        return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), (w0, w1, w2)
+    v0, s0 = ctpd.commanded_acceleration(gains, e[0], ed[0], qdd_ref[0])
+    v1, s1 = ctpd.commanded_acceleration(gains, e[1], ed[1], qdd_ref[1])
+    v2, s2 = ctpd.commanded_acceleration(gains, e[2], ed[2], qdd_ref[2])
+    return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), ZERO
+
+
+@njit(cache=True, fastmath=FAST)
 def control(
     controller: int,
     gains: np.ndarray,
@@ -66,12 +83,15 @@ def control(
         integral, adaptive_gain: the law's states (ignored by a law without).
 
     Returns:
-        tau, s, and the ANTSMC's surface integrand (Eq. 7) at e, e' (zeros for the
-        others), which `sampled_state_rates` reuses.
+        tau, s, and what `sampled_state_rates` reuses: the ANTSMC's surface integrand
+        (Eq. 7) at e, e', the super-twisting's w' (zeros for the others).
     """
+    check_code(controller)
+    if controller >= STA:  # the rivals apart, so the paper's three compile as they always did
+        return _rival_control(controller, gains, case, eps, M, bias, e, ed, qdd_ref,
+                              adaptive_gain)  # fmt: skip
     # One branch per joint, as the kernel has always been written: fast-math lets LLVM
     # contract and reassociate, so another shape of this code changes the last bits.
-    check_code(controller)
     surface = antsmc.surface_rates(gains, e, ed) if controller == ANTSMC else ZERO
     v0, s0 = _commanded_acceleration(controller, gains, case, eps, e[0], ed[0], qdd_ref[0],
                                      integral[0], adaptive_gain[0], surface[0])  # fmt: skip
@@ -88,13 +108,17 @@ def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
     """Rates of the law's states at a sample, from what `control` returned there."""
     if controller == ANTSMC:
         return surface, antsmc.adaptation_rates(gains, s)
+    if controller == STA:
+        return ZERO, surface
     return ZERO, ZERO
 
 
 @njit(cache=True, fastmath=FAST)
-def state_rates(controller: int, gains: np.ndarray, e: Vec, ed: Vec,
+def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
                 states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
     """Rates of the law's states at e, e' (zeros for a law without)."""
     if controller == ANTSMC:
         return antsmc.state_rates(gains, e, ed, states)
+    if controller == STA:
+        return ZERO, sta.integral_rates(gains, case, eps, e, ed)
     return ZERO, ZERO
