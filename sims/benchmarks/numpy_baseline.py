@@ -3,7 +3,7 @@
 It is the in-run baseline of `python -m sims bench` and an independent cross-check of the
 compiled kernel (tests compare the two). It covers the paper's setting only: Eq. (46)
 reference, control every step, continuous controller states, no noise, no mismatch,
-no torque limit.
+no torque limit. It covers every law of `sims.controllers.TABLE`, the rivals included.
 """
 
 from __future__ import annotations
@@ -103,9 +103,17 @@ def _surface_rate(config: SimulationConfig, e: np.ndarray, ed: np.ndarray) -> np
 
 
 def _control(config, q, qd, integral, gain, t, model):
+    """Torque at (q, qd); `gain` is the adaptive gain, or the super-twisting's w."""
     q_des, qd_des, qdd_des = _reference(t)
     e, ed = q - q_des, qd - qd_des
-    if config.controller == "antsmc":
+    if config.controller == "sta":
+        g = config.sta
+        s = ed + g.lam * e
+        switched = _switch(s, config)
+        v = qdd_des - g.lam * ed - g.k1 * np.sqrt(np.abs(s)) * switched + gain
+    elif config.controller == "ctpd":
+        v = qdd_des - config.ctpd.kd * ed - config.ctpd.kp * e
+    elif config.controller == "antsmc":
         a = config.antsmc
         s = ed + integral
         v = (
@@ -149,12 +157,16 @@ def _rates(config, t, y, tau, model):
         rates[9:12] = np.where(
             np.abs(s) <= config.antsmc.dead_zone, 0.0, np.abs(s) / config.antsmc.kappa
         )
+    elif config.controller == "sta":
+        q_des, qd_des, _ = _reference(t)
+        s = qd - qd_des + config.sta.lam * (q - q_des)
+        rates[9:12] = -config.sta.k2 * _switch(s, config)
     return rates
 
 
 def simulate_numpy(config: SimulationConfig, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate `n_steps` RK4 steps; returns the state history (n_steps + 1, 12) and the
-    torques (n_steps, 3)."""
+    """Integrate `n_steps` RK4 steps; returns the state history (n_steps + 1, 12: q, qd,
+    surface integral, adaptive gain or the super-twisting's w) and the torques (n_steps, 3)."""
     supported = (
         config.trajectory.kind == "paper"
         and config.control_period is None
@@ -171,7 +183,8 @@ def simulate_numpy(config: SimulationConfig, n_steps: int) -> tuple[np.ndarray, 
     model = p.packed_model()
     dt = config.dt
     y = np.zeros(12)
-    y[0:3], y[3:6], y[9:12] = config.initial_q, config.initial_qd, config.antsmc.initial_gain
+    y[0:3], y[3:6] = config.initial_q, config.initial_qd
+    y[9:12] = config.antsmc.initial_gain if config.controller == "antsmc" else 0.0
     states, torques = [y], []
     for step in range(n_steps):
         t = step * dt
