@@ -19,8 +19,11 @@ import pandas as pd
 import pytest
 
 from sims import SimulationConfig, simulate
-from sims.cli.main import main
+from sims.cli.main import main, make_parser
+from sims.cli.tune import build_specs
+from sims.controllers import CONTROLLERS
 from sims.parameters import ConfigError
+from sims.robots.puma560.parameters import TORQUE_RATING
 from sims.study import engine
 from sims.study.pareto import dominated_share, dominates, non_dominated
 from sims.study.sweep import monte_carlo_plants, run_row
@@ -35,6 +38,9 @@ from sims.study.tune import (
 )
 
 SHORT = {"duration": 1.0, "window_start": 0.5}
+# SMC at c = 20 on the 1 s Case 2 run: peak |tau| ~128 / 153 / 36 N m, joint 1 alone past its
+# rating, every joint below the largest rating.
+OVER_JOINT_1 = {"smc.c": 20.0}
 
 
 def evaluate_in_process(configs):
@@ -163,6 +169,49 @@ def test_diverged_and_over_torque_candidates_are_infeasible_and_never_on_the_fro
         assert peak <= 150.0
 
 
+def tune_specs(*flags: str) -> list[TuneSpec]:
+    """The specs `python -m sims tune` builds for SMC on the short Case 2 run."""
+    args = make_parser().parse_args(["tune", "--controller", "smc", "--case", "sat",
+                                     "--duration", "1", "--set", "window_start=0.5", *flags,
+                                     "--out", "unused"])  # fmt: skip
+    return build_specs(args)
+
+
+def test_by_default_a_candidate_past_the_rating_on_one_joint_is_infeasible():
+    peaks = np.array(simulate(short_spec().base.with_values(OVER_JOINT_1)).metrics.peak_torque)
+    assert (peaks > TORQUE_RATING).tolist() == [True, False, False]
+    assert peaks.max() < TORQUE_RATING.max()  # a worst-joint bound at any rating would admit it
+    for spec in (short_spec(), *tune_specs()):
+        scored = evaluate_point(spec, OVER_JOINT_1, evaluate_in_process)
+        assert not scored.feasible
+        assert scored.violations["max_torque"] == pytest.approx(
+            (peaks[0] - TORQUE_RATING[0]) / TORQUE_RATING[0], rel=1e-12)
+    assert evaluate_point(short_spec(), {}, evaluate_in_process).feasible  # the paper's gains
+
+
+def test_max_torque_none_lifts_the_bound_and_a_number_bounds_every_joint():
+    (lifted,) = tune_specs("--max-torque", "none")
+    assert lifted.max_torque is None
+    assert evaluate_point(lifted, OVER_JOINT_1, evaluate_in_process).feasible
+    (loose,) = tune_specs("--max-torque", "160")  # above every peak of the run
+    (tight,) = tune_specs("--max-torque", "150")  # below joint 2's 153 N m
+    assert evaluate_point(loose, OVER_JOINT_1, evaluate_in_process).feasible
+    assert not evaluate_point(tight, OVER_JOINT_1, evaluate_in_process).feasible
+
+
+@pytest.mark.parametrize("max_torque", [tuple(TORQUE_RATING), 150.0, None])
+def test_the_torque_bound_is_stored_with_the_study(max_torque):
+    spec = short_spec(max_torque=max_torque)
+    assert TuneSpec.from_dict(spec.to_dict()) == spec
+
+
+def test_all_tunes_every_controller_of_the_table_on_the_same_budget():
+    args = make_parser().parse_args(["tune", "--controller", "all", "--out", "unused"])
+    specs = build_specs(args)
+    assert [spec.controller for spec in specs] == list(CONTROLLERS)
+    assert len({(spec.population, spec.max_torque, spec.objectives) for spec in specs}) == 1
+
+
 def test_robust_score_is_the_worst_over_the_same_plants():
     spec = short_spec(robust=3, robust_stat="worst", plant_seed=4)
     gains = {"smc.c": 10.0}
@@ -206,6 +255,8 @@ def test_the_engine_on_a_local_cluster_gives_the_same_trials(cluster_address):
         (["--objectives", "max_abs_error,speed"], "--objectives: must be distinct names"),
         (["--robust-stat", "median"], "--robust-stat: must be one of worst, p95, mean"),
         (["--max-torque", "-1"], "--max-torque: must be a positive number"),
+        (["--max-torque", "0"], "--max-torque: must be a positive number of N m, rating or none"),
+        (["--max-torque", "lots"], "--max-torque: must be a positive number of N m, rating or"),
         (["--trials", "0"], "--trials: must be at least 1"),
     ],
 )
@@ -228,7 +279,7 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
     for name in ("study.log", "front.csv", "reference.csv", "tuned_sat.png", "verdict.md"):
         assert (out / name).is_file(), name
     front = pd.read_csv(out / "front.csv")
-    assert set(front["controller"]) == {"antsmc", "smc", "ntsmc"}
+    assert set(front["controller"]) == set(CONTROLLERS)
     row = front.iloc[0]
     config = SimulationConfig.from_json((out / "configs" / row["config_file"].split("/")[-1])
                                         .read_text())  # fmt: skip
@@ -245,4 +296,4 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
     assert main(["tune", "--controller", "smc", "--trials", "12", *flags, "--resume"]) == 0
     assert main(["tune", "--report", "--out", str(out)]) == 0
     trials = {r.spec.study_name: len(r.trials) for r in load_results(out / "study.log")}
-    assert trials == {"antsmc-sat": 6, "smc-sat": 12, "ntsmc-sat": 6}
+    assert trials == {f"{name}-sat": 12 if name == "smc" else 6 for name in CONTROLLERS}

@@ -43,8 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--robust", type=int, default=0, metavar="N",
         help="score each candidate on the same N Monte Carlo plants (default 0: nominal)")
     add("--robust-stat", default="worst", help="worst (default), p95 or mean over the plants")
-    add("--max-torque", type=float, metavar="N_M",
-        help="constraint: peak |tau| (worst joint, every plant) at most this")
+    add("--max-torque", default="rating", metavar="rating|none|N_M",
+        help="constraint on peak |tau| over the run, every plant: rating (default) keeps each "
+             "joint within the PUMA560's rated torque (97.6 / 186.4 / 89.4 N m), a number "
+             "bounds every joint, none lifts it")
     add("--trials", type=int, default=300, help="trials per controller (the study's total)")
     add("--population", type=int, default=50, help="NSGA-II population: candidates per batch")
     add("--seed", type=int, default=0, help="seed of the sampler and of the plants")
@@ -58,8 +60,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def build_specs(args: argparse.Namespace) -> list:
-    """One TuneSpec per controller asked for; every error is raised here, before any run."""
-    from sims.study.tune import TuneSpec, build_space, parse_dimension, tunable_parameter
+    """One TuneSpec per controller asked for (all: every controller of the table, on the
+    same budget); every error is raised here, before any run."""
+    from sims.study.tune import (
+        TuneSpec,
+        build_space,
+        parse_dimension,
+        parse_max_torque,
+        tunable_parameter,
+    )
 
     fixed = parse_assignments(args.fix, "--fix", RESERVED)
     for name in fixed:
@@ -74,11 +83,12 @@ def build_specs(args: argparse.Namespace) -> list:
             raise ConfigError(dimension.name, f"is a gain of {group}, which is not tuned here "
                                               f"(--controller {args.controller})")
     objectives = tuple(name.strip() for name in args.objectives.split(",") if name.strip())
+    max_torque = parse_max_torque(args.max_torque)
     return [
         TuneSpec(base.with_values({"controller": controller}),
                  build_space(controller, overrides, tuple(fixed)),
                  objectives=objectives, robust=args.robust, robust_stat=args.robust_stat,
-                 max_torque=args.max_torque, plant_seed=args.seed,
+                 max_torque=max_torque, plant_seed=args.seed,
                  population=args.population)
         for controller in controllers
     ]  # fmt: skip

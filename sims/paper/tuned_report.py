@@ -144,7 +144,9 @@ def plane_front(result: TuneResult) -> tuple[list[TrialRecord], np.ndarray]:
 
 
 def reference_plane(result: TuneResult, reference: Score) -> np.ndarray | None:
-    if not reference.feasible:
+    """The reference gains' point in the plane; None when they did not run (diverged). A
+    run past the torque bound keeps its point: the paper's gains are the paper's."""
+    if not all(math.isfinite(value) for value in reference.values):
         return None
     return np.array([reference.values[result.spec.objectives.index(name)] for name in PLANE])
 
@@ -169,7 +171,7 @@ def case_verdict(
                                        pareto.dominated_share(others, front),
                                        (len(front), len(others))))  # fmt: skip
     present = [name for name in CONTROLLERS if name in results]
-    plane_asked = len(present) == 3 and all(has_plane(results[n]) for n in present)
+    plane_asked = len(present) == len(CONTROLLERS) and all(has_plane(results[n]) for n in present)
     if not plane_asked:
         return CaseVerdict(case, tuple(dominance), None, None, None, False)
     planes = {name: reference_plane(results[name], references[name]) for name in CONTROLLERS}
@@ -179,7 +181,7 @@ def case_verdict(
     antsmc_trials, antsmc_points = plane_front(antsmc)
     beats_references = None
     if all(planes[o] is not None for o in OTHERS):
-        bound = np.minimum(planes["smc"], planes["ntsmc"])
+        bound = np.min([planes[o] for o in OTHERS], axis=0)
         below = [i for i, p in enumerate(antsmc_points) if np.all(p < bound)]
         if below:
             i = below[0]
@@ -402,7 +404,8 @@ def verdict_markdown(
     lines += [f"Objectives (minimised): {', '.join(spec.objectives)}, on {robust}; "
               f"NSGA-II, population {spec.population}. Diverged runs are infeasible"
               + ("" if spec.max_torque is None else
-                 f"; so is peak |τ| above {spec.max_torque:g} N m") + ".", ""]  # fmt: skip
+                 f"; so is peak |τ| over the run above {spec.torque_bound_text()} on any "
+                 "joint") + ".", ""]  # fmt: skip
     for verdict in verdicts:
         case_results = {r.spec.controller: r for r in results if r.spec.case == verdict.case}
         lines += [f"## {CASE_NAMES[verdict.case]}", ""]
@@ -444,6 +447,8 @@ def _plane_lines(verdict: CaseVerdict, case_results, references) -> list[str]:
                 "asked (this case lacks a study of every controller minimising both)."]
     refs = {n: reference_plane(r, references[r.spec.study_name]) for n, r in case_results.items()}
     ref_text = "; ".join(f"{CONTROLLER_NAMES[n]} " + ("diverged" if p is None else _point(p))
+                         + ("" if references[case_results[n].spec.study_name].feasible or p is None
+                            else " (past the torque bound)")
                          for n, p in refs.items())  # fmt: skip
     yes_no = {True: "**yes**", False: "**no**", None: "undecided (a reference run diverged)"}
     lines = [f"- ANTSMC beats both others on error *and* chattering at the paper's gains: "
@@ -457,8 +462,9 @@ def _plane_lines(verdict: CaseVerdict, case_results, references) -> list[str]:
         lines.append(f"- A tuned ANTSMC gain set against the others' paper gains: {text}.")
     witness = verdict.tuned_beats_fronts
     if witness is None:
+        rivals = " or ".join(CONTROLLER_NAMES[o] for o in OTHERS)
         text = ("**no**: every ANTSMC point of the error-chattering front is dominated by a "
-                "tuned SMC or NTSMC point, or dominates none of one of their fronts")
+                f"tuned {rivals} point, or dominates none of one of their fronts")
     else:
         beaten = ", ".join(f"{count} of the {size} {CONTROLLER_NAMES[o]} points"
                            for o, (count, size) in witness.beaten.items())

@@ -12,11 +12,12 @@ of a sign switch are neither), handles constraints by constrained domination, an
 evaluates a whole generation at once, which is what a batch engine wants.
 
 A run that diverges is infeasible, not merely bad: it carries a positive constraint
-value and never reaches the front; so does a candidate above `max_torque` (peak |tau|
-over the run, worst joint, on every plant). With `robust=N` every candidate meets the
-same N Monte Carlo plants (`sims.study.sweep.monte_carlo_plants`: common random numbers) and
-each objective is the worst, the 95th percentile (linear interpolation) or the mean
-over them.
+value and never reaches the front; so does a candidate whose peak |tau| over the run, on
+any plant, passes `max_torque` on any joint: by default the PUMA560's rated torque per
+joint (`RATED_TORQUE`), else one bound for every joint, or None for no bound. With
+`robust=N` every candidate meets the same N Monte Carlo plants
+(`sims.study.sweep.monte_carlo_plants`: common random numbers) and each objective is
+the worst, the 95th percentile (linear interpolation) or the mean over them.
 
 The search space (`Dimension`) comes from the parameter table: every gain of the
 controller, log-uniform over four decades below its upper bound, the exponents uniform
@@ -54,6 +55,7 @@ from sims.controllers import CONTROLLERS
 from sims.controllers import TABLE as CONTROLLER_TABLE
 from sims.metric_table import metric
 from sims.parameters import ConfigError, Parameter, parameter
+from sims.robots.puma560.parameters import TORQUE_RATING
 from sims.study import pareto
 
 OBJECTIVES = ("max_abs_error", "chattering", "peak_torque_initial")
@@ -67,6 +69,8 @@ LOG_DECADES = 4  # a default log range spans this many decades below the table's
 EXPONENT_MARGIN = 0.01  # default exponent range: (0, 1) less this margin at both ends
 ODD_INTEGERS = ("ntsmc.q", "ntsmc.l")  # Eq. (48) needs odd q and l with 1 < l/q < 2
 DEFAULT_POPULATION = 50
+RATED_TORQUE: tuple[float, ...] = tuple(float(v) for v in TORQUE_RATING)  # N m, per joint
+MAX_TORQUE_WORDS = {"rating": RATED_TORQUE, "none": None}  # --max-torque's named values
 STUDY_FILE = "study.log"
 
 # Settings that define the problem (plant, reference, step, horizon) are not gains:
@@ -233,7 +237,8 @@ class TuneSpec:
         objectives: names from OBJECTIVES, minimised together.
         robust: 0 for the nominal plant only, else the number of Monte Carlo plants.
         robust_stat: "worst", "p95" or "mean" over the plants.
-        max_torque: bound on peak |tau| (N m, worst joint, every plant), or None.
+        max_torque: bound on peak |tau| over the run on every plant (N m): one per joint
+            (default: the rated torque), one for every joint, or None for no bound.
         plant_seed: the Monte Carlo's seed.
         population: candidates per NSGA-II generation (one batch).
     """
@@ -243,7 +248,7 @@ class TuneSpec:
     objectives: tuple[str, ...] = OBJECTIVES
     robust: int = 0
     robust_stat: str = "worst"
-    max_torque: float | None = None
+    max_torque: float | tuple[float, ...] | None = RATED_TORQUE
     plant_seed: int = 0
     population: int = DEFAULT_POPULATION
 
@@ -259,9 +264,13 @@ class TuneSpec:
         if self.robust_stat not in ROBUST_STATS:
             raise ConfigError("--robust-stat", f"must be one of {', '.join(ROBUST_STATS)}, "
                                                f"got {self.robust_stat!r}")  # fmt: skip
-        if self.max_torque is not None and not (0 < self.max_torque < math.inf):
-            raise ConfigError("--max-torque", f"must be a positive number of N m, "
-                                              f"got {self.max_torque}")
+        if self.max_torque is not None:
+            bounds = np.atleast_1d(np.asarray(self.max_torque, dtype=float))
+            if bounds.size not in (1, len(RATED_TORQUE)) or not np.all(
+                (bounds > 0) & np.isfinite(bounds)
+            ):
+                raise ConfigError("--max-torque", "must be a positive number of N m, rating "
+                                                  f"or none, got {self.max_torque}")  # fmt: skip
         if self.population < 2:
             raise ConfigError("--population", f"must be at least 2, got {self.population}")
         if not self.space:
@@ -275,6 +284,21 @@ class TuneSpec:
     def case(self) -> str:
         return self.base.case
 
+    def torque_bounds(self) -> np.ndarray | None:
+        """The bound on each joint's peak |tau| (N m), or None for no bound."""
+        if self.max_torque is None:
+            return None
+        return np.broadcast_to(np.asarray(self.max_torque, dtype=float), len(RATED_TORQUE))
+
+    def torque_bound_text(self) -> str:
+        """"the rated 97.6 / 186.4 / 89.4 N m", "150 N m" or "no bound"."""
+        if self.max_torque is None:
+            return "no bound"
+        if isinstance(self.max_torque, tuple):
+            named = "the rated " if self.max_torque == RATED_TORQUE else ""
+            return named + " / ".join(f"{bound:g}" for bound in self.max_torque) + " N m"
+        return f"{self.max_torque:g} N m on every joint"
+
     @property
     def study_name(self) -> str:
         return f"{self.controller}-{self.case}"
@@ -286,7 +310,8 @@ class TuneSpec:
             "objectives": list(self.objectives),
             "robust": self.robust,
             "robust_stat": self.robust_stat,
-            "max_torque": self.max_torque,
+            "max_torque": (list(self.max_torque) if isinstance(self.max_torque, tuple)
+                           else self.max_torque),
             "plant_seed": self.plant_seed,
             "population": self.population,
         }
@@ -299,7 +324,8 @@ class TuneSpec:
             objectives=tuple(data["objectives"]),
             robust=data["robust"],
             robust_stat=data["robust_stat"],
-            max_torque=data["max_torque"],
+            max_torque=(tuple(data["max_torque"]) if isinstance(data["max_torque"], list)
+                        else data["max_torque"]),
             plant_seed=data["plant_seed"],
             population=data["population"],
         )
@@ -332,18 +358,36 @@ class Score:
         return all(v <= 0.0 for v in self.violations.values())
 
 
-RUN_COLUMNS = (*OBJECTIVES, "peak_torque")
+PEAK_TORQUE_COLUMNS = metric("peak_torque").columns  # peak |tau| over the run, per joint
+RUN_COLUMNS = (*OBJECTIVES, *PEAK_TORQUE_COLUMNS)
+
+
+def parse_max_torque(text: str) -> float | tuple[float, ...] | None:
+    """`--max-torque`: "rating" -> RATED_TORQUE (per joint), "none" -> None, a positive
+    number -> that bound on every joint; anything else raises ConfigError."""
+    word = text.strip().lower()
+    if word in MAX_TORQUE_WORDS:
+        return MAX_TORQUE_WORDS[word]
+    try:
+        bound = float(word)
+    except ValueError:
+        bound = math.nan
+    if not 0 < bound < math.inf:
+        raise ConfigError("--max-torque", f"must be a positive number of N m, rating or none, "
+                                          f"got {text!r}")  # fmt: skip
+    return bound
 
 
 def run_objectives(rows: pd.DataFrame) -> np.ndarray:
     """Per run (row of `run_configs`): the columns of RUN_COLUMNS, i.e. each objective of
-    OBJECTIVES and the peak torque, worst joint."""
+    OBJECTIVES and the peak torque of each joint."""
     def worst(name: str) -> np.ndarray:
         return rows[list(metric(name).columns)].to_numpy(dtype=float).max(axis=1)
 
     chattering = rows["chattering"].to_numpy(dtype=float)
+    peaks = rows[list(PEAK_TORQUE_COLUMNS)].to_numpy(dtype=float)
     return np.column_stack([worst("max_abs_error"), chattering, worst("peak_torque_initial"),
-                            worst("peak_torque")])  # fmt: skip
+                            peaks])  # fmt: skip
 
 
 def score(spec: TuneSpec, rows: pd.DataFrame) -> Score:
@@ -362,9 +406,12 @@ def _score(spec: TuneSpec, per_run: np.ndarray, ok: np.ndarray, diverged_at: np.
         violations["diverged"] = 1.0 + float(np.mean(1.0 - reached / spec.base.duration))
         return Score(tuple(math.inf for _ in spec.objectives), violations, math.nan)
     violations["diverged"] = 0.0
-    peak = float(per_run[:, RUN_COLUMNS.index("peak_torque")].max())
-    if spec.max_torque is not None:
-        violations["max_torque"] = (peak - spec.max_torque) / spec.max_torque
+    peaks = per_run[:, len(OBJECTIVES):].max(axis=0)  # per joint, worst plant
+    bounds = spec.torque_bounds()
+    if bounds is not None:
+        # The joint furthest past its bound, relative to it: NSGA-II's way back in.
+        violations["max_torque"] = float(np.max((peaks - bounds) / bounds))
+    peak = float(peaks.max())
     values = tuple(_statistic(per_run[:, RUN_COLUMNS.index(name)], spec.robust_stat)
                    for name in spec.objectives)  # fmt: skip
     return Score(values, violations, peak)
