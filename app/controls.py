@@ -13,16 +13,15 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from sims import CONTROLLER_NAMES, PARAMETERS, Parameter, SimulationConfig
+from sims import PARAMETERS, Parameter, SimulationConfig
+from sims.controllers import TABLE
 
 # The dashboard always runs every controller, and keeps recording automatic.
 SKIPPED = ("controller", "record_every")
 # (folder title, members (a trailing "." is a prefix), expanded at start)
 GROUPS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
     ("Case (Sec. IV)", ("case", "eps"), True),
-    (CONTROLLER_NAMES["antsmc"], ("antsmc.",), True),
-    (CONTROLLER_NAMES["smc"], ("smc.",), False),
-    (CONTROLLER_NAMES["ntsmc"], ("ntsmc.",), False),
+    *((row.title, (f"{row.name}.",), row.proposed) for row in TABLE),
     ("Reference trajectory", ("trajectory.",), False),
     ("Initial state", ("initial_q", "initial_qd"), False),
     ("Disturbance and model mismatch", ("disturbance.", "mismatch.", "noise."), False),

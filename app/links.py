@@ -17,7 +17,9 @@ is still carried to within 5e-5 of itself. Without them every number is written 
 
 The view rides along under `view.` keys, written only where it differs from the default
 view: `view.plot=error&view.log=true&view.presenter=true&view.span=2,5` (the plot, the
-log |e| box, presenter mode and the time span a claim is shown over). A bad view key never
+log |e| box, presenter mode and the time span a claim is shown over). So does the tab's
+set of controllers, only when it differs from the paper's three:
+`controllers=antsmc,ntsmc` (in `sims.controllers.TABLE`'s order). A bad view key never
 spoils the settings: `parse_view` says what it skipped.
 """
 
@@ -35,11 +37,12 @@ from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig
 from sims.parameters import parameter
 
 from . import limits
-from .plots import QUANTITIES, View
+from .plots import EVERY_CONTROLLER, QUANTITIES, View
 
 PRESET_KEY = "preset"
 SIGNIFICANT_DIGITS = 5  # a shortened number keeps at least these (within 5e-5 of it)
 VIEW_PREFIX = "view."
+CONTROLLERS_KEY = "controllers"  # the tab's set of controllers (a `View` field)
 # The plot's name in a link: the first word of its button, lower case ("Gain Ψ̂": gain).
 PLOT_NAMES = {title.split()[0].lower(): title for title in QUANTITIES}
 MAX_QUERY_CHARS = 8192  # every parameter changed takes about 1.5 kB
@@ -158,8 +161,10 @@ def _written(x: float) -> str:
 
 def view_query(view: View) -> str:
     """The view's keys of a link: the fields of `view` that differ from `View()` ("" when
-    none do). Which controllers are shown is not carried."""
+    none do). The set of controllers is carried, which of them are shown is not."""
     default, parts = View(), []
+    if view.controllers != default.controllers:
+        parts.append(f"{CONTROLLERS_KEY}={','.join(view.controllers)}")
     if view.quantity != default.quantity:
         parts.append(f"{VIEW_PREFIX}plot={view.quantity.split()[0].lower()}")
     if view.log_error != default.log_error:
@@ -190,9 +195,12 @@ def parse_view(query: str) -> ViewLink:
     changes: dict[str, Any] = {}
     problems: list[str] = []
     for key, text in _pairs(query):
-        if not key.startswith(VIEW_PREFIX):
+        if key == CONTROLLERS_KEY:
+            reader = ("controllers", controller_set)
+        elif not key.startswith(VIEW_PREFIX):
             continue
-        reader = readers.get(key.removeprefix(VIEW_PREFIX))
+        else:
+            reader = readers.get(key.removeprefix(VIEW_PREFIX))
         if reader is None:
             problems.append(f"{key}: unknown view key (known: "
                             f"{', '.join(VIEW_PREFIX + name for name in readers)})")
@@ -206,6 +214,22 @@ def parse_view(query: str) -> ViewLink:
         except ValueError as error:
             problems.append(f"{key}: {error}, got {text!r}")
     return ViewLink(changes, tuple(problems))
+
+
+def controller_set(text: str) -> tuple[str, ...]:
+    """The controllers named in "antsmc,ntsmc", in `sims.controllers.TABLE`'s order;
+    ValueError for an unknown name or an empty list."""
+    names = [name.strip().lower() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in EVERY_CONTROLLER]
+    if unknown or not names:
+        raise ValueError("must be one or more of " + ", ".join(EVERY_CONTROLLER)
+                         + ", separated by commas")
+    return tuple(name for name in EVERY_CONTROLLER if name in names)
+
+
+def _is_setting(key: str) -> bool:
+    """A key of the link's config (not viser's, not the view's, not the controller set)."""
+    return key not in VISER_KEYS and key != CONTROLLERS_KEY and not key.startswith(VIEW_PREFIX)
 
 
 def _plot(text: str) -> str:
@@ -282,7 +306,7 @@ def parse_query(query: str) -> Link:
     problems: list[ConfigError] = []
     seen: set[str] = set()
     for key, text in _pairs(query):
-        if key in VISER_KEYS or key.startswith(VIEW_PREFIX):
+        if not _is_setting(key):
             continue
         if key in seen:
             problems.append(ConfigError(key, "is given twice in the link"))
@@ -317,8 +341,7 @@ def open_link(url: str | None, default_preset: str) -> tuple[Link, LinkError | N
         default preset's and the error saying what was wrong.
     """
     query = query_part(url or "")
-    if not [key for key, _ in _pairs(query)
-            if key not in VISER_KEYS and not key.startswith(VIEW_PREFIX)]:
+    if not [key for key, _ in _pairs(query) if _is_setting(key)]:
         return Link(default_preset, sims.preset(default_preset)), None
     try:
         return parse_query(query), None

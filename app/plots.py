@@ -1,4 +1,4 @@
-"""Per-joint uPlot charts of the three controllers, decimated with a min/max envelope.
+"""Per-joint uPlot charts of the chosen controllers, decimated with a min/max envelope.
 
 `envelope` is the one decimation: a pure numpy function of a sampled series and bucket
 edges. Each bucket keeps its minimum and its maximum in the order they occur, so a
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sims import CONTROLLERS, SimulationResult
-from sims.controllers import COLOURS, OTHERS, PROPOSED
+from sims.controllers import COLOURS, OTHERS, PROPOSED, TABLE
 from sims.joints import SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
 
@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from .overlay import Overlay
 
 COLORS = COLOURS
+EVERY_CONTROLLER: tuple[str, ...] = tuple(row.name for row in TABLE)  # TABLE's order
 # Drawing order: the baselines first, the proposed law last (on top, and last in the
 # legend); overlays of kept runs under the current ones.
 DRAW_ORDER = (*OTHERS, PROPOSED)
@@ -86,11 +87,13 @@ QUANTITIES: dict[str, Quantity] = {
 
 @dataclass(frozen=True)
 class View:
-    """What the plot panel shows."""
+    """What the plot panel shows: the runs of `controllers` (the tab's chosen set, the
+    ones it runs), of those the `visible` ones."""
 
     quantity: str = "Angle"
     log_error: bool = False
-    visible: tuple[str, ...] = CONTROLLERS
+    visible: tuple[str, ...] = EVERY_CONTROLLER
+    controllers: tuple[str, ...] = CONTROLLERS
     time_range: tuple[float, float] | None = None  # s; None: the whole run
     presenter: bool = False  # axis fonts for a projector (see app.presenter)
 
@@ -152,7 +155,7 @@ def chart_data(
         listed = 0
         for name in DRAW_ORDER:
             result = runs_of.get(name)
-            if name not in view.visible or result is None:
+            if name not in view.visible or name not in view.controllers or result is None:
                 continue
             values = quantity.read(result)
             if values is None:
@@ -178,7 +181,7 @@ def _with_references(data: list[np.ndarray], series: list[dict], case: str,
     levels, styles = [], []
     unit = "" if view.presenter else " rad"
     for names, k in stated_error_orders(case):
-        if not set(names) & set(view.visible):
+        if not set(names) & set(view.visible) & set(view.controllers):
             continue
         who = ", ".join(name.upper() for name in names)
         levels.append(np.full(len(data[0]), float(k)))

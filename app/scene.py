@@ -38,6 +38,7 @@ from app.joint_poses import (
 )
 from app.viser_compat import drawn_joints
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
+from sims.controllers import TABLE
 from sims.robots.puma560.parameters import tool_positions
 
 from .plots import COLORS
@@ -148,8 +149,9 @@ class ArmScene:
     """Scene nodes of one client. Not thread-safe: the session serialises calls.
 
     It draws one of three things: the followed run's arm with a ghost at the reference
-    (`ONE_ARM`), the three controllers' arms side by side (`SIDE_BY_SIDE`, built on
-    first use from the meshes already loaded, then shown and hidden), or, while
+    (`ONE_ARM`), the arms of the controllers whose runs it follows side by side
+    (`SIDE_BY_SIDE`, one per controller, each built on first use from the meshes already
+    loaded, then shown and hidden), or, while
     teaching, the arm alone at angles set by hand. Either layout may magnify the
     tracking error (`show(magnification=k)`).
     """
@@ -204,7 +206,19 @@ class ArmScene:
             runs: every controller's run, for the side-by-side arms.
         """
         self._followed, self._runs = result, dict(runs or {})
+        arms_before = len(self.side_names)
         self._retrack()
+        if self.layout == SIDE_BY_SIDE:
+            self._show_layout()
+            if len(self.side_names) != arms_before:
+                self._set_camera(SIDE_BY_SIDE)
+
+    @property
+    def side_names(self) -> tuple[str, ...]:
+        """The controllers whose arms stand side by side: those of the runs followed (the
+        paper's three before any), in TABLE's order."""
+        named = [row.name for row in TABLE if row.name in self._runs]
+        return tuple(named) or CONTROLLERS
 
     def show(self, *, layout: str | None = None, magnification: float | None = None) -> None:
         """Switch the layout (`ONE_ARM`, `SIDE_BY_SIDE`) or the error magnification k
@@ -218,8 +232,6 @@ class ArmScene:
             self.layout = layout
         if magnification is not None:
             self.magnification = float(magnification)
-        if self.layout == SIDE_BY_SIDE:
-            self._build_side_arms()
         self._retrack()
         self._show_layout()
         if camera:
@@ -280,6 +292,8 @@ class ArmScene:
 
     def _retrack(self) -> None:
         """Poses for the followed run and, when side by side, for every run."""
+        if self.layout == SIDE_BY_SIDE:
+            self._build_side_arms()
         k = self.magnification
         self.track = None if self._followed is None else PoseTrack(self._followed, self.arm, k)
         for name, side in self.side.items():
@@ -293,16 +307,17 @@ class ArmScene:
             side.shown_frame = None
 
     def _build_side_arms(self) -> None:
-        """The three controllers' arms, once per tab, from the model already loaded."""
-        if self.side:
+        """The arms of the side-by-side controllers not built yet (each once per tab),
+        from the model already loaded."""
+        missing = [name for name in self.side_names if name not in self.side]
+        if not missing:
             return
         zero = np.zeros(len(self.arm.actuated))
         with _BUILD_LOCK:
             urdf = shared_urdf()
-            for i, name in enumerate(CONTROLLERS):
+            for name in missing:
                 root_name = f"/side/{name}"
-                root = self._scene.add_frame(root_name, show_axes=False, visible=False,
-                                             position=(0.0, (i - 1) * SIDE_SPACING, 0.0))
+                root = self._scene.add_frame(root_name, show_axes=False, visible=False)
                 frames = JointFrames(ViserUrdf(self._client, urdf, root_node_name=root_name,
                                                mesh_color_override=_tint(COLORS[name])))
                 frames.place(zero)
@@ -317,16 +332,22 @@ class ArmScene:
         self._roots["/arm"].visible = one
         self._roots["/ghost"].visible = one and not self.teaching
         self._roots["/traces"].visible = one
-        self._grid.height = SIDE_SPACING * len(CONTROLLERS) + 0.6 if side_by_side else 2.0
+        names = self.side_names
+        self._grid.height = SIDE_SPACING * max(len(names), 1) + 0.6 if side_by_side else 2.0
         magnified = "" if self.magnification == 1.0 else f"error x{self.magnification:g}"
         self._label.text = magnified
         self._label.visible = one and not self.teaching and bool(magnified)
         for name, side in self.side.items():
-            side.root.visible = side_by_side
+            side.root.visible = side_by_side and name in names
+            if name in names:  # a row centred on the ground's middle
+                side.root.position = (0.0, side_offset(names.index(name), len(names)), 0.0)
             side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
 
     def _set_camera(self, layout: str) -> None:
         position, look_at = CAMERAS[layout]
+        if layout == SIDE_BY_SIDE:  # further back for a row longer than three
+            away = max(1.0, (len(self.side_names) - 1) / 2)
+            position = tuple(a + away * (p - a) for p, a in zip(position, look_at, strict=True))
         self._client.camera.position = position
         self._client.camera.look_at = look_at
 
@@ -346,6 +367,12 @@ class ArmScene:
             points = tool_positions(finite).astype(np.float32)
             self._scene.add_point_cloud(name, points, rgb, point_size=size,
                                         point_shape="circle", point_shading="flat")
+
+
+def side_offset(index: int, count: int) -> float:
+    """The y (m) of the base of arm `index` of a row of `count`, `SIDE_SPACING` apart and
+    centred on y = 0 (a row of three at -1.8, 0, 1.8)."""
+    return (index - (count - 1) / 2) * SIDE_SPACING
 
 
 def _tint(hex_color: str) -> tuple[float, float, float]:

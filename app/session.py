@@ -41,6 +41,7 @@ from sims.warm_up import FIRST_START_TEXT
 
 from . import limits, links, typed_input
 from .clock import Clock
+from .controller_set import ControllerSet
 from .controls import ParameterControls
 from .fair_share import Turns
 from .history import MAX_BYTES, RunHistory
@@ -103,6 +104,8 @@ class Session:
         self._quiet = QuietWrites()  # our own writes of the parameter widgets
         self.page_url = page_url
         opened, link_error = links.open_link(page_url, DEFAULT_PRESET)
+        opened_view = links.parse_view(links.query_part(page_url or ""))
+        chosen = opened_view.changes.get("controllers", sims.CONTROLLERS)
         self.config: SimulationConfig = opened.config
         self.status = "starting"
         self.runs_shown = 0
@@ -118,7 +121,7 @@ class Session:
         gui = client.gui
         with client.atomic():
             self._build_plot_panel(gui)
-            self._build_control_panel(gui)
+            self._build_control_panel(gui, chosen)
             self.scene = ArmScene(client)
         self.view_controls.attach(playback=self.playback, scene=self.scene,
                                   history=self.history, link=self.link)
@@ -128,13 +131,13 @@ class Session:
             on_progress=self._on_progress, on_error=self._on_error,
             name=f"simulation-worker-{client.client_id}")
         self.clock.add(self.playback)
-        self.worker.submit(self.config)
+        self.worker.submit(self.config, chosen)
         self.files.mark_preset(self.config)
         if link_error is not None:
             self.notify("Invalid link", f"{link_error}. The default settings are shown.",
                         color="red")
-        opened_view = links.parse_view(links.query_part(page_url or ""))
         self.view_controls.open_view(opened_view.changes, self.presenter.checkbox)
+        self._show_arm_choices()
         if opened_view.problems:  # a bad view key is only said
             self.notify("Link: view keys skipped", "; ".join(opened_view.problems),
                         color="yellow")
@@ -150,10 +153,15 @@ class Session:
     def view(self) -> View:
         return self.view_controls.view
 
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The tab's set of controllers: the ones it runs and shows."""
+        return self.view_controls.view.controllers
+
     # Construction.
-    def _build_control_panel(self, gui) -> None:
+    def _build_control_panel(self, gui, chosen: tuple[str, ...]) -> None:
         gui.add_markdown("**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
-                         "Every change reruns all three controllers.")
+                         "Every change reruns the chosen controllers.")
         self._status = gui.add_html(status_html(self.status, 0))
         self._progress = gui.add_progress_bar(0.0, animated=False)
         view = self.view_controls
@@ -179,6 +187,10 @@ class Session:
             self.link = PageLink(gui, self.client, self.config,
                                  call_later=self.clock.call_later, page_url=self.page_url,
                                  decimals=lambda name: widget_decimals(self.controls, name))
+        with gui.add_folder("Controllers"):
+            self.controller_set = ControllerSet(
+                gui, chosen, on_change=self.set_controllers, user=self._user,
+                notify=lambda title, body: self.notify(title, body, color="yellow"))
         self.controls = ParameterControls(
             gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
 
@@ -269,9 +281,29 @@ class Session:
         asked for at once, before the widgets are rewritten (which takes a while), so
         whoever sees the new `config` also finds its run pending or done."""
         self.config = config
-        self.worker.submit(config)
+        self.worker.submit(config, self.controllers)
         self.history.on_change(config)
         self.link.show(config)
+
+    def set_controllers(self, chosen: tuple[str, ...]) -> None:
+        """Run and show `chosen` (a non-empty set, in `sims.controllers.TABLE`'s order)
+        from now on, in the widgets too."""
+        self.playback.touch()
+        with self._config_lock:
+            if chosen == self.controllers:
+                return
+            self.worker.submit(self.config, chosen)
+            self.controller_set.show(chosen)
+            self.view_controls.set_view(controllers=chosen)
+            self._show_arm_choices()
+
+    def _show_arm_choices(self) -> None:
+        """The "Arm shows" choices: the set's controllers, the one the arm follows chosen."""
+        arm = self.playback_controls.arm
+        titles = tuple(sims.CONTROLLER_NAMES[name] for name in self.controllers)
+        if tuple(arm.options) != titles:
+            arm.options = titles
+        arm.value = sims.CONTROLLER_NAMES[self.view_controls.arm_controller]
 
     def _config_in_force(self) -> SimulationConfig:
         with self._config_lock:

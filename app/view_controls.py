@@ -15,11 +15,12 @@ import time
 from collections.abc import Callable
 
 import sims
-from sims import CONTROLLER_NAMES, CONTROLLERS
+from sims import CONTROLLER_NAMES
+from sims.controllers import PROPOSED
 
 from .history_panel import HistoryPanel
 from .page_link import PageLink
-from .plots import COLORS, QUANTITIES, View
+from .plots import COLORS, EVERY_CONTROLLER, QUANTITIES, View
 from .robustness import BandedCharts
 from .scene import ArmScene, Playback
 from .summary import metrics_html
@@ -61,11 +62,12 @@ class ViewControls:
                                         "(upper envelope), errors span 1e-6 to 1e-1 rad.")
         self.log_box.on_update(user(lambda: self.set_view(log_error=self.log_box.value)))
         self.visible = {}
-        for name in CONTROLLERS:
+        for name in EVERY_CONTROLLER:  # a box per controller of the set (the others hidden)
             box = gui.add_checkbox(f"show {name.upper()}", True,
-                                   hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}")
+                                   hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}",
+                                   visible=name in self.view.controllers)
             box.on_update(user(lambda: self.set_view(visible=tuple(
-                n for n in CONTROLLERS if self.visible[n].value))))
+                n for n in EVERY_CONTROLLER if self.visible[n].value))))
             self.visible[name] = box
         self.charts = BandedCharts(gui)
         self.metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
@@ -84,7 +86,9 @@ class ViewControls:
     def set_view(self, **changes) -> None:
         """Change the view (`app.plots.View` fields as keywords; none: redraw)."""
         with self.lock:
-            self.view = View(**{**self.view.__dict__, **changes})
+            old, self.view = self.view.controllers, View(**{**self.view.__dict__, **changes})
+            if self.view.controllers != old:
+                self._controllers_changed()
             self.draw_charts()
             self._link.show_view(self.view)
 
@@ -112,10 +116,19 @@ class ViewControls:
             self.draw_charts()
             self._history.refresh_table(self.results)
 
+    def _controllers_changed(self) -> None:
+        """Under `lock`: the set's show boxes, and an arm that follows one of the set."""
+        for name, box in self.visible.items():
+            box.visible = name in self.view.controllers
+        if self.arm_controller not in self.view.controllers:
+            chosen = self.view.controllers
+            self.arm_controller = PROPOSED if PROPOSED in chosen else chosen[0]
+
     def select_arm(self, title: str) -> None:
         """The arm follows the controller called `title` (`sims.CONTROLLER_NAMES`)."""
         with self.lock:
-            self.arm_controller = next(n for n in CONTROLLERS if CONTROLLER_NAMES[n] == title)
+            self.arm_controller = next(
+                n for n in EVERY_CONTROLLER if CONTROLLER_NAMES[n] == title)
             self.draw_traces()
 
     def draw_charts(self) -> None:
@@ -131,5 +144,7 @@ class ViewControls:
         """Under `lock`: the arm follows its controller's run and draws its traces."""
         if self.results is not None:
             name = self.arm_controller
+            if name not in self.results:  # a run of the set before this one
+                name = PROPOSED if PROPOSED in self.results else next(iter(self.results))
             self._scene.follow(self.results[name], runs=self.results)
             self._scene.set_traces(self.results[name], COLORS[name])

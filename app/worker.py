@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A completed run of every controller under one config."""
+    """A completed run of the requested controllers (the keys of `results`) under one config."""
 
     config: SimulationConfig
     results: dict[str, SimulationResult]
@@ -49,15 +49,18 @@ class RunOutcome:
     index: int  # 1 for the first run the worker started, 2 for the next, ...
 
 
+_Request = tuple[SimulationConfig, tuple[str, ...]]  # a config and the controllers to run
+
+
 class _Run:
     """One request in flight. `fractions` is written by pool threads (one slot each)."""
 
-    def __init__(self, worker: SimulationWorker, config: SimulationConfig, index: int):
+    def __init__(self, worker: SimulationWorker, request: _Request, index: int):
         self.worker = worker
-        self.config = config
+        self.config, self.controllers = request
         self.index = index
         self.started = time.perf_counter()
-        self.fractions = dict.fromkeys(worker.controllers, 0.0)
+        self.fractions = dict.fromkeys(self.controllers, 0.0)
         self.stopped = False  # sticky: once one controller stops, all of them do
 
     def fraction(self) -> float:
@@ -86,7 +89,7 @@ class _Run:
         return (time.perf_counter() - self.started) * (1.0 - done) / done
 
 
-class SimulationWorker(MailboxThread[SimulationConfig]):
+class SimulationWorker(MailboxThread[_Request]):
     """Runs `sims.simulate` for each controller on a shared pool, latest request first.
 
     Args:
@@ -99,7 +102,7 @@ class SimulationWorker(MailboxThread[SimulationConfig]):
         on_result: called with a `RunOutcome` after each completed (not cancelled) run.
         on_progress: called with the mean completed fraction (0..1) while a run is going.
         on_error: called with the exception if a run raised.
-        controllers: which controllers to run for each request.
+        controllers: which controllers to run for a request that names none.
         finish_grace_s: a run expected to end within this time is not cancelled.
         settle_s: a run starts once no new request came for this long...
         max_settle_s: ...or this long after the request it would serve.
@@ -142,10 +145,12 @@ class SimulationWorker(MailboxThread[SimulationConfig]):
         self.runs_cancelled = 0
         self._start_thread()
 
-    def submit(self, config: SimulationConfig) -> None:
-        """Ask for a run of `config`, replacing any request not yet started."""
+    def submit(self, config: SimulationConfig,
+               controllers: tuple[str, ...] | None = None) -> None:
+        """Ask for a run of `config` by `controllers` (None: the worker's own), replacing
+        any request not yet started."""
         with self._cond:
-            if self._put(config):
+            if self._put((config, controllers or self.controllers)):
                 self.requests += 1
 
     # `wait_idle` (a result is delivered before the worker is idle) and `close` (the run
@@ -162,11 +167,11 @@ class SimulationWorker(MailboxThread[SimulationConfig]):
                 if wait_s <= 0 or not self._cond.wait_for(
                         lambda seen=seen: self._closed or self.requests != seen, wait_s):
                     break
-            config = self._take()
-            if config is None:
+            request = self._take()
+            if request is None:
                 return None
             self.runs_started += 1
-            return _Run(self, config, self.runs_started)
+            return _Run(self, request, self.runs_started)
 
     def _loop(self) -> None:
         while (run := self._take_request()) is not None:
@@ -180,7 +185,7 @@ class SimulationWorker(MailboxThread[SimulationConfig]):
 
     def _execute(self, run: _Run) -> None:
         configs = {name: run.config.with_values({"controller": name})
-                   for name in self.controllers}
+                   for name in run.controllers}
         cached = {name: self._cache.get(c) for name, c in configs.items()} if self._cache else {}
         for name, result in cached.items():
             if result is not None:
@@ -202,7 +207,7 @@ class SimulationWorker(MailboxThread[SimulationConfig]):
         if self._cache is not None:
             for result in computed.values():
                 self._cache.put(result)
-        results = {name: cached.get(name) or computed[name] for name in self.controllers}
+        results = {name: cached.get(name) or computed[name] for name in run.controllers}
         outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index)
         self.last_run_s = outcome.wall_time_s
         if not self._closed:
