@@ -43,6 +43,7 @@ from sims.study.tune import (
     TuneSpec,
     build_space,
     evaluate_point,
+    parse_max_torque,
     score,
     tune,
 )
@@ -56,7 +57,7 @@ OBJECTIVE_CHOICES = {
     " + ".join(OBJECTIVE_LABELS[name][0] for name in chosen): chosen
     for size in (2, 3) for chosen in itertools.combinations(OBJECTIVES, size)}
 DEFAULT_OBJECTIVES = ("max_abs_error", "chattering")
-NO_TORQUE_BOUND = 0.0  # the constraint's field at this: no bound
+DEFAULT_TORQUE_BOUND = "rating"  # sims tune's --max-torque default: each joint's rated torque
 PAPER_PRESETS = PRESET_PAIRS[0]
 ALL = "all three"
 NO_CHOICE = "–"
@@ -191,10 +192,11 @@ class TuningPanel(BackgroundPanel):
                                    if chosen == DEFAULT_OBJECTIVES),
                 hint="Minimised together; the chart shows the first two. Peak |τ| is over "
                      "the first 0.5 s, worst joint.")
-            self.max_torque = gui.add_number(
-                "Max peak |τ| (N m)", NO_TORQUE_BOUND, min=0.0, step=10.0,
-                hint="Constraint (sims tune --max-torque): peak |τ| over the whole run, worst "
-                     "joint, at most this. 0: no bound.")
+            self.max_torque = gui.add_text(
+                "Max peak |τ| (N m)", DEFAULT_TORQUE_BOUND,
+                hint="Constraint (sims tune --max-torque): peak |τ| over the whole run. rating: "
+                     "each joint within its rated torque (97.6 / 186.4 / 89.4 N m); a number: "
+                     "every joint at most this; none: no bound.")
             self.trials = gui.add_slider("Trials each", MIN_TRIALS, MAX_TRIALS, 4, DEFAULT_TRIALS)
             self.limit = gui.add_slider("Time limit (s)", MIN_LIMIT_S, MAX_LIMIT_S, 5,
                                         DEFAULT_LIMIT_S, hint="For the whole job.")
@@ -225,10 +227,10 @@ class TuningPanel(BackgroundPanel):
             n for n in CONTROLLERS if CONTROLLER_NAMES[n] == chosen)
         trials, limit_s = int(self.trials.value), float(self.limit.value)
         objectives = OBJECTIVE_CHOICES[self.objectives.value]
-        bound = float(self.max_torque.value)
         try:  # the bound as sims tune checks it
+            max_torque = parse_max_torque(str(self.max_torque.value))
             TuneSpec(base=config, space=build_space(config.controller), objectives=objectives,
-                     max_torque=None if bound == NO_TORQUE_BOUND else bound)
+                     max_torque=max_torque)
         except ConfigError as error:
             self._status.content = self._status_html(f"cannot start: {error}")
             return
@@ -240,7 +242,6 @@ class TuningPanel(BackgroundPanel):
             if getattr(self.chart, name) != value:
                 setattr(self.chart, name, value)
         self._status.content = self._status_html("starting")
-        max_torque = None if bound == NO_TORQUE_BOUND else bound
         self._runner.start(lambda stopped: self._run(config, controllers, trials, limit_s,
                                                      objectives, max_torque, stopped))
 
@@ -264,7 +265,8 @@ class TuningPanel(BackgroundPanel):
 
     # The runner's thread.
     def _run(self, config: SimulationConfig, controllers: tuple[str, ...], trials: int,
-             limit_s: float, objectives: tuple[str, ...], max_torque: float | None,
+             limit_s: float, objectives: tuple[str, ...],
+             max_torque: float | tuple[float, ...] | None,
              stopped: Callable[[], bool]) -> None:
         started = time.monotonic()
         for k, name in enumerate(controllers):
