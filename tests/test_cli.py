@@ -123,6 +123,53 @@ def test_compare_prints_all_three_controllers_side_by_side(capsys, tmp_path):
     assert set(json.loads((tmp_path / "c.json").read_text())) == {"antsmc", "smc", "ntsmc"}
 
 
+def test_compare_takes_any_set_of_controllers_the_rivals_included(capsys, tmp_path):
+    path = tmp_path / "c.json"
+    arguments = ["compare", "--controllers", "antsmc,sta,ctpd", "--duration", "1", "--set",
+                 "window_start=0.5", "--json", str(path)]  # fmt: skip
+    assert main(arguments) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].startswith("case sign (Computed-torque PD: no switching), dt =")
+    header = [line for line in out.splitlines() if "Proposed ANTSMC" in line][0]
+    assert "Super-twisting" in header and "Computed-torque PD" in header
+    assert "NTSMC" not in header.replace("ANTSMC", "")
+    assert list(json.loads(path.read_text())) == ["antsmc", "sta", "ctpd"]
+
+
+@pytest.mark.parametrize("names", ["antsmc,pid", "", " , "])
+def test_compare_refuses_an_unknown_or_empty_controller_list_in_one_line(names, capsys):
+    assert main(["compare", "--controllers", names, "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --controllers: must be a comma-")
+
+
+@pytest.mark.parametrize("controller", ["sta", "ctpd"])
+def test_run_takes_a_rival_and_refuses_its_gains_out_of_range(controller, capsys):
+    assert main(["run", "--controller", controller, "--duration", "0.5", "--set",
+                 "window_start=0.1"]) == 0  # fmt: skip
+    assert capsys.readouterr().out.startswith(("Super-twisting, case sign", "Computed-torque PD, "
+                                               "no switching"))  # fmt: skip
+    gain = {"sta": "sta.k2", "ctpd": "ctpd.kd"}[controller]
+    assert main(["run", "--controller", controller, "--set", f"{gain}=-1"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"error: {gain}: must be in (0, {'10000' if gain == 'sta.k2' else '1000'}], got -1.0"]
+
+
+def test_sweep_and_tune_take_the_rivals(tmp_path, capsys):
+    table = tmp_path / "sweep.csv"
+    assert main(["sweep", "--controllers", "sta,ctpd", "--duration", "0.5", "--set",
+                 "window_start=0.1", "--out", str(table), "--quiet"]) == 0  # fmt: skip
+    rows = [line.split(",") for line in table.read_text().splitlines()]
+    assert rows[0][1] == "controller" and [row[1] for row in rows[1:]] == ["sta", "ctpd"]
+    out = tmp_path / "tune"
+    assert main(["tune", "--controller", "ctpd", "--trials", "2", "--population", "2",
+                 "--duration", "0.5", "--set", "window_start=0.1", "--max-torque", "none",
+                 "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    front = (out / "front.csv").read_text().splitlines()
+    assert front[0].startswith("controller,case,trial,ctpd.kp,ctpd.kd,")
+    assert all(line.startswith("ctpd,sign,") for line in front[1:]) and len(front) > 1
+
+
 def test_bench_writes_its_figures(tmp_path):
     path = tmp_path / "bench.json"
     # The sweep section has its own test (tests/test_sweep.py): here the kernel figures.

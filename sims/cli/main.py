@@ -1,6 +1,7 @@
 """`python -m sims`: the simulations of Vo & Kang (2018) on a PUMA560, from the shell.
 
-    python -m sims compare --case sign            # the three controllers side by side
+    python -m sims compare --case sign            # the paper's three controllers side by side
+    python -m sims compare --controllers antsmc,sta,ctpd   # any of them, the rivals included
     python -m sims run --controller antsmc --set antsmc.g0=20 --json run.json
     python -m sims COMMAND --help                 # a command's flags
 
@@ -25,7 +26,8 @@ from sims.cli import tune as tune_cli
 from sims.cli.base_flags import add_base_flags, base_config
 from sims.cli.command import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE  # the tests' name for it
 from sims.cli.command import EXIT_DIVERGED, CommandParser, manual_parser, run_command
-from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.config import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.controllers import controller
 from sims.metric_table import comparison_rows
 from sims.parameters import PARAMETERS
 from sims.result import DIVERGED, SimulationResult
@@ -65,12 +67,17 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from sims.study.sweep import parse_names  # the sweep's parser, loaded when needed
+
+    names = parse_names(args.controllers, ALL_CONTROLLERS, "--controllers")
     config = base_config(args)
-    results = simulate_all(config)
+    results = simulate_all(config, names)
     if args.json:
         _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
     window = f"window [{config.window_start:g}, {config.duration:g}] s"
-    print(f"case {config.case}, dt = {config.dt:g} s, {window}")
+    unswitched = [CONTROLLER_NAMES[n] for n in names if not controller(n).switching]
+    no_switching = f" ({', '.join(unswitched)}: no switching)" if unswitched else ""
+    print(f"case {config.case}{no_switching}, dt = {config.dt:g} s, {window}")
     print(comparison_table(results))
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
@@ -98,15 +105,18 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser,
                                      title="commands", metavar="COMMAND")
     run = _add_command(commands, "run", "one controller, a summary and optional exports")
-    run.add_argument("--controller", choices=CONTROLLERS, default="antsmc",
+    run.add_argument("--controller", choices=ALL_CONTROLLERS, default="antsmc",
                      help="the controller to run")
     add_base_flags(run)
     run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON "
                      "(- for stdout)")
     run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ (- for stdout)")
     run.set_defaults(handler=_run, stdout_flags={"json": ".json", "npz": ".npz"})
-    compare = _add_command(commands, "compare", "all three controllers, metrics side by side")
+    compare = _add_command(commands, "compare", "several controllers (the paper's three by "
+                           "default), metrics side by side")
     add_base_flags(compare)
+    compare.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="NAMES",
+                         help=f"comma-separated, of {', '.join(ALL_CONTROLLERS)}")
     compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON "
                          "(- for stdout)")
     compare.set_defaults(handler=_compare, stdout_flags={"json": ".json"})

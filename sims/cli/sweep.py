@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from sims.cli.base_flags import add_base_flags, base_config
-from sims.config import CONTROLLERS
+from sims.config import ALL_CONTROLLERS
 from sims.parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="N seeded plants from the mismatch, disturbance and noise "
         "settings, the same N for every controller and point",
     )
-    parser.add_argument("--controllers", help=f"comma-separated, of {', '.join(CONTROLLERS)}")
+    parser.add_argument("--controllers", help=f"comma-separated, of {', '.join(ALL_CONTROLLERS)}")
     parser.add_argument("--cases", help="comma-separated, of sign, sat")
     parser.add_argument(
         "--scheduler",
@@ -93,7 +93,7 @@ def spec_from_args(args: argparse.Namespace):
         design=args.design,
         seed=args.seed,
         monte_carlo=args.monte_carlo,
-        controllers=(sweep.parse_names(args.controllers, CONTROLLERS, "--controllers")
+        controllers=(sweep.parse_names(args.controllers, ALL_CONTROLLERS, "--controllers")
                      if args.controllers else ()),
         cases=sweep.parse_names(args.cases, sweep.CASES, "--cases") if args.cases else (),
     )  # fmt: skip

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from sims.cli.base_flags import add_base_flags, base_config, parse_assignments
-from sims.config import CONTROLLERS
+from sims.config import ALL_CONTROLLERS, CONTROLLERS
 from sims.parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
@@ -30,7 +30,7 @@ RESERVED = {"controller": "is chosen with --controller"}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of `python -m sims tune`."""
     add = parser.add_argument
-    add("--controller", default="antsmc", choices=(*CONTROLLERS, "all"),
+    add("--controller", default="antsmc", choices=(*ALL_CONTROLLERS, "all"),
         help="the controller to tune, or all (each with the same budget)")
     add_base_flags(parser, "of the base")
     add("--space", action="append", default=[], metavar="NAME=LOW:HIGH[:log]",
@@ -79,7 +79,7 @@ def build_specs(args: argparse.Namespace) -> list:
     tuned_groups = set(controllers)
     for dimension in overrides:
         group = dimension.name.split(".")[0]
-        if group in CONTROLLERS and group not in tuned_groups:
+        if group in ALL_CONTROLLERS and group not in tuned_groups:
             raise ConfigError(dimension.name, f"is a gain of {group}, which is not tuned here "
                                               f"(--controller {args.controller})")
     objectives = tuple(name.strip() for name in args.objectives.split(",") if name.strip())

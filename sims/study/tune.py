@@ -51,7 +51,7 @@ from optuna.storages import JournalStorage
 from optuna.storages.journal import BaseJournalBackend, JournalFileBackend
 
 from sims.config import SimulationConfig
-from sims.controllers import CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS
 from sims.controllers import TABLE as CONTROLLER_TABLE
 from sims.metric_table import metric
 from sims.parameters import ConfigError, Parameter, parameter
@@ -75,7 +75,7 @@ STUDY_FILE = "study.log"
 
 # Settings that define the problem (plant, reference, step, horizon) are not gains:
 # tuning them would change the question, not answer it.
-TUNABLE_GROUPS = CONTROLLERS
+TUNABLE_GROUPS = ALL_CONTROLLERS
 TUNABLE_TOP = ("eps",)
 DEFAULT_GAINS = {law.name: law.tuned for law in CONTROLLER_TABLE}
 
