@@ -89,10 +89,11 @@ def test_a_tuned_front_is_mutually_non_dominated():
 # The optimiser.
 def test_optimiser_finds_the_best_smc_slope_of_a_dense_grid():
     # On a 1 s horizon, max |e| of SMC in Case 2 has an interior minimum in c (about 20/s,
-    # the other gains at the paper's): a dense grid gives it, the tuner must find it.
+    # the other gains at the paper's): a dense grid gives it, the tuner must find it. The
+    # grid is unconstrained, so is the tuner (near c = 20 joint 1 passes its rating).
     spec = short_spec(space=[parse_dimension("smc.c=1:100:log")],
                       fixed=("smc.phi", "smc.psi", "smc.eta"), objectives=("max_abs_error",),
-                      population=10)  # fmt: skip
+                      population=10, max_torque=None)  # fmt: skip
     grid = np.geomspace(1.0, 100.0, 200)
     rows = evaluate_in_process([spec.base.with_values({"smc.c": c}) for c in grid])
     grid_errors = rows[[f"max_abs_error_{j}" for j in (1, 2, 3)]].max(axis=1).to_numpy()
