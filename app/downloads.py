@@ -21,7 +21,8 @@ def download(kind: str, config: SimulationConfig, results: dict[str, SimulationR
     """Send the file of `kind` (a key of `KINDS`): the config in force, or the runs shown
     (with the overlays), which the first run has to bring."""
     if kind == "json":
-        send(export.file_name(config.case, CONTROLLERS, "config", "json"),
+        shown = tuple(results) if results else CONTROLLERS  # the tab's set, once it ran
+        send(export.file_name(config.case, shown, "config", "json"),
              config.to_json().encode())
         return
     if results is None:

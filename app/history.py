@@ -1,6 +1,6 @@
 """Run history: every finished run of a tab, kept to compare, like a data inspector.
 
-`RunHistory` (pure, no GUI) keeps each run of the three controllers that reaches the tab,
+`RunHistory` (pure, no GUI) keeps each run of the tab's controllers that reaches it,
 newest last, up to `MAX_RUNS` runs and `MAX_BYTES` of time series; the oldest runs go
 first (shown overlays after the others) and `add` says which went. The tab keeps a run
 in the compact form of `app.kept_runs` (what the charts and tables read), so twenty
@@ -31,8 +31,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import sims
-from sims import CONTROLLERS, PARAMETERS, SimulationConfig, SimulationResult
-from sims.controllers import CASES
+from sims import PARAMETERS, SimulationConfig, SimulationResult
+from sims.controllers import ALL_CONTROLLERS, CASES
 from sims.parameters import Parameter
 
 from .links import nearest_preset
@@ -53,13 +53,13 @@ TRANSIENT_S = 2.0
 MAX_NOTED_CHANGES = 1000
 NAMED_CHANGES = 2  # an automatic name lists this many changed settings, then "+N more"
 CASE_LABELS = {case.name: f"Case {case.number}" for case in CASES}
-IGNORED = ("controller",)  # every run holds all three controllers whatever this says
+IGNORED = ("controller",)  # every run holds the tab's set of controllers whatever this says
 NONE_SHOWN = "–"
 
 
 @dataclass(frozen=True)
 class HistoryEntry:
-    """One kept run of the three controllers.
+    """One kept run of the tab's set of controllers (the keys of `results`).
 
     Attributes:
         number: 1 for the tab's first run, counting up; reused only by the run that
@@ -118,7 +118,7 @@ def _short_names() -> dict[str, str]:
     for name, text in short.items():
         if counts[text] > 1 and "." in name:
             group = name.split(".", 1)[0]
-            short[name] = f"{group.upper() if group in CONTROLLERS else group} {text}"
+            short[name] = f"{group.upper() if group in ALL_CONTROLLERS else group} {text}"
     return short
 
 
@@ -319,12 +319,18 @@ class RunHistory:
 
     def overlays(self, current: Runs | None) -> list[Overlay]:
         """The shown runs but the current one (the newest, if it holds `current`), oldest
-        first; a run of another case than the current one has it in its label:
-        "Run 2: g₀ 20 (Case 1)"."""
+        first, each with the runs of the controllers `current` has (the tab's set; a run
+        with none of them is left out); a run of another case than the current one has it
+        in its label: "Run 2: g₀ 20 (Case 1)"."""
         case = None if not current else next(iter(current.values())).config.case
         newest = self.current_entry(current)
-        return [Overlay(overlay_label(e, case), e.key, e.config, e.results)
-                for e in self._entries if e.shown and e is not newest]
+        overlays = []
+        for e in self._entries:
+            runs = e.results if not current else {
+                name: run for name, run in e.results.items() if name in current}
+            if e.shown and e is not newest and runs:
+                overlays.append(Overlay(overlay_label(e, case), e.key, e.config, runs))
+        return overlays
 
     def current_entry(self, current: Runs | None) -> HistoryEntry | None:
         """The newest entry, if these runs (the ones on screen) are the ones last added."""

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from sims import CONTROLLERS, SimulationConfig, SimulationResult
+from sims import SimulationConfig, SimulationResult
 from sims.metric_table import metric
 from sims.parameters import BY_NAME, Parameter
 
@@ -35,7 +35,7 @@ from .history import (
 )
 from .kept_runs import keep
 from .panel import QuietWrites
-from .plots import COLORS
+from .plots import COLORS, EVERY_CONTROLLER
 
 # --- Tables ----------------------------------------------------------------------------
 
@@ -75,7 +75,7 @@ def comparison_html(current_name: str, current: Runs, overlays: Sequence[Overlay
                    for name, _, tip in columns)
     rows = []
     for label, attribute in COMPARED:
-        for controller in CONTROLLERS:
+        for controller in (name for name in EVERY_CONTROLLER if name in current):
             values = [_worst(runs.get(controller), attribute) for _, runs, _ in columns]
             present = [v for v in values if v is not None]
             best = min(present) if len(present) > 1 else None  # lower is better, each row

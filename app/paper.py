@@ -1,8 +1,9 @@
 """The "Paper" tab: every claim of the paper's Section IV-V checked on the tab's runs.
 
 The claims (`sims.paper.claims`) need both cases. The tab's own case is its nominal run
-(`on_result`); the other one, the same settings with `case` switched (one run of the
-three controllers), runs at BACKGROUND priority on the shared pool (`app.background`),
+(`on_result`: of the paper's three controllers, whatever set the tab runs; those not in
+its set run here too); the other one, the same settings with `case` switched (one run of
+the three controllers), runs at BACKGROUND priority on the shared pool (`app.background`),
 or comes from the shared result cache when some tab already ran it. Any newer change of
 the settings stops it; until it is in, its claims say "waiting for Case N". Each claim
 shows its verdict, what the paper says and the numbers measured, and has a button that
@@ -36,6 +37,8 @@ OTHER_CASE = {a.name: b.name for a, b in zip(CASES, reversed(CASES), strict=True
 # The plot (a key of app.plots.QUANTITIES) that shows each series a claim is about.
 PLOTS = {"tracking_error": "Error", "torque": "Torque", "sliding_variable": "Sliding s",
          "adaptive_gain": "Gain Ψ̂"}
+# The status line's addition when the tab runs another set than the paper's three.
+OWN_RUNS_NOTE = " (the claims are on the paper's three controllers, run here for them)"
 GROUPS = (*CASE_NUMBERS, "both")  # one folder per claim case, in this order
 COLORS = {"reproduced": "#2b8a3e", "not reproduced": "#c92a2a", "waiting": "#868e96"}
 MARKS = {"reproduced": "✓", "not reproduced": "✗", "waiting": "…"}
@@ -196,32 +199,44 @@ class PaperPanel(BackgroundPanel):
     # The runner's thread.
     def _run(self, outcome: RunOutcome, stopped: Callable[[], bool]) -> None:
         config = outcome.config
-        other = OTHER_CASE[config.case]
         stale = self._stale_check(config, stopped)
-        results = {config.case: outcome.results}
-        self._publish(config, results, stale)
-        configs = [config.with_values({"case": other, "controller": name})
-                   for name in CONTROLLERS]
-        runs = {c.controller: self._cache.get(c) if self._cache is not None else None
-                for c in configs}
-        missing = [c for c in configs if runs[c.controller] is None]
-        for result in run_batch(self._pool, self._turns, missing, stopped=stale,
-                                in_flight=self._turns.slots):
-            if result is None:
+        # The claims are on the paper's three, whatever set the tab runs.
+        note = "" if tuple(outcome.results) == CONTROLLERS else OWN_RUNS_NOTE
+        results: dict[str, dict[str, SimulationResult]] = {}
+        for case in (config.case, OTHER_CASE[config.case]):
+            have = outcome.results if case == config.case else {}
+            runs = self._paper_runs(config.with_values({"case": case}), have, stale)
+            if runs is None:
                 return  # stopped: a newer nominal result starts again
-            runs[result.config.controller] = result
-            if self._cache is not None:
-                self._cache.put(result)
-        if stale():
-            return
-        results[other] = runs
-        if self._publish(config, results, stale):
+            results[case] = runs
+            if len(results) == 1:  # this case's claims at once, the others' after their runs
+                self._publish(config, results, stale, note)
+        if self._publish(config, results, stale, note):
             with self._lock:
                 if self._nominal is outcome:
                     self._complete = config
 
+    def _paper_runs(self, config: SimulationConfig, have: dict[str, SimulationResult],
+                    stale: Callable[[], bool]) -> dict[str, SimulationResult] | None:
+        """The paper's three controllers' runs of `config`: those in `have`, the cached
+        ones, the others run here; None if stopped."""
+        configs = [config.with_values({"controller": name}) for name in CONTROLLERS]
+        runs = {c.controller: have.get(c.controller) or (
+            self._cache.get(c) if self._cache is not None else None) for c in configs}
+        missing = [c for c in configs if runs[c.controller] is None]
+        if not missing:
+            return runs
+        for result in run_batch(self._pool, self._turns, missing, stopped=stale,
+                                in_flight=self._turns.slots):
+            if result is None:
+                return None
+            runs[result.config.controller] = result
+            if self._cache is not None:
+                self._cache.put(result)
+        return None if stale() else runs
+
     def _publish(self, config: SimulationConfig, results: dict[str, dict[str, SimulationResult]],
-                 stale: Callable[[], bool]) -> bool:
+                 stale: Callable[[], bool], note: str = "") -> bool:
         """Show the claims' states for `results`; False (nothing shown) if stale."""
         states = claim_states(results)
         if stale():
@@ -233,7 +248,7 @@ class PaperPanel(BackgroundPanel):
                 card.content = content
             if button.label != label:
                 button.label = label
-        self._status.content = self._status_html(status_text(states, config))
+        self._status.content = self._status_html(status_text(states, config) + note)
         return True
 
     def _failed(self, error: BaseException) -> None:

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig, SimulationResult
+from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
 from sims.metric_table import metric
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
@@ -313,6 +313,7 @@ class RobustnessPanel(BackgroundPanel):
         with self._lock:
             previous, self._nominal = self._nominal, outcome
             kept = (previous is not None and previous.config == outcome.config
+                    and tuple(previous.results) == tuple(outcome.results)  # the same set
                     and self._settings == (self.enabled.value, int(self.plants.value),
                                            self._spread_values())
                     and (self._published is not None or self._runner.busy))
@@ -342,13 +343,13 @@ class RobustnessPanel(BackgroundPanel):
     # The runner's thread.
     def _run(self, outcome: RunOutcome, n: int, spread: dict[str, float],
              stopped: Callable[[], bool]) -> None:
-        config = outcome.config
+        config, chosen = outcome.config, tuple(outcome.results)  # the tab's set
         edges = nominal_edges(outcome.results)
         base = config.with_values(spread)
         plants = {name: monte_carlo_plants(base.with_values({"controller": name}), n,
-                                           MONTE_CARLO_SEED) for name in CONTROLLERS}
-        order = [plants[name][i] for i in range(n) for name in CONTROLLERS]
-        extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in CONTROLLERS}
+                                           MONTE_CARLO_SEED) for name in chosen}
+        order = [plants[name][i] for i in range(n) for name in chosen]
+        extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in chosen}
         rows: list[dict] = []
         next_draw = time.monotonic() + REDRAW_S
         stale = self._stale_check(config, stopped)
@@ -387,7 +388,7 @@ class RobustnessPanel(BackgroundPanel):
         state = "done" if done == n else "running"
         self._status.content = self._status_html(
             f"{state}: {done} of {n} plants per controller")
-        self._table.content = summary_html(table, len(rows), n * len(CONTROLLERS))
+        self._table.content = summary_html(table, len(rows), n * len(outcome.results))
         self._redraw()
 
     @staticmethod
