@@ -21,7 +21,7 @@ import pytest
 from sims import SimulationConfig, simulate
 from sims.cli.main import main, make_parser
 from sims.cli.tune import build_specs
-from sims.controllers import CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS
 from sims.parameters import ConfigError
 from sims.robots.puma560.parameters import TORQUE_RATING
 from sims.study import engine
@@ -209,7 +209,7 @@ def test_the_torque_bound_is_stored_with_the_study(max_torque):
 def test_all_tunes_every_controller_of_the_table_on_the_same_budget():
     args = make_parser().parse_args(["tune", "--controller", "all", "--out", "unused"])
     specs = build_specs(args)
-    assert [spec.controller for spec in specs] == list(CONTROLLERS)
+    assert [spec.controller for spec in specs] == list(ALL_CONTROLLERS)
     assert len({(spec.population, spec.max_torque, spec.objectives) for spec in specs}) == 1
 
 
@@ -280,7 +280,7 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
     for name in ("study.log", "front.csv", "reference.csv", "tuned_sat.png", "verdict.md"):
         assert (out / name).is_file(), name
     front = pd.read_csv(out / "front.csv")
-    assert set(front["controller"]) == set(CONTROLLERS)
+    assert set(front["controller"]) == set(ALL_CONTROLLERS)
     row = front.iloc[0]
     config = SimulationConfig.from_json((out / "configs" / row["config_file"].split("/")[-1])
                                         .read_text())  # fmt: skip
@@ -297,4 +297,4 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
     assert main(["tune", "--controller", "smc", "--trials", "12", *flags, "--resume"]) == 0
     assert main(["tune", "--report", "--out", str(out)]) == 0
     trials = {r.spec.study_name: len(r.trials) for r in load_results(out / "study.log")}
-    assert trials == {f"{name}-sat": 12 if name == "smc" else 6 for name in CONTROLLERS}
+    assert trials == {f"{name}-sat": 12 if name == "smc" else 6 for name in ALL_CONTROLLERS}

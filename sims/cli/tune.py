@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from sims.cli.base_flags import add_base_flags, base_config, parse_assignments
-from sims.config import ALL_CONTROLLERS, CONTROLLERS
+from sims.config import ALL_CONTROLLERS
 from sims.parameters import ConfigError
 
 EXIT_INTERRUPTED = 130
@@ -75,7 +75,7 @@ def build_specs(args: argparse.Namespace) -> list:
         tunable_parameter(name)
     overrides = [parse_dimension(text) for text in args.space]
     base = base_config(args, fixed, RESERVED)
-    controllers = CONTROLLERS if args.controller == "all" else (args.controller,)
+    controllers = ALL_CONTROLLERS if args.controller == "all" else (args.controller,)
     tuned_groups = set(controllers)
     for dimension in overrides:
         group = dimension.name.split(".")[0]
