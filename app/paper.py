@@ -170,6 +170,7 @@ class PaperPanel(BackgroundPanel):
         with self._lock:
             previous, self._nominal = self._nominal, outcome
             kept = (previous is not None and previous.config == outcome.config
+                    and tuple(previous.results) == tuple(outcome.results)  # its note holds
                     and (self._complete == outcome.config or self._runner.busy))
             if not kept:
                 self._complete = None
