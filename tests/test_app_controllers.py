@@ -150,7 +150,7 @@ def test_a_tab_opened_with_two_controllers_shows_those_two_in_chromium():
             assert heads.count() == 1 + len(chosen)
             assert heads.nth(1).inner_text().strip() == sims.CONTROLLER_NAMES["antsmc"]
             assert heads.nth(2).inner_text().strip() == sims.CONTROLLER_NAMES["ntsmc"]
-            page.get_by_text("Controllers", exact=True).first.click()  # open the folder
+            page.get_by_text("Controllers", exact=True).first.scroll_into_view_if_needed()
             page.wait_for_timeout(500)
             OUTPUT.mkdir(exist_ok=True)
             page.screenshot(path=OUTPUT / "controllers_two_chosen.png")
