@@ -2,8 +2,9 @@
 
     python -m sims figures --out figures/ --preset paper_case_1 --monte-carlo 200
 
-Runs Case 1 and Case 2 with every controller (`sims.paper.runs`), the robustness Monte
-Carlo unless `--monte-carlo 0`, draws the figures and box plots (`sims.paper.figures`)
+Runs Case 1 and Case 2 with every controller, the paper's three and the rivals
+(`sims.paper.runs`), the robustness Monte Carlo on the same plants for all of them unless
+`--monte-carlo 0`, draws the figures and box plots (`sims.paper.figures`)
 and writes `report.md` and `report.html` (`sims.paper.report`) and `monte_carlo.parquet`
 beside them. `--sweep FILE` only draws a saved sweep table. Every option is checked, and
 the Monte Carlo built and its cluster reached, before anything runs; a bad one exits with
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import IO
 
 from sims.cli.base_flags import parse_assignments
+from sims.controllers import ALL_CONTROLLERS, CONTROLLERS, RIVALS
 from sims.paper import claims, figures, report, runs
 from sims.parameters import ConfigError
 from sims.presets import PRESETS
@@ -86,12 +88,18 @@ def main(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     pair = runs.preset_pair(args.preset)
 
-    # At the default settings the six runs take about a second, the drawing ten, and the
-    # Monte Carlo's 1,200 runs 30-60 s on two cores.
+    # At the default settings the ten runs take about two seconds, the drawing ten, and the
+    # Monte Carlo's 2,000 runs a minute or two on two cores.
     shares = (0.1, 0.5) if plan is not None else (0.15, 0.0)
     bar = ProgressBar()
     bar.update(0.0, "running simulations")
-    results = runs.run_cases(configs, lambda f: bar.update(shares[0] * f, "running simulations"))
+    paper_share = shares[0] * len(CONTROLLERS) / len(ALL_CONTROLLERS)
+    results = runs.run_cases(configs, lambda f: bar.update(paper_share * f,
+                                                           "running simulations"))  # fmt: skip
+    rivals = runs.run_cases(
+        configs, lambda f: bar.update(paper_share + (shares[0] - paper_share) * f,
+                                      "running simulations"),
+        controllers=RIVALS)  # fmt: skip
     table = summary = None
     if plan is not None:
         from sims.study import robustness, sweep
@@ -108,6 +116,7 @@ def main(args: argparse.Namespace) -> int:
             print("interrupted during the Monte Carlo; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
         summary = robustness.summarise(table, plan.spec)
+        paper_table = table[table["controller"].isin(CONTROLLERS)]
     drawn = shares[0] + shares[1]
     paths = figures.write_figures(results, out, formats=formats, presets=pair,
                                   progress=lambda f: bar.update(drawn + 0.8 * (1 - drawn) * f,
@@ -122,7 +131,8 @@ def main(args: argparse.Namespace) -> int:
 
         footnote = (figures.settings_text(configs["sign"], pair["sign"])
                     + f"\n{summary.plants} plants: " + summary.spread)  # fmt: skip
-        paths += figures.write_robustness_figures(table, out, formats=formats, nominal=results,
+        paths += figures.write_robustness_figures(paper_table, out, formats=formats,
+                                                  nominal=results,
                                                   footnote=footnote)  # fmt: skip
         sweep_table.write_table(table, out / MONTE_CARLO_TABLE, base=plan.spec.base,
                                 spec=plan.spec.to_dict())  # fmt: skip
@@ -133,7 +143,8 @@ def main(args: argparse.Namespace) -> int:
     bar.update(0.98, "writing the report")
     written = report.write_report(out, results, images, presets=pair,
                                   command=_command_line(args), robustness=summary,
-                                  robustness_images=robustness_images)  # fmt: skip
+                                  robustness_images=robustness_images,
+                                  rivals=rivals)  # fmt: skip
     bar.update(1.0, "done")
     bar.close()
 
@@ -146,7 +157,15 @@ def main(args: argparse.Namespace) -> int:
     if summary is not None:
         print(f"over the Monte Carlo ({summary.plants} plants): {summary.reproduced} of "
               f"{len(summary.outcomes)} ranking claims hold on every plant")
-    failed = [f"{case}/{name}: {r.status_text()}" for case, case_runs in results.items()
+    both = {case: {**results[case], **rivals[case]} for case in results}
+    compared = [o for o in claims.evaluate_comparisons(both) if o.holds is not None]
+    beyond = (f"beyond the paper: {sum(bool(o.holds) for o in compared)} of {len(compared)} "
+              "comparisons with the rivals hold on the nominal plant")  # fmt: skip
+    if summary is not None:
+        over = [o for o in summary.comparisons if o.holds is not None]
+        beyond += f", {sum(bool(o.holds) for o in over)} of {len(over)} on every plant"
+    print(beyond)
+    failed = [f"{case}/{name}: {r.status_text()}" for case, case_runs in both.items()
               for name, r in case_runs.items() if r.status != OK]
     if failed:
         print("runs that did not complete: " + "; ".join(failed), file=sys.stderr)
@@ -169,7 +188,7 @@ def _monte_carlo_plan(args: argparse.Namespace, settings: dict) -> runs.MonteCar
     if not 0 <= seed <= sweep.SEED_HIGH:
         raise ConfigError("--seed", f"must be in [0, {sweep.SEED_HIGH}], got {seed}")
     plan = runs.monte_carlo_plan(args.preset, plants, seed, dt=args.dt, duration=args.duration,
-                                 values=settings)  # fmt: skip
+                                 values=settings, controllers=ALL_CONTROLLERS)  # fmt: skip
     try:
         engine.get_client(scheduler=getattr(args, "scheduler", None))
     except engine.EngineError as error:

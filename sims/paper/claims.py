@@ -21,11 +21,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from sims.controllers import CASES, OTHERS
+from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.controllers import CASES, OTHERS, PROPOSED, RIVALS, controller
 from sims.metrics import INITIAL_PERIOD
 from sims.result import OK, SimulationResult
 
@@ -256,17 +257,31 @@ def _error_order_claim(
     )
 
 
+def _names(others: Sequence[str]) -> str:
+    return " and ".join(CONTROLLER_NAMES[name] for name in others)
+
+
+def _whose(others: Sequence[str]) -> str:
+    """ "both others'" for the paper's two comparisons, else e.g. "Super-twisting's"."""
+    return "both others'" if tuple(others) == OTHERS else f"{_names(others)}'s"
+
+
+def _compared(others: Sequence[str]) -> tuple[str, ...]:
+    """The proposed law and those it is compared with, in the order measured texts list them."""
+    return (PROPOSED, *others)
+
+
 def _lowest_on_every_joint_claim(
     id: str, case: str, text: str, source: str, criterion: str, measure, unit: str, fmt: str,
-    **view,
+    others: Sequence[str] = OTHERS, **view,
 ) -> Claim:
-    """The proposed law's `measure` (a per-joint triple) is below both others' on every
-    joint."""
+    """The proposed law's `measure` (a per-joint triple) is below every one of `others`' on
+    every joint."""
 
     def holds(results: Results) -> bool:
-        proposed = measure(results, case, "antsmc")
+        proposed = measure(results, case, PROPOSED)
         return all(
-            proposed[j] < min(measure(results, case, name)[j] for name in OTHERS) for j in range(3)
+            proposed[j] < min(measure(results, case, name)[j] for name in others) for j in range(3)
         )
 
     return Claim(
@@ -276,43 +291,49 @@ def _lowest_on_every_joint_claim(
         case,
         criterion,
         holds,
-        lambda results: _per_controller(results, case, CONTROLLERS, measure, unit, fmt),
+        lambda results: _per_controller(results, case, _compared(others), measure, unit, fmt),
         **view,
     )
 
 
-def _smallest_error_claim(id: str, case: str, text: str, source: str) -> Claim:
-    criterion = "on every joint, max |e| of the proposed law below both others'"
+def _smallest_error_claim(
+    id: str, case: str, text: str, source: str, others: Sequence[str] = OTHERS
+) -> Claim:
+    criterion = f"on every joint, max |e| of the proposed law below {_whose(others)}"
     return _lowest_on_every_joint_claim(id, case, text, source, criterion, _max_error, "rad",
-                                        ".1e", log_scale=True, span="window")  # fmt: skip
+                                        ".1e", others, log_scale=True, span="window")  # fmt: skip
 
 
 def _chattering(results: Results, case: str, name: str) -> float:
     return _metric(results, case, name, "chattering")
 
 
-def _chattering_text(results: Results, case: str) -> str:
+def _chattering_text(results: Results, case: str, names: Sequence[str]) -> str:
     return (
         "; ".join(
             f"{CONTROLLER_NAMES[name]} {_chattering(results, case, name):.2g}"
-            for name in CONTROLLERS
+            for name in names
         )
         + " N m/s"
     )
 
 
-def _chattering_claim(id: str, case: str, factor: float, text: str, source: str) -> Claim:
+def _chattering_claim(
+    id: str, case: str, factor: float, text: str, source: str, others: Sequence[str] = OTHERS
+) -> Claim:
     def holds(results: Results) -> bool:
-        proposed = _chattering(results, case, "antsmc")
-        return all(factor * proposed <= _chattering(results, case, name) for name in OTHERS)
+        proposed = _chattering(results, case, PROPOSED)
+        return all(factor * proposed <= _chattering(results, case, name) for name in others)
 
-    criterion = (
-        f"chattering index of the proposed law at most 1/{factor:g} of both others'"
-        if factor != 1.0
-        else "chattering index of the proposed law the lowest of the three"
-    )
+    if factor != 1.0:
+        criterion = f"chattering index of the proposed law at most 1/{factor:g} of {_whose(others)}"
+    elif tuple(others) == OTHERS:
+        criterion = "chattering index of the proposed law the lowest of the three"
+    else:
+        criterion = f"chattering index of the proposed law at most {_whose(others)}"
     return Claim(
-        id, text, source, case, criterion, holds, lambda results: _chattering_text(results, case),
+        id, text, source, case, criterion, holds,
+        lambda results: _chattering_text(results, case, _compared(others)),
         series="torque", span="window",
     )
 
@@ -325,21 +346,23 @@ def _degradation(results: Results, name: str) -> float:
     return _worst_error(results, "sat", name) / _worst_error(results, "sign", name)
 
 
-def _degradation_claim() -> Claim:
+def _degradation_claim(id: str, text: str, source: str, others: Sequence[str] = OTHERS) -> Claim:
     def holds(results: Results) -> bool:
-        proposed = _degradation(results, "antsmc")
-        return all(proposed < _degradation(results, name) for name in OTHERS)
+        proposed = _degradation(results, PROPOSED)
+        return all(proposed < _degradation(results, name) for name in others)
 
+    smallest = ("smallest for the proposed law" if tuple(others) == OTHERS
+                else f"smaller for the proposed law than for {_names(others)}")  # fmt: skip
     return Claim(
-        "c2-smallest-degradation",
-        "The degradation of the tracking accuracy of the proposed method (sat vs sign) "
-        "is the smallest among the three controllers.",
-        "Sec. IV, Figs. 6-8",
+        id,
+        text,
+        source,
         "both",
-        "ratio of worst-joint max |e|, Case 2 over Case 1, smallest for the proposed law",
+        f"ratio of worst-joint max |e|, Case 2 over Case 1, {smallest}",
         holds,
         lambda results: "; ".join(
-            f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.3g}" for name in CONTROLLERS
+            f"{CONTROLLER_NAMES[name]} x{_degradation(results, name):.3g}"
+            for name in _compared(others)
         ),
         log_scale=True,
         span="window",
@@ -350,11 +373,13 @@ def _initial_torque(results: Results, case: str, name: str) -> tuple[float, ...]
     return _metric(results, case, name, "peak_torque_initial")
 
 
-def _initial_torque_claim(id: str, case: str, text: str, source: str) -> Claim:
+def _initial_torque_claim(
+    id: str, case: str, text: str, source: str, others: Sequence[str] = OTHERS
+) -> Claim:
     criterion = ("on every joint, peak |τ| over the first 0.5 s of the proposed law below "
-                 "both others'")  # fmt: skip
+                 f"{_whose(others)}")  # fmt: skip
     return _lowest_on_every_joint_claim(id, case, text, source, criterion, _initial_torque,
-                                        "N m", ".0f", series="torque",
+                                        "N m", ".0f", others, series="torque",
                                         span="initial")  # fmt: skip
 
 
@@ -372,22 +397,26 @@ def _sliding_claim(id: str, case: str, source: str) -> Claim:
                                         series="sliding_variable", span="approach")
 
 
-def _response_claim(id: str, case: str) -> Claim:
+def _response_claim(
+    id: str, case: str, text: str, source: str, others: Sequence[str] = OTHERS
+) -> Claim:
     def holds(results: Results) -> bool:
-        proposed = _settle_time(results, case, "antsmc")
-        return all(proposed < _settle_time(results, case, name) for name in OTHERS)
+        proposed = _settle_time(results, case, PROPOSED)
+        return all(proposed < _settle_time(results, case, name) for name in others)
 
+    shortest = ("shortest for the proposed law" if tuple(others) == OTHERS
+                else f"shorter for the proposed law than for {_names(others)}")  # fmt: skip
     return Claim(
         id,
-        "The proposed controller has the fastest response speed of the three.",
-        "Sec. V",
+        text,
+        source,
         case,
-        "time after which max |e| stays below 1e-3 rad shortest for the proposed law",
+        f"time after which max |e| stays below 1e-3 rad {shortest}",
         holds,
         lambda results: "; ".join(
             f"{CONTROLLER_NAMES[name]} "
             f"{_with_unit([_settle_time(results, case, name)], 's', '.2f')}"
-            for name in CONTROLLERS
+            for name in _compared(others)
         ),
         log_scale=True,
         span="approach",
@@ -446,6 +475,71 @@ def _gain_constant_claim(id: str, case: str, source: str) -> Claim:
     )
 
 
+# The paper's claims that rank the proposed law against the others, each as a builder of
+# the same comparison against any others: the paper's claims apply them to OTHERS (in
+# `CLAIMS`), "Beyond the paper" to each rival (`COMPARISONS`). Keyed by the paper's id.
+_COMPARATIVE: dict[str, Callable[..., Claim]] = {
+    "c1-proposed-error-smallest": partial(
+        _smallest_error_claim,
+        case="sign",
+        text="The tracking errors of the proposed controller are smaller than those of the "
+        "other control methods.",
+        source="Sec. IV, Fig. 4",
+    ),
+    "c1-chattering": partial(
+        _chattering_claim,
+        case="sign",
+        factor=SIGNIFICANT_FACTOR,
+        text="The chattering of the proposed NTSM surface and control law is significantly less "
+        "than that of the other control methods.",
+        source="Sec. IV, Fig. 5",
+    ),
+    "c1-fastest-response": partial(
+        _response_claim,
+        case="sign",
+        text="The proposed controller has the fastest response speed of the three.",
+        source="Sec. V",
+    ),
+    "c2-proposed-error-smallest": partial(
+        _smallest_error_claim,
+        case="sat",
+        text="The tracking errors of the proposed controller are smaller than those of the "
+        "other control methods.",
+        source="Sec. IV, Fig. 7",
+    ),
+    "c2-smallest-degradation": partial(
+        _degradation_claim,
+        text="The degradation of the tracking accuracy of the proposed method (sat vs sign) "
+        "is the smallest among the three controllers.",
+        source="Sec. IV, Figs. 6-8",
+    ),
+    "c2-initial-torque": partial(
+        _initial_torque_claim,
+        case="sat",
+        text="The initial control input of the proposed method is of an affordable magnitude, "
+        "while those of the other methods are too high.",
+        source="Sec. IV, Fig. 8",
+    ),
+    "c2-weakest-chattering": partial(
+        _chattering_claim,
+        case="sat",
+        factor=1.0,
+        text="The proposed controller shows the weakest chattering behaviour of the three.",
+        source="Sec. V",
+    ),
+    "c2-fastest-response": partial(
+        _response_claim,
+        case="sat",
+        text="The proposed controller has the fastest response speed of the three.",
+        source="Sec. V",
+    ),
+}
+
+
+def _paper_comparison(id: str) -> Claim:
+    return _COMPARATIVE[id](id)
+
+
 CLAIMS: tuple[Claim, ...] = (
     # Case 1.
     _error_order_claim(
@@ -464,23 +558,10 @@ CLAIMS: tuple[Claim, ...] = (
         "The tracking errors of the other control methods are on the order of 10^-4 ~ 10^-5 rad.",
         "Sec. IV, Fig. 4",
     ),
-    _smallest_error_claim(
-        "c1-proposed-error-smallest",
-        "sign",
-        "The tracking errors of the proposed controller are smaller than those of the "
-        "other control methods.",
-        "Sec. IV, Fig. 4",
-    ),
-    _chattering_claim(
-        "c1-chattering",
-        "sign",
-        SIGNIFICANT_FACTOR,
-        "The chattering of the proposed NTSM surface and control law is significantly less "
-        "than that of the other control methods.",
-        "Sec. IV, Fig. 5",
-    ),
+    _paper_comparison("c1-proposed-error-smallest"),
+    _paper_comparison("c1-chattering"),
     _sliding_claim("c1-sliding-faster", "sign", "Sec. IV, Fig. 9"),
-    _response_claim("c1-fastest-response", "sign"),
+    _paper_comparison("c1-fastest-response"),
     _gain_finite_claim("c1-gain-finite", "sign", "Sec. IV, Fig. 11"),
     _gain_constant_claim("c1-gain-constant", "sign", "Sec. IV, Fig. 11"),
     # Case 2.
@@ -500,30 +581,75 @@ CLAIMS: tuple[Claim, ...] = (
         "The tracking errors of the other control methods are worse, on the order of 10^-3 rad.",
         "Sec. IV, Fig. 7",
     ),
-    _smallest_error_claim(
-        "c2-proposed-error-smallest",
-        "sat",
-        "The tracking errors of the proposed controller are smaller than those of the "
-        "other control methods.",
-        "Sec. IV, Fig. 7",
-    ),
-    _degradation_claim(),
-    _initial_torque_claim(
-        "c2-initial-torque",
-        "sat",
-        "The initial control input of the proposed method is of an affordable magnitude, "
-        "while those of the other methods are too high.",
-        "Sec. IV, Fig. 8",
-    ),
-    _chattering_claim(
-        "c2-weakest-chattering",
-        "sat",
-        1.0,
-        "The proposed controller shows the weakest chattering behaviour of the three.",
-        "Sec. V",
-    ),
+    _paper_comparison("c2-proposed-error-smallest"),
+    _paper_comparison("c2-smallest-degradation"),
+    _paper_comparison("c2-initial-torque"),
+    _paper_comparison("c2-weakest-chattering"),
     _sliding_claim("c2-sliding-faster", "sat", "Sec. IV, Fig. 10"),
-    _response_claim("c2-fastest-response", "sat"),
+    _paper_comparison("c2-fastest-response"),
     _gain_finite_claim("c2-gain-finite", "sat", "Sec. IV, Fig. 12"),
     _gain_constant_claim("c2-gain-constant", "sat", "Sec. IV, Fig. 12"),
 )
+
+
+# Beyond the paper: the same comparisons, the proposed law against each rival.
+@dataclass(frozen=True)
+class Comparison:
+    """One of the paper's comparisons (`paper_claim`) applied to the proposed law against
+    one rival. `claim` is that comparison built for the rival; None when it does not apply
+    (`reason` says why: a comparison of Case 1 with Case 2 needs a law that switches)."""
+
+    id: str
+    paper_claim: str
+    rival: str
+    claim: Claim | None
+    reason: str = ""
+
+    @property
+    def case(self) -> str:
+        return next(c.case for c in CLAIMS if c.id == self.paper_claim)
+
+
+def _comparison(paper_id: str, rival: str) -> Comparison:
+    id = f"{paper_id}-vs-{rival}"
+    if next(c.case for c in CLAIMS if c.id == paper_id) == "both" and not controller(
+            rival).switching:
+        return Comparison(id, paper_id, rival, None, "no switching")
+    return Comparison(id, paper_id, rival, _COMPARATIVE[paper_id](id, others=(rival,)))
+
+
+COMPARED_CLAIMS: tuple[str, ...] = tuple(_COMPARATIVE)
+COMPARISONS: tuple[Comparison, ...] = tuple(
+    _comparison(paper_id, rival) for rival in RIVALS for paper_id in COMPARED_CLAIMS
+)
+
+
+@dataclass(frozen=True)
+class ComparisonOutcome:
+    """A comparison's measured values and verdict: it holds, does not hold, or does not
+    apply (`holds` None)."""
+
+    comparison: Comparison
+    measured: str
+    holds: bool | None
+
+    @property
+    def verdict(self) -> str:
+        if self.holds is None:
+            return f"not applicable: {self.comparison.reason}"
+        return "holds" if self.holds else "does not hold"
+
+
+def evaluate_comparisons(
+    results: Results, comparisons: Sequence[Comparison] = COMPARISONS
+) -> list[ComparisonOutcome]:
+    """Every comparison's measured values and verdict, as `evaluate_claims` reaches them
+    (a value that does not exist makes it not hold)."""
+    outcomes = []
+    for comparison in comparisons:
+        if comparison.claim is None:
+            outcomes.append(ComparisonOutcome(comparison, "-", None))
+            continue
+        (outcome,) = evaluate_claims(results, (comparison.claim,))
+        outcomes.append(ComparisonOutcome(comparison, outcome.measured, outcome.reproduced))
+    return outcomes

@@ -1,5 +1,6 @@
 """`report.md` and `report.html`: the settings, the claims table and the figures of a
-`python -m sims figures` run (see `sims.paper.claims` for how each verdict is reached)."""
+`python -m sims figures` run (see `sims.paper.claims` for how each verdict is reached),
+and the section "Beyond the paper": the same comparisons against the rivals."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.controllers import RIVALS, controller
 from sims.paper.claims import (
     CASE_NAMES,
     GAIN_LEVEL_SPAN,
@@ -17,8 +19,10 @@ from sims.paper.claims import (
     SIGNIFICANT_FACTOR,
     SLIDING_TOLERANCE,
     ClaimOutcome,
+    ComparisonOutcome,
     Results,
     evaluate_claims,
+    evaluate_comparisons,
     order_range,
     sliding_time,
     triple_text,
@@ -330,6 +334,97 @@ def robustness_blocks(
     return blocks
 
 
+def comparisons_table(outcomes: Sequence[ComparisonOutcome]) -> Table:
+    return Table(
+        ("Comparison", "Rival", "Test of the paper's claim", "Case", "Criterion", "Measured",
+         "Verdict"),
+        tuple(
+            (
+                f"`{o.comparison.id}`",
+                CONTROLLER_NAMES[o.comparison.rival],
+                f"`{o.comparison.paper_claim}`",
+                CASE_NAMES[o.comparison.case],
+                "-" if o.comparison.claim is None else o.comparison.claim.criterion,
+                o.measured,
+                f"**{o.verdict}**",
+            )
+            for o in outcomes
+        ),
+    )
+
+
+def comparisons_over_plants_table(
+    robustness: Robustness, nominal: Sequence[ComparisonOutcome]
+) -> Table:
+    """The comparisons over the Monte Carlo, one row each, beside the nominal verdict."""
+    on_nominal = {o.comparison.id: o.verdict for o in nominal}
+    return Table(
+        ("Comparison", "Criterion", "Measured", "Nominal plant", "Verdict"),
+        tuple(
+            (
+                f"`mc-{o.comparison.id}`",
+                "-" if o.comparison.claim is None
+                else f"{o.comparison.claim.criterion}, on every plant",
+                o.measured,
+                on_nominal.get(o.comparison.id, "-"),
+                f"**{o.verdict}**",
+            )
+            for o in robustness.comparisons
+        ),
+    )
+
+
+def beyond_blocks(
+    results: Results, rivals: Results, robustness: Robustness | None = None
+) -> list[Block]:
+    """The section "Beyond the paper": the paper's comparisons applied to the proposed law
+    against each rival, nominal and over the Monte Carlo, and the rivals' metrics."""
+    both = {case: {**results.get(case, {}), **runs} for case, runs in rivals.items()}
+    outcomes = evaluate_comparisons(both)
+    applicable = [o for o in outcomes if o.holds is not None]
+    holding = sum(bool(o.holds) for o in applicable)
+    names = sorted({name for runs in rivals.values() for name in runs}, key=RIVALS.index)
+    who = " and ".join(f"{CONTROLLER_NAMES[name]} (`{name}`)" for name in names)
+    unswitched = [CONTROLLER_NAMES[name] for name in names if not controller(name).switching]
+    no_switching = (
+        f" {' and '.join(unswitched)} has no switching: the case does not change it, and the "
+        "comparison of Case 1 with Case 2 does not apply to it." if unswitched else ""
+    )
+    over_plants = (
+        "" if robustness is None or not robustness.comparisons
+        else f" Over the {robustness.plants} plants of the Monte Carlo, "
+        f"**{sum(bool(o.holds) for o in robustness.comparisons)} of "
+        f"{sum(o.holds is not None for o in robustness.comparisons)}** hold on every plant."
+    )
+    blocks: list[Block] = [
+        Heading(2, "Beyond the paper"),
+        Paragraph(
+            "The paper compares its law with SMC and NTSMC only. Here each of its claims that "
+            "rank the controllers (tracking error, chattering, initial torque, degradation "
+            "from sign to sat, response time) is applied, with the same measurement and "
+            f"criterion, to the proposed law against {who}, on the same configs"
+            + ("" if robustness is None else " and the same plants")
+            + ". These are not claims of the paper: a verdict says whether the comparison "
+            f"holds. **{holding} of {len(applicable)}** hold on the nominal plant."
+            f"{over_plants}{no_switching} Every verdict is computed from the runs."
+        ),
+        comparisons_table(outcomes),
+    ]
+    if robustness is not None and robustness.comparisons:
+        blocks += [
+            Heading(3, "Over the Monte Carlo"),
+            Paragraph("Each comparison checked on every plant (a plant on which a compared run "
+                      "diverged counts against it); the spread is of its metric."),
+            comparisons_over_plants_table(robustness, outcomes),
+        ]
+    blocks += [
+        Heading(3, "Measured (the rivals)"),
+        Paragraph("Per joint 1, 2, 3 where three values are given."),
+        metrics_table(rivals),
+    ]
+    return blocks
+
+
 def build_report(
     results: Results,
     images: Sequence[tuple[str, str]],
@@ -338,9 +433,11 @@ def build_report(
     command: str = "",
     robustness: Robustness | None = None,
     robustness_images: Sequence[tuple[str, str]] = (),
+    rivals: Results | None = None,
 ) -> list[Block]:
     """The report as blocks. `images` and `robustness_images` are (relative path,
-    caption) pairs; the robustness section appears when a Monte Carlo is given."""
+    caption) pairs; the robustness section appears when a Monte Carlo is given, the
+    section "Beyond the paper" when the rivals' runs (`rivals`, case -> rival -> run) are."""
     configs = {case: next(iter(runs.values())).config for case, runs in results.items()}
     outcomes = evaluate_claims(results)
     reproduced = sum(o.reproduced for o in outcomes)
@@ -369,6 +466,7 @@ def build_report(
         metrics_table(results),
         *([] if robustness is None
           else robustness_blocks(robustness, outcomes, robustness_images)),
+        *([] if rivals is None else beyond_blocks(results, rivals, robustness)),
         Heading(2, "Settings"),
         *settings_blocks(configs, presets),
         Heading(2, "Choices that affect the result (docs/equations.md)"),
@@ -389,11 +487,13 @@ def write_report(
     command: str = "",
     robustness: Robustness | None = None,
     robustness_images: Sequence[tuple[str, str]] = (),
+    rivals: Results | None = None,
 ) -> list[Path]:
     """Write `report.md` and `report.html` into `out`. `images` are (path relative to
     `out`, caption) pairs, shown in order; see `build_report`. Returns the two paths."""
     blocks = build_report(results, images, presets=presets, command=command,
-                          robustness=robustness, robustness_images=robustness_images)
+                          robustness=robustness, robustness_images=robustness_images,
+                          rivals=rivals)  # fmt: skip
     markdown, page = out / "report.md", out / "report.html"
     markdown.write_text(to_markdown(blocks), encoding="utf-8")
     page.write_text(to_html(blocks, TITLE), encoding="utf-8")

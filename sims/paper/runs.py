@@ -2,8 +2,9 @@
 robustness Monte Carlo around them.
 
 A preset names one member of a pair (`PRESET_PAIRS`); the pair gives the Case 1 and Case
-2 configs, with the same overrides on both (`case_configs`), and `run_cases` runs every
-controller on each. The Monte Carlo (`sims.study.robustness`: every controller, both
+2 configs, with the same overrides on both (`case_configs`), and `run_cases` runs the
+paper's three controllers on each (or the ones it is given: the rivals, for "Beyond the
+paper"). The Monte Carlo (`sims.study.robustness`: every controller, both
 cases, ±20 % link mass and inertia error and up to 5 kg payload unless the values say
 otherwise) is built before anything runs (`monte_carlo_plan`), so a bad spec fails first,
 then run on the batch engine (`run_monte_carlo`). pandas and Dask are imported only for
@@ -12,7 +13,7 @@ the Monte Carlo (the other commands start without them).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -62,16 +63,19 @@ def case_configs(
 
 
 def run_cases(
-    configs: dict[str, SimulationConfig], progress: Callable[[float], None] | None = None
+    configs: dict[str, SimulationConfig],
+    progress: Callable[[float], None] | None = None,
+    controllers: Sequence[str] = CONTROLLERS,
 ) -> Results:
-    """All three controllers on each case's config; `progress` gets the overall fraction."""
+    """`controllers` (the paper's three unless given) on each case's config; `progress`
+    gets the overall fraction."""
     results: Results = {}
     for index, (case, config) in enumerate(configs.items()):
         def report_fraction(fraction: float, index: int = index) -> None:
             if progress is not None:
                 progress((index + fraction) / len(configs))
 
-        results[case] = simulate_all(config, CONTROLLERS, progress=report_fraction)
+        results[case] = simulate_all(config, tuple(controllers), progress=report_fraction)
     return results
 
 
@@ -96,9 +100,11 @@ def monte_carlo_plan(
     dt: float | None = None,
     duration: float | None = None,
     values: dict | None = None,
+    controllers: Sequence[str] = CONTROLLERS,
 ) -> MonteCarloPlan:
     """The Monte Carlo of `plants` plants around the pair's configs (the plant spread of
-    `sims.study.robustness` unless `values` set it).
+    `sims.study.robustness` unless `values` set it), for `controllers` (the paper's three
+    unless given; plant i is the same plant for each).
 
     Raises:
         ConfigError: the spec is out of range.
@@ -107,7 +113,7 @@ def monte_carlo_plan(
 
     base = case_configs(preset_name, dt=dt, duration=duration,
                         values={**robustness.PLANT_SPREAD, **(values or {})})["sign"]  # fmt: skip
-    spec = robustness.monte_carlo_spec(base, plants, seed)
+    spec = robustness.monte_carlo_spec(base, plants, seed, controllers)
     return MonteCarloPlan(spec, sweep.build_sweep(spec))
 
 

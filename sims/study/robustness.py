@@ -10,6 +10,8 @@ controllers do not know, and whether the paper's ranking of the controllers surv
 - `evaluate_ranking(table)`: each claim of `sims.paper.claims` that ranks the controllers by
   their metrics, checked plant by plant with the claim's own predicate, so the Monte Carlo
   verdict and the nominal one cannot use different rules.
+- `evaluate_comparisons(table)`: the same, for the proposed law against each rival the
+  table holds ("Beyond the paper", `sims.paper.claims.COMPARISONS`).
 - `grid_cells(table, metric, x, y)`: a two-parameter grid aggregated for a heat map.
 
 Uses pandas and Dask (through `sims.study.sweep`); `sims.paper.figures` imports it only when a Monte
@@ -27,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from sims.controllers import CASE_NAMES
+from sims.controllers import CASE_NAMES, PROPOSED
 from sims.metric_table import BY_NAME as METRICS
 from sims.metrics import Metrics
 from sims.paper import claims
@@ -47,10 +49,12 @@ PLANT_COLUMN = "plant"  # the Monte Carlo's plant number in a sweep table
 
 
 # The Monte Carlo.
-def monte_carlo_spec(base: SimulationConfig, n: int, seed: int = 0) -> sweep.SweepSpec:
-    """Every controller and both cases over `n` plants drawn around `base` (either case:
-    the case is an axis of the sweep)."""
-    return sweep.SweepSpec(base=base, monte_carlo=n, seed=seed, controllers=CONTROLLERS,
+def monte_carlo_spec(
+    base: SimulationConfig, n: int, seed: int = 0, controllers: Sequence[str] = CONTROLLERS
+) -> sweep.SweepSpec:
+    """`controllers` (the paper's three unless given) and both cases over `n` plants drawn
+    around `base` (either case: the case is an axis of the sweep)."""
+    return sweep.SweepSpec(base=base, monte_carlo=n, seed=seed, controllers=tuple(controllers),
                            cases=CASES)  # fmt: skip
 
 
@@ -189,12 +193,62 @@ def evaluate_ranking(
     return outcomes
 
 
-def _spread(ranking: RankingClaim, table: pd.DataFrame) -> str:
+# Beyond the paper: the paper's comparisons against each rival, plant by plant.
+@dataclass(frozen=True)
+class ComparisonOverPlants:
+    """A comparison of `sims.paper.claims.COMPARISONS` checked on every plant of a Monte
+    Carlo: it holds when it holds on every plant."""
+
+    comparison: claims.Comparison
+    plants: int
+    holding: int
+    measured: str
+
+    @property
+    def holds(self) -> bool | None:
+        if self.comparison.claim is None:
+            return None
+        return self.plants > 0 and self.holding == self.plants
+
+    @property
+    def verdict(self) -> str:
+        if self.holds is None:
+            return f"not applicable: {self.comparison.reason}"
+        return "holds" if self.holds else "does not hold"
+
+
+def evaluate_comparisons(
+    table: pd.DataFrame, comparisons: Sequence[claims.Comparison] = claims.COMPARISONS
+) -> list[ComparisonOverPlants]:
+    """Each comparison whose rival the table holds, checked on every plant with its own
+    predicate, as `evaluate_ranking` checks the paper's; the spread is of the paper's
+    claim's metric (`RANKING_CLAIMS`)."""
+    by_plant = plant_results(table)
+    present = set(table["controller"].unique())
+    outcomes = []
+    for comparison in comparisons:
+        if comparison.rival not in present:
+            continue
+        if comparison.claim is None:
+            outcomes.append(ComparisonOverPlants(comparison, len(by_plant), 0, "-"))
+            continue
+        ranking = next(r for r in RANKING_CLAIMS if r.claim_id == comparison.paper_claim)
+        holding = sum(holds_on(comparison.claim, results) for results in by_plant.values())
+        spread = _spread(ranking, table, (PROPOSED, comparison.rival))
+        outcomes.append(ComparisonOverPlants(
+            comparison, len(by_plant), holding,
+            f"holds on {holding} of {len(by_plant)} plants; {spread}"))  # fmt: skip
+    return outcomes
+
+
+def _spread(
+    ranking: RankingClaim, table: pd.DataFrame, controllers: Sequence[str] = CONTROLLERS
+) -> str:
     """Median [p95, worst] of the claim's metric per controller, as text."""
     m = METRICS[ranking.metric]
     case = ranking.claim.case
     parts = []
-    for name in CONTROLLERS:
+    for name in controllers:
         if case == "both":
             ratio = _case_ratio(table, name, ranking.metric)
             parts.append(f"{CONTROLLER_NAMES[name]} x{np.median(ratio):.3g}" if ratio.size
@@ -264,6 +318,7 @@ class Robustness:
     seed: int
     summary: pd.DataFrame  # `sims.study.sweep_table.summary_table`
     outcomes: tuple[RankingOutcome, ...]
+    comparisons: tuple[ComparisonOverPlants, ...] = ()  # beyond the paper: against the rivals
 
     @property
     def reproduced(self) -> int:
@@ -271,14 +326,18 @@ class Robustness:
 
 
 def summarise(table: pd.DataFrame, spec: sweep.SweepSpec) -> Robustness:
-    """The report's view of a Monte Carlo table made from `spec`."""
+    """The report's view of a Monte Carlo table made from `spec`: the paper's three
+    controllers' runs for the paper's rankings and statistics, the rivals' (if the table
+    has them) for the comparisons beyond the paper."""
+    paper = table[table["controller"].isin(CONTROLLERS)]
     return Robustness(
-        plants=int(table[PLANT_COLUMN].nunique()),
-        runs=len(table),
+        plants=int(paper[PLANT_COLUMN].nunique()),
+        runs=len(paper),
         spread=spread_text(spec.base),
         seed=spec.seed,
-        summary=summary_table(table),
-        outcomes=tuple(evaluate_ranking(table)),
+        summary=summary_table(paper),
+        outcomes=tuple(evaluate_ranking(paper)),
+        comparisons=tuple(evaluate_comparisons(table)),
     )
 
 
