@@ -19,6 +19,7 @@ from matplotlib.image import imread
 
 from sims import preset
 from sims.cli import figures as figures_cli
+from sims.controllers import ALL_CONTROLLERS, CONTROLLERS
 from sims.metrics import Metrics
 from sims.paper import claims, document, figures, report, runs
 from sims.result import DIVERGED
@@ -169,7 +170,7 @@ def test_markdown_and_html_carry_the_same_claims_and_verdicts(out):
 
 
 def test_monte_carlo_meets_every_controller_and_case_on_the_same_spread_plants(monte_carlo):
-    assert len(monte_carlo) == PLANTS * 3 * 2
+    assert len(monte_carlo) == PLANTS * len(ALL_CONTROLLERS) * 2  # the rivals on the same plants
     base = runs.case_configs(duration=SHORT_HORIZON,
                              values=robustness.PLANT_SPREAD)["sign"]  # fmt: skip
     plants = sweep.monte_carlo_plants(base, PLANTS)
@@ -239,6 +240,27 @@ def test_report_states_the_ranking_verdicts_computed_from_the_table(out, monte_c
     for outcome in outcomes:
         expected = f" | {nominal[outcome.ranking.claim_id]} | **{outcome.verdict}** |"
         assert rows[outcome.ranking.id].endswith(expected), outcome.ranking.id
+
+
+def test_comparisons_with_the_rivals_count_the_plants_on_which_they_hold(out, monte_carlo):
+    outcomes = {o.comparison.id: o for o in robustness.evaluate_comparisons(monte_carlo)}
+    assert set(outcomes) == {c.id for c in claims.COMPARISONS}
+    columns = [f"max_abs_error_{j}" for j in (1, 2, 3)]
+    runs_ = monte_carlo[monte_carlo["case"] == "sign"].set_index(["controller", "plant"])
+    holding = (runs_.sort_index().loc["antsmc", columns].to_numpy()
+               < runs_.sort_index().loc["sta", columns].to_numpy()).all(axis=1)  # fmt: skip
+    outcome = outcomes["c1-proposed-error-smallest-vs-sta"]
+    assert (outcome.plants, outcome.holding) == (PLANTS, int(holding.sum()))
+    assert outcome.verdict == ("holds" if holding.all() else "does not hold")
+    assert outcomes["c2-smallest-degradation-vs-ctpd"].verdict == "not applicable: no switching"
+
+    markdown = (out / "report.md").read_text(encoding="utf-8")
+    for o in outcomes.values():
+        row = next(line for line in markdown.splitlines()
+                   if line.startswith(f"| `mc-{o.comparison.id}` |"))  # fmt: skip
+        assert o.measured.replace("|", "\\|") in row and row.endswith(f" | **{o.verdict}** |")
+    # The paper's Monte Carlo section counts the paper's three controllers' runs only.
+    assert f"({PLANTS * len(CONTROLLERS) * 2} runs, seed 0)" in markdown
 
 
 @pytest.fixture(scope="module")
