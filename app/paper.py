@@ -11,6 +11,11 @@ sets up the Plots tab to show it: the claim's case (applied through `apply_confi
 only if different), the plot quantity, the log |e| view for the error orders, and the
 span of time the claim is about (`sims.paper.claims.span_range`).
 
+Below them, "Beyond the paper": the paper's comparisons applied to the proposed law against
+each rival (`sims.paper.claims.COMPARISONS`). The rivals' runs of both cases (those not in
+the tab's own run) run after the other case's, the same way; until they are in, the
+section says "waiting for the rivals' runs".
+
 Threads: the session's worker thread hands over each nominal result (`on_result`); the
 panel's `JobRunner` thread (`app.panel.BackgroundPanel`) evaluates the claims, runs the
 other case and writes the claims' text; viser's callback threads run the buttons
@@ -25,8 +30,18 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
-from sims.controllers import CASES
-from sims.paper.claims import CASE_NAMES, CLAIMS, Claim, ClaimOutcome, evaluate_claims, span_range
+from sims.controllers import CASES, CONTROLLER_NAMES, RIVALS
+from sims.paper.claims import (
+    CASE_NAMES,
+    CLAIMS,
+    COMPARISONS,
+    Claim,
+    ClaimOutcome,
+    ComparisonOutcome,
+    evaluate_claims,
+    evaluate_comparisons,
+    span_range,
+)
 
 from .background import run_batch
 from .panel import BackgroundPanel, PanelContext, line_html
@@ -43,6 +58,9 @@ GROUPS = (*CASE_NUMBERS, "both")  # one folder per claim case, in this order
 COLORS = {"reproduced": "#2b8a3e", "not reproduced": "#c92a2a", "waiting": "#868e96"}
 MARKS = {"reproduced": "✓", "not reproduced": "✗", "waiting": "…"}
 CLAIMS_BY_ID = {claim.id: claim for claim in CLAIMS}
+RIVALS_WAITING = "waiting for the rivals' runs"
+# A comparison's verdict -> the colour and mark of the claims' verdict it reads like.
+COMPARISON_VERDICTS = {"holds": "reproduced", "does not hold": "not reproduced"}
 
 
 @dataclass(frozen=True)
@@ -115,6 +133,33 @@ def card_html(state: ClaimState) -> str:
             "</div>")
 
 
+def comparison_html(comparison_id: str, outcome: ComparisonOutcome | None) -> str:
+    """A comparison's verdict (or "waiting for the rivals' runs"), its rival, the paper's
+    claim it applies and the numbers measured."""
+    comparison = next(c for c in COMPARISONS if c.id == comparison_id)
+    verdict = "waiting" if outcome is None else outcome.verdict
+    look = COMPARISON_VERDICTS.get(verdict, "waiting")  # "not applicable: ..." is grey
+    headline = RIVALS_WAITING if outcome is None else verdict
+    measured = "–" if outcome is None else html.escape(outcome.measured)
+    criterion = "–" if comparison.claim is None else html.escape(comparison.claim.criterion)
+    return (f'<div id="paper-comparison-{comparison.id}" data-verdict="{html.escape(verdict)}" '
+            f'class="paper-text" style="font-size:0.78em;border-left:3px solid '
+            f'{COLORS[look]};padding:1px 0 1px 6px">'
+            f'<div><b style="color:{COLORS[look]}">{MARKS[look]} {html.escape(headline)}</b> · '
+            f"vs {html.escape(CONTROLLER_NAMES[comparison.rival])} · "
+            f"{html.escape(CASE_NAMES[comparison.case])} · <i>{comparison.paper_claim}</i></div>"
+            f"<div><i>measured</i>: {measured}</div>"
+            f'<div style="color:#868e96"><i>test</i>: {criterion}</div>'
+            "</div>")
+
+
+def comparisons_status(outcomes: Sequence[ComparisonOutcome]) -> str:
+    """E.g. "9 of 15 hold (1 not applicable)"."""
+    applicable = [o for o in outcomes if o.holds is not None]
+    return (f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold "
+            f"({len(outcomes) - len(applicable)} not applicable)")
+
+
 def status_text(states: Sequence[ClaimState], config: SimulationConfig) -> str:
     """E.g. "13 of 18 reproduced (0 waiting) · Case 1 from this tab's run, Case 2 run in
     the background"."""
@@ -139,7 +184,7 @@ class PaperPanel(BackgroundPanel):
         self._lock = threading.Lock()
         self._nominal: RunOutcome | None = None
         self._complete: SimulationConfig | None = None  # both cases shown for this config
-        self._cards, self._buttons = {}, {}
+        self._cards, self._buttons, self._comparisons = {}, {}, {}
         with panel.add_tab("Paper"):
             # HTML, not markdown: presenter mode enlarges the `paper-text` class.
             gui.add_html(
@@ -163,6 +208,16 @@ class PaperPanel(BackgroundPanel):
                         button = gui.add_button(self._button_label(claim, config))
                         button.on_click(lambda _, claim_id=claim.id: self.show(claim_id))
                         self._buttons[claim.id] = button
+            with gui.add_folder("Beyond the paper"):
+                gui.add_html(
+                    '<div class="paper-text" style="font-size:0.78em">The paper\'s '
+                    "comparisons applied to the proposed law against each rival, on the "
+                    "rivals' runs of both cases: not claims of the paper.</div>")
+                self._comparisons_status = gui.add_html(
+                    self._comparisons_status_html(RIVALS_WAITING))
+                for comparison in COMPARISONS:
+                    self._comparisons[comparison.id] = gui.add_html(
+                        comparison_html(comparison.id, None))
 
     # The session's worker thread.
     def on_result(self, outcome: RunOutcome) -> None:
@@ -203,37 +258,55 @@ class PaperPanel(BackgroundPanel):
         stale = self._stale_check(config, stopped)
         # The claims are on the paper's three, whatever set the tab runs.
         note = "" if tuple(outcome.results) == CONTROLLERS else OWN_RUNS_NOTE
+        self._publish_comparisons(None, stale)
+        own = {config.case: outcome.results}
         results: dict[str, dict[str, SimulationResult]] = {}
         for case in (config.case, OTHER_CASE[config.case]):
-            have = outcome.results if case == config.case else {}
-            runs = self._paper_runs(config.with_values({"case": case}), have, stale)
+            runs = self._runs([config.with_values({"case": case})], CONTROLLERS, own, stale)
             if runs is None:
                 return  # stopped: a newer nominal result starts again
-            results[case] = runs
+            results[case] = runs[case]
             if len(results) == 1:  # this case's claims at once, the others' after their runs
                 self._publish(config, results, stale, note)
-        if self._publish(config, results, stale, note):
+        if not self._publish(config, results, stale, note):
+            return
+        # The rivals' runs of both cases, in one batch.
+        rival_runs = self._runs([config.with_values({"case": case}) for case in results],
+                                RIVALS, own, stale)
+        if rival_runs is None:
+            return
+        for case, runs in rival_runs.items():
+            results[case] = {**results[case], **runs}
+        if self._publish_comparisons(evaluate_comparisons(results), stale):
             with self._lock:
                 if self._nominal is outcome:
                     self._complete = config
 
-    def _paper_runs(self, config: SimulationConfig, have: dict[str, SimulationResult],
-                    stale: Callable[[], bool]) -> dict[str, SimulationResult] | None:
-        """The paper's three controllers' runs of `config`: those in `have`, the cached
-        ones, the others run here; None if stopped."""
-        configs = [config.with_values({"controller": name}) for name in CONTROLLERS]
-        runs = {c.controller: have.get(c.controller) or (
-            self._cache.get(c) if self._cache is not None else None) for c in configs}
-        missing = [c for c in configs if runs[c.controller] is None]
-        if not missing:
-            return runs
-        for result in run_batch(self._pool, self._turns, missing, stopped=stale,
-                                in_flight=self._turns.slots):
-            if result is None:
-                return None
-            runs[result.config.controller] = result
-            if self._cache is not None:
-                self._cache.put(result)
+    def _runs(self, configs: Sequence[SimulationConfig], names: Sequence[str],
+              have: dict[str, dict[str, SimulationResult]], stale: Callable[[], bool]
+              ) -> dict[str, dict[str, SimulationResult]] | None:
+        """The runs of the controllers `names` under each of `configs` (case -> controller
+        -> result): those in `have` (case -> controller -> result), the cached ones, the others run
+        here in one batch; None if stopped."""
+        runs: dict[str, dict[str, SimulationResult | None]] = {}
+        missing = []
+        for config in configs:
+            had = have.get(config.case, {})
+            case_runs = runs.setdefault(config.case, {})
+            for name in names:
+                run_config = config.with_values({"controller": name})
+                case_runs[name] = had.get(name) or (
+                    self._cache.get(run_config) if self._cache is not None else None)
+                if case_runs[name] is None:
+                    missing.append(run_config)
+        if missing:
+            for result in run_batch(self._pool, self._turns, missing, stopped=stale,
+                                    in_flight=self._turns.slots):
+                if result is None:
+                    return None
+                runs[result.config.case][result.config.controller] = result
+                if self._cache is not None:
+                    self._cache.put(result)
         return None if stale() else runs
 
     def _publish(self, config: SimulationConfig, results: dict[str, dict[str, SimulationResult]],
@@ -252,6 +325,21 @@ class PaperPanel(BackgroundPanel):
         self._status.content = self._status_html(status_text(states, config) + note)
         return True
 
+    def _publish_comparisons(self, outcomes: Sequence[ComparisonOutcome] | None,
+                             stale: Callable[[], bool]) -> bool:
+        """Show the comparisons' verdicts (None: waiting for the rivals' runs); False
+        (nothing shown) if stale."""
+        by_id = {} if outcomes is None else {o.comparison.id: o for o in outcomes}
+        if stale():
+            return False
+        for comparison_id, card in self._comparisons.items():
+            content = comparison_html(comparison_id, by_id.get(comparison_id))
+            if card.content != content:
+                card.content = content
+        status = RIVALS_WAITING if outcomes is None else comparisons_status(outcomes)
+        self._comparisons_status.content = self._comparisons_status_html(status)
+        return True
+
     def _failed(self, error: BaseException) -> None:
         self._status.content = self._status_html(f"failed: {error}")
 
@@ -262,6 +350,10 @@ class PaperPanel(BackgroundPanel):
     @staticmethod
     def _status_html(text: str) -> str:
         return line_html("paper-status", text, "paper-text")
+
+    @staticmethod
+    def _comparisons_status_html(text: str) -> str:
+        return line_html("paper-comparisons-status", text, "paper-text")
 
     @staticmethod
     def _shown_html(view: ClaimView | None) -> str:

@@ -1,11 +1,13 @@
 """The Paper tab: driven from Python on a FakeClient (every claim's verdict once both
 cases have run, equal to `sims.paper.claims` on runs made here; "waiting for Case 2" until the
-other case is in; a newer change stops the other case; a claim's button sets up the
+other case is in; "Beyond the paper": the comparisons' verdicts on the rivals' runs,
+waiting until they are in; a newer change stops the other case; a claim's button sets up the
 Plots tab and the case; the paper's levels on the log |e| view), then once in headless
 Chromium with a screenshot in test-output/."""
 
 from __future__ import annotations
 
+import html
 import re
 import threading
 import time
@@ -20,9 +22,19 @@ from app import paper
 from app.paper import CLAIMS_BY_ID, PLOTS, claim_view
 from app.plots import QUANTITIES
 from app.session import Session
-from sims.paper.claims import CLAIMS, SPANS, evaluate_claims, order_range, span_range
+from sims.controllers import ALL_CONTROLLERS
+from sims.paper.claims import (
+    CLAIMS,
+    COMPARISONS,
+    SPANS,
+    evaluate_claims,
+    evaluate_comparisons,
+    order_range,
+    span_range,
+)
 
 VERDICT = re.compile(r'id="paper-claim-([\w-]+)" data-verdict="([\w ]+)"')
+COMPARISON = re.compile(r'id="paper-comparison-([\w-]+)" data-verdict="([^"]+)"')
 
 
 def open_tab(server):
@@ -45,6 +57,16 @@ def shown(tab: Session) -> dict[str, tuple[str, str]]:
         match = VERDICT.search(card.content)
         assert match and match.group(1) == claim_id
         out[claim_id] = (match.group(2), card.content)
+    return out
+
+
+def compared(tab: Session) -> dict[str, tuple[str, str]]:
+    """Per comparison id: (verdict attribute, card text) as the tab shows them."""
+    out = {}
+    for comparison_id, card in tab.paper._comparisons.items():
+        match = COMPARISON.search(card.content)
+        assert match and match.group(1) == comparison_id
+        out[comparison_id] = (match.group(2), card.content)
     return out
 
 
@@ -94,13 +116,17 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
             else:
                 assert verdict == "waiting" and "waiting for Case 2" in text
         assert "running in the background" in tab.paper._status.content
+        assert {v for v, _ in compared(tab).values()} == {"waiting"}
+        waiting = html.escape(paper.RIVALS_WAITING)
+        assert all(waiting in text for _, text in compared(tab).values())
         gate.set()
         settle(tab)
 
         # The verdicts and numbers are those of sims.paper.claims on both cases run here.
         config = tab.config
-        expected = evaluate_claims({case: sims.simulate_all(config.with_values({"case": case}))
-                                    for case in ("sign", "sat")})
+        runs = {case: sims.simulate_all(config.with_values({"case": case}), ALL_CONTROLLERS)
+                for case in ("sign", "sat")}
+        expected = evaluate_claims(runs)
         cards = shown(tab)
         for outcome in expected:
             verdict, text = cards[outcome.claim.id]
@@ -109,6 +135,18 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
         reproduced = sum(o.reproduced for o in expected)
         assert f"{reproduced} of {len(CLAIMS)} reproduced (0 waiting)" in \
             tab.paper._status.content
+
+        # Beyond the paper: the verdicts of sims.paper.claims on the rivals' runs made here.
+        comparisons = evaluate_comparisons(runs)
+        assert len(comparisons) == len(COMPARISONS)
+        cards = compared(tab)
+        for outcome in comparisons:
+            verdict, text = cards[outcome.comparison.id]
+            assert verdict == outcome.verdict
+            assert outcome.measured.split(";")[0].replace("|", "") in text.replace("|", "")
+        applicable = [o for o in comparisons if o.holds is not None]
+        assert (f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold"
+                in tab.paper._comparisons_status.content)
 
 
 def test_a_newer_change_stops_the_other_case_and_it_reruns_for_the_new_settings(
@@ -137,10 +175,12 @@ def test_a_newer_change_stops_the_other_case_and_it_reruns_for_the_new_settings(
         first_g0 = calls[0][0]
         tab.controls.handle("antsmc.g0").value = 33.0
         settle(tab)
-        assert calls == [[first_g0, "stopped"], [33.0, "ran"]]
+        # The new settings' other case, then their rivals' runs of both cases.
+        assert calls == [[first_g0, "stopped"], [33.0, "ran"], [33.0, "ran"]]
         assert first_g0 != 33.0
         assert tab.results["antsmc"].config.antsmc.g0 == 33.0
         assert all(verdict != "waiting" for verdict, _ in shown(tab).values())
+        assert all(verdict != "waiting" for verdict, _ in compared(tab).values())
 
 
 def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
@@ -215,7 +255,12 @@ def test_the_paper_tab_in_the_browser():
         verdicts = page.eval_on_selector_all(
             "[id^=paper-claim-]", "cards => cards.map(c => c.dataset.verdict)")
         assert len(verdicts) == len(CLAIMS) and "waiting" not in verdicts
+        page.wait_for_function(
+            "document.querySelector('#paper-comparisons-status')?.textContent.includes('hold')",
+            timeout=WAIT_MS)
         page.screenshot(path=OUTPUT / "paper_tab.png")
+        page.locator("#paper-comparisons-status").scroll_into_view_if_needed()
+        page.screenshot(path=OUTPUT / "paper_beyond.png")
 
         page.get_by_role("button", name="Show: Case 2 · Torque · 0–0.5 s").dispatch_event(
             "click")
