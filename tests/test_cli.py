@@ -15,6 +15,7 @@ import pytest
 from app.replay import cli as replay_cli
 from sims.cli.command import run_command
 from sims.cli.main import EXIT_BROKEN_PIPE, main
+from sims.controllers import ALL_CONTROLLERS, CONTROLLERS, RIVALS
 
 RUN_KEYS = {
     "controller",
@@ -176,7 +177,9 @@ def test_bench_writes_its_figures(tmp_path):
     assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0",
                  "--json", str(path)]) == 0
     data = json.loads(path.read_text())
-    assert set(data["steps_per_second"]) == {"antsmc", "smc", "ntsmc"}
+    # A row per controller of the table, the paper's three first.
+    assert list(data["steps_per_second"]) == [*CONTROLLERS, *RIVALS]
+    assert set(data["steps_per_second"]) == set(ALL_CONTROLLERS)
     assert data["speedup_vs_numpy"] > 1.0  # the compiled kernel beats the NumPy loop
     assert data["compare_wall_s"] > 0 and data["numpy_steps_per_second"] > 0
 

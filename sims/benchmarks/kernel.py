@@ -1,5 +1,6 @@
-"""`python -m sims bench`: RK4 steps per second of the compiled kernel, per controller,
-against the plain-NumPy loop of `sims.benchmarks.numpy_baseline` measured in the same run.
+"""`python -m sims bench`: RK4 steps per second of the compiled kernel, per controller of
+`sims.controllers.TABLE` (the paper's three first, then the rivals), against the plain-NumPy
+loop of `sims.benchmarks.numpy_baseline` measured in the same run.
 
 Medians of several runs after a warm-up; the machine is shared, so read ratios rather
 than absolute figures.
@@ -16,6 +17,7 @@ import time
 from sims.benchmarks import sweep as bench_sweep
 from sims.benchmarks.numpy_baseline import simulate_numpy
 from sims.config import CONTROLLERS, SimulationConfig
+from sims.controllers import RIVALS
 from sims.simulation import simulate, simulate_all
 
 NUMPY_STEPS = 2_000  # the NumPy loop is slow (~500 steps/s); enough for a stable median
@@ -37,7 +39,7 @@ def measure(
     """The benchmark figures, as `bench --json` writes them."""
     config = config or SimulationConfig()
     steps_per_second = {}
-    for name in CONTROLLERS:
+    for name in (*CONTROLLERS, *RIVALS):
         single = dataclasses.replace(config, controller=name)
         steps_per_second[name] = config.n_steps / _median_seconds(
             lambda c=single: simulate(c), repeats
