@@ -21,7 +21,8 @@ import pytest
 from sims import SimulationConfig, simulate
 from sims.cli.main import main, make_parser
 from sims.cli.tune import build_specs
-from sims.controllers import ALL_CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS, CONTROLLER_NAMES, PROPOSED
+from sims.paper.tuned_report import write_report
 from sims.parameters import ConfigError
 from sims.robots.puma560.parameters import TORQUE_RATING
 from sims.study import engine
@@ -298,3 +299,21 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
     assert main(["tune", "--report", "--out", str(out)]) == 0
     trials = {r.spec.study_name: len(r.trials) for r in load_results(out / "study.log")}
     assert trials == {f"{name}-sat": 12 if name == "smc" else 6 for name in ALL_CONTROLLERS}
+
+
+def test_the_verdict_has_a_row_and_a_front_comparison_per_tuned_controller(tmp_path):
+    results = [tune(short_spec(name, population=4, max_torque=None), trials=4,
+                    evaluate=evaluate_in_process) for name in ALL_CONTROLLERS]
+    assert all(result.front for result in results)  # every front is compared
+    report = write_report(results, tmp_path, evaluate=evaluate_in_process, formats=())
+    lines = report.markdown.splitlines()
+    start = lines.index(next(line for line in lines if line.startswith("| controller |")))
+    end = lines.index("", start)  # the case's table ends at a blank line
+    rows = [line.split(" | ")[0].removeprefix("| ") for line in lines[start + 2:end]]
+    assert rows == [CONTROLLER_NAMES[name] for name in ALL_CONTROLLERS]
+    others = [name for name in ALL_CONTROLLERS if name != PROPOSED]
+    for name in others:
+        assert sum(line.startswith(f"- Tuned ANTSMC front vs tuned {CONTROLLER_NAMES[name]} "
+                                   "front: **") for line in lines) == 1, name
+    (verdict,) = report.verdicts
+    assert [d.other for d in verdict.dominance] == others

@@ -2,11 +2,12 @@
 the reference gains (the paper's) scored on the same objectives, a figure per case, and
 the comparison on equal terms, every verdict computed from the saved studies.
 
-The comparison, for each case, between the tuned ANTSMC front and the tuned SMC and
-NTSMC fronts (in the study's objectives): "dominates" when every point of the other's
-front is dominated by an ANTSMC point, "partly" when some are, "not at all" when none
-are. Then, in the error-chattering plane, whether one ANTSMC gain set beats both others
-on error and chattering: against the others' reference gains (the paper's comparison),
+The comparison, for each case, between the tuned ANTSMC front and the tuned front of
+every other controller tuned (SMC, NTSMC, and the rivals of `sims.controllers.RIVALS`), in
+the study's objectives: "dominates" when every point of the other's front is dominated by
+an ANTSMC point, "partly" when some are, "not at all" when none are. Then, in the
+error-chattering plane, whether one ANTSMC gain set beats both of the paper's others on
+error and chattering: against the others' reference gains (the paper's comparison),
 and against their tuned fronts, where "beats" means it dominates at least one point of
 each other's front in that plane and no point of theirs dominates it. Chosen front
 points are rerun with `sims.simulate` and must give the very same numbers.
@@ -25,8 +26,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS, OTHERS, PROPOSED
 from sims.controllers import CASE_NAMES as CASES
-from sims.controllers import OTHERS
 from sims.paper.claims import CASE_NAMES
 from sims.paper.figures import CONTROLLER_COLORS, DPI, _metadata
 from sims.study import pareto
@@ -45,6 +46,8 @@ from sims.study.tune import (
 PLANE = ("max_abs_error", "chattering")  # the figure's and the Case 2 question's axes
 LOG_FLOOR = 1e-12  # a zero on a log axis is drawn here
 FIGURE_SIZE = (7.0, 5.2)
+# The fronts the tuned ANTSMC front is compared with: the paper's others, then the rivals.
+COMPARED = tuple(name for name in ALL_CONTROLLERS if name != PROPOSED)
 
 
 @dataclass(frozen=True)
@@ -53,7 +56,7 @@ class Dominance:
 
     Attributes:
         case: "sign" or "sat".
-        other: "smc" or "ntsmc".
+        other: the other controller (one of `COMPARED`).
         other_dominated: share of the other's front dominated by an ANTSMC point.
         antsmc_dominated: share of ANTSMC's front dominated by a point of the other's.
         sizes: the two fronts' sizes (ANTSMC, other).
@@ -161,7 +164,7 @@ def case_verdict(
     dominance = []
     if antsmc is not None and antsmc.front:
         front = np.array([t.values for t in antsmc.front])
-        for other in OTHERS:
+        for other in COMPARED:
             result = results.get(other)
             comparable = result is not None and result.spec.objectives == antsmc.spec.objectives
             if not comparable or not result.front:
@@ -413,7 +416,7 @@ def verdict_markdown(
         header = ["controller", "trials", "feasible", "front"]
         header += [f"lowest {n}" for n in names] + [f"paper's gains: {n}" for n in names]
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        for name in CONTROLLERS:
+        for name in ALL_CONTROLLERS:
             result = case_results.get(name)
             if result is None:
                 continue
