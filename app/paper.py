@@ -285,9 +285,9 @@ class PaperPanel(BackgroundPanel):
     def _runs(self, configs: Sequence[SimulationConfig], names: Sequence[str],
               have: dict[str, dict[str, SimulationResult]], stale: Callable[[], bool]
               ) -> dict[str, dict[str, SimulationResult]] | None:
-        """The runs of the controllers `names` under each of `configs` (case -> controller
-        -> result): those in `have` (case -> controller -> result), the cached ones, the others run
-        here in one batch; None if stopped."""
+        """The runs of the controllers `names` under each of `configs`, as case ->
+        controller -> result: those in `have` (the same shape), the cached ones, the others
+        run here in one batch; None if stopped."""
         runs: dict[str, dict[str, SimulationResult | None]] = {}
         missing = []
         for config in configs:
