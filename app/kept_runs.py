@@ -13,6 +13,8 @@ at most one kept bucket (a thousandth of the run) in time.
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,11 +55,34 @@ class KeptResult:
 
 
 def keep(results: dict[str, SimulationResult]) -> dict[str, KeptResult]:
-    """The kept form of a run of the controllers, on the buckets its own charts use."""
+    """The kept form of a run of the controllers, on the buckets its own charts use. A run
+    many tabs share (the result cache's first run of a preset) is made compact once."""
     longest = max(results.values(), key=lambda r: len(r.time))
-    edges = time_edges(longest.config.duration, len(longest.time))
+    buckets = (longest.config.duration, len(longest.time))
+    edges = time_edges(*buckets)
     times = bucket_times(edges)
-    return {name: _kept(result, edges, times) for name, result in results.items()}
+    return {name: _kept_once(result, buckets, edges, times) for name, result in results.items()}
+
+
+# The kept form of each live result, by its identity and the buckets it was kept on; an
+# entry goes with its result. Kept forms are immutable, so tabs can share them.
+_KEPT: dict[tuple[int, float, int], KeptResult] = {}
+_KEPT_LOCK = threading.Lock()
+
+
+def _kept_once(result: SimulationResult, buckets: tuple[float, int], edges: np.ndarray,
+               times: np.ndarray) -> KeptResult:
+    key = (id(result), *buckets)
+    with _KEPT_LOCK:
+        kept = _KEPT.get(key)
+    if kept is not None:
+        return kept
+    kept = _kept(result, edges, times)
+    with _KEPT_LOCK:
+        if key not in _KEPT:
+            _KEPT[key] = kept
+            weakref.finalize(result, _KEPT.pop, key, None)
+        return _KEPT[key]
 
 
 def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> KeptResult:

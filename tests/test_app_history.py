@@ -22,6 +22,7 @@ from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import app.history
 import sims
+from app import kept_runs
 from app.history import (
     CASE_LABELS,
     MAX_BYTES,
@@ -592,3 +593,15 @@ def test_the_tabs_histories_share_one_budget():
         dashboard._disconnect(client)
     finally:
         dashboard.close()
+
+
+def test_a_run_many_tabs_share_is_made_compact_once_and_freed_with_it():
+    # The result cache hands the first run of a preset to every tab: its kept form is
+    # made once and goes when the run goes.
+    results = sims.simulate_all(sims.SimulationConfig(duration=0.5, window_start=0.0))
+    first, again = kept_runs.keep(results), kept_runs.keep(dict(results))
+    assert all(first[name] is again[name] for name in results)
+    kept = weakref.ref(first["antsmc"])
+    del first, again, results
+    gc.collect()
+    assert kept() is None
