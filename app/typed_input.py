@@ -11,7 +11,9 @@ that fails, the boxes keep viser's behaviour) listens on the window in the captu
 phase, before React, for the events of those boxes:
 - `input` while typing (and the browser's `change` as the box loses focus) is kept from
   React, so the box holds the raw text and nothing is sent; characters no number has
-  are refused as they are typed.
+  are refused as they are typed. The box re-renders the value last sent a moment after it was
+  sent (later still on a busy page): text typed meanwhile is put back before the next
+  keystroke and before the commit, or a quick typist's value was lost to the one before.
 - Enter or leaving the box commits: the text is parsed with `Number()`, written back as
   plain decimals (the box's formatter reads no exponent) and handed to React by a native
   value write and an `input` event, which sends it once. Text that is no number puts
@@ -31,6 +33,7 @@ const BOX = 'input.mantine-NumberInput-input';
 const writeValue = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
 const before = new WeakMap();  // what a box showed before typing into it
 const typing = new WeakSet();  // boxes holding typed text React has not seen
+const typed = new WeakMap();  // that text: React may still write the last value over it
 let committing = false;
 const isBox = (e) => e.target instanceof HTMLInputElement && e.target.matches(BOX);
 const plain = (x) => {  // String(x) without an exponent: "1e-7" -> "0.0000001"
@@ -42,8 +45,12 @@ const plain = (x) => {  // String(x) without an exponent: "1e-7" -> "0.0000001"
   if (point >= digits.length) return sign + digits + '0'.repeat(point - digits.length);
   return sign + digits.slice(0, point) + '.' + digits.slice(point);
 };
+const keepTyped = (box) => {  // a late re-render of the last value wrote over the text
+  if (typing.has(box) && box.value !== typed.get(box)) writeValue.call(box, typed.get(box));
+};
 const commit = (box) => {
   if (!typing.has(box)) return;
+  keepTyped(box);
   typing.delete(box);
   const text = box.value.trim();
   const value = text === '' ? NaN : Number(text);
@@ -60,12 +67,15 @@ const commit = (box) => {
   }
 };
 window.addEventListener('beforeinput', (e) => {
-  if (isBox(e) && e.data && /[^0-9eE.+\-]/.test(e.data)) e.preventDefault();
+  if (!isBox(e)) return;
+  if (e.data && /[^0-9eE.+\-]/.test(e.data)) e.preventDefault();
+  else keepTyped(e.target);
 }, true);
 window.addEventListener('input', (e) => {
   if (!isBox(e) || committing) return;
   e.stopImmediatePropagation();
   typing.add(e.target);
+  typed.set(e.target, e.target.value);
 }, true);
 window.addEventListener('change', (e) => {  // the browser's, as the box loses focus
   if (isBox(e)) e.stopImmediatePropagation();

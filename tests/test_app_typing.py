@@ -168,3 +168,32 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
         type_into(g0, "3e1", then="Tab")  # leaving the box applies it too
         wait_until(lambda: session.config.antsmc.g0 == 30.0, "the blur applied nothing")
 
+
+
+# What React does when the box re-renders the value sent last: a native write of its text.
+REACT_REWRITES_BOX = """(box, text) => Object.getOwnPropertyDescriptor(
+    HTMLInputElement.prototype, 'value').set.call(box, text)"""
+
+
+@pytest.mark.browser
+def test_a_value_typed_while_the_box_rerenders_the_last_one_is_applied_as_typed():
+    # A quick typist (or a busy page) types the next value before the box has re-rendered
+    # the last one it sent; the late re-render wrote the last value over the new text, and
+    # Enter then sent nothing (the storm's CI failure: 25.9 typed, 25.8 left in force).
+    with dashboard_page(autoplay=False) as (page, session, _):
+        g0 = number_box(page, session, "antsmc.g0")
+        type_into(g0, "25.8")
+        wait_until(lambda: session.config.antsmc.g0 == 25.8, "25.8 never came into force")
+        g0.press("Control+A")
+        g0.type("25.9", delay=30)
+        g0.evaluate(REACT_REWRITES_BOX, "25.8")  # at the end of the typing
+        g0.press("Enter")
+        wait_until(lambda: session.config.antsmc.g0 == 25.9, "25.9 was lost to 25.8")
+
+        g0.press("Control+A")
+        g0.type("24.", delay=30)
+        g0.evaluate(REACT_REWRITES_BOX, "25.9")  # in the middle of it
+        g0.type("5", delay=30)
+        g0.press("Enter")
+        wait_until(lambda: session.config.antsmc.g0 == 24.5, "24.5 was typed over 25.9")
+        assert g0.input_value() == "24.5"
