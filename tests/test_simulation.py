@@ -8,15 +8,16 @@ import threading
 import numpy as np
 import pytest
 
-from sims import CONTROLLERS, PRESETS, SimulationConfig, preset, simulate, simulate_all
+from sims import PRESETS, SimulationConfig, preset, simulate, simulate_all
 from sims.benchmarks.numpy_baseline import simulate_numpy
+from sims.controllers import ALL_CONTROLLERS
 from sims.warm_up import FROM_CACHE, IN_CHILD, IN_PROCESS, KernelWarmUp
 
 SHORT = SimulationConfig(duration=1.0, window_start=0.5)
 
 
 @pytest.mark.parametrize("case", ["sign", "sat"])
-@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("controller", ALL_CONTROLLERS)
 def test_kernel_matches_the_independent_numpy_loop(controller, case):
     config = dataclasses.replace(SHORT, controller=controller, case=case)
     states, torques = simulate_numpy(config, 1000)
@@ -27,10 +28,15 @@ def test_kernel_matches_the_independent_numpy_loop(controller, case):
     np.testing.assert_allclose(result.qd, states[:, 3:6], rtol=0, atol=1e-10)
     # Torques are ~100 N m; the kernel's fast pow differs from NumPy's in the last bits.
     np.testing.assert_allclose(result.torque[:-1], torques, rtol=1e-8, atol=1e-6)
+    # The law's own states ride in columns 9-11: the ANTSMC's adaptive gain, STA's w.
     if controller == "antsmc":
         np.testing.assert_allclose(result.adaptive_gain, states[:, 9:12], rtol=1e-9, atol=1e-12)
     else:
         assert result.adaptive_gain is None
+    if controller == "sta":
+        np.testing.assert_allclose(result.integral_term, states[:, 9:12], rtol=1e-9, atol=1e-12)
+    else:
+        assert result.integral_term is None
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
