@@ -609,6 +609,12 @@ class Comparison:
     def case(self) -> str:
         return next(c.case for c in CLAIMS if c.id == self.paper_claim)
 
+    def verdict(self, holds: bool | None) -> str:
+        """The verdict's words: it holds, does not hold, or does not apply (None)."""
+        if holds is None:
+            return f"not applicable: {self.reason}"
+        return "holds" if holds else "does not hold"
+
 
 def _comparison(paper_id: str, rival: str) -> Comparison:
     id = f"{paper_id}-vs-{rival}"
@@ -635,9 +641,7 @@ class ComparisonOutcome:
 
     @property
     def verdict(self) -> str:
-        if self.holds is None:
-            return f"not applicable: {self.comparison.reason}"
-        return "holds" if self.holds else "does not hold"
+        return self.comparison.verdict(self.holds)
 
 
 def evaluate_comparisons(

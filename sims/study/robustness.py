@@ -212,9 +212,7 @@ class ComparisonOverPlants:
 
     @property
     def verdict(self) -> str:
-        if self.holds is None:
-            return f"not applicable: {self.comparison.reason}"
-        return "holds" if self.holds else "does not hold"
+        return self.comparison.verdict(self.holds)
 
 
 def evaluate_comparisons(
