@@ -24,9 +24,10 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
-from sims.controllers import ALL_CONTROLLERS, OTHERS, PROPOSED
+from sims.controllers import ALL_CONTROLLERS, OTHERS, PROPOSED, controller
 from sims.controllers import CASE_NAMES as CASES
 from sims.paper.claims import CASE_NAMES
 from sims.paper.figures import CONTROLLER_COLORS, DPI, _metadata
@@ -46,6 +47,9 @@ from sims.study.tune import (
 PLANE = ("max_abs_error", "chattering")  # the figure's and the Case 2 question's axes
 LOG_FLOOR = 1e-12  # a zero on a log axis is drawn here
 FIGURE_SIZE = (7.0, 5.2)
+# The axes' top (figure fraction) under a legend of one controller per column, and what
+# each further legend row takes from it.
+LEGEND_TOP, LEGEND_ROW = 0.83, 0.027
 # The fronts the tuned ANTSMC front is compared with: the paper's others, then the rivals.
 COMPARED = tuple(name for name in ALL_CONTROLLERS if name != PROPOSED)
 
@@ -274,30 +278,54 @@ def reference_table(results: Sequence[TuneResult], references: dict[str, Score])
     return pd.DataFrame(rows)
 
 
+def reference_label(name: str) -> str:
+    """What a controller's reference gains are: the paper's for its three, else the
+    defaults its module justifies."""
+    return "paper's gains" if controller(name).paper else "default gains"
+
+
+def legend_layout(drawn: int) -> tuple[int, int, float]:
+    """The legend of `drawn` controllers: its columns, the controllers in each (a
+    controller's two entries, its front and its reference, stay in one column; at most
+    three columns) and the axes' top under it."""
+    columns = min(3, max(1, drawn))
+    per_column = max(1, math.ceil(drawn / columns))
+    return columns, per_column, LEGEND_TOP - LEGEND_ROW * 2 * (per_column - 1)
+
+
 def draw_case(case: str, results: dict[str, TuneResult], references: dict[str, Score]) -> Figure:
     """The tuned fronts of one case in the error-chattering plane, log axes: every
-    feasible trial faint, the plane front as a line, the reference gains as stars."""
+    feasible trial faint, the plane front as a line, the reference gains as stars; every
+    tuned controller of the table, in its colour and in the table's order."""
     figure = Figure(figsize=FIGURE_SIZE, dpi=DPI)
     ax = figure.add_subplot(1, 1, 1)
-    for name in CONTROLLERS:
-        result = results.get(name)
-        if result is None:
-            continue
+    drawn = [name for name in ALL_CONTROLLERS if name in results]
+    handles = []
+    for name in drawn:
+        result = results[name]
         color, label = CONTROLLER_COLORS[name], CONTROLLER_NAMES[name]
         feasible = [t for t in result.trials if t.feasible]
         points = np.maximum(plane_points(result, feasible), LOG_FLOOR)
         ax.scatter(points[:, 0], points[:, 1], s=6, color=color, alpha=0.2, linewidths=0)
         _, front = plane_front(result)
+        front_label = f"{label}: tuned, {len(result.trials)} trials"
         if len(front):
             front = np.maximum(front, LOG_FLOOR)
-            ax.plot(front[:, 0], front[:, 1], color=color, marker="o", markersize=3.5,
-                    linewidth=1.2, drawstyle="steps-post",
-                    label=f"{label}: tuned ({len(result.trials)} trials)")  # fmt: skip
+            (line,) = ax.plot(front[:, 0], front[:, 1], color=color, marker="o",
+                              markersize=3.5, linewidth=1.2, drawstyle="steps-post",
+                              label=front_label)
+        else:  # still named, so the legend says it was tuned and found nothing
+            (line,) = ax.plot([], [], color=color, marker="o", markersize=3.5, linewidth=1.2,
+                              label=front_label + ", none feasible")
+        handles.append(line)
         ref = reference_plane(result, references[name])
+        star = {"marker": "*", "color": color, "edgecolors": "black", "linewidths": 0.8}
+        reference = f"{label}: {reference_label(name)}"
         if ref is not None:
-            ax.scatter(*np.maximum(ref, LOG_FLOOR), s=160, marker="*", color=color,
-                       edgecolors="black", linewidths=0.8, zorder=5,
-                       label=f"{label}: paper's gains")  # fmt: skip
+            handles.append(ax.scatter(*np.maximum(ref, LOG_FLOOR), s=160, zorder=5, **star,
+                                      label=reference))
+        else:
+            handles.append(ax.scatter([], [], s=160, **star, label=reference + " (diverged)"))
     ax.set_xscale("log")
     ax.set_yscale("log")
     error_label, error_unit = OBJECTIVE_LABELS["max_abs_error"]
@@ -305,16 +333,21 @@ def draw_case(case: str, results: dict[str, TuneResult], references: dict[str, S
     ax.set_xlabel(f"{error_label} over the metric window, worst joint ({error_unit})")
     ax.set_ylabel(f"{chatter_label} ({chatter_unit})")
     ax.grid(True, which="both", linewidth=0.4, alpha=0.4)
-    # Above the plot, a column per controller: the fronts fill every corner of the plane.
-    ax.legend(fontsize=7.5, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=3,
-              frameon=False, borderaxespad=0.2)
-    any_result = next(iter(results.values()))
-    spec = any_result.spec
+    # Above the plot (the fronts fill every corner of the plane), centred on the figure
+    # to leave the long titles room; a controller's two entries one above the other, blank
+    # entries at the end so that the columns split between controllers.
+    columns, per_column, top = legend_layout(len(drawn))
+    blank = Line2D([], [], linestyle="none", label=" ")
+    handles += [blank] * (2 * per_column * columns - len(handles))
+    figure.legend(handles=handles, fontsize=7, loc="lower center",
+                  bbox_to_anchor=(0.5, top + 0.005), ncols=columns, frameon=False,
+                  borderaxespad=0.0, columnspacing=1.2, handlelength=1.6)
+    spec = results[drawn[0]].spec
     robust = "nominal plant" if spec.robust == 0 else f"{spec.robust_stat} of {spec.robust} plants"
     figure.suptitle(f"{CASE_NAMES[case]}: tuned Pareto fronts, {robust}", fontsize=11, y=0.985)
     figure.text(0.99, 0.005, f"objectives: {', '.join(spec.objectives)}; front drawn in the "
                 "error-chattering plane", ha="right", va="bottom", fontsize=6.5, color="0.35")
-    figure.subplots_adjust(left=0.12, right=0.97, top=0.83, bottom=0.14)
+    figure.subplots_adjust(left=0.12, right=0.97, top=top, bottom=0.14)
     return figure
 
 
