@@ -770,7 +770,8 @@ def _records(
 
 
 def _progress(spec: TuneSpec, done: int, total: int, front: list[TrialRecord]) -> Progress:
-    best = {name: min(t.values[i] for t in front) for i, name in enumerate(spec.objectives)}
+    best = {name: min(t.values[i] for t in front)
+            for i, name in enumerate(spec.objectives)} if front else {}  # fmt: skip
     return Progress(spec.study_name, done, total, len(front), best)
 
 
