@@ -2,22 +2,30 @@
 
 "Start tuning" runs `sims.study.tune` (NSGA-II on two or three of `sims.study.tune.OBJECTIVES`: max
 |e|, chattering, the initial peak torque; optionally under `sims tune`'s `--max-torque`
-constraint) for the chosen controller or all three, each with the trial budget, within
-one time limit for the job (split evenly between the controllers). Candidates are run
+constraint) for one controller of the tab's set (the "Controllers" folder) or all of
+them, each with the trial budget, within one time limit for the job (split evenly between
+the controllers). Candidates are run
 in-process on the dashboard's pool at BACKGROUND priority (`app.background`), so the
 tab's own reruns and other tabs go first. The Pareto front so far is drawn live after
 each generation as a scatter in the plane of the first two objectives (log10 of both, a
 colour per controller, the front of each joined in order of the first; with three
 objectives the front is non-dominated in all three, so in the plane some points lie
-behind others), with the current gains (black ring) and the paper's (orange ring) of
-each controller evaluated the same way. Choosing a front point in the list loads its
-gains into the sliders (`apply_config`: validated, shown, rerun).
+behind others), with the current gains (black ring) and the paper's (grey ring; a rival's
+defaults) of each controller evaluated the same way. Choosing a front point in the list
+loads its gains into the sliders (`apply_config`: validated, shown, rerun).
+
+The panel follows the tab's set (`on_result`: the controllers of the run shown): the
+"Tune" choices, the chart's series and the list are of the set's controllers, in
+`sims.controllers.TABLE`'s order and each in its colour; a controller leaving the set
+takes its front with it and stops a job that tunes it.
 
 One job per tab: a new start cancels the running job, and so does closing the tab.
 
 Threads: viser's callback threads start, stop and choose (`start`, `stop`, `_choose`);
 the panel's `JobRunner` thread (`app.panel.BackgroundPanel`) runs the job and writes the
-chart, list and status line; `_lock` guards the points and the list's choices.
+chart, list and status line; the session's worker thread hands over the set
+(`on_result`). `_lock` guards the points, the set and the list's choices; `_draw_lock`
+keeps each write of the chart's series and data together.
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ import numpy as np
 
 import sims
 from sims import CONTROLLER_NAMES, CONTROLLERS, ConfigError, SimulationConfig
+from sims.controllers import ALL_CONTROLLERS
 from sims.paper.runs import PRESET_PAIRS
 from sims.study.pareto import non_dominated
 from sims.study.tune import (
@@ -51,6 +60,7 @@ from sims.study.tune import (
 from .background import rows_table, run_batch
 from .panel import BackgroundPanel, PanelContext, QuietWrites, line_html
 from .plots import COLORS
+from .worker import RunOutcome
 
 # Every choice of two or three of `sims tune`'s objectives; the first two span the chart.
 OBJECTIVE_CHOICES = {
@@ -59,13 +69,14 @@ OBJECTIVE_CHOICES = {
 DEFAULT_OBJECTIVES = ("max_abs_error", "chattering")
 DEFAULT_TORQUE_BOUND = "rating"  # sims tune's --max-torque default: each joint's rated torque
 PAPER_PRESETS = PRESET_PAIRS[0]
-ALL = "all three"
+ALL = "all chosen"
 NO_CHOICE = "–"
 MIN_TRIALS, MAX_TRIALS, DEFAULT_TRIALS = 8, 500, 60
 MIN_LIMIT_S, MAX_LIMIT_S, DEFAULT_LIMIT_S = 5, 900, 120
 MIN_POPULATION = 4
 SEED = 0
-CURRENT_COLOR, PAPER_COLOR = "#000000", "#f08c00"
+# Rings unlike every controller's colour (the computed-torque PD's is orange).
+CURRENT_COLOR, PAPER_COLOR = "#000000", "#868e96"
 
 
 @dataclass(frozen=True)
@@ -99,12 +110,20 @@ def front_of(points: list[Point]) -> list[Point]:
     return sorted((p for p, k in zip(points, keep) if k), key=lambda p: p.values)
 
 
+def tune_choices(controllers: tuple[str, ...]) -> tuple[str, ...]:
+    """The "Tune" dropdown's options for a set of controllers."""
+    return (ALL, *(CONTROLLER_NAMES[name] for name in controllers))
+
+
 def scatter_data(fronts: dict[str, list[Point]], current: dict[str, Point],
-                 paper: dict[str, Point]) -> tuple[np.ndarray, ...]:
-    """Aligned uPlot data: log10 of the first objective as x; log10 of the second for each
-    controller's front, then the current gains, then the paper's (NaN where a series has
-    no point)."""
-    groups = [fronts.get(name, []) for name in CONTROLLERS]
+                 paper: dict[str, Point],
+                 controllers: tuple[str, ...] = CONTROLLERS) -> tuple[np.ndarray, ...]:
+    """Aligned uPlot data: log10 of the first objective as x; log10 of the second for the
+    front of each of `controllers`, then the current gains, then the paper's (NaN where a
+    series has no point)."""
+    groups = [fronts.get(name, []) for name in controllers]
+    current = {name: p for name, p in current.items() if name in controllers}
+    paper = {name: p for name, p in paper.items() if name in controllers}
     groups += [list(current.values()), list(paper.values())]
     xs = sorted({math.log10(p.values[0]) for group in groups for p in group})
     if not xs:
@@ -131,17 +150,22 @@ def scatter_scales(data: tuple[np.ndarray, ...]) -> dict:
     return {"x": {"time": False, "range": ranges[0]}, "y": {"range": ranges[1]}}
 
 
-def scatter_series(objectives: tuple[str, ...] = DEFAULT_OBJECTIVES) -> tuple[dict, ...]:
+def scatter_series(objectives: tuple[str, ...] = DEFAULT_OBJECTIVES,
+                   controllers: tuple[str, ...] = CONTROLLERS) -> tuple[dict, ...]:
+    """The chart's series: x, a front per controller of `controllers` in its colour, then
+    the two rings (as `scatter_data` orders them)."""
     ring = {"stroke": "rgba(0,0,0,0)", "spanGaps": False}
+    paper_label = ("paper's gains" if set(controllers) <= set(CONTROLLERS)
+                   else "paper's gains (a rival's: its defaults)")
     return (
         {"label": f"log₁₀ {OBJECTIVE_LABELS[objectives[0]][0]}"},
         *({"label": f"{name.upper()} front", "stroke": COLORS[name], "width": 1,
            "spanGaps": True, "points": {"show": True, "size": 7, "fill": COLORS[name]}}
-          for name in CONTROLLERS),
+          for name in controllers),
         {"label": "current gains", **ring,
          "points": {"show": True, "size": 12, "width": 2, "stroke": CURRENT_COLOR,
                     "fill": "#fff0"}},
-        {"label": "paper's gains", **ring,
+        {"label": paper_label, **ring,
          "points": {"show": True, "size": 16, "width": 2, "stroke": PAPER_COLOR,
                     "fill": "#fff0"}},
     )
@@ -178,6 +202,10 @@ class TuningPanel(BackgroundPanel):
         self._current: dict[str, Point] = {}
         self._paper: dict[str, Point] = {}
         self._choices: dict[str, Point] = {}
+        self._shown: tuple[str, ...] = CONTROLLERS  # the tab's set, until its first run
+        self._objectives: tuple[str, ...] = DEFAULT_OBJECTIVES  # the chart's
+        self._job: tuple[str, ...] = ()  # the controllers the job started last tunes
+        self._draw_lock = threading.Lock()
         self._quiet = QuietWrites()  # our own writes of the list
         with panel.add_tab("Tuning"):
             gui.add_markdown(
@@ -185,7 +213,8 @@ class TuningPanel(BackgroundPanel):
                 "settings: the Pareto front of the objectives, live. Pick a point to load "
                 "its gains.")
             self.controller = gui.add_dropdown(
-                "Tune", (ALL, *(CONTROLLER_NAMES[n] for n in CONTROLLERS)), initial_value=ALL)
+                "Tune", tune_choices(self._shown), initial_value=ALL,
+                hint="One of the controllers the tab shows (the Controllers folder), or all.")
             self.objectives = gui.add_dropdown(
                 "Objectives", tuple(OBJECTIVE_CHOICES),
                 initial_value=next(label for label, chosen in OBJECTIVE_CHOICES.items()
@@ -215,6 +244,40 @@ class TuningPanel(BackgroundPanel):
             self.choice.on_update(self._quiet.unless_writing(self._choose))
 
     # Any thread.
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The set the panel shows and tunes: the tab's."""
+        with self._lock:
+            return self._shown
+
+    def on_result(self, outcome: RunOutcome) -> None:
+        """A nominal run is shown: follow its set of controllers."""
+        self.show_controllers(tuple(outcome.results))
+
+    def show_controllers(self, chosen: tuple[str, ...]) -> None:
+        """Show and tune `chosen` (in TABLE's order) from now on: the "Tune" choices, the
+        chart's series and the list; a running job that tunes a controller no longer in
+        the set stops."""
+        chosen = tuple(name for name in ALL_CONTROLLERS if name in chosen)
+        with self._lock:
+            if chosen == self._shown:
+                return
+            self._shown = chosen
+            for markers in (self._fronts, self._current, self._paper):
+                for name in set(markers) - set(chosen):
+                    del markers[name]
+            gone = [name for name in self._job if name not in chosen]
+        options = tune_choices(chosen)
+        if tuple(self.controller.options) != options:
+            value = self.controller.value
+            self.controller.options = options
+            self.controller.value = value if value in options else ALL
+        if gone and self._runner.busy:
+            self._runner.cancel()
+            self._status.content = self._status_html(
+                f"stopped: {', '.join(n.upper() for n in gone)} no longer chosen")
+        self._draw()
+
     def fronts(self) -> dict[str, list[Point]]:
         with self._lock:
             return {name: list(points) for name, points in self._fronts.items()}
@@ -222,9 +285,12 @@ class TuningPanel(BackgroundPanel):
     def start(self) -> None:
         """Start a job for the current settings with the budget in the widgets."""
         config = self._current_config()
-        chosen = self.controller.value
-        controllers = CONTROLLERS if chosen == ALL else tuple(
-            n for n in CONTROLLERS if CONTROLLER_NAMES[n] == chosen)
+        chosen, shown = self.controller.value, self.controllers
+        controllers = shown if chosen == ALL else tuple(
+            n for n in shown if CONTROLLER_NAMES[n] == chosen)
+        if not controllers:  # a choice the set has just left
+            self._status.content = self._status_html(f"cannot start: {chosen} is not chosen")
+            return
         trials, limit_s = int(self.trials.value), float(self.limit.value)
         objectives = OBJECTIVE_CHOICES[self.objectives.value]
         try:  # the bound as sims tune checks it
@@ -236,11 +302,12 @@ class TuningPanel(BackgroundPanel):
             return
         with self._lock:
             self._fronts, self._current, self._paper = {}, {}, {}
+            self._objectives, self._job = objectives, controllers
         for name, value in (("title", scatter_title(objectives)),
-                            ("axes", scatter_axes(objectives)),
-                            ("series", scatter_series(objectives))):
+                            ("axes", scatter_axes(objectives))):
             if getattr(self.chart, name) != value:
                 setattr(self.chart, name, value)
+        self._draw()
         self._status.content = self._status_html("starting")
         self._runner.start(lambda stopped: self._run(config, controllers, trials, limit_s,
                                                      objectives, max_torque, stopped))
@@ -299,8 +366,7 @@ class TuningPanel(BackgroundPanel):
             point = _point(name, params, evaluate_point(spec, params, evaluate).values, -1,
                            objectives)
             if point is not None and not cancelled():
-                with self._lock:
-                    markers[name] = point
+                self._keep(markers, name, point)
         live: list[Point] = []
 
         def evaluate_live(configs):
@@ -314,8 +380,7 @@ class TuningPanel(BackgroundPanel):
                          if scored.feasible else None)
                 if point is not None:
                     live.append(point)
-            with self._lock:
-                self._fronts[name] = front_of(live)
+            self._keep(self._fronts, name, front_of(live))
             return rows
 
         result = tune(spec, trials=trials, seed=SEED, evaluate=evaluate_live, should_stop=stop,
@@ -325,25 +390,41 @@ class TuningPanel(BackgroundPanel):
         if cancelled():
             return
         points = [_point(name, t.params, t.values, t.number, objectives) for t in result.front]
-        with self._lock:
-            self._fronts[name] = front_of([p for p in points if p is not None])
+        self._keep(self._fronts, name, front_of([p for p in points if p is not None]))
         self._publish(f"{name.upper()}: {len(result.trials)} trials in "
                       f"{result.wall_time_s:.1f} s, front of {len(result.front)}")
 
-    def _publish(self, text: str) -> None:
+    def _keep(self, points: dict[str, Any], name: str, value: Any) -> None:
+        """Store a controller's front or marker, unless it has left the set (its job is
+        being stopped)."""
         with self._lock:
-            data = scatter_data(self._fronts, self._current, self._paper)
-            points = [p for name in CONTROLLERS for p in self._fronts.get(name, [])]
-            self._choices = {p.label: p for p in points}
-            options = (NO_CHOICE, *self._choices)
-        scales = scatter_scales(data)
-        if self.chart.scales != scales:
-            self.chart.scales = scales
-        self.chart.data = data
-        if tuple(self.choice.options) != options:
-            with self._quiet.writing():
-                self.choice.options = options
+            if name in self._shown:
+                points[name] = value
+
+    def _publish(self, text: str) -> None:
+        self._draw()
         self._status.content = self._status_html(text)
+
+    # Any thread.
+    def _draw(self) -> None:
+        """The chart and the list from the points of the set's controllers."""
+        with self._draw_lock:
+            with self._lock:
+                shown = self._shown
+                data = scatter_data(self._fronts, self._current, self._paper, shown)
+                series = scatter_series(self._objectives, shown)
+                points = [p for name in shown for p in self._fronts.get(name, [])]
+                self._choices = {p.label: p for p in points}
+                options = (NO_CHOICE, *self._choices)
+            scales = scatter_scales(data)
+            if self.chart.series != series:
+                self.chart.series = series
+            if self.chart.scales != scales:
+                self.chart.scales = scales
+            self.chart.data = data
+            if tuple(self.choice.options) != options:
+                with self._quiet.writing():
+                    self.choice.options = options
 
     def _failed(self, error: BaseException) -> None:
         self._status.content = self._status_html(f"failed: {error}")
