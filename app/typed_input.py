@@ -11,9 +11,13 @@ that fails, the boxes keep viser's behaviour) listens on the window in the captu
 phase, before React, for the events of those boxes:
 - `input` while typing (and the browser's `change` as the box loses focus) is kept from
   React, so the box holds the raw text and nothing is sent; characters no number has
-  are refused as they are typed. The box re-renders the value last sent a moment after it was
-  sent (later still on a busy page): text typed meanwhile is put back before the next
-  keystroke and before the commit, or a quick typist's value was lost to the one before.
+  are refused as they are typed.
+- After each value it sends, react-number-format puts the caret back in a 0 ms timer; on a
+  busy page that timer runs after the next keys (Chrome runs input before timers) and
+  collapsed a selection made meanwhile: Ctrl+A, then the next value was typed after the old
+  one ("20.220.3"), refused, and the value before stayed in force (the typing storm's CI
+  failures, seen in the browser's log). Once a key or the mouse is pressed in a box, caret
+  moves not made by a commit are ignored until the next commit.
 - Enter or leaving the box commits: the text is parsed with `Number()`, written back as
   plain decimals (the box's formatter reads no exponent) and handed to React by a native
   value write and an `input` event, which sends it once. Text that is no number puts
@@ -33,8 +37,12 @@ const BOX = 'input.mantine-NumberInput-input';
 const writeValue = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
 const before = new WeakMap();  // what a box showed before typing into it
 const typing = new WeakSet();  // boxes holding typed text React has not seen
-const typed = new WeakMap();  // that text: React may still write the last value over it
 let committing = false;
+const touched = new WeakSet();  // boxes a key or the mouse was pressed in since their commit
+const setSelection = HTMLInputElement.prototype.setSelectionRange;
+HTMLInputElement.prototype.setSelectionRange = function (...range) {
+  if (committing || !touched.has(this)) return setSelection.apply(this, range);
+};
 const isBox = (e) => e.target instanceof HTMLInputElement && e.target.matches(BOX);
 const plain = (x) => {  // String(x) without an exponent: "1e-7" -> "0.0000001"
   const m = String(x).match(/^(-?)(\d+)(?:\.(\d+))?e([+-]\d+)$/);
@@ -45,12 +53,9 @@ const plain = (x) => {  // String(x) without an exponent: "1e-7" -> "0.0000001"
   if (point >= digits.length) return sign + digits + '0'.repeat(point - digits.length);
   return sign + digits.slice(0, point) + '.' + digits.slice(point);
 };
-const keepTyped = (box) => {  // a late re-render of the last value wrote over the text
-  if (typing.has(box) && box.value !== typed.get(box)) writeValue.call(box, typed.get(box));
-};
 const commit = (box) => {
+  touched.delete(box);
   if (!typing.has(box)) return;
-  keepTyped(box);
   typing.delete(box);
   const text = box.value.trim();
   const value = text === '' ? NaN : Number(text);
@@ -69,13 +74,11 @@ const commit = (box) => {
 window.addEventListener('beforeinput', (e) => {
   if (!isBox(e)) return;
   if (e.data && /[^0-9eE.+\-]/.test(e.data)) e.preventDefault();
-  else keepTyped(e.target);
 }, true);
 window.addEventListener('input', (e) => {
   if (!isBox(e) || committing) return;
   e.stopImmediatePropagation();
   typing.add(e.target);
-  typed.set(e.target, e.target.value);
 }, true);
 window.addEventListener('change', (e) => {  // the browser's, as the box loses focus
   if (isBox(e)) e.stopImmediatePropagation();
@@ -83,8 +86,13 @@ window.addEventListener('change', (e) => {  // the browser's, as the box loses f
 window.addEventListener('focusin', (e) => {
   if (isBox(e)) before.set(e.target, e.target.value);
 }, true);
+window.addEventListener('mousedown', (e) => {
+  if (isBox(e)) touched.add(e.target);
+}, true);
 window.addEventListener('keydown', (e) => {
-  if (!isBox(e) || !typing.has(e.target)) return;
+  if (!isBox(e)) return;
+  if (e.key !== 'Enter') touched.add(e.target);
+  if (!typing.has(e.target)) return;
   const box = e.target;
   if (e.key === 'Enter') {
     commit(box);

@@ -170,30 +170,37 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
 
 
 
-# What React does when the box re-renders the value sent last: a native write of its text.
-REACT_REWRITES_BOX = """(box, text) => Object.getOwnPropertyDescriptor(
-    HTMLInputElement.prototype, 'value').set.call(box, text)"""
+# A busy page: the 0 ms timers run late, after the next key presses (Chrome runs input
+# before timers). react-number-format puts the caret back in such a timer after each value.
+# `__lateTimersFrom(t)`: how many of them, set at page time t or before, have yet to run.
+LATE_TIMERS = """() => {
+    const setTimeoutNow = window.setTimeout, clearTimeoutNow = window.clearTimeout;
+    const pending = new Map();  // id -> when it was set
+    window.setTimeout = (f, ms, ...args) => {
+        if (ms) return setTimeoutNow(f, ms, ...args);
+        const id = setTimeoutNow(() => { pending.delete(id); f(...args); }, 300);
+        pending.set(id, performance.now());
+        return id;
+    };
+    window.clearTimeout = (id) => { pending.delete(id); clearTimeoutNow(id); };
+    window.__lateTimersFrom = (t) => [...pending.values()].filter((set) => set <= t).length;
+}"""
 
 
 @pytest.mark.browser
-def test_a_value_typed_while_the_box_rerenders_the_last_one_is_applied_as_typed():
-    # A quick typist (or a busy page) types the next value before the box has re-rendered
-    # the last one it sent; the late re-render wrote the last value over the new text, and
-    # Enter then sent nothing (the storm's CI failure: 25.9 typed, 25.8 left in force).
+def test_a_selection_made_right_after_a_value_is_sent_is_kept_on_a_busy_page():
+    # The storm's CI failure, seen in the browser's log: Ctrl+A selected "20.2", the caret
+    # timer of the value sent just before collapsed the selection, the next value was typed
+    # after the old one ("20.220.3"), Enter refused it and the value before stayed in force.
     with dashboard_page(autoplay=False) as (page, session, _):
         g0 = number_box(page, session, "antsmc.g0")
+        page.evaluate(LATE_TIMERS)
         type_into(g0, "25.8")
-        wait_until(lambda: session.config.antsmc.g0 == 25.8, "25.8 never came into force")
+        sent = page.evaluate("performance.now()")
         g0.press("Control+A")
+        page.wait_for_function(f"window.__lateTimersFrom({sent}) === 0")
+        assert g0.evaluate("b => [b.selectionStart, b.selectionEnd]") == [0, 4]
         g0.type("25.9", delay=30)
-        g0.evaluate(REACT_REWRITES_BOX, "25.8")  # at the end of the typing
         g0.press("Enter")
-        wait_until(lambda: session.config.antsmc.g0 == 25.9, "25.9 was lost to 25.8")
-
-        g0.press("Control+A")
-        g0.type("24.", delay=30)
-        g0.evaluate(REACT_REWRITES_BOX, "25.9")  # in the middle of it
-        g0.type("5", delay=30)
-        g0.press("Enter")
-        wait_until(lambda: session.config.antsmc.g0 == 24.5, "24.5 was typed over 25.9")
-        assert g0.input_value() == "24.5"
+        wait_until(lambda: session.config.antsmc.g0 == 25.9, "25.9 was typed after 25.8")
+        assert g0.input_value() == "25.9"
