@@ -4,6 +4,9 @@ Defaults are the paper's Section IV settings, with beta tied to gamma (Eq. 7); s
 `sims.presets` for the named variants. Every leaf field has an entry in
 `sims.parameters.PARAMETERS`, which gives its range, unit and symbol. Each law's group of
 gains is its module's dataclass (`sims.controllers`), one field per row of its table.
+A user law (`sims.laws`) has a group too, named by the law: read as `config.<law>`, set by
+`with_values`, and a top-level key of `to_dict` like the built-ins' groups; the config
+keeps those that differ from their defaults in `user_gains`.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from sims import controllers
 from sims.controllers import (  # noqa: F401 - their old home
     ALL_CONTROLLERS,
     CONTROLLER_NAMES,
@@ -104,16 +108,40 @@ class SimulationConfig:
     initial_q: Triple = (-0.5, -0.5, -0.5)
     initial_qd: Triple = (0.0, 0.0, 0.0)
     record_every: int | None = None
+    # The user laws' groups that differ from their defaults, as (law, gains) sorted by law;
+    # read them as `config.<law>`. Not a key of `to_dict` (each group is, by its name).
+    user_gains: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
+        self._check_user_gains()
         for name, value in _leaves(self):
             normalised = BY_NAME[name].check(value)
             if repr(normalised) != repr(value):
                 _set_leaf(self, name, normalised)
         self._check_relations()
 
+    def __getattr__(self, name: str) -> Any:
+        """A user law's group (only asked for names that are no field)."""
+        law = _user_laws().get(name)
+        if law is None or name.startswith("_"):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return dict(self.__dict__.get("user_gains", ())).get(name) or law.gains()
+
+    def _check_user_gains(self) -> None:
+        """Keep `user_gains` in its one form: registered laws only, defaults left out."""
+        laws = _user_laws()
+        groups = dict(self.user_gains)
+        for name, gains in groups.items():
+            law = laws.get(name)
+            if law is None:
+                raise ConfigError(name, "unknown controller group (a user law: load its file "
+                                        "with --law)")
+            if not isinstance(gains, law.gains):
+                raise ConfigError(name, f"must be {law.gains.__name__}, got {gains!r}")
+        _set_user_gains(self, groups)
+
     def _check_relations(self) -> None:
-        for law in TABLE:
+        for law in controllers.TABLE:
             law.check(getattr(self, law.name))
         if self.window_start >= self.duration:
             raise ConfigError(
@@ -183,8 +211,14 @@ class SimulationConfig:
 
     # JSON.
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (nested dicts, lists for triples) for JSON."""
-        return json.loads(json.dumps(dataclasses.asdict(self)))
+        """Plain data (nested dicts, lists for triples) for JSON; a user law's group is a
+        key like a built-in's."""
+        tree = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "user_gains"}
+        tree.update((name, getattr(self, name)) for name in _user_laws())
+        return json.loads(json.dumps({key: dataclasses.asdict(value) if
+                                      dataclasses.is_dataclass(value) else value
+                                      for key, value in tree.items()}))
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2)
@@ -195,12 +229,15 @@ class SimulationConfig:
         values raise ConfigError naming the field."""
         if not isinstance(data, dict):
             raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
-        groups = {f.name: f for f in dataclasses.fields(cls)}
+        groups = {f.name: _group_type(f) for f in dataclasses.fields(cls)
+                  if f.name != "user_gains"}  # data only: a law's gains come by its name
+        laws = _user_laws()
+        groups.update((name, law.gains) for name, law in laws.items())
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key not in groups:
                 raise ConfigError(str(key), "unknown parameter (see `python -m sims params`)")
-            group_type = _group_type(groups[key])
+            group_type = groups[key]
             if group_type is None:
                 kwargs[key] = _from_json_value(key, value)
                 continue
@@ -213,6 +250,7 @@ class SimulationConfig:
             kwargs[key] = group_type(
                 **{sub: _from_json_value(f"{key}.{sub}", v) for sub, v in value.items()}
             )
+        kwargs["user_gains"] = tuple((name, kwargs.pop(name)) for name in laws if name in kwargs)
         try:
             return cls(**kwargs)
         except TypeError as error:  # a group field was given a non-hashable value etc.
@@ -278,14 +316,27 @@ def _from_json_value(name: str, value: Any) -> Any:
     return value
 
 
+def _user_laws() -> dict[str, controllers.Controller]:
+    """The user laws registered in this process (`sims.laws`), by name."""
+    return {row.name: row for row in controllers.TABLE if row.user_law is not None}
+
+
+def _set_user_gains(config: SimulationConfig, groups: dict[str, Any]) -> None:
+    laws = _user_laws()
+    kept = tuple(sorted((name, gains) for name, gains in groups.items()
+                        if gains != laws[name].gains()))
+    object.__setattr__(config, "user_gains", kept)
+
+
 def _leaves(config: SimulationConfig):
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
+    names = [f.name for f in dataclasses.fields(config) if f.name != "user_gains"]
+    for name in (*names, *_user_laws()):
+        value = getattr(config, name)
         if dataclasses.is_dataclass(value):
             for sub in dataclasses.fields(value):
-                yield f"{f.name}.{sub.name}", getattr(value, sub.name)
+                yield f"{name}.{sub.name}", getattr(value, sub.name)
         else:
-            yield f.name, value
+            yield name, value
 
 
 def _set_leaf(config: SimulationConfig, name: str, value: Any) -> None:
@@ -294,5 +345,8 @@ def _set_leaf(config: SimulationConfig, name: str, value: Any) -> None:
     if not groups:
         object.__setattr__(config, leaf, value)
         return
-    group = getattr(config, groups[0])
-    object.__setattr__(config, groups[0], dataclasses.replace(group, **{leaf: value}))
+    group = dataclasses.replace(getattr(config, groups[0]), **{leaf: value})
+    if groups[0] in _user_laws():
+        _set_user_gains(config, {**dict(config.user_gains), groups[0]: group})
+    else:
+        object.__setattr__(config, groups[0], group)

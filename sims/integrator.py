@@ -12,6 +12,9 @@ The plant and the controller's model are the closed-form dynamics of
 `run_steps` advances a run from one step index to another and can be called again to
 continue, so the Python driver can report progress and honour a cancel request between
 chunks. It releases the GIL.
+
+The import of the dispatch to the laws (`sims.controllers.kernel`) is one line: a kernel of
+user laws (`sims.laws.kernel_module`) is this source with that line pointed at its own.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from numba import njit
 from sims import controllers, kernel_cache, metrics, parameters, trajectories, vector3
 from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
 from sims.controllers import kernel as controller_kernel
-from sims.controllers.kernel import control, has_states, sampled_state_rates, state_rates
+from sims.controllers.kernel import control, has_states, sample_rates, stage_rates, start_states
 from sims.metrics import record_error, record_torque
 from sims.parameters import MAX_JOINT_ANGLE
 from sims.robots.puma560 import dynamics as puma560_dynamics
@@ -75,8 +78,8 @@ def _rates(y, tau, desired, plant_terms):
     """Time derivative of y = (q, qd, integral, adaptive gain) with the torque held.
 
     Args:
-        desired: (q_des, qd_des) at the stage's time; only the controller's states
-            read it, when they ride along in the RK4 state.
+        desired: (q_des, qd_des, qdd_des) at the stage's time; only the controller's
+            states read it, when they ride along in the RK4 state.
     """
     (plant_coefficients, disturbance_scale, integrate_controller, controller, gains, case,
      eps) = plant_terms
@@ -85,8 +88,8 @@ def _rates(y, tau, desired, plant_terms):
     qdd = _acceleration(M, bias, qd, tau, disturbance_scale)
     if not integrate_controller:
         return qd, qdd, ZERO, ZERO
-    rates = state_rates(controller, gains, case, eps, sub(q, desired[0]), sub(qd, desired[1]),
-                        (y[2], y[3]))
+    rates = stage_rates(controller, gains, case, eps, sub(q, desired[0]), sub(qd, desired[1]),
+                        desired[2], (y[2], y[3]))
     return qd, qdd, rates[0], rates[1]
 
 
@@ -201,13 +204,17 @@ def run_steps(
             q_meas = _noisy(y[0], noise[0], noise_seed, sample, 0)
             qd_meas = _noisy(y[1], noise[1], noise_seed, sample, 3)
             e, ed = sub(q_meas, q_des), sub(qd_meas, qd_des)
+            if step == 0:
+                first = start_states(controller, gain_values, case, eps, e, ed, (y[2], y[3]))
+                y = (y[0], y[1], first[0], first[1])
             M, bias = dynamics(q_meas, qd_meas, nominal_coefficients)
             tau, s, surface = control(controller, gain_values, case, eps, M, bias, e, ed, qdd_des,
                                       y[2], y[3])  # fmt: skip
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
             if digital and controller_has_states:  # forward Euler at the sample
-                rates = sampled_state_rates(controller, gain_values, surface, s)
+                rates = sample_rates(controller, gain_values, case, eps, e, ed, qdd_des,
+                                     (y[2], y[3]), surface, s)
                 y = (y[0], y[1], add(y[2], scale(rates[0], control_dt)),
                      add(y[3], scale(rates[1], control_dt)))
         record_error(acc, step, in_window, sub(y[0], q_des))
@@ -225,20 +232,21 @@ def run_steps(
                 M, bias = dynamics(y[0], y[1], plant_coefficients)
             qdd = _acceleration(M, bias, y[1], tau, disturbance_scale)
             if integrate_controller:
-                rates = sampled_state_rates(controller, gain_values, surface, s)
+                rates = sample_rates(controller, gain_values, case, eps, e, ed, qdd_des,
+                                     (y[2], y[3]), surface, s)
                 k1 = (y[1], qdd, rates[0], rates[1])
             else:
                 k1 = (y[1], qdd, ZERO, ZERO)
         else:
-            k1 = _rates(y, tau, (q_des, qd_des), plant_terms)
+            k1 = _rates(y, tau, (q_des, qd_des, qdd_des), plant_terms)
         if integrate_controller:
-            q_half, qd_half, _ = reference(trajectory_kind, trajectory_params, t + half)
+            half_desired = reference(trajectory_kind, trajectory_params, t + half)
         else:
-            q_half, qd_half = q_des, qd_des  # not read
-        k2 = _rates(_stage(y, k1, half), tau, (q_half, qd_half), plant_terms)
-        k3 = _rates(_stage(y, k2, half), tau, (q_half, qd_half), plant_terms)
+            half_desired = (q_des, qd_des, qdd_des)  # not read
+        k2 = _rates(_stage(y, k1, half), tau, half_desired, plant_terms)
+        k3 = _rates(_stage(y, k2, half), tau, half_desired, plant_terms)
         q_des, qd_des, qdd_des = reference(trajectory_kind, trajectory_params, (step + 1) * dt)
-        k4 = _rates(_stage(y, k3, dt), tau, (q_des, qd_des), plant_terms)
+        k4 = _rates(_stage(y, k3, dt), tau, (q_des, qd_des, qdd_des), plant_terms)
         y_next = _rk4_combine(y, k1, k2, k3, k4, dt)
         if not _finite(y_next):
             _save(state, held, y, tau, s)

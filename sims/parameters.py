@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from sims.controllers import ALL_CONTROLLERS, CASE_NAMES, TABLE
+from sims import controllers
+from sims.controllers import CASE_NAMES
 from sims.parameter import ConfigError, Parameter, gain
 
 MAX_STEPS = 5_000_000  # RK4 steps in one run: a few seconds of one core
@@ -18,14 +19,25 @@ MAX_JOINT_ANGLE = 10.0  # rad: beyond this a run counts as diverged
 _SEED = {"kind": "int", "low": 0, "high": 2**31 - 1}
 _ANGLE = {"low": -math.pi, "high": math.pi, "size": 3}
 
+
+def _table() -> tuple[Parameter, ...]:
+    """Every parameter, with each law of `sims.controllers.TABLE` as it stands."""
+    return (*_controller_rows(), *_OTHER_ROWS)
+
+
+def _controller_rows() -> tuple[Parameter, ...]:
+    return (
+        Parameter("controller", "Controller", kind="choice", choices=controllers.ALL_CONTROLLERS),
+        Parameter("case", "Switching function", kind="choice", choices=CASE_NAMES,
+                  equation="Case 1 / Case 2"),
+        gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)", "boundary"),
+        # Each law's gains (`sims.controllers`), in the table's order.
+        *(row for law in controllers.TABLE for row in law.parameters),
+    )
+
+
 # fmt: off
-PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("controller", "Controller", kind="choice", choices=ALL_CONTROLLERS),
-    Parameter("case", "Switching function", kind="choice", choices=CASE_NAMES,
-              equation="Case 1 / Case 2"),
-    gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)", "boundary"),
-    # Each law's gains (`sims.controllers`), in the table's order.
-    *(row for law in TABLE for row in law.parameters),
+_OTHER_ROWS: tuple[Parameter, ...] = (
     # Plant uncertainty the controllers do not know.
     Parameter("disturbance.scale", "Friction and disturbance scale", low=0.0, high=10.0,
               equation="Eq. (45)"),
@@ -64,7 +76,20 @@ PARAMETERS: tuple[Parameter, ...] = (
 )
 # fmt: on
 
+PARAMETERS: tuple[Parameter, ...] = _table()
 BY_NAME: dict[str, Parameter] = {parameter.name: parameter for parameter in PARAMETERS}
+
+
+def refresh() -> tuple[tuple[Parameter, ...], Parameter]:
+    """Rebuild the table after a law was registered (`sims.laws`): `PARAMETERS` is rebound,
+    `BY_NAME` updated in place. Returns the old table and the old controller row, which
+    `sims.laws` rebinds wherever a module imported them."""
+    global PARAMETERS
+    old, old_controller = PARAMETERS, BY_NAME["controller"]
+    PARAMETERS = _table()
+    BY_NAME.clear()
+    BY_NAME.update((row.name, row) for row in PARAMETERS)
+    return old, old_controller
 
 
 def parameter(name: str) -> Parameter:

@@ -6,6 +6,8 @@ and differ in the commanded acceleration v and the sliding variable s. Everythin
 lists controllers (config choices, parameter rows, CLI choices, colours, the tuner's space)
 derives from `TABLE`. Adding a law: a module like `smc.py`, a row here, a group in
 `sims.config.SimulationConfig`, and its branch in `sims.controllers.kernel.control`.
+A user's law file (`sims.laws`, docs/laws.md) is a row too, added by `register` after the
+built-ins: its code follows theirs, and the names below are rebound to include it.
 
 The paper's three (`CONTROLLERS`, what runs by default everywhere) come first; the rivals
 the paper does not compare with (super-twisting `sta`, computed-torque PD `ctpd`) follow.
@@ -49,6 +51,8 @@ class Controller:
         pack: its gains as its own kernel vector (its module's index constants).
         check: raises ConfigError for relations between its gains beyond their ranges.
         equation: where the paper defines it.
+        user_law: a user law's file read by `sims.laws` (its per-joint numba function
+            `control`, `initial`, `states`), None for the built-ins.
     """
 
     name: str
@@ -66,6 +70,7 @@ class Controller:
     pack: Callable[[Any], np.ndarray]
     check: Callable[[Any], None]
     equation: str
+    user_law: Any = None
 
 
 # fmt: off
@@ -99,6 +104,21 @@ COLOURS: dict[str, str] = {row.name: row.colour for row in TABLE}
 PROPOSED: str = next(row.name for row in TABLE if row.proposed)
 OTHERS: tuple[str, ...] = tuple(row.name for row in TABLE if row.paper and not row.proposed)
 CODES: dict[str, int] = {row.name: row.code for row in TABLE}
+
+
+def register(row: Controller) -> None:
+    """Append a user law's row (`sims.laws`): the tuples of names are rebound, the dicts
+    updated in place. Its code must be the next one."""
+    global TABLE, ALL_CONTROLLERS, RIVALS
+    if row.code != len(TABLE) or row.name in BY_NAME:
+        raise ValueError(f"controller {row.name!r} cannot take code {row.code}")
+    TABLE = (*TABLE, row)
+    ALL_CONTROLLERS = (*ALL_CONTROLLERS, row.name)
+    RIVALS = (*RIVALS, row.name)
+    BY_NAME[row.name] = row
+    CONTROLLER_NAMES[row.name] = row.title
+    COLOURS[row.name] = row.colour
+    CODES[row.name] = row.code
 
 
 def controller(name: str) -> Controller:
@@ -152,6 +172,7 @@ __all__ = [
     "case_text",
     "controller",
     "pack_gains",
+    "register",
     "sig",
     "switch",
 ]

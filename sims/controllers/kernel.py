@@ -122,3 +122,28 @@ def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Ve
     if controller == STA:
         return ZERO, sta.integral_rates(gains, case, eps, e, ed)
     return ZERO, ZERO
+
+
+# The hooks a generated kernel of user laws (`sims.laws`) replaces: for the laws of the
+# table they only forward, so the built-in kernel compiles as it did without them.
+@njit(cache=True, fastmath=FAST)
+def start_states(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
+                 states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+    """The law's states at the first sample, from its errors there (the table's laws keep
+    the states the run starts with)."""
+    return states
+
+
+@njit(cache=True, fastmath=FAST)
+def sample_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
+                 qdd_ref: Vec, states: tuple[Vec, Vec], surface: Vec,
+                 s: Vec) -> tuple[Vec, Vec]:
+    """Rates of the law's states at a sample: `sampled_state_rates` for the table's laws."""
+    return sampled_state_rates(controller, gains, surface, s)
+
+
+@njit(cache=True, fastmath=FAST)
+def stage_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
+                qdd_ref: Vec, states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+    """Rates of the law's states in an RK4 stage: `state_rates` for the table's laws."""
+    return state_rates(controller, gains, case, eps, e, ed, states)

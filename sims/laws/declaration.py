@@ -1,0 +1,244 @@
+"""Read a law file: its declarations, checked, and its function, compiled by numba.
+
+A law file is Python: loading it runs it (laws are code, loaded only from the command line
+of whoever starts the process). What it must declare is in docs/laws.md; every missing or
+malformed declaration is one `LawError` line naming the file and what is wrong.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import keyword
+import math
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from numba import float64, int64, njit
+from numba.core import types
+from numba.core.errors import NumbaError
+
+from sims.parameter import ConfigError, Parameter
+
+MAX_STATES = 2  # the kernel's state vector holds two controller states per joint
+MAX_PARAMETERS = 10  # the kernel's gain vector (sims.controllers.N_GAINS)
+# The arguments every law function takes first, per joint, before its own parameters.
+ARGUMENTS = ("e", "ed", "qdd_des", "x1", "x2", "case", "eps")
+INITIAL_ARGUMENTS = ("e", "ed", "case", "eps")
+REQUIRED = {
+    "NAME": "the law's name, the config's controller and its gain group (a Python identifier)",
+    "TITLE": "its name in tables and legends",
+    "PARAMETERS": "a tuple of param(...) rows, its gains",
+    "STATES": "controller states per joint, 0, 1 or 2",
+    "control": f"the law, def control({', '.join(ARGUMENTS)}, <its parameters>)",
+}
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+class LawError(ConfigError):
+    """A law file cannot be loaded; `str(error)` is one line naming the file."""
+
+    def __init__(self, path: str | Path, message: str):
+        super().__init__("--law", f"{path}: {message}")
+
+
+@dataclass(frozen=True)
+class LawParameter:
+    """One gain of a user law, as its file declares it (`param(...)`)."""
+
+    name: str
+    label: str
+    symbol: str
+    unit: str
+    low: float
+    high: float
+    default: float
+    words: str
+    low_open: bool = False
+    high_open: bool = False
+
+    def row(self, law: str) -> Parameter:
+        """Its row of the parameter table, named "law.name"."""
+        return Parameter(f"{law}.{self.name}", self.label, self.symbol, self.unit, low=self.low,
+                         high=self.high, low_open=self.low_open, high_open=self.high_open,
+                         equation="user law", words=self.words)  # fmt: skip
+
+
+def param(name: str, label: str, symbol: str, unit: str, *, low: float, high: float,
+          default: float, words: str, low_open: bool = False,
+          high_open: bool = False) -> LawParameter:
+    """A gain of a law file: `param("lam", "Surface slope", "λ", "1/s", low=0, high=1000,
+    default=10, words="slope", low_open=True)`."""
+    return LawParameter(name, label, symbol, unit, float(low), float(high), float(default), words,
+                        low_open, high_open)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class LawFile:
+    """A law file read and checked: its declarations and its compiled functions."""
+
+    path: str  # as the user named it, for messages
+    source: str
+    name: str
+    title: str
+    colour: str | None
+    equation: str
+    states: int
+    switching: bool
+    parameters: tuple[LawParameter, ...]
+    tuned: tuple[str, ...]
+    control: Any  # numba dispatcher, compiled for the kernel's argument types
+    initial: Any | None  # numba dispatcher of initial_states, or None (states start at 0)
+
+
+def read_law(path: str, source: str, copy: Path, module_name: str,
+             taken: tuple[str, ...]) -> LawFile:
+    """Run the law's file (`copy`, holding `source`) as module `module_name` and check it.
+
+    Args:
+        path: the file as the user named it; errors name it.
+        taken: controller names already in the table.
+
+    Raises:
+        LawError: a declaration missing or malformed, or numba cannot compile the law.
+    """
+    module = _run(path, copy, module_name)
+    missing = [f"{name} ({what})" for name, what in REQUIRED.items() if not hasattr(module, name)]
+    if missing:
+        raise LawError(path, "missing " + "; missing ".join(missing))
+    name = _name(path, module.NAME, taken)
+    parameters = _parameters(path, module.PARAMETERS)
+    states = module.STATES
+    if isinstance(states, bool) or not isinstance(states, int) or not 0 <= states <= MAX_STATES:
+        raise LawError(path, f"STATES must be 0, 1 or 2 (the kernel holds {MAX_STATES} states "
+                             f"per joint), got {states!r}")
+    names = tuple(p.name for p in parameters)
+    tuned = tuple(getattr(module, "TUNED", names))
+    unknown = [t for t in tuned if t not in names]
+    if unknown:
+        raise LawError(path, f"TUNED names {', '.join(map(repr, unknown))}, not in PARAMETERS")
+    _signature(path, module.control, "control", ARGUMENTS + names)
+    control = _compile(path, module.control, "control", (float64,) * 5 + (int64,) + (float64,)
+                       * (1 + len(names)), 4)  # fmt: skip
+    initial = getattr(module, "initial_states", None)
+    if initial is not None:
+        _signature(path, initial, "initial_states", INITIAL_ARGUMENTS + names)
+        initial = _compile(path, initial, "initial_states", (float64, float64, int64)
+                           + (float64,) * (1 + len(names)), 2)  # fmt: skip
+    return LawFile(path, source, name, _text(path, module, "TITLE", module.TITLE),
+                   getattr(module, "COLOUR", None), str(getattr(module, "EQUATION", "user law")),
+                   states, bool(getattr(module, "SWITCHING", True)), parameters,
+                   tuple(f"{name}.{t}" for t in tuned), control, initial)  # fmt: skip
+
+
+def _run(path: str, copy: Path, module_name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(module_name, copy)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module  # numba's cache and pickles find it by name
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as error:
+        del sys.modules[module_name]
+        raise LawError(path, f"line {error.lineno}: {error.msg}") from None
+    except Exception as error:  # noqa: BLE001 - any error of the user's file, as one line
+        del sys.modules[module_name]
+        line = _user_line(error, copy)
+        raise LawError(path, f"{line}{type(error).__name__}: {error}") from None
+    return module
+
+
+def _user_line(error: BaseException, copy: Path) -> str:
+    trace = error.__traceback__
+    line = None
+    while trace is not None:
+        if Path(trace.tb_frame.f_code.co_filename) == copy:
+            line = trace.tb_lineno
+        trace = trace.tb_next
+    return f"line {line}: " if line is not None else ""
+
+
+def _name(path: str, name: Any, taken: tuple[str, ...]) -> str:
+    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name) \
+            or name != name.lower():
+        raise LawError(path, f"NAME must be a lower-case Python identifier, got {name!r}")
+    if name in taken:
+        raise LawError(path, f"NAME {name!r} is taken (controllers: {', '.join(taken)})")
+    return name
+
+
+def _text(path: str, module: ModuleType, what: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise LawError(path, f"{what} must be a non-empty string, got {value!r}")
+    return value
+
+
+def _parameters(path: str, rows: Any) -> tuple[LawParameter, ...]:
+    if not isinstance(rows, (tuple, list)) or not all(isinstance(r, LawParameter) for r in rows):
+        raise LawError(path, "PARAMETERS must be a tuple of sims.laws.param(...) rows")
+    if len(rows) > MAX_PARAMETERS:
+        raise LawError(path, f"PARAMETERS has {len(rows)} rows; the kernel takes at most "
+                             f"{MAX_PARAMETERS}")
+    seen: set[str] = set()
+    for row in rows:
+        if not row.name.isidentifier() or row.name in seen or row.name in ARGUMENTS:
+            raise LawError(path, f"parameter name {row.name!r} must be a new identifier, none of "
+                                 f"{', '.join(ARGUMENTS)}")
+        seen.add(row.name)
+        if not (math.isfinite(row.low) and math.isfinite(row.high) and row.low < row.high):
+            raise LawError(path, f"parameter {row.name}: low < high, both finite, got "
+                                 f"[{row.low:g}, {row.high:g}]")
+        try:
+            row.row("law").check(row.default)
+        except ConfigError as error:
+            raise LawError(path, f"parameter {row.name}: default {row.default:g} must be "
+                                 f"{row.row('law').range_text()}") from error
+    return tuple(rows)
+
+
+def _signature(path: str, function: Any, what: str, expected: tuple[str, ...]) -> None:
+    try:
+        actual = tuple(inspect.signature(function).parameters)
+    except (TypeError, ValueError):
+        raise LawError(path, f"{what} must be a function") from None
+    if actual != expected:
+        raise LawError(path, f"{what} must take ({', '.join(expected)}), got ({', '.join(actual)})")
+
+
+def _compile(path: str, function: Any, what: str, signature: tuple, returns: int) -> Any:
+    """`function` compiled by numba for `signature`; it must return `returns` numbers.
+
+    No fast-math: a law that returns NaN or infinity must be seen as a diverged run. The
+    numpy error model: a division by zero gives infinity (a diverged run), as in the kernel.
+    """
+    dispatcher = njit(cache=True, error_model="numpy")(function)
+    try:
+        dispatcher.compile(signature)
+    except NumbaError as error:
+        raise LawError(path, f"{_where(error)}numba cannot compile {what}: "
+                             f"{_reason(error)}") from None
+    result = dispatcher.nopython_signatures[-1].return_type
+    if not (isinstance(result, types.BaseTuple) and len(result) == returns
+            and all(isinstance(t, (types.Float, types.Integer, types.Boolean)) for t in result)):
+        raise LawError(path, f"{what} must return {returns} numbers, returns {result}")
+    return dispatcher
+
+
+def _where(error: NumbaError) -> str:
+    loc = getattr(error, "loc", None)
+    return f"line {loc.line}: " if getattr(loc, "line", None) else ""
+
+
+def _reason(error: NumbaError) -> str:
+    """numba's reason in one line: the message's lines before the first source excerpt."""
+    lines = [line.strip() for line in _ANSI.sub("", str(error)).splitlines()]
+    reason: list[str] = []
+    for line in lines:
+        if line.startswith(("File ", "During:")):
+            break
+        if line and not line.startswith("Failed in nopython mode"):
+            reason.append(line)
+    return " ".join(reason) or (lines[0] if lines else type(error).__name__)
