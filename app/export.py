@@ -26,6 +26,7 @@ UNITS = {
     "time": "s", "q": "rad", "qd": "rad/s", "q_des": "rad", "qd_des": "rad/s",
     "qdd_des": "rad/s^2", "tracking_error": "rad", "torque": "N m",
     "sliding_variable": "rad/s; NTSMC: rad", "adaptive_gain": "rad/s^2",
+    "integral_term": "rad/s^2",
 }
 CASE_NAMES = {case.name: case.file_stem for case in CASES}
 

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sims import CONTROLLERS, SimulationResult
-from sims.controllers import COLOURS, OTHERS, PROPOSED, TABLE
+from sims.controllers import COLOURS, PROPOSED, TABLE
 from sims.joints import SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
 
@@ -27,9 +27,10 @@ if TYPE_CHECKING:
 
 COLORS = COLOURS
 EVERY_CONTROLLER: tuple[str, ...] = tuple(row.name for row in TABLE)  # TABLE's order
-# Drawing order: the baselines first, the proposed law last (on top, and last in the
-# legend); overlays of kept runs under the current ones.
-DRAW_ORDER = (*OTHERS, PROPOSED)
+# Drawing order: every other law of the table first (the paper's baselines, then the
+# rivals), the proposed law last (on top, and last in the legend); overlays of kept runs
+# under the current ones.
+DRAW_ORDER = (*(name for name in EVERY_CONTROLLER if name != PROPOSED), PROPOSED)
 DESIRED_COLOR = "#222222"
 # Overlays: dashed and dimmed, one dash pattern per overlay (the colour is the controller's).
 OVERLAY_DASHES = ([8, 5], [2, 3], [12, 4, 2, 4], [5, 2], [1, 4])

@@ -56,10 +56,12 @@ ONE_ARM, SIDE_BY_SIDE = "one arm", "side by side"
 LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
 SIDE_SPACING = 1.8  # m between the side-by-side arms' bases (the arm reaches ~0.9 m)
 LABEL_HEIGHT = 1.3  # m above an arm's base, just over the shoulder
-CAMERAS = {ONE_ARM: ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6)),  # (position, look at)
-           # From behind the first arm, up and aside: the row runs up the screen, so the
-           # three arms and their labels fit a narrow view (presenter mode: 320 px).
-           SIDE_BY_SIDE: ((1.5, -4.5, 3.5), (0.0, -0.6, 0.3))}
+ONE_ARM_CAMERA = ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6))  # (position, look at)
+# Side by side, relative to the base of the row's first arm: from just behind it, up and a
+# little aside, looking along the row, which then runs up the screen. Its labels (up to
+# "Computed-torque PD, error x1000") and arms fit a narrow view, presenter mode's 312 px
+# at 1280x720, for one to five arms (tests/test_app_fit.py).
+SIDE_CAMERA_BEHIND, SIDE_CAMERA_AHEAD = (0.25, -1.4, 3.5), (0.0, 1.6, 0.3)
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
@@ -344,10 +346,8 @@ class ArmScene:
             side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
 
     def _set_camera(self, layout: str) -> None:
-        position, look_at = CAMERAS[layout]
-        if layout == SIDE_BY_SIDE:  # further back for a row longer than three
-            away = max(1.0, (len(self.side_names) - 1) / 2)
-            position = tuple(a + away * (p - a) for p, a in zip(position, look_at, strict=True))
+        position, look_at = (side_camera(len(self.side_names)) if layout == SIDE_BY_SIDE
+                             else ONE_ARM_CAMERA)
         self._client.camera.position = position
         self._client.camera.look_at = look_at
 
@@ -367,6 +367,15 @@ class ArmScene:
             points = tool_positions(finite).astype(np.float32)
             self._scene.add_point_cloud(name, points, rgb, point_size=size,
                                         point_shape="circle", point_shading="flat")
+
+
+def side_camera(count: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The side-by-side camera (position, look at) for a row of `count` arms: the same
+    view of the row's first arm whatever the count (perspective shrinks the arms further
+    up the row, so a longer row still fits)."""
+    first = (0.0, side_offset(0, count), 0.0)
+    return tuple(tuple(b + d for b, d in zip(first, offset, strict=True))
+                 for offset in (SIDE_CAMERA_BEHIND, SIDE_CAMERA_AHEAD))
 
 
 def side_offset(index: int, count: int) -> float:

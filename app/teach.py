@@ -1,6 +1,6 @@
 """The arm's own controls in one tab: teach mode, which poses the arm by hand one joint
-at a time (like `teach()` in Corke's Robotics Toolbox), and the views that tell the three
-controllers apart once their arms look alike (side by side, the error magnified).
+at a time (like `teach()` in Corke's Robotics Toolbox), and the views that tell the
+chosen controllers apart once their arms look alike (side by side, the error magnified).
 
 Threads: the widget callbacks run on viser's callback threads and change the scene under
 the session's display lock, like every other change of what is displayed. The clock's
@@ -21,7 +21,8 @@ from .panel import QuietWrites
 from .scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
 
 MAGNIFICATIONS = (1, 10, 100, 1000)  # k: the arms drawn at q_d + k (q - q_d)
-LAYOUT_TITLES = {ONE_ARM: "One, with the reference", SIDE_BY_SIDE: "Three side by side"}
+# The set has one to five controllers (the "Controllers" folder): an arm each.
+LAYOUT_TITLES = {ONE_ARM: "One, with the reference", SIDE_BY_SIDE: "Side by side, one each"}
 SLIDER_STEP_DEG = 0.1
 TEACH_HINT = "Tick Teach to pose the arm by hand; the playback pauses meanwhile."
 
@@ -49,8 +50,8 @@ class ArmViewControls:
         with gui.add_folder("Compare arms", expand_by_default=False):
             self.layout = gui.add_dropdown(
                 "Arms", tuple(LAYOUT_TITLES.values()),
-                hint="After ~2 s the three arms look alike: see them side by side, "
-                     "or magnify their error.")
+                hint="After ~2 s the arms look alike: see the chosen controllers' arms side "
+                     "by side, or magnify their error.")
             self.layout.on_update(lambda _: self._show())
             self.magnification = gui.add_dropdown(
                 "Error magnified", tuple(f"x{k}" for k in MAGNIFICATIONS),

@@ -3,7 +3,9 @@ window with the three arms side by side at x1000, a run history overlay and the 
 Carlo bands on: each chart, its one-line title and its legend inside the viewport, no
 legend row wrapping out of it, one legend entry per overlay and per band; and the 3D
 view shows the three arms, each arm's whole playback and its label inside the canvas
-with the labels apart. Headless Chromium; screenshots of each view in test-output/."""
+with the labels apart; so do five arms (every controller of the table chosen) at 1280x720
+in presenter mode and at 1600x1000. Headless Chromium; screenshots of each view in
+test-output/."""
 
 from __future__ import annotations
 
@@ -15,9 +17,10 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 
 from app.plots import View, chart_title
 from app.robustness import view_key
-from app.scene import CAMERAS, LABEL_HEIGHT, SIDE_BY_SIDE
+from app.scene import LABEL_HEIGHT, SIDE_BY_SIDE, side_camera
 from app.teach import LAYOUT_TITLES
 from sims import CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS
 from sims.robots.puma560.parameters import tool_positions
 
 WIDTH, HEIGHT = 1280, 720
@@ -41,6 +44,26 @@ def wait_until(condition, what: str) -> None:
 
 def runs_shown(page) -> int:
     return int(page.evaluate("Number(document.querySelector('#sim-status')?.dataset.runs)"))
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+@pytest.mark.parametrize("width, height, presenter", [(1280, 720, True), (1600, 1000, False)])
+def test_five_arms_and_their_labels_fit_the_3d_view(width, height, presenter):
+    # Before the tests of `lesson`: Playwright's sync API runs one browser at a time, and
+    # the module's fixture keeps its own open until the module ends.
+    with dashboard_page(width=width, height=height) as (page, session, _):
+        if presenter:
+            page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event(
+                "click")
+            wait_until(lambda: session.view.presenter, "presenter mode")
+        session.set_controllers(ALL_CONTROLLERS)
+        assert session.worker.wait_idle(WAIT_MS / 1000)
+        session.arm_view.layout.value = LAYOUT_TITLES[SIDE_BY_SIDE]
+        session.arm_view.magnification.value = "x1000"
+        assert_arms_fit(page, session, ALL_CONTROLLERS,
+                        f"fit_five_arms_{width}x{height}"
+                        f"{'_presenter' if presenter else ''}.png")
 
 
 @pytest.fixture(scope="module")
@@ -138,22 +161,30 @@ def project(points: np.ndarray, camera, width: float, height: float) -> np.ndarr
     return np.column_stack([x, y])
 
 
-@pytest.mark.browser
-@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
-def test_the_three_arms_and_their_labels_fit_the_3d_view_in_presenter_mode(lesson):
-    page, session = lesson
+def assert_arms_fit(page, session, names: tuple[str, ...], screenshot: str) -> None:
+    """Every arm of `names` side by side, each one's whole playback and its label, inside
+    the 3D canvas as the client's camera draws them, the labels apart."""
     scene = session.scene
-    wait_until(lambda: scene.side["ntsmc"].label.text.endswith("error x1000"), "the labels")
+    wait_until(lambda: all(name in scene.side and scene.side[name].root.visible
+                           and scene.side[name].label.text.endswith("error x1000")
+                           for name in names), "the arms and their labels")
+    assert scene.side_names == names
     canvas = page.evaluate("""() => { const c = [...document.querySelectorAll('canvas')]
         .find(c => !c.closest('.uplot')); const r = c.getBoundingClientRect();
         return [r.left, r.top, r.width, r.height]; }""")
     _, _, width, height = canvas
     camera = session.client.camera
-    wait_until(lambda: np.allclose(camera.position, CAMERAS[SIDE_BY_SIDE][0], atol=1e-3),
+    wait_until(lambda: np.allclose(camera.position, side_camera(len(names))[0], atol=1e-3),
                "the client at the side-by-side camera")
-    page.screenshot(path=OUTPUT / "fit_presenter_three_arms.png")
+    # viser's own notice of software WebGL covers the far end of the row: closed for the
+    # screenshot (the projection below does not depend on it).
+    page.evaluate("""() => { for (const n of document.querySelectorAll('[role=alert]'))
+        if (n.textContent.includes('WebGL')) n.querySelector('button')?.click(); }""")
+    page.wait_for_timeout(1000)  # the arms' meshes drawn
+    OUTPUT.mkdir(exist_ok=True)
+    page.screenshot(path=OUTPUT / screenshot)
     labels = []
-    for name in CONTROLLERS:
+    for name in names:
         side = scene.side[name]
         base = np.asarray(side.root.position)
         # Every pose the arm takes in the playback: its flange, its base and shoulder.
@@ -173,3 +204,10 @@ def test_the_three_arms_and_their_labels_fit_the_3d_view_in_presenter_mode(lesso
         for b in labels[i + 1:]:
             apart = a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
             assert apart, ("labels overlap", labels)
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_the_three_arms_and_their_labels_fit_the_3d_view_in_presenter_mode(lesson):
+    page, session = lesson
+    assert_arms_fit(page, session, CONTROLLERS, "fit_presenter_three_arms.png")
