@@ -4,14 +4,16 @@ Defaults are the paper's Section IV settings, with beta tied to gamma (Eq. 7); s
 `sims.presets` for the named variants. Every leaf field has an entry in
 `sims.parameters.PARAMETERS`, which gives its range, unit and symbol. Each law's group of
 gains is its module's dataclass (`sims.controllers`), one field per row of its table.
-A user law (`sims.laws`) has a group too, named by the law: read as `config.<law>`, set by
-`with_values`, and a top-level key of `to_dict` like the built-ins' groups; the config
-keeps those that differ from their defaults in `user_gains`.
+A user law (`sims.laws`) has a group too, named by the law: read as `config.<law>`, given
+as a keyword (`SimulationConfig(ismc=...)`, `dataclasses.replace`), set by `with_values`,
+and a top-level key of `to_dict` like the built-ins' groups; the config keeps those that
+differ from their defaults in `user_gains`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -250,7 +252,6 @@ class SimulationConfig:
             kwargs[key] = group_type(
                 **{sub: _from_json_value(f"{key}.{sub}", v) for sub, v in value.items()}
             )
-        kwargs["user_gains"] = tuple((name, kwargs.pop(name)) for name in laws if name in kwargs)
         try:
             return cls(**kwargs)
         except TypeError as error:  # a group field was given a non-hashable value etc.
@@ -283,6 +284,22 @@ class SimulationConfig:
                 tree[key] = value
                 names.append(str(key))
         return SimulationConfig.from_dict(tree), tuple(names)
+
+
+_dataclass_init = SimulationConfig.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _init_with_user_groups(self: SimulationConfig, *args: Any, **kwargs: Any) -> None:
+    """The dataclass's __init__, also taking a user law's group by the law's name."""
+    laws = _user_laws()
+    groups = {name: kwargs.pop(name) for name in list(kwargs) if name in laws}
+    if groups:
+        kwargs["user_gains"] = tuple({**dict(kwargs.get("user_gains", ())), **groups}.items())
+    _dataclass_init(self, *args, **kwargs)
+
+
+SimulationConfig.__init__ = _init_with_user_groups
 
 
 def _parse_json(text: str | bytes) -> Any:

@@ -1,6 +1,7 @@
 """The flags every command shares to describe the config it starts from.
 
-`--preset`, then `--config FILE` (whole or partial JSON), then `--case`, `--dt`,
+`--law FILE` loads a user control law first (docs/laws.md), so that the rest may name it;
+then `--preset`, then `--config FILE` (whole or partial JSON), then `--case`, `--dt`,
 `--duration`, then each `--set NAME=VALUE`: later ones win. `run`, `compare`, `sweep`,
 `tune` and `python -m app.replay` take them all; `figures` takes `--set` (it runs both
 cases itself).
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 
 from sims.config import SimulationConfig
 from sims.controllers import CASE_NAMES
@@ -23,6 +25,8 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     """Add the base config's flags; `of` says whose base it is in the help ("of the base")."""
     suffix = f" {of}" if of else ""
     add = parser.add_argument
+    add("--law", action="append", default=[], metavar="FILE",
+        help="load a user control law from a Python file (docs/laws.md); repeat for more")
     add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
     add("--config", metavar="FILE", help="a config JSON, whole or partial (tune's output, "
         "the dashboard's download), over the preset; - reads it from stdin")
@@ -32,6 +36,24 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     add("--set", action="append", default=[], metavar="NAME=VALUE",
         help=f"set a parameter{suffix} by dotted name, e.g. antsmc.g0=20 "
              "(list: python -m sims params)")
+
+
+def law_files(argv: Sequence[str] | None) -> list[str]:
+    """The files of every `--law FILE` (or `--law=FILE`) in a command line, wherever they
+    stand: read before the command's parser is built, whose choices name the laws."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--law", action="append", default=[])
+    return parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))[0].law
+
+
+def load_laws(paths: Sequence[str]) -> None:
+    """Load user laws (`sims.laws`); a bad one raises LawError, a one-line ConfigError."""
+    if not paths:
+        return
+    import sims.laws  # numba's compiler for the law: only for a command line that has one
+
+    for path in paths:
+        sims.laws.load_law(path)
 
 
 def parse_assignments(items: list[str], option: str = "--set",
@@ -66,6 +88,7 @@ def base_config(args: argparse.Namespace, values: dict[str, object] | None = Non
         ConfigError: a bad flag, file content or value (the message names it).
         OSError: the config file cannot be read.
     """
+    load_laws(getattr(args, "law", []))
     config = preset(args.preset) if args.preset else SimulationConfig()
     if args.config:
         config, _ = config.with_json_overrides(_read_config_file(args.config))

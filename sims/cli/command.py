@@ -6,6 +6,8 @@ text (its module docstring, examples kept as written) and every flag's default; 
 input is one line on stderr naming the flag or parameter, with exit code 2; `-` as an
 output PATH writes that output to stdout and the command's other text to stderr; a
 reader that closes the pipe early (`| head`) ends the command quietly with code 141.
+When a user law is loaded (`--law`, docs/laws.md), a run it fails by raising ends the
+command with its message in one line and code 4.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from collections.abc import Callable, Sequence
 
 from sims.parameters import ConfigError
 
-EXIT_INVALID, EXIT_DIVERGED = 2, 3
+EXIT_INVALID, EXIT_DIVERGED, EXIT_FAILED = 2, 3, 4
 EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  # what a shell reports for a tool SIGPIPE killed
 STDOUT = "-"  # an output PATH that means stdout
 
@@ -119,6 +121,16 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None = No
         where = f"{error.filename}: " if error.filename else ""
         print(f"error: {where}{error.strerror or error}", file=sys.stderr)
         return EXIT_INVALID
+    except Exception as error:
+        if not _user_laws_loaded():
+            raise  # the project's own bug: its traceback
+        print(f"error: a run failed: {type(error).__name__}: {error}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _user_laws_loaded() -> bool:
+    laws = sys.modules.get("sims.laws")  # imported only by a command line with --law
+    return laws is not None and bool(laws.loaded())
 
 
 def bounded(kind: Callable[[str], float], low: float,

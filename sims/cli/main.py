@@ -10,26 +10,35 @@ run exits with code 3 (its JSON is still written). `-` as an output PATH (`--jso
 `run --npz -`) writes that output to stdout and the command's other text to stderr. A
 reader that closes the pipe early (`| head`) ends the command quietly with code 141.
 The manual: docs/cli.md. The dashboard is `python -m app`, a replay page to hand out
-`python -m app.replay`.
+`python -m app.replay`. `--law FILE` adds a user control law to run, compare, sweep and
+tune (docs/laws.md): `python -m sims run --law examples/ismc.py --controller ismc`.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Sequence
 
+from sims import controllers, parameters
 from sims.benchmarks import kernel as bench
 from sims.cli import figures as figures_cli
 from sims.cli import sweep as sweep_cli
 from sims.cli import tune as tune_cli
-from sims.cli.base_flags import add_base_flags, base_config
+from sims.cli.base_flags import add_base_flags, base_config, law_files, load_laws
 from sims.cli.command import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE  # the tests' name for it
-from sims.cli.command import EXIT_DIVERGED, CommandParser, manual_parser, run_command
-from sims.config import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
+from sims.cli.command import (
+    EXIT_DIVERGED,
+    EXIT_INVALID,
+    CommandParser,
+    manual_parser,
+    run_command,
+)
+from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.controllers import controller
 from sims.metric_table import comparison_rows
-from sims.parameters import PARAMETERS
+from sims.parameters import ConfigError
 from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate, simulate_all
 
@@ -69,7 +78,7 @@ def comparison_table(results: dict[str, SimulationResult]) -> str:
 def _compare(args: argparse.Namespace) -> int:
     from sims.study.sweep import parse_names  # the sweep's parser, loaded when needed
 
-    names = parse_names(args.controllers, ALL_CONTROLLERS, "--controllers")
+    names = parse_names(args.controllers, controllers.ALL_CONTROLLERS, "--controllers")
     config = base_config(args)
     results = simulate_all(config, names)
     if args.json:
@@ -84,7 +93,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _params(args: argparse.Namespace) -> int:
     defaults = SimulationConfig()
-    for p in PARAMETERS:
+    for p in parameters.PARAMETERS:
         symbol = f" ({p.symbol})" if p.symbol else ""
         unit = f" [{p.unit}]" if p.unit else ""
         print(f"{p.name} = {defaults.get(p.name)!r}: {p.label}{symbol}{unit}, {p.range_text()}")
@@ -105,7 +114,7 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser,
                                      title="commands", metavar="COMMAND")
     run = _add_command(commands, "run", "one controller, a summary and optional exports")
-    run.add_argument("--controller", choices=ALL_CONTROLLERS, default="antsmc",
+    run.add_argument("--controller", choices=controllers.ALL_CONTROLLERS, default="antsmc",
                      help="the controller to run")
     add_base_flags(run)
     run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON "
@@ -116,7 +125,7 @@ def make_parser() -> argparse.ArgumentParser:
                            "default), metrics side by side")
     add_base_flags(compare)
     compare.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="NAMES",
-                         help=f"comma-separated, of {', '.join(ALL_CONTROLLERS)}")
+                         help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}")
     compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON "
                          "(- for stdout)")
     compare.set_defaults(handler=_compare, stdout_flags={"json": ".json"})
@@ -137,9 +146,17 @@ def make_parser() -> argparse.ArgumentParser:
     tune_cli.add_arguments(tune_parser)
     tune_parser.set_defaults(handler=tune_cli.main)
     params = _add_command(commands, "params", "list every parameter with its range")
+    params.add_argument("--law", action="append", default=[], metavar="FILE",
+                        help="load a user control law first (docs/laws.md)")
     params.set_defaults(handler=_params)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run a command line; its `--law` files load before the parser is built."""
+    try:
+        load_laws(law_files(argv))
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_INVALID
     return run_command(make_parser(), argv)
