@@ -19,16 +19,22 @@ TASK_SECONDS, smaller towards the end so the workers finish together. At most
 IN_FLIGHT_PER_THREAD tasks per worker thread are submitted at once. A worker that dies
 is Dask's business: the scheduler reruns its tasks on another worker (up to
 `distributed.scheduler.allowed-failures` times), and each chunk's result is taken once.
+
+User laws (`sims.laws`) loaded in this process go to every worker, the existing ones and
+those that join later, as a `LawsPlugin` carrying the laws' sources (a remote worker
+need not have the files): a worker loads them before it runs a task.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import hashlib
 import logging
 import os
 import signal
 import statistics
+import sys
 import threading
 import time
 import uuid
@@ -46,6 +52,7 @@ CONNECT_TIMEOUT_S = 10.0
 
 _clients: dict[str, distributed.Client] = {}
 _clusters: dict[str, distributed.LocalCluster] = {}
+_plugged: set[tuple[int, str]] = set()  # (id of a client, plugin name) registered
 _lock = threading.Lock()
 
 
@@ -148,6 +155,37 @@ def _local_cluster(n_workers: int) -> distributed.LocalCluster:
         )
 
 
+class LawsPlugin(distributed.WorkerPlugin):
+    """Loads user laws on a worker from their sources: (path for messages, source)."""
+
+    def __init__(self, sources: tuple[tuple[str, str], ...]):
+        self.sources = sources
+        digest = hashlib.sha256(repr(sources).encode()).hexdigest()[:16]
+        self.name = f"sims-laws-{digest}"
+
+    def setup(self, worker: distributed.Worker) -> None:
+        from sims.laws import load_law_source
+
+        for path, source in self.sources:
+            load_law_source(source, path)
+
+
+def _send_laws(client: distributed.Client) -> None:
+    """Register the laws loaded here on the cluster, once per client and set of laws."""
+    laws = sys.modules.get("sims.laws")  # imported only when a law was loaded
+    sources = laws.sources() if laws is not None else ()
+    if not sources:
+        return
+    plugin = LawsPlugin(sources)
+    key = (id(client), plugin.name)
+    with _lock:
+        if key in _plugged:
+            return
+    client.register_plugin(plugin)
+    with _lock:
+        _plugged.add(key)
+
+
 def dask_setup(worker: distributed.Worker) -> None:
     """Preload of the local workers: ignore SIGINT. Ctrl-C at a terminal reaches the
     whole process group; the client stops the sweep and closes its workers itself."""
@@ -214,6 +252,7 @@ def run_chunks(
         return
     client = get_client(client, scheduler)
     threads = worker_threads(client)
+    _send_laws(client)
     remaining = float(sum(weights))
     rates: list[float] = []  # seconds per weight of recent tasks
     start, tag = 0, uuid.uuid4().hex[:12]
