@@ -4,10 +4,13 @@ PUMA560 in a browser, and watch the arm.
     python -m app                  # http://127.0.0.1:8080
     python -m app --port 8090
     python -m app --host 0.0.0.0   # a room: every device on the network can connect
+    python -m app --law examples/ismc.py   # a user control law beside the built-ins
 
 Serving a room keeps every limit of one machine (tabs served at once, run length and
 cost, upload size); each tab has its own settings, runs and uploads. Bad input exits
-with code 2 and one line. The manual: docs/dashboard.md.
+with code 2 and one line, and so does a law file that cannot be loaded (docs/laws.md): the
+dashboard does not start. Laws load from this command line only, never from a browser.
+The manual: docs/dashboard.md.
 """
 
 from __future__ import annotations
@@ -20,10 +23,9 @@ import sys
 
 import psutil
 
+from sims.cli.base_flags import load_laws
 from sims.cli.command import calling, manual_parser, run_command
 from sims.parameters import ConfigError
-
-from .server import Dashboard
 
 MAX_PORT = 65535
 
@@ -64,7 +66,8 @@ def room_banner(host: str, port: int) -> str | None:
 
 
 def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
-         max_sessions: int = 32, autoplay: bool = True, idle_pause: float = 300.0) -> None:
+         max_sessions: int = 32, autoplay: bool = True, idle_pause: float = 300.0,
+         law: list[str] | None = None) -> None:
     """Start the dashboard and serve until interrupted.
 
     Args:
@@ -75,9 +78,12 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         max_sessions: Browser tabs served at once.
         autoplay: Animate the arm as soon as a tab's first runs are done.
         idle_pause: Seconds after which a playing tab nobody touched pauses (0: never).
+        law: user law files to load (docs/laws.md), before the dashboard's modules are
+            imported: they derive their controls from the tables when imported.
 
     Raises:
-        ConfigError: a value out of its range (the message names its flag).
+        ConfigError: a value out of its range (the message names its flag), or a law file
+            that cannot be loaded (LawError: the file, the line, the reason).
     """
     if not 0 <= port <= MAX_PORT:
         raise ConfigError("--port", f"must be in [0, {MAX_PORT}] (0: any free port), got {port}")
@@ -87,6 +93,9 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         raise ConfigError("--max-sessions", f"must be >= 1, got {max_sessions}")
     if idle_pause < 0:
         raise ConfigError("--idle-pause", f"must be >= 0 s (0: never), got {idle_pause:g}")
+    load_laws(law or [])
+    from .server import Dashboard  # after the laws
+
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
                           autoplay=autoplay, idle_pause_s=idle_pause or None)
@@ -114,6 +123,8 @@ def make_parser() -> argparse.ArgumentParser:
         help="animate the arm as soon as a tab's first runs are done")
     add("--idle-pause", type=float, default=300.0, metavar="SECONDS",
         help="a playing tab nobody touched pauses after this long (0: never)")
+    add("--law", action="append", default=[], metavar="FILE",
+        help="load a user control law from a Python file (docs/laws.md); repeat for more")
     parser.set_defaults(handler=calling(main))
     return parser
 

@@ -10,11 +10,16 @@ writes the cache instead; this process then loads the kernel from it, as on any 
 While the child compiles, `sims.simulate` waits for it rather than compile a second copy.
 
     python -c "from sims.warm_up import main; main()"   # compile or load it, say which
+    python -c "from sims.warm_up import main; main()" examples/ismc.py   # with user laws
+
+With user laws loaded (`sims.laws`), the kernel is theirs (`sims.integrator.run_steps`, the
+generated kernel of every loaded law), and the child loads the same law files first.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import subprocess
 import sys
 import threading
@@ -71,9 +76,9 @@ class KernelWarmUp:
         cached: says whether it is (default `kernel_cached`).
     """
 
-    def __init__(self, child_command: Sequence[str] = CHILD_COMMAND,
+    def __init__(self, child_command: Sequence[str] | None = None,
                  cached: Callable[[], bool] = kernel_cached):
-        self._child_command = list(child_command)
+        self._child_command = list(child_command or (*CHILD_COMMAND, *_law_files()))
         self._child: subprocess.Popen | None = None
         self._closed = False
         self._lock = threading.Lock()  # guards _child and _closed
@@ -133,7 +138,18 @@ class KernelWarmUp:
         return True
 
 
+def _law_files() -> tuple[str, ...]:
+    """The files of the user laws loaded here, for the child to load them too."""
+    laws = sys.modules.get("sims.laws")  # imported only when a law was loaded
+    return tuple(os.path.abspath(law.path) for law in laws.loaded()) if laws else ()
+
+
 def main() -> None:
+    """Compile or load the kernel, with the law files named on the command line."""
+    if len(sys.argv) > 1:
+        from sims.cli.base_flags import load_laws
+
+        load_laws(sys.argv[1:])
     started = time.perf_counter()
     print(f"simulation kernel {load_here()} in {time.perf_counter() - started:.1f} s")
 
