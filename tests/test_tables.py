@@ -93,7 +93,11 @@ def test_every_table_of_colours_others_and_draw_order_derives_from_the_controlle
     assert {name: to_hex(colour) for name, colour in figures.CONTROLLER_COLORS.items()} == colours
     others = tuple(row.name for row in TABLE if row.paper and not row.proposed)
     assert claims.OTHERS == tuned_report.OTHERS == others
-    assert figures.DRAW_ORDER == plots.DRAW_ORDER == (*others, controllers.PROPOSED)
+    paper_order = (*others, controllers.PROPOSED)
+    assert paper_order == figures.DRAW_ORDER  # the paper's figures
+    # The dashboard draws any of the table, the proposed law last (on top).
+    table_order = (*(row.name for row in TABLE if not row.proposed), controllers.PROPOSED)
+    assert table_order == plots.DRAW_ORDER
 
 
 def test_every_table_of_case_names_derives_from_the_cases():
