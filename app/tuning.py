@@ -4,15 +4,15 @@
 |e|, chattering, the initial peak torque; optionally under `sims tune`'s `--max-torque`
 constraint) for one controller of the tab's set (the "Controllers" folder) or all of
 them, each with the trial budget, within one time limit for the job (split evenly between
-the controllers). Candidates are run
-in-process on the dashboard's pool at BACKGROUND priority (`app.background`), so the
-tab's own reruns and other tabs go first. The Pareto front so far is drawn live after
-each generation as a scatter in the plane of the first two objectives (log10 of both, a
-colour per controller, the front of each joined in order of the first; with three
-objectives the front is non-dominated in all three, so in the plane some points lie
-behind others), with the current gains (black ring) and the paper's (grey ring; a rival's
-defaults) of each controller evaluated the same way. Choosing a front point in the list
-loads its gains into the sliders (`apply_config`: validated, shown, rerun).
+the controllers). Candidates are run in-process on the dashboard's pool at BACKGROUND
+priority (`app.background`), so the tab's own reruns and other tabs go first. The Pareto
+front so far is drawn live after each generation as a scatter in the plane of the first
+two objectives (log10 of both, a colour per controller, the front of each joined in order
+of the first; with three objectives the front is non-dominated in all three, so in the
+plane some points lie behind others), with the current gains (black ring) and the
+paper's (grey ring; a rival's defaults) of each controller evaluated the same way.
+Choosing a front point in the list loads its gains into the sliders (`apply_config`:
+validated, shown, rerun).
 
 The panel follows the tab's set (`on_result`: the controllers of the run shown): the
 "Tune" choices, the chart's series and the list are of the set's controllers, in
