@@ -140,7 +140,8 @@ def test_a_law_is_a_row_a_config_group_and_parameter_rows(examples, tmp_path):
 
 
 def test_a_config_naming_a_law_that_is_not_loaded_is_refused_in_one_line():
-    with pytest.raises(ConfigError, match=r"^controller: must be one of antsmc, .*ctpd, got 'x.py'$"):
+    refused = r"^controller: must be one of antsmc, .*ctpd, got 'x.py'$"
+    with pytest.raises(ConfigError, match=refused):
         SimulationConfig.from_json('{"controller": "x.py"}')
     with pytest.raises(ConfigError, match=r"^ismc: unknown parameter"):
         SimulationConfig.from_json('{"ismc": {"kp": 1}}')
@@ -206,3 +207,29 @@ def test_a_law_that_raises_at_run_time_fails_the_run_with_its_message(tmp_path):
         with pytest.raises(ValueError, match="the error came within 0.3 rad"):
             simulate(SimulationConfig(controller="raiser", duration=2.0, window_start=0.0))
         assert simulate(SHORT).status == "ok"  # the kernel keeps running the others
+
+
+def test_the_dashboards_worker_reports_a_law_that_raises_and_runs_on(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from app.worker import SimulationWorker
+
+    path = law_file(tmp_path, """
+        def control(e, ed, qdd_des, x1, x2, case, eps, k):
+            if abs(e) < 0.3:
+                raise ValueError("the error came within 0.3 rad")
+            return qdd_des - 2.0 * k * ed - k * k * e, ed, 0.0, 0.0
+    """, name="raiser")
+    outcomes, errors = [], []
+    with laws_loaded_here(), ThreadPoolExecutor(max_workers=2) as pool:
+        sims.laws.load_law(path)
+        worker = SimulationWorker(pool, on_result=outcomes.append, on_error=errors.append,
+                                  controllers=("raiser", "smc"))
+        worker.submit(dataclasses.replace(SHORT, duration=2.0))
+        assert worker.wait_idle(120)
+        worker.submit(SHORT, controllers=("smc",))
+        assert worker.wait_idle(120)
+        worker.close()
+    assert [str(error) for error in errors] == ["the error came within 0.3 rad"]
+    assert [tuple(outcome.results) for outcome in outcomes] == [("smc",)]
+    assert outcomes[0].results["smc"].status == "ok"

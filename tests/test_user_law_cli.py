@@ -28,7 +28,8 @@ def _run(*arguments: str, module: str = "sims") -> subprocess.CompletedProcess:
 def test_run_with_a_law_writes_its_summary_and_takes_its_gains(tmp_path):
     out = tmp_path / "run.json"
     done = _run("run", "--law", "examples/ismc.py", "--controller", "ismc", "--case", "sat",
-                "--duration", "2", "--set", "window_start=1", "--set", "ismc.k=30", "--json", str(out))
+                "--duration", "2", "--set", "window_start=1", "--set", "ismc.k=30",
+                "--json", str(out))
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("Integral SMC, case sat")
     summary = json.loads(out.read_text())
