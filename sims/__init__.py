@@ -6,6 +6,15 @@ from sims.presets import PRESET_TITLES, PRESETS, preset
 from sims.result import SimulationResult
 from sims.simulation import simulate, simulate_all
 
+
+def load_law(path: str):
+    """Load a user control law file (docs/laws.md) and return its row of
+    `sims.controllers.TABLE`: `sims.laws.load_law`, imported only when asked for."""
+    from sims.laws import load_law as load
+
+    return load(path)
+
+
 __all__ = [
     "CONTROLLERS",
     "CONTROLLER_NAMES",
@@ -16,6 +25,7 @@ __all__ = [
     "Parameter",
     "SimulationConfig",
     "SimulationResult",
+    "load_law",
     "preset",
     "simulate",
     "simulate_all",
