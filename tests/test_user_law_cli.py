@@ -103,3 +103,33 @@ def test_no_config_upload_can_name_a_law_file(upload):
     with pytest.raises(links.ConfigError) as raised:
         SimulationConfig().with_json_overrides(upload)
     assert "\n" not in str(raised.value)
+
+
+RUN_AND_COUNT = """
+import sys
+import sims
+from sims import integrator
+sims.load_law(sys.argv[1])
+result = sims.simulate(sims.SimulationConfig(controller="ismc", duration=0.1, window_start=0))
+stats = integrator.run_steps.stats
+print(result.status, stats.cache_misses.total(), stats.cache_hits.total())
+"""
+
+
+def test_a_law_compiles_once_and_later_starts_load_it_from_the_disk_cache(tmp_path):
+    env = {**ENV, "SIMS_CACHE_DIR": str(tmp_path / "cache")}
+
+    def start(law: Path) -> list[str]:
+        done = subprocess.run([sys.executable, "-c", RUN_AND_COUNT, str(law)], cwd=ROOT,
+                              env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        return done.stdout.split()
+
+    law = tmp_path / "ismc.py"
+    law.write_text((EXAMPLES / "ismc.py").read_text())
+    assert start(law) == ["ok", "1", "0"]  # compiled
+    assert start(law) == ["ok", "0", "1"]  # loaded from the cache
+    law.write_text(law.read_text().replace("default=20.0,\n          words=\"switching",
+                                           "default=25.0,\n          words=\"switching"))
+    assert start(law) == ["ok", "1", "0"]  # an edited law is a new kernel, not a stale one
+    assert len(list((tmp_path / "cache").iterdir())) == 4  # two laws, their two kernels
