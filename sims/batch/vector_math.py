@@ -203,6 +203,18 @@ def select(typingctx, condition, if_true, if_false):
 
 
 @njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
+def maximum(a: float, b: float) -> float:
+    """max(a, b) as a select (the builtin's NaN branches stop the vectoriser)."""
+    return select(a < b, b, a)
+
+
+@njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
+def minimum(a: float, b: float) -> float:
+    """min(a, b) as a select."""
+    return select(b < a, b, a)
+
+
+@njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
 def _sign(x: float) -> float:
     return select(x > 0.0, 1.0, select(x < 0.0, -1.0, 0.0))
 

@@ -1,0 +1,12 @@
+"""The batch kernel: thousands of runs of one controller and case stepped in lockstep, the
+runs the vector axis (docs/batch.md).
+
+- `sims.batch.runner`: `run_many(configs)` groups configs into batches (`batch_key`) and
+  returns each run's status, metrics and final state (`BatchRun`);
+- `sims.batch.kernel`: the compiled loop (`advance`), on `sims.batch.vector_laws` and the
+  vector math of `sims.batch.vector_math`; `sims.batch.kernel_libm`, generated from it
+  (`python -m sims.batch.generate`), is the same loop on the scalar kernel's libm functions.
+
+Sweeps, Monte Carlo and tuning run on it (`sims.study.sweep.run_configs`); single runs and
+the dashboard keep the scalar kernel (`sims.simulation.simulate`), which records samples.
+"""

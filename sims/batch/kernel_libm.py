@@ -1,0 +1,379 @@
+"""The batch kernel: many runs of one controller, case, step and horizon advanced in
+lockstep, one RK4 step of every run at a time.
+
+Each run may have its own gains, plant (its closed-form coefficients), disturbance scale,
+noise seed, torque limits and initial state. Every per-run quantity is an array whose
+last, contiguous axis is the run ("lane"): `state[i, lane]` is the scalar kernel's
+`state[i]`. The loop over the lanes of a step is straight-line code (sign, saturation and
+every per-run condition are selects), so LLVM vectorises it: 4 runs per ymm register,
+8 per zmm.
+
+A run whose step gives a non-finite state or an angle beyond MAX_JOINT_ANGLE stops there,
+as in `sims.integrator.run_steps`: its diverged step is recorded, its state is the one
+before that step, and its lane is swapped with the last running lane, so the loop runs
+over the running lanes only (a diverged run costs nothing after). `lane_run` follows the
+swaps: the run held by each lane.
+
+The plant and law functions come from one module, imported in the one line below:
+`sims.batch.vector_laws` (vector math, this file) or `sims.batch.libm_laws` (the scalar
+kernel's own functions: `sims/batch/kernel_libm.py`, generated from this file by
+`python -m sims.batch.generate`, which gives the scalar kernel's bits).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from numba import literally, njit
+
+from sims import kernel_cache
+from sims.batch import libm_laws as laws  # generated: do not edit
+from sims.batch.vector_math import maximum, minimum, select
+from sims.controllers import TABLE
+from sims.integrator import _noisy
+from sims.metrics import (
+    HAS_PREVIOUS,
+    INITIAL_PERIOD,
+    LAST_UNSETTLED_STEP,
+    MAX_ERROR,
+    PEAK_TORQUE,
+    PEAK_TORQUE_INITIAL,
+    PREVIOUS_TORQUE,
+    SETTLE_TOLERANCE,
+    SQUARED_ERROR,
+    VARIATION,
+    WINDOW_SAMPLES,
+)
+from sims.parameters import MAX_JOINT_ANGLE
+from sims.trajectories import reference
+from sims.vector3 import ZERO, add, scale, sub
+
+RUNNING = -1  # diverged_step of a run that has not diverged
+# Lanes of a block. The arrays are (rows, LANES) flattened: with the row length a constant,
+# LLVM sees that the rows of one array never overlap and vectorises without run-time checks.
+LANES = 64
+_STATES = tuple(row.states for row in TABLE)
+_KERNEL = {"cache": True, "error_model": "numpy", "fastmath": laws.FLAGS}
+_INLINE = {**_KERNEL, "inline": "always"}
+_RECORD = {**_KERNEL, **laws.RECORD_OPTIONS}
+
+
+@njit(**_INLINE)
+def _at(row: int, lane: int) -> int:
+    return row * LANES + lane
+
+
+@njit(**_INLINE)
+def _vec(a: np.ndarray, row: int, lane: int):
+    return (a[_at(row, lane)], a[_at(row + 1, lane)], a[_at(row + 2, lane)])
+
+
+@njit(**_INLINE)
+def _store(a: np.ndarray, row: int, lane: int, v) -> None:
+    a[_at(row, lane)], a[_at(row + 1, lane)], a[_at(row + 2, lane)] = v[0], v[1], v[2]
+
+
+@njit(**_INLINE)
+def _select_vec(condition: bool, a, b):
+    return (select(condition, a[0], b[0]), select(condition, a[1], b[1]),
+            select(condition, a[2], b[2]))
+
+
+@njit(**_INLINE)
+def _gains(g: np.ndarray, lane: int):
+    return (g[_at(0, lane)], g[_at(1, lane)], g[_at(2, lane)], g[_at(3, lane)], g[_at(4, lane)],
+            g[_at(5, lane)], g[_at(6, lane)], g[_at(7, lane)], g[_at(8, lane)], g[_at(9,
+            lane)])  # fmt: skip
+
+
+@njit(**_INLINE)
+def _coefficients(k: np.ndarray, lane: int):
+    return (k[_at(0, lane)], k[_at(1, lane)], k[_at(2, lane)], k[_at(3, lane)], k[_at(4, lane)],
+            k[_at(5, lane)], k[_at(6, lane)], k[_at(7, lane)], k[_at(8, lane)], k[_at(9,
+            lane)], k[_at(10, lane)], k[_at(11, lane)], k[_at(12, lane)], k[_at(13,
+            lane)], k[_at(14, lane)], k[_at(15, lane)], k[_at(16, lane)], k[_at(17,
+            lane)], k[_at(18, lane)], k[_at(19, lane)], k[_at(20, lane)], k[_at(21,
+            lane)], k[_at(22, lane)], k[_at(23, lane)], k[_at(24, lane)], k[_at(25,
+            lane)], k[_at(26, lane)], k[_at(27, lane)], k[_at(28, lane)], k[_at(29,
+            lane)], k[_at(30, lane)], k[_at(31, lane)], k[_at(32, lane)], k[_at(33,
+            lane)], k[_at(34, lane)], k[_at(35, lane)], k[_at(36, lane)], k[_at(37,
+            lane)], k[_at(38, lane)], k[_at(39, lane)], k[_at(40, lane)], k[_at(41,
+            lane)], k[_at(42, lane)], k[_at(43, lane)], k[_at(44, lane)])  # fmt: skip
+
+
+# Per-lane code has no inner loops and stores under no condition (selects instead): the
+# loop vectoriser widens innermost, straight-line loops only.
+@njit(**_RECORD)
+def _torque_joint(acc, lane, j, initial, counts, tau_j) -> None:
+    magnitude = abs(tau_j)
+    acc[_at(PEAK_TORQUE + j, lane)] = maximum(acc[_at(PEAK_TORQUE + j, lane)], magnitude)
+    peak_initial = acc[_at(PEAK_TORQUE_INITIAL + j, lane)]
+    acc[_at(PEAK_TORQUE_INITIAL + j, lane)] = select(initial, maximum(peak_initial, magnitude),
+                                                     peak_initial)
+    variation = abs(tau_j - acc[_at(PREVIOUS_TORQUE + j, lane)])
+    acc[_at(VARIATION + j, lane)] = acc[_at(VARIATION + j, lane)] + select(counts, variation, 0.0)
+    acc[_at(PREVIOUS_TORQUE + j, lane)] = tau_j
+
+
+@njit(**_RECORD)
+def _record_torque(acc: np.ndarray, lane: int, t: float, in_window: bool, tau) -> None:
+    """`sims.metrics.record_torque` of one lane."""
+    counts = in_window & (acc[_at(HAS_PREVIOUS, lane)] > 0.0)
+    initial = t <= INITIAL_PERIOD
+    _torque_joint(acc, lane, 0, initial, counts, tau[0])
+    _torque_joint(acc, lane, 1, initial, counts, tau[1])
+    _torque_joint(acc, lane, 2, initial, counts, tau[2])
+    acc[_at(HAS_PREVIOUS, lane)] = 1.0
+
+
+@njit(**_RECORD)
+def _error_joint(acc, lane, j, in_window, e_j) -> None:
+    largest = acc[_at(MAX_ERROR + j, lane)]
+    acc[_at(MAX_ERROR + j, lane)] = select(in_window, maximum(largest, abs(e_j)), largest)
+    squared = acc[_at(SQUARED_ERROR + j, lane)]
+    acc[_at(SQUARED_ERROR + j, lane)] = squared + select(in_window, e_j * e_j, 0.0)
+
+
+@njit(**_RECORD)
+def _record_error(acc: np.ndarray, lane: int, step: int, in_window: bool, e) -> None:
+    """`sims.metrics.record_error` of one lane."""
+    worst = maximum(abs(e[0]), maximum(abs(e[1]), abs(e[2])))
+    _error_joint(acc, lane, 0, in_window, e[0])
+    _error_joint(acc, lane, 1, in_window, e[1])
+    _error_joint(acc, lane, 2, in_window, e[2])
+    acc[_at(WINDOW_SAMPLES, lane)] = acc[_at(WINDOW_SAMPLES, lane)] + select(in_window, 1.0, 0.0)
+    unsettled = worst >= SETTLE_TOLERANCE
+    last = acc[_at(LAST_UNSETTLED_STEP, lane)]
+    acc[_at(LAST_UNSETTLED_STEP, lane)] = select(unsettled, float(step), last)
+
+
+@njit(**_INLINE)
+def _finite(y) -> bool:
+    inside = ((abs(y[0][0]) <= MAX_JOINT_ANGLE) & (abs(y[0][1]) <= MAX_JOINT_ANGLE)
+              & (abs(y[0][2]) <= MAX_JOINT_ANGLE))  # fmt: skip
+    total = 0.0
+    for v in y:  # a tuple: unrolled by numba
+        total += v[0] + v[1] + v[2]
+    return inside & (total - total == 0.0)  # false for inf and NaN
+
+
+@njit(**_INLINE)
+def _rates(y, tau, desired, plant_k, disturbance_scale, integrate_controller, controller,
+           gains, case, eps):
+    """`sims.integrator._rates` of one lane."""
+    q, qd = y[0], y[1]
+    M, bias = laws.dynamics(q, qd, plant_k)
+    qdd = laws.acceleration(M, bias, qd, tau, disturbance_scale)
+    # Computed either way and selected: no branch in the loop.
+    rates = laws.state_rates(controller, gains, case, eps, sub(q, desired[0]),
+                             sub(qd, desired[1]), (y[2], y[3]))  # fmt: skip
+    return (qd, qdd, _select_vec(integrate_controller, rates[0], ZERO),
+            _select_vec(integrate_controller, rates[1], ZERO))  # fmt: skip
+
+
+@njit(**_INLINE)
+def _state(a: np.ndarray, lane: int):
+    return (_vec(a, 0, lane), _vec(a, 3, lane), _vec(a, 6, lane), _vec(a, 9, lane))
+
+
+@njit(**_INLINE)
+def _store_state(a: np.ndarray, lane: int, y) -> None:
+    _store(a, 0, lane, y[0])
+    _store(a, 3, lane, y[1])
+    _store(a, 6, lane, y[2])
+    _store(a, 9, lane, y[3])
+
+
+# Each pass below is one loop over the running lanes, compiled once: the loop is what LLVM
+# vectorises, and the law and the math are inlined into it once (not once per RK4 stage).
+@njit(**_KERNEL)
+def _sample_pass(n_active, step, t, in_window, control_dt, digital, controller, has_states,
+                 case, eps, reference_now, nominal_k, measured_is_state, measured, gains,
+                 torque_limit, state, held, acc, surface):
+    """At a sample: the control, its clip, the metrics and the law's states stepped at the
+    sample (digital), as `sims.integrator.run_steps`; `surface` gets what
+    `sampled_state_rates` reads."""
+    q_des, qd_des, qdd_des = reference_now
+    for lane in range(n_active):
+        y = _state(state, lane)
+        noisy_q, noisy_qd = _vec(measured, 0, lane), _vec(measured, 3, lane)
+        q_meas = _select_vec(measured_is_state, y[0], noisy_q)
+        qd_meas = _select_vec(measured_is_state, y[1], noisy_qd)
+        g = _gains(gains, lane)
+        M, bias = laws.dynamics(q_meas, qd_meas, nominal_k)
+        tau, s, rates_input = laws.control(controller, g, case, eps, M, bias,
+                                           sub(q_meas, q_des), sub(qd_meas, qd_des), qdd_des,
+                                           y[2], y[3])  # fmt: skip
+        limit = _vec(torque_limit, 0, lane)
+        tau = (minimum(maximum(tau[0], -limit[0]), limit[0]),
+               minimum(maximum(tau[1], -limit[1]), limit[1]),
+               minimum(maximum(tau[2], -limit[2]), limit[2]))  # fmt: skip
+        _record_torque(acc, lane, t, in_window, tau)
+        if has_states:  # digital: forward Euler at the sample
+            rates = laws.sampled_state_rates(controller, g, rates_input, s)
+            stepped = add(y[2], scale(rates[0], control_dt)), add(y[3], scale(rates[1], control_dt))
+            _store(state, 6, lane, _select_vec(digital, stepped[0], y[2]))
+            _store(state, 9, lane, _select_vec(digital, stepped[1], y[3]))
+        _record_error(acc, lane, step, in_window, sub(y[0], q_des))
+        _store(held, 0, lane, tau)
+        _store(held, 3, lane, s)
+        _store(surface, 0, lane, rates_input)
+
+
+@njit(**_KERNEL)
+def _error_pass(n_active, step, in_window, q_des, state, acc):
+    for lane in range(n_active):
+        _record_error(acc, lane, step, in_window, sub(_vec(state, 0, lane), q_des))
+
+
+@njit(**_KERNEL)
+def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, disturbance,
+                     state, held, surface, k):
+    """k1 at a sample whose measurement is the state: the law's rates from the sample."""
+    for lane in range(n_active):
+        y = _state(state, lane)
+        tau, s = _vec(held, 0, lane), _vec(held, 3, lane)
+        M, bias = laws.dynamics(y[0], y[1], _coefficients(plant, lane))
+        qdd = laws.acceleration(M, bias, y[1], tau, disturbance[lane])
+        rates = laws.sampled_state_rates(controller, _gains(gains, lane), _vec(surface, 0, lane),
+                                         s)  # fmt: skip
+        _store_state(k, lane, (y[1], qdd, _select_vec(integrate_controller, rates[0], ZERO),
+                               _select_vec(integrate_controller, rates[1], ZERO)))
+
+
+@njit(**_KERNEL)
+def _rates_pass(n_active, h, desired, controller, integrate_controller, case, eps, gains,
+                plant, disturbance, state, held, k_in, k_out):
+    """k_out = the rates at y + h k_in."""
+    for lane in range(n_active):
+        y = laws.stage(_state(state, lane), _state(k_in, lane), h)
+        rates = _rates(y, _vec(held, 0, lane), desired, _coefficients(plant, lane),
+                       disturbance[lane], integrate_controller, controller,
+                       _gains(gains, lane), case, eps)  # fmt: skip
+        _store_state(k_out, lane, rates)
+
+
+@njit(**_KERNEL)
+def _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step) -> int:
+    """y += the RK4 combination; a lane whose result is not finite keeps its state and is
+    marked diverged at `step`. Returns how many diverged."""
+    diverged = 0
+    for lane in range(n_active):
+        y = _state(state, lane)
+        y_next = laws.rk4_combine(y, _state(k1, lane), _state(k2, lane), _state(k3, lane),
+                                  _state(k4, lane), dt)  # fmt: skip
+        finite = _finite(y_next)
+        _store_state(state, lane, (_select_vec(finite, y_next[0], y[0]),
+                                   _select_vec(finite, y_next[1], y[1]),
+                                   _select_vec(finite, y_next[2], y[2]),
+                                   _select_vec(finite, y_next[3], y[3])))
+        diverged_step[lane] = select(finite, diverged_step[lane], step)
+        diverged += select(finite, 0, 1)
+    return diverged
+
+
+@njit(**_KERNEL)
+def _swap(a: np.ndarray, i: int, j: int) -> None:
+    for row in range(a.size // LANES):
+        a[_at(row, i)], a[_at(row, j)] = a[_at(row, j)], a[_at(row, i)]
+
+
+@njit(**_KERNEL)
+def _swap_lanes(i, j, gains, plant, disturbance, noise, noise_seed, torque_limit, state, held,
+                acc, lane_run, diverged_step) -> None:
+    for a in (gains, plant, noise, torque_limit, state, held, acc):
+        _swap(a, i, j)
+    disturbance[i], disturbance[j] = disturbance[j], disturbance[i]
+    noise_seed[i], noise_seed[j] = noise_seed[j], noise_seed[i]
+    lane_run[i], lane_run[j] = lane_run[j], lane_run[i]
+    diverged_step[i], diverged_step[j] = diverged_step[j], diverged_step[i]
+
+
+@njit(**{**_KERNEL, "nogil": True})
+def advance(first_step, last_step, n_steps, dt, control_steps, digital, controller, case, eps,
+            trajectory_kind, trajectory_params, nominal, gains, plant,
+            disturbance, noise, noise_seed, torque_limit, window_start, state, held, acc,
+            lane_run, diverged_step, n_active):
+    """Advance the running lanes 0 .. n_active - 1 through steps first_step ..
+    last_step - 1 (step n_steps only samples and records its metrics).
+
+    Args:
+        controller: the law's kernel code (with the vector laws a compile-time constant:
+            one specialisation per law; with libm the scalar kernel's own calls).
+        case, eps, dt, the trajectory and the window: shared by the batch.
+        Every per-lane array is (rows, LANES) flattened (`_at`); n_active <= LANES.
+        nominal: (45, LANES) the coefficients of the controllers' model in lane 0.
+        gains (10,), plant (45: coefficients), noise (2: the angle and rate noise's
+            standard deviations), torque_limit (3,) rows per lane; disturbance,
+            noise_seed, lane_run (the run of each lane) and diverged_step (RUNNING or its
+            step): one value per lane.
+        state (12 rows), held (6), acc (21): as the scalar kernel's, per lane; updated.
+
+    Returns:
+        The number of lanes still running (they come first).
+    """
+    if laws.VECTOR:  # one specialisation per law, its dispatch folded away: no branch
+        literally(controller)
+    has_states = _STATES[controller] > 0
+    integrate_controller = has_states and not digital
+    nominal_k = _coefficients(nominal, 0)
+    measured_is_state = True
+    for lane in range(n_active):
+        noiseless = noise[_at(0, lane)] == 0.0 and noise[_at(1, lane)] == 0.0
+        measured_is_state = measured_is_state and noiseless
+    measured = np.zeros(6 * LANES)
+    surface = np.zeros(3 * LANES)
+    zeros = np.zeros(12 * LANES)  # y + 0 * zeros is y: the stage of k1
+    k1, k2 = np.zeros(12 * LANES), np.zeros(12 * LANES)
+    k3, k4 = np.zeros(12 * LANES), np.zeros(12 * LANES)
+    control_dt = control_steps * dt
+    for step in range(first_step, last_step):
+        t = step * dt
+        in_window = t >= window_start - 1e-12
+        sampled = step % control_steps == 0
+        final = step == n_steps
+        if sampled and not measured_is_state:
+            sample = step // control_steps
+            for lane in range(n_active):
+                _store(measured, 0, lane, _noisy(_vec(state, 0, lane), noise[_at(0, lane)],
+                                                 noise_seed[lane], sample, 0))  # fmt: skip
+                _store(measured, 3, lane, _noisy(_vec(state, 3, lane), noise[_at(1, lane)],
+                                                 noise_seed[lane], sample, 3))  # fmt: skip
+        now = reference(trajectory_kind, trajectory_params, t)
+        if sampled:
+            _sample_pass(n_active, step, t, in_window, control_dt, digital, controller,
+                         has_states, case, eps, now, nominal_k, measured_is_state, measured,
+                         gains, torque_limit, state, held, acc, surface)
+        else:
+            _error_pass(n_active, step, in_window, now[0], state, acc)
+        if final:  # the last step only samples and records its metrics
+            break
+        half = reference(trajectory_kind, trajectory_params, t + 0.5 * dt)
+        following = reference(trajectory_kind, trajectory_params, (step + 1) * dt)
+        if sampled and measured_is_state:
+            _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant,
+                             disturbance, state, held, surface, k1)
+        else:
+            _rates_pass(n_active, 0.0, (now[0], now[1]), controller, integrate_controller,
+                        case, eps, gains, plant, disturbance, state, held, zeros, k1)
+        _rates_pass(n_active, 0.5 * dt, (half[0], half[1]), controller, integrate_controller,
+                    case, eps, gains, plant, disturbance, state, held, k1, k2)
+        _rates_pass(n_active, 0.5 * dt, (half[0], half[1]), controller, integrate_controller,
+                    case, eps, gains, plant, disturbance, state, held, k2, k3)
+        _rates_pass(n_active, dt, (following[0], following[1]), controller,
+                    integrate_controller, case, eps, gains, plant, disturbance, state, held,
+                    k3, k4)
+        diverged = _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step)
+        if diverged:
+            for lane in range(n_active - 1, -1, -1):
+                if diverged_step[lane] == step:
+                    _swap_lanes(lane, n_active - 1, gains, plant, disturbance, noise, noise_seed,
+                                torque_limit, state, held, acc, lane_run, diverged_step)
+                    _swap(measured, lane, n_active - 1)
+                    n_active -= 1
+    return n_active
+
+
+KERNEL_MODULES = (sys.modules[__name__], *laws.SOURCES)
+kernel_cache.cover(KERNEL_MODULES)
