@@ -6,10 +6,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from sims.batch import generate, runner
 from sims.controllers import ALL_CONTROLLERS
+from sims.metric_table import COLUMNS
 from sims.presets import paper_case_1
 from sims.simulation import simulate
 from sims.study.sweep import monte_carlo_plants
@@ -90,3 +92,19 @@ def test_many_configs_are_grouped_and_returned_in_order():
     assert [r.metrics.peak_torque for r in runs] == [
         r.metrics.peak_torque for r in runner.run_many(mixed[:1]) + runner.run_many(mixed[1:2])
         + runner.run_many(mixed[2:3]) + runner.run_many(mixed[3:])]
+
+
+def test_a_sweep_on_the_batch_kernel_keeps_the_rows_columns_and_numbers():
+    from sims.parameters import ConfigError
+    from sims.study import sweep
+
+    configs = [*_plants("antsmc", "sign", 3), *_plants("smc", "sat", 2)]
+    items = list(enumerate(configs))
+    batch = pd.DataFrame(sweep.run_batch_chunk(items), columns=sweep.RUN_COLUMNS)
+    scalar = pd.DataFrame(sweep.run_chunk(items), columns=sweep.RUN_COLUMNS)
+    exact = [c for c in sweep.RUN_COLUMNS if c not in COLUMNS and c != "wall_time_s"]
+    pd.testing.assert_frame_equal(batch[exact], scalar[exact])
+    np.testing.assert_allclose(batch[list(COLUMNS)], scalar[list(COLUMNS)],
+                               rtol=TOLERANCE["vector"], atol=0.0)  # fmt: skip
+    with pytest.raises(ConfigError, match="kernel"):
+        sweep.run_configs(configs, kernel="fast")

@@ -347,7 +347,8 @@ def run_monte_carlo(
     on_progress: Callable[[int, int], None] | None = None,
     built: tuple[list[SimulationConfig], pd.DataFrame] | None = None,
 ) -> pd.DataFrame:
-    """Run a Monte Carlo (`monte_carlo_spec`) on the batch engine, local by default.
+    """Run a Monte Carlo (`monte_carlo_spec`) on the batch engine, local by default, each
+    task's plants stepped together on the batch kernel (`sims.batch`).
 
     Args:
         spec: the sweep, e.g. `monte_carlo_spec(base, 200)`.
@@ -371,7 +372,7 @@ def run_monte_carlo(
             on_progress(done, total)
 
     return sweep.run_sweep(spec, client=client, scheduler=scheduler, on_rows=count,
-                           built=built)  # fmt: skip
+                           built=built, kernel="batch")  # fmt: skip
 
 
 # Heat maps of a two-parameter grid.

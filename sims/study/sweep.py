@@ -2,7 +2,9 @@
 
 `run_configs(configs)` runs any list of configs on the batch engine (`sims.study.engine`: every
 core of this machine by default, or a Dask cluster) and returns a `pandas.DataFrame` with
-one row per config, in the order given. Its columns:
+one row per config, in the order given; `kernel="batch"` runs a task's configs on the batch
+kernel (`sims.batch`: the runs of one controller, case and horizon stepped in lockstep,
+vectorised; docs/batch.md), as Monte Carlo and tuning do. Its columns:
 
 - `index` (position in `configs`), `controller`, `case`, `status` ("ok", "diverged"),
   `diverged_at` (s, NaN unless diverged);
@@ -49,6 +51,8 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
+from sims.batch.runner import BatchRun, run_many
+from sims.batch.runner import group as batch_groups
 from sims.config import Disturbance, SimulationConfig
 from sims.controllers import CASE_NAMES
 from sims.metric_table import COLUMNS, metric_values
@@ -61,6 +65,7 @@ from sims.study import engine
 RUN_COLUMNS = ("index", "controller", "case", "status", "diverged_at", *COLUMNS, "steps",
                "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
 DESIGNS = ("sobol", "lhs", "uniform")
+KERNELS = ("scalar", "batch")
 CASES = CASE_NAMES
 MAX_RUNS = 100_000  # per sweep, unless raised (`--max-runs`); configs are built up front
 SEED_HIGH = 2**31 - 1  # the seeds' range in sims.parameters
@@ -74,6 +79,7 @@ def run_configs(
     scheduler: str | None = None,
     progress: bool = False,
     on_rows: Callable[[pd.DataFrame], None] | None = None,
+    kernel: str = "scalar",
 ) -> pd.DataFrame:
     """Run each config (each names its controller) and return one row per config.
 
@@ -84,6 +90,10 @@ def run_configs(
         progress: draw a progress line (runs done / total, runs/s, ETA) on stderr.
         on_rows: called with the rows of each finished task (a DataFrame, any order), as
             they arrive.
+        kernel: "scalar" (`sims.simulation.simulate`: a row has the numbers of
+            `python -m sims run`, bit for bit) or "batch" (`sims.batch`: the runs of a task
+            stepped in lockstep, vectorised, 3-5x faster; the same columns, the numbers
+            within the vector math's rounding, docs/batch.md).
 
     Returns:
         The rows in the order of `configs` (columns: see the module docstring). Local,
@@ -106,11 +116,18 @@ def run_configs(
         if on_rows is not None and fresh:
             on_rows(pd.DataFrame(fresh, columns=RUN_COLUMNS))
 
+    if kernel not in KERNELS:
+        raise ConfigError("kernel", f"must be one of {', '.join(KERNELS)}, got {kernel!r}")
+    items = list(enumerate(configs))
+    if kernel == "batch":
+        # Configs that step together (`sims.batch.runner.batch_key`) side by side, so that
+        # a task, a consecutive slice, holds few batches; rows carry their index.
+        items = [(i, configs[i]) for indices in batch_groups(configs) for i in indices]
     try:
         engine.run_chunks(
-            run_chunk,
-            list(enumerate(configs)),
-            [config.n_steps for config in configs],
+            run_batch_chunk if kernel == "batch" else run_chunk,
+            items,
+            [config.n_steps for _, config in items],
             receive,
             client=client,
             scheduler=scheduler,
@@ -138,6 +155,31 @@ def _table(rows: list[dict]) -> pd.DataFrame:
 def run_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
     """Runs on a worker: simulate each (index, config), return its row."""
     return [run_row(index, config) for index, config in items]
+
+
+def run_batch_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
+    """Runs on a worker: the configs on the batch kernel (`sims.batch`), those that step
+    together as one batch; returns each (index, config)'s row."""
+    runs = run_many([config for _, config in items])
+    return [batch_row(index, config, run) for (index, config), run in zip(items, runs)]
+
+
+def batch_row(index: int, config: SimulationConfig, run: BatchRun) -> dict:
+    """A batch run's row: the columns of `run_row`, equal to within the vector math's
+    rounding (docs/batch.md)."""
+    return {
+        "index": index,
+        "controller": config.controller,
+        "case": config.case,
+        "status": run.status,
+        "diverged_at": math.nan if run.diverged_at is None else run.diverged_at,
+        **metric_values(run),  # reads `.metrics` only
+        "steps": run.steps,
+        "wall_time_s": run.wall_time_s,
+        "mismatch.seed": config.mismatch.seed,
+        "noise.seed": config.noise.seed,
+        "config": overrides_json(config),
+    }
 
 
 def result_row(config: SimulationConfig, result: SimulationResult) -> dict:
@@ -515,10 +557,11 @@ def run_sweep(
     on_rows: Callable[[pd.DataFrame], None] | None = None,
     skip: set[int] | frozenset[int] = frozenset(),
     built: tuple[list[SimulationConfig], pd.DataFrame] | None = None,
+    kernel: str = "scalar",
 ) -> pd.DataFrame:
     """Build and run a sweep: the design columns joined to `run_configs`' rows. Runs
     whose index is in `skip` (already done, `--resume`) are left out; `built` is
-    `build_sweep(spec)` when the caller has it already."""
+    `build_sweep(spec)` when the caller has it already; `kernel` as `run_configs`'."""
     configs, design = build_sweep(spec) if built is None else built
     todo = [i for i in range(len(configs)) if i not in skip]
 
@@ -533,6 +576,7 @@ def run_sweep(
             scheduler=scheduler,
             progress=progress,
             on_rows=None if on_rows is None else (lambda chunk: on_rows(renumber(chunk))),
+            kernel=kernel,
         )
     except SweepInterrupted as stop:
         raise SweepInterrupted(renumber(stop.rows)) from stop.__cause__
