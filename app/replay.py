@@ -4,7 +4,8 @@
     python -m app.replay --config tuned.json --out run.html   # a config JSON, then the flags
     python -m app.replay --preset paper_case_2 --out -        # the page to stdout
 
-The three controllers run on the config the base flags describe (those of `python -m
+The chosen controllers (`--controllers`, default the paper's three; `--law FILE` adds a
+user law, docs/laws.md) run on the config the base flags describe (those of `python -m
 sims run`); the page opens offline from disk, no server needed: the arm's animation
 recorded with viser's scene serializer (the meshes once, then per frame only the
 orientations of the three actuated joints, of the arm and of a ghost at the reference, at
@@ -29,11 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from app.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
-from sims.cli.base_flags import add_base_flags, base_config
+from sims import controllers
+from sims.cli.base_flags import add_base_flags, base_config, law_files, load_laws
 from sims.cli.command import EXIT_DIVERGED, manual_parser, run_command
 from sims.config import CONTROLLER_NAMES, SimulationConfig
+from sims.controllers import CONTROLLERS
 from sims.metric_table import comparison_rows
 from sims.paper import figures
+from sims.parameters import ConfigError
 from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate_all
 
@@ -175,19 +179,23 @@ def replay_html(results: dict[str, SimulationResult]) -> str:
     return page[:end] + panel + page[end:]
 
 
-def write_replay(config: SimulationConfig, path: str | Path) -> dict[str, SimulationResult]:
-    """Run the three controllers on `config` and write their replay page to `path`.
+def write_replay(config: SimulationConfig, path: str | Path,
+                 names: tuple[str, ...] = CONTROLLERS) -> dict[str, SimulationResult]:
+    """Run the controllers `names` on `config` and write their replay page to `path`.
 
     Returns:
         The runs, by controller name.
     """
-    results = simulate_all(config)
+    results = simulate_all(config, names)
     Path(path).write_text(replay_html(results), encoding="utf-8")
     return results
 
 
 def _write(args: argparse.Namespace) -> int:
-    results = write_replay(base_config(args), args.out)
+    from sims.study.sweep import parse_names  # the sweep's parser, loaded when needed
+
+    names = parse_names(args.controllers, controllers.ALL_CONTROLLERS, "--controllers")
+    results = write_replay(base_config(args), args.out, names)
     size = os.path.getsize(args.out)
     where = "stdout" if args.to_stdout == "out" else args.out
     print(f"wrote {where} ({size / 1e6:.2f} MB): open it in a browser, no server needed")
@@ -197,6 +205,8 @@ def _write(args: argparse.Namespace) -> int:
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m app.replay", __doc__)
     add_base_flags(parser)
+    parser.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="NAMES",
+                        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}")
     parser.add_argument("--out", metavar="PATH", default="replay.html",
                         help="the HTML file to write (- for stdout)")
     parser.set_defaults(handler=_write, stdout_flags={"out": ".html"})
@@ -205,6 +215,11 @@ def make_parser() -> argparse.ArgumentParser:
 
 def cli(argv: Sequence[str] | None = None) -> int:
     """`python -m app.replay` with `argv`; its exit code."""
+    try:
+        load_laws(law_files(argv))  # before the parser, whose choices name the laws
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     return run_command(make_parser(), argv)
 
 

@@ -133,3 +133,19 @@ def test_a_law_compiles_once_and_later_starts_load_it_from_the_disk_cache(tmp_pa
                                            "default=25.0,\n          words=\"switching"))
     assert start(law) == ["ok", "1", "0"]  # an edited law is a new kernel, not a stale one
     assert len(list((tmp_path / "cache").iterdir())) == 4  # two laws, their two kernels
+
+
+def test_a_replay_with_a_law_shows_it_beside_the_chosen_controllers(tmp_path):
+    out = tmp_path / "replay.html"
+    done = _run("--law", "examples/ismc.py", "--controllers", "antsmc,ismc", "--duration",
+                "1", "--set", "window_start=0.5", "--out", str(out), module="app.replay")
+    assert done.returncode == 0, done.stderr
+    page = out.read_text()
+    assert "<title>Vo &amp; Kang (2018) replay: Case 1, sign(s): Proposed ANTSMC, " \
+           "Integral SMC</title>" in page
+    assert "<th>Integral SMC</th>" in page  # its column of the metrics table
+    unknown = _run("--controllers", "antsmc,ismc", "--out", str(out), module="app.replay")
+    assert unknown.returncode == 2
+    assert unknown.stderr.strip().splitlines() == [
+        "error: --controllers: must be a comma-separated list of antsmc, smc, ntsmc, sta, "
+        "ctpd, got 'antsmc,ismc'"]
