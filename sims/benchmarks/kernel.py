@@ -14,6 +14,7 @@ import json
 import statistics
 import time
 
+from sims.benchmarks import batch as bench_batch
 from sims.benchmarks import sweep as bench_sweep
 from sims.benchmarks.numpy_baseline import simulate_numpy
 from sims.config import CONTROLLERS, SimulationConfig
@@ -69,6 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", metavar="PATH", help="write the figures as JSON")
     bench_sweep.add_arguments(parser)
+    bench_batch.add_arguments(parser)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -81,6 +83,9 @@ def main(args: argparse.Namespace) -> int:
     if getattr(args, "sweep_runs", 0) > 0:
         figures["sweep"] = bench_sweep.measure(args.sweep_runs, max(1, args.scaling_runs))
         print(bench_sweep.report(figures["sweep"]))
+    if getattr(args, "batch_plants", 0) > 0:
+        figures["batch"] = bench_batch.measure(args, max(5, args.repeats))
+        print(bench_batch.report(figures["batch"]))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(figures, handle, indent=2)
