@@ -23,3 +23,15 @@ def test_progress_of_a_generation_with_no_feasible_candidate_has_an_empty_front(
     result = tune(spec, trials=4, evaluate=evaluate_in_process, on_progress=progress.append)
     assert not any(trial.feasible for trial in result.trials) and result.front == ()
     assert [(p.done, p.front_size, p.best) for p in progress] == [(2, 0, {}), (4, 0, {})]
+
+
+def test_the_progress_line_says_when_no_candidate_is_within_the_bounds_yet(capsys):
+    from sims.cli.tune import _Bar
+    from sims.study.tune import Progress
+
+    bar = _Bar("smc-sign")
+    bar.update(Progress("smc-sign", done=2, total=4, front_size=0))
+    bar.update(Progress("smc-sign", done=4, total=4, front_size=1, best={"max_abs_error": 5.1e-7}))
+    first, second = capsys.readouterr().err.splitlines()
+    assert first.endswith("2/4  front 0  no candidate within the bounds yet")
+    assert second.endswith("4/4  front 1  best max |e| 5.1e-07")

@@ -162,8 +162,9 @@ class _Bar:
         filled = round(self._width * progress.done / progress.total)
         best = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g}"
                          for name, value in progress.best.items())  # fmt: skip
+        best = f"best {best}" if best else "no candidate within the bounds yet"
         text = (f"tune {self._study} [{'#' * filled}{'.' * (self._width - filled)}] "
-                f"{progress.done}/{progress.total}  front {progress.front_size}  best {best}")
+                f"{progress.done}/{progress.total}  front {progress.front_size}  {best}")
         sys.stderr.write(("\r" + text + "   ") if self._interactive else text + "\n")
         sys.stderr.flush()
 
