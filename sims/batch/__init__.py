@@ -7,6 +7,7 @@ runs the vector axis (docs/batch.md).
   vector math of `sims.batch.vector_math`; `sims.batch.kernel_libm`, generated from it
   (`python -m sims.batch.generate`), is the same loop on the scalar kernel's libm functions.
 
-Sweeps, Monte Carlo and tuning run on it (`sims.study.sweep.run_configs`); single runs and
-the dashboard keep the scalar kernel (`sims.simulation.simulate`), which records samples.
+The Monte Carlo runs on it (`sims.study.sweep.run_configs(kernel="batch")`); single runs,
+sweeps by default, tuning and the dashboard keep the scalar kernel
+(`sims.simulation.simulate`), which records samples and gives `sims run`'s bits.
 """
