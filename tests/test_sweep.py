@@ -394,3 +394,21 @@ def test_monte_carlo_rows_carry_what_the_plant_they_ran_drew(client, tmp_path):
                                       puma560.LINK_INERTIA[:2] * inertia_scale[:2, None])
     # Common random numbers: plant i drew the same for both controllers.
     assert (table.groupby("plant")[list(sweep.MONTE_CARLO_COLUMNS[1:])].nunique() == 1).all().all()
+
+
+def test_the_sweep_command_runs_a_monte_carlo_on_the_batch_kernel(client, tmp_path):
+    tables = {}
+    for kernel in ("scalar", "batch"):
+        out = tmp_path / f"mc_{kernel}.csv"
+        code = cli.main(["sweep", "--preset", "paper_case_2", "--duration", str(SHORT),
+                         "--set", "mismatch.mass_error=0.2", "--monte-carlo", "4",
+                         "--controllers", "smc,antsmc", "--kernel", kernel, "--quiet",
+                         "--scheduler", client.scheduler.address, "--out", str(out)])
+        assert code == 0
+        tables[kernel] = sweep_table.read_table(out)
+    scalar, batch = tables["scalar"], tables["batch"]
+    assert list(batch.columns) == list(scalar.columns)
+    assert (batch["status"] == "ok").all() and len(batch) == 8
+    metrics = [c for c in scalar.columns if c in COLUMNS]
+    np.testing.assert_allclose(batch[metrics].to_numpy(float), scalar[metrics].to_numpy(float),
+                               rtol=1e-8, atol=0)  # docs/batch.md: saturation within 1e-8

@@ -74,6 +74,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     parser.add_argument(
+        "--kernel",
+        choices=("scalar", "batch"),
+        default="scalar",
+        help="scalar: each row equals `sims run` bit for bit; batch: the runs of one "
+        "controller and case stepped together (docs/batch.md), faster, within 1e-8 "
+        "(sign switching: within a one-ulp change of the start)",
+    )
+    parser.add_argument(
         "--max-runs",
         type=int,
         default=None,
@@ -120,7 +128,8 @@ def main(args: argparse.Namespace) -> int:
     interrupted = False
     try:
         rows = sweep.run_sweep(spec, scheduler=args.scheduler, progress=not args.quiet,
-                               skip=skip, built=(configs, design))  # fmt: skip
+                               skip=skip, built=(configs, design),
+                               kernel=args.kernel)  # fmt: skip
     except sweep.SweepInterrupted as stop:
         rows, interrupted = stop.rows, True
     except engine.EngineError as error:
