@@ -50,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add("--trials", type=int, default=300, help="trials per controller (the study's total)")
     add("--population", type=int, default=50, help="NSGA-II population: candidates per batch")
     add("--seed", type=int, default=0, help="seed of the sampler and of the plants")
+    add("--kernel", default="batch", choices=("batch", "scalar"),
+        help="what the search runs on: batch (default; the front is then rerun on the scalar "
+             "kernel, whose numbers are reported) or scalar")
     add("--scheduler", metavar="ADDRESS|FILE",
         help="run on a Dask cluster (default: a local cluster on every core)")
     add("--out", type=Path, required=True, help="output directory")
@@ -104,14 +107,19 @@ def main(args: argparse.Namespace) -> int:
     specs = [] if args.report else build_specs(args)
     out: Path = args.out
     storage = out / tune.STUDY_FILE
-    evaluate = tune.default_evaluate(scheduler=args.scheduler)
+    # The search runs on --kernel; every reported number (front, reference, rerun check)
+    # is the scalar kernel's.
+    reported = tune.default_evaluate(scheduler=args.scheduler, kernel="scalar")
+    searched = (reported if args.kernel == "scalar"
+                else tune.default_evaluate(scheduler=args.scheduler, kernel=args.kernel))
+    rerun = None if searched is reported else reported
     if specs:
         out.mkdir(parents=True, exist_ok=True)
     try:
         for spec in specs:
             bar = None if args.quiet else _Bar(spec.study_name)
             tune.tune(spec, trials=args.trials, seed=args.seed, storage=storage,
-                      resume=args.resume, evaluate=evaluate,
+                      resume=args.resume, evaluate=searched, rerun=rerun,
                       on_progress=None if bar is None else bar.update,
                       command=command_line(args))  # fmt: skip
             if bar is not None:
@@ -121,7 +129,7 @@ def main(args: argparse.Namespace) -> int:
               "rerun with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     results = tune.load_results(storage)
-    report = tuned_report.write_report(results, out, evaluate=evaluate)
+    report = tuned_report.write_report(results, out, evaluate=reported)
     for result in results:
         print(f"{result.spec.study_name}: {len(result.trials)} trials, "
               f"front of {len(result.front)}")
@@ -134,7 +142,7 @@ def main(args: argparse.Namespace) -> int:
 def command_line(args: argparse.Namespace) -> str:
     """The command that reproduces `args`, for the report."""
     parts = ["python", "-m", "sims", "tune", "--controller", args.controller]
-    for name in ("case", "preset", "dt", "duration", "max_torque", "scheduler"):
+    for name in ("case", "preset", "dt", "duration", "max_torque", "kernel", "scheduler"):
         if getattr(args, name) is not None:
             parts += [f"--{name.replace('_', '-')}", str(getattr(args, name))]
     for option, items in (("--set", args.set), ("--space", args.space), ("--fix", args.fix)):

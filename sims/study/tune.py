@@ -6,7 +6,11 @@ the chattering index, and the peak torque over the first 0.5 s (worst joint). Th
 optimiser is optuna's NSGA-II, with the simulated binary crossover and polynomial
 mutation of Deb et al. (2002), driven by ask/tell: each generation (`population`
 candidates) is asked for, run as one batch through `sims.study.sweep.run_configs` (every core,
-or a Dask cluster), and told. NSGA-II because it is the established evolutionary method
+or a Dask cluster), and told. The search runs on the batch kernel (`sims.batch`, 3-5x
+faster) by default; the numbers a study reports are the scalar kernel's: after the search
+the front's points are rerun on it (`rerun`) and the front is taken again from those
+numbers, so `python -m sims run --config` of a front point gives exactly its numbers.
+NSGA-II because it is the established evolutionary method
 for Pareto fronts, needs no smooth or scalar objective (chattering and the error floor
 of a sign switch are neither), handles constraints by constrained domination, and
 evaluates a whole generation at once, which is what a batch engine wants.
@@ -436,18 +440,25 @@ def candidate_configs(
     return [with_values(plant, params) for plant in plants]
 
 
-def default_evaluate(client: Any = None, scheduler: str | None = None) -> Evaluate:
-    """The sweep engine's `run_configs`, on `client` / `scheduler` (local when None)."""
-    from sims.study.sweep import run_configs
+def default_evaluate(
+    client: Any = None, scheduler: str | None = None, kernel: str = "batch"
+) -> Evaluate:
+    """The sweep engine's `run_configs` on `kernel` ("batch" or "scalar"), on `client` /
+    `scheduler` (local when None)."""
+    from sims.study.sweep import KERNELS, run_configs
 
-    return lambda configs: run_configs(configs, client=client, scheduler=scheduler)
+    if kernel not in KERNELS:
+        raise ConfigError("--kernel", f"must be one of {', '.join(KERNELS)}, got {kernel!r}")
+    return lambda configs: run_configs(configs, client=client, scheduler=scheduler,
+                                       kernel=kernel)  # fmt: skip
 
 
 def evaluate_point(
     spec: TuneSpec, params: dict[str, Any], evaluate: Evaluate | None = None
 ) -> Score:
-    """Score one set of gains (e.g. the paper's: `params={}`) as a trial would be."""
-    evaluate = default_evaluate() if evaluate is None else evaluate
+    """Score one set of gains (e.g. the paper's: `params={}`) as a trial would be
+    reported (default: on the scalar kernel)."""
+    evaluate = default_evaluate(kernel="scalar") if evaluate is None else evaluate
     return score(spec, evaluate(candidate_configs(spec, params)))
 
 
@@ -479,7 +490,9 @@ class TuneResult:
 
     Attributes:
         spec: what was optimised.
-        trials: every finished trial, in order.
+        trials: every finished trial, in order; a trial rerun for the report (every point
+            of the front, when the search ran on the batch kernel) carries the rerun's
+            numbers.
         wall_time_s: wall time of this session's optimisation loop (0 when only loaded).
         evaluation_time_s: of which waiting for the evaluation engine.
         trials_run: trials evaluated in this session.
@@ -531,6 +544,7 @@ def tune(
     storage: str | Path | None = None,
     resume: bool = False,
     evaluate: Evaluate | None = None,
+    rerun: Evaluate | None = None,
     on_progress: Callable[[Progress], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     command: str = "",
@@ -545,8 +559,11 @@ def tune(
             saved). Several studies (controllers, cases) share one file.
         resume: continue the study of this name in `storage`; without it an existing
             study of that name is an error (nothing is overwritten).
-        evaluate: runs a batch of configs and returns the rows of `run_configs`
-            (default: the sweep engine, locally).
+        evaluate: runs a generation's configs and returns the rows of `run_configs`
+            (default: the sweep engine on the batch kernel, locally).
+        rerun: runs the front's points again after the search, for the numbers the study
+            reports (`rerun_front`). Default: the sweep engine on the scalar kernel when
+            `evaluate` is the default, else none (the numbers of `evaluate` are reported).
         on_progress: called after each generation.
         should_stop: checked before each generation; True ends the loop early (the
             finished generations are kept).
@@ -557,7 +574,9 @@ def tune(
     """
     if trials < 1:
         raise ConfigError("--trials", f"must be at least 1, got {trials}")
-    evaluate = default_evaluate() if evaluate is None else evaluate
+    if evaluate is None:
+        evaluate = default_evaluate(kernel="batch")
+        rerun = default_evaluate(kernel="scalar") if rerun is None else rerun
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     saved, backend = _open_saved(spec, storage, resume)
     study = optuna.create_study(directions=["minimize"] * len(spec.objectives))
@@ -612,13 +631,75 @@ def tune(
         writing.result()
     writer.shutdown()
     wall_time = time.perf_counter() - started
+    reruns = _reruns(saved)
+    if rerun is not None:
+        reruns = rerun_front(spec, _records(study), reruns, rerun)
     session = {"trials_run": trials_run, "wall_time_s": wall_time,
                "evaluation_time_s": evaluation_time, "command": command}  # fmt: skip
     sessions = (*_sessions(saved), session)
     if saved is not None:
         saved.set_user_attr("sessions", list(sessions))
+        if rerun is not None:
+            saved.set_user_attr(RERUNS_ATTR, _reruns_attr(reruns))
         backend.flush()
-    return TuneResult(spec, _records(study), wall_time, evaluation_time, trials_run, sessions)
+    return TuneResult(spec, _with_reruns(_records(study), reruns), wall_time, evaluation_time,
+                      trials_run, sessions)  # fmt: skip
+
+
+RERUNS_ATTR = "reruns"  # the study's user attribute holding the reruns of its front
+
+
+def rerun_front(
+    spec: TuneSpec,
+    trials: Sequence[TrialRecord],
+    reruns: dict[int, TrialRecord],
+    rerun: Evaluate,
+) -> dict[int, TrialRecord]:
+    """Rerun the front's points with `rerun` (the scalar kernel) until every point of the
+    front, taken over the trials with their rerun numbers, has been rerun.
+
+    A point whose rerun numbers are worse (dominated, or infeasible) leaves the front, and
+    a trial it hid may join it: that one is rerun in the next round. Trials already in
+    `reruns` (by number) are not run again.
+
+    Returns:
+        `reruns` with the new reruns added: trial number -> the trial with the rerun's
+        values and constraint values.
+    """
+    reruns = dict(reruns)
+    plants = spec.plants()
+    while True:
+        pending = [t for t in _front(_with_reruns(trials, reruns)) if t.number not in reruns]
+        if not pending:
+            return reruns
+        configs = [config for t in pending for config in candidate_configs(spec, t.params, plants)]
+        rows = rerun(configs)
+        per_run, ok = run_objectives(rows), (rows["status"] == "ok").to_numpy()
+        diverged_at = rows["diverged_at"].to_numpy(dtype=float)
+        for k, trial in enumerate(pending):
+            run = slice(k * len(plants), (k + 1) * len(plants))
+            result = _score(spec, per_run[run], ok[run], diverged_at[run])
+            reruns[trial.number] = TrialRecord(trial.number, trial.params, result.values,
+                                               result.violations)  # fmt: skip
+
+
+def _with_reruns(
+    trials: Sequence[TrialRecord], reruns: dict[int, TrialRecord]
+) -> tuple[TrialRecord, ...]:
+    return tuple(reruns.get(t.number, t) for t in trials)
+
+
+def _reruns(study: optuna.Study | None) -> dict[int, TrialRecord]:
+    stored = {} if study is None else study.user_attrs.get(RERUNS_ATTR, {})
+    params = {} if not stored else {t.number: t.params for t in study.get_trials(deepcopy=False)}
+    return {int(number): TrialRecord(int(number), params[int(number)], tuple(entry["values"]),
+                                     entry["violations"])
+            for number, entry in stored.items()}  # fmt: skip
+
+
+def _reruns_attr(reruns: dict[int, TrialRecord]) -> dict[str, dict[str, Any]]:
+    return {str(number): {"values": list(t.values), "violations": t.violations}
+            for number, t in sorted(reruns.items())}  # fmt: skip
 
 
 def _front(trials: Sequence[TrialRecord]) -> list[TrialRecord]:
@@ -785,5 +866,6 @@ def load_results(storage: str | Path) -> list[TuneResult]:
     for summary in journal.get_all_studies():
         study = optuna.load_study(study_name=summary.study_name, storage=journal)
         spec = TuneSpec.from_dict(study.user_attrs["spec"])
-        results.append(TuneResult(spec, _records(study), sessions=_sessions(study)))
+        trials = _with_reruns(_records(study), _reruns(study))
+        results.append(TuneResult(spec, trials, sessions=_sessions(study)))
     return results
