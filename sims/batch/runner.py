@@ -65,14 +65,19 @@ def group(configs: Sequence[SimulationConfig]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _kernel(math: str):
+def _kernel(math: str, law: str):
+    """The kernel module of `math` for the law named `law`: a user law's is generated
+    (`sims.batch.user_laws`) and runs on libm, the vector math being the built-ins'."""
+    if math not in MATHS:
+        raise ValueError(f"math must be one of {', '.join(MATHS)}, got {math!r}")
+    if controller(law).user_law is not None:
+        from sims.batch import user_laws
+        return user_laws.kernel()
     if math == "vector":
         from sims.batch import kernel
         return kernel
-    if math == "libm":
-        from sims.batch import kernel_libm
-        return kernel_libm
-    raise ValueError(f"math must be one of {', '.join(MATHS)}, got {math!r}")
+    from sims.batch import kernel_libm
+    return kernel_libm
 
 
 _CONTROLLER_ARGUMENT = 6  # the position of `controller` in kernel.advance's arguments
@@ -115,6 +120,8 @@ def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector") -> lis
     Raises:
         ValueError: the configs do not share a batch key (`group` sorts them), or `math`
             is unknown.
+
+    A user law's runs take the libm math whatever `math` says (`sims.batch.user_laws`).
     """
     if not configs:
         return []
@@ -122,7 +129,7 @@ def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector") -> lis
     if len(keys) > 1:
         raise ValueError("configs of one batch must share controller, case, eps, dt, control "
                          "steps, duration, digital, trajectory, window and noise")  # fmt: skip
-    kernel = _kernel(math)
+    kernel = _kernel(math, configs[0].controller)
     runs: list[BatchRun] = []
     for start in range(0, len(configs), kernel.LANES):
         runs.extend(_run_block(kernel, configs[start : start + kernel.LANES]))
