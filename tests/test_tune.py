@@ -232,7 +232,8 @@ def test_robust_score_is_the_worst_over_the_same_plants():
 def test_the_engine_on_a_local_cluster_gives_the_same_trials(cluster_address):
     spec = short_spec(population=6)
     local = tune(spec, trials=6, seed=3, evaluate=evaluate_in_process)
-    on_cluster = tune(spec, trials=6, seed=3, evaluate=default_evaluate(scheduler=cluster_address))
+    on_cluster = tune(spec, trials=6, seed=3,
+                      evaluate=default_evaluate(scheduler=cluster_address, kernel="scalar"))
     assert on_cluster.trials == local.trials
 
 
