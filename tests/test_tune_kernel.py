@@ -76,6 +76,7 @@ def test_a_tune_searches_on_the_batch_kernel_and_reports_scalar_numbers(kernel_c
     assert generations == [6, 6]  # every generation on the batch kernel
     assert kernel_calls[: len(generations)] == [("batch", 6), ("batch", 6)]  # then the reruns
     assert 0 < sum(reruns) <= 12
+    assert result.sessions[-1]["rerun_time_s"] > 0.0  # the reruns' time, apart from the search
     # The search's own numbers differ from the reported ones (in the last bits): the check
     # above would fail on them.
     searched = pd.DataFrame(run_batch_chunk([(0, spec.base.with_values(t.params))

@@ -497,7 +497,9 @@ class TuneResult:
         evaluation_time_s: of which waiting for the evaluation engine.
         trials_run: trials evaluated in this session.
         sessions: the timing of every session saved with the study (this one last), as
-            dicts with the keys trials_run, wall_time_s, evaluation_time_s, command.
+            dicts with the keys trials_run, wall_time_s (the search), evaluation_time_s,
+            rerun_time_s (the front's reruns after the search; absent in older studies),
+            command.
     """
 
     spec: TuneSpec
@@ -631,11 +633,12 @@ def tune(
         writing.result()
     writer.shutdown()
     wall_time = time.perf_counter() - started
-    reruns = _reruns(saved)
+    reruns, rerun_started = _reruns(saved), time.perf_counter()
     if rerun is not None:
         reruns = rerun_front(spec, _records(study), reruns, rerun)
     session = {"trials_run": trials_run, "wall_time_s": wall_time,
-               "evaluation_time_s": evaluation_time, "command": command}  # fmt: skip
+               "evaluation_time_s": evaluation_time,
+               "rerun_time_s": time.perf_counter() - rerun_started, "command": command}  # fmt: skip
     sessions = (*_sessions(saved), session)
     if saved is not None:
         saved.set_user_attr("sessions", list(sessions))
