@@ -3,6 +3,10 @@
 numba checks only the defining file of a cached function (its mtime and size), so an edit
 to a module the kernel inlines (a control law) would load a stale kernel. `cover` stamps
 each cached function of the kernel's modules with a hash of all their sources as well.
+A function is keyed once, by the first cover that reaches it: the batch kernels
+(`sims.batch`) cover the scalar kernel's modules too, and re-keying those functions on
+their digest made processes that import a batch kernel and processes that do not
+disagree on the scalar kernel's cache (each recompiled it, over and over).
 """
 
 from __future__ import annotations
@@ -22,18 +26,22 @@ def sources_digest(modules: tuple[ModuleType, ...]) -> str:
     return digest.hexdigest()
 
 
+class _Keyed(tuple):
+    """numba's own source stamp and the digest a cover keyed it on."""
+
+
 def cover(modules: tuple[ModuleType, ...]) -> int:
-    """Key the cache of every cached numba function of `modules` on all their sources;
-    returns how many functions it stamped."""
+    """Key the cache of every cached numba function of `modules` not keyed yet on all
+    their sources; returns how many functions it stamped."""
     digest = sources_digest(modules)
     stamped = 0
     for module in modules:
         for value in vars(module).values():
-            # numba's index check compares this stamp; not public API (sims.warm_up reads it too)
+            # numba's index check compares this stamp; not public API
             cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
             if isinstance(value, Dispatcher) and cache_file is not None:
                 stamp = cache_file._source_stamp
-                if not (isinstance(stamp, tuple) and stamp[-1] == digest):  # seen via an import
-                    cache_file._source_stamp = (stamp, digest)
+                if not isinstance(stamp, _Keyed):  # else keyed already (or seen via an import)
+                    cache_file._source_stamp = _Keyed((stamp, digest))
                     stamped += 1
     return stamped

@@ -157,3 +157,17 @@ def test_every_joint_subscript_and_joint_column_derives_from_the_joints_table():
     assert m.columns == tuple(f"max_abs_error_{j}" for j in joints.JOINTS)
     assert [m.joint_label(i) for i in range(3)] == ["max |e₁|", "max |e₂|", "max |e₃|"]
     assert metric_table.metric("rms_error").joint_label(1) == "RMS e₂"
+
+
+def test_a_batch_kernel_leaves_the_scalar_kernels_cache_keys_as_they_were():
+    # The batch kernels cover sources the scalar kernel compiles in too; re-keying the
+    # scalar kernel's functions on the batch's digest made every process that imports
+    # one disagree with every other on the scalar kernel's cache (each recompiled it).
+    from sims.batch import kernel, kernel_libm  # noqa: F401 - importing them covers
+
+    digest = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
+    for module in integrator.KERNEL_MODULES:
+        for value in vars(module).values():
+            cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
+            if cache_file is not None and value.py_func.__module__ == module.__name__:
+                assert cache_file._source_stamp[-1] == digest, value
