@@ -50,9 +50,15 @@ def test_generated_files_are_current():
     assert (generate.HERE / "vector_laws.py").read_text() == generate.vector_laws_text()
 
 
-@pytest.mark.parametrize("math", ["libm", "vector"])
+# Every law on the vector math; the libm twin (the batch loop apart from the math) on the
+# laws with states and on the CT-PD its divergence test compiles anyway: each law's kernel
+# is a compile of 20-45 s on a fresh clone.
+LIBM_TWIN = ("antsmc", "sta", "ctpd")
+
+
 @pytest.mark.parametrize("case", ["sign", "sat"])
-@pytest.mark.parametrize("controller", ALL_CONTROLLERS)
+@pytest.mark.parametrize(("controller", "math"), [
+    *((name, "vector") for name in ALL_CONTROLLERS), *((name, "libm") for name in LIBM_TWIN)])
 def test_batch_runs_agree_with_the_scalar_kernel(controller, case, math):
     plants = _plants(controller, case)
     runs = runner.run_batch(plants, math)

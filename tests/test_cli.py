@@ -173,8 +173,11 @@ def test_sweep_and_tune_take_the_rivals(tmp_path, capsys):
 
 def test_bench_writes_its_figures(tmp_path):
     path = tmp_path / "bench.json"
-    # The sweep section has its own test (tests/test_sweep.py): here the kernel figures.
+    # The sweep section has its own test (tests/test_sweep.py): here the kernel figures,
+    # and the batch section's kernel rows on a few plants (its Monte Carlo and tuning
+    # figures are the sweep's and the tuner's code, tested there).
     assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0",
+                 "--batch-plants", "4", "--batch-monte-carlo", "0", "--batch-trials", "0",
                  "--json", str(path)]) == 0
     data = json.loads(path.read_text())
     # A row per controller of the table, the paper's three first.
@@ -182,6 +185,10 @@ def test_bench_writes_its_figures(tmp_path):
     assert set(data["steps_per_second"]) == set(ALL_CONTROLLERS)
     assert data["speedup_vs_numpy"] > 1.0  # the compiled kernel beats the NumPy loop
     assert data["compare_wall_s"] > 0 and data["numpy_steps_per_second"] > 0
+    kernel_rows = data["batch"]["kernel"]
+    assert list(kernel_rows) == list(ALL_CONTROLLERS) and data["batch"]["plants"] == 4
+    for row in kernel_rows.values():
+        assert row["batch"] > 0 and row["ratio"] == pytest.approx(row["batch"] / row["scalar"])
 
 
 def test_params_lists_every_parameter_with_its_range(capsys):
@@ -310,7 +317,8 @@ def test_json_dash_prints_only_the_json_to_stdout_from_a_real_shell(tmp_path):
 
 @pytest.mark.parametrize("arguments, keys", [
     (["compare", "--duration", "6"], {"antsmc", "smc", "ntsmc"}),
-    (["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0"],
+    (["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0",
+      "--batch-plants", "0"],
      {"steps_per_second", "speedup_vs_numpy", "compare_wall_s"}),
 ])  # fmt: skip
 def test_every_json_flag_takes_dash_for_stdout(arguments, keys, tmp_path, monkeypatch, capsys):
