@@ -18,26 +18,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import statistics
-import time
-from collections.abc import Callable
 
+from sims.benchmarks import median_seconds
 from sims.controllers import ALL_CONTROLLERS
 
 BATCH_PLANTS = 256
 MONTE_CARLO_PLANTS = 1_000
 TUNING_TRIALS = 500
 SCALAR_PLANTS = 8  # the scalar kernel's runs per law: its rate is steady
-
-
-def _median(run: Callable[[], object], repeats: int) -> float:
-    run()
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
 
 
 def kernel_rates(plants: int, repeats: int) -> dict[str, dict[str, float]]:
@@ -51,9 +39,9 @@ def kernel_rates(plants: int, repeats: int) -> dict[str, dict[str, float]]:
     for name in ALL_CONTROLLERS:
         configs = monte_carlo_plants(dataclasses.replace(paper_case_1(), controller=name), plants)
         steps = configs[0].n_steps
-        batch = plants * steps / _median(lambda c=configs: run_batch(c), repeats)
+        batch = plants * steps / median_seconds(lambda c=configs: run_batch(c), repeats)
         few = configs[:SCALAR_PLANTS]
-        scalar = len(few) * steps / _median(lambda c=few: [simulate(x) for x in c], repeats)
+        scalar = len(few) * steps / median_seconds(lambda c=few: [simulate(x) for x in c], repeats)
         figures[name] = {"batch": batch, "scalar": scalar, "ratio": batch / scalar}
     return figures
 
@@ -68,7 +56,7 @@ def monte_carlo(plants: int, repeats: int) -> dict[str, float]:
     walls = {}
     for workers in (2, 1):
         with engine.private_local_cluster(workers) as client:
-            walls[workers] = _median(
+            walls[workers] = median_seconds(
                 lambda c=client: run_configs(configs, client=c, kernel="batch"), repeats)
     return {"plants": plants, "wall_2_s": walls[2], "wall_1_s": walls[1],
             "ratio_2_over_1": walls[1] / walls[2]}  # fmt: skip

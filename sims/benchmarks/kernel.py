@@ -11,10 +11,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import statistics
-import time
 
 from sims.benchmarks import batch as bench_batch
+from sims.benchmarks import median_seconds
 from sims.benchmarks import sweep as bench_sweep
 from sims.benchmarks.numpy_baseline import simulate_numpy
 from sims.config import CONTROLLERS, SimulationConfig
@@ -22,16 +21,6 @@ from sims.controllers import RIVALS
 from sims.simulation import simulate, simulate_all
 
 NUMPY_STEPS = 2_000  # the NumPy loop is slow (~500 steps/s); enough for a stable median
-
-
-def _median_seconds(run, repeats: int) -> float:
-    run()  # warm-up: JIT load, caches
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times)
 
 
 def measure(
@@ -42,12 +31,12 @@ def measure(
     steps_per_second = {}
     for name in (*CONTROLLERS, *RIVALS):
         single = dataclasses.replace(config, controller=name)
-        steps_per_second[name] = config.n_steps / _median_seconds(
+        steps_per_second[name] = config.n_steps / median_seconds(
             lambda c=single: simulate(c), repeats
         )
-    compare_wall = _median_seconds(lambda: simulate_all(config), repeats)
+    compare_wall = median_seconds(lambda: simulate_all(config), repeats)
     numpy_config = dataclasses.replace(config, controller="antsmc")
-    numpy_seconds = _median_seconds(
+    numpy_seconds = median_seconds(
         lambda: simulate_numpy(numpy_config, numpy_steps), max(3, repeats // 2)
     )
     numpy_rate = numpy_steps / numpy_seconds
