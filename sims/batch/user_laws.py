@@ -18,7 +18,6 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
-from sims import controllers
 from sims.batch import generate
 from sims.laws import kernel_module, registry
 
@@ -60,14 +59,9 @@ def kernel() -> ModuleType:
     Raises:
         ValueError: no user law is loaded.
     """
-    laws = registry.loaded()
-    if not laws:
+    if not registry.loaded():
         raise ValueError("no user law is loaded: the user-law batch kernel has nothing to run")
-    shape = tuple((controllers.controller(law.name).code, len(law.parameters), law.states,
-                   law.initial is not None) for law in laws)  # fmt: skip
-    sources = tuple(law.source for law in laws)
-    kernel_module.build(shape, sources)  # the set's dispatch: already imported when loaded
-    law_set = kernel_module.folder(*sources, repr(shape))
+    law_set = kernel_module.law_set_folder(*registry.law_set())
     digest = _batch_digest()
     tag = hashlib.sha256(f"{law_set.name}{digest}".encode()).hexdigest()[:16]
     laws_name, kernel_name = f"sims_batch_{tag}_laws", f"sims_batch_{tag}_kernel"
@@ -75,8 +69,7 @@ def kernel() -> ModuleType:
         return _kernels[kernel_name]
     where = law_set / f"batch-{digest[:16]}"
     where.mkdir(exist_ok=True)
-    # The name sims.laws.kernel_module.build gives the set's dispatch.
-    dispatch_name = f"sims_laws_{law_set.name[:16]}_dispatch"
+    dispatch_name = kernel_module.dispatch_name(law_set)  # imported as the laws loaded
     if dispatch_name not in sys.modules:
         raise RuntimeError(f"the law set's dispatch {dispatch_name} is not imported")
     kernel_module.write_once(where / "laws.py", laws_text(dispatch_name))

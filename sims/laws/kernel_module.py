@@ -146,13 +146,23 @@ def kernel_source(dispatch_module: str) -> str:
                          "stage_rates, start_states\n")
 
 
+def law_set_folder(laws: tuple[tuple[int, int, int, bool], ...],
+                   sources: tuple[str, ...]) -> Path:
+    """The cache folder of a law set: its shape (as `build` takes it) and its sources."""
+    return folder(*sources, repr(laws))
+
+
+def dispatch_name(where: Path) -> str:
+    """The module name `build` imports the dispatch of the law set in `where` under."""
+    return f"sims_laws_{where.name[:16]}_dispatch"
+
+
 def build(laws: tuple[tuple[int, int, int, bool], ...], sources: tuple[str, ...]) -> ModuleType:
     """The kernel module of a law set (its `run_steps` is `sims.integrator.run_steps`'s
     twin, every user law compiled in), written to its cache folder if new and imported."""
-    where = folder(*sources, repr(laws))
-    tag = where.name[:16]
-    dispatch_name, kernel_name = f"sims_laws_{tag}_dispatch", f"sims_laws_{tag}_kernel"
+    where = law_set_folder(laws, sources)
+    dispatch_module, kernel_name = dispatch_name(where), f"sims_laws_{where.name[:16]}_kernel"
     write_once(where / "dispatch.py", dispatch_source(laws))
-    write_once(where / "kernel.py", kernel_source(dispatch_name))
-    import_file(dispatch_name, where / "dispatch.py")
+    write_once(where / "kernel.py", kernel_source(dispatch_module))
+    import_file(dispatch_module, where / "dispatch.py")
     return import_file(kernel_name, where / "kernel.py")

@@ -86,9 +86,15 @@ def _rebind(new_by_old_id: dict[int, Any]) -> None:
                 setattr(module, attribute, new_by_old_id[id(value)])
 
 
-def _build_kernel() -> None:
+def law_set() -> tuple[tuple[tuple[int, int, int, bool], ...], tuple[str, ...]]:
+    """The loaded laws as `sims.laws.kernel_module.build` takes them: (code, parameters,
+    states, has initial_states) per law, and their sources."""
     laws = loaded()
     shape = tuple((code, len(law.parameters), law.states, law.initial is not None)
                   for code, law in zip(sorted(_laws), laws))
-    module = kernel_module.build(shape, tuple(law.source for law in laws))
+    return shape, tuple(law.source for law in laws)
+
+
+def _build_kernel() -> None:
+    module = kernel_module.build(*law_set())
     integrator.run_steps = module.run_steps
