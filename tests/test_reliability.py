@@ -109,6 +109,12 @@ async def until(predicate, what: str, timeout: float = WAIT_S) -> None:
         await asyncio.sleep(0.02)
 
 
+def alive_after_collection(refs: list[weakref.ref]) -> list[str]:
+    """The kinds of the objects still alive, after a garbage collection, of `refs`."""
+    gc.collect()
+    return [type(ref()).__name__ for ref in refs if ref() is not None]
+
+
 async def idle(session: Session) -> None:
     """The tab's run and its panels' background runs are done (memory is measured then:
     a run in flight holds its arrays)."""
@@ -309,7 +315,6 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
 def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, monkeypatch):
     snapshots = []  # each session as it closes: what it ran and what it shows
     kept = []  # weak references to each closed session and the results it showed
-    closed = []  # sessions whose close() returned (viser runs it on a callback thread)
     close = Session.close
 
     def recording_close(session):
@@ -318,7 +323,6 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
                           session.worker.runs_cancelled))
         kept.extend(weakref.ref(o) for o in (session, *session.results.values()))
         close(session)
-        closed.append(session.client.client_id)  # close() has returned
 
     # A first, smaller round warms what grows once: the simulation pool and viser's
     # callback pool start threads as tabs need them (from 8 threads to 21 here, +26 MiB
@@ -344,18 +348,23 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
         assert (runs_started, runs_cancelled) == (1 + 3, 0)
         assert shown == {config.antsmc.g0}
     run(until(lambda: tab_threads() <= threads_before, "the tabs' threads to end"))
-    # A session leaves `dashboard.sessions` before its close() runs and returns: until it
-    # has returned, the callback thread running it holds the session (a fresh CI run saw
-    # one session and its three results still alive here).
-    run(until(lambda: len(closed) == 10, "every close() to return"))
-    rss_after = trimmed_rss(dashboard)
     # Ten closed tabs that kept their results would hold 10 x 12 MB. What is asserted is
-    # that none is kept: every session and every result it showed is freed. The resident
-    # size is reported, not asserted: in full-suite runs from a fresh clone it grew by
-    # 47-71 MiB over this round (with and without a warm-up round) while in a process of
-    # its own the same round adds 1-3 MiB after the first; the freed objects above say
-    # the growth is not these tabs (the allocator's, not found further).
-    assert [type(ref()).__name__ for ref in kept if ref() is not None] == []
+    # that none is kept: every session and every result it showed is freed by the garbage
+    # collector (a session is a cycle: its widgets' callbacks point back at it). The check
+    # collects until they are gone, because a session is still held for a moment after
+    # its close() returns, by the frames that called it (the dashboard's `_disconnect` and
+    # the recording wrapper above): a collection in that moment leaves its cycle for the
+    # next one. (A CI run saw one session and its results alive after a single
+    # collection; sleeping 0.3 s after `close(session)` above makes that happen every
+    # time.) A leaked session never goes, and the wait ends in a failure.
+    dashboard.cache.clear()  # it keeps recent results on purpose (see trimmed_rss)
+    run(until(lambda: not alive_after_collection(kept),
+              "the closed sessions and their results to be freed"))
+    rss_after = trimmed_rss(dashboard)
+    # The resident size is reported, not asserted: in full-suite runs from a fresh clone it
+    # grew by 47-71 MiB over this round (with and without a warm-up round) while in a
+    # process of its own the same round adds 1-3 MiB after the first; the freed objects
+    # above say the growth is not these tabs (the allocator's, not found further).
     FIGURES["load_10"] = {**summary, "rss_before_mib": rss_before / MIB,
                           "rss_after_closed_mib": rss_after / MIB}
     print(f"10 tabs: RSS {rss_before / MIB:.0f} -> {rss_after / MIB:.0f} MiB after closing")
