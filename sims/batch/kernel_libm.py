@@ -29,7 +29,7 @@ from numba import literally, njit
 
 from sims import kernel_cache
 from sims.batch import libm_laws as laws  # generated: do not edit
-from sims.batch.vector_math import maximum, minimum, select
+from sims.batch.vector_math import maximum, minimum, select, wide_vectors
 from sims.controllers import TABLE
 from sims.integrator import _noisy
 from sims.metrics import (
@@ -195,6 +195,7 @@ def _sample_pass(n_active, step, t, in_window, control_dt, digital, controller, 
     sample (digital), as `sims.integrator.run_steps`; `surface` gets what
     `sampled_state_rates` reads."""
     q_des, qd_des, qdd_des = reference_now
+    wide_vectors()
     for lane in range(n_active):
         y = _state(state, lane)
         noisy_q, noisy_qd = _vec(measured, 0, lane), _vec(measured, 3, lane)
@@ -223,6 +224,7 @@ def _sample_pass(n_active, step, t, in_window, control_dt, digital, controller, 
 
 @njit(**_KERNEL)
 def _error_pass(n_active, step, in_window, q_des, state, acc):
+    wide_vectors()
     for lane in range(n_active):
         _record_error(acc, lane, step, in_window, sub(_vec(state, 0, lane), q_des))
 
@@ -231,6 +233,7 @@ def _error_pass(n_active, step, in_window, q_des, state, acc):
 def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, disturbance,
                      state, held, surface, k):
     """k1 at a sample whose measurement is the state: the law's rates from the sample."""
+    wide_vectors()
     for lane in range(n_active):
         y = _state(state, lane)
         tau, s = _vec(held, 0, lane), _vec(held, 3, lane)
@@ -246,6 +249,7 @@ def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, d
 def _rates_pass(n_active, h, desired, controller, integrate_controller, case, eps, gains,
                 plant, disturbance, state, held, k_in, k_out):
     """k_out = the rates at y + h k_in."""
+    wide_vectors()
     for lane in range(n_active):
         y = laws.stage(_state(state, lane), _state(k_in, lane), h)
         rates = _rates(y, _vec(held, 0, lane), desired, _coefficients(plant, lane),
@@ -259,6 +263,7 @@ def _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step) -> i
     """y += the RK4 combination; a lane whose result is not finite keeps its state and is
     marked diverged at `step`. Returns how many diverged."""
     diverged = 0
+    wide_vectors()
     for lane in range(n_active):
         y = _state(state, lane)
         y_next = laws.rk4_combine(y, _state(k1, lane), _state(k2, lane), _state(k3, lane),

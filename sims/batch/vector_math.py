@@ -189,6 +189,23 @@ cos.__doc__ = "cos x to 2 ulp for |x| up to ~1e5."
 
 
 @intrinsic
+def wide_vectors(typingctx):
+    """Let LLVM vectorise the calling function with the widest registers the CPU has.
+
+    On CPUs with AVX-512 LLVM's tuning prefers 256-bit vectors (4 doubles, ymm); the
+    function attribute `prefer-vector-width` overrides it for this function only, so its
+    loops take 8 doubles a step (zmm). It emits no code; on a CPU without AVX-512 the
+    widest vectors are 256 bits anyway. (llvmlite knows no string attributes, hence the
+    set's own `add`.)"""
+
+    def codegen(context, builder, signature, args):
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
+@intrinsic
 def select(typingctx, condition, if_true, if_false):
     """`if_true if condition else if_false` as one LLVM select: no branch in the caller's
     loop (a branch there keeps numba's reference counts of the loop's arrays in the loop,
