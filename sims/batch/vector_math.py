@@ -21,8 +21,6 @@ constants of the argument reductions into one and lose the low bits.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
@@ -43,11 +41,25 @@ SQRT2 = 1.4142135623730951
 SMALLEST_NORMAL = 2.2250738585072014e-308
 TWO_54 = 18014398509481984.0
 
-# Taylor coefficients, lowest degree first: e^r to r^13 on |r| <= ln2/2 (truncation < 5e-18);
-# (sin r - r) / r^3 and (cos r - 1 + r^2/2) / r^4 in z = r^2 to r^19 and r^20 on |r| <= pi/4.
-_EXP = [1.0 / math.factorial(k) for k in range(14)]
-_SIN = [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 10)]
-_COS = [(-1.0) ** k / math.factorial(2 * k) for k in range(2, 11)]
+# Polynomial coefficients, lowest degree first.
+# e^r = 1 + r + r^2 g(r) on |r| <= ln2/2: g of degree 9, its Chebyshev interpolant (computed
+# with mpmath at 50 digits, rounded to doubles), 1.6e-17 relative to e^r at worst.
+_EXP = [1.0, 1.0, 0.5000000000000001, 0.16666666666666669, 0.041666666666624164,
+        0.008333333333330065, 0.0013888888917196719, 0.00019841269863040545,
+        2.4801521322368692e-05, 2.7557268480310024e-06, 2.7620075879983367e-07,
+        2.5100375832561234e-08]  # fmt: skip
+# (sin r - r) / r^3 and (cos r - 1 + r^2/2) / r^4 in z = r^2 on |r| <= pi/4: fdlibm's minimax
+# S1..S6 and C1..C6 (k_sin.c, k_cos.c: within 2^-58 of sin and cos).
+_SIN = [-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10]
+_COS = [4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11]
+# (atanh(s) / s - 1) / s^2 in z = s^2 on |s| <= 0.1716: fdlibm's minimax Lg1..Lg7 of e_log.c
+# (its R(z) = 2 z q(z): within 2^-58.45), halved.
+_LOG = [c / 2.0 for c in (6.666666666666735130e-01, 3.999999999940941908e-01,
+                          2.857142874366239149e-01, 2.222219843214978396e-01,
+                          1.818357216161805012e-01, 1.531383769920937332e-01,
+                          1.479819860511658591e-01)]  # fmt: skip
 
 
 _F64, _I64 = ir.DoubleType(), ir.IntType(64)
@@ -95,7 +107,7 @@ class _Emit:
 
 
 def _exp(e: _Emit, x):
-    """e^x: x = n ln2 + r, |r| <= ln2/2, e^r by its Taylor polynomial, times 2^n."""
+    """e^x: x = n ln2 + r, |r| <= ln2/2, e^r by a polynomial, times 2^n."""
     clamped = e.select(e.less(x, _c(EXP_LOW)), _c(EXP_LOW), x)
     clamped = e.select(e.greater(clamped, _c(EXP_HIGH)), _c(EXP_HIGH), clamped)
     n = e.floor(e.add(e.mul(clamped, _c(LOG2E)), _c(0.5)))
@@ -125,8 +137,7 @@ def _log(e: _Emit, x):
     f = e.sub(m, _c(1.0))
     s = b.fdiv(f, e.add(_c(2.0), f))
     z = e.mul(s, s)
-    # atanh(s) / s - 1 = z/3 + z^2/5 + ..., |s| <= 0.1716: terms to z^11 (< 1e-18).
-    q = e.horner(z, [1.0 / k for k in range(3, 24, 2)])
+    q = e.horner(z, _LOG)  # atanh(s) / s - 1 = z q(z)
     two_s = e.mul(_c(2.0), s)
     log_m = e.add(e.sub(f, e.sub(f, two_s)), e.mul(e.mul(two_s, z), q))
     result = e.add(e.mul(exponent, _c(LN2_HI)), e.add(e.mul(exponent, _c(LN2_LO)), log_m))
@@ -140,7 +151,7 @@ def _sin_cos(e: _Emit, x):
     n = e.floor(e.add(e.mul(x, _c(TWO_OVER_PI)), _c(0.5)))
     r = e.sub(e.sub(e.sub(x, e.mul(n, _c(PIO2_1))), e.mul(n, _c(PIO2_2))), e.mul(n, _c(PIO2_2T)))
     z = e.mul(r, r)
-    sin_r = e.add(r, e.mul(e.mul(r, z), e.horner(z, _SIN)))  # Taylor to r^19
+    sin_r = e.add(r, e.mul(e.mul(r, z), e.horner(z, _SIN)))
     cos_r = e.add(e.sub(_c(1.0), e.mul(_c(0.5), z)), e.mul(e.mul(z, z), e.horner(z, _COS)))
     quadrant = e.b.and_(e.b.fptosi(n, _I64), ir.Constant(_I64, 3))
     return sin_r, cos_r, quadrant
