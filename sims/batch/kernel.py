@@ -14,6 +14,11 @@ before that step, and its lane is swapped with the last running lane, so the loo
 over the running lanes only (a diverged run costs nothing after). `lane_run` follows the
 swaps: the run held by each lane.
 
+Asked for (`step_bucket` not empty), a separate pass after each recorded sample keeps, per
+lane, the minimum and maximum of the sample's tracking error and applied torque in its time
+bucket (`extremes`, EXTREMES_ROWS rows a bucket): what the dashboard's robustness bands
+read of every run (`sims.batch.runner.run_batch(..., bucket_edges=...)`).
+
 The plant and law functions come from one module, imported in the one line below:
 `sims.batch.vector_laws` (vector math, this file) or `sims.batch.libm_laws` (the scalar
 kernel's own functions: `sims/batch/kernel_libm.py`, generated from this file by
@@ -50,6 +55,11 @@ from sims.trajectories import reference
 from sims.vector3 import ZERO, add, scale, sub
 
 RUNNING = -1  # diverged_step of a run that has not diverged
+# Rows of a bucket in `extremes`: the error's minima (3 joints) and maxima, then the
+# torque's minima and maxima.
+EXTREMES_ROWS = 12
+ERROR_LOW, ERROR_HIGH, TORQUE_LOW, TORQUE_HIGH = 0, 3, 6, 9
+NOT_RECORDED = -1  # step_bucket of a step that records no sample in a bucket
 # Lanes of a block. The arrays are (rows, LANES) flattened: with the row length a constant,
 # LLVM sees that the rows of one array never overlap and vectorises without run-time checks.
 LANES = 64
@@ -149,6 +159,18 @@ def _record_error(acc: np.ndarray, lane: int, step: int, in_window: bool, e) -> 
 
 
 @njit(**_INLINE)
+def _extend(extremes, row, lane, low, high, v) -> None:
+    """The bucket's minima (rows row + low ..) and maxima (row + high ..) take in v; a NaN
+    is ignored, as `app.envelope.envelope` does (the rows start at +inf and -inf)."""
+    extremes[_at(row + low, lane)] = minimum(extremes[_at(row + low, lane)], v[0])
+    extremes[_at(row + low + 1, lane)] = minimum(extremes[_at(row + low + 1, lane)], v[1])
+    extremes[_at(row + low + 2, lane)] = minimum(extremes[_at(row + low + 2, lane)], v[2])
+    extremes[_at(row + high, lane)] = maximum(extremes[_at(row + high, lane)], v[0])
+    extremes[_at(row + high + 1, lane)] = maximum(extremes[_at(row + high + 1, lane)], v[1])
+    extremes[_at(row + high + 2, lane)] = maximum(extremes[_at(row + high + 2, lane)], v[2])
+
+
+@njit(**_INLINE)
 def _finite(y) -> bool:
     inside = ((abs(y[0][0]) <= MAX_JOINT_ANGLE) & (abs(y[0][1]) <= MAX_JOINT_ANGLE)
               & (abs(y[0][2]) <= MAX_JOINT_ANGLE))  # fmt: skip
@@ -230,6 +252,16 @@ def _error_pass(n_active, step, in_window, q_des, state, acc):
 
 
 @njit(**_KERNEL)
+def _bucket_pass(n_active, q_des, state, held, bucket):
+    """A recorded sample into its bucket's EXTREMES_ROWS rows: the tracking error
+    q - q_des and the applied (clipped, held) torque, as the scalar kernel records them."""
+    wide_vectors()
+    for lane in range(n_active):
+        _extend(bucket, 0, lane, ERROR_LOW, ERROR_HIGH, sub(_vec(state, 0, lane), q_des))
+        _extend(bucket, 0, lane, TORQUE_LOW, TORQUE_HIGH, _vec(held, 0, lane))
+
+
+@njit(**_KERNEL)
 def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, disturbance,
                      state, held, surface, k):
     """k1 at a sample whose measurement is the state: the law's rates from the sample."""
@@ -286,8 +318,8 @@ def _swap(a: np.ndarray, i: int, j: int) -> None:
 
 @njit(**_KERNEL)
 def _swap_lanes(i, j, gains, plant, disturbance, noise, noise_seed, torque_limit, state, held,
-                acc, lane_run, diverged_step) -> None:
-    for a in (gains, plant, noise, torque_limit, state, held, acc):
+                acc, extremes, lane_run, diverged_step) -> None:
+    for a in (gains, plant, noise, torque_limit, state, held, acc, extremes):
         _swap(a, i, j)
     disturbance[i], disturbance[j] = disturbance[j], disturbance[i]
     noise_seed[i], noise_seed[j] = noise_seed[j], noise_seed[i]
@@ -299,7 +331,7 @@ def _swap_lanes(i, j, gains, plant, disturbance, noise, noise_seed, torque_limit
 def advance(first_step, last_step, n_steps, dt, control_steps, digital, controller, case, eps,
             trajectory_kind, trajectory_params, nominal, gains, plant,
             disturbance, noise, noise_seed, torque_limit, window_start, state, held, acc,
-            lane_run, diverged_step, n_active):
+            lane_run, diverged_step, n_active, step_bucket, extremes):
     """Advance the running lanes 0 .. n_active - 1 through steps first_step ..
     last_step - 1 (step n_steps only samples and records its metrics).
 
@@ -314,6 +346,10 @@ def advance(first_step, last_step, n_steps, dt, control_steps, digital, controll
             noise_seed, lane_run (the run of each lane) and diverged_step (RUNNING or its
             step): one value per lane.
         state (12 rows), held (6), acc (21): as the scalar kernel's, per lane; updated.
+        step_bucket: per step 0 .. n_steps, the bucket its recorded sample goes into, or
+            NOT_RECORDED; empty: no buckets (the bucket pass is not run).
+        extremes: (buckets * EXTREMES_ROWS rows) per lane, the minima from +inf and the
+            maxima from -inf; updated (empty without buckets).
 
     Returns:
         The number of lanes still running (they come first).
@@ -333,6 +369,7 @@ def advance(first_step, last_step, n_steps, dt, control_steps, digital, controll
     k1, k2 = np.zeros(12 * LANES), np.zeros(12 * LANES)
     k3, k4 = np.zeros(12 * LANES), np.zeros(12 * LANES)
     control_dt = control_steps * dt
+    bucketed = step_bucket.size > 0
     for step in range(first_step, last_step):
         t = step * dt
         in_window = t >= window_start - 1e-12
@@ -352,6 +389,12 @@ def advance(first_step, last_step, n_steps, dt, control_steps, digital, controll
                          gains, torque_limit, state, held, acc, surface)
         else:
             _error_pass(n_active, step, in_window, now[0], state, acc)
+        if bucketed and step_bucket[step] != NOT_RECORDED:
+            # The bucket's rows as an array of their own: their offsets are then constants,
+            # and the pass is vectorised (with a run-time row offset it is not).
+            first_row = step_bucket[step] * EXTREMES_ROWS * LANES
+            _bucket_pass(n_active, now[0], state, held,
+                         extremes[first_row : first_row + EXTREMES_ROWS * LANES])
         if final:  # the last step only samples and records its metrics
             break
         half = reference(trajectory_kind, trajectory_params, t + 0.5 * dt)
@@ -374,7 +417,8 @@ def advance(first_step, last_step, n_steps, dt, control_steps, digital, controll
             for lane in range(n_active - 1, -1, -1):
                 if diverged_step[lane] == step:
                     _swap_lanes(lane, n_active - 1, gains, plant, disturbance, noise, noise_seed,
-                                torque_limit, state, held, acc, lane_run, diverged_step)
+                                torque_limit, state, held, acc, extremes, lane_run,
+                                diverged_step)
                     _swap(measured, lane, n_active - 1)
                     n_active -= 1
     return n_active

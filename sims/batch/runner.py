@@ -1,6 +1,6 @@
 """Run many configs on the batch kernel: group them into batches that can step together,
 pack each batch as arrays with the run as the last axis, and turn the lanes' accumulators
-into each run's `Metrics`."""
+into each run's `Metrics` (and, asked for, its per-bucket extremes: `BucketExtremes`)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
 from sims.metrics import Metrics, finish, new_accumulators
-from sims.result import DIVERGED, OK
+from sims.result import CANCELLED, DIVERGED, OK
 from sims.robots.puma560 import parameters as puma560
 from sims.robots.puma560.dynamics import N_COEFFICIENTS, coefficients
 from sims.robots.puma560.model import NOMINAL_MODEL
@@ -24,6 +24,24 @@ from sims.simulation import plant_model
 
 Math = Literal["vector", "libm"]
 MATHS: tuple[str, ...] = ("vector", "libm")
+# With a cancel check: steps between checks. A block of 64 ANTSMC runs takes ~8 ms for
+# them, about what the scalar kernel's chunk of 4096 steps of one run takes.
+CHUNK_STEPS = 256
+
+
+@dataclass(frozen=True)
+class BucketExtremes:
+    """A run's recorded samples reduced per time bucket, as `app.envelope.envelope` buckets
+    the scalar run's samples: (3 joints, buckets, [min, max]); NaN for a bucket without a
+    sample (after a divergence, say).
+
+    Attributes:
+        error: of the tracking error q - q_des (rad), `SimulationResult.tracking_error`.
+        torque: of the applied (clipped) torque (N m), `SimulationResult.torque`.
+    """
+
+    error: np.ndarray
+    torque: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -32,12 +50,13 @@ class BatchRun:
     recorded samples.
 
     Attributes:
-        status: OK or DIVERGED.
+        status: OK, DIVERGED, or CANCELLED (the batch's `cancel` said stop).
         steps: the steps run (the diverged step for a diverged run).
         diverged_at: the time of the step that diverged (s), as `SimulationResult`'s.
         metrics: as `SimulationResult.metrics`.
         state: (12,) the final state (the one before the diverged step).
         wall_time_s: the batch's wall time over its runs.
+        extremes: with `bucket_edges`, the samples' extremes per bucket; else None.
     """
 
     status: str
@@ -46,6 +65,7 @@ class BatchRun:
     metrics: Metrics
     state: np.ndarray
     wall_time_s: float
+    extremes: BucketExtremes | None = None
 
 
 def batch_key(config: SimulationConfig) -> Hashable:
@@ -113,30 +133,90 @@ def _rows(values: list, lanes: int, fill: float = 0.0) -> np.ndarray:
     return rows
 
 
-def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector") -> list[BatchRun]:
+def check_bucket_edges(edges: np.ndarray | Sequence[float]) -> np.ndarray:
+    """`edges` as a float array, if they can be bucket edges.
+
+    Raises:
+        ValueError: not a 1-D sequence of at least two finite, strictly ascending times.
+    """
+    rule = "bucket_edges must be at least two finite, strictly ascending times (s), got"
+    try:
+        array = np.asarray(edges, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{rule} {edges!r}"[:200]) from None
+    if (array.ndim != 1 or array.size < 2 or not np.all(np.isfinite(array))
+            or not np.all(np.diff(array) > 0.0)):  # fmt: skip
+        shown = np.array2string(array.ravel(), max_line_width=200, threshold=6, separator=", ")
+        raise ValueError(f"{rule} {shown} (shape {array.shape})")
+    return array
+
+
+def sample_buckets(config: SimulationConfig, edges: np.ndarray) -> np.ndarray:
+    """Per step 0 .. n_steps, the bucket of the sample `sims.simulate` records at that step
+    (every `record_stride`-th step and the last; at time step * dt), or NOT_RECORDED: bucket
+    i is [edges[i], edges[i + 1]), the last also holds edges[-1] (`app.envelope.envelope`)."""
+    from sims.batch.kernel import NOT_RECORDED
+
+    steps = np.arange(config.n_steps + 1)
+    times = steps * config.dt  # the scalar kernel's `step * dt`, bit for bit
+    bucket = np.searchsorted(edges, times, side="right") - 1
+    bucket[times == edges[-1]] = len(edges) - 2
+    recorded = (steps % config.record_stride == 0) | (steps == config.n_steps)
+    inside = recorded & (bucket >= 0) & (bucket < len(edges) - 1)
+    return np.where(inside, bucket, NOT_RECORDED).astype(np.int64)
+
+
+def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector", *,
+              bucket_edges: np.ndarray | Sequence[float] | None = None,
+              cancel: Callable[[], bool] | None = None) -> list[BatchRun]:
     """Run configs of one `batch_key` in lockstep, a block of the kernel's LANES at a time
     (their arrays, ~1.2 kB a run, stay in the L2 cache).
 
+    Args:
+        configs: validated configs of one batch key.
+        math: "vector" (the batch kernel's own exp, log, sin, cos) or "libm".
+        bucket_edges: time bucket edges (s), ascending (`app.envelope.time_edges`): each
+            run then also reports the extremes of its recorded samples per bucket
+            (`BatchRun.extremes`). The configs must then share their record stride.
+        cancel: checked before every CHUNK_STEPS steps of a block; True stops the batch,
+            its runs not finished then being CANCELLED (as `sims.simulate`'s `cancel`).
+
     Raises:
-        ValueError: the configs do not share a batch key (`group` sorts them), or `math`
-            is unknown.
+        ValueError: the configs do not share a batch key (`group` sorts them), `math` is
+            unknown, or the bucket edges are not edges.
 
     A user law's runs take the libm math whatever `math` says (`sims.batch.user_laws`).
     """
+    edges = None if bucket_edges is None else check_bucket_edges(bucket_edges)
     if not configs:
         return []
     keys = {batch_key(config) for config in configs}
     if len(keys) > 1:
         raise ValueError("configs of one batch must share controller, case, eps, dt, control "
                          "steps, duration, digital, trajectory, window and noise")  # fmt: skip
+    if edges is not None and len({config.record_stride for config in configs}) > 1:
+        raise ValueError("configs of one batch with bucket_edges must share record_every")
     kernel = _kernel(math, configs[0].controller)
+    step_bucket = (np.zeros(0, dtype=np.int64) if edges is None
+                   else sample_buckets(configs[0], edges))  # fmt: skip
+    buckets = 0 if edges is None else len(edges) - 1
     runs: list[BatchRun] = []
     for start in range(0, len(configs), kernel.LANES):
-        runs.extend(_run_block(kernel, configs[start : start + kernel.LANES]))
+        runs.extend(_run_block(kernel, configs[start : start + kernel.LANES], step_bucket,
+                               buckets, cancel))
     return runs
 
 
-def _run_block(kernel, configs: Sequence[SimulationConfig]) -> list[BatchRun]:
+def _extremes(values: np.ndarray, low: int, high: int, buckets: int) -> np.ndarray:
+    """(3, buckets, [min, max]) from one lane's (buckets * EXTREMES_ROWS,) rows; a bucket
+    the lane never reached (min +inf, max -inf) is NaN."""
+    rows = values.reshape(buckets, -1)
+    pair = np.stack([rows[:, low : low + 3].T, rows[:, high : high + 3].T], axis=-1)
+    return np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan)
+
+
+def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndarray,
+               buckets: int, cancel: Callable[[], bool] | None) -> list[BatchRun]:
     started = time.perf_counter()
     first = configs[0]
     law = controller(first.controller)
@@ -160,26 +240,49 @@ def _run_block(kernel, configs: Sequence[SimulationConfig]) -> list[BatchRun]:
     lane_run = np.arange(width, dtype=np.int64)
     diverged_step = np.full(width, kernel.RUNNING, dtype=np.int64)
     trajectory_kind, trajectory_params = trajectories.pack(first.trajectory)
-    _advance(kernel, 0, first.n_steps + 1, first.n_steps, first.dt, first.control_steps,
-                   first.digital, law.code, case_of(first.case).code, first.eps,
-                   trajectory_kind, trajectory_params, _nominal_coefficients(width).reshape(-1),
-                   gains.reshape(-1), plant.reshape(-1), disturbance, noise.reshape(-1),
-                   noise_seed, torque_limit.reshape(-1), first.window_start, state.reshape(-1),
-                   held.reshape(-1), acc.reshape(-1), lane_run, diverged_step, lanes)  # fmt: skip
+    extremes = np.zeros((buckets, kernel.EXTREMES_ROWS, width))
+    for low, high in ((kernel.ERROR_LOW, kernel.ERROR_HIGH),
+                      (kernel.TORQUE_LOW, kernel.TORQUE_HIGH)):  # fmt: skip
+        extremes[:, low : low + 3], extremes[:, high : high + 3] = np.inf, -np.inf
+    extremes = extremes.reshape(-1, width)
+    arguments = (first.n_steps, first.dt, first.control_steps, first.digital, law.code,
+                 case_of(first.case).code, first.eps, trajectory_kind, trajectory_params,
+                 _nominal_coefficients(width).reshape(-1), gains.reshape(-1),
+                 plant.reshape(-1), disturbance, noise.reshape(-1), noise_seed,
+                 torque_limit.reshape(-1), first.window_start, state.reshape(-1),
+                 held.reshape(-1), acc.reshape(-1), lane_run, diverged_step)  # fmt: skip
+    n_active, step, chunk = lanes, 0, first.n_steps + 1 if cancel is None else CHUNK_STEPS
+    while step <= first.n_steps and n_active:
+        if cancel is not None and cancel():
+            break
+        last = min(step + chunk, first.n_steps + 1)
+        n_active = _advance(kernel, step, last, *arguments, n_active, step_bucket,
+                            extremes.reshape(-1))
+        step = last
+    cancelled = step <= first.n_steps and n_active > 0
     wall = (time.perf_counter() - started) / lanes
     runs: list[BatchRun | None] = [None] * lanes
     for lane in range(lanes):
         config = configs[lane_run[lane]]
-        completed = diverged_step[lane] == kernel.RUNNING
+        completed = diverged_step[lane] == kernel.RUNNING and not cancelled
         final_gain = state[9:12, lane].copy() if law.adaptive and completed else None
         metrics = finish(acc[:, lane].copy(), dt=config.dt, window_start=config.window_start,
                          end_time=config.n_steps * config.dt, completed=completed,
                          final_adaptive_gain=final_gain)  # fmt: skip
-        steps = config.n_steps if completed else int(diverged_step[lane])
+        if diverged_step[lane] != kernel.RUNNING:
+            status, steps = DIVERGED, int(diverged_step[lane])
+        else:
+            status, steps = (CANCELLED, step) if cancelled else (OK, config.n_steps)
+        lane_extremes = None
+        if buckets:
+            lane_extremes = BucketExtremes(
+                _extremes(extremes[:, lane], kernel.ERROR_LOW, kernel.ERROR_HIGH, buckets),
+                _extremes(extremes[:, lane], kernel.TORQUE_LOW, kernel.TORQUE_HIGH, buckets))
         runs[lane_run[lane]] = BatchRun(
-            status=OK if completed else DIVERGED, steps=steps,
-            diverged_at=None if completed else (steps + 1) * config.dt, metrics=metrics,
-            state=state[:, lane].copy(), wall_time_s=wall,
+            status=status, steps=steps,
+            diverged_at=(steps + 1) * config.dt if status == DIVERGED else None,
+            metrics=metrics, state=state[:, lane].copy(), wall_time_s=wall,
+            extremes=lane_extremes,
         )  # fmt: skip
     return [run for run in runs if run is not None]
 
