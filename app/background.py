@@ -2,8 +2,10 @@
 
 They run in-process on the dashboard's shared pool, taking CPU turns at BACKGROUND
 priority (`app.fair_share`), so every tab's interactive reruns go first, chunk by chunk.
-A batch keeps at most `in_flight` runs on the pool at once: a big Monte Carlo never
-floods the pool's threads, which the interactive runs of all tabs need.
+A batch keeps at most `in_flight` tasks on the pool at once: a big Monte Carlo never
+floods the pool's threads, which the interactive runs of all tabs need. A task is one run
+on the scalar kernel (`run_batch`) or a block of runs on the batch kernel (`run_blocks`,
+its turns taken between chunks of steps, `sims.batch.runner.CHUNK_STEPS`).
 
 Threads: a `JobRunner` owns one thread per panel (an `app.mailbox.MailboxThread`); the
 job it runs calls `run_batch`, which submits to the pool and collects on that same thread.
@@ -13,16 +15,22 @@ the flags and the job's generation.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from typing import Any, TypeVar
 
+import numpy as np
 import pandas as pd
 
 import sims
 from sims import SimulationConfig, SimulationResult
+from sims.batch import runner as batch_runner
+from sims.batch.runner import BatchRun
 from sims.metric_table import COLUMNS
+from sims.result import CANCELLED
 from sims.study.sweep import result_row
 
 from .fair_share import BACKGROUND, Turns, run_in_turns
@@ -69,26 +77,88 @@ def run_batch(
         The results in the order of `configs`; None for a run cancelled or never started.
     """
     results: list[SimulationResult | None] = [None] * len(configs)
+
+    def finished(index: int, result: SimulationResult) -> None:
+        if result.status != CANCELLED and not stopped():
+            results[index] = result
+            if on_result is not None:
+                on_result(index, result)
+
+    _run_tasks(pool, turns, sims.simulate, configs, stopped, finished, in_flight)
+    return results
+
+
+def run_blocks(
+    pool: Executor,
+    turns: Turns,
+    blocks: Sequence[Sequence[SimulationConfig]],
+    *,
+    stopped: Callable[[], bool],
+    bucket_edges: np.ndarray | None = None,
+    on_block: Callable[[int, list[BatchRun]], None] | None = None,
+    in_flight: int = 2,
+) -> list[list[BatchRun] | None]:
+    """Run blocks of configs on the batch kernel at BACKGROUND priority, a block a pool task,
+    at most `in_flight` blocks at once.
+
+    Args:
+        pool, turns: the dashboard's shared executor and CPU turns.
+        blocks: each configs of one `sims.batch.runner.batch_key`, at most its LANES.
+        stopped: checked between chunks of steps; True cancels the blocks in flight and
+            the rest.
+        bucket_edges: passed on to `sims.batch.runner.run_batch` (each run's extremes per
+            time bucket).
+        on_block: called on this thread with (index, runs) for each completed block.
+        in_flight: blocks on the pool at once.
+
+    Returns:
+        The runs of each block in the order of `blocks`; None for a block cancelled or never
+        started.
+    """
+    runs: list[list[BatchRun] | None] = [None] * len(blocks)
+
+    def finished(index: int, block: list[BatchRun]) -> None:
+        if all(run.status != CANCELLED for run in block) and not stopped():
+            runs[index] = block
+            if on_block is not None:
+                on_block(index, block)
+
+    simulate = functools.partial(_simulate_block, bucket_edges=bucket_edges)
+    _run_tasks(pool, turns, simulate, blocks, stopped, finished, in_flight)
+    return runs
+
+
+def _simulate_block(configs: Sequence[SimulationConfig], _progress: None,
+                    cancel: Callable[[], bool], *,
+                    bucket_edges: np.ndarray | None) -> list[BatchRun]:
+    """`run_in_turns`'s `simulate` for a block on the batch kernel."""
+    return batch_runner.run_batch(configs, bucket_edges=bucket_edges, cancel=cancel)
+
+
+Item = TypeVar("Item")
+
+
+def _run_tasks(pool: Executor, turns: Turns, simulate: Callable, items: Iterable[Item],
+               stopped: Callable[[], bool], finished: Callable[[int, Any], None],
+               in_flight: int) -> None:
+    """`simulate(item, None, cancel)` of each item on the pool in BACKGROUND turns, at
+    most `in_flight` at once; `finished(index, outcome)` on this thread as each ends."""
     running: dict[Future, int] = {}
-    queue = iter(enumerate(configs))
+    queue = iter(enumerate(items))
     while True:
         while len(running) < max(1, in_flight) and not stopped():
             item = next(queue, None)
             if item is None:
                 break
-            index, config = item
-            running[pool.submit(run_in_turns, turns, BACKGROUND, sims.simulate, config,
-                                None, stopped)] = index
+            index, task = item
+            running[pool.submit(run_in_turns, turns, BACKGROUND, simulate, task, None,
+                                stopped)] = index
         if not running:
-            return results
+            return
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
             index = running.pop(future)
-            result = future.result()
-            if result.status != "cancelled" and not stopped():
-                results[index] = result
-                if on_result is not None:
-                    on_result(index, result)
+            finished(index, future.result())
 
 
 class JobRunner(MailboxThread[Job]):

@@ -6,14 +6,21 @@ plants for every controller) for each controller at BACKGROUND priority
 (`app.background`). The plants spread over the tab's own link mass, inertia and payload
 magnitudes, by default `sims.study.robustness.PLANT_SPREAD` (what `python -m sims figures`
 draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
-the tab says which (`spread_text`). Each finished plant is
-reduced at once to the min and max of its error and torque per time bucket (the edges
-of the nominal charts, `app.plots.time_edges`), so N = 500 costs a few tens of MB, not
-the full series. Across the plants, per bucket, the charts get a shaded band from the
-5th to the 95th percentile and a thin line for the worst plant; the metrics get median /
-p95 / worst columns and the diverged share (`sims.study.sweep_table.summary_table`). The bands
-fill in as plants finish; any newer change of the settings stops the Monte Carlo, and
-the next nominal result starts it again.
+the tab says which (`spread_text`). The plants run on the batch kernel (`sims.batch`,
+user laws too), in blocks of up to its LANES plants of one controller, a block a pool
+task (`app.background.run_blocks`), which takes its CPU turns between chunks of steps. The
+kernel keeps no samples: it reduces each plant's samples, as it goes, to the min and max
+of its tracking error and applied torque per time bucket (the edges of the nominal
+charts, `app.plots.time_edges`; the buckets `app.envelope.envelope` puts the scalar run's
+samples in, within the batch kernel's rounding: docs/batch.md), so N = 500 costs a few
+tens of MB, not the full series; a diverged plant's buckets after its divergence are
+empty. Across the plants, per bucket, the charts get a shaded band from the 5th to the
+95th percentile and a thin line for the worst plant; the metrics get median / p95 /
+worst columns and the diverged share (`sims.study.sweep_table.summary_table`, of each
+plant's `result_row`). The bands fill in as blocks finish; any newer change of the
+settings stops the Monte Carlo (within a chunk), and the next nominal result starts it
+again. 200 plants of each of the paper's three controllers, 20 s of Case 1, are shown
+about BANDS_SECONDS after the nominal result (docs/batch.md, "The dashboard's bands").
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
@@ -25,6 +32,7 @@ display lock and reads the published statistics through `bands_of`).
 from __future__ import annotations
 
 import html
+import math
 import threading
 import time
 import warnings
@@ -35,13 +43,15 @@ import numpy as np
 import pandas as pd
 
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
+from sims.batch.kernel import LANES
+from sims.batch.runner import BatchRun
 from sims.metric_table import metric
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
 from sims.study.sweep import monte_carlo_plants, result_row
 from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
-from .background import run_batch
+from .background import run_blocks
 from .overlay import Overlay
 from .panel import BackgroundPanel, PanelContext, line_html
 from .plots import (
@@ -53,7 +63,6 @@ from .plots import (
     chart_data,
     chart_scales,
     chart_title,
-    envelope,
     log_magnitude,
     time_edges,
     unlisted,
@@ -72,16 +81,26 @@ BANDED = ("Error", "Torque")  # the quantities that get bands
 METRIC_LABELS = {name: metric(name).titled for name in SUMMARY_METRICS}
 
 
-def bucket_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:
-    """One plant's error and torque, reduced to (3 joints, buckets, [min, max])."""
-    out = {}
-    for quantity, values in (("Error", result.tracking_error), ("Torque", result.torque)):
-        pairs = np.stack([envelope(result.time, values[:, j], edges).reshape(-1, 2)
-                          for j in range(3)])
-        out[quantity] = np.stack([np.fmin(pairs[..., 0], pairs[..., 1]),
-                                  np.fmax(pairs[..., 0], pairs[..., 1])], axis=-1
-                                 ).astype(np.float32)
-    return out
+def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:
+    """One plant's error and torque per bucket, (3 joints, buckets, [min, max]) as float32
+    (what the bands keep of it)."""
+    extremes = run.extremes
+    if extremes is None:
+        raise ValueError("the plant's run has no bucket extremes (run it with bucket_edges)")
+    return {"Error": extremes.error.astype(np.float32),
+            "Torque": extremes.torque.astype(np.float32)}
+
+
+def plant_row(config: SimulationConfig, run: BatchRun) -> dict:
+    """The plant's row for the summary table: the columns of `result_row` (it reads the
+    status, `diverged_at` and `metrics`, which a batch run reports as a result does)."""
+    return result_row(config, run)  # type: ignore[arg-type]
+
+
+def block_size(n: int) -> int:
+    """Plants of one controller per batch block: n split evenly into the fewest blocks of
+    at most LANES (200 -> 4 of 50, not 3 of 64 and one of 8)."""
+    return math.ceil(n / math.ceil(n / LANES))
 
 
 @dataclass(frozen=True)
@@ -348,23 +367,27 @@ class RobustnessPanel(BackgroundPanel):
         base = config.with_values(spread)
         plants = {name: monte_carlo_plants(base.with_values({"controller": name}), n,
                                            MONTE_CARLO_SEED) for name in chosen}
-        order = [plants[name][i] for i in range(n) for name in chosen]
+        size = block_size(n)
+        # Every controller's first block, then the second...: the bands of all fill in.
+        blocks = [plants[name][start : start + size] for start in range(0, n, size)
+                  for name in chosen]
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in chosen}
         rows: list[dict] = []
         next_draw = time.monotonic() + REDRAW_S
         stale = self._stale_check(config, stopped)
 
-        def finished(_index: int, result: SimulationResult) -> None:
+        def finished(index: int, runs: list[BatchRun]) -> None:
             nonlocal next_draw
-            extremes[result.config.controller].append(bucket_extremes(result, edges))
-            rows.append(result_row(result.config, result))
+            for plant, run in zip(blocks[index], runs):
+                extremes[plant.controller].append(plant_extremes(run))
+                rows.append(plant_row(plant, run))
             if time.monotonic() >= next_draw:
                 self._publish(outcome, extremes, rows, n, stale)
                 next_draw = time.monotonic() + REDRAW_S
 
         self._status.content = self._status_html(f"0 of {n} plants per controller")
-        run_batch(self._pool, self._turns, order, stopped=stale, on_result=finished,
-                  in_flight=self._turns.slots)
+        run_blocks(self._pool, self._turns, blocks, stopped=stale, bucket_edges=edges,
+                   on_block=finished, in_flight=self._turns.slots)
         self._publish(outcome, extremes, rows, n, stale)
 
     def _publish(self, outcome: RunOutcome, extremes: dict[str, list[dict[str, np.ndarray]]],

@@ -85,13 +85,13 @@ def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
 
 def test_the_bands_spread_as_the_figures_do_by_default_and_say_so(tab, monkeypatch):
     drawn = []
-    real = robustness.run_batch
+    real = robustness.run_blocks
 
-    def recording(pool, turns, configs, **options):
-        drawn.append(configs)
-        return real(pool, turns, configs, **options)
+    def recording(pool, turns, blocks, **options):
+        drawn.append([config for block in blocks for config in block])
+        return real(pool, turns, blocks, **options)
 
-    monkeypatch.setattr(robustness, "run_batch", recording)
+    monkeypatch.setattr(robustness, "run_blocks", recording)
     assert tab.apply_config(tab.config.with_values({"duration": 1.0, "window_start": 0.2}))
     assert tab.worker.wait_idle(IDLE_TIMEOUT)
     assert tab.config.mismatch.mass_error == 0 and tab.config.mismatch.payload == 0
@@ -120,19 +120,20 @@ def test_the_bands_spread_as_the_figures_do_by_default_and_say_so(tab, monkeypat
 
 def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypatch):
     calls, starts = [], []
-    real = robustness.run_batch
+    real = robustness.run_blocks
 
-    def recording(pool, turns, configs, **options):
-        starts.append(configs[0].antsmc.g0)
+    def recording(pool, turns, blocks, **options):
+        starts.append(blocks[0][0].antsmc.g0)
         started = time.monotonic()
-        results = real(pool, turns, configs, **options)
-        calls.append((configs[0].antsmc.g0, len(configs), sum(r is not None for r in results),
+        results = real(pool, turns, blocks, **options)
+        calls.append((blocks[0][0].antsmc.g0, sum(len(block) for block in blocks),
+                      sum(len(runs) for runs in results if runs is not None),
                       time.monotonic() - started))
         return results
 
-    monkeypatch.setattr(robustness, "run_batch", recording)
-    short(tab, duration=4.0)
-    tab.robustness.plants.value = 500  # 1500 runs: far longer than the test waits
+    monkeypatch.setattr(robustness, "run_blocks", recording)
+    short(tab, duration=20.0)
+    tab.robustness.plants.value = 500  # 1500 runs of 20 s: far longer than the test waits
     tab.robustness.enabled.value = True
     deadline = time.monotonic() + IDLE_TIMEOUT
     while tab.charts.bands_of(tab.results) is None and time.monotonic() < deadline:

@@ -164,3 +164,23 @@ def test_a_user_laws_extremes_equal_its_scalar_runs():
         runs = runner.run_batch(plants, bucket_edges=edges)
         results = [simulate(c) for c in plants]
     assert _largest_difference(runs, results, edges) <= TOLERANCE["libm"]
+
+
+def test_the_panels_rows_have_the_scalar_rows_columns_and_count_a_divergence():
+    from app.robustness import plant_extremes, plant_row
+    from sims.study.sweep import result_row
+
+    plants = [p.with_values({"dt": 0.01}) for p in _plants("ctpd", "sign", 2)]
+    wild = plants[1].with_values({"ctpd.kp": 10000.0, "ctpd.kd": 1000.0})
+    configs = [plants[0], wild]
+    runs = runner.run_batch(configs, bucket_edges=_edges(wild))
+    for config, run in zip(configs, runs):
+        row, expected = plant_row(config, run), result_row(config, simulate(config))
+        assert list(row) == list(expected)
+        assert row["status"] == expected["status"]
+        np.testing.assert_equal(row["diverged_at"], expected["diverged_at"])  # NaN: not
+        extremes = plant_extremes(run)
+        assert extremes["Error"].dtype == np.float32 and extremes["Torque"].shape[0] == 3
+    assert plant_row(wild, runs[1])["status"] == "diverged"
+    with pytest.raises(ValueError, match="no bucket extremes"):
+        plant_extremes(runner.run_batch(configs[:1])[0])

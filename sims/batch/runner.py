@@ -207,11 +207,11 @@ def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector", *,
     return runs
 
 
-def _extremes(values: np.ndarray, low: int, high: int, buckets: int) -> np.ndarray:
-    """(3, buckets, [min, max]) from one lane's (buckets * EXTREMES_ROWS,) rows; a bucket
-    the lane never reached (min +inf, max -inf) is NaN."""
-    rows = values.reshape(buckets, -1)
-    pair = np.stack([rows[:, low : low + 3].T, rows[:, high : high + 3].T], axis=-1)
+def _extremes(extremes: np.ndarray, low: int, high: int, lanes: int) -> np.ndarray:
+    """(lanes, 3, buckets, [min, max]) from the block's (buckets, EXTREMES_ROWS, LANES)
+    extremes; a bucket a lane never reached (min +inf, max -inf) is NaN."""
+    pair = np.stack([extremes[:, low : low + 3, :lanes], extremes[:, high : high + 3, :lanes]],
+                    axis=-1).transpose(2, 1, 0, 3)  # fmt: skip
     return np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan)
 
 
@@ -240,11 +240,11 @@ def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndar
     lane_run = np.arange(width, dtype=np.int64)
     diverged_step = np.full(width, kernel.RUNNING, dtype=np.int64)
     trajectory_kind, trajectory_params = trajectories.pack(first.trajectory)
-    extremes = np.zeros((buckets, kernel.EXTREMES_ROWS, width))
+    start = np.zeros(kernel.EXTREMES_ROWS)  # the minima from +inf, the maxima from -inf
     for low, high in ((kernel.ERROR_LOW, kernel.ERROR_HIGH),
                       (kernel.TORQUE_LOW, kernel.TORQUE_HIGH)):  # fmt: skip
-        extremes[:, low : low + 3], extremes[:, high : high + 3] = np.inf, -np.inf
-    extremes = extremes.reshape(-1, width)
+        start[low : low + 3], start[high : high + 3] = np.inf, -np.inf
+    extremes = np.repeat(start[None, :, None], buckets, axis=0).repeat(width, axis=2)
     arguments = (first.n_steps, first.dt, first.control_steps, first.digital, law.code,
                  case_of(first.case).code, first.eps, trajectory_kind, trajectory_params,
                  _nominal_coefficients(width).reshape(-1), gains.reshape(-1),
@@ -260,6 +260,8 @@ def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndar
                             extremes.reshape(-1))
         step = last
     cancelled = step <= first.n_steps and n_active > 0
+    error = _extremes(extremes, kernel.ERROR_LOW, kernel.ERROR_HIGH, lanes)
+    torque = _extremes(extremes, kernel.TORQUE_LOW, kernel.TORQUE_HIGH, lanes)
     wall = (time.perf_counter() - started) / lanes
     runs: list[BatchRun | None] = [None] * lanes
     for lane in range(lanes):
@@ -273,11 +275,7 @@ def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndar
             status, steps = DIVERGED, int(diverged_step[lane])
         else:
             status, steps = (CANCELLED, step) if cancelled else (OK, config.n_steps)
-        lane_extremes = None
-        if buckets:
-            lane_extremes = BucketExtremes(
-                _extremes(extremes[:, lane], kernel.ERROR_LOW, kernel.ERROR_HIGH, buckets),
-                _extremes(extremes[:, lane], kernel.TORQUE_LOW, kernel.TORQUE_HIGH, buckets))
+        lane_extremes = BucketExtremes(error[lane], torque[lane]) if buckets else None
         runs[lane_run[lane]] = BatchRun(
             status=status, steps=steps,
             diverged_at=(steps + 1) * config.dt if status == DIVERGED else None,
