@@ -35,7 +35,6 @@ import html
 import math
 import threading
 import time
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -128,24 +127,24 @@ def nan_quantile(values: np.ndarray, q: float) -> np.ndarray:
     return np.where(count > 0, out, np.nan)
 
 
-def band_of(extremes: list[np.ndarray], magnitude: bool) -> Band:
+def band_of(extremes: list[np.ndarray] | np.ndarray, magnitude: bool) -> Band:
     """The band over plants of one controller and quantity.
 
     Args:
-        extremes: per plant, (3, B, 2) bucket minima and maxima.
+        extremes: per plant, (3, B, 2) bucket minima and maxima (a list, or stacked).
         magnitude: the band of the bucket max |value| (the log view), else of the signed
             value (the 5th percentile of the bucket minima to the 95th of the maxima).
     """
-    stacked = np.stack(extremes).astype(float)  # (N, 3, B, 2)
-    with warnings.catch_warnings():  # a bucket no plant reached is NaN, as on the charts
-        warnings.simplefilter("ignore", RuntimeWarning)
-        if magnitude:
-            peak = np.nanmax(np.abs(stacked), axis=-1)
-            return Band(nan_quantile(peak, BAND_LOW),
-                        nan_quantile(peak, BAND_HIGH), np.nanmax(peak, axis=0), None)
-        low, high = stacked[..., 0], stacked[..., 1]
-        return Band(nan_quantile(low, BAND_LOW), nan_quantile(high, BAND_HIGH),
-                    np.nanmax(high, axis=0), np.nanmin(low, axis=0))
+    stacked = np.asarray(extremes, dtype=float)  # (N, 3, B, 2)
+    low, high = stacked[..., 0], stacked[..., 1]
+    # fmax / fmin skip NaN (a bucket a plant did not reach), and a bucket no plant reached
+    # stays NaN, as on the charts: nanmax's result without its copies and warnings.
+    if magnitude:
+        peak = np.fmax(np.abs(low), np.abs(high))
+        return Band(nan_quantile(peak, BAND_LOW), nan_quantile(peak, BAND_HIGH),
+                    np.fmax.reduce(peak, axis=0), None)
+    return Band(nan_quantile(low, BAND_LOW), nan_quantile(high, BAND_HIGH),
+                np.fmax.reduce(high, axis=0), np.fmin.reduce(low, axis=0))
 
 
 @dataclass(frozen=True)
@@ -397,10 +396,10 @@ class RobustnessPanel(BackgroundPanel):
         bands = {}
         for name, per_plant in extremes.items():
             if per_plant:
-                for key, quantity, magnitude in (("Error", "Error", False),
-                                                 ("Error log", "Error", True),
-                                                 ("Torque", "Torque", False)):
-                    bands[(name, key)] = band_of([p[quantity] for p in per_plant], magnitude)
+                error = np.stack([p["Error"] for p in per_plant]).astype(float)
+                bands[(name, "Error")] = band_of(error, False)
+                bands[(name, "Error log")] = band_of(error, True)
+                bands[(name, "Torque")] = band_of([p["Torque"] for p in per_plant], False)
         plants = {name: len(per_plant) for name, per_plant in extremes.items()}
         table = summary_table(pd.DataFrame(rows))
         with self._lock:

@@ -25,7 +25,8 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page  # noqa: E402
 from app.robustness import MAX_PLANTS  # noqa: E402
 from sims.cli.command import bounded, calling, manual_parser, run_command  # noqa: E402
 
-DONE = "document.querySelector('#robustness-status')?.textContent.startsWith('done: {0} of {0}')"
+STATUS = "document.querySelector('#robustness-status')?.textContent"
+DONE = STATUS + ".startsWith('done: {0} of {0}')"
 AWAY = {"duration": 19.0}  # another nominal run, whose Monte Carlo the return cancels
 
 
@@ -56,6 +57,8 @@ def main(plants: int = 200, repeats: int = 3) -> None:
         for _ in range(repeats):
             assert session.apply_config(defaults.with_values(AWAY))
             assert session.worker.wait_idle(WAIT_MS / 1000)
+            # Its Monte Carlo has started: the status no longer shows the last one's "done".
+            page.wait_for_function(f"!{DONE.format(plants)}", timeout=WAIT_MS, polling="raf")
             page.wait_for_timeout(300)
             assert session.playback.playing
             shown = len(results_at)

@@ -212,7 +212,8 @@ def _extremes(extremes: np.ndarray, low: int, high: int, lanes: int) -> np.ndarr
     extremes; a bucket a lane never reached (min +inf, max -inf) is NaN."""
     pair = np.stack([extremes[:, low : low + 3, :lanes], extremes[:, high : high + 3, :lanes]],
                     axis=-1).transpose(2, 1, 0, 3)  # fmt: skip
-    return np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan)
+    # Contiguous: each run's (3, buckets, 2) is then one block of memory (a fast copy).
+    return np.ascontiguousarray(np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan))
 
 
 def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndarray,
