@@ -147,6 +147,34 @@ def band_of(extremes: list[np.ndarray] | np.ndarray, magnitude: bool) -> Band:
                 np.fmax.reduce(high, axis=0), np.fmin.reduce(low, axis=0))
 
 
+class BandCache:
+    """The bands of each controller, recomputed only for those with new plants since (the
+    quantiles over every plant are what a redraw costs; blocks finish one controller at a
+    time). Used on one thread."""
+
+    def __init__(self) -> None:
+        self._bands: dict[str, tuple[int, dict[tuple[str, str], Band]]] = {}
+
+    def of(self, extremes: dict[str, list[dict[str, np.ndarray]]],
+           stale: Callable[[], bool]) -> dict[tuple[str, str], Band] | None:
+        """Every band of the controllers with plants; None if `stale()` turned True."""
+        out: dict[tuple[str, str], Band] = {}
+        for name, per_plant in extremes.items():
+            if not per_plant:
+                continue
+            count, cached = self._bands.get(name, (0, {}))
+            if count != len(per_plant):
+                if stale():
+                    return None
+                error = np.stack([p["Error"] for p in per_plant]).astype(float)
+                cached = {(name, "Error"): band_of(error, False),
+                          (name, "Error log"): band_of(error, True),
+                          (name, "Torque"): band_of([p["Torque"] for p in per_plant], False)}
+                self._bands[name] = (len(per_plant), cached)
+            out.update(cached)
+        return out
+
+
 @dataclass(frozen=True)
 class BandSet:
     """The published bands of one nominal config: `bands[(controller, view key)]`, where
@@ -372,6 +400,7 @@ class RobustnessPanel(BackgroundPanel):
                   for name in chosen]
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in chosen}
         rows: list[dict] = []
+        bands = BandCache()
         next_draw = time.monotonic() + REDRAW_S
         stale = self._stale_check(config, stopped)
 
@@ -381,25 +410,22 @@ class RobustnessPanel(BackgroundPanel):
                 extremes[plant.controller].append(plant_extremes(run))
                 rows.append(plant_row(plant, run))
             if time.monotonic() >= next_draw:
-                self._publish(outcome, extremes, rows, n, stale)
+                self._publish(outcome, extremes, bands, rows, n, stale)
                 next_draw = time.monotonic() + REDRAW_S
 
         self._status.content = self._status_html(f"0 of {n} plants per controller")
         run_blocks(self._pool, self._turns, blocks, stopped=stale, bucket_edges=edges,
                    on_block=finished, in_flight=self._turns.slots)
-        self._publish(outcome, extremes, rows, n, stale)
+        self._publish(outcome, extremes, bands, rows, n, stale)
 
     def _publish(self, outcome: RunOutcome, extremes: dict[str, list[dict[str, np.ndarray]]],
-                 rows: list[dict], n: int, stale: Callable[[], bool]) -> None:
+                 cache: BandCache, rows: list[dict], n: int,
+                 stale: Callable[[], bool]) -> None:
         if not rows or stale():
             return
-        bands = {}
-        for name, per_plant in extremes.items():
-            if per_plant:
-                error = np.stack([p["Error"] for p in per_plant]).astype(float)
-                bands[(name, "Error")] = band_of(error, False)
-                bands[(name, "Error log")] = band_of(error, True)
-                bands[(name, "Torque")] = band_of([p["Torque"] for p in per_plant], False)
+        bands = cache.of(extremes, stale)
+        if bands is None:
+            return
         plants = {name: len(per_plant) for name, per_plant in extremes.items()}
         table = summary_table(pd.DataFrame(rows))
         with self._lock:
