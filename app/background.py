@@ -131,7 +131,9 @@ def run_blocks(
 def _simulate_block(configs: Sequence[SimulationConfig], _progress: None,
                     cancel: Callable[[], bool], *,
                     bucket_edges: np.ndarray | None) -> list[BatchRun]:
-    """`run_in_turns`'s `simulate` for a block on the batch kernel."""
+    """`run_in_turns`'s `simulate` for a block on the batch kernel: the law's kernel is
+    loaded (or compiled) first, before the first `cancel` takes a turn."""
+    batch_runner.load_kernel(configs[0])
     return batch_runner.run_batch(configs, bucket_edges=bucket_edges, cancel=cancel)
 
 

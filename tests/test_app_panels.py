@@ -320,3 +320,76 @@ def test_a_finished_background_job_is_not_kept_while_the_runner_waits():
         assert gone() is None
     finally:
         runner.close()
+
+
+def test_the_band_cache_recomputes_only_the_controllers_with_new_plants(monkeypatch):
+    rng = np.random.default_rng(3)
+
+    def plant() -> dict:
+        return {q: np.sort(rng.normal(size=(3, 4, 2)), axis=-1) for q in ("Error", "Torque")}
+
+    extremes = {"smc": [plant(), plant()], "antsmc": [plant()], "ntsmc": []}
+    computed = []
+    real = robustness.band_of
+    monkeypatch.setattr(robustness, "band_of",
+                        lambda values, magnitude: computed.append(len(values))
+                        or real(values, magnitude))
+    cache = robustness.BandCache()
+    first = cache.of(extremes, lambda: False)
+    assert sorted(computed) == [1, 1, 1, 2, 2, 2] and {name for name, _ in first} == {
+        "smc", "antsmc"}
+    extremes["antsmc"].append(plant())
+    computed.clear()
+    second = cache.of(extremes, lambda: False)
+    assert computed == [2, 2, 2]  # antsmc's three bands; smc's kept
+    assert second[("smc", "Error")] is first[("smc", "Error")]
+    expected = real([p["Torque"] for p in extremes["antsmc"]], False)
+    np.testing.assert_array_equal(second[("antsmc", "Torque")].high, expected.high)
+    extremes["smc"].append(plant())
+    assert cache.of(extremes, lambda: True) is None  # stale: nothing computed
+
+
+def _blocks(n_blocks: int, duration: float = 0.3) -> list[list]:
+    """Blocks of two SMC plants each, as the panel makes them."""
+    from sims.presets import paper_case_1
+
+    base = paper_case_1().with_values({"controller": "smc", **SHORT, "duration": duration,
+                                       "window_start": 0.1})
+    plants = monte_carlo_plants(base, 2 * n_blocks)
+    return [plants[i : i + 2] for i in range(0, len(plants), 2)]
+
+
+def test_a_block_loads_its_kernel_before_it_takes_a_cpu_turn(monkeypatch):
+    from app import background
+    from app.fair_share import Turns
+    from sims.batch import runner as batch_runner
+
+    turns = Turns(1)
+    busy_while_loading = []
+    real = batch_runner.load_kernel
+
+    def loading(config, math="vector"):
+        busy_while_loading.append(turns.busy)
+        real(config, math)
+
+    monkeypatch.setattr(batch_runner, "load_kernel", loading)
+    blocks = _blocks(1)
+    with ThreadPoolExecutor(2) as pool:
+        runs = background.run_blocks(pool, turns, blocks, stopped=lambda: False,
+                                     bucket_edges=nominal_edges({"smc": sims.simulate(
+                                         blocks[0][0])}))  # fmt: skip
+    assert busy_while_loading == [0]  # no turn held through a compile
+    assert runs[0] is not None and all(run.extremes is not None for run in runs[0])
+
+
+def test_run_blocks_starts_no_block_after_a_stop():
+    from app import background
+    from app.fair_share import Turns
+
+    blocks = _blocks(4, duration=3.0)
+    finished = []
+    with ThreadPoolExecutor(2) as pool:
+        runs = background.run_blocks(pool, Turns(2), blocks, stopped=lambda: len(finished) > 0,
+                                     on_block=lambda index, block: finished.append(index),
+                                     in_flight=1)  # fmt: skip
+    assert finished == [0] and runs[0] is not None and runs[1:] == [None, None, None]
