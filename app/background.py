@@ -8,7 +8,8 @@ on the scalar kernel (`run_batch`) or a block of runs on the batch kernel (`run_
 its turns taken between chunks of steps, `sims.batch.runner.CHUNK_STEPS`).
 
 Threads: a `JobRunner` owns one thread per panel (an `app.mailbox.MailboxThread`); the
-job it runs calls `run_batch`, which submits to the pool and collects on that same thread.
+job it runs calls `run_batch` or `run_blocks`, which submit to the pool and collect on that
+same thread.
 `start`, `cancel` and `close` may be called from any thread; `_cond` guards the mailbox,
 the flags and the job's generation.
 """

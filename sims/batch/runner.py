@@ -24,8 +24,8 @@ from sims.simulation import plant_model
 
 Math = Literal["vector", "libm"]
 MATHS: tuple[str, ...] = ("vector", "libm")
-# With a cancel check: steps between checks. A block of 64 ANTSMC runs takes ~8 ms for
-# them, about what the scalar kernel's chunk of 4096 steps of one run takes.
+# With a cancel check: steps between checks. A block of 64 ANTSMC runs takes ~3 ms for
+# them (alone on a core), about what the scalar kernel's chunk of 4096 steps of one run takes.
 CHUNK_STEPS = 256
 
 
