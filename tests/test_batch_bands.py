@@ -18,8 +18,12 @@ from sims.batch import kernel, runner, vector_laws
 from sims.controllers import ALL_CONTROLLERS
 from sims.result import SimulationResult
 from sims.simulation import simulate
-from tests.test_batch_kernel import LIBM_TWIN, TOLERANCE, _plants
+from tests.test_batch_kernel import LIBM_TWIN, _plants
 from tests.user_laws import EXAMPLES, laws_loaded_here
+
+# The largest relative difference of a bucket's extreme against the scalar run's: the
+# batch kernel's stated accuracy (docs/batch.md, "Accuracy of the runs").
+TOLERANCE = {"libm": 1e-8, "vector": 1e-5}
 
 
 def scalar_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:
