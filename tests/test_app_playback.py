@@ -124,17 +124,27 @@ def test_a_delayed_job_runs_once_after_its_delay():
 # --- CPU turns -----------------------------------------------------------------------------
 
 
-def chunked_run(chunks: int, log: list, name: str):
+def chunked_run(chunks: int, log: list, name: str, gate: threading.Event | None = None):
     """A stand-in for sims.simulate: `chunks` chunks of 5 ms of work, checking cancel
-    before each like the kernel's loop."""
+    before each like the kernel's loop; with a `gate`, the chunks after the first wait
+    for it (the run keeps its turn meanwhile)."""
     def simulate(config, progress, cancel):
-        for _ in range(chunks):
+        for chunk in range(chunks):
             if cancel():
                 return "cancelled"
+            if chunk and gate is not None:
+                assert gate.wait(WAIT_S)
             time.sleep(0.005)
             log.append(name)
         return "ok"
     return simulate
+
+
+def wait_until(predicate) -> None:
+    deadline = time.monotonic() + WAIT_S
+    while not predicate():
+        assert time.monotonic() < deadline
+        time.sleep(0.001)
 
 
 def test_a_small_run_passes_a_heavy_one_after_the_heavy_ones_quantum():
@@ -143,8 +153,7 @@ def test_a_small_run_passes_a_heavy_one_after_the_heavy_ones_quantum():
     with ThreadPoolExecutor(4) as pool:
         heavy = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(200, log, "heavy"),
                             None, None, lambda: False)
-        while len(log) < 10:  # the heavy run is past its quantum
-            time.sleep(0.005)
+        wait_until(lambda: len(log) >= 10)  # the heavy run is past its quantum
         small = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(4, log, "small"),
                             None, None, lambda: False)
         assert small.result(WAIT_S) == "ok"
@@ -159,17 +168,21 @@ def test_a_small_run_passes_a_heavy_one_after_the_heavy_ones_quantum():
 def test_interactive_runs_go_before_background_work_and_runs_otherwise_queue_in_order():
     turns = Turns(1)
     log: list[str] = []
+    # The first run holds the turn until both others wait: on a loaded machine it could
+    # otherwise end before the background run asks, which then never waits (this test
+    # hung so, polling for a waiting run).
+    release = threading.Event()
     with ThreadPoolExecutor(4) as pool:
-        first = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(3, log, "first"),
-                            None, None, lambda: False)
-        while not log:
-            time.sleep(0.001)
+        first = pool.submit(run_in_turns, turns, INTERACTIVE,
+                            chunked_run(3, log, "first", release), None, None, lambda: False)
+        wait_until(lambda: log)
         background = pool.submit(run_in_turns, turns, BACKGROUND,
                                  chunked_run(3, log, "background"), None, None, lambda: False)
-        while turns.waiting < 1:
-            time.sleep(0.001)
+        wait_until(lambda: turns.waiting == 1)
         second = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(3, log, "second"),
                              None, None, lambda: False)
+        wait_until(lambda: turns.waiting == 2)
+        release.set()
         for future in (first, background, second):
             assert future.result(WAIT_S) == "ok"
     assert log == ["first"] * 3 + ["second"] * 3 + ["background"] * 3
@@ -182,8 +195,7 @@ def test_a_run_cancelled_while_waiting_for_its_turn_gives_up_its_place():
     with ThreadPoolExecutor(4) as pool:
         running = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "a"),
                               None, None, lambda: False)
-        while not log:
-            time.sleep(0.001)
+        wait_until(lambda: log)
         waiting = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "b"),
                               None, None, stop.is_set)
         stop.set()
