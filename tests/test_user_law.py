@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ import pytest
 import sims.laws
 from sims import SimulationConfig, controllers, integrator, parameters, simulate
 from sims.benchmarks.numpy_baseline import dynamics
-from sims.laws import LawError
+from sims.laws import LawError, kernel_module
 from sims.parameters import ConfigError
 from sims.robots.puma560 import parameters as puma560
 from sims.robots.puma560.friction import COULOMB, DISTURBANCE, VISCOUS
@@ -233,3 +234,17 @@ def test_the_dashboards_worker_reports_a_law_that_raises_and_runs_on(tmp_path):
     assert [str(error) for error in errors] == ["the error came within 0.3 rad"]
     assert [tuple(outcome.results) for outcome in outcomes] == [("smc",)]
     assert outcomes[0].results["smc"].status == "ok"
+
+
+def test_a_kernel_source_edited_after_the_import_does_not_key_the_laws_cache(
+        monkeypatch, tmp_path):
+    # The folder is keyed on the sources this process compiled from: were it keyed on the
+    # disk's text at each load, code compiled from the old text would be stored under the
+    # edited text's key and loaded as current later (seen here: a process started before
+    # an edit wrote a kernel that later processes loaded, and their bits differed).
+    monkeypatch.setenv("SIMS_CACHE_DIR", str(tmp_path))
+    before = kernel_module.folder("a law")
+    edited, read = Path(integrator.__file__), Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes",
+                        lambda path: read(path) + b"# edited\n" if path == edited else read(path))
+    assert kernel_module.folder("a law") == before

@@ -52,6 +52,9 @@ def _batch_digest() -> str:
     return digest.hexdigest()
 
 
+_BATCH_DIGEST = _batch_digest()  # at import, as kernel_module's (see there)
+
+
 def kernel() -> ModuleType:
     """The batch kernel of every user law loaded in this process (written and imported once
     per law set; its `advance` is `sims.batch.kernel.advance`'s).
@@ -62,7 +65,7 @@ def kernel() -> ModuleType:
     if not registry.loaded():
         raise ValueError("no user law is loaded: the user-law batch kernel has nothing to run")
     law_set = kernel_module.law_set_folder(*registry.law_set())
-    digest = _batch_digest()
+    digest = _BATCH_DIGEST
     tag = hashlib.sha256(f"{law_set.name}{digest}".encode()).hexdigest()[:16]
     laws_name, kernel_name = f"sims_batch_{tag}_laws", f"sims_batch_{tag}_kernel"
     if kernel_name in _kernels:

@@ -6,8 +6,9 @@ one, so each law set gets modules of its own, written into its cache folder:
 (the built-ins' codes go on to that dispatch unchanged), and `kernel.py` is
 `sims.integrator`'s source with its one dispatch import pointed at `dispatch.py`. numba's
 `cache=True` stores their machine code beside them. The folder is named by the sha256 of
-the laws' sources and of every source the kernel compiles in (`sims.kernel_cache`), so an
-edit to any of them makes a new folder and nothing stale is loaded.
+the laws' sources and of every source the kernel compiles in (`sims.kernel_cache`, read
+when this module is imported), so an edit to any of them makes a new folder and nothing
+stale is loaded.
 
 The folder: `$SIMS_CACHE_DIR` if set, else `~/.cache/sims/laws`.
 """
@@ -34,9 +35,16 @@ def cache_root() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "sims" / "laws"
 
 
+# Taken once, at import: the sources this process compiles from. Read again at each law's
+# load, a source edited in between (a checkout, an editor) would key code compiled from the
+# old text on the new one, and later processes would load it as current.
+_KERNEL_DIGEST = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
+
+
 def kernel_digest() -> str:
-    """sha256 of every source the built-in kernel compiles in."""
-    return kernel_cache.sources_digest(integrator.KERNEL_MODULES)
+    """sha256 of every source the built-in kernel compiles in, as this process imported
+    them."""
+    return _KERNEL_DIGEST
 
 
 def folder(*sources: str) -> Path:
@@ -78,7 +86,7 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
         "",
         "from sims.controllers import kernel as builtin",
         "from sims.laws import registry",
-        "from sims.vector3 import FAST, add, sym_times",
+        "from sims.vector3 import add, sym_times",
         "",
     ]
     for code, _, _, initial in laws:
@@ -96,7 +104,7 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
                 for j in range(3)]
 
     law_arguments = "e[{j}], ed[{j}], qdd_ref[{j}], states[0][{j}], states[1][{j}]"
-    lines += ["", "@njit(cache=True, fastmath=FAST)",
+    lines += ["", "@njit(cache=True)",
               "def control(controller, gains, case, eps, M, bias, e, ed, qdd_ref, integral,",
               "            adaptive_gain):",
               "    states = (integral, adaptive_gain)"]
@@ -108,7 +116,7 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
     lines += ["    return builtin.control(controller, gains, case, eps, M, bias, e, ed, "
               "qdd_ref, integral,", "                           adaptive_gain)", ""]
     for hook, extra in (("sample_rates", ", surface, s"), ("stage_rates", "")):
-        lines += ["", "@njit(cache=True, fastmath=FAST)",
+        lines += ["", "@njit(cache=True)",
                   f"def {hook}(controller, gains, case, eps, e, ed, qdd_ref, states{extra}):"]
         for code, n, _, _ in laws:
             lines += [f"    if controller == {code}:", *per_joint(code, n, law_arguments),
@@ -116,7 +124,7 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
                       "                (float(r0[3]), float(r1[3]), float(r2[3])))"]
         lines += [f"    return builtin.{hook}(controller, gains, case, eps, e, ed, qdd_ref, "
                   f"states{extra})", ""]
-    lines += ["", "@njit(cache=True, fastmath=FAST)",
+    lines += ["", "@njit(cache=True)",
               "def start_states(controller, gains, case, eps, e, ed, states):"]
     for code, n, _, initial in laws:
         if not initial:
