@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sims.vector3 import FAST, Vec
+from sims.vector3 import Vec
 
 SETTLE_TOLERANCE = 1e-3  # rad
 INITIAL_PERIOD = 0.5  # s
@@ -33,7 +33,7 @@ def new_accumulators() -> np.ndarray:
     return acc
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
     worst = 0.0
     for j in range(3):
@@ -48,7 +48,7 @@ def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
         acc[LAST_UNSETTLED_STEP] = step
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec) -> None:
     for j in range(3):
         magnitude = abs(tau[j])

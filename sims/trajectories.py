@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from sims.config import Trajectory
-from sims.vector3 import FAST, Vec
+from sims.vector3 import Vec
 
 PAPER, POINT_TO_POINT, SINUSOID = 0, 1, 2
 KINDS = {"paper": PAPER, "point_to_point": POINT_TO_POINT, "sinusoid": SINUSOID}
@@ -23,7 +23,7 @@ def pack(trajectory: Trajectory) -> tuple[int, np.ndarray]:
     return KINDS[trajectory.kind], params
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def _joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     if kind == PAPER:
         # Eq. (46): sin(t/(5 pi) + pi/2) - 1 = cos(t/(5 pi)) - 1 on every joint.
@@ -51,7 +51,7 @@ def _joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     return params[3, joint] + span * blend, span * blend_rate, span * blend_acc
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def reference(kind: int, params: np.ndarray, t: float) -> tuple[Vec, Vec, Vec]:
     """Desired angles, rates and accelerations of joints 1-3 at time t."""
     x0, v0, a0 = _joint_reference(kind, params, t, 0)

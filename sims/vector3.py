@@ -2,13 +2,16 @@
 
 Vectors are 3-tuples, rotations 9-tuples (row-major) and symmetric matrices 6-tuples
 (xx, yy, zz, xy, xz, yz). Tuples live in registers, so the inner loop allocates nothing.
+
+The scalar kernel is compiled without fast-math: each operation rounds as IEEE 754 says,
+in the order written, wherever LLVM inlines it. So the batch kernel on the same functions
+(`sims.batch.kernel_libm`) gives every run bit for bit, and a run compiled afresh equals one
+loaded from numba's cache. (Fast-math bought no measurable speed here: docs/batch.md.)
 """
 
 from __future__ import annotations
 
 from numba import njit
-
-FAST = {"contract", "arcp", "reassoc", "nsz", "afn"}
 
 Vec = tuple[float, float, float]
 Rot = tuple[float, float, float, float, float, float, float, float, float]
@@ -17,27 +20,27 @@ Sym = tuple[float, float, float, float, float, float]
 ZERO: Vec = (0.0, 0.0, 0.0)
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def add(a: Vec, b: Vec) -> Vec:
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def sub(a: Vec, b: Vec) -> Vec:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def scale(a: Vec, k: float) -> Vec:
     return (a[0] * k, a[1] * k, a[2] * k)
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def dot(a: Vec, b: Vec) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def cross(a: Vec, b: Vec) -> Vec:
     return (
         a[1] * b[2] - a[2] * b[1],
@@ -46,7 +49,7 @@ def cross(a: Vec, b: Vec) -> Vec:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def rotate(R: Rot, v: Vec) -> Vec:
     return (
         R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
@@ -55,7 +58,7 @@ def rotate(R: Rot, v: Vec) -> Vec:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def compose(R: Rot, S: Rot) -> Rot:
     return (
         R[0] * S[0] + R[1] * S[3] + R[2] * S[6],
@@ -70,7 +73,7 @@ def compose(R: Rot, S: Rot) -> Rot:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def sym_times(I: Sym, v: Vec) -> Vec:
     return (
         I[0] * v[0] + I[3] * v[1] + I[4] * v[2],
@@ -79,7 +82,7 @@ def sym_times(I: Sym, v: Vec) -> Vec:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def rotate_sym(R: Rot, I: Sym) -> Sym:
     """R I R^T for a symmetric I."""
     c0 = sym_times(I, (R[0], R[1], R[2]))
@@ -91,7 +94,7 @@ def rotate_sym(R: Rot, I: Sym) -> Sym:
     return (dot(r0, c0), dot(r1, c1), dot(r2, c2), dot(r0, c1), dot(r0, c2), dot(r1, c2))
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def solve_spd(M: Sym, b: Vec) -> Vec:
     """Solve M x = b for a symmetric positive-definite 3x3 M (adjugate over determinant:
     independent products, no serial chain of square roots and divisions)."""

@@ -17,11 +17,12 @@ from sims.simulation import simulate
 from sims.study.sweep import monte_carlo_plants
 
 # Largest relative difference of any metric of any run against the scalar kernel, over a
-# short horizon of a Monte Carlo with mismatch (measured: below 1e-9 on every law with
-# libm, below 1e-6 with the vector math; docs/batch.md). Sign switching amplifies a
-# last-bit difference, so the horizon is kept short: over 20 s the error metrics differ
-# by as much as two scalar runs whose initial angle differs by one ulp.
-TOLERANCE = {"libm": 1e-8, "vector": 1e-5}
+# short horizon of a Monte Carlo with mismatch. With libm the batch kernel computes what
+# the scalar kernel does, operation for operation: none. With the vector math below 1e-6
+# (measured; docs/batch.md). Sign switching amplifies a last-bit difference, so the horizon
+# is kept short: over 20 s the error metrics differ by as much as two scalar runs whose
+# initial angle differs by one ulp.
+TOLERANCE = {"libm": 0.0, "vector": 1e-5}
 
 
 def _plants(controller: str, case: str, n: int = 6):
@@ -62,7 +63,12 @@ LIBM_TWIN = ("antsmc", "sta", "ctpd")
 def test_batch_runs_agree_with_the_scalar_kernel(controller, case, math):
     plants = _plants(controller, case)
     runs = runner.run_batch(plants, math)
-    assert _largest_difference(runs, [simulate(c) for c in plants]) <= TOLERANCE[math]
+    results = [simulate(c) for c in plants]
+    assert _largest_difference(runs, results) <= TOLERANCE[math]
+    if math == "libm":  # bit for bit: the final angles and rates too
+        for run, result in zip(runs, results):
+            assert result.time[-1] == pytest.approx(run.steps * result.config.dt)
+            assert np.array_equal(run.state[:6], np.concatenate([result.q[-1], result.qd[-1]]))
 
 
 @pytest.mark.parametrize("math", ["libm", "vector"])

@@ -12,11 +12,9 @@ from sims.integrator import _acceleration as acceleration
 from sims.integrator import _rk4_combine as rk4_combine
 from sims.integrator import _stage as stage
 from sims.robots.puma560.dynamics import dynamics
-from sims.vector3 import FAST
 
-FLAGS: set[str] = set()  # run_steps' own: no fast-math in the loop, the helpers have theirs
-# The metrics' accumulation compiled apart with fast-math, as `sims.metrics` does it.
-RECORD_OPTIONS = {"fastmath": FAST}
+FLAGS: set[str] = set()  # run_steps' own: no fast-math (sims.vector3)
+RECORD_OPTIONS: dict = {}  # the metrics' accumulation compiled apart, as `sims.metrics` does it
 VECTOR = False
 SOURCES = (sys.modules[__name__], *KERNEL_MODULES)  # what a kernel on these compiles from
 

@@ -17,7 +17,7 @@ from numba import njit
 
 from sims.controllers.switching import sig, switch
 from sims.parameter import Parameter, exponent, gain
-from sims.vector3 import FAST, Vec, add
+from sims.vector3 import Vec, add
 
 # Its gain vector.
 G0, G1, G2, G3, GAMMA, BETA, UPSILON, KAPPA, ETA, DEAD_ZONE = range(10)
@@ -81,7 +81,7 @@ def check(a: AntsmcGains) -> None:
     """Relations between its gains beyond each one's range: none."""
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def surface_rate(gains: np.ndarray, e: float, ed: float) -> float:
     """Integrand of the proposed surface, Eq. (7): g0 sig(e)^gamma + g1 e + g2 e^3
     + g3 sig(e')^beta."""
@@ -93,7 +93,7 @@ def surface_rate(gains: np.ndarray, e: float, ed: float) -> float:
     )
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def surface_rates(gains: np.ndarray, e: Vec, ed: Vec) -> Vec:
     """`surface_rate` of joints 1-3."""
     return (
@@ -103,27 +103,27 @@ def surface_rates(gains: np.ndarray, e: Vec, ed: Vec) -> Vec:
     )
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def adaptation_rate(gains: np.ndarray, s: float) -> float:
     """Eq. (31) with the dead zone of Eq. (43): |s| / kappa outside |s| <= v."""
     return 0.0 if np.abs(s) <= gains[DEAD_ZONE] else np.abs(s) / gains[KAPPA]
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def adaptation_rates(gains: np.ndarray, s: Vec) -> Vec:
     """`adaptation_rate` of joints 1-3."""
     return (adaptation_rate(gains, s[0]), adaptation_rate(gains, s[1]),
             adaptation_rate(gains, s[2]))  # fmt: skip
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def state_rates(gains: np.ndarray, e: Vec, ed: Vec, states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
     """Rates of its states (surface integral, adaptive gain) at e, e'."""
     return surface_rates(gains, e, ed), adaptation_rates(gains, add(ed, states[0]))
 
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def commanded_acceleration(gains: np.ndarray, case: int, eps: float, ed: float,
                            qdd_ref: float, integral: float, adaptive_gain: float,
                            surface: float) -> tuple[float, float]:

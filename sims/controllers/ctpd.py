@@ -21,7 +21,6 @@ import numpy as np
 from numba import njit
 
 from sims.parameter import Parameter, gain
-from sims.vector3 import FAST
 
 # Its gain vector.
 KP, KD = range(2)
@@ -56,7 +55,7 @@ def check(g: CtpdGains) -> None:
     """Relations between its gains beyond each one's range: none."""
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def commanded_acceleration(gains: np.ndarray, e: float, ed: float,
                            qdd_ref: float) -> tuple[float, float]:
     """v and s of one joint."""

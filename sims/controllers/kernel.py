@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from sims.controllers import ANTSMC, SMC, STA, TABLE, antsmc, ctpd, ntsmc, smc, sta
-from sims.vector3 import FAST, ZERO, Sym, Vec, add, sym_times
+from sims.vector3 import ZERO, Sym, Vec, add, sym_times
 
 _STATES = tuple(row.states for row in TABLE)  # frozen into the kernel as a constant
 
@@ -30,7 +30,7 @@ def has_states(controller: int) -> bool:
     return _STATES[controller] > 0
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: float, e: float,
                             ed: float, qdd_ref: float, integral: float, adaptive_gain: float,
                             surface: float) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: 
     return ntsmc.commanded_acceleration(gains, case, eps, e, ed, qdd_ref)  # `control` checked
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def _rival_control(controller: int, gains: np.ndarray, case: int, eps: float, M: Sym,
                    bias: Vec, e: Vec, ed: Vec, qdd_ref: Vec,
                    w: Vec) -> tuple[Vec, Vec, Vec]:
@@ -60,7 +60,7 @@ def _rival_control(controller: int, gains: np.ndarray, case: int, eps: float, M:
     return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), ZERO
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def control(
     controller: int,
     gains: np.ndarray,
@@ -90,8 +90,6 @@ def control(
     if controller >= STA:  # the rivals apart, so the paper's three compile as they always did
         return _rival_control(controller, gains, case, eps, M, bias, e, ed, qdd_ref,
                               adaptive_gain)  # fmt: skip
-    # One branch per joint, as the kernel has always been written: fast-math lets LLVM
-    # contract and reassociate, so another shape of this code changes the last bits.
     surface = antsmc.surface_rates(gains, e, ed) if controller == ANTSMC else ZERO
     v0, s0 = _commanded_acceleration(controller, gains, case, eps, e[0], ed[0], qdd_ref[0],
                                      integral[0], adaptive_gain[0], surface[0])  # fmt: skip
@@ -102,7 +100,7 @@ def control(
     return add(bias, sym_times(M, (v0, v1, v2))), (s0, s1, s2), surface
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
                         s: Vec) -> tuple[Vec, Vec]:
     """Rates of the law's states at a sample, from what `control` returned there."""
@@ -113,7 +111,7 @@ def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
     return ZERO, ZERO
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
                 states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
     """Rates of the law's states at e, e' (zeros for a law without)."""
@@ -126,7 +124,7 @@ def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Ve
 
 # The hooks a generated kernel of user laws (`sims.laws`) replaces: for the laws of the
 # table they only forward, so the built-in kernel compiles as it did without them.
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def start_states(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
                  states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
     """The law's states at the first sample, from its errors there (the table's laws keep
@@ -134,7 +132,7 @@ def start_states(controller: int, gains: np.ndarray, case: int, eps: float, e: V
     return states
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def sample_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
                  qdd_ref: Vec, states: tuple[Vec, Vec], surface: Vec,
                  s: Vec) -> tuple[Vec, Vec]:
@@ -142,7 +140,7 @@ def sample_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: V
     return sampled_state_rates(controller, gains, surface, s)
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def stage_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
                 qdd_ref: Vec, states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
     """Rates of the law's states in an RK4 stage: `state_rates` for the table's laws."""

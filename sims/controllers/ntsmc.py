@@ -16,7 +16,6 @@ from numba import njit
 
 from sims.controllers.switching import switch
 from sims.parameter import ConfigError, Parameter, gain
-from sims.vector3 import FAST
 
 # Its gain vector (EXPONENT = l / q).
 PSI, MU, EXPONENT, ETA = range(4)
@@ -73,7 +72,7 @@ def _terminal_terms(ed: float, exponent: float) -> tuple[float, float]:
 
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
                            qdd_ref: float) -> tuple[float, float]:
     """v and s of one joint."""

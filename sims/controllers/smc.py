@@ -15,7 +15,6 @@ from numba import njit
 
 from sims.controllers.switching import switch
 from sims.parameter import Parameter, gain
-from sims.vector3 import FAST
 
 # Its gain vector.
 C, PHI, PSI, ETA = range(4)
@@ -54,7 +53,7 @@ def check(g: SmcGains) -> None:
 
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
                            qdd_ref: float) -> tuple[float, float]:
     """v and s of one joint."""

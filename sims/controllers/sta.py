@@ -30,7 +30,7 @@ from numba import njit
 
 from sims.controllers.switching import switch
 from sims.parameter import Parameter, gain
-from sims.vector3 import FAST, Vec
+from sims.vector3 import Vec
 
 # Its gain vector.
 LAM, K1, K2 = range(3)
@@ -67,13 +67,13 @@ def check(g: StaGains) -> None:
     """Relations between its gains beyond each one's range: none."""
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def sliding_variable(gains: np.ndarray, e: float, ed: float) -> float:
     """s = e' + lam e."""
     return ed + gains[LAM] * e
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
                            qdd_ref: float, w: float) -> tuple[float, float, float]:
     """v, s and w' of one joint."""
@@ -83,7 +83,7 @@ def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, e
     return v, s, -gains[K2] * switched
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def integral_rates(gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec) -> Vec:
     """w' = -k2 switch(s) of joints 1-3 at e, e'."""
     k2 = gains[K2]

@@ -10,8 +10,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sims.vector3 import FAST
-
 SIGN, SAT = 0, 1  # kernel codes: the position of each case in CASES
 
 
@@ -63,7 +61,7 @@ def case(name: str) -> Case:
         raise ValueError(f"unknown case {name!r}; known: {', '.join(CASE_NAMES)}") from None
 
 
-# No fast-math for the powers: its 'afn' lets LLVM rewrite exp(a log x) as pow again.
+# exp(a log x) stays as written: the kernel has no fast-math, whose 'afn' lets LLVM make it pow.
 @njit(cache=True)
 def sig(x: float, exponent: float) -> float:
     """sig(x)^a = |x|^a sign(x), as exp(a log|x|): two libm calls of ~7 ns each against
@@ -71,7 +69,7 @@ def sig(x: float, exponent: float) -> float:
     return np.sign(x) * np.exp(exponent * np.log(np.abs(x)))
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def switch(s: float, case: int, eps: float) -> float:
     """sign(s) (Case 1) or sat(s / eps*) (Case 2, Eq. 44)."""
     if case == SIGN:

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from sims.robots.puma560 import parameters as p
-from sims.vector3 import FAST, Sym, Vec
+from sims.vector3 import Sym, Vec
 
 # Link twists alpha of joints 1-3 (rad) the closed form assumes.
 TWISTS = (1.5707963267948966, 0.0, -1.5707963267948966)
@@ -184,7 +184,7 @@ def coefficients(model: np.ndarray, gravity: float) -> tuple[float, ...]:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def dynamics(q: Vec, qd: Vec, k: tuple[float, ...]) -> tuple[Sym, Vec]:
     """Mass matrix (Sym, armature included) and bias torque C(q, qd) qd + G(q) (Vec) at
     one state, from the coefficients of one packed model."""

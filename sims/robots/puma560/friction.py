@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sims.vector3 import FAST, Vec
+from sims.vector3 import Vec
 
 # Eq. (45), per joint: viscous, Coulomb and sinusoidal coefficients (N m).
 # sign(3 q1') = sign(q1'), so the printed factors inside sign() are dropped.
@@ -14,7 +14,7 @@ COULOMB = (2.02, 2.2, 1.15)
 DISTURBANCE = (7.2, 6.1, 4.15)
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def friction_torque(qd: Vec, scale: float) -> Vec:
     """F_r(qd) + tau_D of Eq. (45), times `scale` (N m)."""
     return (
@@ -24,7 +24,7 @@ def friction_torque(qd: Vec, scale: float) -> Vec:
     )
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def _splitmix64(x: np.uint64) -> np.uint64:
     x = x + np.uint64(0x9E3779B97F4A7C15)
     x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
@@ -32,7 +32,7 @@ def _splitmix64(x: np.uint64) -> np.uint64:
     return x ^ (x >> np.uint64(31))
 
 
-@njit(cache=True, fastmath=FAST)
+@njit(cache=True)
 def gaussian(seed: int, sample: int, channel: int) -> float:
     """A standard normal draw that depends only on (seed, sample, channel), so noise is
     the same however a run is split into chunks or threads (Box-Muller on a hash)."""

@@ -19,7 +19,6 @@ from numba import njit
 
 from sims.robots.puma560 import parameters as p
 from sims.vector3 import (
-    FAST,
     ZERO,
     Rot,
     Sym,
@@ -36,19 +35,19 @@ from sims.vector3 import (
 )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _dh_rotation(ct: float, st: float, model: np.ndarray, joint: int) -> Rot:
     ca, sa = model[joint, p.COS_ALPHA], model[joint, p.SIN_ALPHA]
     return (ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca)
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _dh_offset(ct: float, st: float, model: np.ndarray, joint: int) -> Vec:
     a = model[joint, p.A]
     return (a * ct, a * st, model[joint, p.D])
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _body_inertia(model: np.ndarray, body: int) -> Sym:
     return (
         model[body, p.I_XX],
@@ -60,12 +59,12 @@ def _body_inertia(model: np.ndarray, body: int) -> Sym:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _body_com(model: np.ndarray, body: int) -> Vec:
     return (model[body, p.COM_X], model[body, p.COM_Y], model[body, p.COM_Z])
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _kinematics(q0: float, q1: float, q2: float, model: np.ndarray):
     """Joint axes z0..z2, frame origins o1..o3, body centres c1..c3 and body inertias
     (about their centres) in the base frame."""
@@ -88,7 +87,7 @@ def _kinematics(q0: float, q1: float, q2: float, model: np.ndarray):
     return z0, z1, z2, o1, o2, c1, c2, c3, I1, I2, I3
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _mass_matrix(kin, model: np.ndarray) -> Sym:
     """M = sum_i m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i, plus the motor armature."""
     z0, z1, z2, o1, o2, c1, c2, c3, I1, I2, I3 = kin
@@ -127,7 +126,7 @@ def _mass_matrix(kin, model: np.ndarray) -> Sym:
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _body_wrench(mass: float, inertia: Sym, w: Vec, wd: Vec, a_com: Vec):
     """Newton-Euler force and moment (about the centre) of one body."""
     force = scale(a_com, mass)
@@ -135,12 +134,12 @@ def _body_wrench(mass: float, inertia: Sym, w: Vec, wd: Vec, a_com: Vec):
     return force, moment
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _point_acceleration(a_ref: Vec, w: Vec, wd: Vec, offset: Vec) -> Vec:
     return add(a_ref, add(cross(wd, offset), cross(w, cross(w, offset))))
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _inverse_dynamics(kin, model: np.ndarray, qd: Vec, qdd: Vec, gravity: float) -> Vec:
     """Recursive Newton-Euler in the base frame: M qdd + C qd + G (armature included).
 
@@ -178,14 +177,14 @@ def _inverse_dynamics(kin, model: np.ndarray, qd: Vec, qdd: Vec, gravity: float)
     )
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def dynamics(q: Vec, qd: Vec, model: np.ndarray, gravity: float):
     """Mass matrix (Sym) and bias torque C(q, qd) qd + G(q) (Vec) at one state."""
     kin = _kinematics(q[0], q[1], q[2], model)
     return _mass_matrix(kin, model), _inverse_dynamics(kin, model, qd, ZERO, gravity)
 
 
-@njit(cache=True, fastmath=FAST, inline="always")
+@njit(cache=True, inline="always")
 def _inverse_dynamics_at(q: Vec, qd: Vec, qdd: Vec, model: np.ndarray, gravity: float) -> Vec:
     return _inverse_dynamics(_kinematics(q[0], q[1], q[2], model), model, qd, qdd, gravity)
 
