@@ -17,12 +17,25 @@ from types import ModuleType
 
 from numba.core.dispatcher import Dispatcher
 
+# Each source's hash as first read, near its import: a kernel imported later (the batch
+# kernels, on a first Monte Carlo) is keyed on the sources its process compiles from, not
+# on a text edited since, under whose key it would store code of the old one.
+_source_hashes: dict[str, bytes] = {}
+
+
+def _source_hash(module: ModuleType) -> bytes:
+    path = module.__file__
+    if path not in _source_hashes:
+        _source_hashes[path] = hashlib.sha256(Path(path).read_bytes()).digest()
+    return _source_hashes[path]
+
 
 def sources_digest(modules: tuple[ModuleType, ...]) -> str:
-    """sha256 of the modules' source files, in the given order."""
+    """sha256 of the modules' sources (as this process first read each), in the given
+    order."""
     digest = hashlib.sha256()
     for module in modules:
-        digest.update(Path(module.__file__).read_bytes())
+        digest.update(_source_hash(module))
     return digest.hexdigest()
 
 

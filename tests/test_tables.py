@@ -3,6 +3,7 @@ row is complete, and an unknown name or kernel code raises."""
 
 import dataclasses
 import pkgutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,6 +81,17 @@ def test_the_kernel_cache_is_keyed_on_every_controller_module():
     assert law_modules | {"sims.controllers"} <= covered
     digest = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
     assert integrator.run_steps._cache._cache_file._source_stamp[-1] == digest
+
+
+def test_a_source_edited_after_the_kernels_import_does_not_change_its_key(monkeypatch):
+    # A kernel imported later in a process (the batch kernels) would otherwise store code
+    # compiled from the sources as imported under the key of their edited text (seen: a
+    # process started before an edit left a stale batch kernel that later runs loaded).
+    digest = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
+    edited, read = Path(integrator.__file__), Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes",
+                        lambda path: read(path) + b"# edited\n" if path == edited else read(path))
+    assert kernel_cache.sources_digest(integrator.KERNEL_MODULES) == digest
 
 
 def test_every_table_of_colours_others_and_draw_order_derives_from_the_controllers():

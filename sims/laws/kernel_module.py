@@ -35,16 +35,10 @@ def cache_root() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "sims" / "laws"
 
 
-# Taken once, at import: the sources this process compiles from. Read again at each law's
-# load, a source edited in between (a checkout, an editor) would key code compiled from the
-# old text on the new one, and later processes would load it as current.
-_KERNEL_DIGEST = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
-
-
 def kernel_digest() -> str:
-    """sha256 of every source the built-in kernel compiles in, as this process imported
-    them."""
-    return _KERNEL_DIGEST
+    """sha256 of every source the built-in kernel compiles in, as this process read them
+    at its import (`sims.kernel_cache`: an edit since must not key the old code)."""
+    return kernel_cache.sources_digest(integrator.KERNEL_MODULES)
 
 
 def folder(*sources: str) -> Path:
