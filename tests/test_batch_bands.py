@@ -22,8 +22,8 @@ from tests.test_batch_kernel import LIBM_TWIN, _plants
 from tests.user_laws import EXAMPLES, laws_loaded_here
 
 # The largest relative difference of a bucket's extreme against the scalar run's: the
-# batch kernel's stated accuracy (docs/batch.md, "Accuracy of the runs").
-TOLERANCE = {"libm": 1e-8, "vector": 1e-5}
+# batch kernel's stated accuracy (docs/batch.md, "Accuracy of the runs"): none with libm.
+TOLERANCE = {"libm": 0.0, "vector": 1e-5}
 
 
 def scalar_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:
