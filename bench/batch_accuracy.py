@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 
 from sims import simulate
 from sims.batch.runner import run_batch
+from sims.cli.command import bounded, calling, manual_parser, run_command
 from sims.presets import paper_case_1, paper_case_2
 from sims.study.sweep import monte_carlo_plants
 
@@ -47,24 +49,28 @@ def _cells(worst: dict[str, float]) -> str:
                       f"{worst[name]:.1e}" for name in METRICS)
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m bench.batch_accuracy",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("--plants", type=int, default=200, help="plants per law and case")
-    args = parser.parse_args(argv)
+def main(plants: int = 200) -> None:
+    """Print the table's rows for `plants` plants per law and case."""
     for law in ("antsmc", "smc"):
         for case, preset in (("sign", paper_case_1()), ("sat", paper_case_2())):
-            plants = monte_carlo_plants(dataclasses.replace(preset, controller=law),
-                                        args.plants)
-            scalar = [simulate(config) for config in plants]
+            configs = monte_carlo_plants(dataclasses.replace(preset, controller=law), plants)
+            scalar = [simulate(config) for config in configs]
             moved = [simulate(dataclasses.replace(config, initial_q=tuple(
                 np.nextafter(np.asarray(config.initial_q, dtype=float), np.inf))))
-                for config in plants]  # fmt: skip
+                for config in configs]  # fmt: skip
             print(f"| {law}, {case} | batch vs scalar | "
-                  f"{_cells(largest_differences(run_batch(plants), scalar))} |")
+                  f"{_cells(largest_differences(run_batch(configs), scalar))} |")
             print(f"| | scalar, q0 + 1 ulp | {_cells(largest_differences(moved, scalar))} |",
                   flush=True)
 
 
+def make_parser() -> argparse.ArgumentParser:
+    parser = manual_parser("python -m bench.batch_accuracy", __doc__)
+    parser.add_argument("--plants", type=bounded(int, 1), default=200, metavar="N",
+                        help="plants per law and case")
+    parser.set_defaults(handler=calling(main))
+    return parser
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(run_command(make_parser()))
