@@ -40,7 +40,7 @@ SHOWN_WHEN_NONE: dict[str, Callable[[SimulationConfig], Any]] = {
     "control_period": lambda config: config.dt,
 }
 SLIDER_STEPS = 1000  # slider resolution over its display range
-# Decimals a float's box keeps of a typed value (viser's boxes cut what is typed to their
+# Decimals a number's box keeps of a typed value (viser's boxes cut what is typed to their
 # `precision`, which it derives from the step: 1e-9 typed into g0's box was 0). Values a
 # slider's drag sets are rounded to its step by the slider itself, so they stay short.
 TYPED_DECIMALS = 12
@@ -138,13 +138,16 @@ class Field:
             self.input = gui.add_slider(label, *self._slider_range(default), default,
                                         hint=_hint(p, " Drag to the end to widen the slider."))
         elif p.kind == "int":
-            self.input = gui.add_number(label, int(default), min=int(p.low),
+            # A float box that steps by 1: viser casts what a box sends to the type of its
+            # value, and the box's formatter drops what its precision has no room for, so an
+            # int box turned a typed 3.5 into 3 unseen; this one sends 3.5, refused by name.
+            self.input = gui.add_number(label, float(default), min=int(p.low),
                                         max=int(self._cap), step=1, hint=_hint(p))
         else:
             step = _fine_step((default,), p.low)
             self.input = gui.add_number(label, default, min=p.low, max=self._cap, step=step,
                                         hint=_hint(p))
-        if p.kind == "float":
+        if p.kind in ("float", "int"):
             self.input.precision = TYPED_DECIMALS
         self.input.disabled = is_none
         self.input.on_update(lambda _: self._changed(on_change))
@@ -181,7 +184,9 @@ class Field:
             return self._choices[value]
         if self.parameter.size == 3:
             return tuple(float(v) for v in value)
-        return int(value) if self.parameter.kind == "int" else value
+        if self.parameter.kind == "int" and float(value).is_integer():
+            return int(value)
+        return value  # a fraction in an integer box goes on, to be refused by name
 
     def show(self, value: Any, config: SimulationConfig) -> None:
         """Set the widgets to `value` (callbacks fire: the caller suppresses them)."""

@@ -65,6 +65,19 @@ def test_a_value_past_the_bound_is_refused_and_widens_nothing(session):
     assert session.worker.runs_started == runs
 
 
+def test_a_fraction_in_an_integer_box_is_refused_not_cut_to_an_integer(session):
+    box = session.controls.handle("ntsmc.q")
+    before, runs = session.config.ntsmc.q, session.worker.runs_started
+    seen = len(session.client.notifications)
+    box.value = before + 0.5
+    wait_until(lambda: len(session.client.notifications) > seen, "no refusal")
+    title, body, color = session.client.notifications[-1]
+    assert body == f"ntsmc.q: must be an integer in [1, 99], got {before + 0.5}"
+    assert color == "red"
+    assert box.value == before and session.config.ntsmc.q == before
+    assert session.worker.runs_started == runs
+
+
 @pytest.mark.parametrize(("seconds", "said"), [
     (20, "20 s"), (0.5, "0.5 s"), (300, "5 min"), (90, "1 min 30 s"), (7200, "2 h")])
 def test_a_duration_is_said_as_people_say_it(seconds, said):
@@ -167,6 +180,17 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
 
         type_into(g0, "3e1", then="Tab")  # leaving the box applies it too
         wait_until(lambda: session.config.antsmc.g0 == 30.0, "the blur applied nothing")
+
+        # An integer's box takes the fraction whole, and the server refuses it by name
+        # (the box once dropped the point: "1.5" was 1, unseen).
+        page.get_by_text("Disturbance and model mismatch", exact=True).click()
+        seed = number_box(page, session, "mismatch.seed")
+        seed_before, notices[:] = session.config.mismatch.seed, []
+        type_into(seed, "1.5")
+        wait_until(lambda: notices, "no refusal of 1.5 in an integer box")
+        assert notices == ["mismatch.seed: must be an integer in [0, 2.14748e+09], got 1.5"]
+        wait_until(lambda: seed.input_value() == str(seed_before), "the box kept 1.5")
+        assert session.config.mismatch.seed == seed_before
 
 
 
