@@ -45,7 +45,7 @@ import pandas as pd
 
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
 from sims.batch.kernel import LANES
-from sims.batch.runner import BatchRun
+from sims.batch.runner import BatchRun, kernel_loaded
 from sims.metric_table import metric
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
@@ -415,7 +415,8 @@ class RobustnessPanel(BackgroundPanel):
                 self._publish(outcome, extremes, bands, rows, n, stale)
                 next_draw = time.monotonic() + REDRAW_S
 
-        self._status.content = self._status_html(f"0 of {n} plants per controller")
+        self._status.content = self._status_html(f"0 of {n} plants per controller"
+                                                 + _loading_text(blocks))
         run_blocks(self._pool, self._turns, blocks, stopped=stale, bucket_edges=edges,
                    on_block=finished, in_flight=self._turns.slots)
         self._publish(outcome, extremes, bands, rows, n, stale)
@@ -444,3 +445,16 @@ class RobustnessPanel(BackgroundPanel):
     @staticmethod
     def _status_html(text: str) -> str:
         return line_html("robustness-status", text)
+
+
+def _loading_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:
+    """What the first blocks wait for when a law's batch kernel is not loaded yet: a
+    compile of 20-45 s on the first Monte Carlo after an install, a load from numba's
+    disk cache (~0.7 s) after that."""
+    waiting = dict.fromkeys(block[0].controller for block in blocks
+                            if not kernel_loaded(block[0]))
+    if not waiting:
+        return ""
+    names = ", ".join(CONTROLLER_NAMES[name] for name in waiting)
+    return (f" · loading the batch kernel of {names} (the first Monte Carlo after an "
+            "install compiles it: 20-45 s each)")

@@ -118,6 +118,29 @@ def test_the_bands_spread_as_the_figures_do_by_default_and_say_so(tab, monkeypat
     assert all(c.mismatch.payload == 0 and c.mismatch.mass_error == 0 for c in drawn[-1])
 
 
+def test_the_first_monte_carlo_says_it_waits_for_the_batch_kernels(tab, monkeypatch):
+    from sims.batch import runner as batch_runner
+
+    said = []
+    monkeypatch.setattr(batch_runner, "_loaded", set())  # as in a process's first
+    monkeypatch.setattr(robustness, "run_blocks", lambda *args, **options: said.append(
+        tab.robustness._status.content))
+    assert tab.apply_config(tab.config.with_values({"duration": 1.0, "window_start": 0.2}))
+    assert tab.worker.wait_idle(IDLE_TIMEOUT)
+    tab.robustness.plants.value = 10
+    tab.robustness.enabled.value = True
+    time.sleep(0.05)
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    assert ("loading the batch kernel of Proposed ANTSMC, SMC, NTSMC (the first Monte Carlo "
+            "after an install compiles it: 20-45 s each)") in said[-1]
+    batch_runner._loaded.update(("vector", name) for name in ("antsmc", "smc", "ntsmc"))
+    tab.robustness.plants.value = 20
+    time.sleep(0.05)
+    assert tab.robustness.wait_idle(IDLE_TIMEOUT)
+    assert "loading" not in said[-1] and "0 of 20 plants" in said[-1]
+    tab.robustness.enabled.value = False
+
+
 def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypatch):
     calls, starts = [], []
     real = robustness.run_blocks

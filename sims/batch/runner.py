@@ -299,6 +299,11 @@ def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     _loaded.add((math, config.controller))
 
 
+def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
+    """Whether `load_kernel` has loaded `config`'s law's batch kernel in this process."""
+    return (math, config.controller) in _loaded
+
+
 def run_many(configs: Sequence[SimulationConfig], math: Math = "vector") -> list[BatchRun]:
     """Run any configs, grouped into batches (`group`); the runs in the order given."""
     runs: list[BatchRun | None] = [None] * len(configs)
