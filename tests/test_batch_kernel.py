@@ -106,18 +106,25 @@ def test_many_configs_are_grouped_and_returned_in_order():
         + runner.run_many(mixed[2:3]) + runner.run_many(mixed[3:])]
 
 
-def test_a_sweep_on_the_batch_kernel_keeps_the_rows_columns_and_numbers():
-    from sims.parameters import ConfigError
+def assert_sweep_rows_agree(configs, rtol: float) -> None:
+    """A sweep task's rows on the batch kernel against the scalar kernel's: every column
+    but the metrics and the wall time equal, the metrics within `rtol`."""
     from sims.study import sweep
 
-    configs = [*_plants("antsmc", "sign", 3), *_plants("smc", "sat", 2)]
     items = list(enumerate(configs))
     batch = pd.DataFrame(sweep.run_batch_chunk(items), columns=sweep.RUN_COLUMNS)
     scalar = pd.DataFrame(sweep.run_chunk(items), columns=sweep.RUN_COLUMNS)
     exact = [c for c in sweep.RUN_COLUMNS if c not in COLUMNS and c != "wall_time_s"]
     pd.testing.assert_frame_equal(batch[exact], scalar[exact])
-    np.testing.assert_allclose(batch[list(COLUMNS)], scalar[list(COLUMNS)],
-                               rtol=TOLERANCE["vector"], atol=0.0)  # fmt: skip
+    np.testing.assert_allclose(batch[list(COLUMNS)], scalar[list(COLUMNS)], rtol=rtol, atol=0.0)
+
+
+def test_a_sweep_on_the_batch_kernel_keeps_the_rows_columns_and_numbers():
+    from sims.parameters import ConfigError
+    from sims.study import sweep
+
+    configs = [*_plants("antsmc", "sign", 3), *_plants("smc", "sat", 2)]
+    assert_sweep_rows_agree(configs, TOLERANCE["vector"])
     with pytest.raises(ConfigError, match="kernel"):
         sweep.run_configs(configs, kernel="fast")
 

@@ -7,14 +7,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pandas as pd
 import pytest
 
 import sims.laws
 from sims.batch import runner
-from sims.metric_table import COLUMNS
 from sims.simulation import simulate
-from tests.test_batch_kernel import TOLERANCE, _largest_difference, _plants
+from tests.test_batch_kernel import (
+    TOLERANCE,
+    _largest_difference,
+    _plants,
+    assert_sweep_rows_agree,
+)
 from tests.user_laws import EXAMPLES, law_file, laws_loaded_here
 
 # Two states whose rates read q''_des, one started from the errors: the paths a user law
@@ -101,12 +104,5 @@ def test_a_run_a_user_law_makes_diverge_is_reported_with_its_time(tmp_path):
 
 
 def test_a_sweep_of_a_user_law_on_the_batch_kernel_keeps_the_rows(examples):
-    from sims.study import sweep
-
-    items = list(enumerate([*_plants("ismc", "sign", 2), *_plants("nftsmc", "sat", 2)]))
-    batch = pd.DataFrame(sweep.run_batch_chunk(items), columns=sweep.RUN_COLUMNS)
-    scalar = pd.DataFrame(sweep.run_chunk(items), columns=sweep.RUN_COLUMNS)
-    exact = [c for c in sweep.RUN_COLUMNS if c not in COLUMNS and c != "wall_time_s"]
-    pd.testing.assert_frame_equal(batch[exact], scalar[exact])
-    np.testing.assert_allclose(batch[list(COLUMNS)], scalar[list(COLUMNS)],
-                               rtol=TOLERANCE["libm"], atol=0.0)  # fmt: skip
+    assert_sweep_rows_agree([*_plants("ismc", "sign", 2), *_plants("nftsmc", "sat", 2)],
+                            TOLERANCE["libm"])

@@ -289,19 +289,19 @@ def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndar
 _loaded: set[tuple[str, str]] = set()  # (math, law) whose kernel this process has run
 
 
+def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
+    """Whether `load_kernel` has loaded `config`'s law's batch kernel in this process."""
+    return (math, config.controller) in _loaded
+
+
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     """Compile (the first time after an install) or load from numba's disk cache the batch
     kernel of `config`'s law, by a run of one step: the dashboard does it before a block
     takes its CPU turns, so that no turn is held through a compile of 20-45 s."""
-    if (math, config.controller) in _loaded:
+    if kernel_loaded(config, math):
         return
     run_batch([config.with_values({"duration": config.dt, "window_start": 0.0})], math)
     _loaded.add((math, config.controller))
-
-
-def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
-    """Whether `load_kernel` has loaded `config`'s law's batch kernel in this process."""
-    return (math, config.controller) in _loaded
 
 
 def run_many(configs: Sequence[SimulationConfig], math: Math = "vector") -> list[BatchRun]:
