@@ -45,7 +45,7 @@ import pandas as pd
 
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
 from sims.batch.kernel import LANES
-from sims.batch.runner import BatchRun, kernel_loaded
+from sims.batch.runner import VECTOR_WIDTH, BatchRun, kernel_loaded
 from sims.metric_table import metric
 from sims.parameters import parameter
 from sims.study.robustness import PLANT_SPREAD, spread_text
@@ -99,9 +99,11 @@ def plant_row(config: SimulationConfig, run: BatchRun) -> dict:
 
 
 def block_size(n: int) -> int:
-    """Plants of one controller per batch block: n split evenly into the fewest blocks of
-    at most LANES (200 -> 4 of 50, not 3 of 64 and one of 8)."""
-    return math.ceil(n / math.ceil(n / LANES))
+    """Plants of one controller per batch block: n split into the fewest blocks of at most
+    LANES, as evenly as whole vector widths allow (200 -> 56, 56, 56 and 32: a block of 50
+    costs as much as one of 56, `sims.batch.runner.VECTOR_WIDTH`)."""
+    even = math.ceil(n / math.ceil(n / LANES))
+    return min(n, math.ceil(even / VECTOR_WIDTH) * VECTOR_WIDTH)
 
 
 @dataclass(frozen=True)

@@ -188,3 +188,15 @@ def test_the_panels_rows_have_the_scalar_rows_columns_and_count_a_divergence():
     assert plant_row(wild, runs[1])["status"] == "diverged"
     with pytest.raises(ValueError, match="no bucket extremes"):
         plant_extremes(runner.run_batch(configs[:1])[0])
+
+
+@pytest.mark.parametrize("n", [10, 50, 64, 70, 100, 200, 300, 500])
+def test_the_panels_blocks_are_the_fewest_in_whole_vector_widths(n):
+    from app.robustness import block_size
+
+    size = block_size(n)
+    blocks = [min(size, n - start) for start in range(0, n, size)]
+    assert len(blocks) == -(-n // kernel.LANES)  # the fewest blocks of at most LANES
+    assert size <= kernel.LANES
+    # Every block but the last is whole vector widths (200: 56, 56, 56, 32, not 4 x 50).
+    assert all(block % runner.VECTOR_WIDTH == 0 for block in blocks[:-1]), blocks

@@ -111,6 +111,20 @@ def test_the_cluster_is_on_loopback_with_two_worker_processes(client):
     assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
 
 
+@pytest.mark.parametrize("granule, first", [(1, 100), (8, 96)])
+def test_chunks_hold_whole_granules_and_the_first_are_sized_by_the_guess(client, granule,
+                                                                         first):
+    # `sorted` returns its chunk: each result list is one chunk. The guess of 0.01 s per
+    # item makes a first chunk of 100 items a second, cut down to whole granules.
+    sizes: list[int] = []
+    engine.run_chunks(sorted, list(range(1000)), [1.0] * 1000,
+                      lambda chunk: sizes.append(len(chunk)), client=client, granule=granule,
+                      task_seconds=1.0, initial_seconds_per_weight=0.01)  # fmt: skip
+    assert sum(sizes) == 1000
+    assert sizes.count(first) >= engine.IN_FLIGHT_PER_THREAD * engine.worker_threads(client)
+    assert all(size % granule == 0 for size in sizes), sizes
+
+
 def test_metrics_are_bit_identical_alone_in_a_local_sweep_and_on_a_cluster(client, tmp_path):
     configs = _small_monte_carlo(3)
     on_cluster = sweep.run_configs(configs, client=client)

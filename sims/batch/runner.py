@@ -27,6 +27,11 @@ MATHS: tuple[str, ...] = ("vector", "libm")
 # With a cancel check: steps between checks. A block of 64 ANTSMC runs takes ~3 ms for
 # them (alone on a core), about what the scalar kernel's chunk of 4096 steps of one run takes.
 CHUNK_STEPS = 256
+# Doubles per AVX-512 register: a turn of a vector loop steps 8 runs, and each run past the
+# last whole 8 takes a turn of the loop's scalar code, 0.5-0.7 of a vector turn (docs/batch.md,
+# "Blocks"). Whoever splits runs into batches splits them in multiples of it.
+VECTOR_WIDTH = 8
+SECONDS_PER_RUN_STEP = 2e-7  # a first guess of the kernel's speed, for chunk sizes
 
 
 @dataclass(frozen=True)

@@ -228,6 +228,8 @@ def run_chunks(
     client: distributed.Client | None = None,
     scheduler: str | None = None,
     task_seconds: float = TASK_SECONDS,
+    granule: int = 1,
+    initial_seconds_per_weight: float = INITIAL_SECONDS_PER_WEIGHT,
 ) -> None:
     """Run `function` over `items` in chunks on the cluster.
 
@@ -240,6 +242,9 @@ def run_chunks(
             finish (not in order).
         client, scheduler: where to run (see the module docstring).
         task_seconds: the target duration of a task.
+        granule: items a chunk holds a whole multiple of, but the last: the batch kernel's
+            block of runs, which steps a multiple of 8 runs at the cost of one.
+        initial_seconds_per_weight: the guess that sizes the first chunks, before any ends.
 
     Raises:
         EngineError: the cluster cannot be reached or has no workers.
@@ -264,13 +269,16 @@ def run_chunks(
         nonlocal start, remaining
         if start >= len(items):
             return
-        rate = statistics.median(rates[-RATE_WINDOW:]) if rates else INITIAL_SECONDS_PER_WEIGHT
+        rate = statistics.median(rates[-RATE_WINDOW:]) if rates else initial_seconds_per_weight
         # Near the end, shrink the chunks so that no worker is left with a long last task.
         budget = min(task_seconds / rate, remaining / (2 * threads))
         stop, spent = start, 0.0
-        while stop < len(items) and (stop == start or spent + weights[stop] <= budget):
-            spent += weights[stop]
-            stop += 1
+        while stop < len(items):  # a granule at a time, at least one
+            end = min(stop + granule, len(items))
+            cost = sum(weights[stop:end])
+            if stop > start and spent + cost > budget:
+                break
+            stop, spent = end, spent + cost
         future = client.submit(
             _timed, function, list(items[start:stop]), key=f"sims-{tag}-{start}", pure=False
         )

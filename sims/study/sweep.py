@@ -51,7 +51,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
-from sims.batch.runner import BatchRun, run_many
+from sims.batch.runner import SECONDS_PER_RUN_STEP, VECTOR_WIDTH, BatchRun, run_many
 from sims.batch.runner import group as batch_groups
 from sims.config import Disturbance, SimulationConfig
 from sims.controllers import CASE_NAMES
@@ -69,6 +69,8 @@ KERNELS = ("scalar", "batch")
 CASES = CASE_NAMES
 MAX_RUNS = 100_000  # per sweep, unless raised (`--max-runs`); configs are built up front
 SEED_HIGH = 2**31 - 1  # the seeds' range in sims.parameters
+# A batch task's runs: whole vector widths, sized at first by the kernel's expected speed.
+BATCH_CHUNKS = {"granule": VECTOR_WIDTH, "initial_seconds_per_weight": SECONDS_PER_RUN_STEP}
 
 
 # Running configs.
@@ -131,6 +133,7 @@ def run_configs(
             receive,
             client=client,
             scheduler=scheduler,
+            **(BATCH_CHUNKS if kernel == "batch" else {}),
         )
     except KeyboardInterrupt as stop:
         raise SweepInterrupted(_table(rows)) from stop

@@ -120,24 +120,36 @@ def tool_positions(q: np.ndarray) -> np.ndarray:
     return pose[:, :3, 3]
 
 
+def _wrist_frames() -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """Per link 3-6, its frame's rotation in DH frame 3 and its centre of mass there, with
+    the wrist joints at zero; and the flange's origin there (constants of the arm)."""
+    pose = np.eye(4)  # frame i relative to frame 3
+    frames = []
+    for link in range(2, 6):
+        if link > 2:
+            pose = pose @ dh_transform(0.0, *DH[link])
+        rotation = pose[:3, :3]
+        frames.append((rotation, pose[:3, 3] + rotation @ LINK_COM[link]))
+    return frames, pose[:3, 3]
+
+
+_WRIST_FRAMES, _FLANGE = _wrist_frames()  # once: a Monte Carlo builds a model per plant
+
+
 def _merged_wrist_body(
     link_mass: np.ndarray, link_inertia: np.ndarray, payload_mass: float
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, centre of mass and inertia (about that centre) of links 3-6 plus payload,
     in DH frame 3, with the wrist joints at zero. The payload is a point mass at the
     flange (origin of frame 6)."""
-    pose = np.eye(4)  # frame i relative to frame 3
     masses, centres, inertias = [], [], []
-    for link in range(2, 6):
-        if link > 2:
-            pose = pose @ dh_transform(0.0, *DH[link])
-        rotation = pose[:3, :3]
+    for link, (rotation, centre) in zip(range(2, 6), _WRIST_FRAMES):
         masses.append(link_mass[link])
-        centres.append(pose[:3, 3] + rotation @ LINK_COM[link])
+        centres.append(centre)
         inertias.append(rotation @ np.diag(link_inertia[link]) @ rotation.T)
     if payload_mass > 0.0:
         masses.append(payload_mass)
-        centres.append(pose[:3, 3])
+        centres.append(_FLANGE)
         inertias.append(np.zeros((3, 3)))
     masses_arr = np.array(masses)
     total = masses_arr.sum()
