@@ -258,7 +258,9 @@ def run_chunks(
     client = get_client(client, scheduler)
     threads = worker_threads(client)
     _send_laws(client)
-    remaining = float(sum(weights))
+    total = remaining = float(sum(weights))
+    wave = IN_FLIGHT_PER_THREAD * threads  # the tasks in flight at once
+    submitted = 0
     rates: list[float] = []  # seconds per weight of recent tasks
     start, tag = 0, uuid.uuid4().hex[:12]
     pending: dict[str, float] = {}  # key of each submitted, unfinished task -> its weight
@@ -266,12 +268,14 @@ def run_chunks(
     completed = distributed.as_completed(loop=client.loop)
 
     def submit_next() -> None:
-        nonlocal start, remaining
+        nonlocal start, remaining, submitted
         if start >= len(items):
             return
         rate = statistics.median(rates[-RATE_WINDOW:]) if rates else initial_seconds_per_weight
-        # Near the end, shrink the chunks so that no worker is left with a long last task.
-        budget = min(task_seconds / rate, remaining / (2 * threads))
+        # The first wave shares the whole equally (each worker starts on as much), later
+        # chunks shrink towards the end, so that no worker is left with a long last task.
+        share = (total if submitted < wave else remaining) / wave
+        budget = min(task_seconds / rate, share)
         stop, spent = start, 0.0
         while stop < len(items):  # a granule at a time, at least one
             end = min(stop + granule, len(items))
@@ -284,10 +288,10 @@ def run_chunks(
         )
         pending[future.key], futures[future.key] = spent, future
         completed.add(future)
-        start, remaining = stop, remaining - spent
+        start, remaining, submitted = stop, remaining - spent, submitted + 1
 
     try:
-        for _ in range(IN_FLIGHT_PER_THREAD * threads):
+        for _ in range(wave):
             submit_next()
         for future in completed:
             seconds, results = future.result()
