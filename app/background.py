@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from typing import Any, TypeVar
@@ -29,7 +30,9 @@ import pandas as pd
 import sims
 from sims import SimulationConfig, SimulationResult
 from sims.batch import runner as batch_runner
+from sims.batch import warm_up as batch_warm_up
 from sims.batch.runner import BatchRun
+from sims.controllers import controller
 from sims.metric_table import COLUMNS
 from sims.result import CANCELLED
 from sims.study.sweep import result_row
@@ -124,18 +127,39 @@ def run_blocks(
             if on_block is not None:
                 on_block(index, block)
 
-    simulate = functools.partial(_simulate_block, bucket_edges=bucket_edges)
+    simulate = functools.partial(_simulate_block, bucket_edges=bucket_edges, stopped=stopped)
     _run_tasks(pool, turns, simulate, blocks, stopped, finished, in_flight)
     return runs
 
 
 def _simulate_block(configs: Sequence[SimulationConfig], _progress: None,
-                    cancel: Callable[[], bool], *,
-                    bucket_edges: np.ndarray | None) -> list[BatchRun]:
+                    cancel: Callable[[], bool], *, bucket_edges: np.ndarray | None,
+                    stopped: Callable[[], bool]) -> list[BatchRun]:
     """`run_in_turns`'s `simulate` for a block on the batch kernel: the law's kernel is
-    loaded (or compiled) first, before the first `cancel` takes a turn."""
-    batch_runner.load_kernel(configs[0])
+    loaded first, before the first `cancel` takes a turn (`load_batch_kernel`)."""
+    load_batch_kernel(configs[0], stopped)
     return batch_runner.run_batch(configs, bucket_edges=bucket_edges, cancel=cancel)
+
+
+_kernel_locks: dict[str, threading.Lock] = {}  # by law: one compile of a kernel at a time
+_locks_lock = threading.Lock()
+
+
+def load_batch_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> None:
+    """Load the batch kernel of `config`'s law into this process. A built-in law's that is
+    not in numba's cache is compiled by a child process first (`sims.batch.warm_up`: the
+    compiler would stall the tabs), unless `stopped()` turns True meanwhile; a user law's
+    is compiled here (its generated kernel lives in this process's law set)."""
+    if batch_runner.kernel_loaded(config):
+        return
+    with _locks_lock:
+        lock = _kernel_locks.setdefault(config.controller, threading.Lock())
+    with lock:  # two blocks of one law: the second waits for the first's compile
+        if (not batch_runner.kernel_loaded(config) and not batch_runner.kernel_cached(config)
+                and controller(config.controller).user_law is None):  # fmt: skip
+            batch_warm_up.compile_in_child([config.controller], stop=stopped)
+        if not stopped():
+            batch_runner.load_kernel(config)
 
 
 Item = TypeVar("Item")

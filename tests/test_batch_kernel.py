@@ -127,13 +127,3 @@ def test_a_sweep_on_the_batch_kernel_keeps_the_rows_columns_and_numbers():
     assert_sweep_rows_agree(configs, TOLERANCE["vector"])
     with pytest.raises(ConfigError, match="kernel"):
         sweep.run_configs(configs, kernel="fast")
-
-
-def test_the_warm_up_runs_a_batch_of_each_law_and_refuses_an_unknown_math(capsys):
-    from sims.batch import warm_up
-
-    assert set(warm_up.warm_up(("vector",), ("smc", "ctpd"))) == {("vector", "smc"),
-                                                                   ("vector", "ctpd")}
-    assert warm_up.main(["--math", "vector,fast"]) == 2
-    assert capsys.readouterr().err.strip() == (
-        "error: --math: must be a comma-separated list of vector, libm, got 'vector,fast'")

@@ -299,6 +299,24 @@ def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
     return (math, config.controller) in _loaded
 
 
+def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
+    """Whether numba's disk cache holds the batch kernel of `config`'s built-in law for this
+    CPU (its index, as numba reads it: not public API); False for a user law."""
+    if controller(config.controller).user_law is not None:
+        return False
+    kernel = _kernel(math, config.controller)
+    try:
+        index = kernel.advance._cache._cache_file._load_index()
+        magic = kernel.advance.targetctx.codegen().magic_tuple()
+    except AttributeError:
+        return False
+    code = controller(config.controller).code
+    return any(key[1] == magic and (not kernel.laws.VECTOR
+                                    or getattr(key[0][_CONTROLLER_ARGUMENT], "literal_value",
+                                               None) == code)
+               for key in index)  # fmt: skip
+
+
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     """Compile (the first time after an install) or load from numba's disk cache the batch
     kernel of `config`'s law, by a run of one step: the dashboard does it before a block

@@ -5,20 +5,61 @@ this 2-core machine, once per install). CI runs it beside the tests, on the seco
 
     python -m sims.batch.warm_up                 # the vector math, every controller
     python -m sims.batch.warm_up --math vector,libm
+    python -m sims.batch.warm_up --laws antsmc,smc
+
+The dashboard runs it as a child process for a built-in law whose kernel is not in the
+cache (`compile_in_child`): numba's compiler holds the GIL for much of a compile, so in the
+server its tabs stalled (a 27 s compile of SMC's kernel beside a thread ticking every 10 ms:
+17 stalls over 0.2 s, the longest 0.64 s, 7.6 s in all), where loading the compiled kernel
+from the cache afterwards takes 0.7 s without a stall over 0.05 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
+import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from sims.batch.runner import MATHS, run_batch
 from sims.controllers import ALL_CONTROLLERS
 from sims.presets import paper_case_1
 
 PLANTS, DURATION = 2, 0.01  # s: the compile is what takes the time
+CHILD_TIMEOUT_S = 600.0
+POLL_S = 0.2  # a wait on the child checks this often whether to stop it
+_PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
+
+log = logging.getLogger(__name__)
+
+
+def compile_in_child(names: Sequence[str], math: str = "vector",
+                     stop: Callable[[], bool] = lambda: False) -> bool:
+    """Compile the batch kernels of the built-in laws `names` into the disk cache in a child
+    process (`python -m sims.batch.warm_up`); True if it did. On a failure, a timeout
+    (CHILD_TIMEOUT_S) or `stop()` turning True the child is ended and the caller compiles
+    (or gives up) itself; a failure is logged."""
+    command = [sys.executable, "-m", "sims.batch.warm_up", "--math", math,
+               "--laws", ",".join(names)]  # fmt: skip
+    child = subprocess.Popen(command, cwd=_PACKAGE_ROOT, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE)  # fmt: skip
+    deadline = time.monotonic() + CHILD_TIMEOUT_S
+    try:
+        while child.poll() is None:
+            if stop() or time.monotonic() > deadline:
+                return False
+            time.sleep(POLL_S)
+    finally:
+        if child.poll() is None:
+            child.kill()
+        _, stderr = child.communicate()
+    if child.returncode != 0:
+        log.warning("the batch kernels' child compile failed (exit %s): %s", child.returncode,
+                    stderr.decode(errors="replace")[-500:])
+    return child.returncode == 0
 
 
 def warm_up(maths: Sequence[str] = ("vector",),
@@ -40,14 +81,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--math", default="vector",
                         help=f"comma-separated, of {', '.join(MATHS)} (default vector)")
+    parser.add_argument("--laws", default=",".join(ALL_CONTROLLERS),
+                        help="comma-separated built-in laws (default all)")
     args = parser.parse_args(argv)
-    maths = [m.strip() for m in args.math.split(",") if m.strip()]
-    unknown = [m for m in maths if m not in MATHS]
-    if unknown or not maths:
-        print(f"error: --math: must be a comma-separated list of {', '.join(MATHS)}, "
-              f"got {args.math!r}", file=sys.stderr)
-        return 2
-    for (math, name), seconds in warm_up(maths).items():
+    chosen = {}
+    for flag, text, known in (("math", args.math, MATHS), ("laws", args.laws, ALL_CONTROLLERS)):
+        chosen[flag] = [name.strip() for name in text.split(",") if name.strip()]
+        if not chosen[flag] or any(name not in known for name in chosen[flag]):
+            print(f"error: --{flag}: must be a comma-separated list of {', '.join(known)}, "
+                  f"got {text!r}", file=sys.stderr)
+            return 2
+    maths, names = chosen["math"], chosen["laws"]
+    for (math, name), seconds in warm_up(maths, names).items():
         print(f"batch kernel {name} ({math}): {seconds:.1f} s")
     return 0
 
