@@ -46,7 +46,13 @@ PRESENTER_CSS = """<style id="presenter-style">
 .uplot .u-legend th, .uplot .u-legend td { padding: 0 2px !important; }
 .metrics-block { font-size: 15px !important; }
 #metrics-table td, #metrics-table th { padding: 0 5px !important; line-height: 1.25; }
-#metrics-table td:first-child { white-space: nowrap; }
+#metrics-table td:first-child, #metrics-table td.number { white-space: nowrap; }
+/* Four or five controllers: smaller, closer cells, so that the table keeps to the panel. */
+.metrics-block:has(#metrics-table th:nth-child(5)) { font-size: 13px !important; }
+.metrics-block:has(#metrics-table th:nth-child(6)) { font-size: 12px !important;
+                                                   padding-right: 0 !important; }
+#metrics-table:has(th:nth-child(5)) :is(td, th) { padding: 0 2px !important; }
+#metrics-table:has(th:nth-child(6)) :is(td, th) { padding: 0 1px !important; }
 #sim-status { font-size: 17px !important; }
 .paper-text { font-size: 15px !important; }
 </style>"""

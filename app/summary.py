@@ -103,7 +103,7 @@ def metrics_html(results: dict[str, SimulationResult]) -> str:
         best = min(present) if lower_is_better and len(present) > 1 else None
         cells = "".join(
             _settle_cell(r) if v is None and attribute == "settle_time" else
-            '<td style="text-align:right;padding:1px 6px;'
+            '<td class="number" style="text-align:right;padding:1px 6px;'
             + ("background:#d3f9d8;font-weight:600" if v is not None and v == best else "")
             + f'">{_format(v)}</td>' for r, v in zip(results.values(), values, strict=True))
         rows.append(f'<tr><td style="padding:1px 6px">{html.escape(label)}</td>{cells}</tr>')

@@ -385,17 +385,16 @@ def _blocks(n_blocks: int, duration: float = 0.3) -> list[list]:
 def test_a_block_loads_its_kernel_before_it_takes_a_cpu_turn(monkeypatch):
     from app import background
     from app.fair_share import Turns
-    from sims.batch import runner as batch_runner
 
     turns = Turns(1)
     busy_while_loading = []
-    real = batch_runner.load_kernel
+    real = background.load_batch_kernel
 
-    def loading(config, math="vector"):
+    def loading(config, stopped):
         busy_while_loading.append(turns.busy)
-        real(config, math)
+        real(config, stopped)
 
-    monkeypatch.setattr(batch_runner, "load_kernel", loading)
+    monkeypatch.setattr(background, "load_batch_kernel", loading)
     blocks = _blocks(1)
     with ThreadPoolExecutor(2) as pool:
         runs = background.run_blocks(pool, turns, blocks, stopped=lambda: False,

@@ -14,9 +14,10 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 import sims
 from app.controls import ParameterControls
 from app.plots import PRESENTER_AXIS_FONTS, JointCharts, View, chart_axes
-from app.presenter import PRESENTER_CHART_HEIGHTS, PresenterMode
+from app.presenter import PRESENTER_CHART_HEIGHTS, PRESENTER_PLOT_PANEL_WIDTH, PresenterMode
 from app.summary import metrics_html, settle_reason
 from sims import PARAMETERS, simulate_all
+from sims.controllers import ALL_CONTROLLERS
 from sims.metrics import SETTLE_TOLERANCE
 from sims.presets import paper_case_1
 
@@ -176,3 +177,48 @@ def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
             && document.querySelector('#metrics-table')?.getBoundingClientRect().left < 620""",
         timeout=WAIT_MS, polling="raf")
     assert not session.view.presenter
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+@pytest.mark.parametrize("controllers, font", [(ALL_CONTROLLERS[:4], 13),
+                                               (ALL_CONTROLLERS, 12)])
+def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel(
+        page_1280x720, controllers, font):
+    # At 15 px five controllers' table was 599 px wide in the 440 px panel: it scrolled
+    # sideways and cut the last two columns off.
+    page, session = page_1280x720
+    paper_three = session.controllers
+    session.set_controllers(controllers)
+    box = page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]')
+    box.dispatch_event("click")
+    try:
+        page.wait_for_function(
+            """([n, heights, width]) => !!document.querySelector('#presenter-style')
+                && document.querySelectorAll('#metrics-table tr:first-child th').length == n
+                && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
+                                  .map(c => c.clientHeight)) === JSON.stringify(heights)
+                && [...document.querySelectorAll('.uplot')].every(
+                    c => c.getBoundingClientRect().right <= width)""",
+            arg=[len(controllers) + 1, list(PRESENTER_CHART_HEIGHTS), PRESENTER_PLOT_PANEL_WIDTH],
+            timeout=WAIT_MS, polling="raf")  # the charts laid out for Presenter mode
+        found = page.evaluate("""() => {
+            const table = document.querySelector('#metrics-table');
+            const r = table.getBoundingClientRect(), block = table.closest('.metrics-block');
+            return {box: [r.left, r.top, r.right, r.bottom], scrolled: [scrollX, scrollY],
+                    overflow: block.scrollWidth - block.clientWidth,
+                    font: parseFloat(getComputedStyle(table).fontSize),
+                    wrapped: [...table.querySelectorAll('td.number')].filter(c => {
+                        const text = document.createRange();
+                        text.selectNodeContents(c);
+                        return text.getClientRects().length > 1; }).length};
+        }""")
+        OUTPUT.mkdir(exist_ok=True)
+        page.screenshot(path=OUTPUT / f"presenter_1280x720_{len(controllers)}.png")
+        left, top, right, bottom = found["box"]
+        assert found["scrolled"] == [0, 0] and found["overflow"] <= 0, found
+        assert 0 <= left < right <= 1280 and 0 <= top < bottom <= 720, found
+        assert found["font"] == font and found["wrapped"] == 0, found  # a number on one line
+    finally:
+        box.dispatch_event("click")
+        session.set_controllers(paper_three)
