@@ -32,7 +32,6 @@ from sims import SimulationConfig, SimulationResult
 from sims.batch import runner as batch_runner
 from sims.batch import warm_up as batch_warm_up
 from sims.batch.runner import BatchRun
-from sims.controllers import controller
 from sims.metric_table import COLUMNS
 from sims.result import CANCELLED
 from sims.study.sweep import result_row
@@ -146,17 +145,16 @@ _locks_lock = threading.Lock()
 
 
 def load_batch_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> None:
-    """Load the batch kernel of `config`'s law into this process. A built-in law's that is
-    not in numba's cache is compiled by a child process first (`sims.batch.warm_up`: the
-    compiler would stall the tabs), unless `stopped()` turns True meanwhile; a user law's
-    is compiled here (its generated kernel lives in this process's law set)."""
+    """Load the batch kernel of `config`'s law into this process. One that is not in
+    numba's cache is compiled by a child process first (`sims.batch.warm_up`, with the user
+    laws loaded here: the compiler would stall the tabs), unless `stopped()` turns True
+    meanwhile."""
     if batch_runner.kernel_loaded(config):
         return
     with _locks_lock:
         lock = _kernel_locks.setdefault(config.controller, threading.Lock())
     with lock:  # two blocks of one law: the second waits for the first's compile
-        if (not batch_runner.kernel_loaded(config) and not batch_runner.kernel_cached(config)
-                and controller(config.controller).user_law is None):  # fmt: skip
+        if not batch_runner.kernel_loaded(config) and not batch_runner.kernel_cached(config):
             batch_warm_up.compile_in_child([config.controller], stop=stopped)
         if not stopped():
             batch_runner.load_kernel(config)

@@ -78,7 +78,7 @@ class KernelWarmUp:
 
     def __init__(self, child_command: Sequence[str] | None = None,
                  cached: Callable[[], bool] = kernel_cached):
-        self._child_command = list(child_command or (*CHILD_COMMAND, *_law_files()))
+        self._child_command = list(child_command or (*CHILD_COMMAND, *loaded_law_files()))
         self._child: subprocess.Popen | None = None
         self._closed = False
         self._lock = threading.Lock()  # guards _child and _closed
@@ -138,8 +138,8 @@ class KernelWarmUp:
         return True
 
 
-def _law_files() -> tuple[str, ...]:
-    """The files of the user laws loaded here, for the child to load them too."""
+def loaded_law_files() -> tuple[str, ...]:
+    """The files of the user laws loaded here, for a child process to load them too."""
     laws = sys.modules.get("sims.laws")  # imported only when a law was loaded
     return tuple(os.path.abspath(law.path) for law in laws.loaded()) if laws else ()
 

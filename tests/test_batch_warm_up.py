@@ -17,6 +17,7 @@ from sims.presets import paper_case_1
 from tests.user_laws import EXAMPLES, laws_loaded_here
 
 CTPD = paper_case_1().with_values({"controller": "ctpd"})
+REAL_COMPILE_IN_CHILD = warm_up.compile_in_child
 
 
 def test_the_warm_up_runs_a_batch_of_each_law_and_refuses_an_unknown_name(capsys):
@@ -72,9 +73,39 @@ def test_a_stopped_load_loads_nothing_here(recorded):
     assert ("here", "ctpd") not in recorded
 
 
-def test_a_user_laws_kernel_is_compiled_here(recorded):
+def test_a_user_laws_kernel_is_left_to_a_child_that_loads_the_law_file(recorded,
+                                                                      monkeypatch):
+    commands = []
+
+    class Child:  # what Popen gives: a child that has exited
+        returncode = 0
+
+        def __init__(self, command, **options):
+            commands.append(command)
+
+        def poll(self):
+            return 0
+
+        def communicate(self):
+            return b"", b""
+
+    monkeypatch.setattr(warm_up, "compile_in_child", REAL_COMPILE_IN_CHILD)
+    monkeypatch.setattr(warm_up.subprocess, "Popen", Child)
     with laws_loaded_here():
         name = sims.laws.load_law(EXAMPLES / "ismc.py").name
         background.load_batch_kernel(paper_case_1().with_values({"controller": name}),
                                      stopped=lambda: False)
+    assert commands == [[sys.executable, "-m", "sims.batch.warm_up", "--math", "vector",
+                         "--law", str(EXAMPLES / "ismc.py"), "--laws", name]]
     assert recorded == [("here", name)]
+
+
+def test_the_warm_up_loads_a_law_file_and_compiles_its_kernel(capsys):
+    # The child's command line, run here: the law set's kernel (cached by the user-law
+    # batch tests before; else compiled now).
+    with laws_loaded_here():
+        assert warm_up.main(["--law", str(EXAMPLES / "ismc.py"), "--laws", "ismc"]) == 0
+        assert runner.kernel_cached(paper_case_1().with_values({"controller": "ismc"}))
+    assert capsys.readouterr().out.startswith("batch kernel ismc (vector): ")
+    assert warm_up.main(["--law", str(EXAMPLES / "missing.py")]) == 2
+    assert capsys.readouterr().err.startswith("error: --law: ")

@@ -300,10 +300,8 @@ def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
 
 
 def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
-    """Whether numba's disk cache holds the batch kernel of `config`'s built-in law for this
-    CPU (its index, as numba reads it: not public API); False for a user law."""
-    if controller(config.controller).user_law is not None:
-        return False
+    """Whether numba's disk cache holds the batch kernel of `config`'s law for this CPU (its
+    index, as numba reads it: not public API); for a user law, its law set's kernel."""
     kernel = _kernel(math, config.controller)
     try:
         index = kernel.advance._cache._cache_file._load_index()

@@ -6,12 +6,14 @@ this 2-core machine, once per install). CI runs it beside the tests, on the seco
     python -m sims.batch.warm_up                 # the vector math, every controller
     python -m sims.batch.warm_up --math vector,libm
     python -m sims.batch.warm_up --laws antsmc,smc
+    python -m sims.batch.warm_up --law examples/ismc.py --laws ismc   # a user law
 
-The dashboard runs it as a child process for a built-in law whose kernel is not in the
-cache (`compile_in_child`): numba's compiler holds the GIL for much of a compile, so in the
-server its tabs stalled (a 27 s compile of SMC's kernel beside a thread ticking every 10 ms:
-17 stalls over 0.2 s, the longest 0.64 s, 7.6 s in all), where loading the compiled kernel
-from the cache afterwards takes 0.7 s without a stall over 0.05 s.
+The dashboard runs it as a child process for a law whose kernel is not in the cache
+(`compile_in_child`, with the files of the user laws it has loaded): numba's compiler holds
+the GIL for much of a compile, so in the server its tabs stalled (a 27 s compile of SMC's
+kernel beside a thread ticking every 10 ms: 17 stalls over 0.2 s, the longest 0.64 s, 7.6 s
+in all), where loading the compiled kernel from the cache afterwards takes 0.7 s without a
+stall over 0.05 s.
 """
 
 from __future__ import annotations
@@ -24,9 +26,13 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from sims import controllers
 from sims.batch.runner import MATHS, run_batch
+from sims.cli.base_flags import load_laws
 from sims.controllers import ALL_CONTROLLERS
+from sims.parameters import ConfigError
 from sims.presets import paper_case_1
+from sims.warm_up import loaded_law_files
 
 PLANTS, DURATION = 2, 0.01  # s: the compile is what takes the time
 CHILD_TIMEOUT_S = 600.0
@@ -38,11 +44,12 @@ log = logging.getLogger(__name__)
 
 def compile_in_child(names: Sequence[str], math: str = "vector",
                      stop: Callable[[], bool] = lambda: False) -> bool:
-    """Compile the batch kernels of the built-in laws `names` into the disk cache in a child
-    process (`python -m sims.batch.warm_up`); True if it did. On a failure, a timeout
-    (CHILD_TIMEOUT_S) or `stop()` turning True the child is ended and the caller compiles
-    (or gives up) itself; a failure is logged."""
-    command = [sys.executable, "-m", "sims.batch.warm_up", "--math", math,
+    """Compile the batch kernels of the laws `names` into the disk cache in a child process
+    (`python -m sims.batch.warm_up`, which loads the user laws loaded here first); True if
+    it did. On a failure, a timeout (CHILD_TIMEOUT_S) or `stop()` turning True the child is
+    ended and the caller compiles (or gives up) itself; a failure is logged."""
+    laws = [argument for path in loaded_law_files() for argument in ("--law", path)]
+    command = [sys.executable, "-m", "sims.batch.warm_up", "--math", math, *laws,
                "--laws", ",".join(names)]  # fmt: skip
     child = subprocess.Popen(command, cwd=_PACKAGE_ROOT, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE)  # fmt: skip
@@ -81,11 +88,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--math", default="vector",
                         help=f"comma-separated, of {', '.join(MATHS)} (default vector)")
+    parser.add_argument("--law", action="append", default=[], metavar="FILE",
+                        help="a user law's file to load first (repeatable)")
     parser.add_argument("--laws", default=",".join(ALL_CONTROLLERS),
-                        help="comma-separated built-in laws (default all)")
+                        help="comma-separated laws (default the built-ins)")
     args = parser.parse_args(argv)
+    try:
+        load_laws(args.law)
+    except ConfigError as error:  # a LawError too
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     chosen = {}
-    for flag, text, known in (("math", args.math, MATHS), ("laws", args.laws, ALL_CONTROLLERS)):
+    for flag, text, known in (("math", args.math, MATHS),
+                              ("laws", args.laws, controllers.ALL_CONTROLLERS)):
         chosen[flag] = [name.strip() for name in text.split(",") if name.strip()]
         if not chosen[flag] or any(name not in known for name in chosen[flag]):
             print(f"error: --{flag}: must be a comma-separated list of {', '.join(known)}, "
