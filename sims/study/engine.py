@@ -14,8 +14,10 @@ Where the work runs:
 - `client=`: a `distributed.Client` the caller owns (and closes).
 
 Items are bundled into chunks whose estimated cost (the caller's weight per item, e.g.
-RK4 steps, times the seconds per weight measured on the tasks finished so far) is about
-TASK_SECONDS, smaller towards the end so the workers finish together. At most
+RK4 steps, times the seconds per weight measured on the tasks finished so far, or the
+caller's first guess) is about TASK_SECONDS; the first tasks in flight share the whole
+equally, later ones shrink towards the end so the workers finish together, and a caller
+may ask for chunks of whole granules (the batch kernel's: 8 runs). At most
 IN_FLIGHT_PER_THREAD tasks per worker thread are submitted at once. A worker that dies
 is Dask's business: the scheduler reruns its tasks on another worker (up to
 `distributed.scheduler.allowed-failures` times), and each chunk's result is taken once.
@@ -242,8 +244,8 @@ def run_chunks(
             finish (not in order).
         client, scheduler: where to run (see the module docstring).
         task_seconds: the target duration of a task.
-        granule: items a chunk holds a whole multiple of, but the last: the batch kernel's
-            block of runs, which steps a multiple of 8 runs at the cost of one.
+        granule: chunks (but the last) hold a whole multiple of this many items: the
+            batch kernel's vector width, its loops stepping 8 runs a turn.
         initial_seconds_per_weight: the guess that sizes the first chunks, before any ends.
 
     Raises:
