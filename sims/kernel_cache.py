@@ -58,3 +58,15 @@ def cover(modules: tuple[ModuleType, ...]) -> int:
                     cache_file._source_stamp = _Keyed((stamp, digest))
                     stamped += 1
     return stamped
+
+
+def cached_signatures(dispatcher: Dispatcher) -> list[tuple]:
+    """The signatures numba's disk cache holds for `dispatcher` compiled for this CPU (its
+    index, checked against the source stamp and numba's version as numba does; not public
+    API): [] when there are none or the cache cannot be read."""
+    try:
+        index = dispatcher._cache._cache_file._load_index()
+        magic = dispatcher.targetctx.codegen().magic_tuple()
+    except AttributeError:
+        return []
+    return [key[0] for key in index if key[1] == magic]

@@ -29,7 +29,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
-from sims import compile_wait, integrator
+from sims import compile_wait, integrator, kernel_cache
 from sims.config import SimulationConfig
 from sims.simulation import simulate
 
@@ -55,10 +55,7 @@ class WarmUp:
 
 def kernel_cached() -> bool:
     """Whether numba's cache holds the kernel compiled from the current source."""
-    try:  # numba's own index check (source stamp, numba version); not public API
-        return bool(integrator.run_steps._cache._cache_file._load_index())
-    except AttributeError:
-        return False
+    return bool(kernel_cache.cached_signatures(integrator.run_steps))
 
 
 def load_here() -> str:

@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from sims import trajectories
+from sims import kernel_cache, trajectories
 from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
@@ -300,19 +300,15 @@ def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
 
 
 def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
-    """Whether numba's disk cache holds the batch kernel of `config`'s law for this CPU (its
-    index, as numba reads it: not public API); for a user law, its law set's kernel."""
+    """Whether numba's disk cache holds the batch kernel of `config`'s law for this CPU
+    (`sims.kernel_cache.cached_signatures`); for a user law, its law set's kernel."""
     kernel = _kernel(math, config.controller)
-    try:
-        index = kernel.advance._cache._cache_file._load_index()
-        magic = kernel.advance.targetctx.codegen().magic_tuple()
-    except AttributeError:
-        return False
+    signatures = kernel_cache.cached_signatures(kernel.advance)
+    if not kernel.laws.VECTOR:  # one compile serves every law
+        return bool(signatures)
     code = controller(config.controller).code
-    return any(key[1] == magic and (not kernel.laws.VECTOR
-                                    or getattr(key[0][_CONTROLLER_ARGUMENT], "literal_value",
-                                               None) == code)
-               for key in index)  # fmt: skip
+    return any(getattr(signature[_CONTROLLER_ARGUMENT], "literal_value", None) == code
+               for signature in signatures)
 
 
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
