@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from pathlib import Path
 from types import ModuleType
 
-from sims.batch import generate
+from sims import kernel_cache
+from sims.batch import generate, libm_laws, vector_math
+from sims.batch import kernel as batch_kernel
 from sims.laws import kernel_module, registry
 
-HERE = Path(__file__).parent
 # What the generated modules compile from beyond the scalar kernel's sources.
-BATCH_SOURCES = ("kernel.py", "libm_laws.py", "vector_math.py", "generate.py", "user_laws.py")
+BATCH_SOURCES = (batch_kernel, libm_laws, vector_math, generate, sys.modules[__name__])
 
 _kernels: dict[str, ModuleType] = {}  # by module name
 
@@ -45,14 +45,8 @@ def laws_text(dispatch_module: str) -> str:
     ])
 
 
-def _batch_digest() -> str:
-    digest = hashlib.sha256()
-    for name in BATCH_SOURCES:
-        digest.update((HERE / name).read_bytes())
-    return digest.hexdigest()
-
-
-_BATCH_DIGEST = _batch_digest()  # at import, as kernel_module's (see there)
+# As this process read them (`sims.kernel_cache`), as kernel_module's digest.
+_BATCH_DIGEST = kernel_cache.sources_digest(BATCH_SOURCES)
 
 
 def kernel() -> ModuleType:
