@@ -25,6 +25,7 @@ from sims.batch.vector_math import (
     minimum,
     select,
     sig,
+    sign,
     sin,
     terminal_terms,
 )
@@ -43,15 +44,10 @@ _OPTIONS = {"cache": True, "fastmath": FLAGS, "error_model": "numpy", "inline": 
 
 
 @njit(**_OPTIONS)
-def _sign(x: float) -> float:
-    return select(x > 0.0, 1.0, select(x < 0.0, -1.0, 0.0))
-
-
-@njit(**_OPTIONS)
 def switch(s: float, case: int, eps: float) -> float:
     """sign(s) (Case 1) or sat(s / eps*) (Case 2), branch-free."""
     saturated = minimum(1.0, maximum(-1.0, s / eps))
-    return select(case == SIGN, _sign(s), saturated)
+    return select(case == SIGN, sign(s), saturated)
 
 
 @njit(**_OPTIONS)
@@ -116,9 +112,9 @@ def dynamics(q: Vec, qd: Vec, k: tuple[float, ...]) -> tuple[Sym, Vec]:
 def friction_torque(qd: Vec, scale: float) -> Vec:
     """`sims.robots.puma560.friction.friction_torque` with the vector sin."""
     return (
-        scale * (VISCOUS[0] * qd[0] + COULOMB[0] * _sign(qd[0]) + DISTURBANCE[0] * sin(qd[0])),
-        scale * (VISCOUS[1] * qd[1] + COULOMB[1] * _sign(qd[1]) + DISTURBANCE[1] * sin(qd[1])),
-        scale * (VISCOUS[2] * qd[2] + COULOMB[2] * _sign(qd[2]) + DISTURBANCE[2] * sin(qd[2])),
+        scale * (VISCOUS[0] * qd[0] + COULOMB[0] * sign(qd[0]) + DISTURBANCE[0] * sin(qd[0])),
+        scale * (VISCOUS[1] * qd[1] + COULOMB[1] * sign(qd[1]) + DISTURBANCE[1] * sin(qd[1])),
+        scale * (VISCOUS[2] * qd[2] + COULOMB[2] * sign(qd[2]) + DISTURBANCE[2] * sin(qd[2])),
     )
 
 

@@ -243,20 +243,21 @@ def minimum(a: float, b: float) -> float:
 
 
 @njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
-def _sign(x: float) -> float:
+def sign(x: float) -> float:
+    """sign(x) as selects (1, -1, or 0 at 0 and for NaN)."""
     return select(x > 0.0, 1.0, select(x < 0.0, -1.0, 0.0))
 
 
 @njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
 def sig(x: float, exponent: float) -> float:
     """sig(x)^a = |x|^a sign(x) (0 at 0), as `sims.controllers.switching.sig`."""
-    return _sign(x) * exp(exponent * log(np.abs(x)))
+    return sign(x) * exp(exponent * log(np.abs(x)))
 
 
 @njit(cache=True, fastmath=MATH_FLAGS, error_model="numpy", inline="always")
 def terminal_terms(ed: float, exponent: float) -> tuple[float, float]:
     """sig(e')^a and sig(e')^(2 - a), sharing log|e'|, as the NTSMC's."""
-    sign, log_magnitude = _sign(ed), log(np.abs(ed))
-    return (sign * exp(exponent * log_magnitude),
-            sign * exp((2.0 - exponent) * log_magnitude))  # fmt: skip
+    sign_ed, log_magnitude = sign(ed), log(np.abs(ed))
+    return (sign_ed * exp(exponent * log_magnitude),
+            sign_ed * exp((2.0 - exponent) * log_magnitude))  # fmt: skip
 
