@@ -20,7 +20,7 @@ worst columns and the diverged share (`sims.study.sweep_table.summary_table`, of
 plant's `result_row`). The bands fill in as blocks finish; any newer change of the
 settings stops the Monte Carlo (within a chunk), and the next nominal result starts it
 again. 200 plants of each of the paper's three controllers, 20 s of Case 1, are shown
-2.3-3 s after the nominal result with the arm playing on the shared 2-core machine (10-19 s
+2.0-2.7 s after the nominal result with the arm playing on the shared 2-core machine (10-19 s
 plant by plant on the scalar kernel; `python -m bench.bands_latency`, docs/batch.md,
 "The dashboard's bands").
 
