@@ -49,8 +49,7 @@ PRESENTER_CSS = """<style id="presenter-style">
 #metrics-table td:first-child, #metrics-table td.number { white-space: nowrap; }
 /* Four or five controllers: smaller, closer cells, so that the table keeps to the panel. */
 .metrics-block:has(#metrics-table th:nth-child(5)) { font-size: 13px !important; }
-.metrics-block:has(#metrics-table th:nth-child(6)) { font-size: 12px !important;
-                                                   padding-right: 0 !important; }
+.metrics-block:has(#metrics-table th:nth-child(6)) { font-size: 11.5px !important; }
 #metrics-table:has(th:nth-child(5)) :is(td, th) { padding: 0 2px !important; }
 #metrics-table:has(th:nth-child(6)) :is(td, th) { padding: 0 1px !important; }
 #sim-status { font-size: 17px !important; }

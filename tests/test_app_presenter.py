@@ -182,7 +182,7 @@ def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 @pytest.mark.parametrize("controllers, font", [(ALL_CONTROLLERS[:4], 13),
-                                               (ALL_CONTROLLERS, 12)])
+                                               (ALL_CONTROLLERS, 11.5)])
 def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel(
         page_1280x720, controllers, font):
     # At 15 px five controllers' table was 599 px wide in the 440 px panel: it scrolled
@@ -207,6 +207,8 @@ def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel
             const r = table.getBoundingClientRect(), block = table.closest('.metrics-block');
             return {box: [r.left, r.top, r.right, r.bottom], scrolled: [scrollX, scrollY],
                     overflow: block.scrollWidth - block.clientWidth,
+                    // the block's right padding: where the panel's scrollbar lies over it
+                    margin: block.getBoundingClientRect().right - r.right,
                     font: parseFloat(getComputedStyle(table).fontSize),
                     wrapped: [...table.querySelectorAll('td.number')].filter(c => {
                         const text = document.createRange();
@@ -217,6 +219,7 @@ def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel
         page.screenshot(path=OUTPUT / f"presenter_1280x720_{len(controllers)}.png")
         left, top, right, bottom = found["box"]
         assert found["scrolled"] == [0, 0] and found["overflow"] <= 0, found
+        assert found["margin"] >= 12, found  # the numbers clear of the scrollbar
         assert 0 <= left < right <= 1280 and 0 <= top < bottom <= 720, found
         assert found["font"] == font and found["wrapped"] == 0, found  # a number on one line
     finally:
