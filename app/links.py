@@ -17,7 +17,9 @@ is still carried to within 5e-5 of itself. Without them every number is written 
 
 The view rides along under `view.` keys, written only where it differs from the default
 view: `view.plot=error&view.log=true&view.presenter=true&view.span=2,5` (the plot, the
-log |e| box, presenter mode and the time span a claim is shown over). So does the tab's
+log |e| box, presenter mode and the time span a claim is shown over), and
+`view.arms=side&view.magnify=1000` (the "Compare arms" folder: the arms side by side, the
+error magnified 1000 times; `app.teach.ArmsView`). So does the tab's
 set of controllers, only when it differs from the paper's three:
 `controllers=antsmc,ntsmc` (in `sims.controllers.TABLE`'s order). A bad view key never
 spoils the settings: `parse_view` says what it skipped.
@@ -28,7 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import unquote
 
@@ -38,6 +40,8 @@ from sims.parameters import parameter
 
 from . import limits
 from .plots import EVERY_CONTROLLER, QUANTITIES, View
+from .scene import ONE_ARM, SIDE_BY_SIDE
+from .teach import MAGNIFICATIONS, ArmsView
 
 PRESET_KEY = "preset"
 SIGNIFICANT_DIGITS = 5  # a shortened number keeps at least these (within 5e-5 of it)
@@ -45,6 +49,7 @@ VIEW_PREFIX = "view."
 CONTROLLERS_KEY = "controllers"  # the tab's set of controllers (a `View` field)
 # The plot's name in a link: the first word of its button, lower case ("Gain Ψ̂": gain).
 PLOT_NAMES = {title.split()[0].lower(): title for title in QUANTITIES}
+ARMS_NAMES = {"one": ONE_ARM, "side": SIDE_BY_SIDE}  # the arms' layout in a link
 MAX_QUERY_CHARS = 8192  # every parameter changed takes about 1.5 kB
 # Search parameters viser 1.1's client reads itself (client/src: App.tsx, GuiState.ts,
 # DevSettingsStore.ts, CameraControls.tsx, SearchParamsUtils.ts).
@@ -86,14 +91,21 @@ def _preset(name: str) -> SimulationConfig:
     return sims.preset(name)
 
 
-def nearest_preset(config: SimulationConfig) -> str:
-    """The preset from which `config` differs in the fewest settings (the first such one
-    in `sims.PRESETS` order)."""
-    return min(PRESETS, key=lambda name: len(differences(config, _preset(name))))
+def nearest_preset(config: SimulationConfig, preferred: str | None = None) -> str:
+    """The preset from which `config` differs in the fewest settings: `preferred` when it
+    is one such (the preset box keeps its preset on a tie), else the first in
+    `sims.PRESETS` order."""
+    def distance(name: str) -> int:
+        return len(differences(config, _preset(name)))
+
+    nearest = min(PRESETS, key=distance)
+    if preferred in PRESETS and distance(preferred) == distance(nearest):
+        return preferred
+    return nearest
 
 
 def query_of(config: SimulationConfig, preset: str | None = None, *,
-             view: View | None = None,
+             view: View | None = None, arms: ArmsView | None = None,
              decimals: Callable[[str], int | None] | None = None) -> str:
     """The query string (without "?") of `config`: the preset, then every setting that
     differs from it, then the view's keys.
@@ -102,6 +114,8 @@ def query_of(config: SimulationConfig, preset: str | None = None, *,
         config: the settings to put in the link.
         preset: the preset to start from; None: the nearest one.
         view: the view to put in the link too (its fields that differ from `View()`).
+        arms: what the "Compare arms" folder shows, in the link too (where it differs
+            from `ArmsView()`).
         decimals: the decimals the widget of a parameter shows (None: unknown); with
             it, numbers are shortened (see the module docstring), else written exactly.
 
@@ -114,6 +128,8 @@ def query_of(config: SimulationConfig, preset: str | None = None, *,
         f"{key}={format_value(value, None if decimals is None else decimals(key))}"
         for key, value in changed.items()]
     if view is not None and (written := view_query(view)):
+        parts.append(written)
+    if arms is not None and (written := arms_query(arms)):
         parts.append(written)
     return "&".join(parts)
 
@@ -177,26 +193,44 @@ def view_query(view: View) -> str:
     return "&".join(parts)
 
 
+def arms_query(arms: ArmsView) -> str:
+    """The arms' keys of a link: the fields of `arms` that differ from `ArmsView()` (""
+    when none do)."""
+    default, parts = ArmsView(), []
+    if arms.layout != default.layout:
+        name = next(word for word, layout in ARMS_NAMES.items() if layout == arms.layout)
+        parts.append(f"{VIEW_PREFIX}arms={name}")
+    if arms.magnification != default.magnification:
+        parts.append(f"{VIEW_PREFIX}magnify={arms.magnification}")
+    return "&".join(parts)
+
+
 @dataclass(frozen=True)
 class ViewLink:
-    """What a link asks of the view: `changes` as `View` fields (only those it gives and
-    that are valid), and one line per view key it skipped."""
+    """What a link asks of the view: `changes` as `View` fields and `arms` as `ArmsView`
+    fields (only those it gives and that are valid), and one line per view key it
+    skipped."""
 
     changes: dict[str, Any]
     problems: tuple[str, ...]
+    arms: dict[str, Any] = field(default_factory=dict)
 
 
 def parse_view(query: str) -> ViewLink:
     """The view a link's query asks for; bad view keys are skipped, each with a reason
     (the settings of the link are `parse_query`'s)."""
-    readers: dict[str, tuple[str, Callable[[str], Any]]] = {
-        "plot": ("quantity", _plot), "log": ("log_error", _flag),
-        "presenter": ("presenter", _flag), "span": ("time_range", _span)}
-    changes: dict[str, Any] = {}
+    # Each view key: what it sets ("view": a `View` field, "arms": an `ArmsView` field),
+    # the field, and the reader of its text.
+    readers: dict[str, tuple[str, str, Callable[[str], Any]]] = {
+        "plot": ("view", "quantity", _plot), "log": ("view", "log_error", _flag),
+        "presenter": ("view", "presenter", _flag), "span": ("view", "time_range", _span),
+        "arms": ("arms", "layout", _arms_layout),
+        "magnify": ("arms", "magnification", _magnification)}
+    found: dict[str, dict[str, Any]] = {"view": {}, "arms": {}}
     problems: list[str] = []
     for key, text in _pairs(query):
         if key == CONTROLLERS_KEY:
-            reader = ("controllers", controller_set)
+            reader = ("view", "controllers", controller_set)
         elif not key.startswith(VIEW_PREFIX):
             continue
         else:
@@ -205,15 +239,15 @@ def parse_view(query: str) -> ViewLink:
             problems.append(f"{key}: unknown view key (known: "
                             f"{', '.join(VIEW_PREFIX + name for name in readers)})")
             continue
-        field, read = reader
-        if field in changes:
+        target, name, read = reader
+        if name in found[target]:
             problems.append(f"{key}: is given twice in the link")
             continue
         try:
-            changes[field] = read(text)
+            found[target][name] = read(text)
         except ValueError as error:
             problems.append(f"{key}: {error}, got {text!r}")
-    return ViewLink(changes, tuple(problems))
+    return ViewLink(found["view"], tuple(problems), found["arms"])
 
 
 def controller_set(text: str) -> tuple[str, ...]:
@@ -242,6 +276,18 @@ def _flag(text: str) -> bool:
     if text.lower() not in ("true", "false"):
         raise ValueError("must be true or false")
     return text.lower() == "true"
+
+
+def _arms_layout(text: str) -> str:
+    if text.lower() not in ARMS_NAMES:
+        raise ValueError(f"must be one of {', '.join(ARMS_NAMES)}")
+    return ARMS_NAMES[text.lower()]
+
+
+def _magnification(text: str) -> int:
+    if text not in {str(k) for k in MAGNIFICATIONS}:
+        raise ValueError(f"must be one of {', '.join(map(str, MAGNIFICATIONS))}")
+    return int(text)
 
 
 def _span(text: str) -> tuple[float, float]:

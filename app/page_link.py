@@ -17,10 +17,10 @@ clipboard takes writes only during a user's gesture; where `navigator.clipboard`
 missing (plain http from another machine) it falls back to `document.execCommand`.
 
 Threads: `read_page_url` blocks its caller (viser's connect thread) for one round trip.
-`PageLink.show` and `show_view` may be called from any thread; the address bar is
-rewritten from the clock's thread, at most every `ADDRESS_UPDATE_S`, always with the
-latest settings and view (Chromium ignores `history.replaceState` beyond about 200 calls
-in 10 s).
+`PageLink.show`, `show_view` and `show_arms` may be called from any thread; the address
+bar is rewritten from the clock's thread, at most every `ADDRESS_UPDATE_S`, always with
+the latest settings and view (Chromium ignores `history.replaceState` beyond about 200
+calls in 10 s).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from sims import SimulationConfig
 
 from .links import query_of, query_part, viser_query
 from .plots import View
+from .teach import ArmsView
 from .viser_compat import run_script
 
 log = logging.getLogger(__name__)
@@ -114,21 +115,25 @@ class PageLink:
         decimals: the decimals the widget of a parameter shows (`widget_decimals`): the
             link's numbers are written as short as the widgets allow (`app.links`).
             Not called before the first `show`, which may come before the widgets.
+        preset: the preset a link of a config starts from (the one the tab's preset box
+            says, `PresetsAndFiles.preset_for`); None: the nearest (`app.links`).
     """
 
     def __init__(self, gui, client, config: SimulationConfig, *,
                  call_later: Callable[[float, Callable[[], None]], None],
                  page_url: str | None = None,
-                 decimals: Callable[[str], int | None] | None = None):
+                 decimals: Callable[[str], int | None] | None = None,
+                 preset: Callable[[SimulationConfig], str] | None = None):
         self._client = client
         self._call_later = call_later
         self._decimals = decimals
+        self._preset = preset or (lambda _config: None)
         # Only an address that was read is rewritten (and keeps viser's parameters).
         self._tracks_address = page_url is not None
         self._kept = viser_query(query_part(page_url or ""))
         self._lock = threading.Lock()  # guards the fields below
-        self._config, self._view = config, View()
-        self.query = query_of(config)
+        self._config, self._view, self._arms = config, View(), ArmsView()
+        self.query = query_of(config, self._preset(config))
         self._refresh_due = False  # a refresh is scheduled
         self._address_shown: str | None = None  # the query last put in the address bar
         self._closed = False
@@ -142,14 +147,23 @@ class PageLink:
         """`view` is shown: the link carries it too."""
         self._follow(view=view)
 
+    def show_arms(self, arms: ArmsView) -> None:
+        """The arms show `arms` (the "Compare arms" folder): the link carries it too."""
+        self._follow(arms=arms)
+
+    def _query(self) -> str:
+        """Under `_lock`: the link of the settings, view and arms shown."""
+        return query_of(self._config, self._preset(self._config), view=self._view,
+                        arms=self._arms, decimals=self._decimals)
+
     def _follow(self, **changes) -> None:
         with self._lock:
-            config = changes.get("config", self._config)
-            view = changes.get("view", self._view)
-            if self._closed or (config, view) == (self._config, self._view):
+            shown = (changes.get("config", self._config), changes.get("view", self._view),
+                     changes.get("arms", self._arms))
+            if self._closed or shown == (self._config, self._view, self._arms):
                 return
-            self._config, self._view = config, view
-            query = query_of(self._config, view=self._view, decimals=self._decimals)
+            self._config, self._view, self._arms = shown
+            query = self._query()
             if query != self.query:
                 self.query = query
                 self._html.content = self._content()
@@ -160,13 +174,13 @@ class PageLink:
             self._call_later(ADDRESS_UPDATE_S, self._refresh)
 
     def _refresh(self) -> None:
-        """The clock's thread: the link of the latest settings and view, as the widgets
-        now show them, in the control and the address bar."""
+        """The clock's thread: the link of the latest settings, view and arms, as the
+        widgets now show them, in the control and the address bar."""
         with self._lock:
             self._refresh_due = False
             if self._closed:
                 return
-            query = query_of(self._config, view=self._view, decimals=self._decimals)
+            query = self._query()
             if query != self.query:
                 self.query = query
                 self._html.content = self._content()

@@ -8,6 +8,7 @@ a thin line, and a smooth signal is drawn as itself.
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -39,9 +40,9 @@ REFERENCE_STYLE = {"width": 1.0, "dash": [16, 3, 2, 3, 2, 3]}  # thin dash-dot-d
 CURSOR_COLOR = "#7048e8"
 PRESENTER_AXIS_FONTS = {"font": "16px sans-serif", "labelFont": "bold 15px sans-serif",
                         "labelSize": 24}
-# A legend names each group of lines once (an overlay in presenter mode, a controller's
-# Monte Carlo band): uPlot gives a series' `class` to its legend row, and this style
-# hides the rows of the group's other lines. The lines stay drawn.
+# A legend names each group of lines once (a controller's Monte Carlo band): uPlot gives
+# a series' `class` to its legend row, and this style hides the rows of the group's other
+# lines. The lines stay drawn.
 UNLISTED = "legend-unlisted"
 LEGEND_CSS = f"<style>.uplot .u-legend .{UNLISTED} {{ display: none !important; }}</style>"
 
@@ -153,7 +154,6 @@ def chart_data(
                                   "width": 1.2, "alpha": 0.6})
             for i, o in enumerate(overlays)]
     for runs_of, overlay, style in [*runs, (results, "", {"width": 1.2})]:
-        listed = 0
         for name in DRAW_ORDER:
             result = runs_of.get(name)
             if name not in view.visible or name not in view.controllers or result is None:
@@ -162,13 +162,9 @@ def chart_data(
             if values is None:
                 continue
             data.append(decimated(result, view.quantity, values))
-            line = {"label": f"{overlay} · {name.upper()}" if overlay else name.upper(),
-                    "stroke": COLORS[name], "spanGaps": True, "points": {"show": False},
-                    **style}
-            if overlay and view.presenter:  # one legend entry per overlay: fewer lines
-                line = {**line, "label": overlay} if listed == 0 else unlisted(line)
-            listed += 1
-            series.append(line)
+            series.append({"label": f"{overlay} · {name.upper()}" if overlay else name.upper(),
+                           "stroke": COLORS[name], "spanGaps": True,
+                           "points": {"show": False}, **style})
     if log:
         data, series = _with_references(data, series, longest.config.case, view)
     return tuple(data), tuple(series)
@@ -192,17 +188,82 @@ def _with_references(data: list[np.ndarray], series: list[dict], case: str,
     return data[:1] + levels + data[1:], series[:1] + styles + series[1:]
 
 
-def chart_axes(view: View, joint: int, cursor_time: float | None) -> tuple[dict, ...]:
-    """x axis, y axis with the unit, and a third axis whose only grid line is the
-    playback cursor (None: no cursor). Axes are options: changing them makes the browser
-    rebuild the chart, so the cursor is only placed while the playback is paused."""
+PRESENTER_Y_TICKS = 3  # at most, on a presenter chart's 54 px of y axis at 16 px type
+Y_PAD = 0.05  # of the values' span, above and below them, on a presenter chart
+
+
+@dataclass(frozen=True)
+class YTicks:
+    """A y axis of round ticks chosen here (presenter mode: uPlot's own often labels a
+    short chart's axis once): the scale's range, the tick values and their labels."""
+
+    range: tuple[float, float]
+    values: tuple[float, ...]
+    labels: tuple[str, ...]
+
+
+def presenter_y_ticks(series: Sequence[np.ndarray]) -> YTicks | None:
+    """Two or three round ticks (1, 2 or 5 times a power of ten, or twice that) inside
+    the span of the values, padded by `Y_PAD`; None when no value is finite."""
+    finite = [v[np.isfinite(v)] for v in map(np.asarray, series)]
+    values = np.concatenate([v for v in finite if v.size] or [np.empty(0)])
+    if not values.size:
+        return None
+    low, high = float(values.min()), float(values.max())
+    if high - low <= 1e-12 * max(abs(low), abs(high), 1e-300):
+        half = abs(high) * 0.1 or 1.0
+        low, high = low - half, high + half
+    pad = Y_PAD * (high - low)
+    low, high = low - pad, high + pad
+    exponent = math.floor(math.log10(high - low))
+    for step in (m * 10.0 ** e for e in range(exponent, exponent - 3, -1) for m in (5, 2, 1)):
+        first, last = math.ceil(low / step), math.floor(high / step)
+        if last - first + 1 >= 2:
+            break
+    ticks = [k * step for k in range(first, last + 1)]
+    if len(ticks) > PRESENTER_Y_TICKS:  # four or five: every other, twice the step
+        ticks = [k * step for k in range(first, last + 1) if k % 2 == 0]
+        step *= 2
+    return YTicks((low, high), tuple(ticks), tuple(_tick_label(t, step) for t in ticks))
+
+
+def _tick_label(value: float, step: float) -> str:
+    """A tick's label with the digits its step needs: "0.25", "-5", "2e-5"."""
+    if value == 0:
+        return "0"
+    if 1e-3 <= step < 1e5:
+        digits = max(0, -math.floor(math.log10(step) + 1e-9))
+        return f"{value:.{digits}f}"
+    digits = max(0, math.floor(math.log10(abs(value))) - math.floor(math.log10(step) + 1e-9))
+    mantissa, exponent = f"{value:.{digits}e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def chart_options(view: View, joint: int, cursor_time: float | None, duration: float,
+                  data: Sequence[np.ndarray]) -> dict[str, object]:
+    """A chart's title, scales and axes for its data (x first, then every series): in
+    presenter mode its y axis carries `presenter_y_ticks` of the data."""
+    ticks = presenter_y_ticks(data[1:]) if view.presenter else None
+    return {"title": chart_title(view, joint),
+            "scales": chart_scales(duration, view.time_range,
+                                   None if ticks is None else ticks.range),
+            "axes": chart_axes(view, joint, cursor_time, ticks)}
+
+
+def chart_axes(view: View, joint: int, cursor_time: float | None,
+               y_ticks: YTicks | None = None) -> tuple[dict, ...]:
+    """x axis, y axis with the unit (and with `y_ticks` when given), and a third axis
+    whose only grid line is the playback cursor (None: no cursor). Axes are options:
+    changing them makes the browser rebuild the chart, so the cursor is only placed
+    while the playback is paused."""
     quantity = QUANTITIES[view.quantity]
     log = view.quantity == "Error" and view.log_error
     unit = f" ({quantity.unit})" if quantity.unit else ""
     symbol = f"log₁₀|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
     # A presenter chart is too short for a rotated label with its unit: the title has it.
     y_label = symbol if view.presenter else symbol + unit
-    cursor = [] if cursor_time is None else [cursor_time]
+    ticks = {} if y_ticks is None else {"splits": list(y_ticks.values),
+                                        "values": list(y_ticks.labels)}
     # uPlot draws axis text on its canvas: page CSS cannot enlarge it, these options do.
     fonts = PRESENTER_AXIS_FONTS if view.presenter else {}
     if view.presenter:
@@ -211,20 +272,29 @@ def chart_axes(view: View, joint: int, cursor_time: float | None) -> tuple[dict,
         x_size, y_size = (36 if joint == 2 else 28), 64
     return (
         {"label": "t (s)" if joint == 2 else None, "size": x_size, **fonts},
-        {"label": y_label, "size": y_size, **fonts},
-        {"scale": "x", "side": 0, "splits": cursor, "size": 2, "ticks": {"show": False},
-         "stroke": "rgba(0,0,0,0)", "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}},
+        {"label": y_label, "size": y_size, **fonts, **ticks},
+        cursor_axis(cursor_time),
     )
 
 
-def chart_scales(duration: float, time_range: tuple[float, float] | None = None) -> dict:
+def cursor_axis(cursor_time: float | None) -> dict:
+    """The axis whose only grid line is the playback cursor (None: no line)."""
+    return {"scale": "x", "side": 0, "splits": [] if cursor_time is None else [cursor_time],
+            "size": 2, "ticks": {"show": False}, "stroke": "rgba(0,0,0,0)",
+            "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}}
+
+
+def chart_scales(duration: float, time_range: tuple[float, float] | None = None,
+                 y_range: tuple[float, float] | None = None) -> dict:
     """A fixed x range, the whole run or the part of `time_range` inside it: viser then
     keeps a user's zoom across data updates (with an automatic x range it re-derives the
-    zoom from stale bounds and can show [0, 1])."""
+    zoom from stale bounds and can show [0, 1]). The y range is uPlot's own, or
+    `y_range` (that of `presenter_y_ticks`)."""
     start, end = 0.0, duration
     if time_range is not None and time_range[0] < duration:
         start, end = time_range[0], min(time_range[1], duration)
-    return {"x": {"time": False, "range": [start, end]}, "y": {"auto": True}}
+    y = {"auto": True} if y_range is None else {"auto": False, "range": list(y_range)}
+    return {"x": {"time": False, "range": [start, end]}, "y": y}
 
 
 def chart_title(view: View, joint: int) -> str:
@@ -281,12 +351,10 @@ class JointCharts:
         self._view, self._cursor_time = view, cursor_time
         for joint, handle in enumerate(self.handles):
             data, series = chart_data(results, overlays, view, joint)
+            options = chart_options(view, joint, cursor_time, _duration(results), data)
             # Options are sent only when they change: a new option object makes the
             # browser rebuild the chart, new data only redraws it.
-            for name, value in (("title", chart_title(view, joint)),
-                                ("scales", chart_scales(_duration(results), view.time_range)),
-                                ("axes", chart_axes(view, joint, cursor_time)),
-                                ("series", series)):
+            for name, value in (*options.items(), ("series", series)):
                 if getattr(handle, name) != value:
                     setattr(handle, name, value)
             handle.data = data
@@ -297,5 +365,5 @@ class JointCharts:
         if self._view is None or cursor_time == self._cursor_time:
             return
         self._cursor_time = cursor_time
-        for joint, handle in enumerate(self.handles):
-            handle.axes = chart_axes(self._view, joint, cursor_time)
+        for handle in self.handles:
+            handle.axes = (*handle.axes[:2], cursor_axis(cursor_time))

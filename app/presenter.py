@@ -13,26 +13,35 @@ What viser 1.1.1 offers, and what this uses of it:
   props of each chart handle.
 
 At a 1280x720 window the three joints' charts fill the plot panel, and the metrics
-table moves next to the status line at the top of the main panel (a copy of the table
-shown while the mode is on), so both are in view without scrolling; the arm in the
-middle gets what is left, 320 px: enough for the three arms side by side. A chart's
-title is kept to one line (`app.plots.chart_title`) and its legend names an overlay once
-(`app.plots.chart_data`), so no view grows past the window. The Paper tab's text
-(class `paper-text`) is enlarged too.
+table moves next to the status line at the top of the main panel, so both are in view
+without scrolling; the arm in the middle gets what is left, 380 px: enough for five arms
+side by side (`app.scene` frames them for a view at least half as wide as high). That
+table is the presenter's own: the worst joint's metrics by default, or one joint's, or
+every joint's ("Metrics of"), under the controllers' short names, so that five
+controllers' columns keep to the panel at 14 px (15 px for up to four). A chart's title
+is kept to one line
+(`app.plots.chart_title`), its legend names a band once (`app.robustness`) and
+each y axis carries two or three labelled ticks (`app.plots.presenter_y_ticks`), so no
+view grows past the window. The Paper tab's text (class `paper-text`) is enlarged too.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+
+from sims import SimulationResult
 
 from .plots import JointCharts
+from .summary import JOINT_CHOICES, WORST_JOINT, metrics_html
+from .viser_compat import element_id
 
 NORMAL_MAIN_PANEL_WIDTH = 384  # px: viser's "large" control width, 24 em of 16 px
-# px: 1280 - 520 - 440 leaves the 3D view 320 px, room for the three side-by-side arms
-# and their labels in `app.scene`'s camera framing (tests/test_app_fit.py checks both).
-PRESENTER_PLOT_PANEL_WIDTH = 520
-PRESENTER_MAIN_PANEL_WIDTH = 440  # px: the metrics table at 15 px, row names on one line
+# px: 1280 - 480 - 420 leaves the 3D view 380 px (372 inside the panels' scrollbars),
+# wider than half its height, as `app.scene` frames the side-by-side arms for
+# (tests/test_app_fit.py checks both).
+PRESENTER_PLOT_PANEL_WIDTH = 480
+PRESENTER_MAIN_PANEL_WIDTH = 420  # px: one joint's metrics of five controllers at 14 px
 # Canvas heights (px) of joints 1-3 that fit a 720 px window with a legend of four lines
 # (the log-error view with its reference levels, an overlay and bands): it is shown once,
 # under the first chart (the series are the same), the third chart holds the time axis
@@ -45,24 +54,43 @@ PRESENTER_CSS = """<style id="presenter-style">
                    line-height: 1.25; }
 .uplot .u-legend th, .uplot .u-legend td { padding: 0 2px !important; }
 .metrics-block { font-size: 15px !important; }
-#metrics-table td, #metrics-table th { padding: 0 5px !important; line-height: 1.25; }
-#metrics-table td:first-child, #metrics-table td.number { white-space: nowrap; }
-/* Four or five controllers: smaller, closer cells, so that the table keeps to the panel. */
-.metrics-block:has(#metrics-table th:nth-child(5)) { font-size: 13px !important; }
-.metrics-block:has(#metrics-table th:nth-child(6)) { font-size: 11.5px !important; }
-#metrics-table:has(th:nth-child(5)) :is(td, th) { padding: 0 2px !important; }
-#metrics-table:has(th:nth-child(6)) :is(td, th) { padding: 0 1px !important; }
+#metrics-table td, #metrics-table th { padding: 0 3px !important; line-height: 1.25; }
+#metrics-table td.number { white-space: nowrap; }
+/* One joint's metrics of five controllers: 14 px, so that the fifth column keeps to the
+   panel. */
+.metrics-block:has(#metrics-table:not(.every-joint) th:nth-child(6)) { font-size: 14px !important; }
+/* Every joint's metrics of four or five controllers: smaller, closer cells, so that the
+   table keeps to the panel. */
+.metrics-block:has(#metrics-table.every-joint th:nth-child(5)) { font-size: 13px !important; }
+.metrics-block:has(#metrics-table.every-joint th:nth-child(6)) { font-size: 12px !important; }
+#metrics-table.every-joint:has(th:nth-child(5)) :is(td, th) { padding: 0 2px !important; }
+#metrics-table.every-joint:has(th:nth-child(6)) :is(td, th) { padding: 0 1px !important; }
 #sim-status { font-size: 17px !important; }
 .paper-text { font-size: 15px !important; }
 </style>"""
+
+
+# Of the view's checkboxes (log |e|, show ...): three to a line, not one each, which left
+# five controllers' charts no room in 720 px. viser puts each widget's row (a Mantine
+# Flex) in a plain <div>, a child of the panel's block; `app.viser_compat.element_id`
+# names the input inside.
+CHECKBOX_CELL_CSS = (
+    'div:has(> .mantine-Flex-root [id="{id}"]) '
+    "{{ display: inline-block !important; width: 33.3% !important; vertical-align: top; }}")
+
+
+def checkbox_cells_css(checkboxes: Sequence) -> str:
+    """The style that sets these checkboxes three to a line (see `CHECKBOX_CELL_CSS`)."""
+    return "".join(CHECKBOX_CELL_CSS.format(id=element_id(box)) for box in checkboxes)
 
 
 class PresenterMode:
     """The checkbox, and what it switches: fonts, chart heights, panel widths and where
     the metrics table is shown.
 
-    Construct it in the main panel where the checkbox and the metrics copy go (under
-    the status line). Every change happens under `lock` (the session's display lock).
+    Construct it in the main panel where the checkbox, the "Metrics of" switch and the
+    presenter's metrics table go (under the status line). Every change happens under
+    `lock` (the session's display lock).
 
     Args:
         gui: the client's GUI API, at the main panel's current position.
@@ -70,27 +98,38 @@ class PresenterMode:
         plot_panel: the panel holding the charts (its width changes).
         plot_panel_width: that panel's width (px) when the mode is off.
         metrics: the metrics table of the plot panel (hidden while the mode is on).
+        results: the runs shown (None before the first), for the presenter's table.
+        checkboxes: the plot panel's view checkboxes, set three to a line.
         set_presenter: redraws the charts with `View.presenter` set to its argument.
         lock: the lock that guards the display handles.
     """
 
     def __init__(self, gui, *, charts: JointCharts, plot_panel, plot_panel_width: int,
-                 metrics, set_presenter: Callable[[bool], None], lock: threading.RLock):
+                 metrics, results: Callable[[], dict[str, SimulationResult] | None],
+                 checkboxes: Sequence = (),
+                 set_presenter: Callable[[bool], None], lock: threading.RLock):
         self._gui = gui
         self._charts = charts
         self._normal_heights = tuple(handle.height for handle in charts.handles)
         self._plot_panel = plot_panel
         self._plot_panel_width = plot_panel_width
         self._plot_metrics = metrics
+        self._results = results
         self._set_presenter = set_presenter
         self._lock = lock
         self.checkbox = gui.add_checkbox(
             "Presenter mode", False,
             hint="For a projector: larger text in the plots, the metrics and the status; "
                  "the metrics move up here, so at 1280x720 everything fits the window.")
-        self._style = gui.add_html(PRESENTER_CSS, visible=False)
+        self._style = gui.add_html(PRESENTER_CSS.replace(
+            "</style>", checkbox_cells_css(checkboxes) + "</style>"), visible=False)
+        self.joints = gui.add_dropdown(
+            "Metrics of", JOINT_CHOICES, initial_value=WORST_JOINT, visible=False,
+            hint="The table below: the worst joint's metrics (each the largest of the "
+                 "three joints), one joint's, or every joint's (smaller type).")
         self._metrics = gui.add_html("", visible=False)
         self.checkbox.on_update(lambda _: self.apply(self.checkbox.value))
+        self.joints.on_update(lambda _: self.metrics_changed())
 
     @property
     def on(self) -> bool:
@@ -108,8 +147,8 @@ class PresenterMode:
                 handle.height = height
                 # Once, without the cursor's values: one line of series names.
                 handle.legend = {"show": joint == 0, "live": False} if on else None
-            self._metrics.content = self._plot_metrics.content if on else ""
-            self._metrics.visible = on
+            self._metrics.content = self._table() if on else ""
+            self._metrics.visible = self.joints.visible = on
             self._plot_metrics.visible = not on
             self._plot_panel.set_width(PRESENTER_PLOT_PANEL_WIDTH if on
                                        else self._plot_panel_width)
@@ -118,7 +157,15 @@ class PresenterMode:
             self._set_presenter(on)
 
     def metrics_changed(self) -> None:
-        """The plot panel's metrics table has new content: the copy follows it."""
+        """New results, or another "Metrics of": the presenter's table follows."""
         with self._lock:
             if self.on:
-                self._metrics.content = self._plot_metrics.content
+                self._metrics.content = self._table()
+
+    def _table(self) -> str:
+        """The presenter's metrics table of the runs shown (the plot panel's text before
+        the first)."""
+        results = self._results()
+        if not results:
+            return self._plot_metrics.content
+        return metrics_html(results, joints=self.joints.value, compact=True)

@@ -1,6 +1,11 @@
-"""The "Presets, overlays, files" folder of one tab: the preset box (marked "modified"
-once a setting differs from its preset), "Reset to preset", "Overlay the current run",
-the download buttons (`app.downloads`) and "Load config (JSON)" (whole or partial).
+"""The "Presets, overlays, files" folder of one tab: the preset box, "Reset to preset",
+"Overlay the current run", the download buttons (`app.downloads`) and "Load config
+(JSON)" (whole or partial).
+
+The preset box says the preset the settings in force are nearest to (it keeps its own on
+a tie), marked "modified" once a setting differs from it; the tab's link starts from the
+same preset (`preset_for`). So a Case 2 Show button of the Paper tab, or the case
+switched to sat, turns the box to Case 2.
 
 Threads: viser's callback threads run the buttons; a download reads the config in force
 and the runs shown through the callables it is given (which take the session's locks).
@@ -14,6 +19,7 @@ import sims
 from sims import PRESET_TITLES, ConfigError, SimulationConfig, SimulationResult
 
 from . import downloads
+from .links import nearest_preset
 from .overlay import Overlay
 from .panel import QuietWrites
 from .view_controls import UserCallback
@@ -43,7 +49,7 @@ class PresetsAndFiles:
                  current_config: Callable[[], SimulationConfig], shown: Callable[[], Shown],
                  send: Callable[[str, bytes], None], notify: Callable[..., None]):
         self._apply_config, self._current_config, self._shown = apply_config, current_config, shown
-        self._send, self._notify = send, notify
+        self._send, self._notify, self._quiet = send, notify, quiet
         self.preset = gui.add_dropdown(
             "Preset", tuple(PRESET_TITLES.values()), initial_value=PRESET_TITLES[preset],
             hint="Choosing one applies it; later changes are yours until a reset.")
@@ -60,9 +66,18 @@ class PresetsAndFiles:
         upload = gui.add_upload_button("Load config (JSON)", mime_type="application/json")
         upload.on_upload(lambda event: self.load_config(event.target.value))
 
+    def preset_for(self, config: SimulationConfig) -> str:
+        """The preset `config` is nearest to, the box's own on a tie (`nearest_preset`)."""
+        return nearest_preset(config, self._preset_name())
+
     def mark_preset(self, config: SimulationConfig) -> None:
-        """The preset box says "modified" once a setting of `config` differs from it."""
-        label = "Preset" if config == sims.preset(self._preset_name()) else "Preset (modified)"
+        """The preset box shows the preset `config` is nearest to (`preset_for`), and says
+        "modified" once a setting of `config` differs from it."""
+        name = self.preset_for(config)
+        if self.preset.value != PRESET_TITLES[name]:
+            with self._quiet.writing():  # showing it, not applying it
+                self.preset.value = PRESET_TITLES[name]
+        label = "Preset" if config == sims.preset(name) else "Preset (modified)"
         if self.preset.label != label:
             self.preset.label = label
 

@@ -9,9 +9,10 @@ user law, docs/laws.md) run on the config the base flags describe (those of `pyt
 sims run`); the page opens offline from disk, no server needed: the arm's animation
 recorded with viser's scene serializer (the meshes once, then per frame only the
 orientations of the three actuated joints, of the arm and of a ghost at the reference, at
-`FRAME_RATE`), the run's plots as SVGs drawn by `sims.paper.figures`, the metrics, and the
-config as JSON (which the dashboard's "Load config" takes back). A diverged run exits
-with code 3 (the page is still written); bad input with code 2 and one line.
+`FRAME_RATE`), the run's plots as SVGs drawn by `sims.paper.figures` (every controller
+of the page in its colour), the metrics, and the config as JSON (which the dashboard's
+"Load config" takes back). A diverged run exits with code 3 (the page is still written);
+bad input with code 2 and one line.
 """
 
 from __future__ import annotations
@@ -28,13 +29,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from app.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
 from sims import controllers
-from sims.cli.base_flags import add_base_flags, base_config, law_files, load_laws
+from sims.cli.base_flags import add_base_flags, base_config
 from sims.cli.command import EXIT_DIVERGED, manual_parser, run_command
 from sims.config import CONTROLLER_NAMES, SimulationConfig
 from sims.controllers import CONTROLLERS
+from sims.laws import law_files, load_laws
 from sims.metric_table import comparison_rows
 from sims.paper import figures
 from sims.parameters import ConfigError
@@ -96,15 +99,23 @@ def scene_html(result: SimulationResult) -> str:
             server.stop()
 
 
-def plot_svgs(results: dict[str, SimulationResult]) -> list[str]:
-    """The case's figures (positions, |e| on a log axis, torques) as inline SVG."""
-    config = next(iter(results.values())).config
-    svgs = []
+def replay_figures(results: dict[str, SimulationResult]) -> list[Figure]:
+    """The case's figures the page shows (positions, |e| on a log axis, torques), each
+    drawing every controller of `results`."""
+    case = next(iter(results.values())).config.case
+    drawn = []
     for quantity in PLOTTED:
         variant = "log" if quantity == "errors" else ""
         spec = next(s for s in figures.FIGURES if s.quantity == quantity
-                    and s.case == config.case and s.variant == variant)
-        figure = figures.draw_figure(spec, results)
+                    and s.case == case and s.variant == variant)
+        drawn.append(figures.draw_figure(spec, results))
+    return drawn
+
+
+def plot_svgs(results: dict[str, SimulationResult]) -> list[str]:
+    """`replay_figures` as inline SVG."""
+    svgs = []
+    for figure in replay_figures(results):
         buffer = io.StringIO()
         figure.savefig(buffer, format="svg", metadata={"Date": None})
         text = buffer.getvalue()
@@ -124,13 +135,18 @@ def metrics_table(results: dict[str, SimulationResult]) -> str:
     return f'<table id="metrics"><tr><th></th>{head}</tr>{body}</table>'
 
 
+# The panel takes the right of the window and viser's page (#root: the canvas and the
+# playback bar) the rest, so the camera frames the arm in the part left free; folded
+# (a class on <body>), the page takes the whole window again.
 _STYLE = """
-#replay-panel{position:fixed;top:0;right:0;width:min(46vw,760px);height:calc(100vh - 56px);
+:root{--replay-panel:min(46vw,760px)}
+body:not(.replay-folded) #root{width:calc(100vw - var(--replay-panel))}
+#replay-panel{position:fixed;top:0;right:0;width:var(--replay-panel);height:100vh;
 overflow:auto;background:#fff;border-left:1px solid #ccc;z-index:1000;
 font:13px system-ui,sans-serif;
 padding:10px 14px;box-sizing:border-box}
-#replay-panel.closed{width:auto;height:auto;padding:4px}
-#replay-panel.closed>:not(#replay-toggle){display:none}
+.replay-folded #replay-panel{width:auto;height:auto;padding:4px}
+.replay-folded #replay-panel>:not(#replay-toggle){display:none}
 #replay-panel svg{width:100%;height:auto}
 #replay-panel table{border-collapse:collapse;margin:6px 0}
 #replay-panel td,#replay-panel th{border:1px solid #ddd;padding:2px 6px;text-align:right}
@@ -140,7 +156,8 @@ padding:10px 14px;box-sizing:border-box}
 
 def replay_html(results: dict[str, SimulationResult]) -> str:
     """The whole page: the viser player with the arm (following the proposed controller
-    when it ran), and a side panel with the plots, the metrics and the config.
+    when it ran), and a panel on the right with the plots, the metrics and the config,
+    beside the player rather than over it (`_STYLE`).
 
     Args:
         results: runs of one config, by controller name.
@@ -158,7 +175,8 @@ def replay_html(results: dict[str, SimulationResult]) -> str:
              + ", ".join(CONTROLLER_NAMES[n] for n in results))
     panel = (
         f'<style>{_STYLE}</style><div id="replay-panel">'
-        '<button id="replay-toggle" onclick="this.parentNode.classList.toggle(\'closed\')">'
+        '<button id="replay-toggle" '
+        'onclick="document.body.classList.toggle(\'replay-folded\')">'
         "plots and metrics ⇄</button>"
         f"<h3>Vo &amp; Kang (2018) replay: {html.escape(title)}</h3>"
         f"<p>The arm follows {html.escape(CONTROLLER_NAMES[shown.controller])}; the "

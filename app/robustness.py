@@ -4,7 +4,7 @@ After a tab's nominal run is shown, and while the "Monte Carlo" box is ticked, t
 runs N plants (`sims.study.sweep.monte_carlo_plants` around the current settings, the same N
 plants for every controller) for each controller at BACKGROUND priority
 (`app.background`). The plants spread over the tab's own link mass, inertia and payload
-magnitudes, by default `sims.study.robustness.PLANT_SPREAD` (what `python -m sims figures`
+magnitudes, by default `sims.paper.robustness.PLANT_SPREAD` (what `python -m sims figures`
 draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
 the tab says which (`spread_text`). The plants run on the batch kernel (`sims.batch`,
 user laws too), in blocks of up to its LANES plants of one controller, a block a pool
@@ -44,11 +44,12 @@ import numpy as np
 import pandas as pd
 
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
+from sims.batch import runner as batch_runner
 from sims.batch.kernel import LANES
-from sims.batch.runner import VECTOR_WIDTH, BatchRun, kernel_loaded
+from sims.batch.runner import VECTOR_WIDTH, BatchRun
 from sims.metric_table import metric
+from sims.paper.robustness import PLANT_SPREAD, spread_text
 from sims.parameters import parameter
-from sims.study.robustness import PLANT_SPREAD, spread_text
 from sims.study.sweep import monte_carlo_plants, result_row
 from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
@@ -60,10 +61,8 @@ from .plots import (
     DRAW_ORDER,
     JointCharts,
     View,
-    chart_axes,
     chart_data,
-    chart_scales,
-    chart_title,
+    chart_options,
     log_magnitude,
     time_edges,
     unlisted,
@@ -255,10 +254,8 @@ class BandedCharts(JointCharts):
             data, series = chart_data(results, overlays, view, joint)
             data, series, bands = with_bands(data, series, band_set, view, joint)
             # Options only when they change (a rebuild in the browser); data always.
-            for name, value in (("title", chart_title(view, joint)),
-                                ("scales", chart_scales(duration, view.time_range)),
-                                ("axes", chart_axes(view, joint, cursor_time)),
-                                ("series", series), ("bands", bands)):
+            options = chart_options(view, joint, cursor_time, duration, data)
+            for name, value in (*options.items(), ("series", series), ("bands", bands)):
                 if getattr(handle, name) != value:
                     setattr(handle, name, value)
             handle.data = data
@@ -414,18 +411,20 @@ class RobustnessPanel(BackgroundPanel):
                 extremes[plant.controller].append(plant_extremes(run))
                 rows.append(plant_row(plant, run))
             if time.monotonic() >= next_draw:
-                self._publish(outcome, extremes, bands, rows, n, stale)
+                self._publish(outcome, extremes, bands, rows, n, stale, kernels_text(blocks))
                 next_draw = time.monotonic() + REDRAW_S
 
         self._status.content = self._status_html(f"0 of {n} plants per controller"
-                                                 + _loading_text(blocks))
+                                                 + kernels_text(blocks))
         run_blocks(self._pool, self._turns, blocks, stopped=stale, bucket_edges=edges,
                    on_block=finished, in_flight=self._turns.slots)
         self._publish(outcome, extremes, bands, rows, n, stale)
 
     def _publish(self, outcome: RunOutcome, extremes: dict[str, list[dict[str, np.ndarray]]],
-                 cache: BandCache, rows: list[dict], n: int,
-                 stale: Callable[[], bool]) -> None:
+                 cache: BandCache, rows: list[dict], n: int, stale: Callable[[], bool],
+                 waiting: str = "") -> None:
+        """Show the bands and the table of the plants finished so far; `waiting` (while
+        some run) says what their blocks still wait for (`kernels_text`)."""
         if not rows or stale():
             return
         bands = cache.of(extremes, stale)
@@ -440,7 +439,7 @@ class RobustnessPanel(BackgroundPanel):
         done = min(plants.values())
         state = "done" if done == n else "running"
         self._status.content = self._status_html(
-            f"{state}: {done} of {n} plants per controller")
+            f"{state}: {done} of {n} plants per controller" + (waiting if done < n else ""))
         self._table.content = summary_html(table, len(rows), n * len(outcome.results))
         self._redraw()
 
@@ -449,14 +448,20 @@ class RobustnessPanel(BackgroundPanel):
         return line_html("robustness-status", text)
 
 
-def _loading_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:
-    """What the first blocks wait for when a law's batch kernel is not loaded yet: a
-    compile of 20-45 s on the first Monte Carlo after an install, a load from numba's
-    disk cache (~0.7 s) after that."""
-    waiting = dict.fromkeys(block[0].controller for block in blocks
-                            if not kernel_loaded(block[0]))
-    if not waiting:
-        return ""
-    names = ", ".join(CONTROLLER_NAMES[name] for name in waiting)
-    return (f" · loading the batch kernel of {names} (the first Monte Carlo after an "
-            "install compiles it: 20-45 s each)")
+def kernels_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:
+    """What the blocks wait for while a law's batch kernel is not loaded in this process:
+    its compile (20-45 s, on the first Monte Carlo of a built-in law after an install, and
+    of a user law or a new set of them), else its load from numba's disk cache (~0.7 s)."""
+    waiting = {block[0].controller: block[0] for block in blocks
+               if not batch_runner.kernel_loaded(block[0])}
+    cached = {name: batch_runner.kernel_cached(config) for name, config in waiting.items()}
+    compiling = [CONTROLLER_NAMES[name] for name in waiting if not cached[name]]
+    loading = [CONTROLLER_NAMES[name] for name in waiting if cached[name]]
+    text = ""
+    if compiling:
+        each = " each" if len(compiling) > 1 else ""
+        text += (f" · compiling the batch kernel of {', '.join(compiling)} (once per install "
+                 f"or law, 20-45 s{each})")
+    if loading:
+        text += f" · loading the batch kernel of {', '.join(loading)}"
+    return text

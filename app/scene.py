@@ -9,8 +9,9 @@ forward kinematics runs while the arm plays, and the wrist joints, held at zero,
 placed once. A pose is sent only when some joint moved by `VISIBLE_RAD` since the last
 one: every pose makes the browser draw a 3D frame, and the paper's reference moves slowly.
 
-The same holds for the other views (`ArmScene.show`, `ArmScene.teach`): the three arms side
-by side are built once per tab from the model already loaded and then only posed (three
+The same holds for the other views (`ArmScene.show`, `ArmScene.teach`): the arms side by
+side (a grid facing the camera, `side_grid`) are built once per tab from the model
+already loaded and then only posed (three
 orientations each per frame, each arm sent only when it moved visibly), a magnified error
 is one more `PoseTrack` of the drawn angles q_d + k (q - q_d), and teaching poses the arm
 at the angles given, no run involved.
@@ -54,14 +55,21 @@ FRAME_RATE = 30.0  # poses per simulated second kept for playback
 VISIBLE_RAD = 0.004  # a pose is sent only once some joint moved this much (~2 mm at the tool)
 ONE_ARM, SIDE_BY_SIDE = "one arm", "side by side"
 LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
-SIDE_SPACING = 1.8  # m between the side-by-side arms' bases (the arm reaches ~0.9 m)
-LABEL_HEIGHT = 1.3  # m above an arm's base, just over the shoulder
+LABEL_HEIGHT = 1.3  # m above the arm's base, just over the shoulder
 ONE_ARM_CAMERA = ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6))  # (position, look at)
-# Side by side, relative to the base of the row's first arm: from just behind it, up and a
-# little aside, looking along the row, which then runs up the screen. Its labels (up to
-# "Computed-torque PD, error x1000") and arms fit a narrow view, presenter mode's 312 px
-# at 1280x720, for one to five arms (tests/test_app_fit.py).
-SIDE_CAMERA_BEHIND, SIDE_CAMERA_AHEAD = (0.25, -1.4, 3.5), (0.0, 1.6, 0.3)
+# Side by side, the arms stand in a grid that faces the camera, all at the same depth, so
+# each is seen whole and the same size: columns across the view, rows one above the other,
+# each arm on a floor of its own with its label under it. A cell holds whatever an arm
+# drawn at x1000 reaches (0.9 m around the shoulder) and its label.
+SIDE_CELL = (2.0, 2.3)  # m: width (x) and height (z) of a cell of the grid
+SIDE_CELL_MIDDLE = 0.7  # m: the middle of what an arm may cover, over its base
+SIDE_FLOOR = 1.6  # m: the side of an arm's own floor
+SIDE_LABEL_POSITION = (0.0, -0.2, -0.2)  # m from the arm's base: under its floor's front
+# The narrowest view the grid is framed for, width over height: presenter mode's 3D view
+# at 1280x720 is 0.54, the 3D view at 1600x1000 0.59 (tests/test_app_fit.py).
+SIDE_ASPECT = 0.5
+SIDE_ELEVATION = math.radians(12.0)  # the camera a little above, to see the floors
+SIDE_MARGIN = 1.15  # the framed height over what the grid needs: room for the labels
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
@@ -323,9 +331,12 @@ class ArmScene:
                 frames = JointFrames(ViserUrdf(self._client, urdf, root_node_name=root_name,
                                                mesh_color_override=_tint(COLORS[name])))
                 frames.place(zero)
+                self._scene.add_grid(f"{root_name}/floor", width=SIDE_FLOOR,
+                                     height=SIDE_FLOOR, cell_size=0.2, plane="xy",
+                                     shadow_opacity=0.0)
                 label = self._scene.add_label(f"{root_name}/label", CONTROLLER_NAMES[name],
-                                              position=(0.0, 0.0, LABEL_HEIGHT),
-                                              anchor="bottom-center")
+                                              position=SIDE_LABEL_POSITION,
+                                              anchor="top-center")
                 self.side[name] = SideArm(root, frames, label)
 
     def _show_layout(self) -> None:
@@ -335,19 +346,19 @@ class ArmScene:
         self._roots["/ghost"].visible = one and not self.teaching
         self._roots["/traces"].visible = one
         names = self.side_names
-        self._grid.height = SIDE_SPACING * max(len(names), 1) + 0.6 if side_by_side else 2.0
+        self._grid.visible = one  # side by side, each arm stands on a floor of its own
         magnified = "" if self.magnification == 1.0 else f"error x{self.magnification:g}"
         self._label.text = magnified
         self._label.visible = one and not self.teaching and bool(magnified)
         for name, side in self.side.items():
             side.root.visible = side_by_side and name in names
-            if name in names:  # a row centred on the ground's middle
-                side.root.position = (0.0, side_offset(names.index(name), len(names)), 0.0)
+            if name in names:
+                side.root.position = side_offset(names.index(name), len(names))
             side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
 
     def _set_camera(self, layout: str) -> None:
-        position, look_at = (side_camera(len(self.side_names)) if layout == SIDE_BY_SIDE
-                             else ONE_ARM_CAMERA)
+        position, look_at = (side_camera(len(self.side_names), self._client.camera.fov)
+                             if layout == SIDE_BY_SIDE else ONE_ARM_CAMERA)
         self._client.camera.position = position
         self._client.camera.look_at = look_at
 
@@ -369,19 +380,42 @@ class ArmScene:
                                         point_shape="circle", point_shading="flat")
 
 
-def side_camera(count: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """The side-by-side camera (position, look at) for a row of `count` arms: the same
-    view of the row's first arm whatever the count (perspective shrinks the arms further
-    up the row, so a longer row still fits)."""
-    first = (0.0, side_offset(0, count), 0.0)
-    return tuple(tuple(b + d for b, d in zip(first, offset, strict=True))
-                 for offset in (SIDE_CAMERA_BEHIND, SIDE_CAMERA_AHEAD))
+def side_grid(count: int) -> tuple[int, int]:
+    """(columns, rows) of the side-by-side grid of `count` arms: the one that needs the
+    least framed height in a view of `SIDE_ASPECT` (one column of up to three, two
+    columns of four or five)."""
+    width, height = SIDE_CELL
+
+    def framed_height(columns: int) -> float:
+        rows = -(-count // columns)
+        return max(rows * height, columns * width / SIDE_ASPECT)
+
+    columns = min(range(1, max(count, 1) + 1), key=framed_height)
+    return columns, -(-count // columns)
 
 
-def side_offset(index: int, count: int) -> float:
-    """The y (m) of the base of arm `index` of a row of `count`, `SIDE_SPACING` apart and
-    centred on y = 0 (a row of three at -1.8, 0, 1.8)."""
-    return (index - (count - 1) / 2) * SIDE_SPACING
+def side_offset(index: int, count: int) -> tuple[float, float, float]:
+    """Where (m) the base of arm `index` of `count` stands: in TABLE's order along each
+    row from the top left, a shorter last row centred, the bottom row on the ground."""
+    columns, rows = side_grid(count)
+    row, column = divmod(index, columns)
+    in_row = min(columns, count - row * columns)
+    width, height = SIDE_CELL
+    return ((column - (in_row - 1) / 2) * width, 0.0, (rows - 1 - row) * height)
+
+
+def side_camera(count: int, fov: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The side-by-side camera (position, look at) for `count` arms in a view of vertical
+    field of view `fov` (rad): a little above the grid's middle, framing all of it in a
+    view at least `SIDE_ASPECT` wide."""
+    columns, rows = side_grid(count)
+    width, height = SIDE_CELL
+    framed = SIDE_MARGIN * max(rows * height, columns * width / SIDE_ASPECT)
+    distance = framed / 2 / math.tan(fov / 2)
+    look_at = (0.0, 0.0, (rows - 1) * height / 2 + SIDE_CELL_MIDDLE)
+    position = (0.0, -distance * math.cos(SIDE_ELEVATION),
+                look_at[2] + distance * math.sin(SIDE_ELEVATION))
+    return position, look_at
 
 
 def _tint(hex_color: str) -> tuple[float, float, float]:

@@ -121,7 +121,7 @@ class Session:
         gui = client.gui
         with client.atomic():
             self._build_plot_panel(gui)
-            self._build_control_panel(gui, chosen)
+            self._build_control_panel(gui, chosen, opened.preset)
             self.scene = ArmScene(client)
         self.view_controls.attach(playback=self.playback, scene=self.scene,
                                   history=self.history, link=self.link)
@@ -137,6 +137,7 @@ class Session:
             self.notify("Invalid link", f"{link_error}. The default settings are shown.",
                         color="red")
         self.view_controls.open_view(opened_view.changes, self.presenter.checkbox)
+        self.arm_view.open(opened_view.arms)
         self._show_arm_choices()
         if opened_view.problems:  # a bad view key is only said
             self.notify("Link: view keys skipped", "; ".join(opened_view.problems),
@@ -159,7 +160,9 @@ class Session:
         return self.view_controls.view.controllers
 
     # Construction.
-    def _build_control_panel(self, gui, chosen: tuple[str, ...]) -> None:
+    def _build_control_panel(self, gui, chosen: tuple[str, ...], opened_preset: str) -> None:
+        """The right panel; `chosen`: the set of controllers, `opened_preset`: the preset
+        the tab's link names (the preset box starts there unless another is nearer)."""
         gui.add_markdown("**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
                          "Every change reruns the chosen controllers.")
         self._status = gui.add_html(status_html(self.status, 0))
@@ -167,7 +170,9 @@ class Session:
         view = self.view_controls
         self.presenter = PresenterMode(
             gui, charts=self.charts, plot_panel=self._plot_panel,
-            plot_panel_width=PLOT_PANEL_WIDTH, metrics=view.metrics, lock=self.display_lock,
+            plot_panel_width=PLOT_PANEL_WIDTH, metrics=view.metrics,
+            results=lambda: view.results, checkboxes=(view.log_box, *view.visible.values()),
+            lock=self.display_lock,
             set_presenter=lambda on: view.set_view(presenter=on))
         self.playback_controls = PlaybackControls(
             gui, self.client, view, scene=lambda: self.scene, user=self._user,
@@ -177,16 +182,19 @@ class Session:
         self.arm_view = ArmViewControls(
             gui, self.display_lock, scene=lambda: self.scene, playback=lambda: self.playback,
             set_playing=self.playback_controls.set_playing,
-            play_button=self.playback_controls.play)
+            play_button=self.playback_controls.play,
+            on_change=lambda arms: self.link.show_arms(arms))
         with gui.add_folder("Presets, overlays, files"):
             self.files = PresetsAndFiles(
-                gui, links.nearest_preset(self.config), quiet=self._quiet, user=self._user,
+                gui, links.nearest_preset(self.config, opened_preset), quiet=self._quiet,
+                user=self._user,
                 apply_config=self.apply_config, keep_overlay=lambda: self.history.show_current(),
                 current_config=self._config_in_force,
                 shown=self._shown, send=self._send, notify=self.notify)
             self.link = PageLink(gui, self.client, self.config,
                                  call_later=self.clock.call_later, page_url=self.page_url,
-                                 decimals=lambda name: widget_decimals(self.controls, name))
+                                 decimals=lambda name: widget_decimals(self.controls, name),
+                                 preset=self.files.preset_for)
         with gui.add_folder("Controllers"):
             self.controller_set = ControllerSet(
                 gui, chosen, on_change=self.set_controllers, user=self._user,
@@ -330,7 +338,7 @@ class Session:
         self._show_status(text, 100.0 * fraction)
 
     def _on_result(self, outcome: RunOutcome) -> None:
-        text = done_text(outcome.results, outcome.wall_time_s)
+        text = done_text(outcome.results, outcome.wall_time_s, outcome.from_cache)
         view = self.view_controls
         with self.display_lock:
             first = view.results is None

@@ -21,15 +21,21 @@ def running_text(fraction: float) -> str:
     return f"running {round(100 * fraction)} %"
 
 
-def done_text(results: dict[str, SimulationResult], wall_time_s: float) -> str:
-    """ "done: 3 runs in 0.31 s", or "diverged: SMC at t = 1.73 s" if any run diverged;
-    then each alarm raised and its runs: "... · tracking lost: SMC, NTSMC"."""
+def done_text(results: dict[str, SimulationResult], wall_time_s: float,
+              from_cache: tuple[str, ...] = ()) -> str:
+    """ "done: 3 runs in 0.31 s" ("done: 3 runs from the cache" when `from_cache` names
+    them all, "... in 0.31 s (1 from the cache)" when some), or "diverged: SMC at
+    t = 1.73 s" if any run diverged; then each alarm raised and its runs:
+    "... · tracking lost: SMC, NTSMC"."""
     diverged = [r for r in results.values() if r.status == "diverged"]
     if diverged:
         text = "diverged: " + ", ".join(
             f"{CONTROLLER_NAMES[r.controller]} at t = {r.diverged_at:.2f} s" for r in diverged)
+    elif from_cache and len(from_cache) == len(results):
+        text = f"done: {len(results)} runs from the cache"
     else:
-        text = f"done: {len(results)} runs in {wall_time_s:.2f} s"
+        cached = f" ({len(from_cache)} from the cache)" if from_cache else ""
+        text = f"done: {len(results)} runs in {wall_time_s:.2f} s{cached}"
     return ALARM_SEPARATOR.join([text, *alarm_texts(results)])
 
 
@@ -43,25 +49,54 @@ def alarm_texts(results: dict[str, SimulationResult]) -> list[str]:
 
 SHOWN = ("max_abs_error", "rms_error", "peak_torque", "chattering", "settle_time",
          "final_adaptive_gain")  # the table's metrics (`sims.metric_table`), in order
-# (row label, metric attribute, joint index or None, lower is better)
-_ROWS = tuple(
-    row for m in map(metric, SHOWN) for row in (
-        [(f"{m.joint_label(j)} ({m.unit})", m.name, j, m.lower_is_better)
-         for j in range(len(JOINTS))] if m.per_joint
-        else [(f"{m.label} ({m.unit})", m.name, None, m.lower_is_better)]))
+# Which joints' metrics a table shows (presenter mode's "Metrics of" switch): every one,
+# the worst (each cell the largest of the three joints' values), or one joint.
+EVERY_JOINT, WORST_JOINT = "every joint", "worst joint"
+JOINT_CHOICES = (WORST_JOINT, *(f"joint {j}" for j in JOINTS), EVERY_JOINT)
 
 
-def _value(result: SimulationResult, attribute: str, joint: int | None) -> float | None:
+def _rows(joints: str) -> tuple[tuple[str, str, int | str | None, bool | None], ...]:
+    """(row label, metric attribute, joint index, `WORST_JOINT` or None, lower is better)
+    of the table of `joints` (one of `JOINT_CHOICES`)."""
+    if joints not in JOINT_CHOICES:
+        raise ValueError(f"joints must be one of {JOINT_CHOICES}, got {joints!r}")
+    if joints == EVERY_JOINT:
+        shown: list[int | str] = list(range(len(JOINTS)))
+    else:
+        shown = [WORST_JOINT if joints == WORST_JOINT else JOINT_CHOICES.index(joints) - 1]
+    rows = []
+    for m in map(metric, SHOWN):
+        if not m.per_joint:
+            rows.append((f"{m.label} ({m.unit})", m.name, None, m.lower_is_better))
+            continue
+        for joint in shown:
+            label = m.label if joint == WORST_JOINT else m.joint_label(joint)
+            rows.append((f"{label} ({m.unit})", m.name, joint, m.lower_is_better))
+    return tuple(rows)
+
+
+def _value(result: SimulationResult, attribute: str, joint: int | str | None
+           ) -> float | None:
     value = getattr(result.metrics, attribute)
-    if value is not None and joint is not None:
+    if value is not None and joint == WORST_JOINT:
+        finite = [v for v in value if math.isfinite(v)]
+        value = max(finite) if len(finite) == len(value) else None
+    elif value is not None and joint is not None:
         value = value[joint]
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def _format(value: float | None) -> str:
+def _format(value: float | None, *, compact: bool = False) -> str:
+    """Three significant digits; outside [0.01, 1e4) with an exponent, "2.55e-06", or
+    when `compact` "2.55e-6" (a narrow column)."""
     if value is None:
         return "–"
-    return f"{value:.3g}" if 1e-2 <= abs(value) < 1e4 or value == 0 else f"{value:.2e}"
+    if 1e3 <= abs(value) < 1e4:
+        return f"{value:.0f}"  # not .3g's "6.56e+03"
+    if 1e-2 <= abs(value) < 1e3 or value == 0:
+        return f"{value:.3g}"
+    mantissa, exponent = f"{value:.2e}".split("e")
+    return f"{mantissa}e{int(exponent)}" if compact else f"{mantissa}e{exponent}"
 
 
 def _decade(value: float) -> str:
@@ -87,43 +122,62 @@ def settle_reason(result: SimulationResult) -> tuple[str, str]:
             f"max |e| is still ≥ {tolerance} at t = {end:g} s: it never stays below it")
 
 
-def metrics_html(results: dict[str, SimulationResult]) -> str:
+def metrics_html(results: dict[str, SimulationResult], *, joints: str = EVERY_JOINT,
+                 compact: bool = False) -> str:
     """A table, one column per controller and one row per metric; the best value of
-    each metric is highlighted (the adaptive gain has no "best")."""
+    each metric is highlighted (the adaptive gain has no "best").
+
+    Args:
+        results: the runs, by controller.
+        joints: whose metrics (one of `JOINT_CHOICES`).
+        compact: for a narrow panel (presenter mode): the controllers' short names in
+            the head, shorter exponents and caption, a missing settle time as "never"
+            (its reason in the tooltip), and no status and alarm rows (the status line
+            above the table says both).
+    """
     window = next(iter(results.values())).config
     head = "".join(
-        f'<th style="color:{COLORS[name]};text-align:right">{CONTROLLER_NAMES[name]}</th>'
-        for name in results)
+        f'<th style="color:{COLORS[name]};text-align:right">'
+        f"{name.upper() if compact else CONTROLLER_NAMES[name]}</th>" for name in results)
     rows = []
-    for label, attribute, joint, lower_is_better in _ROWS:
+    for label, attribute, joint, lower_is_better in _rows(joints):
         values = [_value(r, attribute, joint) for r in results.values()]
         if all(v is None for v in values) and attribute == "final_adaptive_gain":
             continue
         present = [v for v in values if v is not None]
         best = min(present) if lower_is_better and len(present) > 1 else None
         cells = "".join(
-            _settle_cell(r) if v is None and attribute == "settle_time" else
+            _settle_cell(r, compact) if v is None and attribute == "settle_time" else
             '<td class="number" style="text-align:right;padding:1px 6px;'
             + ("background:#d3f9d8;font-weight:600" if v is not None and v == best else "")
-            + f'">{_format(v)}</td>' for r, v in zip(results.values(), values, strict=True))
+            + f'">{_format(v, compact=compact)}</td>'
+            for r, v in zip(results.values(), values, strict=True))
         rows.append(f'<tr><td style="padding:1px 6px">{html.escape(label)}</td>{cells}</tr>')
-    status = "".join(
-        f'<td style="text-align:right;padding:1px 6px">{html.escape(r.status_text())}</td>'
-        for r in results.values())
-    rows.append(f'<tr><td style="padding:1px 6px">status</td>{status}</tr>')
-    rows.append(f'<tr><td style="padding:1px 6px">alarms</td>'
-                f'{"".join(_alarm_cell(r) for r in results.values())}</tr>')
+    if not compact:
+        status = "".join(
+            f'<td style="text-align:right;padding:1px 6px">{html.escape(r.status_text())}</td>'
+            for r in results.values())
+        rows.append(f'<tr><td style="padding:1px 6px">status</td>{status}</tr>')
+        rows.append(f'<tr><td style="padding:1px 6px">alarms</td>'
+                    f'{"".join(_alarm_cell(r) for r in results.values())}</tr>')
+    of = {EVERY_JOINT: "", WORST_JOINT: " of the worst joint (the largest of the three)"}
+    span = f"[{window.window_start:g}, {window.duration:g}] s"
+    caption = (f"{joints.capitalize()}: errors over {span}; best highlighted." if compact
+               else f"Metrics{of.get(joints, ' of ' + joints)}: errors over the window "
+                    f"{span}; best value per row highlighted.")
     return (
         '<div class="metrics-block" style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
-        f"<div>Metrics: errors over the window [{window.window_start:g}, "
-        f"{window.duration:g}] s; best value per row highlighted.</div>"
-        '<table id="metrics-table" style="border-collapse:collapse;width:100%">'
+        f"<div>{caption}</div>"
+        f'<table id="metrics-table" class="{joints.replace(" ", "-")}" '
+        'style="border-collapse:collapse;width:100%">'
         f"<tr><th></th>{head}</tr>{''.join(rows)}</table></div>"
     )
 
 
-def _settle_cell(result: SimulationResult) -> str:
+def _settle_cell(result: SimulationResult, compact: bool = False) -> str:
     text, reason = settle_reason(result)
+    if compact:
+        text = text.split(" ")[0]  # "never", "diverged"
     return (f'<td class="settle-reason" style="text-align:right;padding:1px 6px;color:#868e96" '
             f'title="{html.escape(reason)}">{html.escape(text)}</td>')
 

@@ -1,6 +1,8 @@
 """The arm's own controls in one tab: teach mode, which poses the arm by hand one joint
 at a time (like `teach()` in Corke's Robotics Toolbox), and the views that tell the
 chosen controllers apart once their arms look alike (side by side, the error magnified).
+What the "Compare arms" folder shows is an `ArmsView`, which the tab's link carries
+(`app.links`).
 
 Threads: the widget callbacks run on viser's callback threads and change the scene under
 the session's display lock, like every other change of what is displayed. The clock's
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,6 +30,15 @@ SLIDER_STEP_DEG = 0.1
 TEACH_HINT = "Tick Teach to pose the arm by hand; the playback pauses meanwhile."
 
 
+@dataclass(frozen=True)
+class ArmsView:
+    """What the "Compare arms" folder shows: the arms' layout (`ONE_ARM`, `SIDE_BY_SIDE`)
+    and the error magnification k (one of `MAGNIFICATIONS`)."""
+
+    layout: str = ONE_ARM
+    magnification: int = 1
+
+
 class ArmViewControls:
     """The "Compare arms" and "Teach" folders of one tab.
 
@@ -37,13 +49,16 @@ class ArmViewControls:
         playback: returns the tab's playback clock (likewise).
         set_playing: plays or pauses the playback and says so on its button.
         play_button: the Play/Pause button, disabled while teaching.
+        on_change: called with the new `ArmsView` once the arms show it (the tab's link
+            carries it).
     """
 
     def __init__(self, gui, display_lock: threading.RLock, *, scene: Callable[[], ArmScene],
                  playback: Callable[[], Playback], set_playing: Callable[[bool], None],
-                 play_button):
+                 play_button, on_change: Callable[[ArmsView], None] | None = None):
         self._lock, self._scene, self._playback = display_lock, scene, playback
         self._set_playing, self._play = set_playing, play_button
+        self._on_change = on_change or (lambda _arms: None)
         self._quiet = QuietWrites()  # our own writes of the sliders
         self._resume = False  # whether the playback played when teaching began
         self.limits = arm_joint_limits()
@@ -77,13 +92,26 @@ class ArmViewControls:
         """The sliders' joint angles (rad)."""
         return np.deg2rad([slider.value for slider in self.sliders])
 
+    @property
+    def arms(self) -> ArmsView:
+        """What the dropdowns ask the arms to show."""
+        return ArmsView(LAYOUTS[tuple(LAYOUT_TITLES.values()).index(self.layout.value)],
+                        int(self.magnification.value.lstrip("x")))
+
+    def open(self, changes: dict[str, object]) -> None:
+        """The arms a link asks for (`ArmsView` fields), in the dropdowns and the scene."""
+        if "layout" in changes:
+            self.layout.value = LAYOUT_TITLES[changes["layout"]]
+        if "magnification" in changes:
+            self.magnification.value = f"x{changes['magnification']}"
+
     def _show(self) -> None:
-        layout = LAYOUTS[tuple(LAYOUT_TITLES.values()).index(self.layout.value)]
-        k = float(self.magnification.value.lstrip("x"))
+        arms = self.arms
         self._playback().touch()
         with self._lock:
-            self._scene().show(layout=layout, magnification=k)
+            self._scene().show(layout=arms.layout, magnification=float(arms.magnification))
         self._playback().redraw()
+        self._on_change(arms)
 
     def _set_teaching(self, on: bool) -> None:
         playback, scene = self._playback(), self._scene()

@@ -275,7 +275,7 @@ class TuningPanel(BackgroundPanel):
         if gone and self._runner.busy:
             self._runner.cancel()
             self._status.content = self._status_html(
-                f"stopped: {', '.join(n.upper() for n in gone)} no longer chosen")
+                f"stopped: {', '.join(CONTROLLER_NAMES[n] for n in gone)} no longer chosen")
         self._draw()
 
     def fronts(self) -> dict[str, list[Point]]:
@@ -346,7 +346,8 @@ class TuningPanel(BackgroundPanel):
             if stopped():
                 return
         self._publish(f"done in {time.monotonic() - started:.1f} s: " + ", ".join(
-            f"{n.upper()} front of {len(self._fronts.get(n, []))}" for n in controllers))
+            f"{CONTROLLER_NAMES[n]} front of {len(self._fronts.get(n, []))}"
+            for n in controllers))
 
     def _tune_one(self, spec: TuneSpec, trials: int, cancelled: Callable[[], bool],
                   stop: Callable[[], bool]) -> None:
@@ -385,13 +386,13 @@ class TuningPanel(BackgroundPanel):
 
         result = tune(spec, trials=trials, seed=SEED, evaluate=evaluate_live, should_stop=stop,
                       on_progress=lambda state: cancelled() or self._publish(
-                          f"{name.upper()}: {state.done} of {state.total} trials, "
+                          f"{CONTROLLER_NAMES[name]}: {state.done} of {state.total} trials, "
                           f"front of {state.front_size}"))
         if cancelled():
             return
         points = [_point(name, t.params, t.values, t.number, objectives) for t in result.front]
         self._keep(self._fronts, name, front_of([p for p in points if p is not None]))
-        self._publish(f"{name.upper()}: {len(result.trials)} trials in "
+        self._publish(f"{CONTROLLER_NAMES[name]}: {len(result.trials)} trials in "
                       f"{result.wall_time_s:.1f} s, front of {len(result.front)}")
 
     def _keep(self, points: dict[str, Any], name: str, value: Any) -> None:

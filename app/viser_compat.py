@@ -9,6 +9,8 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
   `run_script`. A failure there costs the features that run script (the address bar,
   whole typed values), never the tab.
 - `ViserUrdf._joint_frames`, `_joint_map_values` and `_urdf`: `drawn_joints`.
+- A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
+  (presenter mode's CSS lays its checkboxes out by it).
 
 The lost wake-up. `AsyncMessageBuffer.push` runs on whichever thread queues a message
 (our worker, playback and callback threads) and calls `self.message_event.set()` on an
@@ -155,3 +157,8 @@ def drawn_joints(viser_urdf) -> DrawnJoints:
     """The frames and joints of a `viser.extras.ViserUrdf` (private attributes)."""
     return DrawnJoints(list(viser_urdf._joint_frames), list(viser_urdf._joint_map_values),
                        list(viser_urdf._urdf.actuated_joint_names))
+
+
+def element_id(handle) -> str:
+    """The id viser gives a GUI input's element in the page (a checkbox's `<input>`)."""
+    return handle._impl.uuid

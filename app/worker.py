@@ -47,6 +47,7 @@ class RunOutcome:
     results: dict[str, SimulationResult]
     wall_time_s: float
     index: int  # 1 for the first run the worker started, 2 for the next, ...
+    from_cache: tuple[str, ...] = ()  # the controllers whose results the cache gave
 
 
 _Request = tuple[SimulationConfig, tuple[str, ...]]  # a config and the controllers to run
@@ -208,7 +209,8 @@ class SimulationWorker(MailboxThread[_Request]):
             for result in computed.values():
                 self._cache.put(result)
         results = {name: cached.get(name) or computed[name] for name in run.controllers}
-        outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index)
+        outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index,
+                             tuple(name for name in run.controllers if name not in computed))
         self.last_run_s = outcome.wall_time_s
         if not self._closed:
             self._report(self._on_result, outcome)

@@ -5,6 +5,7 @@ session on one (its first run done) and closes it afterwards."""
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from types import SimpleNamespace
@@ -38,7 +39,7 @@ class FakeClient:
 
     def __init__(self, server: viser.ViserServer):
         self.gui, self.scene, self.client_id = server.gui, server.scene, 0
-        self.camera = SimpleNamespace()
+        self.camera = SimpleNamespace(fov=math.radians(75.0))  # three.js's default
         self._server = server
         self.notifications: list[tuple[str, str, str]] = []
         self.downloads: dict[str, bytes] = {}

@@ -1,11 +1,11 @@
 """Presenter mode at 1280x720 (issue 15, bug 3): every plot view of the lesson fits the
 window with the three arms side by side at x1000, a run history overlay and the Monte
 Carlo bands on: each chart, its one-line title and its legend inside the viewport, no
-legend row wrapping out of it, one legend entry per overlay and per band; and the 3D
-view shows the three arms, each arm's whole playback and its label inside the canvas
-with the labels apart; so do five arms (every controller of the table chosen) at 1280x720
-in presenter mode and at 1600x1000. Headless Chromium; screenshots of each view in
-test-output/."""
+legend row wrapping out of it, one legend entry per overlay's controller and per band;
+and the 3D view shows the three arms, each arm's whole playback and its label inside the
+canvas with the labels apart; so do five arms (every controller of the table chosen) at
+1280x720 in presenter mode and at 1600x1000. Headless Chromium; screenshots of each view
+in test-output/."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 
 from app.plots import View, chart_title
 from app.robustness import view_key
-from app.scene import LABEL_HEIGHT, SIDE_BY_SIDE, side_camera
+from app.scene import SIDE_BY_SIDE, side_camera
 from app.teach import LAYOUT_TITLES
 from sims import CONTROLLERS
 from sims.controllers import ALL_CONTROLLERS
@@ -30,6 +30,11 @@ LABEL_FONT = ('12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", '
               '"Helvetica Neue", Arial, sans-serif')
 LABEL_LINE_PX = 1.2 * 12
 LABEL_PAD_PX = 0.2 * LABEL_LINE_PX
+SHOULDER_M = 0.7  # m: the shoulder's height over the arm's base
+# The arm's pedestal and shoulder, the part that never moves: a box around them (m).
+PEDESTAL_CORNERS = np.array([(x, y, z) for x in (-0.15, 0.15) for y in (-0.15, 0.15)
+                             for z in (0.0, SHOULDER_M)])
+MIN_PEDESTAL_SHARE = 0.06  # of the canvas height: an arm seen, not a speck
 VIEWS = {"angle": ("Angle", False), "error": ("Error", False), "log_error": ("Error", True),
          "torque": ("Torque", False), "sliding": ("Sliding s", False),
          "gain": ("Gain Ψ̂", False)}
@@ -57,6 +62,8 @@ def test_five_arms_and_their_labels_fit_the_3d_view(width, height, presenter):
             page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event(
                 "click")
             wait_until(lambda: session.view.presenter, "presenter mode")
+            page.wait_for_function("!!document.querySelector('#presenter-style')",
+                                   timeout=WAIT_MS)
         session.set_controllers(ALL_CONTROLLERS)
         assert session.worker.wait_idle(WAIT_MS / 1000)
         session.arm_view.layout.value = LAYOUT_TITLES[SIDE_BY_SIDE]
@@ -138,7 +145,10 @@ def test_every_plot_view_fits_1280x720_in_presenter_mode(lesson, name):
         assert height == title_px  # ...on one line, as the first's
     rows = legend["rows"]
     overlay = session.history.history.entries[0].name
-    assert sum(overlay in row for row in rows) == 1, rows  # one entry for its three lines
+    # The overlay's lines one entry each, as the current run's (issue 22, point 6).
+    current = [row for row in rows if row in {name.upper() for name in CONTROLLERS}]
+    assert current and [row for row in rows if overlay in row] == [
+        f"{overlay} · {row}" for row in current], rows
     assert sum(row.endswith(" p5-p95") for row in rows) == (3 if view_key(view) else 0), rows
     assert not any(row.endswith((" p5", " worst")) for row in rows), rows
 
@@ -169,41 +179,58 @@ def assert_arms_fit(page, session, names: tuple[str, ...], screenshot: str) -> N
                            and scene.side[name].label.text.endswith("error x1000")
                            for name in names), "the arms and their labels")
     assert scene.side_names == names
-    canvas = page.evaluate("""() => { const c = [...document.querySelectorAll('canvas')]
-        .find(c => !c.closest('.uplot')); const r = c.getBoundingClientRect();
-        return [r.left, r.top, r.width, r.height]; }""")
-    _, _, width, height = canvas
     camera = session.client.camera
-    wait_until(lambda: np.allclose(camera.position, side_camera(len(names))[0], atol=1e-3),
+    wait_until(lambda: np.allclose(camera.position, side_camera(len(names), camera.fov)[0],
+                                   atol=1e-3),
                "the client at the side-by-side camera")
     # viser's own notice of software WebGL covers the far end of the row: closed for the
     # screenshot (the projection below does not depend on it).
     page.evaluate("""() => { for (const n of document.querySelectorAll('[role=alert]'))
         if (n.textContent.includes('WebGL')) n.querySelector('button')?.click(); }""")
-    page.wait_for_timeout(1000)  # the arms' meshes drawn
+    page.wait_for_timeout(1000)  # the arms' meshes drawn, the panels at their widths
     OUTPUT.mkdir(exist_ok=True)
     page.screenshot(path=OUTPUT / screenshot)
-    labels = []
+    canvas = page.evaluate("""() => { const c = [...document.querySelectorAll('canvas')]
+        .find(c => !c.closest('.uplot')); const r = c.getBoundingClientRect();
+        return [r.left, r.top, r.width, r.height]; }""")
+    _, _, width, height = canvas
+    labels, pedestals = [], []
     for name in names:
         side = scene.side[name]
         base = np.asarray(side.root.position)
         # Every pose the arm takes in the playback: its flange, its base and shoulder.
         flange = tool_positions(side.track.angles[:, :3]) + base
-        drawn = project(np.vstack([flange, base, base + (0, 0, 0.7)]), camera, width, height)
+        drawn = project(np.vstack([flange, base, base + (0, 0, SHOULDER_M)]), camera,
+                        width, height)
         assert drawn[:, 0].min() >= 0 and drawn[:, 0].max() <= width, (name, canvas)
         assert drawn[:, 1].min() >= 0 and drawn[:, 1].max() <= height, (name, canvas)
+        pedestal = project(base + PEDESTAL_CORNERS, camera, width, height)
+        pedestals.append((*pedestal.min(axis=0), *pedestal.max(axis=0)))
         text_px = page.evaluate("""([font, text]) => { const c = document.createElement(
             'canvas').getContext('2d'); c.font = font; return c.measureText(text).width; }""",
                                 [LABEL_FONT, side.label.text])
-        (x, y), = project((base + (0, 0, LABEL_HEIGHT))[None, :], camera, width, height)
-        half = (text_px + LABEL_PAD_PX) / 2  # anchored at its bottom centre
-        labels.append((x - half, y - LABEL_LINE_PX - LABEL_PAD_PX, x + half, y))
+        (x, y), = project((base + side.label.position)[None, :], camera, width, height)
+        half = (text_px + LABEL_PAD_PX) / 2
+        tall = LABEL_LINE_PX + LABEL_PAD_PX
+        top = y - tall if side.label.anchor.startswith("bottom") else y
+        labels.append((x - half, top, x + half, top + tall))
     for left, top, right, bottom in labels:
         assert 0 <= left < right <= width and 0 <= top < bottom <= height, (labels, canvas)
     for i, a in enumerate(labels):
         for b in labels[i + 1:]:
-            apart = a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
-            assert apart, ("labels overlap", labels)
+            assert apart(a, b), ("labels overlap", labels)
+        for pedestal in pedestals:
+            assert apart(a, pedestal), ("a label lies on an arm", labels, pedestals)
+    # Each arm seen about the same size, none tiny: a row going away from the camera drew
+    # the far arms' pedestals at a third of the near one's height.
+    heights = [bottom - top for _, top, _, bottom in pedestals]
+    assert min(heights) >= 0.8 * max(heights), heights
+    assert min(heights) >= MIN_PEDESTAL_SHARE * height, (heights, canvas)
+
+
+def apart(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Whether two boxes (left, top, right, bottom) do not overlap."""
+    return a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
 
 
 @pytest.mark.browser

@@ -1,6 +1,9 @@
 """Links that carry the settings: config -> query -> config for every kind of parameter,
 the errors of bad links, and in headless Chromium a tab opened at a link, its Copy link
-control, its address bar following the settings, and a reload keeping them.
+control, its address bar following the settings, and a reload keeping them; the view of
+the README's lesson (Paper-tab Show, log |e|, presenter mode, the arms side by side x1000,
+a gain) opened in a second tab from the first one's link; the preset box saying the
+preset the settings are nearest to, as the link does.
 
 Screenshots go to test-output/links_*.png.
 """
@@ -40,6 +43,8 @@ from app.links import (
 )
 from app.page_link import widget_decimals
 from app.plots import QUANTITIES, View
+from app.scene import ONE_ARM, SIDE_BY_SIDE
+from app.teach import LAYOUT_TITLES, MAGNIFICATIONS, ArmsView
 from app.tuning import NO_CHOICE, Point
 from sims import PARAMETERS, PRESETS, ConfigError, Parameter
 
@@ -260,6 +265,10 @@ def test_a_view_link_reads_as_it_says_and_the_default_view_writes_nothing():
     ("view.span=1", "view.span: must be START,END in s"),
     ("view.zoom=2", "view.zoom: unknown view key (known: view.plot, view.log"),
     ("view.log=true&view.log=false", "view.log: is given twice in the link"),
+    ("view.arms=grid", "view.arms: must be one of one, side, got 'grid'"),
+    ("view.magnify=5", "view.magnify: must be one of 1, 10, 100, 1000, got '5'"),
+    ("view.magnify=1e3", "view.magnify: must be one of 1, 10, 100, 1000, got '1e3'"),
+    ("view.arms=side&view.arms=one", "view.arms: is given twice in the link"),
 ])
 def test_a_bad_view_key_is_skipped_with_its_reason_and_the_settings_still_apply(query, says):
     opened = parse_view(f"preset=paper_case_2&eps=0.2&view.presenter=true&{query}")
@@ -268,6 +277,38 @@ def test_a_bad_view_key_is_skipped_with_its_reason_and_the_settings_still_apply(
     assert opened.changes.get("presenter") is True  # the good keys still apply
     link, error = open_link(f"http://h:1/?preset=paper_case_2&eps=0.2&{query}", "paper_case_1")
     assert error is None and link.config == sims.preset("paper_case_2").with_values({"eps": 0.2})
+
+
+arms_views = st.builds(ArmsView, layout=st.sampled_from((ONE_ARM, SIDE_BY_SIDE)),
+                       magnification=st.sampled_from(MAGNIFICATIONS))
+
+
+@given(views, arms_views)
+def test_the_compare_arms_view_survives_its_link(view, arms):
+    query = query_of(sims.preset("paper_case_1"), view=view, arms=arms)
+    assert SAFE_QUERY.match(query), query
+    opened = parse_view(query)
+    assert opened.problems == ()
+    assert ArmsView(**{**ArmsView().__dict__, **opened.arms}) == arms
+    assert View(**{**View().__dict__, **opened.changes}) == view
+
+
+def test_the_arms_keys_read_as_they_say_and_an_old_link_asks_for_one_arm():
+    assert query_of(sims.preset("paper_case_1"), arms=ArmsView(SIDE_BY_SIDE, 1000)) == \
+        "preset=paper_case_1&view.arms=side&view.magnify=1000"
+    assert query_of(sims.preset("paper_case_1"), arms=ArmsView()) == "preset=paper_case_1"
+    assert parse_view("view.arms=Side&view.magnify=10").arms == {
+        "layout": SIDE_BY_SIDE, "magnification": 10}
+    old = parse_view("preset=paper_case_2&view.plot=error&view.log=true")  # before the arms
+    assert old.arms == {} and old.problems == ()
+
+
+def test_the_nearest_preset_keeps_the_preferred_one_on_a_tie():
+    beta = sims.preset("paper_case_1").with_values({"antsmc.beta": 0.5})  # 1 from both
+    assert nearest_preset(beta) == "paper_case_1"
+    assert nearest_preset(beta, "paper_case_1_as_printed") == "paper_case_1_as_printed"
+    assert nearest_preset(beta, "paper_case_2") == "paper_case_1"  # not a nearest one
+    assert nearest_preset(sims.preset("paper_case_2"), "paper_case_1") == "paper_case_2"
 
 
 def test_a_link_of_only_view_keys_opens_the_default_settings():
@@ -413,6 +454,64 @@ def test_a_session_opened_with_a_bad_view_key_says_so_and_keeps_the_rest(session
     assert body.startswith("view.plot: must be one of angle, error")
 
 
+def test_a_session_opened_with_the_arms_keys_shows_them_and_its_link_follows_them(session_at):
+    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.arms=side"
+                                 "&view.magnify=1000")
+    assert not client.notifications
+    assert session.arm_view.layout.value == LAYOUT_TITLES[SIDE_BY_SIDE]
+    assert session.arm_view.magnification.value == "x1000"
+    assert (session.scene.layout, session.scene.magnification) == (SIDE_BY_SIDE, 1000.0)
+    wait_for_link(session)
+    assert parse_view(session.link.query).arms == {"layout": SIDE_BY_SIDE,
+                                                   "magnification": 1000}
+    session.arm_view.layout.value = LAYOUT_TITLES[ONE_ARM]  # as the browser chooses it
+    wait_for_link(session)
+    assert session.link.query.endswith("&view.magnify=1000")
+    assert "view.arms" not in session.link.query
+    assert "view.magnify=1000" in address_scripts(client)[-1]
+
+
+def test_a_session_opened_at_an_old_link_shows_one_arm_unmagnified(session_at):
+    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.plot=error")
+    assert session.arm_view.arms == ArmsView() and session.scene.layout == ONE_ARM
+    assert not client.notifications and "view.arms" not in session.link.query
+
+
+def test_the_preset_box_says_the_nearest_preset_as_the_link_does(session_at):
+    session, _ = session_at(f"http://127.0.0.1:8080/?{SHORT}")
+    files = session.files
+
+    def box() -> tuple[str, str]:
+        return files.preset.value, files.preset.label
+
+    case_2 = sims.PRESET_TITLES["paper_case_2"]
+    assert session.apply_config(session.config.with_values({"case": "sat"}))  # a Show button
+    assert box() == (case_2, "Preset (modified)")  # Case 2 but for SHORT's two settings
+    assert session.link.query.startswith("preset=paper_case_2&")
+    session.controls.handle("case").value = "sign (Case 1)"  # as the browser switches it
+    assert session.config.case == "sign"
+    assert box() == (sims.PRESET_TITLES["paper_case_1"], "Preset (modified)")
+    assert session.link.query.startswith("preset=paper_case_1&")
+
+    # Chosen in the box, a preset applies (and reads unmodified); on a tie the box keeps it.
+    files.preset.value = sims.PRESET_TITLES["paper_case_1_as_printed"]
+    assert session.config == sims.preset("paper_case_1_as_printed")
+    assert box() == (sims.PRESET_TITLES["paper_case_1_as_printed"], "Preset")
+    session.controls.handle("antsmc.beta").value = 0.5  # 1 from Case 1 too
+    assert box() == (sims.PRESET_TITLES["paper_case_1_as_printed"], "Preset (modified)")
+    assert session.link.query == "preset=paper_case_1_as_printed&antsmc.beta=0.5"
+    assert session.worker.wait_idle(120.0)
+
+
+def test_a_tab_opened_at_a_link_starts_its_preset_box_at_the_preset_it_names(session_at):
+    session, _ = session_at(f"http://127.0.0.1:8080/?preset=paper_case_1_as_printed"
+                            f"&antsmc.beta=0.5&{SHORT}")
+    assert session.files.preset.value == sims.PRESET_TITLES["paper_case_1_as_printed"]
+    assert session.link.query.startswith("preset=paper_case_1_as_printed&antsmc.beta=0.5&")
+    session_2, _ = session_at(f"http://127.0.0.1:8080/?preset=paper_case_1&case=sat&{SHORT}")
+    assert session_2.files.preset.value == sims.PRESET_TITLES["paper_case_2"]
+
+
 def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings():
     from types import SimpleNamespace
 
@@ -553,3 +652,107 @@ def test_copy_link_falls_back_where_the_clipboard_api_is_missing(dashboard, brow
     assert reader.evaluate("navigator.clipboard.readText()") == \
         f"http://127.0.0.1:{dashboard.port}/?preset=paper_case_2&eps=0.25"
     context.close()
+
+
+# The README's lesson ("A lesson, step by step"), in the browser: its view in a link.
+
+SHOTS = OUTPUT / "links_lesson"
+LESSON_CLAIM = "c1-proposed-error-order"  # "... on the order of 10^-6 rad"
+
+
+def wait_until(condition, what: str) -> None:
+    deadline = time.monotonic() + WAIT_MS / 1000
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def press(page, handle) -> None:
+    """A click on a viser button of the page (dispatched: a plain click would wait for
+    the busy page, software WebGL, to hold still)."""
+    page.locator(f'[id="{handle._impl.uuid}"]').dispatch_event("click")
+
+
+def choose(page, box: str, option: str) -> None:
+    page.get_by_role("combobox", name=box, exact=True).click(force=True)
+    page.get_by_role("option", name=option, exact=True).click(force=True)
+
+
+def show_claim(page, session, claim_id: str) -> None:
+    """The Paper tab's Show button of a claim, pressed on the page, then the Plots tab."""
+    page.get_by_role("tab", name="Paper").click(force=True)
+    press(page, session.paper._buttons[claim_id])
+    page.wait_for_function("document.querySelector('#paper-shown')?.textContent"
+                           ".includes('Case')", timeout=WAIT_MS)
+    page.get_by_role("tab", name="Plots").click(force=True)
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, browser):
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    context = browser.browser.new_context(viewport={"width": 1280, "height": 720})
+    page, session = open_tab(context, dashboard, "")
+    # 1. Presenter mode; 2. a Show button of the Paper tab, then the Plots tab.
+    page.get_by_text("Presenter mode", exact=True).click(force=True)
+    wait_until(lambda: session.presenter.on, "presenter mode")
+    show_claim(page, session, LESSON_CLAIM)
+    wait_until(lambda: session.view.log_error and session.view.time_range is not None,
+               "the claim's view")
+    # 3. The arms side by side, the error x1000.
+    page.get_by_text("Compare arms", exact=True).click(force=True)
+    choose(page, "Arms", LAYOUT_TITLES[SIDE_BY_SIDE])
+    choose(page, "Error magnified", "x1000")
+    wait_until(lambda: session.scene.magnification == 1000.0, "the arms x1000")
+    # 4. A gain, typed in its field (applied on Enter).
+    field = page.locator(f'[id="{session.controls.handle("antsmc.g0")._impl.uuid}"]')
+    field.locator("xpath=..").locator("input[type=text]").fill("25")
+    page.keyboard.press("Enter")
+    wait_until(lambda: session.config.antsmc.g0 == 25.0, "g0 = 25")
+    page.wait_for_function("document.querySelector('#page-link').textContent"
+                           ".includes('antsmc.g0=25')", timeout=WAIT_MS)
+    page.screenshot(path=SHOTS / "teacher_1280x720.png")
+    # 5. The link, handed out: a student's tab opens the same settings and view.
+    link = page.inner_text("#page-link")
+    assert "view.arms=side" in link and "view.magnify=1000" in link
+    student, opened = open_tab(context, dashboard, query_part(link))
+    assert opened.config == session.config
+    assert opened.view == session.view
+    assert opened.view.presenter and opened.presenter.on
+    assert opened.arm_view.arms == ArmsView(SIDE_BY_SIDE, 1000) == session.arm_view.arms
+    wait_until(lambda: opened.scene.layout == SIDE_BY_SIDE
+               and opened.scene.magnification == 1000.0, "the student's arms")
+    student.get_by_text("Compare arms", exact=True).click(force=True)
+    assert student.get_by_role("combobox", name="Arms", exact=True).input_value() == \
+        LAYOUT_TITLES[SIDE_BY_SIDE]
+    assert student.get_by_role("combobox", name="Error magnified", exact=True) \
+        .input_value() == "x1000"
+    student.screenshot(path=SHOTS / "student_1280x720.png")
+    context.close()
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_the_preset_box_says_case_2_after_a_case_2_show_button_as_the_link_does(
+        dashboard, browser):
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page, session = open_tab(browser, dashboard, "")
+    box = page.get_by_role("combobox", name=re.compile(r"^Preset( \(modified\))?$"))
+
+    def says(preset: str) -> bool:  # the box shows the preset, unmodified
+        return box.input_value() == sims.PRESET_TITLES[preset] and \
+            page.get_by_text(re.compile(r"^Preset( \(modified\))?$")).inner_text() == "Preset"
+
+    assert says("paper_case_1")
+    show_claim(page, session, "c2-proposed-error-order")
+    wait_until(lambda: session.config.case == "sat", "Case 2")
+    page.wait_for_function("document.querySelector('#page-link').textContent"
+                           ".startsWith('?preset=paper_case_2&view.')", timeout=WAIT_MS)
+    wait_until(lambda: says("paper_case_2"), "the preset box at Case 2")
+    page.screenshot(path=SHOTS / "preset_case_2_1600x1000.png")
+    # The case switched back by hand: the box follows, unmodified.
+    choose(page, "Switching function", "sign (Case 1)")
+    wait_until(lambda: session.config.case == "sign", "Case 1")
+    wait_until(lambda: says("paper_case_1"), "the preset box at Case 1")
+    assert page.inner_text("#page-link").startswith("?preset=paper_case_1&view.")
+    page.close()

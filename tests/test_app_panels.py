@@ -23,7 +23,7 @@ from app.background import JobRunner
 from app.plots import envelope
 from app.robustness import BAND_HIGH, nominal_edges
 from app.session import Session
-from sims.study.robustness import PLANT_SPREAD
+from sims.paper.robustness import PLANT_SPREAD
 from sims.study.sweep import monte_carlo_plants
 from sims.study.tune import OBJECTIVES
 
@@ -123,6 +123,7 @@ def test_the_first_monte_carlo_says_it_waits_for_the_batch_kernels(tab, monkeypa
 
     said = []
     monkeypatch.setattr(batch_runner, "_loaded", set())  # as in a process's first
+    monkeypatch.setattr(batch_runner, "kernel_cached", lambda config, math="vector": True)
     monkeypatch.setattr(robustness, "run_blocks", lambda *args, **options: said.append(
         tab.robustness._status.content))
     assert tab.apply_config(tab.config.with_values({"duration": 1.0, "window_start": 0.2}))
@@ -131,8 +132,8 @@ def test_the_first_monte_carlo_says_it_waits_for_the_batch_kernels(tab, monkeypa
     tab.robustness.enabled.value = True
     time.sleep(0.05)
     assert tab.robustness.wait_idle(IDLE_TIMEOUT)
-    assert ("loading the batch kernel of Proposed ANTSMC, SMC, NTSMC (the first Monte Carlo "
-            "after an install compiles it: 20-45 s each)") in said[-1]
+    assert said[-1].endswith("0 of 10 plants per controller · loading the batch kernel of "
+                             "Proposed ANTSMC, SMC, NTSMC</div>")  # from numba's cache
     batch_runner._loaded.update(("vector", name) for name in ("antsmc", "smc", "ntsmc"))
     tab.robustness.plants.value = 20
     time.sleep(0.05)

@@ -6,16 +6,18 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
 
 import numpy as np
 import pytest
 from chromium import OUTPUT, WAIT_MS, dashboard_page
+from fakes import IDLE_TIMEOUT, fake_tab
 
 import sims
 from app.controls import ParameterControls
-from app.plots import PRESENTER_AXIS_FONTS, JointCharts, View, chart_axes
+from app.plots import PRESENTER_AXIS_FONTS, QUANTITIES, JointCharts, View, chart_axes
 from app.presenter import PRESENTER_CHART_HEIGHTS, PRESENTER_PLOT_PANEL_WIDTH, PresenterMode
-from app.summary import metrics_html, settle_reason
+from app.summary import EVERY_JOINT, JOINT_CHOICES, WORST_JOINT, metrics_html, settle_reason
 from sims import PARAMETERS, simulate_all
 from sims.controllers import ALL_CONTROLLERS
 from sims.metrics import SETTLE_TOLERANCE
@@ -114,7 +116,8 @@ def test_presenter_mode_switches_on_and_back(gui):
     metrics = gui.add_html("<table id='metrics-table'></table>")
     shown: list[bool] = []
     mode = PresenterMode(gui, charts=charts, plot_panel=panel, plot_panel_width=620,
-                         metrics=metrics, set_presenter=shown.append, lock=threading.RLock())
+                         metrics=metrics, results=lambda: None, set_presenter=shown.append,
+                         lock=threading.RLock())
     mode.checkbox.value = True  # as the tab's checkbox does (callbacks run on assignment)
     assert mode.on and shown == [True]
     assert tuple(h.height for h in charts.handles) == PRESENTER_CHART_HEIGHTS
@@ -181,26 +184,31 @@ def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
-@pytest.mark.parametrize("controllers, font", [(ALL_CONTROLLERS[:4], 13),
-                                               (ALL_CONTROLLERS, 11.5)])
-def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel(
-        page_1280x720, controllers, font):
-    # At 15 px five controllers' table was 599 px wide in the 440 px panel: it scrolled
-    # sideways and cut the last two columns off.
+@pytest.mark.parametrize("controllers, joints, font", [
+    (ALL_CONTROLLERS[:4], WORST_JOINT, 15), (ALL_CONTROLLERS, WORST_JOINT, 14),
+    (ALL_CONTROLLERS, "joint 3", 14), (ALL_CONTROLLERS, EVERY_JOINT, 12)])
+def test_with_four_or_five_controllers_the_presenter_metrics_are_legible_in_their_panel(
+        page_1280x720, controllers, joints, font):
+    # Five controllers' every-joint table took 11.5 px to keep to its panel: type nobody
+    # reads from the back of a room. One joint's table (the worst by default) keeps 14 px.
     page, session = page_1280x720
     paper_three = session.controllers
     session.set_controllers(controllers)
     box = page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]')
     box.dispatch_event("click")
     try:
+        wait_for(lambda: session.presenter.on, "presenter mode")
+        session.presenter.joints.value = joints
         page.wait_for_function(
-            """([n, heights, width]) => !!document.querySelector('#presenter-style')
+            """([n, heights, width, joints]) => !!document.querySelector('#presenter-style')
+                && document.querySelector('#metrics-table')?.classList.contains(joints)
                 && document.querySelectorAll('#metrics-table tr:first-child th').length == n
                 && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
                                   .map(c => c.clientHeight)) === JSON.stringify(heights)
                 && [...document.querySelectorAll('.uplot')].every(
                     c => c.getBoundingClientRect().right <= width)""",
-            arg=[len(controllers) + 1, list(PRESENTER_CHART_HEIGHTS), PRESENTER_PLOT_PANEL_WIDTH],
+            arg=[len(controllers) + 1, list(PRESENTER_CHART_HEIGHTS), PRESENTER_PLOT_PANEL_WIDTH,
+                 joints.replace(" ", "-")],
             timeout=WAIT_MS, polling="raf")  # the charts laid out for Presenter mode
         found = page.evaluate("""() => {
             const table = document.querySelector('#metrics-table');
@@ -210,18 +218,125 @@ def test_with_four_or_five_controllers_the_presenter_metrics_keep_to_their_panel
                     // the block's right padding: where the panel's scrollbar lies over it
                     margin: block.getBoundingClientRect().right - r.right,
                     font: parseFloat(getComputedStyle(table).fontSize),
+                    rows: table.querySelectorAll('tr').length,
                     wrapped: [...table.querySelectorAll('td.number')].filter(c => {
                         const text = document.createRange();
                         text.selectNodeContents(c);
                         return text.getClientRects().length > 1; }).length};
         }""")
         OUTPUT.mkdir(exist_ok=True)
-        page.screenshot(path=OUTPUT / f"presenter_1280x720_{len(controllers)}.png")
+        page.screenshot(path=OUTPUT / f"presenter_1280x720_{len(controllers)}_"
+                                      f"{joints.replace(' ', '_')}.png")
         left, top, right, bottom = found["box"]
         assert found["scrolled"] == [0, 0] and found["overflow"] <= 0, found
         assert found["margin"] >= 12, found  # the numbers clear of the scrollbar
         assert 0 <= left < right <= 1280 and 0 <= top < bottom <= 720, found
         assert found["font"] == font and found["wrapped"] == 0, found  # a number on one line
+        every = joints == EVERY_JOINT
+        table = metrics_html(session.results, joints=joints, compact=True)
+        assert found["rows"] == table.count("<tr>")
+        assert (found["rows"] > 10) == every, found  # one row per metric unless every joint
     finally:
+        session.presenter.joints.value = WORST_JOINT
         box.dispatch_event("click")
         session.set_controllers(paper_three)
+
+
+@pytest.mark.browser
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
+def test_five_controllers_with_an_overlay_fit_the_plots_tab_beside_a_wide_3d_view(
+        page_1280x720):
+    # The 3D view was 312 px wide, and with five controllers' view checkboxes and an
+    # overlay's legend the third chart, its time axis label with it, ran past 720 px.
+    page, session = page_1280x720
+    paper_three = session.controllers
+    session.history.history.transient_s = 0.0  # every run is kept, however fast
+    session.set_controllers(ALL_CONTROLLERS)
+    assert session.worker.wait_idle(WAIT_MS / 1000)
+    first = session.history.history.latest
+    assert session.apply_config(session.config.with_values({"antsmc.g0": 25.0}))
+    assert session.worker.wait_idle(WAIT_MS / 1000)
+    session.history.run.value = first.name
+    session.history.shown.value = True
+    box = page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]')
+    box.dispatch_event("click")
+    try:
+        wait_for(lambda: session.presenter.on, "presenter mode")
+        session.view_controls.set_view(quantity="Error", log_error=True)
+        page.wait_for_function(
+            """([heights, label]) => !!document.querySelector('#presenter-style')
+                && [...document.querySelectorAll('.uplot .u-legend')].some(
+                    l => l.textContent.includes(label))
+                && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
+                                  .map(c => c.clientHeight)) === JSON.stringify(heights)""",
+            arg=[list(PRESENTER_CHART_HEIGHTS), first.name], timeout=WAIT_MS, polling="raf")
+        page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        found = page.evaluate("""() => {
+            const scene = [...document.querySelectorAll('canvas')].find(c => !c.closest('.uplot'));
+            return {charts: [...document.querySelectorAll('.uplot')].map(c => {
+                        const r = c.getBoundingClientRect(); return [r.top, r.bottom]; }),
+                    scene: scene.getBoundingClientRect().width,
+                    scrolled: [scrollX, scrollY],
+                    panel: document.querySelector('.uplot').closest(
+                        '[style*="overflow"], .mantine-ScrollArea-viewport')?.scrollTop ?? 0};
+        }""")
+        OUTPUT.mkdir(exist_ok=True)
+        page.screenshot(path=OUTPUT / "presenter_1280x720_five_overlay.png")
+        assert found["scrolled"] == [0, 0] and found["panel"] == 0, found
+        assert len(found["charts"]) == 3, found
+        assert all(0 <= top < bottom <= 720 for top, bottom in found["charts"]), found
+        assert found["scene"] >= 360, found  # was 312
+    finally:
+        box.dispatch_event("click")
+        session.history.shown.value = False
+        session.set_controllers(paper_three)
+
+
+def wait_for(condition, what: str) -> None:
+    deadline = time.monotonic() + WAIT_MS / 1000
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def test_the_worst_joint_s_metrics_are_the_largest_of_the_three(short_runs):
+    run = short_runs["smc"]
+    worst = metrics_html({"smc": run}, joints=WORST_JOINT, compact=True)
+    second = metrics_html({"smc": run}, joints="joint 2", compact=True)
+    assert "max |e| (rad)" in worst and "max |e₁|" not in worst
+    assert "max |e₂| (rad)" in second and "max |e₁|" not in second
+    largest = max(run.metrics.max_abs_error)
+    assert largest >= 0.01  # one second in: written with three digits, no exponent
+    assert f">{largest:.3g}</td>" in worst
+    assert f">{run.metrics.max_abs_error[1]:.3g}</td>" in second
+    assert ">SMC</th>" in worst and "Conventional" not in worst  # the short names
+    assert "alarms" not in worst and "alarms" in metrics_html({"smc": run})
+    assert JOINT_CHOICES[0] == WORST_JOINT
+    with pytest.raises(ValueError, match="joints must be one of"):
+        metrics_html({"smc": run}, joints="joint 4")
+
+
+def test_every_presenter_y_axis_has_two_or_three_labelled_ticks_in_its_range(server):
+    # At 96 px a chart's y axis often carried one label ("0"): uPlot spaces ticks at
+    # least 30 px apart on 54 px of axis.
+    with fake_tab(server, threads=5, autoplay=False) as session:
+        assert session.apply_config(session.config.with_values(
+            {"duration": 2.0, "window_start": 0.5}))
+        session.set_controllers(ALL_CONTROLLERS)
+        assert session.worker.wait_idle(IDLE_TIMEOUT)
+        session.presenter.apply(True)
+        for quantity in QUANTITIES:
+            for log_error in (False, True) if quantity == "Error" else (False,):
+                session.view_controls.set_view(quantity=quantity, log_error=log_error)
+                for joint, handle in enumerate(session.charts.handles):
+                    where = (quantity, log_error, joint)
+                    y_axis, (low, high) = handle.axes[1], handle.scales["y"]["range"]
+                    ticks, labels = y_axis.get("splits", []), y_axis.get("values", [])
+                    assert 2 <= len(ticks) <= 3 and len(labels) == len(ticks), where
+                    assert all(low <= t <= high for t in ticks), (where, ticks, low, high)
+                    assert len(set(labels)) == len(labels), (where, labels)
+                    drawn = np.concatenate([np.asarray(d, float) for d in handle.data[1:]])
+                    drawn = drawn[np.isfinite(drawn)]
+                    assert low <= drawn.min() and drawn.max() <= high, where  # nothing cut
+        session.presenter.apply(False)
+        assert "splits" not in session.charts.handles[0].axes[1]  # uPlot's own, normally

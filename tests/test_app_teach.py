@@ -138,7 +138,8 @@ def test_side_by_side_draws_three_arms_each_following_its_controllers_run(tab, m
     assert not scene._roots["/arm"].visible and not scene._roots["/ghost"].visible
     assert all(side.root.visible for side in scene.side.values())
     bases = np.array([side.root.position for side in scene.side.values()])
-    assert np.min(np.diff(bases[:, 1])) >= 1.8  # apart: the arm reaches ~0.9 m
+    gaps = [np.linalg.norm(a - b) for i, a in enumerate(bases) for b in bases[i + 1:]]
+    assert min(gaps) >= 1.8  # apart: the arm reaches ~0.9 m
     assert [side.label.text for side in scene.side.values()] == [
         "Proposed ANTSMC", "SMC", "NTSMC"]
 

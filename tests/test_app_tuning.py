@@ -88,7 +88,7 @@ def test_a_controller_leaving_the_set_takes_its_front_and_stops_its_job(tab):
     assert tab.wait_idle(IDLE_TIMEOUT)
     assert tuning.controllers == ("antsmc",)
     assert "sta" not in tuning.fronts()
-    assert "STA no longer chosen" in tuning._status.content
+    assert "Super-twisting no longer chosen" in tuning._status.content  # its title
     assert tuple(tuning.controller.options) == (ALL, CONTROLLER_NAMES["antsmc"])
     assert tuning.controller.value == ALL  # Super-twisting is no longer a choice
     assert front_series(tab) == {"antsmc": COLOURS["antsmc"]}

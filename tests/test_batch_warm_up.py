@@ -109,3 +109,21 @@ def test_the_warm_up_loads_a_law_file_and_compiles_its_kernel(capsys):
     assert capsys.readouterr().out.startswith("batch kernel ismc (vector): ")
     assert warm_up.main(["--law", str(EXAMPLES / "missing.py")]) == 2
     assert capsys.readouterr().err.startswith("error: --law: ")
+
+
+def test_the_warm_up_of_a_law_file_compiles_that_laws_kernel_and_its_help_names_it(
+        monkeypatch, capsys):
+    compiled = []
+    monkeypatch.setattr(warm_up, "warm_up", lambda maths, names: compiled.append(
+        (tuple(maths), tuple(names))) or {})
+    ismc = str(EXAMPLES / "ismc.py")
+    with laws_loaded_here():
+        assert warm_up.main(["--law", ismc]) == 0
+        assert compiled == [(("vector",), ("ismc",))]  # the law given, not the built-ins
+        assert warm_up.main([]) == 0  # no law: the built-ins
+        assert compiled[-1] == (("vector",), ("antsmc", "smc", "ntsmc", "sta", "ctpd"))
+        with pytest.raises(SystemExit):
+            warm_up.main(["--law", ismc, "--help"])
+    laws_help = " ".join(capsys.readouterr().out.split("--laws LAWS")[-1].split())
+    assert laws_help.startswith("comma-separated, of antsmc, smc, ntsmc, sta, ctpd, ismc "
+                                "(default: the laws of --law, else the built-ins)")

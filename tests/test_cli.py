@@ -6,13 +6,18 @@ import importlib
 import io
 import json
 import os
+import re
 import subprocess
 import sys
+import time
+from collections import Counter
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from app.replay import cli as replay_cli
+from sims import integrator
 from sims.cli.command import run_command
 from sims.cli.main import EXIT_BROKEN_PIPE, main
 from sims.controllers import ALL_CONTROLLERS, CONTROLLERS, RIVALS
@@ -63,6 +68,38 @@ def test_run_writes_exactly_the_documented_json_keys(tmp_path, capsys):
     assert len(data["max_abs_error"]) == 3 and len(data["final_adaptive_gain"]) == 3
     assert "Proposed ANTSMC" in capsys.readouterr().out
     assert (tmp_path / "r.npz").stat().st_size > 1000
+
+
+class CompilesOnFirstCall:
+    """The simulation kernel as numba gives it on a first run after an install: its first
+    call compiles (a cache miss, `COMPILE_S` of waiting), later calls run at once."""
+
+    COMPILE_S = 1.0
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self.stats = SimpleNamespace(cache_misses=Counter(), cache_hits=Counter())
+
+    def __call__(self, *arguments):
+        if not self.stats.cache_misses:
+            time.sleep(self.COMPILE_S)
+            self.stats.cache_misses["the kernel's signature"] += 1
+        return self.kernel(*arguments)
+
+
+@pytest.mark.parametrize("command", [["run", "--controller", "smc"],
+                                     ["compare", "--controllers", "smc,sta"]])
+def test_a_first_run_says_its_compile_apart_from_the_runs_time(command, monkeypatch, capsys):
+    monkeypatch.setattr(integrator, "run_steps", CompilesOnFirstCall(integrator.run_steps))
+    assert main([*command, "--duration", "0.5", "--set", "window_start=0.2"]) == 0
+    out = capsys.readouterr().out
+    times = [float(t) for t in re.findall(r"steps in ([0-9.]+) s", out)] or [
+        float(t) for t in re.search(r"wall time \(s\) +(.*)", out)[1].split()]
+    assert times and max(times) < CompilesOnFirstCall.COMPILE_S  # 500 steps: milliseconds
+    compiled = re.findall(r"^compiled the simulation kernel first: ([0-9.]+) s \(", out, re.M)
+    assert len(compiled) == 1 and float(compiled[0]) >= CompilesOnFirstCall.COMPILE_S
+    assert main([*command, "--duration", "0.5", "--set", "window_start=0.2"]) == 0
+    assert "compiled" not in capsys.readouterr().out  # loaded: nothing to say
 
 
 def test_controllers_without_adaptation_report_null_gain(tmp_path):

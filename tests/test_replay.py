@@ -20,9 +20,10 @@ import viser.transforms
 import zstandard
 from chromium import OUTPUT, chromium_browser
 
-from app.replay import cli
-from sims import SimulationConfig
+from app.replay import cli, replay_figures
+from sims import SimulationConfig, simulate_all
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
+from sims.controllers import ALL_CONTROLLERS, COLOURS
 from sims.paper import figures
 from sims.presets import preset
 from sims.robots.puma560.parameters import tool_positions
@@ -147,6 +148,22 @@ def test_the_replay_opens_from_disk_with_the_arm_the_plots_and_the_config(replay
     assert SimulationConfig.from_json(json.dumps(shown)) == config
     downloaded = base64.b64decode(link.split(",", 1)[1])
     assert SimulationConfig().with_json_overrides(downloaded)[0] == config
+
+
+def test_every_panel_of_the_replays_figures_draws_every_controller_in_its_colour():
+    config = preset("paper_case_2").with_values({"duration": 3.0, "window_start": 1.0})
+    results = simulate_all(config, ALL_CONTROLLERS)
+    figures_drawn = replay_figures(results)
+    assert len(figures_drawn) == 3
+    for figure in figures_drawn:
+        for ax in figure.axes:
+            drawn = {line.get_label(): line for line in ax.get_lines()}
+            for name, result in results.items():
+                line = drawn.get(CONTROLLER_NAMES[name])
+                where = (figure.texts[0].get_text(), ax.get_title(loc="left"), name)
+                assert line is not None, where
+                assert line.get_color() == COLOURS[name]
+                assert len(line.get_xdata()) == len(result.time)
 
 
 def test_downloads_carry_units_the_metrics_and_the_shown_overlays():

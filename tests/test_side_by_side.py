@@ -1,7 +1,7 @@
 """Every controller of the table chosen at once (issue 17 item 3), on a fake tab: each
 chart draws a line per controller in its colour (overlays of a run of five too), the
 Monte Carlo bands and the metrics table have all five, the downloads hold a column per
-controller, and the arms stand five in a row, the camera behind the first looking along it.
+controller, and the arms stand in a grid facing the camera, each the same size.
 The Chromium checks of the same are in tests/test_side_by_side_browser.py."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 from fakes import IDLE_TIMEOUT, fake_tab
 
 from app.plots import EVERY_CONTROLLER
-from app.scene import SIDE_BY_SIDE, side_camera, side_offset
+from app.scene import SIDE_BY_SIDE, side_camera, side_grid, side_offset
 from app.teach import LAYOUT_TITLES
 from sims import CONTROLLER_NAMES
 from sims.controllers import ALL_CONTROLLERS, COLOURS
@@ -105,18 +105,36 @@ def test_the_monte_carlo_bands_are_of_all_five(tab):
         COLOURS[n] + "2e" for n in ("smc", "ntsmc", "sta", "ctpd", "antsmc")]
 
 
-def test_five_arms_stand_in_a_row_seen_from_behind_the_first(tab):
+def test_five_arms_stand_in_a_grid_facing_the_camera(tab):
     assert "Three" not in LAYOUT_TITLES[SIDE_BY_SIDE]  # the set may have one to five
     tab.arm_view.layout.value = LAYOUT_TITLES[SIDE_BY_SIDE]
     scene = tab.scene
     assert scene.side_names == FIVE
+    assert side_grid(len(FIVE)) == (2, 3)
+    bases = []
     for index, name in enumerate(FIVE):
         side = scene.side[name]
         assert side.root.visible and side.track is not None
-        assert tuple(side.root.position) == (0.0, side_offset(index, len(FIVE)), 0.0)
+        assert tuple(side.root.position) == side_offset(index, len(FIVE))
         assert side.label.text.startswith(CONTROLLER_NAMES[name])
-    position, look_at = side_camera(len(FIVE))
+        bases.append(side.root.position)
+    bases = np.array(bases)
+    assert len({tuple(b) for b in bases}) == len(FIVE)  # none in front of another
+    assert np.all(bases[:, 1] == 0.0)  # all at the same depth...
+    assert bases[:, 0].min() < 0 < bases[:, 0].max()  # ...side by side, across the view
+    position, look_at = side_camera(len(FIVE), tab.client.camera.fov)
     assert np.allclose(tab.client.camera.position, position)
     assert np.allclose(tab.client.camera.look_at, look_at)
-    first = side_offset(0, len(FIVE))
-    assert position[1] < first < look_at[1]  # behind the row's first arm, looking along it
+    assert position[1] < 0 and look_at[1] == 0.0  # in front of the grid, facing it
+    distances = np.linalg.norm(bases + (0, 0, 0.7) - position, axis=1)
+    assert distances.min() >= 0.85 * distances.max()  # so each is drawn about the same size
+
+
+@pytest.mark.parametrize("count, grid", [(1, (1, 1)), (2, (1, 2)), (3, (1, 3)),
+                                         (4, (2, 2)), (5, (2, 3))])
+def test_the_grid_has_one_column_of_up_to_three_and_two_of_more(count, grid):
+    assert side_grid(count) == grid
+    columns, rows = grid
+    cells = {side_offset(i, count) for i in range(count)}
+    assert len(cells) == count
+    assert min(z for _, _, z in cells) == 0.0  # the bottom row on the ground

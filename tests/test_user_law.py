@@ -182,6 +182,72 @@ def test_a_law_file_missing_declarations_names_each_one(tmp_path):
         sims.laws.load_law(path)
     for name in ("NAME", "TITLE", "PARAMETERS", "STATES", "control"):
         assert f"missing {name} (" in str(raised.value)
+    path.write_text("NAME = 'Bad Name'\nSTATES = 3\n")  # and the present ones' mistakes
+    with laws_loaded_here(), pytest.raises(LawError) as raised:
+        sims.laws.load_law(path)
+    for says in ("missing TITLE (", "missing control (", "NAME must be a lower-case",
+                 "STATES must be 0, 1 or 2"):
+        assert says in str(raised.value), says
+
+
+def test_a_law_files_malformed_declarations_are_all_named_in_one_line(tmp_path):
+    path = law_file(tmp_path, """
+        def control(e, ed, qdd_des, x1, x2, case, eps, k):
+            return 0.0, 0.0, 0.0, 0.0
+    """, header='''
+from sims.laws import param
+
+NAME = "Bad Name"
+TITLE = ""
+STATES = 3
+PARAMETERS = (param("k", "Gain", "k", "1/s", low=0.0, high=100.0, default=200.0, words="gain"),
+              param("kd", "Damping", "k_d", "1/s", low=5.0, high=1.0, default=2.0, words="d"))
+TUNED = ("k", "kp")
+''')
+    with laws_loaded_here(), pytest.raises(LawError) as raised:
+        sims.laws.load_law(path)
+    message = str(raised.value)
+    assert "\n" not in message
+    for says in ("NAME must be a lower-case Python identifier, got 'Bad Name'",
+                 "TITLE must be a non-empty string, got ''",
+                 "parameter k: default 200 must be in [0, 100]",
+                 "parameter kd: low < high, both finite, got [5, 1]",
+                 "STATES must be 0, 1 or 2",
+                 "TUNED names 'kp', not in PARAMETERS",
+                 "control must take (e, ed, qdd_des, x1, x2, case, eps, k, kd), got (e, ed, "
+                 "qdd_des, x1, x2, case, eps, k)"):
+        assert says in message, says
+
+
+def test_a_law_calling_a_plain_python_helper_is_told_to_decorate_it(tmp_path):
+    path = law_file(tmp_path, """
+        def smooth(s, width):
+            return s / (abs(s) + width)
+
+        def control(e, ed, qdd_des, x1, x2, case, eps, k):
+            return qdd_des - k * smooth(ed, eps), ed, 0.0, 0.0
+    """)
+    with laws_loaded_here(), pytest.raises(LawError, match=(
+            r"numba cannot compile control: Untyped global name 'smooth': .*; decorate smooth "
+            r"with @sims\.laws\.helper \(or @numba\.njit\) to call it from the law$")):
+        sims.laws.load_law(path)
+
+
+def test_a_law_calls_a_helper_decorated_with_sims_laws_helper(tmp_path):
+    path = law_file(tmp_path, """
+        from sims.laws import helper
+
+        @helper
+        def smooth(s, width):
+            return s / (abs(s) + width)
+
+        def control(e, ed, qdd_des, x1, x2, case, eps, k):
+            return qdd_des - k * smooth(ed, eps), ed, 0.0, 0.0
+    """, name="smoothlaw")
+    with laws_loaded_here():
+        law = sims.laws.load_law(path).user_law
+        v, s, _, _ = law.control(0.1, 2.0, 0.5, 0.0, 0.0, 1, 1.0, 10.0)
+    assert (v, s) == (0.5 - 10.0 * (2.0 / (2.0 + 1.0)), 2.0)  # as the law computes it
 
 
 def test_a_law_that_returns_nan_is_a_diverged_run_with_its_time(tmp_path):

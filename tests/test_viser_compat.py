@@ -20,7 +20,13 @@ from viser.extras import ViserUrdf
 import assets
 from app import viser_compat
 from app.server import Dashboard, LocalViserServer
-from app.viser_compat import LoopSafeEvent, LoopSafeMessageBuffer, drawn_joints, run_script
+from app.viser_compat import (
+    LoopSafeEvent,
+    LoopSafeMessageBuffer,
+    drawn_joints,
+    element_id,
+    run_script,
+)
 from bench.load_clients import Tab
 from bench.viser_client import ViserClient
 
@@ -178,3 +184,8 @@ def test_a_tab_starts_without_its_address_when_no_script_can_be_sent(monkeypatch
         assert page_url is None  # no address read: the tab opens the default settings
     finally:
         dashboard.close()
+
+
+def test_a_checkbox_s_element_id_is_its_handle_s_id(local_server):
+    box = local_server.gui.add_checkbox("shown", True)
+    assert element_id(box) == box._impl.uuid and len(element_id(box)) == 36

@@ -1,12 +1,13 @@
-"""`python -m sims.batch.warm_up`: compile the batch kernel of every controller of the
-table into numba's disk cache, one short batch each, so that the first Monte Carlo, tuning
-search or `sweep --kernel batch` of a law does not wait for its compile (20-45 s a law on
-this 2-core machine, once per install). CI runs it beside the tests, on the second core.
+"""`python -m sims.batch.warm_up`: compile the batch kernel of every built-in controller,
+or of the user laws of `--law FILE`, into numba's disk cache, one short batch each, so that
+the first Monte Carlo, tuning search or `sweep --kernel batch` of a law does not wait for
+its compile (20-45 s a law on this 2-core machine, once per install or law set). CI runs
+it beside the tests, on the second core.
 
     python -m sims.batch.warm_up                 # the vector math, every controller
     python -m sims.batch.warm_up --math vector,libm
     python -m sims.batch.warm_up --laws antsmc,smc
-    python -m sims.batch.warm_up --law examples/ismc.py --laws ismc   # a user law
+    python -m sims.batch.warm_up --law examples/ismc.py   # a user law's (its law set's)
 
 The dashboard runs it as a child process for a law whose kernel is not in the cache
 (`compile_in_child`, with the files of the user laws it has loaded): numba's compiler holds
@@ -28,13 +29,13 @@ from pathlib import Path
 
 from sims import controllers
 from sims.batch.runner import MATHS, run_batch
-from sims.cli.base_flags import load_laws
-from sims.controllers import ALL_CONTROLLERS
+from sims.laws import law_files, load_laws
 from sims.parameters import ConfigError
 from sims.presets import paper_case_1
 from sims.warm_up import loaded_law_files
 
 PLANTS, DURATION = 2, 0.01  # s: the compile is what takes the time
+BUILT_IN_LAWS = tuple(row.name for row in controllers.TABLE if row.user_law is None)
 CHILD_TIMEOUT_S = 600.0
 POLL_S = 0.2  # a wait on the child checks this often whether to stop it
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
@@ -70,7 +71,7 @@ def compile_in_child(names: Sequence[str], math: str = "vector",
 
 
 def warm_up(maths: Sequence[str] = ("vector",),
-            names: Sequence[str] = ALL_CONTROLLERS) -> dict[tuple[str, str], float]:
+            names: Sequence[str] = BUILT_IN_LAWS) -> dict[tuple[str, str], float]:
     """Run a short batch of each controller `names` on each math; the seconds each took."""
     config = paper_case_1().with_values({"duration": DURATION, "window_start": 0.0})
     seconds = {}
@@ -83,6 +84,13 @@ def warm_up(maths: Sequence[str] = ("vector",),
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; its `--law` files load before the parser is built (its help lists
+    their laws)."""
+    try:
+        user_laws = load_laws(law_files(argv))
+    except ConfigError as error:  # a LawError too
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     parser = argparse.ArgumentParser(prog="python -m sims.batch.warm_up",
                                      description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -90,14 +98,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help=f"comma-separated, of {', '.join(MATHS)} (default vector)")
     parser.add_argument("--law", action="append", default=[], metavar="FILE",
                         help="a user law's file to load first (repeatable)")
-    parser.add_argument("--laws", default=",".join(ALL_CONTROLLERS),
-                        help="comma-separated laws (default the built-ins)")
+    parser.add_argument("--laws", default=",".join(user_laws or BUILT_IN_LAWS),
+                        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)} "
+                             "(default: the laws of --law, else the built-ins)")
     args = parser.parse_args(argv)
-    try:
-        load_laws(args.law)
-    except ConfigError as error:  # a LawError too
-        print(f"error: {error}", file=sys.stderr)
-        return 2
     chosen = {}
     for flag, text, known in (("math", args.math, MATHS),
                               ("laws", args.laws, controllers.ALL_CONTROLLERS)):

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
 
 from sims.config import SimulationConfig
 from sims.controllers import CASE_NAMES
+from sims.laws import load_laws
 from sims.parameters import ConfigError, parameter
 from sims.presets import PRESETS, preset
 
@@ -36,24 +36,6 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     add("--set", action="append", default=[], metavar="NAME=VALUE",
         help=f"set a parameter{suffix} by dotted name, e.g. antsmc.g0=20 "
              "(list: python -m sims params)")
-
-
-def law_files(argv: Sequence[str] | None) -> list[str]:
-    """The files of every `--law FILE` (or `--law=FILE`) in a command line, wherever they
-    stand: read before the command's parser is built, whose choices name the laws."""
-    parser = argparse.ArgumentParser(add_help=False)
-    parser.add_argument("--law", action="append", default=[])
-    return parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))[0].law
-
-
-def load_laws(paths: Sequence[str]) -> None:
-    """Load user laws (`sims.laws`); a bad one raises LawError, a one-line ConfigError."""
-    if not paths:
-        return
-    import sims.laws  # numba's compiler for the law: only for a command line that has one
-
-    for path in paths:
-        sims.laws.load_law(path)
 
 
 def parse_assignments(items: list[str], option: str = "--set",

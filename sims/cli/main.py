@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 
 from sims import controllers, parameters
@@ -26,7 +27,7 @@ from sims.benchmarks import kernel as bench
 from sims.cli import figures as figures_cli
 from sims.cli import sweep as sweep_cli
 from sims.cli import tune as tune_cli
-from sims.cli.base_flags import add_base_flags, base_config, law_files, load_laws
+from sims.cli.base_flags import add_base_flags, base_config
 from sims.cli.command import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE  # the tests' name for it
 from sims.cli.command import (
     EXIT_DIVERGED,
@@ -37,10 +38,12 @@ from sims.cli.command import (
 )
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.controllers import controller
+from sims.laws import law_files, load_laws
 from sims.metric_table import comparison_rows
 from sims.parameters import ConfigError
 from sims.result import DIVERGED, SimulationResult
 from sims.simulation import simulate, simulate_all
+from sims.warm_up import IN_PROCESS, load_here
 
 
 def _write_json(path: str, data: object) -> None:
@@ -49,14 +52,29 @@ def _write_json(path: str, data: object) -> None:
         handle.write("\n")
 
 
+def _load_kernel() -> str | None:
+    """Load the simulation kernel before the runs, so that their times are their own; on
+    the first run after an install or with a new set of laws numba compiles it, and the
+    line that says so and how long it took (else None)."""
+    started = time.perf_counter()
+    if load_here() != IN_PROCESS:
+        return None
+    return (f"compiled the simulation kernel first: {time.perf_counter() - started:.1f} s "
+            "(once: numba caches it on disk; not in the times above)")
+
+
 def _run(args: argparse.Namespace) -> int:
-    result = simulate(base_config(args, {"controller": args.controller}))
+    config = base_config(args, {"controller": args.controller})
+    compiled = _load_kernel()
+    result = simulate(config)
     # The files first: a closed stdout must not cost them.
     if args.json:
         _write_json(args.json, result.summary_dict())
     if args.npz:
         result.save_npz(args.npz)
     print(result.summary())
+    if compiled:
+        print(compiled)
     return EXIT_DIVERGED if result.status == DIVERGED else 0
 
 
@@ -80,6 +98,7 @@ def _compare(args: argparse.Namespace) -> int:
 
     names = parse_names(args.controllers, controllers.ALL_CONTROLLERS, "--controllers")
     config = base_config(args)
+    compiled = _load_kernel()
     results = simulate_all(config, names)
     if args.json:
         _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
@@ -88,6 +107,8 @@ def _compare(args: argparse.Namespace) -> int:
     no_switching = f" ({', '.join(unswitched)}: no switching)" if unswitched else ""
     print(f"case {config.case}{no_switching}, dt = {config.dt:g} s, {window}")
     print(comparison_table(results))
+    if compiled:
+        print(compiled)
     return EXIT_DIVERGED if any(r.status == DIVERGED for r in results.values()) else 0
 
 

@@ -5,26 +5,30 @@
     sims.simulate(sims.SimulationConfig(controller=row.name))
 
 A law file declares NAME, TITLE, PARAMETERS (`param` rows), STATES and a per-joint
-`control` in the subset of Python numba compiles; docs/laws.md says how. Loading it adds
-a row to `sims.controllers.TABLE`, a config group named NAME, the gains' rows to
-`sims.parameters.PARAMETERS`, and makes `sims.integrator.run_steps` a generated kernel
-with every loaded law compiled in (`sims.laws.kernel_module`; cached on disk). Laws are
-code: they load only from the command line of whoever starts the process (`--law FILE`)
-or from Python, never from a config or a link.
+`control` in the subset of Python numba compiles (a function it calls: `@helper`);
+docs/laws.md says how. Loading it adds a row to `sims.controllers.TABLE`, a config group
+named NAME, the gains' rows to `sims.parameters.PARAMETERS`, and makes
+`sims.integrator.run_steps` a generated kernel with every loaded law compiled in
+(`sims.laws.kernel_module`; cached on disk). Laws are code: they load only from the
+command line of whoever starts the process (`--law FILE`) or from Python, never from a
+config or a link.
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from sims import controllers
 from sims.controllers.switching import sig, switch
 from sims.laws import kernel_module, registry
-from sims.laws.declaration import LawError, LawFile, LawParameter, param, read_law
+from sims.laws.declaration import LawError, LawFile, LawParameter, helper, param, read_law
 
-__all__ = ["LawError", "LawFile", "LawParameter", "load_law", "load_law_source", "loaded",
-           "param", "sig", "switch", "sources"]
+__all__ = ["LawError", "LawFile", "LawParameter", "helper", "law_files", "load_law",
+           "load_law_source", "load_laws", "loaded", "param", "sig", "switch", "sources"]
 
 
 def load_law(path: str | Path) -> controllers.Controller:
@@ -54,6 +58,20 @@ def load_law_source(source: str, path: str) -> controllers.Controller:
     law = read_law(path, source, copy, f"sims_law_{digest[:16]}",
                    taken=controllers.ALL_CONTROLLERS)
     return registry.register(law)
+
+
+def law_files(argv: Sequence[str] | None) -> list[str]:
+    """The files of every `--law FILE` (or `--law=FILE`) in a command line, wherever they
+    stand: read before the command's parser is built, whose choices name the laws."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--law", action="append", default=[])
+    return parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))[0].law
+
+
+def load_laws(paths: Sequence[str]) -> tuple[str, ...]:
+    """Load the law files of a command line; their names. A bad one raises LawError, a one-line
+    ConfigError."""
+    return tuple(load_law(path).name for path in paths)
 
 
 def loaded() -> tuple[LawFile, ...]:

@@ -1,8 +1,8 @@
 """Read a law file: its declarations, checked, and its function, compiled by numba.
 
 A law file is Python: loading it runs it (laws are code, loaded only from the command line
-of whoever starts the process). What it must declare is in docs/laws.md; every missing or
-malformed declaration is one `LawError` line naming the file and what is wrong.
+of whoever starts the process). What it must declare is in docs/laws.md; the missing and
+malformed declarations are named all at once, in one `LawError` line naming the file.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import keyword
 import math
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -36,7 +37,14 @@ REQUIRED = {
     "STATES": "controller states per joint, 0, 1 or 2",
     "control": f"the law, def control({', '.join(ARGUMENTS)}, <its parameters>)",
 }
+# How a law's functions and its helpers compile. No fast-math: a law that returns NaN or
+# infinity must be seen as a diverged run. The numpy error model: a division by zero gives
+# infinity (a diverged run), as in the kernel.
+COMPILE_OPTIONS = {"cache": True, "error_model": "numpy"}
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
+# numba's reason when a law calls a Python function it was not told to compile.
+_PLAIN_FUNCTION = re.compile(r"Untyped global name '(\w+)': Cannot determine Numba type of "
+                             r"<class 'function'>")
 
 
 class LawError(ConfigError):
@@ -77,6 +85,12 @@ def param(name: str, label: str, symbol: str, unit: str, *, low: float, high: fl
                         low_open, high_open)  # fmt: skip
 
 
+def helper(function: Callable) -> Any:
+    """A function a law calls, compiled as the law is: `@sims.laws.helper` above its `def`
+    (numba compiles a call only of functions it compiles too)."""
+    return njit(**COMPILE_OPTIONS)(function)
+
+
 @dataclass(frozen=True)
 class LawFile:
     """A law file read and checked: its declarations and its compiled functions."""
@@ -104,35 +118,55 @@ def read_law(path: str, source: str, copy: Path, module_name: str,
         taken: controller names already in the table.
 
     Raises:
-        LawError: a declaration missing or malformed, or numba cannot compile the law.
+        LawError: declarations missing or malformed (every one of them, in one line), or
+            numba cannot compile the law.
     """
     module = _run(path, copy, module_name)
-    missing = [f"{name} ({what})" for name, what in REQUIRED.items() if not hasattr(module, name)]
-    if missing:
-        raise LawError(path, "missing " + "; missing ".join(missing))
-    name = _name(path, module.NAME, taken)
-    parameters = _parameters(path, module.PARAMETERS)
-    states = module.STATES
-    if isinstance(states, bool) or not isinstance(states, int) or not 0 <= states <= MAX_STATES:
-        raise LawError(path, f"STATES must be 0, 1 or 2 (the kernel holds {MAX_STATES} states "
-                             f"per joint), got {states!r}")
-    names = tuple(p.name for p in parameters)
-    tuned = tuple(getattr(module, "TUNED", names))
-    unknown = [t for t in tuned if t not in names]
-    if unknown:
-        raise LawError(path, f"TUNED names {', '.join(map(repr, unknown))}, not in PARAMETERS")
-    _signature(path, module.control, "control", ARGUMENTS + names)
-    control = _compile(path, module.control, "control", (float64,) * 5 + (int64,) + (float64,)
-                       * (1 + len(names)), 4)  # fmt: skip
+    problems = declaration_problems(module, taken)
+    if problems:
+        raise LawError(path, "; ".join(problems))
+    parameters = tuple(module.PARAMETERS)
+    count = len(parameters)
+    control = _compile(path, module.control, "control",
+                       (float64,) * 5 + (int64,) + (float64,) * (1 + count), 4)
     initial = getattr(module, "initial_states", None)
     if initial is not None:
-        _signature(path, initial, "initial_states", INITIAL_ARGUMENTS + names)
-        initial = _compile(path, initial, "initial_states", (float64, float64, int64)
-                           + (float64,) * (1 + len(names)), 2)  # fmt: skip
-    return LawFile(path, source, name, _text(path, module, "TITLE", module.TITLE),
-                   getattr(module, "COLOUR", None), str(getattr(module, "EQUATION", "user law")),
-                   states, bool(getattr(module, "SWITCHING", True)), parameters,
-                   tuple(f"{name}.{t}" for t in tuned), control, initial)  # fmt: skip
+        initial = _compile(path, initial, "initial_states",
+                           (float64, float64, int64) + (float64,) * (1 + count), 2)
+    tuned = getattr(module, "TUNED", tuple(p.name for p in parameters))
+    return LawFile(path, source, module.NAME, module.TITLE, getattr(module, "COLOUR", None),
+                   str(getattr(module, "EQUATION", "user law")), module.STATES,
+                   bool(getattr(module, "SWITCHING", True)), parameters,
+                   tuple(f"{module.NAME}.{t}" for t in tuned), control, initial)  # fmt: skip
+
+
+def declaration_problems(module: ModuleType, taken: tuple[str, ...]) -> list[str]:
+    """Every missing or malformed declaration of a law's module, each as a phrase (the
+    checks that need the parameters' names run when PARAMETERS is a tuple of rows)."""
+    problems = [f"missing {name} ({what})" for name, what in REQUIRED.items()
+                if not hasattr(module, name)]
+    if hasattr(module, "NAME"):
+        problems += _name_problems(module.NAME, taken)
+    if hasattr(module, "TITLE"):
+        problems += _text_problems("TITLE", module.TITLE)
+    if hasattr(module, "STATES"):
+        problems += _states_problems(module.STATES)
+    if not hasattr(module, "PARAMETERS"):
+        return problems
+    rows = module.PARAMETERS
+    if not isinstance(rows, (tuple, list)) or not all(isinstance(r, LawParameter) for r in rows):
+        return [*problems, "PARAMETERS must be a tuple of sims.laws.param(...) rows"]
+    problems += _parameter_problems(rows)
+    names = tuple(p.name for p in rows)
+    unknown = [t for t in getattr(module, "TUNED", names) if t not in names]
+    if unknown:
+        problems.append(f"TUNED names {', '.join(map(repr, unknown))}, not in PARAMETERS")
+    if hasattr(module, "control"):
+        problems += _signature_problems(module.control, "control", ARGUMENTS + names)
+    if getattr(module, "initial_states", None) is not None:
+        problems += _signature_problems(module.initial_states, "initial_states",
+                                        INITIAL_ARGUMENTS + names)
+    return problems
 
 
 def _run(path: str, copy: Path, module_name: str) -> ModuleType:
@@ -161,60 +195,66 @@ def _user_line(error: BaseException, copy: Path) -> str:
     return f"line {line}: " if line is not None else ""
 
 
-def _name(path: str, name: Any, taken: tuple[str, ...]) -> str:
+def _name_problems(name: Any, taken: tuple[str, ...]) -> list[str]:
     if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name) \
             or name != name.lower():
-        raise LawError(path, f"NAME must be a lower-case Python identifier, got {name!r}")
+        return [f"NAME must be a lower-case Python identifier, got {name!r}"]
     if name in taken:
-        raise LawError(path, f"NAME {name!r} is taken (controllers: {', '.join(taken)})")
-    return name
+        return [f"NAME {name!r} is taken (controllers: {', '.join(taken)})"]
+    return []
 
 
-def _text(path: str, module: ModuleType, what: str, value: Any) -> str:
+def _text_problems(what: str, value: Any) -> list[str]:
     if not isinstance(value, str) or not value.strip():
-        raise LawError(path, f"{what} must be a non-empty string, got {value!r}")
-    return value
+        return [f"{what} must be a non-empty string, got {value!r}"]
+    return []
 
 
-def _parameters(path: str, rows: Any) -> tuple[LawParameter, ...]:
-    if not isinstance(rows, (tuple, list)) or not all(isinstance(r, LawParameter) for r in rows):
-        raise LawError(path, "PARAMETERS must be a tuple of sims.laws.param(...) rows")
+def _states_problems(states: Any) -> list[str]:
+    if isinstance(states, bool) or not isinstance(states, int) or not 0 <= states <= MAX_STATES:
+        return [f"STATES must be 0, 1 or 2 (the kernel holds {MAX_STATES} states per joint), "
+                f"got {states!r}"]
+    return []
+
+
+def _parameter_problems(rows: tuple[LawParameter, ...] | list[LawParameter]) -> list[str]:
+    """What is wrong with the rows of PARAMETERS: their number, and each row's."""
+    problems = []
     if len(rows) > MAX_PARAMETERS:
-        raise LawError(path, f"PARAMETERS has {len(rows)} rows; the kernel takes at most "
-                             f"{MAX_PARAMETERS}")
+        problems.append(f"PARAMETERS has {len(rows)} rows; the kernel takes at most "
+                        f"{MAX_PARAMETERS}")
     seen: set[str] = set()
     for row in rows:
         if not row.name.isidentifier() or row.name in seen or row.name in ARGUMENTS:
-            raise LawError(path, f"parameter name {row.name!r} must be a new identifier, none of "
-                                 f"{', '.join(ARGUMENTS)}")
+            problems.append(f"parameter name {row.name!r} must be a new identifier, none of "
+                            f"{', '.join(ARGUMENTS)}")
         seen.add(row.name)
         if not (math.isfinite(row.low) and math.isfinite(row.high) and row.low < row.high):
-            raise LawError(path, f"parameter {row.name}: low < high, both finite, got "
-                                 f"[{row.low:g}, {row.high:g}]")
+            problems.append(f"parameter {row.name}: low < high, both finite, got "
+                            f"[{row.low:g}, {row.high:g}]")
+            continue
         try:
             row.row("law").check(row.default)
-        except ConfigError as error:
-            raise LawError(path, f"parameter {row.name}: default {row.default:g} must be "
-                                 f"{row.row('law').range_text()}") from error
-    return tuple(rows)
+        except ConfigError:
+            problems.append(f"parameter {row.name}: default {row.default:g} must be "
+                            f"{row.row('law').range_text()}")
+    return problems
 
 
-def _signature(path: str, function: Any, what: str, expected: tuple[str, ...]) -> None:
+def _signature_problems(function: Any, what: str, expected: tuple[str, ...]) -> list[str]:
     try:
         actual = tuple(inspect.signature(function).parameters)
     except (TypeError, ValueError):
-        raise LawError(path, f"{what} must be a function") from None
+        return [f"{what} must be a function"]
     if actual != expected:
-        raise LawError(path, f"{what} must take ({', '.join(expected)}), got ({', '.join(actual)})")
+        return [f"{what} must take ({', '.join(expected)}), got ({', '.join(actual)})"]
+    return []
 
 
 def _compile(path: str, function: Any, what: str, signature: tuple, returns: int) -> Any:
-    """`function` compiled by numba for `signature`; it must return `returns` numbers.
-
-    No fast-math: a law that returns NaN or infinity must be seen as a diverged run. The
-    numpy error model: a division by zero gives infinity (a diverged run), as in the kernel.
-    """
-    dispatcher = njit(cache=True, error_model="numpy")(function)
+    """`function` compiled by numba for `signature` (`COMPILE_OPTIONS`); it must return
+    `returns` numbers."""
+    dispatcher = njit(**COMPILE_OPTIONS)(function)
     try:
         dispatcher.compile(signature)
     except NumbaError as error:
@@ -241,4 +281,9 @@ def _reason(error: NumbaError) -> str:
             break
         if line and not line.startswith("Failed in nopython mode"):
             reason.append(line)
-    return " ".join(reason) or (lines[0] if lines else type(error).__name__)
+    text = " ".join(reason) or (lines[0] if lines else type(error).__name__)
+    plain = _PLAIN_FUNCTION.search(text)
+    if plain:
+        text += (f"; decorate {plain[1]} with @sims.laws.helper (or @numba.njit) to call it "
+                 "from the law")
+    return text

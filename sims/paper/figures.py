@@ -15,6 +15,7 @@ draws everything here beside the report (`sims.paper.report`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,10 +25,12 @@ import matplotlib
 import numpy as np
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
+from matplotlib.legend import Legend
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
+from matplotlib.text import Text
 
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
-from sims.controllers import CASE_NAMES, COLOURS, OTHERS, PROPOSED
+from sims.controllers import CASE_NAMES, CODES, COLOURS, PROPOSED
 from sims.controllers import CASES as CASE_TABLE
 from sims.metric_table import Metric
 from sims.metric_table import metric as metric_info
@@ -45,10 +48,9 @@ CASE_TITLES = {case.name: case.title for case in CASE_TABLE}
 
 CONTROLLER_COLORS = COLOURS
 DESIRED_COLOR = "black"
-# Drawn last means drawn on top (dense plots reorder by band width, see draw_figure).
-DRAW_ORDER = (*OTHERS, PROPOSED)
 FIGURE_SIZE = (7.5, 8.0)  # inches; with DPI the PNGs are 750 x 800 pixels
 DPI = 100
+LEGEND_GAP_PX = 12  # between the top panel's title and the legend beside it
 MARGINS = {"left": 0.115, "right": 0.975, "top": 0.915, "bottom": 0.075, "hspace": 0.28}
 FORMATS = ("png", "svg", "pdf")
 INITIAL_PERIOD = 0.5  # s; the span of sims.metrics' peak_torque_initial
@@ -75,7 +77,7 @@ class Quantity:
     title: str  # the words of the paper's caption
     ylabel: str
     values: Callable[[SimulationResult], np.ndarray | None]
-    controllers: tuple[str, ...] = DRAW_ORDER
+    controllers: tuple[str, ...] | None = None  # None: every controller of the results
     desired: bool = False
     dense: bool = False  # switching signals: thin lines, every sample
     log_ylabel: str = ""  # the "log" variant plots the magnitude
@@ -168,9 +170,11 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
     axes = figure.subplots(3, 1, sharex=True, gridspec_kw=MARGINS)
     any_result = next(iter(results.values()))
     config = any_result.config
+    drawn = draw_order(results) if quantity.controllers is None else quantity.controllers
+    panel_titles = []
     for joint, ax in enumerate(axes):
         lines = []
-        for name in quantity.controllers:
+        for name in drawn:
             result = results.get(name)
             values = None if result is None else quantity.values(result)
             if values is not None:
@@ -189,7 +193,8 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
         if quantity.desired:
             ax.plot(any_result.time, any_result.q_des[:, joint], color=DESIRED_COLOR,
                     linestyle="--", linewidth=1.0, label="Desired")
-        ax.set_title(f"({'abc'[joint]}) Joint {joint + 1}", loc="left", fontsize=10)
+        panel_titles.append(ax.set_title(f"({'abc'[joint]}) Joint {joint + 1}", loc="left",
+                                         fontsize=10))
         ax.grid(True, linewidth=0.4, alpha=0.5)
         if spec.variant == "log":
             ax.set_ylabel(quantity.log_ylabel)
@@ -213,17 +218,36 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
     axes[-1].set_xlabel("Time (s)")
     handles, labels = axes[0].get_legend_handles_labels()
     order = sorted(range(len(labels)), key=lambda i: _legend_rank(labels[i]))
-    # Above the top panel, right of its "(a) Joint 1" title.
-    legend = axes[0].legend([handles[i] for i in order], [labels[i] for i in order],
-                            loc="lower right", bbox_to_anchor=(1.0, 1.0), ncols=len(labels),
-                            fontsize=8, frameon=False, borderaxespad=0.1, handlelength=1.5,
-                            columnspacing=1.0)
+    legend = _legend_beside(panel_titles[0], [handles[i] for i in order],
+                            [labels[i] for i in order])
     for line in legend.get_lines():
         line.set_linewidth(2.0)
     figure.suptitle(spec.title, fontsize=11)
     if footnote:
         figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
     return figure
+
+
+def _legend_beside(title: Text, handles: list, labels: list[str]) -> Legend:
+    """The legend above the top panel, right of its "(a) Joint 1" `title`: in one row
+    when it fits there, else in as few rows as do (five controllers and more)."""
+    ax = title.axes
+    gap = title.get_window_extent().x1 + LEGEND_GAP_PX
+    for rows in range(1, len(labels) + 1):
+        columns = math.ceil(len(labels) / rows)
+        legend = ax.legend(handles, labels, loc="lower right", bbox_to_anchor=(1.0, 1.0),
+                           ncols=columns, fontsize=8, frameon=False, borderaxespad=0.1,
+                           handlelength=1.5, columnspacing=1.0)
+        if columns == 1 or legend.get_window_extent().x0 >= gap:
+            break
+    return legend
+
+
+def draw_order(results: dict[str, SimulationResult]) -> tuple[str, ...]:
+    """The controllers of `results` in the table's order (the paper's baselines, the
+    rivals, user laws), the proposed law last: drawn last is drawn on top (dense plots
+    reorder by band width, see draw_figure)."""
+    return tuple(sorted(results, key=lambda name: (name == PROPOSED, CODES[name])))
 
 
 def _roughness(y: np.ndarray) -> float:
@@ -233,7 +257,7 @@ def _roughness(y: np.ndarray) -> float:
 
 
 def _legend_rank(label: str) -> int:
-    names = [CONTROLLER_NAMES[name] for name in CONTROLLERS]
+    names = list(CONTROLLER_NAMES.values())  # the table's order, user laws included
     names += ["Desired", "Metric window", "Sliding tolerance"]
     return names.index(label) if label in names else len(names)
 
@@ -242,7 +266,7 @@ def _annotate(ax, results, m: Metric, joint: int, fmt: str, where: str = "") -> 
     """A small box in the top right listing one metric per controller, each line in the
     controller's colour, headed by its label and `where` (" in window")."""
     rows = [TextArea(m.label + where, textprops={"fontsize": 7.5})]
-    for name in CONTROLLERS:
+    for name in sorted(results, key=CODES.__getitem__):
         result = results.get(name)
         values = None if result is None else m.read(result)
         if values is not None:
@@ -306,7 +330,7 @@ def robustness_title(metric: str, plants: int) -> str:
 def draw_robustness(
     table: pd.DataFrame, metric: str, *, nominal: Results | None = None, footnote: str = ""
 ) -> Figure:
-    """Box plots of one metric over a Monte Carlo table (`sims.study.robustness`): a panel per
+    """Box plots of one metric over a Monte Carlo table (`sims.paper.robustness`): a panel per
     case, a box per controller over the runs that completed (whiskers 5-95 %, the plants
     beyond them as points, the worst among them), the nominal plant's value as a diamond
     when `nominal` is given. The y axis is logarithmic when the values span a decade."""
@@ -422,7 +446,7 @@ def draw_heat_map(
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.patches import Rectangle
 
-    from sims.study import robustness
+    from sims.paper import robustness
 
     if x is None or y is None:
         axes_found = robustness.grid_axes(table)
@@ -557,7 +581,8 @@ def sweep_figures(path: Path, out: Path, formats: tuple[str, ...] = ("png", "svg
     Raises:
         ConfigError: the file cannot be read, or holds neither.
     """
-    from sims.study import robustness, sweep_table
+    from sims.paper import robustness
+    from sims.study import sweep_table
 
     if Path(path).suffix.lower() not in sweep_table.FORMATS:
         raise ConfigError("--sweep", f"must end in .parquet or .csv, got {str(path)!r}")
