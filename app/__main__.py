@@ -23,8 +23,8 @@ import sys
 
 import psutil
 
-from sims.cli.base_flags import load_laws
 from sims.cli.command import calling, manual_parser, run_command
+from sims.laws import load_laws
 from sims.parameters import ConfigError
 
 MAX_PORT = 65535

@@ -1,6 +1,6 @@
 import sys
 
-from sims.cli.base_flags import law_files, load_laws
+from sims.laws import law_files, load_laws
 from sims.parameters import ConfigError
 
 # The laws first: the modules the commands import derive their tables when imported.

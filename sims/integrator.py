@@ -24,19 +24,20 @@ import sys
 import numpy as np
 from numba import njit
 
-from sims import controllers, kernel_cache, metrics, parameters, trajectories, vector3
+from sims import controllers, metrics, parameters, trajectories
 from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
 from sims.controllers import kernel as controller_kernel
 from sims.controllers.kernel import control, has_states, sample_rates, stage_rates, start_states
 from sims.metrics import record_error, record_torque
 from sims.parameters import MAX_JOINT_ANGLE
+from sims.plumbing import kernel_cache, vector3
+from sims.plumbing.vector3 import ZERO, Vec, add, scale, solve_spd, sub
 from sims.robots.puma560 import dynamics as puma560_dynamics
 from sims.robots.puma560 import friction
 from sims.robots.puma560 import parameters as puma560_parameters
 from sims.robots.puma560.dynamics import coefficients, dynamics
 from sims.robots.puma560.friction import friction_torque, gaussian
 from sims.trajectories import reference
-from sims.vector3 import ZERO, Vec, add, scale, solve_spd, sub
 
 OK, DIVERGED = 0, 1
 

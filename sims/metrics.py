@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sims.vector3 import Vec
+from sims.plumbing.vector3 import Vec
 
 SETTLE_TOLERANCE = 1e-3  # rad
 INITIAL_PERIOD = 0.5  # s

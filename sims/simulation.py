@@ -11,10 +11,10 @@ import numpy as np
 
 from sims import integrator as k
 from sims import trajectories
-from sims.compile_wait import wait_while_compiling
 from sims.config import SimulationConfig
 from sims.controllers import CONTROLLERS, case, controller, pack_gains
 from sims.metrics import finish, new_accumulators
+from sims.plumbing.compile_wait import wait_while_compiling
 from sims.result import CANCELLED, DIVERGED, OK, SimulationResult
 from sims.robots.puma560 import parameters as puma560
 from sims.robots.puma560.model import NOMINAL_MODEL

@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from sims.config import Trajectory
-from sims.vector3 import Vec
+from sims.plumbing.vector3 import Vec
 
 PAPER, POINT_TO_POINT, SINUSOID = 0, 1, 2
 KINDS = {"paper": PAPER, "point_to_point": POINT_TO_POINT, "sinusoid": SINUSOID}

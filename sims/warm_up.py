@@ -29,8 +29,9 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
-from sims import compile_wait, integrator, kernel_cache
+from sims import integrator
 from sims.config import SimulationConfig
+from sims.plumbing import compile_wait, kernel_cache
 from sims.simulation import simulate
 
 FROM_CACHE, IN_CHILD, IN_PROCESS = "loaded from cache", "compiled in a child process", \
@@ -137,14 +138,14 @@ class KernelWarmUp:
 
 def loaded_law_files() -> tuple[str, ...]:
     """The files of the user laws loaded here, for a child process to load them too."""
-    laws = sys.modules.get("sims.laws")  # imported only when a law was loaded
+    laws = sys.modules.get("sims.laws")  # None: never imported, no law loaded
     return tuple(os.path.abspath(law.path) for law in laws.loaded()) if laws else ()
 
 
 def main() -> None:
     """Compile or load the kernel, with the law files named on the command line."""
     if len(sys.argv) > 1:
-        from sims.cli.base_flags import load_laws
+        from sims.laws import load_laws
 
         load_laws(sys.argv[1:])
     started = time.perf_counter()

@@ -21,11 +21,12 @@ from sims import preset
 from sims.cli import figures as figures_cli
 from sims.controllers import ALL_CONTROLLERS, CONTROLLERS
 from sims.metrics import Metrics
-from sims.paper import claims, document, figures, report, runs
-from sims.result import DIVERGED
-from sims.study import engine, robustness, sweep, sweep_table
 
 # Long enough for the 5 s metric window to start (the config requires window_start <
+from sims.paper import claims, document, figures, report, robustness, runs
+from sims.result import DIVERGED
+from sims.study import engine, sweep, sweep_table
+
 # duration) and for every controller to settle; short enough to keep the suite quick.
 SHORT_HORIZON = 6.0
 PNG_SIZE = tuple(round(inches * figures.DPI) for inches in figures.FIGURE_SIZE)  # (w, h)

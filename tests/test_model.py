@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from sims.plumbing.vector3 import solve_spd
 from sims.robots.puma560 import model
 from sims.robots.puma560 import parameters as puma560
-from sims.vector3 import solve_spd
 
 RNG = np.random.default_rng(20181211)
 POSES = RNG.uniform(-np.pi, np.pi, size=(50, 3))

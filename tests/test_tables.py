@@ -2,6 +2,7 @@
 row is complete, and an unknown name or kernel code raises."""
 
 import dataclasses
+import pickle
 import pkgutil
 from pathlib import Path
 
@@ -10,11 +11,12 @@ import pytest
 
 import sims
 import sims.metric_table
-from sims import controllers, integrator, kernel_cache, trajectories
+from sims import controllers, integrator, trajectories
 from sims.config import SimulationConfig
 from sims.controllers import CASES, TABLE, pack_gains
 from sims.metrics import new_accumulators
 from sims.parameters import BY_NAME, PARAMETERS
+from sims.plumbing import kernel_cache
 from sims.robots.puma560.model import NOMINAL_MODEL
 from sims.simulation import simulate
 from sims.study import tune
@@ -94,6 +96,22 @@ def test_a_source_edited_after_the_kernels_import_does_not_change_its_key(monkey
     assert kernel_cache.sources_digest(integrator.KERNEL_MODULES) == digest
 
 
+def test_an_index_names_no_module_of_ours_and_one_naming_a_moved_module_loads_as_empty(
+        tmp_path, monkeypatch):
+    # numba pickles the stamp into every index; an index naming this module's old place
+    # (sims.kernel_cache, before sims/plumbing/) made numba raise ModuleNotFoundError on
+    # the first run after the move, for every cache in the source tree.
+    cache_file = integrator.run_steps._cache._cache_file
+    assert b"kernel_cache" not in pickle.dumps(cache_file._source_stamp)
+    assert pickle.loads(pickle.dumps(cache_file._source_stamp)) == cache_file._source_stamp
+    old_index = tmp_path / "old.nbi"
+    with old_index.open("wb") as file:  # numba's layout: its version, then the payload
+        pickle.dump(cache_file._version, file, protocol=-1)
+        file.write(b"csims.kernel_cache\n_Keyed\n.")  # a class of a module not there
+    monkeypatch.setattr(cache_file, "_index_path", str(old_index))
+    assert cache_file._load_index() == {}
+
+
 def test_every_table_of_colours_others_and_draw_order_derives_from_the_controllers():
     from matplotlib.colors import to_hex
 
@@ -106,10 +124,11 @@ def test_every_table_of_colours_others_and_draw_order_derives_from_the_controlle
     others = tuple(row.name for row in TABLE if row.paper and not row.proposed)
     assert claims.OTHERS == tuned_report.OTHERS == others
     paper_order = (*others, controllers.PROPOSED)
-    assert paper_order == figures.DRAW_ORDER  # the paper's figures
+    assert figures.draw_order(dict.fromkeys(reversed(paper_order))) == paper_order
     # The dashboard draws any of the table, the proposed law last (on top).
     table_order = (*(row.name for row in TABLE if not row.proposed), controllers.PROPOSED)
     assert table_order == plots.DRAW_ORDER
+    assert figures.draw_order(dict.fromkeys(reversed(table_order))) == table_order
 
 
 def test_every_table_of_case_names_derives_from_the_cases():
@@ -117,8 +136,8 @@ def test_every_table_of_case_names_derives_from_the_cases():
 
     from app import export, history, paper, tuning
     from sims.cli.base_flags import add_base_flags
-    from sims.paper import claims, figures, runs
-    from sims.study import robustness, sweep
+    from sims.paper import claims, figures, robustness, runs
+    from sims.study import sweep
 
     names = tuple(case.name for case in CASES)
     assert figures.CASES == robustness.CASES == sweep.CASES == names
@@ -147,7 +166,7 @@ def test_every_metric_label_derives_from_the_metric_table():
                    for n in compared)
     assert labels == history_panel.COMPARED
     assert {n: metric(n).titled for n in robustness.SUMMARY_METRICS} == robustness.METRIC_LABELS
-    for label, name, joint, lower_is_better in summary._ROWS:
+    for label, name, joint, lower_is_better in summary._rows(summary.EVERY_JOINT):
         m = metric(name)
         assert label.endswith(f" ({m.unit})") and lower_is_better == m.lower_is_better
         assert (joint is None) == (not m.per_joint)

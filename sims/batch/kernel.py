@@ -32,7 +32,6 @@ import sys
 import numpy as np
 from numba import literally, njit
 
-from sims import kernel_cache
 from sims.batch import vector_laws as laws  # the dispatch (sims.batch.generate)
 from sims.batch.vector_math import maximum, minimum, select, wide_vectors
 from sims.controllers import TABLE
@@ -51,8 +50,9 @@ from sims.metrics import (
     WINDOW_SAMPLES,
 )
 from sims.parameters import MAX_JOINT_ANGLE
+from sims.plumbing import kernel_cache
+from sims.plumbing.vector3 import ZERO, add, scale, sub
 from sims.trajectories import reference
-from sims.vector3 import ZERO, add, scale, sub
 
 RUNNING = -1  # diverged_step of a run that has not diverged
 # Rows of a bucket in `extremes`: the error's minima (3 joints) and maxima, then the

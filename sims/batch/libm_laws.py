@@ -13,7 +13,7 @@ from sims.integrator import _rk4_combine as rk4_combine
 from sims.integrator import _stage as stage
 from sims.robots.puma560.dynamics import dynamics
 
-FLAGS: set[str] = set()  # run_steps' own: no fast-math (sims.vector3)
+FLAGS: set[str] = set()  # run_steps' own: no fast-math (sims.plumbing.vector3)
 RECORD_OPTIONS: dict = {}  # the metrics' accumulation compiled apart, as `sims.metrics` does it
 VECTOR = False
 SOURCES = (sys.modules[__name__], *KERNEL_MODULES)  # what a kernel on these compiles from

@@ -11,11 +11,12 @@ from typing import Literal
 
 import numpy as np
 
-from sims import kernel_cache, trajectories
+from sims import trajectories
 from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
 from sims.metrics import Metrics, finish, new_accumulators
+from sims.plumbing import kernel_cache
 from sims.result import CANCELLED, DIVERGED, OK
 from sims.robots.puma560 import parameters as puma560
 from sims.robots.puma560.dynamics import N_COEFFICIENTS, coefficients
@@ -301,7 +302,7 @@ def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
 
 def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
     """Whether numba's disk cache holds the batch kernel of `config`'s law for this CPU
-    (`sims.kernel_cache.cached_signatures`); for a user law, its law set's kernel."""
+    (`sims.plumbing.kernel_cache.cached_signatures`); for a user law, its law set's kernel."""
     kernel = _kernel(math, config.controller)
     signatures = kernel_cache.cached_signatures(kernel.advance)
     if not kernel.laws.VECTOR:  # one compile serves every law

@@ -17,10 +17,10 @@ import hashlib
 import sys
 from types import ModuleType
 
-from sims import kernel_cache
 from sims.batch import generate, libm_laws, vector_math
 from sims.batch import kernel as batch_kernel
 from sims.laws import kernel_module, registry
+from sims.plumbing import kernel_cache
 
 # What the generated modules compile from beyond the scalar kernel's sources.
 BATCH_SOURCES = (batch_kernel, libm_laws, vector_math, generate, sys.modules[__name__])
@@ -45,7 +45,7 @@ def laws_text(dispatch_module: str) -> str:
     ])
 
 
-# As this process read them (`sims.kernel_cache`), as kernel_module's digest.
+# As this process read them (`sims.plumbing.kernel_cache`), as kernel_module's digest.
 _BATCH_DIGEST = kernel_cache.sources_digest(BATCH_SOURCES)
 
 

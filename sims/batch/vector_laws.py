@@ -16,11 +16,11 @@ import sys
 import numpy as np
 from numba import njit
 
-from sims import controllers, vector3
-from sims.batch import vector_math
+from sims import controllers
+from sims.batch import vector_dynamics, vector_math
+from sims.batch.vector_dynamics import dynamics as dynamics  # the kernel's laws.dynamics
 from sims.batch.vector_math import (
     MATH_FLAGS,
-    cos,
     maximum,
     minimum,
     select,
@@ -31,14 +31,15 @@ from sims.batch.vector_math import (
 )
 from sims.controllers import ANTSMC, NTSMC, SMC, STA, antsmc, ctpd, ntsmc, smc, sta
 from sims.controllers.switching import SIGN
+from sims.plumbing import vector3
+from sims.plumbing.vector3 import ZERO, Sym, Vec, add, scale, solve_spd, sub, sym_times
 from sims.robots.puma560.friction import COULOMB, DISTURBANCE, VISCOUS
-from sims.vector3 import ZERO, Sym, Vec, add, scale, solve_spd, sub, sym_times
 
 # The loop's arithmetic: FMA, no reassociation (it would undo the math's reductions).
 FLAGS = MATH_FLAGS
 VECTOR = True
-SOURCES = (sys.modules[__name__], vector_math, controllers, antsmc, smc, ntsmc, sta, ctpd,
-           vector3)  # what a kernel on these compiles from  # fmt: skip
+SOURCES = (sys.modules[__name__], vector_dynamics, vector_math, controllers, antsmc, smc,
+           ntsmc, sta, ctpd, vector3)  # what a kernel on these compiles from  # fmt: skip
 RECORD_OPTIONS = {"inline": "always"}
 _OPTIONS = {"cache": True, "fastmath": FLAGS, "error_model": "numpy", "inline": "always"}
 
@@ -48,64 +49,6 @@ def switch(s: float, case: int, eps: float) -> float:
     """sign(s) (Case 1) or sat(s / eps*) (Case 2), branch-free."""
     saturated = minimum(1.0, maximum(-1.0, s / eps))
     return select(case == SIGN, sign(s), saturated)
-
-
-@njit(**_OPTIONS)
-def dynamics(q: Vec, qd: Vec, k: tuple[float, ...]) -> tuple[Sym, Vec]:
-    """`sims.robots.puma560.dynamics.dynamics` with the vector sin and cos."""
-    # GENERATED-DYNAMICS
-    cos_1_0, sin_1_0 = cos(q[1]), sin(q[1])
-    cos_0_1, sin_0_1 = cos(q[2]), sin(q[2])
-    cos_1_1, sin_1_1 = cos_0_1 * cos_1_0 - sin_0_1 * sin_1_0, sin_0_1 * cos_1_0 + cos_0_1 * sin_1_0
-    cos_2_0, sin_2_0 = cos_1_0 * cos_1_0 - sin_1_0 * sin_1_0, sin_1_0 * cos_1_0 + cos_1_0 * sin_1_0
-    cos_2_1, sin_2_1 = cos_1_1 * cos_1_0 - sin_1_1 * sin_1_0, sin_1_1 * cos_1_0 + cos_1_1 * sin_1_0
-    cos_2_2, sin_2_2 = cos_2_1 * cos_0_1 - sin_2_1 * sin_0_1, sin_2_1 * cos_0_1 + cos_2_1 * sin_0_1
-    m_xx = (
-        k[0] + k[1] * cos_0_1 + k[2] * cos_1_0 + k[3] * cos_1_1 + k[4] * cos_2_0 + k[1] * cos_2_1
-        + k[5] * cos_2_2 + k[6] * sin_0_1 + k[7] * sin_1_0 + k[8] * sin_1_1 + k[9] * sin_2_0
-        + k[6] * sin_2_1 + k[10] * sin_2_2
-    )
-    m_yy = k[11] + k[12] * cos_0_1 + k[13] * sin_0_1
-    m_zz = k[14]
-    m_xy = k[15] * cos_1_0 + k[16] * cos_1_1 + k[17] * sin_1_0 + k[18] * sin_1_1
-    m_xz = k[16] * cos_1_1 + k[18] * sin_1_1
-    m_yz = k[19] + k[1] * cos_0_1 + k[6] * sin_0_1
-    christoffel_0_11 = k[17] * cos_1_0 + k[18] * cos_1_1 + k[20] * sin_1_0 + k[21] * sin_1_1
-    christoffel_0_22 = k[18] * cos_1_1 + k[21] * sin_1_1
-    christoffel_0_01 = (
-        k[7] * cos_1_0 + k[8] * cos_1_1 + k[22] * cos_2_0 + k[13] * cos_2_1 + k[23] * cos_2_2
-        + k[24] * sin_1_0 + k[25] * sin_1_1 + k[26] * sin_2_0 + k[27] * sin_2_1 + k[28] * sin_2_2
-    )
-    christoffel_0_02 = (
-        k[6] * cos_0_1 + k[8] * cos_1_1 + k[6] * cos_2_1 + k[23] * cos_2_2 + k[29] * sin_0_1
-        + k[25] * sin_1_1 + k[29] * sin_2_1 + k[28] * sin_2_2
-    )
-    christoffel_0_12 = k[30] * cos_1_1 + k[31] * sin_1_1
-    bias_0 = (
-        christoffel_0_11 * qd[1] * qd[1] + christoffel_0_22 * qd[2] * qd[2]
-        + christoffel_0_01 * qd[0] * qd[1] + christoffel_0_02 * qd[0] * qd[2]
-        + christoffel_0_12 * qd[1] * qd[2]
-    )
-    christoffel_1_00 = (
-        k[32] * cos_1_0 + k[33] * cos_1_1 + k[34] * cos_2_0 + k[35] * cos_2_1 + k[36] * cos_2_2
-        + k[37] * sin_1_0 + k[38] * sin_1_1 + k[4] * sin_2_0 + k[1] * sin_2_1 + k[5] * sin_2_2
-    )
-    christoffel_1_22 = k[6] * cos_0_1 + k[29] * sin_0_1
-    christoffel_1_12 = k[13] * cos_0_1 + k[27] * sin_0_1
-    gravity_1 = k[39] * cos_1_0 + k[40] * cos_1_1 + k[41] * sin_1_0 + k[42] * sin_1_1
-    bias_1 = (
-        christoffel_1_00 * qd[0] * qd[0] + christoffel_1_22 * qd[2] * qd[2]
-        + christoffel_1_12 * qd[1] * qd[2] + gravity_1
-    )
-    christoffel_2_00 = (
-        k[43] * cos_0_1 + k[33] * cos_1_1 + k[43] * cos_2_1 + k[36] * cos_2_2 + k[44] * sin_0_1
-        + k[38] * sin_1_1 + k[44] * sin_2_1 + k[5] * sin_2_2
-    )
-    christoffel_2_11 = k[35] * cos_0_1 + k[1] * sin_0_1
-    gravity_2 = k[40] * cos_1_1 + k[42] * sin_1_1
-    bias_2 = christoffel_2_00 * qd[0] * qd[0] + christoffel_2_11 * qd[1] * qd[1] + gravity_2
-    return (m_xx, m_yy, m_zz, m_xy, m_xz, m_yz), (bias_0, bias_1, bias_2)
-    # END-GENERATED-DYNAMICS
 
 
 @njit(**_OPTIONS)

@@ -129,7 +129,7 @@ def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None = No
 
 
 def _user_laws_loaded() -> bool:
-    laws = sys.modules.get("sims.laws")  # imported only by a command line with --law
+    laws = sys.modules.get("sims.laws")  # None: never imported, no law loaded
     return laws is not None and bool(laws.loaded())
 
 

@@ -102,7 +102,8 @@ def main(args: argparse.Namespace) -> int:
         controllers=RIVALS)  # fmt: skip
     table = summary = None
     if plan is not None:
-        from sims.study import robustness, sweep
+        from sims.paper import robustness
+        from sims.study import sweep
 
         label = f"Monte Carlo ({plan.runs:,} runs)"
         bar.update(shares[0], label)

@@ -17,7 +17,7 @@ from numba import njit
 
 from sims.controllers.switching import sig, switch
 from sims.parameter import Parameter, exponent, gain
-from sims.vector3 import Vec, add
+from sims.plumbing.vector3 import Vec, add
 
 # Its gain vector.
 G0, G1, G2, G3, GAMMA, BETA, UPSILON, KAPPA, ETA, DEAD_ZONE = range(10)

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from sims.controllers import ANTSMC, SMC, STA, TABLE, antsmc, ctpd, ntsmc, smc, sta
-from sims.vector3 import ZERO, Sym, Vec, add, sym_times
+from sims.plumbing.vector3 import ZERO, Sym, Vec, add, sym_times
 
 _STATES = tuple(row.states for row in TABLE)  # frozen into the kernel as a constant
 

@@ -30,7 +30,7 @@ from numba import njit
 
 from sims.controllers.switching import switch
 from sims.parameter import Parameter, gain
-from sims.vector3 import Vec
+from sims.plumbing.vector3 import Vec
 
 # Its gain vector.
 LAM, K1, K2 = range(3)

@@ -6,7 +6,7 @@ one, so each law set gets modules of its own, written into its cache folder:
 (the built-ins' codes go on to that dispatch unchanged), and `kernel.py` is
 `sims.integrator`'s source with its one dispatch import pointed at `dispatch.py`. numba's
 `cache=True` stores their machine code beside them. The folder is named by the sha256 of
-the laws' sources and of every source the kernel compiles in (`sims.kernel_cache`, read
+the laws' sources and of every source the kernel compiles in (`sims.plumbing.kernel_cache`, read
 when this module is imported), so an edit to any of them makes a new folder and nothing
 stale is loaded.
 
@@ -22,7 +22,8 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
-from sims import integrator, kernel_cache
+from sims import integrator
+from sims.plumbing import kernel_cache
 
 DISPATCH_IMPORT = ("from sims.controllers.kernel import control, has_states, sample_rates, "
                    "stage_rates, start_states\n")
@@ -37,7 +38,7 @@ def cache_root() -> Path:
 
 def kernel_digest() -> str:
     """sha256 of every source the built-in kernel compiles in, as this process read them
-    at its import (`sims.kernel_cache`: an edit since must not key the old code)."""
+    at its import (`sims.plumbing.kernel_cache`: an edit since must not key the old code)."""
     return kernel_cache.sources_digest(integrator.KERNEL_MODULES)
 
 
@@ -80,7 +81,7 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
         "",
         "from sims.controllers import kernel as builtin",
         "from sims.laws import registry",
-        "from sims.vector3 import add, sym_times",
+        "from sims.plumbing.vector3 import add, sym_times",
         "",
     ]
     for code, _, _, initial in laws:

@@ -41,7 +41,7 @@ from sims.parameters import PARAMETERS
 from sims.presets import PRESET_TITLES
 
 if TYPE_CHECKING:
-    from sims.study.robustness import Robustness
+    from sims.paper.robustness import Robustness
 
 TITLE = "Vo & Kang (2018), Section IV: figures and claims reproduced"
 # The robustness table's metrics, as `sims.study.sweep_table.SUMMARY_METRICS` (label, unit).

@@ -4,7 +4,7 @@ robustness Monte Carlo around them.
 A preset names one member of a pair (`PRESET_PAIRS`); the pair gives the Case 1 and Case
 2 configs, with the same overrides on both (`case_configs`), and `run_cases` runs the
 paper's three controllers on each (or the ones it is given: the rivals, for "Beyond the
-paper"). The Monte Carlo (`sims.study.robustness`: every controller, both
+paper"). The Monte Carlo (`sims.paper.robustness`: every controller, both
 cases, ±20 % link mass and inertia error and up to 5 kg payload unless the values say
 otherwise) is built before anything runs (`monte_carlo_plan`), so a bad spec fails first,
 then run on the batch engine (`run_monte_carlo`). pandas and Dask are imported only for
@@ -34,7 +34,7 @@ PRESET_PAIRS: tuple[dict[str, str], ...] = tuple(
     {case.name: f"paper_case_{case.number}{suffix}" for case in CASES}
     for suffix in ("", "_as_printed"))
 DEFAULT_PRESET = "paper_case_1"
-DEFAULT_PLANTS = 200  # as sims.study.robustness.DEFAULT_PLANTS (tested equal)
+DEFAULT_PLANTS = 200  # as sims.paper.robustness.DEFAULT_PLANTS (tested equal)
 
 
 def preset_pair(name: str) -> dict[str, str]:
@@ -103,13 +103,14 @@ def monte_carlo_plan(
     controllers: Sequence[str] = CONTROLLERS,
 ) -> MonteCarloPlan:
     """The Monte Carlo of `plants` plants around the pair's configs (the plant spread of
-    `sims.study.robustness` unless `values` set it), for `controllers` (the paper's three
+    `sims.paper.robustness` unless `values` set it), for `controllers` (the paper's three
     unless given; plant i is the same plant for each).
 
     Raises:
         ConfigError: the spec is out of range.
     """
-    from sims.study import robustness, sweep
+    from sims.paper import robustness
+    from sims.study import sweep
 
     base = case_configs(preset_name, dt=dt, duration=duration,
                         values={**robustness.PLANT_SPREAD, **(values or {})})["sign"]  # fmt: skip
@@ -129,7 +130,7 @@ def run_monte_carlo(
     Raises:
         sims.study.sweep.SweepInterrupted: on Ctrl-C.
     """
-    from sims.study import robustness
+    from sims.paper import robustness
 
     return robustness.run_monte_carlo(plan.spec, scheduler=scheduler, built=plan.built,
                                       on_progress=on_progress)  # fmt: skip

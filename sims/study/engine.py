@@ -174,7 +174,7 @@ class LawsPlugin(distributed.WorkerPlugin):
 
 def _send_laws(client: distributed.Client) -> None:
     """Register the laws loaded here on the cluster, once per client and set of laws."""
-    laws = sys.modules.get("sims.laws")  # imported only when a law was loaded
+    laws = sys.modules.get("sims.laws")  # None: never imported, no law loaded
     sources = laws.sources() if laws is not None else ()
     if not sources:
         return

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sims.vector3 import Vec
+from sims.plumbing.vector3 import Vec
 
 # Eq. (45), per joint: viscous, Coulomb and sinusoidal coefficients (N m).
 # sign(3 q1') = sign(q1'), so the printed factors inside sign() are dropped.

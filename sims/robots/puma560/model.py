@@ -17,8 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sims.robots.puma560 import parameters as p
-from sims.vector3 import (
+from sims.plumbing.vector3 import (
     ZERO,
     Rot,
     Sym,
@@ -33,6 +32,7 @@ from sims.vector3 import (
     sub,
     sym_times,
 )
+from sims.robots.puma560 import parameters as p
 
 
 @njit(cache=True, inline="always")

@@ -12,6 +12,8 @@ disagree on the scalar kernel's cache (each recompiled it, over and over).
 from __future__ import annotations
 
 import hashlib
+import pickle
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -40,7 +42,25 @@ def sources_digest(modules: tuple[ModuleType, ...]) -> str:
 
 
 class _Keyed(tuple):
-    """numba's own source stamp and the digest a cover keyed it on."""
+    """numba's own source stamp and the digest a cover keyed it on. Pickled as a plain tuple
+    (equal to it), so that numba's index names no class of this module."""
+
+    def __reduce__(self) -> tuple:
+        return (tuple, (tuple(self),))
+
+
+def _tolerant(load_index: Callable[[], dict]) -> Callable[[], dict]:
+    """numba's index loader, reading an index it cannot unpickle as an empty one (numba then
+    compiles and writes it anew): an index written before this module moved named its old
+    place, and numba lets that ImportError through."""
+
+    def load() -> dict:
+        try:
+            return load_index()
+        except (ImportError, AttributeError, pickle.UnpicklingError, EOFError):
+            return {}
+
+    return load
 
 
 def cover(modules: tuple[ModuleType, ...]) -> int:
@@ -56,6 +76,7 @@ def cover(modules: tuple[ModuleType, ...]) -> int:
                 stamp = cache_file._source_stamp
                 if not isinstance(stamp, _Keyed):  # else keyed already (or seen via an import)
                     cache_file._source_stamp = _Keyed((stamp, digest))
+                    cache_file._load_index = _tolerant(cache_file._load_index)
                     stamped += 1
     return stamped
 
