@@ -1,12 +1,12 @@
-"""The dashboard: tune the three controllers of Vo & Kang (2018) in a browser.
+"""The dashboard: tune the controllers of Vo & Kang (2018) in a browser.
 
-`python -m app` serves it on http://127.0.0.1:8080. Every module here is web glue
-around `sims`: no dynamics or control law is computed in `app/`.
+`python -m app` serves it on http://127.0.0.1:8080; `python -m app.replay` writes one HTML
+file of a comparison. Every module here is web glue around `sims`: no dynamics or control
+law is computed in `app/`.
 
-Modules: `server` (the viser server, one `Session` per browser tab, the shared pool),
-`session` (one tab's widgets and state), `worker` (the coalescing simulation worker),
-`controls` (widgets generated from `sims.PARAMETERS`), `plots` (decimation and uPlot
-charts), `scene` (the arm, its ghost, the traces and playback), `summary` (status line
-and metrics table), `export` (CSV / NPZ / JSON downloads), `limits` (what one request
-may cost).
+The layers, each importing only those below it (and `sims`):
+`server` (the process: its tabs, the shared pool, cache and clock) > `session` (one tab:
+composes the rest) > `widgets/` (what a user changes) > `panels/` (Robustness, Tuning,
+Paper, History) > `sharing/` (links, downloads; `replay`) > `views/` (charts, metrics,
+the arm's scene, presenter) > `runtime/` (turns, worker, background jobs, limits, cache).
 """

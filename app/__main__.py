@@ -94,7 +94,7 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
     if idle_pause < 0:
         raise ConfigError("--idle-pause", f"must be >= 0 s (0: never), got {idle_pause:g}")
     load_laws(law or [])
-    from .server import Dashboard  # after the laws
+    from app.server import Dashboard  # after the laws
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from app.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
+from app.views.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
 from sims import controllers
 from sims.cli.base_flags import add_base_flags, base_config
 from sims.cli.command import EXIT_DIVERGED, manual_parser, run_command

@@ -3,11 +3,11 @@ the share tunnel disabled. What the tabs share:
 - the simulation pools: a thread for every run in flight (each session has at most one
   interactive run, one task per controller, and the background work of its panels on a
   pool of its own), which wait there for their turns of the CPU
-  (`app.fair_share.Turns`: a core per turn, interactive before background work, small
+  (`app.runtime.fair_share.Turns`: a core per turn, interactive before background work, small
   runs before heavy ones, first come first served);
-- a cache of finished results (`app.result_cache`): every new tab's first run is the
+- a cache of finished results (`app.runtime.result_cache`): every new tab's first run is the
   same, so it is computed once;
-- one clock thread that plays every tab's arm within a frame budget (`app.clock`).
+- one clock thread that plays every tab's arm within a frame budget (`app.views.clock`).
 viser calls `_connect` and `_disconnect` from its own threads; `sessions` is guarded by
 `_lock`. A closed tab's session is dropped; a second after the last tab closed, the
 garbage collector frees its cycles (widget callbacks point back at the session) and the
@@ -27,17 +27,17 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import viser
 
+from app.panels import history
+from app.runtime import viser_compat
+from app.runtime.fair_share import Turns
+from app.runtime.result_cache import ResultCache
+from app.session import Session
+from app.sharing.page_link import read_page_url
+from app.views.clock import Clock
 from sims.warm_up import FIRST_START_TEXT, KernelWarmUp, WarmUp
 
-from . import history, viser_compat
-from .clock import Clock
-from .fair_share import Turns
-from .page_link import read_page_url
-from .result_cache import ResultCache
-from .session import Session
-
 RECLAIM_DELAY_S = 1.0
-BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.background)
+BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.runtime.background)
 # What the tabs' run histories may hold together (each one's share: this / max_sessions).
 HISTORY_BUDGET_BYTES = 2 * 1024**3
 
@@ -45,7 +45,7 @@ log = logging.getLogger(__name__)
 
 
 class LocalViserServer(viser.ViserServer):
-    """A ViserServer that never opens a share tunnel, with `app.viser_compat`'s fixes
+    """A ViserServer that never opens a share tunnel, with `app.runtime.viser_compat`'s fixes
     installed. The client can still send a share request; viser dispatches it to
     `request_share_url`, which refuses here."""
 
@@ -68,7 +68,7 @@ class Dashboard:
             the number of cores).
         max_sessions: tabs served at once; more get a notification and no controls.
             Their run histories share `HISTORY_BUDGET_BYTES` (at most
-            `app.history.MAX_BYTES` each).
+            `app.panels.history.MAX_BYTES` each).
         autoplay: new tabs start playing the arm when their first runs are done.
         idle_pause_s: a playing tab nobody touched for this long pauses (None: never).
         verbose: let viser print its banner.

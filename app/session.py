@@ -1,28 +1,28 @@
 """One browser tab: its widgets, its settings, its results and its worker.
 
-The parts: the view wiring (`app.view_controls`: the Plots tab's view widgets, charts,
-metrics and the arm's traces), the playback wiring (`app.playback_controls`), the panels
-of the plot panel (`app.panel`), the run history (`app.history_panel`), the arm's own
-controls (`app.teach`), the presenter mode, the presets and files folder
-(`app.presets_and_files`), the page link and the parameter widgets. The session holds
+The parts: the view wiring (`app.widgets.view_controls`: the Plots tab's view widgets, charts,
+metrics and the arm's traces), the playback wiring (`app.widgets.playback_controls`), the panels
+of the plot panel (`app.runtime.panel`), the run history (`app.panels.history_panel`), the arm's own
+controls (`app.views.teach`), the presenter mode, the presets and files folder
+(`app.widgets.presets_and_files`), the page link and the parameter widgets. The session holds
 the settings in force and hands runs and results between the parts.
 
 Threads and what they may touch:
 - viser's callback threads run the widget callbacks. They read widgets, validate, and
   hand configs to the worker (under `_config_lock`, which guards `config`), and change
   what is displayed (under `display_lock`). They never run a simulation.
-- The worker thread (see `app.worker`) delivers progress and results through
+- The worker thread (see `app.runtime.worker`) delivers progress and results through
   `_on_progress`, `_on_result` and `_on_error`: the one place where the tab's own runs
-  reach the GUI; it hands each result to the panels (`panels`, see `app.panel`).
+  reach the GUI; it hands each result to the panels (`panels`, see `app.runtime.panel`).
 - Each background panel's `JobRunner` thread (Paper, Robustness, Tuning) writes that
   panel's own widgets (its status, cards, table, chart) and draws the charts only
   through `ViewControls.set_view`, under `display_lock`.
-- The dashboard's clock thread (see `app.clock`) calls `PlaybackControls.render` to pose
+- The dashboard's clock thread (see `app.views.clock`) calls `PlaybackControls.render` to pose
   the arm (and, paused, to place the plot cursors) and `PlaybackControls.on_idle`, under
   `display_lock`, and runs `_revert_invalid`.
 `display_lock` guards what is displayed (`ViewControls`: the results, the view and the
 display handles: charts, metrics, scene); the status line and progress bar are written
-by the worker thread only. The run history (`app.history`) guards its runs with its own
+by the worker thread only. The run history (`app.panels.history`) guards its runs with its own
 lock. Lock order: `_config_lock` before `display_lock` before the history's lock.
 """
 
@@ -36,31 +36,32 @@ from collections.abc import Callable
 from concurrent.futures import Executor
 
 import sims
+from app.panels.history import MAX_BYTES, RunHistory
+from app.panels.history_panel import HistoryPanel
+from app.panels.paper import PaperPanel
+from app.panels.robustness import RobustnessPanel
+from app.panels.tuning import TuningPanel
+from app.runtime import limits
+from app.runtime.fair_share import Turns
+from app.runtime.panel import Panel, PanelContext, QuietWrites
+from app.runtime.result_cache import ResultCache
+from app.runtime.worker import RunOutcome, SimulationWorker
+from app.sharing import links
+from app.sharing.page_link import PageLink, widget_decimals
+from app.views.clock import Clock
+from app.views.plots import View
+from app.views.presenter import PresenterMode
+from app.views.scene import ArmScene
+from app.views.summary import done_text, running_text, status_html
+from app.views.teach import ArmViewControls
+from app.widgets import typed_input
+from app.widgets.controller_set import ControllerSet
+from app.widgets.controls import ParameterControls
+from app.widgets.playback_controls import PlaybackControls
+from app.widgets.presets_and_files import PresetsAndFiles, Shown
+from app.widgets.view_controls import ViewControls
 from sims import ConfigError, SimulationConfig
 from sims.warm_up import FIRST_START_TEXT
-
-from . import limits, links, typed_input
-from .clock import Clock
-from .controller_set import ControllerSet
-from .controls import ParameterControls
-from .fair_share import Turns
-from .history import MAX_BYTES, RunHistory
-from .history_panel import HistoryPanel
-from .page_link import PageLink, widget_decimals
-from .panel import Panel, PanelContext, QuietWrites
-from .paper import PaperPanel
-from .playback_controls import PlaybackControls
-from .plots import View
-from .presenter import PresenterMode
-from .presets_and_files import PresetsAndFiles, Shown
-from .result_cache import ResultCache
-from .robustness import RobustnessPanel
-from .scene import ArmScene
-from .summary import done_text, running_text, status_html
-from .teach import ArmViewControls
-from .tuning import TuningPanel
-from .view_controls import ViewControls
-from .worker import RunOutcome, SimulationWorker
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +69,7 @@ DEFAULT_PRESET = "paper_case_1"
 PLOT_PANEL_WIDTH = 620
 # An invalid value is left alone this long before it is refused and the widget reverts:
 # a slider dragged across values the other settings forbid is only passing them. (Typed
-# values arrive whole, see `app.typed_input`.)
+# values arrive whole, see `app.widgets.typed_input`.)
 INVALID_GRACE_S = 1.0
 
 
@@ -86,10 +87,10 @@ class Session:
             the very first start: `sims.warm_up.FIRST_START_TEXT` says so); None: it is.
         turns, cache, clock: the CPU turns, result cache and clock shared by all tabs
             (None: this session makes its own, and closes its clock when it closes).
-        page_url: the address the tab opened (`app.page_link.read_page_url`); its
+        page_url: the address the tab opened (`app.sharing.page_link.read_page_url`); its
             query's settings apply from the first run (None: the default preset).
         history_bytes: what the tab's run history may hold (default
-            `app.history.MAX_BYTES`).
+            `app.panels.history.MAX_BYTES`).
     """
 
     def __init__(self, client, pool: Executor, *, autoplay: bool = True,

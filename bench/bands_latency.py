@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from chromium import OUTPUT, WAIT_MS, dashboard_page  # noqa: E402
 
-from app.robustness import MAX_PLANTS  # noqa: E402
+from app.panels.robustness import MAX_PLANTS  # noqa: E402
 from sims.cli.command import bounded, calling, manual_parser, run_command  # noqa: E402
 
 STATUS = "document.querySelector('#robustness-status')?.textContent"

@@ -41,7 +41,7 @@ from .viser_client import ViserClient, Widget
 
 GAIN = parameter("antsmc.g0").widget_label  # the label of its slider
 # Labels of the horizon and step widgets: 400,000 steps, the dashboard's largest run
-# (app.limits.MAX_STEPS).
+# (app.runtime.limits.MAX_STEPS).
 HEAVY_SETTINGS = (("Horizon", 200.0), ("Integration step", 5e-4))
 STATUS = re.compile(r'id="sim-status" data-runs="(\d+)"[^>]*>(.*?)</div>', re.S)
 

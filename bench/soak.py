@@ -15,7 +15,7 @@ Each figure is reported for the actions started while the arm played (the defaul
 state, which the soak returns to every few steps) and for those started while paused.
 The server logs, per tab, every widget update it receives and every websocket frame it
 sends (count and bytes), so a tab that stops getting messages (the frozen tab of viser's
-lost wake-up, see `app.viser_compat`) is seen at once: the run then never shows and the
+lost wake-up, see `app.runtime.viser_compat`) is seen at once: the run then never shows and the
 soak ends with the log around it. It talks to 127.0.0.1 only and stops by itself.
 """
 

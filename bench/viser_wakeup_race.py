@@ -1,14 +1,14 @@
 """The lost wake-up that froze dashboard tabs, reproduced on viser's own message buffer.
 
     python -m bench.viser_wakeup_race                 # viser as shipped: stalls, usually in seconds
-    python -m bench.viser_wakeup_race --fixed         # with app.viser_compat: no stall
+    python -m bench.viser_wakeup_race --fixed         # with app.runtime.viser_compat: no stall
     python -m bench.viser_wakeup_race --seconds 120 --buffers 100 --switch-interval 1e-5
 
 A server with N tabs has N per-connection buffers on one event loop, pushed to from
 other threads (playback clocks, workers, callbacks). Here 4 threads push to N buffers at
 random times and the loop drains each with viser's window generator. A buffer that keeps
 getting messages but sends none for 2 s is stuck: its event flag is set while its
-generator still waits (`app.viser_compat` explains why). A small GIL switch interval makes
+generator still waits (`app.runtime.viser_compat` explains why). A small GIL switch interval makes
 the thread switch at the racy instant more often; it changes the odds, not the bug.
 Exit code 1 on a stall, 0 when none happened within the time.
 """
@@ -25,7 +25,7 @@ import time
 from viser import _messages
 from viser.infra._async_message_buffer import AsyncMessageBuffer
 
-from app.viser_compat import LoopSafeMessageBuffer
+from app.runtime.viser_compat import LoopSafeMessageBuffer
 from sims.cli.command import bounded, calling, manual_parser, run_command
 
 STALL_S = 2.0
@@ -86,7 +86,7 @@ def main(seconds: float = 60.0, buffers: int = 100, switch_interval: float = 1e-
         seconds: how long to race when nothing stalls.
         buffers: connections served by the one event loop.
         switch_interval: the interpreter's GIL switch interval (s) during the race.
-        fixed: use `app.viser_compat.LoopSafeMessageBuffer` instead of viser's buffer.
+        fixed: use `app.runtime.viser_compat.LoopSafeMessageBuffer` instead of viser's buffer.
     """
     buffer_type = LoopSafeMessageBuffer if fixed else AsyncMessageBuffer
     previous = sys.getswitchinterval()
@@ -109,7 +109,7 @@ def make_parser() -> argparse.ArgumentParser:
     add("--switch-interval", type=bounded(float, 0, strict=True), default=1e-5,
         metavar="SECONDS", help="the interpreter's GIL switch interval during the race")
     add("--fixed", action="store_true",
-        help="use app.viser_compat.LoopSafeMessageBuffer instead of viser's buffer")
+        help="use app.runtime.viser_compat.LoopSafeMessageBuffer instead of viser's buffer")
     parser.set_defaults(handler=calling(main))
     return parser
 

@@ -1,4 +1,4 @@
-"""Shared fixtures: viser's fixes (`app.viser_compat`) installed for the whole run, as
+"""Shared fixtures: viser's fixes (`app.runtime.viser_compat`) installed for the whole run, as
 the dashboard's server installs them, so a test module run alone runs patched too; a
 viser server per module for tabs without a browser (`fakes.py`); a dashboard per module
 for tabs in Chromium (`chromium.py`); and test hygiene: a
@@ -16,7 +16,7 @@ import pytest
 import viser
 from chromium import CHROMIUM
 
-from app import viser_compat
+from app.runtime import viser_compat
 
 
 @pytest.fixture(scope="session", autouse=True)

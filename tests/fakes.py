@@ -44,7 +44,7 @@ class FakeClient:
         self.notifications: list[tuple[str, str, str]] = []
         self.downloads: dict[str, bytes] = {}
         self.local_storage = FakeLocalStorage()
-        self.scripts: list = []  # what app.page_link asked the tab to run, through the
+        self.scripts: list = []  # what app.sharing.page_link asked the tab to run, through the
         self._websock_connection = SimpleNamespace(queue_message=self.scripts.append)
 
     def atomic(self):

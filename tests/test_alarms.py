@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from app.summary import done_text, metrics_html, status_html
+from app.views.summary import done_text, metrics_html, status_html
 from sims import ConfigError, SimulationConfig, simulate, simulate_all
 from sims.alarms import TORQUE_OVER_RATING, TRACKING_LOST, Alarm, alarms
 from sims.cli.main import comparison_table, main

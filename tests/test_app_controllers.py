@@ -14,11 +14,11 @@ from chromium import FIRST_RUN_SHOWN, OUTPUT, WAIT_MS, chromium_browser
 from fakes import IDLE_TIMEOUT, fake_tab
 
 import sims
-from app import links
-from app.controller_set import REFUSED_TITLE
-from app.paper import OWN_RUNS_NOTE
-from app.plots import EVERY_CONTROLLER, View
+from app.panels.paper import OWN_RUNS_NOTE
 from app.session import Session
+from app.sharing import links
+from app.views.plots import EVERY_CONTROLLER, View
+from app.widgets.controller_set import REFUSED_TITLE
 
 SHORT = {"duration": 1.0, "window_start": 0.2}
 WITHOUT_SMC = ("antsmc", "ntsmc")

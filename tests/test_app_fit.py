@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from chromium import OUTPUT, WAIT_MS, dashboard_page
 
-from app.plots import View, chart_title
-from app.robustness import view_key
-from app.scene import SIDE_BY_SIDE, side_camera
-from app.teach import LAYOUT_TITLES
+from app.panels.robustness import view_key
+from app.views.plots import View, chart_title
+from app.views.scene import SIDE_BY_SIDE, side_camera
+from app.views.teach import LAYOUT_TITLES
 from sims import CONTROLLERS
 from sims.controllers import ALL_CONTROLLERS
 from sims.robots.puma560.parameters import tool_positions

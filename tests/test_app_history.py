@@ -20,10 +20,9 @@ import pytest
 from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
-import app.history
+import app.panels.history
 import sims
-from app import kept_runs
-from app.history import (
+from app.panels.history import (
     CASE_LABELS,
     MAX_BYTES,
     MAX_NAME_LENGTH,
@@ -34,10 +33,11 @@ from app.history import (
     result_bytes,
     setting_diff,
 )
-from app.history_panel import comparison_html, diff_html
-from app.kept_runs import in_full, keep
-from app.plots import QUANTITIES, View, chart_data
+from app.panels.history_panel import comparison_html, diff_html
 from app.session import Session
+from app.views import kept_runs
+from app.views.kept_runs import in_full, keep
+from app.views.plots import QUANTITIES, View, chart_data
 
 PAPER = sims.preset("paper_case_1")
 SHORT = {"duration": 1.0, "window_start": 0.2}
@@ -399,7 +399,7 @@ def test_twenty_paper_length_runs_stay_in_a_tabs_history(tab):
 
 
 class FakeClock:
-    """`time` as `app.history` reads it, at a time the test sets."""
+    """`time` as `app.panels.history` reads it, at a time the test sets."""
 
     def __init__(self, now: float):
         self.now = now
@@ -436,10 +436,10 @@ class HeldRuns:
 def test_a_two_second_drag_with_slow_runs_leaves_one_run(tab, monkeypatch):
     """Bug 4 as reported: a 2 s drag left 3 runs. Runs take 2.5 s (a loaded machine),
     the drag changes g₀ every 0.1 s; the baseline was set 3 s before the drag."""
-    tab.history.history.transient_s = app.history.TRANSIENT_S
+    tab.history.history.transient_s = app.panels.history.TRANSIENT_S
     start = time.monotonic() + 1000.0  # after the tab's first run
     clock = FakeClock(start)
-    monkeypatch.setattr(app.history, "time", clock)
+    monkeypatch.setattr(app.panels.history, "time", clock)
     held = HeldRuns(tab.history, clock)
     baseline = tab.config.with_values(SHORT)
     assert tab.apply_config(baseline)
@@ -580,7 +580,7 @@ def test_two_runs_and_the_first_shown_as_an_overlay_in_the_browser(page):
 
 
 def test_the_tabs_histories_share_one_budget():
-    from app.history import MAX_BYTES
+    from app.panels.history import MAX_BYTES
     from app.server import HISTORY_BUDGET_BYTES, Dashboard
 
     dashboard = Dashboard("127.0.0.1", 0, max_sessions=128, verbose=False)

@@ -23,8 +23,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import sims
-from app import limits
-from app.links import (
+from app.panels.tuning import NO_CHOICE, Point
+from app.runtime import limits
+from app.sharing.links import (
     MAX_QUERY_CHARS,
     PLOT_NAMES,
     SIGNIFICANT_DIGITS,
@@ -41,11 +42,10 @@ from app.links import (
     view_query,
     viser_query,
 )
-from app.page_link import widget_decimals
-from app.plots import QUANTITIES, View
-from app.scene import ONE_ARM, SIDE_BY_SIDE
-from app.teach import LAYOUT_TITLES, MAGNIFICATIONS, ArmsView
-from app.tuning import NO_CHOICE, Point
+from app.sharing.page_link import widget_decimals
+from app.views.plots import QUANTITIES, View
+from app.views.scene import ONE_ARM, SIDE_BY_SIDE
+from app.views.teach import LAYOUT_TITLES, MAGNIFICATIONS, ArmsView
 from sims import PARAMETERS, PRESETS, ConfigError, Parameter
 
 SAFE_QUERY = re.compile(r"^[A-Za-z0-9_.,=&-]*$")  # nothing a query needs to escape
@@ -326,7 +326,7 @@ class ScriptedClient(FakeClient):
 
     def __init__(self, server):
         super().__init__(server)
-        self._websock_connection = self  # where `app.page_link` queues its scripts
+        self._websock_connection = self  # where `app.sharing.page_link` queues its scripts
 
     def queue_message(self, message) -> None:
         self.scripts.append(message.source)
@@ -515,7 +515,7 @@ def test_a_tab_opened_at_a_link_starts_its_preset_box_at_the_preset_it_names(ses
 def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings():
     from types import SimpleNamespace
 
-    from app.page_link import ADDRESS_UPDATE_S, PageLink
+    from app.sharing.page_link import ADDRESS_UPDATE_S, PageLink
 
     jobs, scripts = [], []
     gui = SimpleNamespace(add_html=lambda content: SimpleNamespace(content=content))

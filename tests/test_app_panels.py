@@ -17,12 +17,12 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
-from app import robustness
-from app import tuning as tuning_module
-from app.background import JobRunner
-from app.plots import envelope
-from app.robustness import BAND_HIGH, nominal_edges
+from app.panels import robustness
+from app.panels import tuning as tuning_module
+from app.panels.robustness import BAND_HIGH, nominal_edges
+from app.runtime.background import JobRunner
 from app.session import Session
+from app.views.plots import envelope
 from sims.paper.robustness import PLANT_SPREAD
 from sims.study.sweep import monte_carlo_plants
 from sims.study.tune import OBJECTIVES
@@ -384,8 +384,8 @@ def _blocks(n_blocks: int, duration: float = 0.3) -> list[list]:
 
 
 def test_a_block_loads_its_kernel_before_it_takes_a_cpu_turn(monkeypatch):
-    from app import background
-    from app.fair_share import Turns
+    from app.runtime import background
+    from app.runtime.fair_share import Turns
 
     turns = Turns(1)
     busy_while_loading = []
@@ -406,8 +406,8 @@ def test_a_block_loads_its_kernel_before_it_takes_a_cpu_turn(monkeypatch):
 
 
 def test_run_blocks_starts_no_block_after_a_stop():
-    from app import background
-    from app.fair_share import Turns
+    from app.runtime import background
+    from app.runtime.fair_share import Turns
 
     blocks = _blocks(4, duration=3.0)
     finished = []

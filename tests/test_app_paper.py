@@ -18,10 +18,10 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, fake_tab
 
 import sims
-from app import paper
-from app.paper import CLAIMS_BY_ID, PLOTS, claim_view
-from app.plots import QUANTITIES
+from app.panels import paper
+from app.panels.paper import CLAIMS_BY_ID, PLOTS, claim_view
 from app.session import Session
+from app.views.plots import QUANTITIES
 from sims.controllers import ALL_CONTROLLERS
 from sims.paper.claims import (
     CLAIMS,

@@ -17,10 +17,10 @@ import viser
 from viser import _messages
 from viser.extras import ViserUrdf
 
-from app.clock import Clock
-from app.fair_share import BACKGROUND, INTERACTIVE, Turns, run_in_turns
-from app.scene import JointFrames, Playback, PoseTrack, shared_urdf
-from app.viser_compat import LoopSafeEvent, LoopSafeMessageBuffer
+from app.runtime.fair_share import BACKGROUND, INTERACTIVE, Turns, run_in_turns
+from app.runtime.viser_compat import LoopSafeEvent, LoopSafeMessageBuffer
+from app.views.clock import Clock
+from app.views.scene import JointFrames, Playback, PoseTrack, shared_urdf
 from bench.viser_wakeup_race import main as race
 
 WAIT_S = 30.0

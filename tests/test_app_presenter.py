@@ -14,10 +14,10 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, fake_tab
 
 import sims
-from app.controls import ParameterControls
-from app.plots import PRESENTER_AXIS_FONTS, QUANTITIES, JointCharts, View, chart_axes
-from app.presenter import PRESENTER_CHART_HEIGHTS, PRESENTER_PLOT_PANEL_WIDTH, PresenterMode
-from app.summary import EVERY_JOINT, JOINT_CHOICES, WORST_JOINT, metrics_html, settle_reason
+from app.views.plots import PRESENTER_AXIS_FONTS, QUANTITIES, JointCharts, View, chart_axes
+from app.views.presenter import PRESENTER_CHART_HEIGHTS, PRESENTER_PLOT_PANEL_WIDTH, PresenterMode
+from app.views.summary import EVERY_JOINT, JOINT_CHOICES, WORST_JOINT, metrics_html, settle_reason
+from app.widgets.controls import ParameterControls
 from sims import PARAMETERS, simulate_all
 from sims.controllers import ALL_CONTROLLERS
 from sims.metrics import SETTLE_TOLERANCE

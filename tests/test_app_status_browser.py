@@ -11,8 +11,8 @@ from types import SimpleNamespace
 import pytest
 from chromium import WAIT_MS, dashboard_page
 
-from app import robustness
-from app.summary import done_text
+from app.panels import robustness
+from app.views.summary import done_text
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.batch import runner as batch_runner
 from sims.batch import warm_up as batch_warm_up

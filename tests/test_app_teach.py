@@ -19,10 +19,10 @@ from chromium import OUTPUT, WAIT_MS, dashboard_page
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import assets
-from app.joint_poses import joint_orientations, magnified_angles
-from app.scene import ONE_ARM, SIDE_BY_SIDE, VISIBLE_RAD, ArmScene, JointFrames
 from app.session import Session
-from app.teach import LAYOUT_TITLES
+from app.views.joint_poses import joint_orientations, magnified_angles
+from app.views.scene import ONE_ARM, SIDE_BY_SIDE, VISIBLE_RAD, ArmScene, JointFrames
+from app.views.teach import LAYOUT_TITLES
 from sims import CONTROLLERS
 from sims.robots.puma560.parameters import tool_positions
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from fakes import IDLE_TIMEOUT, fake_tab
 
-from app import links
-from app import tuning as tuning_module
-from app.plots import View
-from app.tuning import ALL
+from app.panels import tuning as tuning_module
+from app.panels.tuning import ALL
+from app.sharing import links
+from app.views.plots import View
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.controllers import COLOURS
 

@@ -10,10 +10,10 @@ import pytest
 from chromium import dashboard_page
 from fakes import IDLE_TIMEOUT, fake_tab
 
-from app import typed_input
-from app.clock import Clock
-from app.controls import TYPED_DECIMALS
-from app.playback_controls import human_duration
+from app.views.clock import Clock
+from app.widgets import typed_input
+from app.widgets.controls import TYPED_DECIMALS
+from app.widgets.playback_controls import human_duration
 
 
 def wait_until(condition, what: str, timeout: float = IDLE_TIMEOUT) -> None:

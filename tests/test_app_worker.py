@@ -21,13 +21,13 @@ import viser
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import sims
-from app import limits
 from app.__main__ import main
-from app.controls import SKIPPED, ParameterControls, nice_down, nice_up
-from app.plots import bucket_times, envelope, time_edges, upper_envelope
+from app.runtime import limits
+from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
 from app.session import INVALID_GRACE_S, Session
-from app.worker import SimulationWorker
+from app.views.plots import bucket_times, envelope, time_edges, upper_envelope
+from app.widgets.controls import SKIPPED, ParameterControls, nice_down, nice_up
 from sims.warm_up import IN_CHILD
 
 # --- The worker, with a stand-in for sims.simulate --------------------------------------

@@ -1,5 +1,5 @@
 """The batch kernel's per-bucket extremes (what the dashboard's robustness bands read): equal
-to the scalar runs' samples bucketed by `app.envelope.envelope`, for every law and both
+to the scalar runs' samples bucketed by `app.views.envelope.envelope`, for every law and both
 cases, a diverged run's buckets empty after its divergence; bad edges refused; a cancel
 stops the batch; the bucket pass is vector code and leaves the metrics alone."""
 
@@ -13,7 +13,7 @@ import pytest
 from numba import njit
 
 import sims.laws
-from app.envelope import envelope, time_edges
+from app.views.envelope import envelope, time_edges
 from sims.batch import kernel, runner, vector_laws
 from sims.controllers import ALL_CONTROLLERS
 from sims.result import SimulationResult
@@ -57,7 +57,7 @@ def _largest_difference(runs, results, edges) -> float:
 
 
 def _edges(config) -> np.ndarray:
-    """The nominal charts' edges (`app.robustness.nominal_edges`): two samples a bucket,
+    """The nominal charts' edges (`app.panels.robustness.nominal_edges`): two samples a bucket,
     so edges fall on sample times."""
     return time_edges(config.duration, config.recorded_samples)
 
@@ -171,7 +171,7 @@ def test_a_user_laws_extremes_equal_its_scalar_runs():
 
 
 def test_the_panels_rows_have_the_scalar_rows_columns_and_count_a_divergence():
-    from app.robustness import plant_extremes, plant_row
+    from app.panels.robustness import plant_extremes, plant_row
     from sims.study.sweep import result_row
 
     plants = [p.with_values({"dt": 0.01}) for p in _plants("ctpd", "sign", 2)]
@@ -192,7 +192,7 @@ def test_the_panels_rows_have_the_scalar_rows_columns_and_count_a_divergence():
 
 @pytest.mark.parametrize("n", [10, 50, 64, 70, 100, 200, 300, 500])
 def test_the_panels_blocks_are_the_fewest_in_whole_vector_widths(n):
-    from app.robustness import block_size
+    from app.panels.robustness import block_size
 
     size = block_size(n)
     blocks = [min(size, n - start) for start in range(0, n, size)]

@@ -11,7 +11,7 @@ import time
 import pytest
 
 import sims.laws
-from app import background
+from app.runtime import background
 from sims.batch import runner, warm_up
 from sims.presets import paper_case_1
 from tests.user_laws import EXAMPLES, laws_loaded_here

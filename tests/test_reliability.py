@@ -35,11 +35,11 @@ import pytest
 from chromium import chromium_browser
 
 import sims
-from app import limits
+from app.runtime import limits
+from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
 from app.session import Session
-from app.summary import metrics_html
-from app.worker import SimulationWorker
+from app.views.summary import metrics_html
 from bench.load_clients import GAIN, Tab, rss_bytes, run_load
 from bench.viser_client import ViserClient
 
@@ -53,7 +53,7 @@ OUTPUT = Path(__file__).resolve().parent.parent / "test-output"
 FIGURES: dict[str, dict] = {}
 MIB = 1024 * 1024
 # Heavy settings: 200,000 steps per controller, half the dashboard's largest run
-# (app.limits.MAX_STEPS) and ten times paper Case 1's, yet quick enough for the suite.
+# (app.runtime.limits.MAX_STEPS) and ten times paper Case 1's, yet quick enough for the suite.
 HEAVY = sims.preset("paper_case_1").with_values({"duration": 100.0, "dt": 5e-4})
 UPLOAD = "Load config (JSON)"
 
@@ -740,7 +740,7 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         requests, started = session.worker.requests, session.worker.runs_started
 
         # 60 values typed over the old one, Ctrl+A, four characters and Enter each: 360
-        # key presses, 60 values (a value is sent on Enter, see app.typed_input); the
+        # key presses, 60 values (a value is sent on Enter, see app.widgets.typed_input); the
         # page sends the newest at most every 50 ms (viser's throttle), the last always.
         t0 = time.perf_counter()
         for i in range(60):

@@ -171,8 +171,8 @@ def test_downloads_carry_units_the_metrics_and_the_shown_overlays():
 
     import numpy as np
 
-    from app import export
-    from app.history import RunHistory
+    from app.panels.history import RunHistory
+    from app.sharing import export
     from sims import simulate_all
 
     short = preset("paper_case_1").with_values({"duration": 6.0})

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from fakes import IDLE_TIMEOUT, fake_tab
 
-from app.plots import EVERY_CONTROLLER
-from app.scene import SIDE_BY_SIDE, side_camera, side_grid, side_offset
-from app.teach import LAYOUT_TITLES
+from app.views.plots import EVERY_CONTROLLER
+from app.views.scene import SIDE_BY_SIDE, side_camera, side_grid, side_offset
+from app.views.teach import LAYOUT_TITLES
 from sims import CONTROLLER_NAMES
 from sims.controllers import ALL_CONTROLLERS, COLOURS
 

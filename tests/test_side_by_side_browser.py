@@ -12,7 +12,7 @@ import time
 import pytest
 from chromium import FIRST_RUN_SHOWN, OUTPUT, WAIT_MS, chromium_browser
 
-from app.tuning import ALL
+from app.panels.tuning import ALL
 from sims import CONTROLLER_NAMES
 from sims.controllers import ALL_CONTROLLERS
 

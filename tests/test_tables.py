@@ -115,7 +115,7 @@ def test_an_index_names_no_module_of_ours_and_one_naming_a_moved_module_loads_as
 def test_every_table_of_colours_others_and_draw_order_derives_from_the_controllers():
     from matplotlib.colors import to_hex
 
-    from app import plots
+    from app.views import plots
     from sims.paper import claims, figures, tuned_report
 
     colours = {row.name: row.colour for row in TABLE}
@@ -134,7 +134,8 @@ def test_every_table_of_colours_others_and_draw_order_derives_from_the_controlle
 def test_every_table_of_case_names_derives_from_the_cases():
     import argparse
 
-    from app import export, history, paper, tuning
+    from app.panels import history, paper, tuning
+    from app.sharing import export
     from sims.cli.base_flags import add_base_flags
     from sims.paper import claims, figures, robustness, runs
     from sims.study import sweep
@@ -158,7 +159,8 @@ def test_every_table_of_case_names_derives_from_the_cases():
 
 
 def test_every_metric_label_derives_from_the_metric_table():
-    from app import history_panel, robustness, summary
+    from app.panels import history_panel, robustness
+    from app.views import summary
     from sims.metric_table import METRICS, comparison_rows, metric
 
     compared = ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
@@ -178,7 +180,7 @@ def test_every_metric_label_derives_from_the_metric_table():
 
 
 def test_every_joint_subscript_and_joint_column_derives_from_the_joints_table():
-    from app import plots
+    from app.views import plots
     from sims import alarms, joints, metric_table
 
     assert metric_table.JOINTS is joints.JOINTS

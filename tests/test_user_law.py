@@ -279,7 +279,7 @@ def test_a_law_that_raises_at_run_time_fails_the_run_with_its_message(tmp_path):
 def test_the_dashboards_worker_reports_a_law_that_raises_and_runs_on(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
 
-    from app.worker import SimulationWorker
+    from app.runtime.worker import SimulationWorker
 
     path = law_file(tmp_path, """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from app import links
+from app.sharing import links
 from sims import SimulationConfig
 from sims.cli.main import main
 from tests.user_laws import EXAMPLES, law_file, laws_loaded_here

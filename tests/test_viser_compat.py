@@ -1,4 +1,4 @@
-"""viser's private parts (`app.viser_compat`) are still there with the shape the dashboard
+"""viser's private parts (`app.runtime.viser_compat`) are still there with the shape the dashboard
 uses, so a viser upgrade that moves one fails here and not silently in a tab; the loop-safe
 event keeps the flag viser reads at once; and a tab whose scripts cannot be sent still
 starts, without its address."""
@@ -18,15 +18,15 @@ from viser import _messages
 from viser.extras import ViserUrdf
 
 import assets
-from app import viser_compat
-from app.server import Dashboard, LocalViserServer
-from app.viser_compat import (
+from app.runtime import viser_compat
+from app.runtime.viser_compat import (
     LoopSafeEvent,
     LoopSafeMessageBuffer,
     drawn_joints,
     element_id,
     run_script,
 )
+from app.server import Dashboard, LocalViserServer
 from bench.load_clients import Tab
 from bench.viser_client import ViserClient
 

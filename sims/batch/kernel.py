@@ -161,7 +161,7 @@ def _record_error(acc: np.ndarray, lane: int, step: int, in_window: bool, e) -> 
 @njit(**_INLINE)
 def _extend(extremes, row, lane, low, high, v) -> None:
     """The bucket's minima (rows row + low ..) and maxima (row + high ..) take in v; a NaN
-    is ignored, as `app.envelope.envelope` does (the rows start at +inf and -inf)."""
+    is ignored, as `app.views.envelope.envelope` does (the rows start at +inf and -inf)."""
     extremes[_at(row + low, lane)] = minimum(extremes[_at(row + low, lane)], v[0])
     extremes[_at(row + low + 1, lane)] = minimum(extremes[_at(row + low + 1, lane)], v[1])
     extremes[_at(row + low + 2, lane)] = minimum(extremes[_at(row + low + 2, lane)], v[2])

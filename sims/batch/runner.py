@@ -37,7 +37,7 @@ SECONDS_PER_RUN_STEP = 2e-7  # a first guess of the kernel's speed, for chunk si
 
 @dataclass(frozen=True)
 class BucketExtremes:
-    """A run's recorded samples reduced per time bucket, as `app.envelope.envelope` buckets
+    """A run's recorded samples reduced per time bucket, as `app.views.envelope.envelope` buckets
     the scalar run's samples: (3 joints, buckets, [min, max]); NaN for a bucket without a
     sample (after a divergence, say).
 
@@ -160,7 +160,7 @@ def check_bucket_edges(edges: np.ndarray | Sequence[float]) -> np.ndarray:
 def sample_buckets(config: SimulationConfig, edges: np.ndarray) -> np.ndarray:
     """Per step 0 .. n_steps, the bucket of the sample `sims.simulate` records at that step
     (every `record_stride`-th step and the last; at time step * dt), or NOT_RECORDED: bucket
-    i is [edges[i], edges[i + 1]), the last also holds edges[-1] (`app.envelope.envelope`)."""
+    i is [edges[i], edges[i + 1]), the last also holds edges[-1] (`app.views.envelope.envelope`)."""
     from sims.batch.kernel import NOT_RECORDED
 
     steps = np.arange(config.n_steps + 1)
@@ -181,7 +181,7 @@ def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector", *,
     Args:
         configs: validated configs of one batch key.
         math: "vector" (the batch kernel's own exp, log, sin, cos) or "libm".
-        bucket_edges: time bucket edges (s), ascending (`app.envelope.time_edges`): each
+        bucket_edges: time bucket edges (s), ascending (`app.views.envelope.time_edges`): each
             run then also reports the extremes of its recorded samples per bucket
             (`BatchRun.extremes`). The configs must then share their record stride.
         cancel: checked before every CHUNK_STEPS steps of a block; True stops the batch,

@@ -12,7 +12,7 @@ thresholds a criterion needs are the named constants below. The report states th
 
 The results are `Results`, case -> controller -> run: `sims.paper.runs.run_cases` for the
 report (`sims.paper.report`), a tab's runs of both cases for the dashboard's Paper tab
-(`app.paper`), each plant's runs of a Monte Carlo for the ranking verdicts
+(`app.panels.paper`), each plant's runs of a Monte Carlo for the ranking verdicts
 (`sims.paper.robustness`).
 """
 

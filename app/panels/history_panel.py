@@ -1,5 +1,5 @@
 """The "History" tab of the plot panel and the comparison table under the metrics: the
-runs of `app.history.RunHistory` listed, renamed, shown as overlays and compared.
+runs of `app.panels.history.RunHistory` listed, renamed, shown as overlays and compared.
 
 Threads: viser's callback threads say each change of the settings (`on_change`, under
 the session's config lock); the session's worker thread hands each run over (`on_result`,
@@ -19,11 +19,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from sims import SimulationConfig, SimulationResult
-from sims.metric_table import metric
-from sims.parameters import BY_NAME, Parameter
-
-from .history import (
+from app.panels.history import (
     CASE_LABELS,
     NONE_SHOWN,
     Change,
@@ -33,9 +29,12 @@ from .history import (
     Runs,
     setting_diff,
 )
-from .kept_runs import keep
-from .panel import QuietWrites
-from .plots import COLORS, EVERY_CONTROLLER
+from app.runtime.panel import QuietWrites
+from app.views.kept_runs import keep
+from app.views.plots import COLORS, EVERY_CONTROLLER
+from sims import SimulationConfig, SimulationResult
+from sims.metric_table import metric
+from sims.parameters import BY_NAME, Parameter
 
 # --- Tables ----------------------------------------------------------------------------
 

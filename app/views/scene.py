@@ -30,19 +30,18 @@ import numpy as np
 from viser.extras import ViserUrdf
 
 import assets
-from app.joint_poses import (
+from app.runtime.viser_compat import drawn_joints
+from app.views.joint_poses import (
     held_angles,
     joint_frames,
     joint_offsets,
     joint_orientations,
     magnified_angles,
 )
-from app.viser_compat import drawn_joints
+from app.views.plots import COLORS
 from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
 from sims.controllers import TABLE
 from sims.robots.puma560.parameters import tool_positions
-
-from .plots import COLORS
 
 log = logging.getLogger(__name__)
 
@@ -82,7 +81,7 @@ def shared_urdf():
 
 class JointFrames:
     """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles (see
-    `app.joint_poses`: only the actuated frames' orientations move)."""
+    `app.views.joint_poses`: only the actuated frames' orientations move)."""
 
     def __init__(self, viser_urdf: ViserUrdf):
         self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
@@ -114,7 +113,7 @@ class PoseTrack:
     Args:
         result: the run to play.
         frames: the joint frames the orientations are for.
-        magnification: k of `app.joint_poses.magnified_angles`: the arm is drawn at
+        magnification: k of `app.views.joint_poses.magnified_angles`: the arm is drawn at
             q_d + k (q - q_d); 1 draws the simulated angles.
     """
 
@@ -429,7 +428,7 @@ def _rgb(hex_color: str) -> tuple[int, int, int]:
 
 
 class Playback:
-    """The playback clock of one tab. It has no thread: `app.clock.Clock` ticks it.
+    """The playback clock of one tab. It has no thread: `app.views.clock.Clock` ticks it.
 
     Any thread may call `seek`, `redraw` and `touch` and set `playing`, `speed`, `loop`
     and `duration` (plain attributes, read once per tick); the clock's thread is the only

@@ -4,7 +4,7 @@ the "Copy link" control that hands the settings to somebody else.
 viser 1.1.1 tells the server nothing about the page's address (the websocket URL is the
 page's without its query, and no message carries `location`), and has no public call
 that runs script in a tab. Two pieces together do it:
-- `app.viser_compat.run_script`, viser's private message that runs a script in the tab,
+- `app.runtime.viser_compat.run_script`, viser's private message that runs a script in the tab,
   in the order of the messages around it. Where it fails, the tab keeps working without
   its address: no link is read and the address bar is left alone.
 - the public `client.local_storage`, whose `get_item` answers the server. To read the
@@ -32,12 +32,11 @@ import threading
 import uuid
 from collections.abc import Callable
 
+from app.runtime.viser_compat import run_script
+from app.sharing.links import query_of, query_part, viser_query
+from app.views.plots import View
+from app.views.teach import ArmsView
 from sims import SimulationConfig
-
-from .links import query_of, query_part, viser_query
-from .plots import View
-from .teach import ArmsView
-from .viser_compat import run_script
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +66,7 @@ _LINK_STYLE = ("display:block;margin:4px 0.75em 0;font-size:0.75em;word-break:br
 def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
     """The address of the page the tab shows (`location.href`), or None when the tab does
     not answer in `timeout_s`, keeps no local storage (a private window may refuse it), or
-    cannot be sent the script that reads it (`app.viser_compat.run_script`).
+    cannot be sent the script that reads it (`app.runtime.viser_compat.run_script`).
 
     Args:
         client: the viser client handle of a connected tab.
@@ -113,10 +112,10 @@ class PageLink:
         page_url: the address the tab opened (`read_page_url`); viser's own query
             parameters in it (`darkMode`, ...) stay in the address bar.
         decimals: the decimals the widget of a parameter shows (`widget_decimals`): the
-            link's numbers are written as short as the widgets allow (`app.links`).
+            link's numbers are written as short as the widgets allow (`app.sharing.links`).
             Not called before the first `show`, which may come before the widgets.
         preset: the preset a link of a config starts from (the one the tab's preset box
-            says, `PresetsAndFiles.preset_for`); None: the nearest (`app.links`).
+            says, `PresetsAndFiles.preset_for`); None: the nearest (`app.sharing.links`).
     """
 
     def __init__(self, gui, client, config: SimulationConfig, *,

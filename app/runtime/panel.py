@@ -18,12 +18,11 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from app.runtime.background import JobRunner
+from app.runtime.fair_share import Turns
+from app.runtime.result_cache import ResultCache
+from app.runtime.worker import RunOutcome
 from sims import SimulationConfig
-
-from .background import JobRunner
-from .fair_share import Turns
-from .result_cache import ResultCache
-from .worker import RunOutcome
 
 
 class Panel(Protocol):
@@ -48,7 +47,7 @@ class PanelContext:
         cache: the dashboard's shared result cache (None: none).
         current_config: the settings the tab runs now (a newer one stops a panel's job).
         apply_config: validates, shows and reruns a config (False, and said, if refused).
-        set_view: changes the Plots tab's view (`app.plots.View` fields as keywords;
+        set_view: changes the Plots tab's view (`app.views.plots.View` fields as keywords;
             none: redraws the charts); takes the session's display lock.
         charts: the Plots tab's charts.
         log_box: the Plots tab's "log |e|" checkbox (its callback sets the view).

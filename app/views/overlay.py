@@ -1,16 +1,15 @@
-"""A kept run drawn with the current one (`app.history` makes them, `app.plots` draws
-them, `app.export` writes them in full). A module of its own, below the charts, so the
+"""A kept run drawn with the current one (`app.panels.history` makes them, `app.views.plots` draws
+them, `app.sharing.export` writes them in full). A module of its own, below the charts, so the
 history and the charts do not import each other."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from app.views import kept_runs
 from sims import SimulationConfig, SimulationResult
 
-from . import kept_runs
-
-Runs = dict[str, SimulationResult]  # as `app.history` holds them: full or kept
+Runs = dict[str, SimulationResult]  # as `app.panels.history` holds them: full or kept
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Poses of a URDF's joint frames from joint angles, for drawing an arm in viser: the
-dashboard's playback (`app.scene`) and the replay file (`app.replay`) share them.
+dashboard's playback (`app.views.scene`) and the replay file (`app.replay`) share them.
 
 A revolute joint's frame, relative to its parent, is the joint origin followed by a
 rotation of the joint angle about the joint axis, so only its orientation moves:
@@ -12,14 +12,13 @@ import math
 
 import numpy as np
 
+from app.runtime.viser_compat import drawn_joints
 from sims.result import SimulationResult
-
-from .viser_compat import drawn_joints
 
 
 def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:
     """The frame handles `ViserUrdf` drew, which of them are actuated, their origin
-    orientations (wxyz) and the actuated joints' axes (`app.viser_compat.drawn_joints`)."""
+    orientations (wxyz) and the actuated joints' axes (`app.runtime.viser_compat.drawn_joints`)."""
     handles, joints, actuated_names = drawn_joints(viser_urdf)
     actuated = [i for i, joint in enumerate(joints) if joint.name in actuated_names]
     origins = [np.eye(4) if joint.origin is None else joint.origin for joint in joints]

@@ -5,13 +5,12 @@ from __future__ import annotations
 import html
 import math
 
+from app.views.plots import COLORS
 from sims import CONTROLLER_NAMES, SimulationResult
 from sims.alarms import ALARM_NAMES
 from sims.joints import JOINTS
 from sims.metric_table import metric
 from sims.metrics import SETTLE_TOLERANCE
-
-from .plots import COLORS
 
 ALARM_SEPARATOR = " · "  # between the status and each alarm in the status line
 ALARM_STYLE = "background:#ffe3e3;color:#c92a2a;font-weight:600"

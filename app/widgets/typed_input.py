@@ -6,7 +6,7 @@ vector) are Mantine NumberInputs that send their value on every keystroke: typin
 ran 5, 50 and 500 first, and "e" was dropped as it was typed ("2.5e1" became 251). A
 pause would cost every value its length in latency, and a slow typist's pause between
 digits is longer than a quick one's before Enter, so the tab is told when a value is
-done instead: a script (run once per tab, through `app.viser_compat.run_script`; where
+done instead: a script (run once per tab, through `app.runtime.viser_compat.run_script`; where
 that fails, the boxes keep viser's behaviour) listens on the window in the capture
 phase, before React, for the events of those boxes:
 - `input` while typing (and the browser's `change` as the box loses focus) is kept from
@@ -28,7 +28,7 @@ Sliders' drags and the boxes' arrow keys are untouched.
 
 from __future__ import annotations
 
-from .viser_compat import run_script
+from app.runtime.viser_compat import run_script
 
 SCRIPT = r"""(() => {
 if (window.__typedValuesWhole) return;

@@ -1,14 +1,13 @@
 """The tab's download buttons: one click, one file, named after its case, controllers
-and time (`app.export`)."""
+and time (`app.sharing.export`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from app.sharing import export
+from app.views.overlay import Overlay
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
-
-from . import export
-from .overlay import Overlay
 
 KINDS = {"csv": "Download runs (CSV)", "metrics": "Download metrics (CSV)",
          "npz": "Download runs (NPZ)", "json": "Download config (JSON)",

@@ -15,15 +15,14 @@ import time
 from collections.abc import Callable
 
 import sims
+from app.panels.history_panel import HistoryPanel
+from app.panels.robustness import BandedCharts
+from app.sharing.page_link import PageLink
+from app.views.plots import COLORS, EVERY_CONTROLLER, QUANTITIES, View
+from app.views.scene import ArmScene, Playback
+from app.views.summary import metrics_html
 from sims import CONTROLLER_NAMES
 from sims.controllers import PROPOSED
-
-from .history_panel import HistoryPanel
-from .page_link import PageLink
-from .plots import COLORS, EVERY_CONTROLLER, QUANTITIES, View
-from .robustness import BandedCharts
-from .scene import ArmScene, Playback
-from .summary import metrics_html
 
 # After new charts are sent the arm holds still this long, so the browser draws them
 # before its next 3D frame (in software WebGL a frame takes a large part of a second).
@@ -84,7 +83,7 @@ class ViewControls:
         return time.monotonic() < self._quiet_until
 
     def set_view(self, **changes) -> None:
-        """Change the view (`app.plots.View` fields as keywords; none: redraw)."""
+        """Change the view (`app.views.plots.View` fields as keywords; none: redraw)."""
         with self.lock:
             old, self.view = self.view.controllers, View(**{**self.view.__dict__, **changes})
             if self.view.controllers != old:

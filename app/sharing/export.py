@@ -1,4 +1,4 @@
-"""Downloads of the current runs and the shown overlays (kept runs of `app.history`): CSV
+"""Downloads of the current runs and the shown overlays (kept runs of `app.panels.history`): CSV
 of the time series with units in the header, CSV of the metrics, NPZ, the config JSON and
 the HTML replay, under file names that say what they hold (case, controllers, UTC time).
 An overlay's columns and arrays carry its history key: "run7.antsmc.q1 (rad)"."""
@@ -14,11 +14,10 @@ from datetime import datetime, timezone
 
 import numpy as np
 
+from app.views.overlay import Overlay
 from sims import SimulationResult
 from sims.controllers import CASES
 from sims.metric_table import METRICS
-
-from .history import Overlay
 
 Runs = dict[str, SimulationResult]
 

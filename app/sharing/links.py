@@ -19,7 +19,7 @@ The view rides along under `view.` keys, written only where it differs from the 
 view: `view.plot=error&view.log=true&view.presenter=true&view.span=2,5` (the plot, the
 log |e| box, presenter mode and the time span a claim is shown over), and
 `view.arms=side&view.magnify=1000` (the "Compare arms" folder: the arms side by side, the
-error magnified 1000 times; `app.teach.ArmsView`). So does the tab's
+error magnified 1000 times; `app.views.teach.ArmsView`). So does the tab's
 set of controllers, only when it differs from the paper's three:
 `controllers=antsmc,ntsmc` (in `sims.controllers.TABLE`'s order). A bad view key never
 spoils the settings: `parse_view` says what it skipped.
@@ -35,13 +35,12 @@ from typing import Any
 from urllib.parse import unquote
 
 import sims
+from app.runtime import limits
+from app.views.plots import EVERY_CONTROLLER, QUANTITIES, View
+from app.views.scene import ONE_ARM, SIDE_BY_SIDE
+from app.views.teach import MAGNIFICATIONS, ArmsView
 from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig
 from sims.parameters import parameter
-
-from . import limits
-from .plots import EVERY_CONTROLLER, QUANTITIES, View
-from .scene import ONE_ARM, SIDE_BY_SIDE
-from .teach import MAGNIFICATIONS, ArmsView
 
 PRESET_KEY = "preset"
 SIGNIFICANT_DIGITS = 5  # a shortened number keeps at least these (within 5e-5 of it)

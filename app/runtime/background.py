@@ -1,13 +1,13 @@
 """A tab's background simulations: robustness plants and tuning candidates.
 
 They run in-process on the dashboard's shared pool, taking CPU turns at BACKGROUND
-priority (`app.fair_share`), so every tab's interactive reruns go first, chunk by chunk.
+priority (`app.runtime.fair_share`), so every tab's interactive reruns go first, chunk by chunk.
 A batch keeps at most `in_flight` tasks on the pool at once: a big Monte Carlo never
 floods the pool's threads, which the interactive runs of all tabs need. A task is one run
 on the scalar kernel (`run_batch`) or a block of runs on the batch kernel (`run_blocks`,
 its turns taken between chunks of steps, `sims.batch.runner.CHUNK_STEPS`).
 
-Threads: a `JobRunner` owns one thread per panel (an `app.mailbox.MailboxThread`); the
+Threads: a `JobRunner` owns one thread per panel (an `app.runtime.mailbox.MailboxThread`); the
 job it runs calls `run_batch` or `run_blocks`, which submit to the pool and collect on that
 same thread.
 `start`, `cancel` and `close` may be called from any thread; `_cond` guards the mailbox,
@@ -28,6 +28,8 @@ import numpy as np
 import pandas as pd
 
 import sims
+from app.runtime.fair_share import BACKGROUND, Turns, run_in_turns
+from app.runtime.mailbox import MailboxThread
 from sims import SimulationConfig, SimulationResult
 from sims.batch import runner as batch_runner
 from sims.batch import warm_up as batch_warm_up
@@ -35,9 +37,6 @@ from sims.batch.runner import BatchRun
 from sims.metric_table import COLUMNS
 from sims.result import CANCELLED
 from sims.study.sweep import result_row
-
-from .fair_share import BACKGROUND, Turns, run_in_turns
-from .mailbox import MailboxThread
 
 log = logging.getLogger(__name__)
 

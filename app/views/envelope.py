@@ -1,5 +1,5 @@
 """The one decimation of the charts: a sampled series reduced to the min and max of each
-time bucket, in the order they occur (pure numpy; `app.plots` draws it, `app.kept_runs`
+time bucket, in the order they occur (pure numpy; `app.views.plots` draws it, `app.views.kept_runs`
 keeps runs in it)."""
 
 from __future__ import annotations

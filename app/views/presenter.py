@@ -9,19 +9,19 @@ What viser 1.1.1 offers, and what this uses of it:
   line are page text, so that CSS enlarges them.
 - uPlot draws axis values and labels on its canvas: CSS cannot reach them. Their fonts
   and the room they get are axis options (`font`, `labelFont`, `size`), set by
-  `app.plots.chart_axes` when `View.presenter` is on; chart heights and legends are
+  `app.views.plots.chart_axes` when `View.presenter` is on; chart heights and legends are
   props of each chart handle.
 
 At a 1280x720 window the three joints' charts fill the plot panel, and the metrics
 table moves next to the status line at the top of the main panel, so both are in view
 without scrolling; the arm in the middle gets what is left, 380 px: enough for five arms
-side by side (`app.scene` frames them for a view at least half as wide as high). That
+side by side (`app.views.scene` frames them for a view at least half as wide as high). That
 table is the presenter's own: the worst joint's metrics by default, or one joint's, or
 every joint's ("Metrics of"), under the controllers' short names, so that five
 controllers' columns keep to the panel at 14 px (15 px for up to four). A chart's title
 is kept to one line
-(`app.plots.chart_title`), its legend names a band once (`app.robustness`) and
-each y axis carries two or three labelled ticks (`app.plots.presenter_y_ticks`), so no
+(`app.views.plots.chart_title`), its legend names a band once (`app.panels.robustness`) and
+each y axis carries two or three labelled ticks (`app.views.plots.presenter_y_ticks`), so no
 view grows past the window. The Paper tab's text (class `paper-text`) is enlarged too.
 """
 
@@ -30,15 +30,14 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 
+from app.runtime.viser_compat import element_id
+from app.views.plots import JointCharts
+from app.views.summary import JOINT_CHOICES, WORST_JOINT, metrics_html
 from sims import SimulationResult
-
-from .plots import JointCharts
-from .summary import JOINT_CHOICES, WORST_JOINT, metrics_html
-from .viser_compat import element_id
 
 NORMAL_MAIN_PANEL_WIDTH = 384  # px: viser's "large" control width, 24 em of 16 px
 # px: 1280 - 480 - 420 leaves the 3D view 380 px (372 inside the panels' scrollbars),
-# wider than half its height, as `app.scene` frames the side-by-side arms for
+# wider than half its height, as `app.views.scene` frames the side-by-side arms for
 # (tests/test_app_fit.py checks both).
 PRESENTER_PLOT_PANEL_WIDTH = 480
 PRESENTER_MAIN_PANEL_WIDTH = 420  # px: one joint's metrics of five controllers at 14 px
@@ -72,7 +71,7 @@ PRESENTER_CSS = """<style id="presenter-style">
 
 # Of the view's checkboxes (log |e|, show ...): three to a line, not one each, which left
 # five controllers' charts no room in 720 px. viser puts each widget's row (a Mantine
-# Flex) in a plain <div>, a child of the panel's block; `app.viser_compat.element_id`
+# Flex) in a plain <div>, a child of the panel's block; `app.runtime.viser_compat.element_id`
 # names the input inside.
 CHECKBOX_CELL_CSS = (
     'div:has(> .mantine-Flex-root [id="{id}"]) '

@@ -5,7 +5,7 @@
 constraint) for one controller of the tab's set (the "Controllers" folder) or all of
 them, each with the trial budget, within one time limit for the job (split evenly between
 the controllers). Candidates are run in-process on the dashboard's pool at BACKGROUND
-priority (`app.background`), so the tab's own reruns and other tabs go first. The Pareto
+priority (`app.runtime.background`), so the tab's own reruns and other tabs go first. The Pareto
 front so far is drawn live after each generation as a scatter in the plane of the first
 two objectives (log10 of both, a colour per controller, the front of each joined in order
 of the first; with three objectives the front is non-dominated in all three, so in the
@@ -22,7 +22,7 @@ takes its front with it and stops a job that tunes it.
 One job per tab: a new start cancels the running job, and so does closing the tab.
 
 Threads: viser's callback threads start, stop and choose (`start`, `stop`, `_choose`);
-the panel's `JobRunner` thread (`app.panel.BackgroundPanel`) runs the job and writes the
+the panel's `JobRunner` thread (`app.runtime.panel.BackgroundPanel`) runs the job and writes the
 chart, list and status line; the session's worker thread hands over the set
 (`on_result`). `_lock` guards the points, the set and the list's choices; `_draw_lock`
 keeps each write of the chart's series and data together.
@@ -41,6 +41,10 @@ from typing import Any
 import numpy as np
 
 import sims
+from app.runtime.background import rows_table, run_batch
+from app.runtime.panel import BackgroundPanel, PanelContext, QuietWrites, line_html
+from app.runtime.worker import RunOutcome
+from app.views.plots import COLORS
 from sims import CONTROLLER_NAMES, CONTROLLERS, ConfigError, SimulationConfig
 from sims.controllers import ALL_CONTROLLERS
 from sims.paper.runs import PRESET_PAIRS
@@ -56,11 +60,6 @@ from sims.study.tune import (
     score,
     tune,
 )
-
-from .background import rows_table, run_batch
-from .panel import BackgroundPanel, PanelContext, QuietWrites, line_html
-from .plots import COLORS
-from .worker import RunOutcome
 
 # Every choice of two or three of `sims tune`'s objectives; the first two span the chart.
 OBJECTIVE_CHOICES = {

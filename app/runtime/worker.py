@@ -8,7 +8,7 @@ Who touches what:
   `on_result` and `on_error`, so everything a run reports reaches the session on one
   thread, in order.
 - Pool threads only run `sims.simulate`, taking turns of one chunk of steps with every
-  other run (`app.fair_share`). They write their own progress fraction and ask
+  other run (`app.runtime.fair_share`). They write their own progress fraction and ask
   `_Run.should_stop` between chunks.
 
 Coalescing happens in one place, `_take_request`: the worker starts a run once requests
@@ -30,11 +30,10 @@ from concurrent.futures import Executor, Future, wait
 from dataclasses import dataclass
 
 import sims
+from app.runtime.fair_share import INTERACTIVE, Turns, run_in_turns
+from app.runtime.mailbox import MailboxThread
+from app.runtime.result_cache import ResultCache
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
-
-from .fair_share import INTERACTIVE, Turns, run_in_turns
-from .mailbox import MailboxThread
-from .result_cache import ResultCache
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +94,7 @@ class SimulationWorker(MailboxThread[_Request]):
 
     Args:
         pool: executor shared by all sessions; it needs a thread for every run in flight
-            (they wait for their turns there, see `app.fair_share`).
+            (they wait for their turns there, see `app.runtime.fair_share`).
         turns: the turns of the CPU shared by all sessions (default: one per core).
         priority: this worker's place in those turns (`INTERACTIVE` or `BACKGROUND`).
         cache: finished results to reuse for a config already run (e.g. a new tab's

@@ -1,5 +1,5 @@
 """The "Presets, overlays, files" folder of one tab: the preset box, "Reset to preset",
-"Overlay the current run", the download buttons (`app.downloads`) and "Load config
+"Overlay the current run", the download buttons (`app.sharing.downloads`) and "Load config
 (JSON)" (whole or partial).
 
 The preset box says the preset the settings in force are nearest to (it keeps its own on
@@ -16,13 +16,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import sims
+from app.runtime.panel import QuietWrites
+from app.sharing import downloads
+from app.sharing.links import nearest_preset
+from app.views.overlay import Overlay
+from app.widgets.view_controls import UserCallback
 from sims import PRESET_TITLES, ConfigError, SimulationConfig, SimulationResult
-
-from . import downloads
-from .links import nearest_preset
-from .overlay import Overlay
-from .panel import QuietWrites
-from .view_controls import UserCallback
 
 Shown = tuple[dict[str, SimulationResult] | None, Sequence[Overlay]]
 
@@ -97,7 +96,7 @@ class PresetsAndFiles:
             self._notify("Config loaded", f"{uploaded.name}: {body}", color="green")
 
     def download(self, kind: str) -> None:
-        """Send the file of `kind` (a key of `app.downloads.KINDS`)."""
+        """Send the file of `kind` (a key of `app.sharing.downloads.KINDS`)."""
         results, overlays = self._shown()
         downloads.download(kind, self._current_config(), results, overlays, send=self._send,
                            notify=self._notify)

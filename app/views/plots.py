@@ -16,15 +16,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from app.views.envelope import bucket_times, envelope, time_edges, upper_envelope
 from sims import CONTROLLERS, SimulationResult
 from sims.controllers import COLOURS, PROPOSED, TABLE
 from sims.joints import SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
 
-from .envelope import bucket_times, envelope, time_edges, upper_envelope
-
 if TYPE_CHECKING:
-    from .overlay import Overlay
+    from app.views.overlay import Overlay
 
 COLORS = COLOURS
 EVERY_CONTROLLER: tuple[str, ...] = tuple(row.name for row in TABLE)  # TABLE's order
@@ -97,7 +96,7 @@ class View:
     visible: tuple[str, ...] = EVERY_CONTROLLER
     controllers: tuple[str, ...] = CONTROLLERS
     time_range: tuple[float, float] | None = None  # s; None: the whole run
-    presenter: bool = False  # axis fonts for a projector (see app.presenter)
+    presenter: bool = False  # axis fonts for a projector (see app.views.presenter)
 
 
 # Decimated series by result: every new tab shows the same first runs (shared through the
@@ -301,7 +300,7 @@ def chart_title(view: View, joint: int) -> str:
     quantity = QUANTITIES[view.quantity]
     what = "log₁₀ |tracking error|, bucket max" if (
         view.quantity == "Error" and view.log_error) else quantity.title
-    if view.presenter:  # a title of one line at the presenter's font (app.presenter)
+    if view.presenter:  # a title of one line at the presenter's font (app.views.presenter)
         what = "log₁₀ |error|, bucket max" if what.startswith("log") else (
             quantity.short_title or what)
     if view.presenter and quantity.unit:  # its y label has no room for the unit

@@ -3,16 +3,16 @@
 After a tab's nominal run is shown, and while the "Monte Carlo" box is ticked, the panel
 runs N plants (`sims.study.sweep.monte_carlo_plants` around the current settings, the same N
 plants for every controller) for each controller at BACKGROUND priority
-(`app.background`). The plants spread over the tab's own link mass, inertia and payload
+(`app.runtime.background`). The plants spread over the tab's own link mass, inertia and payload
 magnitudes, by default `sims.paper.robustness.PLANT_SPREAD` (what `python -m sims figures`
 draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
 the tab says which (`spread_text`). The plants run on the batch kernel (`sims.batch`,
 user laws too), in blocks of up to its LANES plants of one controller, a block a pool
-task (`app.background.run_blocks`), which takes its CPU turns between chunks of steps. The
-kernel keeps no samples: it reduces each plant's samples, as it goes, to the min and max
-of its tracking error and applied torque per time bucket (the edges of the nominal
-charts, `app.plots.time_edges`; the buckets `app.envelope.envelope` puts the scalar run's
-samples in, within the batch kernel's rounding: docs/batch.md), so N = 500 costs a few
+task (`app.runtime.background.run_blocks`), which takes its CPU turns between chunks of
+steps. The kernel keeps no samples: it reduces each plant's samples, as it goes, to the min
+and max of its tracking error and applied torque per time bucket (the edges of the nominal
+charts, `app.views.plots.time_edges`; the buckets `app.views.envelope.envelope` puts the
+scalar run's samples in, within the batch kernel's rounding: docs/batch.md), so N = 500 costs a few
 tens of MB, not the full series; a diverged plant's buckets after its divergence are
 empty. Across the plants, per bucket, the charts get a shaded band from the 5th to the
 95th percentile and a thin line for the worst plant; the metrics get median / p95 /
@@ -26,7 +26,7 @@ plant by plant on the scalar kernel; `python -m bench.bands_latency`, docs/batch
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
-thread (`app.panel.BackgroundPanel`) runs the plants and computes the band statistics,
+thread (`app.runtime.panel.BackgroundPanel`) runs the plants and computes the band statistics,
 then publishes them under `_lock` and asks the session to redraw (which draws under its
 display lock and reads the published statistics through `bands_of`).
 """
@@ -43,20 +43,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
-from sims.batch import runner as batch_runner
-from sims.batch.kernel import LANES
-from sims.batch.runner import VECTOR_WIDTH, BatchRun
-from sims.metric_table import metric
-from sims.paper.robustness import PLANT_SPREAD, spread_text
-from sims.parameters import parameter
-from sims.study.sweep import monte_carlo_plants, result_row
-from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
-
-from .background import run_blocks
-from .overlay import Overlay
-from .panel import BackgroundPanel, PanelContext, line_html
-from .plots import (
+from app.runtime.background import run_blocks
+from app.runtime.panel import BackgroundPanel, PanelContext, line_html
+from app.runtime.worker import RunOutcome
+from app.views.overlay import Overlay
+from app.views.plots import (
     COLORS,
     DRAW_ORDER,
     JointCharts,
@@ -67,7 +58,15 @@ from .plots import (
     time_edges,
     unlisted,
 )
-from .worker import RunOutcome
+from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
+from sims.batch import runner as batch_runner
+from sims.batch.kernel import LANES
+from sims.batch.runner import VECTOR_WIDTH, BatchRun
+from sims.metric_table import metric
+from sims.paper.robustness import PLANT_SPREAD, spread_text
+from sims.parameters import parameter
+from sims.study.sweep import monte_carlo_plants, result_row
+from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
 MIN_PLANTS, MAX_PLANTS, DEFAULT_PLANTS = 10, 500, 50
 # The spread's sliders: (parameter, label, factor from the parameter to the slider, step).
@@ -231,7 +230,7 @@ def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set:
 
 
 def nominal_edges(results: dict[str, SimulationResult]) -> np.ndarray:
-    """The bucket edges of the nominal charts (as `app.plots.chart_data` takes them)."""
+    """The bucket edges of the nominal charts (as `app.views.plots.chart_data` takes them)."""
     longest = max(results.values(), key=lambda r: len(r.time))
     return time_edges(longest.config.duration, len(longest.time))
 

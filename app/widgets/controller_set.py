@@ -10,9 +10,8 @@ from __future__ import annotations
 import html
 from collections.abc import Callable
 
+from app.views.plots import EVERY_CONTROLLER
 from sims.controllers import TABLE
-
-from .plots import EVERY_CONTROLLER
 
 REFUSED_TITLE = "One controller at least"
 

@@ -3,7 +3,7 @@
 The claims (`sims.paper.claims`) need both cases. The tab's own case is its nominal run
 (`on_result`: of the paper's three controllers, whatever set the tab runs; those not in
 its set run here too); the other one, the same settings with `case` switched (one run of
-the three controllers), runs at BACKGROUND priority on the shared pool (`app.background`),
+the three controllers), runs at BACKGROUND priority on the shared pool (`app.runtime.background`),
 or comes from the shared result cache when some tab already ran it. Any newer change of
 the settings stops it; until it is in, its claims say "waiting for Case N". Each claim
 shows its verdict, what the paper says and the numbers measured, and has a button that
@@ -17,7 +17,7 @@ the tab's own run) run after the other case's, the same way; until they are in, 
 section says "waiting for the rivals' runs".
 
 Threads: the session's worker thread hands over each nominal result (`on_result`); the
-panel's `JobRunner` thread (`app.panel.BackgroundPanel`) evaluates the claims, runs the
+panel's `JobRunner` thread (`app.runtime.panel.BackgroundPanel`) evaluates the claims, runs the
 other case and writes the claims' text; viser's callback threads run the buttons
 (`show`, `show_whole_run`). `_lock` guards `_nominal` and `_complete`.
 """
@@ -29,6 +29,9 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from app.runtime.background import run_batch
+from app.runtime.panel import BackgroundPanel, PanelContext, line_html
+from app.runtime.worker import RunOutcome
 from sims import CONTROLLERS, SimulationConfig, SimulationResult
 from sims.controllers import CASES, CONTROLLER_NAMES, RIVALS
 from sims.paper.claims import (
@@ -43,13 +46,9 @@ from sims.paper.claims import (
     span_range,
 )
 
-from .background import run_batch
-from .panel import BackgroundPanel, PanelContext, line_html
-from .worker import RunOutcome
-
 CASE_NUMBERS = {case.name: case.number for case in CASES}
 OTHER_CASE = {a.name: b.name for a, b in zip(CASES, reversed(CASES), strict=True)}  # two cases
-# The plot (a key of app.plots.QUANTITIES) that shows each series a claim is about.
+# The plot (a key of app.views.plots.QUANTITIES) that shows each series a claim is about.
 PLOTS = {"tracking_error": "Error", "torque": "Torque", "sliding_variable": "Sliding s",
          "adaptive_gain": "Gain Ψ̂"}
 # The status line's addition when the tab runs another set than the paper's three.

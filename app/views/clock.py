@@ -24,7 +24,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from .scene import Playback
+from app.views.scene import Playback
 
 log = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 `RunHistory` (pure, no GUI) keeps each run of the tab's controllers that reaches it,
 newest last, up to `MAX_RUNS` runs and `MAX_BYTES` of time series; the oldest runs go
 first (shown overlays after the others) and `add` says which went. The tab keeps a run
-in the compact form of `app.kept_runs` (what the charts and tables read), so twenty
+in the compact form of `app.views.kept_runs` (what the charts and tables read), so twenty
 paper-length runs fit. Each run gets a name from what changed since the run before it
 ("Run 7: g₀ 25.9"), or the preset it equals; a name can be changed (one line, unique).
 The run of a setting the user changed again within `TRANSIENT_S` (a step of a slider
@@ -11,9 +11,9 @@ drag) is replaced by the next run, so a drag leaves its last run and does not pu
 runs worth comparing out: the rule is on when the user changed the settings
 (`RunHistory.changed`), not on when runs finish, which a loaded machine delays. Any runs
 can be shown as overlays (`Overlay`): the charts draw them dashed under the current run,
-each with its name in the legend, and the downloads carry them in full (`app.export`,
+each with its name in the legend, and the downloads carry them in full (`app.sharing.export`,
 `Overlay.in_full`). `setting_diff` lists the parameters two runs differ in, old → new.
-The History tab is `app.history_panel`.
+The History tab is `app.panels.history_panel`.
 
 Runs of another case than the current one are kept, because comparing the sign switch
 with the saturation is one of the paper's own comparisons, but never silently: their
@@ -31,13 +31,12 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import sims
+from app.runtime.result_cache import result_bytes as run_bytes
+from app.sharing.links import nearest_preset
+from app.views.overlay import Overlay
 from sims import PARAMETERS, SimulationConfig, SimulationResult
 from sims.controllers import ALL_CONTROLLERS, CASES
 from sims.parameters import Parameter
-
-from .links import nearest_preset
-from .overlay import Overlay
-from .result_cache import result_bytes as run_bytes
 
 Runs = dict[str, SimulationResult]
 
@@ -66,7 +65,7 @@ class HistoryEntry:
             replaces a passing one (see `RunHistory.add`).
         name: shown in the lists and legends.
         config: the settings in force for the run.
-        results: the run of each controller, as kept (`app.kept_runs`, in the tab).
+        results: the run of each controller, as kept (`app.views.kept_runs`, in the tab).
         nbytes: memory held by the runs' time series.
         changed_at: when its settings came into force (`time.monotonic()`; when it
             arrived if that change was not noted).

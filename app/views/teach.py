@@ -2,7 +2,7 @@
 at a time (like `teach()` in Corke's Robotics Toolbox), and the views that tell the
 chosen controllers apart once their arms look alike (side by side, the error magnified).
 What the "Compare arms" folder shows is an `ArmsView`, which the tab's link carries
-(`app.links`).
+(`app.sharing.links`).
 
 Threads: the widget callbacks run on viser's callback threads and change the scene under
 the session's display lock, like every other change of what is displayed. The clock's
@@ -18,10 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.runtime.panel import QuietWrites
+from app.views.scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
 from sims.robots.puma560.parameters import tool_positions
-
-from .panel import QuietWrites
-from .scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
 
 MAGNIFICATIONS = (1, 10, 100, 1000)  # k: the arms drawn at q_d + k (q - q_d)
 # The set has one to five controllers (the "Controllers" folder): an arm each.

@@ -1,7 +1,7 @@
 """The playback wiring of one tab: the "Playback" folder (Play/Pause, the time slider,
 speed, loop, whose arm) and the `Playback` clock behind it.
 
-Threads: widget callbacks set the playback (plain attributes, see `app.scene.Playback`);
+Threads: widget callbacks set the playback (plain attributes, see `app.views.scene.Playback`);
 the dashboard's clock thread calls `render` (and `on_idle`), which draws under the
 display lock. While the arm plays, nothing but the pose and the time slider is sent.
 """
@@ -11,12 +11,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from app.views.clock import Clock
+from app.views.presenter import PresenterMode
+from app.views.scene import SPEEDS, ArmScene, Playback
+from app.widgets.view_controls import UserCallback, ViewControls
 from sims import CONTROLLER_NAMES, CONTROLLERS
-
-from .clock import Clock
-from .presenter import PresenterMode
-from .scene import SPEEDS, ArmScene, Playback
-from .view_controls import UserCallback, ViewControls
 
 TIME_DISPLAY_S = 0.25  # the time slider follows the playback at least this often
 PLAY_LABEL, PAUSE_LABEL = "▶ Play", "❚❚ Pause"

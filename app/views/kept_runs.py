@@ -3,7 +3,7 @@ as the charts draw them, about a thirteenth of the run (a paper-length run of th
 controllers: 10.5 MiB in full, 0.8 MiB kept). The kernel is deterministic, so the full
 series are one rerun of the config away (`in_full`, for the downloads).
 
-Each series is kept as `app.envelope.envelope` decimates it on the run's own time buckets:
+Each series is kept as `app.views.envelope.envelope` decimates it on the run's own time buckets:
 two points a bucket, placed at its quarter and three quarters, its minimum and maximum in
 the order they occur. Decimated again on the same buckets (`plots.chart_data` with a current
 run of the same duration and time step) a kept run gives the very points its full run
@@ -20,12 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 import sims
+from app.views.envelope import bucket_times, envelope, time_edges
 from sims import SimulationConfig, SimulationResult
 from sims.metrics import Metrics
 
-from .envelope import bucket_times, envelope, time_edges
-
-# What the charts read of a run (`app.plots.QUANTITIES`, the desired angle). The error is
+# What the charts read of a run (`app.views.plots.QUANTITIES`, the desired angle). The error is
 # kept as its own envelope: the envelopes of q and q_des do not subtract into it.
 SERIES = ("q", "q_des", "tracking_error", "torque", "sliding_variable", "adaptive_gain")
 
