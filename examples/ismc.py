@@ -31,12 +31,39 @@ TITLE = "Integral SMC"
 EQUATION = "Utkin & Shi 1996"
 STATES = 1
 PARAMETERS = (
-    param("kp", "Nominal stiffness", "k_p", "1/s²", low=0.0, high=10000.0, default=100.0,
-          words="stiffness", low_open=True),
-    param("kd", "Nominal damping", "k_d", "1/s", low=0.0, high=1000.0, default=20.0,
-          words="damping", low_open=True),
-    param("k", "Switching gain", "k", "rad/s²", low=0.0, high=1000.0, default=20.0,
-          words="switching gain", low_open=True),
+    param(
+        "kp",
+        "Nominal stiffness",
+        "k_p",
+        "1/s²",
+        low=0.0,
+        high=10000.0,
+        default=100.0,
+        words="stiffness",
+        low_open=True,
+    ),
+    param(
+        "kd",
+        "Nominal damping",
+        "k_d",
+        "1/s",
+        low=0.0,
+        high=1000.0,
+        default=20.0,
+        words="damping",
+        low_open=True,
+    ),
+    param(
+        "k",
+        "Switching gain",
+        "k",
+        "rad/s²",
+        low=0.0,
+        high=1000.0,
+        default=20.0,
+        words="switching gain",
+        low_open=True,
+    ),
 )
 
 

@@ -136,8 +136,9 @@ class SimulationConfig:
         for name, gains in groups.items():
             law = laws.get(name)
             if law is None:
-                raise ConfigError(name, "unknown controller group (a user law: load its file "
-                                        "with --law)")
+                raise ConfigError(
+                    name, "unknown controller group (a user law: load its file with --law)"
+                )
             if not isinstance(gains, law.gains):
                 raise ConfigError(name, f"must be {law.gains.__name__}, got {gains!r}")
         _set_user_gains(self, groups)
@@ -215,12 +216,20 @@ class SimulationConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain data (nested dicts, lists for triples) for JSON; a user law's group is a
         key like a built-in's."""
-        tree = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if f.name != "user_gains"}
+        tree = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.name != "user_gains"
+        }
         tree.update((name, getattr(self, name)) for name in _user_laws())
-        return json.loads(json.dumps({key: dataclasses.asdict(value) if
-                                      dataclasses.is_dataclass(value) else value
-                                      for key, value in tree.items()}))
+        return json.loads(
+            json.dumps(
+                {
+                    key: dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
+                    for key, value in tree.items()
+                }
+            )
+        )
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2)
@@ -231,8 +240,9 @@ class SimulationConfig:
         values raise ConfigError naming the field."""
         if not isinstance(data, dict):
             raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
-        groups = {f.name: _group_type(f) for f in dataclasses.fields(cls)
-                  if f.name != "user_gains"}  # data only: a law's gains come by its name
+        groups = {
+            f.name: _group_type(f) for f in dataclasses.fields(cls) if f.name != "user_gains"
+        }  # data only: a law's gains come by its name
         laws = _user_laws()
         groups.update((name, law.gains) for name, law in laws.items())
         kwargs: dict[str, Any] = {}
@@ -340,8 +350,9 @@ def _user_laws() -> dict[str, controllers.Controller]:
 
 def _set_user_gains(config: SimulationConfig, groups: dict[str, Any]) -> None:
     laws = _user_laws()
-    kept = tuple(sorted((name, gains) for name, gains in groups.items()
-                        if gains != laws[name].gains()))
+    kept = tuple(
+        sorted((name, gains) for name, gains in groups.items() if gains != laws[name].gains())
+    )
     object.__setattr__(config, "user_gains", kept)
 
 

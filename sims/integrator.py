@@ -82,15 +82,24 @@ def _rates(y, tau, desired, plant_terms):
         desired: (q_des, qd_des, qdd_des) at the stage's time; only the controller's
             states read it, when they ride along in the RK4 state.
     """
-    (plant_coefficients, disturbance_scale, integrate_controller, controller, gains, case,
-     eps) = plant_terms
+    (plant_coefficients, disturbance_scale, integrate_controller, controller, gains, case, eps) = (
+        plant_terms
+    )
     q, qd = y[0], y[1]
     M, bias = dynamics(q, qd, plant_coefficients)
     qdd = _acceleration(M, bias, qd, tau, disturbance_scale)
     if not integrate_controller:
         return qd, qdd, ZERO, ZERO
-    rates = stage_rates(controller, gains, case, eps, sub(q, desired[0]), sub(qd, desired[1]),
-                        desired[2], (y[2], y[3]))
+    rates = stage_rates(
+        controller,
+        gains,
+        case,
+        eps,
+        sub(q, desired[0]),
+        sub(qd, desired[1]),
+        desired[2],
+        (y[2], y[3]),
+    )
     return qd, qdd, rates[0], rates[1]
 
 
@@ -185,8 +194,15 @@ def run_steps(
                    gains[7], gains[8], gains[9])  # fmt: skip
     plant_coefficients = coefficients(plant, gravity)
     nominal_coefficients = coefficients(nominal, gravity)
-    plant_terms = (plant_coefficients, disturbance_scale, integrate_controller, controller,
-                   gain_values, case, eps)
+    plant_terms = (
+        plant_coefficients,
+        disturbance_scale,
+        integrate_controller,
+        controller,
+        gain_values,
+        case,
+        eps,
+    )
     # Without noise the controller sees the state itself: its states' rates are the
     # first RK4 stage's, and without mismatch its M and bias too.
     measured_is_state = noise[0] == 0.0 and noise[1] == 0.0
@@ -214,10 +230,15 @@ def run_steps(
             tau = _clip(tau, torque_limit)
             record_torque(acc, t, in_window, tau)
             if digital and controller_has_states:  # forward Euler at the sample
-                rates = sample_rates(controller, gain_values, case, eps, e, ed, qdd_des,
-                                     (y[2], y[3]), surface, s)
-                y = (y[0], y[1], add(y[2], scale(rates[0], control_dt)),
-                     add(y[3], scale(rates[1], control_dt)))
+                rates = sample_rates(
+                    controller, gain_values, case, eps, e, ed, qdd_des, (y[2], y[3]), surface, s
+                )
+                y = (
+                    y[0],
+                    y[1],
+                    add(y[2], scale(rates[0], control_dt)),
+                    add(y[3], scale(rates[1], control_dt)),
+                )
         record_error(acc, step, in_window, sub(y[0], q_des))
         if step % stride == 0 or step == n_steps:
             row = record[step // stride] if step % stride == 0 else record[record.shape[0] - 1]
@@ -233,8 +254,9 @@ def run_steps(
                 M, bias = dynamics(y[0], y[1], plant_coefficients)
             qdd = _acceleration(M, bias, y[1], tau, disturbance_scale)
             if integrate_controller:
-                rates = sample_rates(controller, gain_values, case, eps, e, ed, qdd_des,
-                                     (y[2], y[3]), surface, s)
+                rates = sample_rates(
+                    controller, gain_values, case, eps, e, ed, qdd_des, (y[2], y[3]), surface, s
+                )
                 k1 = (y[1], qdd, rates[0], rates[1])
             else:
                 k1 = (y[1], qdd, ZERO, ZERO)

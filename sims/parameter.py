@@ -145,8 +145,9 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
-def gain(name: str, label: str, symbol: str, unit: str, high: float, equation: str,
-         words: str) -> Parameter:
+def gain(
+    name: str, label: str, symbol: str, unit: str, high: float, equation: str, words: str
+) -> Parameter:
     """A gain that must be positive, up to `high`."""
     return Parameter(name, label, symbol, unit, low=0.0, high=high, low_open=True,
                      equation=equation, words=words)  # fmt: skip

@@ -28,8 +28,13 @@ def _table() -> tuple[Parameter, ...]:
 def _controller_rows() -> tuple[Parameter, ...]:
     return (
         Parameter("controller", "Controller", kind="choice", choices=controllers.ALL_CONTROLLERS),
-        Parameter("case", "Switching function", kind="choice", choices=CASE_NAMES,
-                  equation="Case 1 / Case 2"),
+        Parameter(
+            "case",
+            "Switching function",
+            kind="choice",
+            choices=CASE_NAMES,
+            equation="Case 1 / Case 2",
+        ),
         gain("eps", "Boundary layer", "ε*", "rad/s", 10.0, "Eq. (44)", "boundary"),
         # Each law's gains (`sims.controllers`), in the table's order.
         *(row for law in controllers.TABLE for row in law.parameters),

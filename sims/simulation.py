@@ -167,4 +167,3 @@ def simulate_all(
     with ThreadPoolExecutor(max_workers=len(controllers)) as pool:
         results = list(pool.map(run, controllers))
     return dict(zip(controllers, results))
-

@@ -34,8 +34,11 @@ from sims.config import SimulationConfig
 from sims.plumbing import compile_wait, kernel_cache
 from sims.simulation import simulate
 
-FROM_CACHE, IN_CHILD, IN_PROCESS = "loaded from cache", "compiled in a child process", \
-    "compiled in this process"
+FROM_CACHE, IN_CHILD, IN_PROCESS = (
+    "loaded from cache",
+    "compiled in a child process",
+    "compiled in this process",
+)
 # Said to whoever waits on a first start: the cold compile on this project's 2-core test
 # machine, busy with other work (quiet: 8-10 s).
 FIRST_START_TEXT = "compiling the simulation kernel (first start only, 10-30 s)"
@@ -74,8 +77,9 @@ class KernelWarmUp:
         cached: says whether it is (default `kernel_cached`).
     """
 
-    def __init__(self, child_command: Sequence[str] | None = None,
-                 cached: Callable[[], bool] = kernel_cached):
+    def __init__(
+        self, child_command: Sequence[str] | None = None, cached: Callable[[], bool] = kernel_cached
+    ):
         self._child_command = list(child_command or (*CHILD_COMMAND, *loaded_law_files()))
         self._child: subprocess.Popen | None = None
         self._closed = False
@@ -117,21 +121,30 @@ class KernelWarmUp:
         with self._lock:
             if self._closed:
                 return False
-            self._child = subprocess.Popen(self._child_command, cwd=_PACKAGE_ROOT,
-                                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            self._child = subprocess.Popen(
+                self._child_command,
+                cwd=_PACKAGE_ROOT,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
         try:
             _, stderr = self._child.communicate(timeout=CHILD_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             self._child.kill()
             self._child.communicate()
-            log.warning("the kernel's compile took over %.0f s in its child process; "
-                        "compiling it here", CHILD_TIMEOUT_S)
+            log.warning(
+                "the kernel's compile took over %.0f s in its child process; compiling it here",
+                CHILD_TIMEOUT_S,
+            )
             return False
         finally:
             compile_wait.reopen()  # runs may go: the kernel is in the cache, or they compile it
         if self._child.returncode != 0:
-            log.warning("the kernel's child compile failed (exit %s); compiling it here: %s",
-                        self._child.returncode, stderr.decode(errors="replace")[-500:])
+            log.warning(
+                "the kernel's child compile failed (exit %s); compiling it here: %s",
+                self._child.returncode,
+                stderr.decode(errors="replace")[-500:],
+            )
             return False
         return True
 

@@ -87,8 +87,11 @@ def _store(a: np.ndarray, row: int, lane: int, v) -> None:
 
 @njit(**_INLINE)
 def _select_vec(condition: bool, a, b):
-    return (select(condition, a[0], b[0]), select(condition, a[1], b[1]),
-            select(condition, a[2], b[2]))
+    return (
+        select(condition, a[0], b[0]),
+        select(condition, a[1], b[1]),
+        select(condition, a[2], b[2]),
+    )
 
 
 @njit(**_INLINE)
@@ -120,8 +123,9 @@ def _torque_joint(acc, lane, j, initial, counts, tau_j) -> None:
     magnitude = abs(tau_j)
     acc[_at(PEAK_TORQUE + j, lane)] = maximum(acc[_at(PEAK_TORQUE + j, lane)], magnitude)
     peak_initial = acc[_at(PEAK_TORQUE_INITIAL + j, lane)]
-    acc[_at(PEAK_TORQUE_INITIAL + j, lane)] = select(initial, maximum(peak_initial, magnitude),
-                                                     peak_initial)
+    acc[_at(PEAK_TORQUE_INITIAL + j, lane)] = select(
+        initial, maximum(peak_initial, magnitude), peak_initial
+    )
     variation = abs(tau_j - acc[_at(PREVIOUS_TORQUE + j, lane)])
     acc[_at(VARIATION + j, lane)] = acc[_at(VARIATION + j, lane)] + select(counts, variation, 0.0)
     acc[_at(PREVIOUS_TORQUE + j, lane)] = tau_j
@@ -182,8 +186,9 @@ def _finite(y) -> bool:
 
 
 @njit(**_INLINE)
-def _rates(y, tau, desired, plant_k, disturbance_scale, integrate_controller, controller,
-           gains, case, eps):
+def _rates(
+    y, tau, desired, plant_k, disturbance_scale, integrate_controller, controller, gains, case, eps
+):
     """`sims.integrator._rates` of one lane."""
     q, qd = y[0], y[1]
     M, bias = laws.dynamics(q, qd, plant_k)
@@ -211,9 +216,28 @@ def _store_state(a: np.ndarray, lane: int, y) -> None:
 # Each pass below is one loop over the running lanes, compiled once: the loop is what LLVM
 # vectorises, and the law and the math are inlined into it once (not once per RK4 stage).
 @njit(**_KERNEL)
-def _sample_pass(n_active, step, t, in_window, control_dt, digital, controller, has_states,
-                 case, eps, reference_now, nominal_k, measured_is_state, measured, gains,
-                 torque_limit, state, held, acc, surface):
+def _sample_pass(
+    n_active,
+    step,
+    t,
+    in_window,
+    control_dt,
+    digital,
+    controller,
+    has_states,
+    case,
+    eps,
+    reference_now,
+    nominal_k,
+    measured_is_state,
+    measured,
+    gains,
+    torque_limit,
+    state,
+    held,
+    acc,
+    surface,
+):
     """At a sample: the control, its clip, the metrics and the law's states stepped at the
     sample (digital), as `sims.integrator.run_steps`; `surface` gets what
     `sampled_state_rates` reads."""
@@ -263,8 +287,9 @@ def _bucket_pass(n_active, q_des, state, held, bucket):
 
 
 @njit(**_KERNEL)
-def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, disturbance,
-                     state, held, surface, k):
+def _sampled_k1_pass(
+    n_active, controller, integrate_controller, gains, plant, disturbance, state, held, surface, k
+):
     """k1 at a sample whose measurement is the state: the law's rates from the sample."""
     wide_vectors()
     for lane in range(n_active):
@@ -274,13 +299,35 @@ def _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant, d
         qdd = laws.acceleration(M, bias, y[1], tau, disturbance[lane])
         rates = laws.sampled_state_rates(controller, _gains(gains, lane), _vec(surface, 0, lane),
                                          s)  # fmt: skip
-        _store_state(k, lane, (y[1], qdd, _select_vec(integrate_controller, rates[0], ZERO),
-                               _select_vec(integrate_controller, rates[1], ZERO)))
+        _store_state(
+            k,
+            lane,
+            (
+                y[1],
+                qdd,
+                _select_vec(integrate_controller, rates[0], ZERO),
+                _select_vec(integrate_controller, rates[1], ZERO),
+            ),
+        )
 
 
 @njit(**_KERNEL)
-def _rates_pass(n_active, h, desired, controller, integrate_controller, case, eps, gains,
-                plant, disturbance, state, held, k_in, k_out):
+def _rates_pass(
+    n_active,
+    h,
+    desired,
+    controller,
+    integrate_controller,
+    case,
+    eps,
+    gains,
+    plant,
+    disturbance,
+    state,
+    held,
+    k_in,
+    k_out,
+):
     """k_out = the rates at y + h k_in."""
     wide_vectors()
     for lane in range(n_active):
@@ -302,10 +349,16 @@ def _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step) -> i
         y_next = laws.rk4_combine(y, _state(k1, lane), _state(k2, lane), _state(k3, lane),
                                   _state(k4, lane), dt)  # fmt: skip
         finite = _finite(y_next)
-        _store_state(state, lane, (_select_vec(finite, y_next[0], y[0]),
-                                   _select_vec(finite, y_next[1], y[1]),
-                                   _select_vec(finite, y_next[2], y[2]),
-                                   _select_vec(finite, y_next[3], y[3])))
+        _store_state(
+            state,
+            lane,
+            (
+                _select_vec(finite, y_next[0], y[0]),
+                _select_vec(finite, y_next[1], y[1]),
+                _select_vec(finite, y_next[2], y[2]),
+                _select_vec(finite, y_next[3], y[3]),
+            ),
+        )
         diverged_step[lane] = select(finite, diverged_step[lane], step)
         diverged += select(finite, 0, 1)
     return diverged
@@ -318,8 +371,22 @@ def _swap(a: np.ndarray, i: int, j: int) -> None:
 
 
 @njit(**_KERNEL)
-def _swap_lanes(i, j, gains, plant, disturbance, noise, noise_seed, torque_limit, state, held,
-                acc, extremes, lane_run, diverged_step) -> None:
+def _swap_lanes(
+    i,
+    j,
+    gains,
+    plant,
+    disturbance,
+    noise,
+    noise_seed,
+    torque_limit,
+    state,
+    held,
+    acc,
+    extremes,
+    lane_run,
+    diverged_step,
+) -> None:
     for a in (gains, plant, noise, torque_limit, state, held, acc, extremes):
         _swap(a, i, j)
     disturbance[i], disturbance[j] = disturbance[j], disturbance[i]
@@ -329,10 +396,35 @@ def _swap_lanes(i, j, gains, plant, disturbance, noise, noise_seed, torque_limit
 
 
 @njit(**{**_KERNEL, "nogil": True})
-def advance(first_step, last_step, n_steps, dt, control_steps, digital, controller, case, eps,
-            trajectory_kind, trajectory_params, nominal, gains, plant,
-            disturbance, noise, noise_seed, torque_limit, window_start, state, held, acc,
-            lane_run, diverged_step, n_active, step_bucket, extremes):
+def advance(
+    first_step,
+    last_step,
+    n_steps,
+    dt,
+    control_steps,
+    digital,
+    controller,
+    case,
+    eps,
+    trajectory_kind,
+    trajectory_params,
+    nominal,
+    gains,
+    plant,
+    disturbance,
+    noise,
+    noise_seed,
+    torque_limit,
+    window_start,
+    state,
+    held,
+    acc,
+    lane_run,
+    diverged_step,
+    n_active,
+    step_bucket,
+    extremes,
+):
     """Advance the running lanes 0 .. n_active - 1 through steps first_step ..
     last_step - 1 (step n_steps only samples and records its metrics).
 
@@ -385,41 +477,143 @@ def advance(first_step, last_step, n_steps, dt, control_steps, digital, controll
                                                  noise_seed[lane], sample, 3))  # fmt: skip
         now = reference(trajectory_kind, trajectory_params, t)
         if sampled:
-            _sample_pass(n_active, step, t, in_window, control_dt, digital, controller,
-                         has_states, case, eps, now, nominal_k, measured_is_state, measured,
-                         gains, torque_limit, state, held, acc, surface)
+            _sample_pass(
+                n_active,
+                step,
+                t,
+                in_window,
+                control_dt,
+                digital,
+                controller,
+                has_states,
+                case,
+                eps,
+                now,
+                nominal_k,
+                measured_is_state,
+                measured,
+                gains,
+                torque_limit,
+                state,
+                held,
+                acc,
+                surface,
+            )
         else:
             _error_pass(n_active, step, in_window, now[0], state, acc)
         if bucketed and step_bucket[step] != NOT_RECORDED:
             # The bucket's rows as an array of their own: their offsets are then constants,
             # and the pass is vectorised (with a run-time row offset it is not).
             first_row = step_bucket[step] * EXTREMES_ROWS * LANES
-            _bucket_pass(n_active, now[0], state, held,
-                         extremes[first_row : first_row + EXTREMES_ROWS * LANES])
+            _bucket_pass(
+                n_active,
+                now[0],
+                state,
+                held,
+                extremes[first_row : first_row + EXTREMES_ROWS * LANES],
+            )
         if final:  # the last step only samples and records its metrics
             break
         half = reference(trajectory_kind, trajectory_params, t + 0.5 * dt)
         following = reference(trajectory_kind, trajectory_params, (step + 1) * dt)
         if sampled and measured_is_state:
-            _sampled_k1_pass(n_active, controller, integrate_controller, gains, plant,
-                             disturbance, state, held, surface, k1)
+            _sampled_k1_pass(
+                n_active,
+                controller,
+                integrate_controller,
+                gains,
+                plant,
+                disturbance,
+                state,
+                held,
+                surface,
+                k1,
+            )
         else:
-            _rates_pass(n_active, 0.0, (now[0], now[1]), controller, integrate_controller,
-                        case, eps, gains, plant, disturbance, state, held, zeros, k1)
-        _rates_pass(n_active, 0.5 * dt, (half[0], half[1]), controller, integrate_controller,
-                    case, eps, gains, plant, disturbance, state, held, k1, k2)
-        _rates_pass(n_active, 0.5 * dt, (half[0], half[1]), controller, integrate_controller,
-                    case, eps, gains, plant, disturbance, state, held, k2, k3)
-        _rates_pass(n_active, dt, (following[0], following[1]), controller,
-                    integrate_controller, case, eps, gains, plant, disturbance, state, held,
-                    k3, k4)
+            _rates_pass(
+                n_active,
+                0.0,
+                (now[0], now[1]),
+                controller,
+                integrate_controller,
+                case,
+                eps,
+                gains,
+                plant,
+                disturbance,
+                state,
+                held,
+                zeros,
+                k1,
+            )
+        _rates_pass(
+            n_active,
+            0.5 * dt,
+            (half[0], half[1]),
+            controller,
+            integrate_controller,
+            case,
+            eps,
+            gains,
+            plant,
+            disturbance,
+            state,
+            held,
+            k1,
+            k2,
+        )
+        _rates_pass(
+            n_active,
+            0.5 * dt,
+            (half[0], half[1]),
+            controller,
+            integrate_controller,
+            case,
+            eps,
+            gains,
+            plant,
+            disturbance,
+            state,
+            held,
+            k2,
+            k3,
+        )
+        _rates_pass(
+            n_active,
+            dt,
+            (following[0], following[1]),
+            controller,
+            integrate_controller,
+            case,
+            eps,
+            gains,
+            plant,
+            disturbance,
+            state,
+            held,
+            k3,
+            k4,
+        )
         diverged = _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step)
         if diverged:
             for lane in range(n_active - 1, -1, -1):
                 if diverged_step[lane] == step:
-                    _swap_lanes(lane, n_active - 1, gains, plant, disturbance, noise, noise_seed,
-                                torque_limit, state, held, acc, extremes, lane_run,
-                                diverged_step)
+                    _swap_lanes(
+                        lane,
+                        n_active - 1,
+                        gains,
+                        plant,
+                        disturbance,
+                        noise,
+                        noise_seed,
+                        torque_limit,
+                        state,
+                        held,
+                        acc,
+                        extremes,
+                        lane_run,
+                        diverged_step,
+                    )
                     _swap(measured, lane, n_active - 1)
                     n_active -= 1
     return n_active

@@ -98,11 +98,14 @@ def _kernel(math: str, law: str):
         raise ValueError(f"math must be one of {', '.join(MATHS)}, got {math!r}")
     if controller(law).user_law is not None:
         from sims.batch import user_laws
+
         return user_laws.kernel()
     if math == "vector":
         from sims.batch import kernel
+
         return kernel
     from sims.batch import kernel_libm
+
     return kernel_libm
 
 
@@ -172,9 +175,13 @@ def sample_buckets(config: SimulationConfig, edges: np.ndarray) -> np.ndarray:
     return np.where(inside, bucket, NOT_RECORDED).astype(np.int64)
 
 
-def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector", *,
-              bucket_edges: np.ndarray | Sequence[float] | None = None,
-              cancel: Callable[[], bool] | None = None) -> list[BatchRun]:
+def run_batch(
+    configs: Sequence[SimulationConfig],
+    math: Math = "vector",
+    *,
+    bucket_edges: np.ndarray | Sequence[float] | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> list[BatchRun]:
     """Run configs of one `batch_key` in lockstep, a block of the kernel's LANES at a time
     (their arrays, ~1.2 kB a run, stay in the L2 cache).
 
@@ -208,8 +215,9 @@ def run_batch(configs: Sequence[SimulationConfig], math: Math = "vector", *,
     buckets = 0 if edges is None else len(edges) - 1
     runs: list[BatchRun] = []
     for start in range(0, len(configs), kernel.LANES):
-        runs.extend(_run_block(kernel, configs[start : start + kernel.LANES], step_bucket,
-                               buckets, cancel))
+        runs.extend(
+            _run_block(kernel, configs[start : start + kernel.LANES], step_bucket, buckets, cancel)
+        )
     return runs
 
 
@@ -222,8 +230,13 @@ def _extremes(extremes: np.ndarray, low: int, high: int, lanes: int) -> np.ndarr
     return np.ascontiguousarray(np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan))
 
 
-def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndarray,
-               buckets: int, cancel: Callable[[], bool] | None) -> list[BatchRun]:
+def _run_block(
+    kernel,
+    configs: Sequence[SimulationConfig],
+    step_bucket: np.ndarray,
+    buckets: int,
+    cancel: Callable[[], bool] | None,
+) -> list[BatchRun]:
     started = time.perf_counter()
     first = configs[0]
     law = controller(first.controller)
@@ -263,8 +276,9 @@ def _run_block(kernel, configs: Sequence[SimulationConfig], step_bucket: np.ndar
         if cancel is not None and cancel():
             break
         last = min(step + chunk, first.n_steps + 1)
-        n_active = _advance(kernel, step, last, *arguments, n_active, step_bucket,
-                            extremes.reshape(-1))
+        n_active = _advance(
+            kernel, step, last, *arguments, n_active, step_bucket, extremes.reshape(-1)
+        )
         step = last
     cancelled = step <= first.n_steps and n_active > 0
     error = _extremes(extremes, kernel.ERROR_LOW, kernel.ERROR_HIGH, lanes)
@@ -308,8 +322,10 @@ def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
     if not kernel.laws.VECTOR:  # one compile serves every law
         return bool(signatures)
     code = controller(config.controller).code
-    return any(getattr(signature[_CONTROLLER_ARGUMENT], "literal_value", None) == code
-               for signature in signatures)
+    return any(
+        getattr(signature[_CONTROLLER_ARGUMENT], "literal_value", None) == code
+        for signature in signatures
+    )
 
 
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
@@ -329,4 +345,3 @@ def run_many(configs: Sequence[SimulationConfig], math: Math = "vector") -> list
         for index, run in zip(indices, run_batch([configs[i] for i in indices], math)):
             runs[index] = run
     return [run for run in runs if run is not None]
-

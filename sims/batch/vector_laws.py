@@ -102,9 +102,16 @@ def antsmc_adaptation_rate(gains, s: float) -> float:
 
 
 @njit(**_OPTIONS)
-def antsmc_acceleration(gains, case: int, eps: float, ed: float, qdd_ref: float,
-                        integral: float, adaptive_gain: float,
-                        surface: float) -> tuple[float, float]:
+def antsmc_acceleration(
+    gains,
+    case: int,
+    eps: float,
+    ed: float,
+    qdd_ref: float,
+    integral: float,
+    adaptive_gain: float,
+    surface: float,
+) -> tuple[float, float]:
     s = ed + integral
     v = (qdd_ref - surface - gains[antsmc.UPSILON] * s
          - (adaptive_gain + gains[antsmc.ETA]) * switch(s, case, eps))  # fmt: skip
@@ -112,16 +119,18 @@ def antsmc_acceleration(gains, case: int, eps: float, ed: float, qdd_ref: float,
 
 
 @njit(**_OPTIONS)
-def smc_acceleration(gains, case: int, eps: float, e: float, ed: float,
-                     qdd_ref: float) -> tuple[float, float]:
+def smc_acceleration(
+    gains, case: int, eps: float, e: float, ed: float, qdd_ref: float
+) -> tuple[float, float]:
     s = ed + gains[smc.C] * e
     v = qdd_ref - gains[smc.PHI] * ed - (gains[smc.PSI] + gains[smc.ETA]) * switch(s, case, eps)
     return v, s
 
 
 @njit(**_OPTIONS)
-def ntsmc_acceleration(gains, case: int, eps: float, e: float, ed: float,
-                       qdd_ref: float) -> tuple[float, float]:
+def ntsmc_acceleration(
+    gains, case: int, eps: float, e: float, ed: float, qdd_ref: float
+) -> tuple[float, float]:
     exponent = gains[ntsmc.EXPONENT]
     rate_term, reaching_term = terminal_terms(ed, exponent)
     s = e + rate_term / gains[ntsmc.MU]
@@ -131,8 +140,9 @@ def ntsmc_acceleration(gains, case: int, eps: float, e: float, ed: float,
 
 
 @njit(**_OPTIONS)
-def sta_acceleration(gains, case: int, eps: float, e: float, ed: float, qdd_ref: float,
-                     w: float) -> tuple[float, float, float]:
+def sta_acceleration(
+    gains, case: int, eps: float, e: float, ed: float, qdd_ref: float, w: float
+) -> tuple[float, float, float]:
     s = ed + gains[sta.LAM] * e
     switched = switch(s, case, eps)
     v = qdd_ref - gains[sta.LAM] * ed - gains[sta.K1] * np.sqrt(np.abs(s)) * switched + w
@@ -146,8 +156,17 @@ def ctpd_acceleration(gains, e: float, ed: float, qdd_ref: float) -> tuple[float
 
 
 @njit(**_OPTIONS)
-def _joint(controller: int, gains, case: int, eps: float, e: float, ed: float, qdd_ref: float,
-           integral: float, adaptive_gain: float) -> tuple[float, float, float]:
+def _joint(
+    controller: int,
+    gains,
+    case: int,
+    eps: float,
+    e: float,
+    ed: float,
+    qdd_ref: float,
+    integral: float,
+    adaptive_gain: float,
+) -> tuple[float, float, float]:
     """v, s and the first-state integrand (ANTSMC) or w' (STA) of one joint."""
     if controller == ANTSMC:
         surface = antsmc_surface_rate(gains, e, ed)
@@ -167,8 +186,19 @@ def _joint(controller: int, gains, case: int, eps: float, e: float, ed: float, q
 
 
 @njit(**_OPTIONS)
-def control(controller: int, gains, case: int, eps: float, M: Sym, bias: Vec, e: Vec, ed: Vec,
-            qdd_ref: Vec, integral: Vec, adaptive_gain: Vec) -> tuple[Vec, Vec, Vec]:
+def control(
+    controller: int,
+    gains,
+    case: int,
+    eps: float,
+    M: Sym,
+    bias: Vec,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    integral: Vec,
+    adaptive_gain: Vec,
+) -> tuple[Vec, Vec, Vec]:
     """As `sims.controllers.kernel.control`: tau = bias + M v, s, and the per-joint third
     value (`sampled_state_rates` reads it)."""
     v0, s0, r0 = _joint(controller, gains, case, eps, e[0], ed[0], qdd_ref[0], integral[0],
@@ -191,8 +221,9 @@ def sampled_state_rates(controller: int, gains, surface: Vec, s: Vec) -> tuple[V
 
 
 @njit(**_OPTIONS)
-def state_rates(controller: int, gains, case: int, eps: float, e: Vec, ed: Vec,
-                states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+def state_rates(
+    controller: int, gains, case: int, eps: float, e: Vec, ed: Vec, states: tuple[Vec, Vec]
+) -> tuple[Vec, Vec]:
     if controller == ANTSMC:
         surface = (antsmc_surface_rate(gains, e[0], ed[0]), antsmc_surface_rate(gains, e[1], ed[1]),
                    antsmc_surface_rate(gains, e[2], ed[2]))  # fmt: skip
@@ -205,4 +236,3 @@ def state_rates(controller: int, gains, case: int, eps: float, e: Vec, ed: Vec,
                       -k2 * switch(ed[1] + gains[sta.LAM] * e[1], case, eps),
                       -k2 * switch(ed[2] + gains[sta.LAM] * e[2], case, eps))  # fmt: skip
     return ZERO, ZERO
-

@@ -50,10 +50,22 @@ _EXP = [1.0, 1.0, 0.5000000000000001, 0.16666666666666669, 0.041666666666624164,
         2.5100375832561234e-08]  # fmt: skip
 # (sin r - r) / r^3 and (cos r - 1 + r^2/2) / r^4 in z = r^2 on |r| <= pi/4: fdlibm's minimax
 # S1..S6 and C1..C6 (k_sin.c, k_cos.c: within 2^-58 of sin and cos).
-_SIN = [-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10]
-_COS = [4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11]
+_SIN = [
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+]
+_COS = [
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+]
 # (atanh(s) / s - 1) / s^2 in z = s^2 on |s| <= 0.1716: fdlibm's minimax Lg1..Lg7 of e_log.c
 # (its R(z) = 2 z q(z): within 2^-58.45), halved.
 _LOG = [c / 2.0 for c in (6.666666666666735130e-01, 3.999999999940941908e-01,
@@ -126,8 +138,10 @@ def _log(e: _Emit, x):
     subnormal = e.less(x, _c(SMALLEST_NORMAL))
     scaled = e.select(subnormal, e.mul(x, _c(TWO_54)), x)
     bits = b.bitcast(scaled, _I64)
-    k = b.sub(b.and_(b.lshr(bits, ir.Constant(_I64, 52)), ir.Constant(_I64, 0x7FF)),
-              b.select(subnormal, ir.Constant(_I64, 1023 + 54), ir.Constant(_I64, 1023)))
+    k = b.sub(
+        b.and_(b.lshr(bits, ir.Constant(_I64, 52)), ir.Constant(_I64, 0x7FF)),
+        b.select(subnormal, ir.Constant(_I64, 1023 + 54), ir.Constant(_I64, 1023)),
+    )
     m = b.bitcast(b.or_(b.and_(bits, ir.Constant(_I64, 0x000FFFFFFFFFFFFF)),
                         ir.Constant(_I64, 0x3FF0000000000000)), _F64)  # fmt: skip
     high = e.greater(m, _c(SQRT2))
@@ -260,4 +274,3 @@ def terminal_terms(ed: float, exponent: float) -> tuple[float, float]:
     sign_ed, log_magnitude = sign(ed), log(np.abs(ed))
     return (sign_ed * exp(exponent * log_magnitude),
             sign_ed * exp((2.0 - exponent) * log_magnitude))  # fmt: skip
-

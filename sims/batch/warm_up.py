@@ -43,8 +43,9 @@ _PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
 log = logging.getLogger(__name__)
 
 
-def compile_in_child(names: Sequence[str], math: str = "vector",
-                     stop: Callable[[], bool] = lambda: False) -> bool:
+def compile_in_child(
+    names: Sequence[str], math: str = "vector", stop: Callable[[], bool] = lambda: False
+) -> bool:
     """Compile the batch kernels of the laws `names` into the disk cache in a child process
     (`python -m sims.batch.warm_up`, which loads the user laws loaded here first); True if
     it did. On a failure, a timeout (CHILD_TIMEOUT_S) or `stop()` turning True the child is
@@ -65,13 +66,17 @@ def compile_in_child(names: Sequence[str], math: str = "vector",
             child.kill()
         _, stderr = child.communicate()
     if child.returncode != 0:
-        log.warning("the batch kernels' child compile failed (exit %s): %s", child.returncode,
-                    stderr.decode(errors="replace")[-500:])
+        log.warning(
+            "the batch kernels' child compile failed (exit %s): %s",
+            child.returncode,
+            stderr.decode(errors="replace")[-500:],
+        )
     return child.returncode == 0
 
 
-def warm_up(maths: Sequence[str] = ("vector",),
-            names: Sequence[str] = BUILT_IN_LAWS) -> dict[tuple[str, str], float]:
+def warm_up(
+    maths: Sequence[str] = ("vector",), names: Sequence[str] = BUILT_IN_LAWS
+) -> dict[tuple[str, str], float]:
     """Run a short batch of each controller `names` on each math; the seconds each took."""
     config = paper_case_1().with_values({"duration": DURATION, "window_start": 0.0})
     seconds = {}
@@ -91,24 +96,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as error:  # a LawError too
         print(f"error: {error}", file=sys.stderr)
         return 2
-    parser = argparse.ArgumentParser(prog="python -m sims.batch.warm_up",
-                                     description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--math", default="vector",
-                        help=f"comma-separated, of {', '.join(MATHS)} (default vector)")
-    parser.add_argument("--law", action="append", default=[], metavar="FILE",
-                        help="a user law's file to load first (repeatable)")
-    parser.add_argument("--laws", default=",".join(user_laws or BUILT_IN_LAWS),
-                        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)} "
-                             "(default: the laws of --law, else the built-ins)")
+    parser = argparse.ArgumentParser(
+        prog="python -m sims.batch.warm_up",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--math", default="vector", help=f"comma-separated, of {', '.join(MATHS)} (default vector)"
+    )
+    parser.add_argument(
+        "--law",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a user law's file to load first (repeatable)",
+    )
+    parser.add_argument(
+        "--laws",
+        default=",".join(user_laws or BUILT_IN_LAWS),
+        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)} "
+        "(default: the laws of --law, else the built-ins)",
+    )
     args = parser.parse_args(argv)
     chosen = {}
-    for flag, text, known in (("math", args.math, MATHS),
-                              ("laws", args.laws, controllers.ALL_CONTROLLERS)):
+    for flag, text, known in (
+        ("math", args.math, MATHS),
+        ("laws", args.laws, controllers.ALL_CONTROLLERS),
+    ):
         chosen[flag] = [name.strip() for name in text.split(",") if name.strip()]
         if not chosen[flag] or any(name not in known for name in chosen[flag]):
-            print(f"error: --{flag}: must be a comma-separated list of {', '.join(known)}, "
-                  f"got {text!r}", file=sys.stderr)
+            print(
+                f"error: --{flag}: must be a comma-separated list of {', '.join(known)}, "
+                f"got {text!r}",
+                file=sys.stderr,
+            )
             return 2
     maths, names = chosen["math"], chosen["laws"]
     for (math, name), seconds in warm_up(maths, names).items():

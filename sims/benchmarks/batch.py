@@ -57,7 +57,8 @@ def monte_carlo(plants: int, repeats: int) -> dict[str, float]:
     for workers in (2, 1):
         with engine.private_local_cluster(workers) as client:
             walls[workers] = median_seconds(
-                lambda c=client: run_configs(configs, client=c, kernel="batch"), repeats)
+                lambda c=client: run_configs(configs, client=c, kernel="batch"), repeats
+            )
     return {"plants": plants, "wall_2_s": walls[2], "wall_1_s": walls[1],
             "ratio_2_over_1": walls[1] / walls[2]}  # fmt: skip
 
@@ -84,10 +85,18 @@ def tuning(trials: int) -> dict[str, float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--batch-plants", type=int, default=BATCH_PLANTS,
-                        help="plants of the batch kernel's timed runs (0: no batch section)")
-    parser.add_argument("--batch-monte-carlo", type=int, default=MONTE_CARLO_PLANTS,
-                        help="plants of the timed Monte Carlo on 2 and 1 workers (0: none)")
+    parser.add_argument(
+        "--batch-plants",
+        type=int,
+        default=BATCH_PLANTS,
+        help="plants of the batch kernel's timed runs (0: no batch section)",
+    )
+    parser.add_argument(
+        "--batch-monte-carlo",
+        type=int,
+        default=MONTE_CARLO_PLANTS,
+        help="plants of the timed Monte Carlo on 2 and 1 workers (0: none)",
+    )
     parser.add_argument("--batch-trials", type=int, default=TUNING_TRIALS,
                         help="trials of the timed tuning run (0: none)")  # fmt: skip
 

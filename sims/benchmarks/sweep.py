@@ -62,8 +62,12 @@ def measure(runs: int = SWEEP_RUNS, scaling_runs: int = SCALING_RUNS) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--sweep-runs", type=int, default=SWEEP_RUNS,
-                        help="plants of the timed Monte Carlo (0: no sweep section)")
+    parser.add_argument(
+        "--sweep-runs",
+        type=int,
+        default=SWEEP_RUNS,
+        help="plants of the timed Monte Carlo (0: no sweep section)",
+    )
     parser.add_argument("--scaling-runs", type=int, default=SCALING_RUNS,
                         help="plants of the 1- vs 2-worker comparison")  # fmt: skip
 

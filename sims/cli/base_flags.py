@@ -25,21 +25,36 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
     """Add the base config's flags; `of` says whose base it is in the help ("of the base")."""
     suffix = f" {of}" if of else ""
     add = parser.add_argument
-    add("--law", action="append", default=[], metavar="FILE",
-        help="load a user control law from a Python file (docs/laws.md); repeat for more")
+    add(
+        "--law",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="load a user control law from a Python file (docs/laws.md); repeat for more",
+    )
     add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
-    add("--config", metavar="FILE", help="a config JSON, whole or partial (tune's output, "
-        "the dashboard's download), over the preset; - reads it from stdin")
+    add(
+        "--config",
+        metavar="FILE",
+        help="a config JSON, whole or partial (tune's output, "
+        "the dashboard's download), over the preset; - reads it from stdin",
+    )
     add("--case", choices=CASE_NAMES, help=f"switching function{suffix}")
     add("--dt", type=float, help=f"RK4 step (s){suffix}, default 1e-3")
     add("--duration", type=float, help=f"horizon (s){suffix}, default 20")
-    add("--set", action="append", default=[], metavar="NAME=VALUE",
+    add(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
         help=f"set a parameter{suffix} by dotted name, e.g. antsmc.g0=20 "
-             "(list: python -m sims params)")
+        "(list: python -m sims params)",
+    )
 
 
-def parse_assignments(items: list[str], option: str = "--set",
-                      reserved: dict[str, str] | None = None) -> dict[str, object]:
+def parse_assignments(
+    items: list[str], option: str = "--set", reserved: dict[str, str] | None = None
+) -> dict[str, object]:
     """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}, each value parsed by its parameter.
 
     Args:
@@ -62,8 +77,11 @@ def parse_assignments(items: list[str], option: str = "--set",
     return values
 
 
-def base_config(args: argparse.Namespace, values: dict[str, object] | None = None,
-                reserved: dict[str, str] | None = None) -> SimulationConfig:
+def base_config(
+    args: argparse.Namespace,
+    values: dict[str, object] | None = None,
+    reserved: dict[str, str] | None = None,
+) -> SimulationConfig:
     """The config the base flags describe, then `values` (what the command sets itself).
 
     Raises:
@@ -74,10 +92,10 @@ def base_config(args: argparse.Namespace, values: dict[str, object] | None = Non
     config = preset(args.preset) if args.preset else SimulationConfig()
     if args.config:
         config, _ = config.with_json_overrides(_read_config_file(args.config))
-    flags = {name: getattr(args, name) for name in DIRECT_FLAGS
-             if getattr(args, name) is not None}
-    return config.with_values({**flags, **parse_assignments(args.set, reserved=reserved),
-                               **(values or {})})
+    flags = {name: getattr(args, name) for name in DIRECT_FLAGS if getattr(args, name) is not None}
+    return config.with_values(
+        {**flags, **parse_assignments(args.set, reserved=reserved), **(values or {})}
+    )
 
 
 def _read_config_file(path: str) -> bytes:

@@ -36,8 +36,7 @@ class ManualFormatter(argparse.RawDescriptionHelpFormatter):
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         default = action.default
-        unset = default is None or default is False or default == [] or \
-            default == argparse.SUPPRESS
+        unset = default is None or default is False or default == [] or default == argparse.SUPPRESS
         if unset or not action.option_strings or "default" in text:
             return text
         return f"{text} (default: %(default)s)"
@@ -133,8 +132,9 @@ def _user_laws_loaded() -> bool:
     return laws is not None and bool(laws.loaded())
 
 
-def bounded(kind: Callable[[str], float], low: float,
-            strict: bool = False) -> Callable[[str], float]:
+def bounded(
+    kind: Callable[[str], float], low: float, strict: bool = False
+) -> Callable[[str], float]:
     """An argparse `type`: a number of `kind` (int or float) >= `low` (> with `strict`);
     anything else is one line saying the range."""
     relation = ">" if strict else ">="
@@ -144,7 +144,8 @@ def bounded(kind: Callable[[str], float], low: float,
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"expects {relation} {low:g} ({kind.__name__}), got {text!r}") from None
+                f"expects {relation} {low:g} ({kind.__name__}), got {text!r}"
+            ) from None
         if not (value > low if strict else value >= low):  # also refuses nan
             raise argparse.ArgumentTypeError(f"must be {relation} {low:g}, got {text}")
         return value

@@ -33,37 +33,70 @@ EXIT_DIVERGED, EXIT_INVALID, EXIT_INTERRUPTED = 1, 2, 130
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of `python -m sims figures`."""
-    parser.add_argument("--out", required=True, type=Path,
-                        help="directory for the images, report.md and report.html")
-    parser.add_argument("--dt", type=float, default=None,
-                        help="integration step in s (default: the preset's, 1e-3)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="horizon in s (default: the preset's, 20); must exceed the "
-                             "metric window start, 5 s")
-    parser.add_argument("--preset", default=runs.DEFAULT_PRESET, choices=tuple(PRESETS),
-                        help="either preset of a pair; its Case 1 / Case 2 partner is used "
-                             "for the other case (paper_case_1 <-> paper_case_2, "
-                             "paper_case_1_as_printed <-> paper_case_2_as_printed)")
-    parser.add_argument("--formats", default="png,svg",
-                        help=f"comma-separated image formats, of {', '.join(figures.FORMATS)}")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="set a parameter of both cases by dotted name, e.g. "
-                             "antsmc.g0=20 (list: python -m sims params)")
-    parser.add_argument("--monte-carlo", type=int, default=runs.DEFAULT_PLANTS, metavar="N",
-                        help="plants of the robustness Monte Carlo, the same N for every "
-                             f"controller and both cases (default {runs.DEFAULT_PLANTS}; 0 "
-                             "skips it); they spread over ±20 %% link mass and inertia and a "
-                             "payload of up to 5 kg unless --set gives mismatch.mass_error, "
-                             "mismatch.inertia_error or mismatch.payload")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the Monte Carlo plants (default 0)")
-    parser.add_argument("--scheduler", metavar="ADDRESS|FILE",
-                        help="run the Monte Carlo on a Dask cluster: tcp://HOST:PORT or a "
-                             "scheduler file (default: a local cluster on every core)")
-    parser.add_argument("--sweep", type=Path, metavar="FILE",
-                        help="only draw a saved table of python -m sims sweep (.parquet or "
-                             ".csv): heat maps of a two-parameter grid, or box plots of a "
-                             "Monte Carlo; runs nothing, ignores the other run options")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        help="directory for the images, report.md and report.html",
+    )
+    parser.add_argument(
+        "--dt", type=float, default=None, help="integration step in s (default: the preset's, 1e-3)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="horizon in s (default: the preset's, 20); must exceed the metric window start, 5 s",
+    )
+    parser.add_argument(
+        "--preset",
+        default=runs.DEFAULT_PRESET,
+        choices=tuple(PRESETS),
+        help="either preset of a pair; its Case 1 / Case 2 partner is used "
+        "for the other case (paper_case_1 <-> paper_case_2, "
+        "paper_case_1_as_printed <-> paper_case_2_as_printed)",
+    )
+    parser.add_argument(
+        "--formats",
+        default="png,svg",
+        help=f"comma-separated image formats, of {', '.join(figures.FORMATS)}",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a parameter of both cases by dotted name, e.g. "
+        "antsmc.g0=20 (list: python -m sims params)",
+    )
+    parser.add_argument(
+        "--monte-carlo",
+        type=int,
+        default=runs.DEFAULT_PLANTS,
+        metavar="N",
+        help="plants of the robustness Monte Carlo, the same N for every "
+        f"controller and both cases (default {runs.DEFAULT_PLANTS}; 0 "
+        "skips it); they spread over ±20 %% link mass and inertia and a "
+        "payload of up to 5 kg unless --set gives mismatch.mass_error, "
+        "mismatch.inertia_error or mismatch.payload",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the Monte Carlo plants (default 0)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS|FILE",
+        help="run the Monte Carlo on a Dask cluster: tcp://HOST:PORT or a "
+        "scheduler file (default: a local cluster on every core)",
+    )
+    parser.add_argument(
+        "--sweep",
+        type=Path,
+        metavar="FILE",
+        help="only draw a saved table of python -m sims sweep (.parquet or "
+        ".csv): heat maps of a two-parameter grid, or box plots of a "
+        "Monte Carlo; runs nothing, ignores the other run options",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -123,8 +156,9 @@ def main(args: argparse.Namespace) -> int:
                                   progress=lambda f: bar.update(drawn + 0.8 * (1 - drawn) * f,
                                                                 "drawing figures"))  # fmt: skip
     shown = next((f for f in ("png", "svg") if f in formats), None)
-    images = ([] if shown is None
-              else [(f"{spec.stem}.{shown}", spec.title) for spec in figures.FIGURES])
+    images = (
+        [] if shown is None else [(f"{spec.stem}.{shown}", spec.title) for spec in figures.FIGURES]
+    )
     robustness_images = []
     if table is not None:
         bar.update(drawn + 0.8 * (1 - drawn), "drawing the Monte Carlo")
@@ -153,11 +187,14 @@ def main(args: argparse.Namespace) -> int:
     reproduced = sum(outcome.reproduced for outcome in outcomes)
     extra = f" and {MONTE_CARLO_TABLE}" if table is not None else ""
     print(f"wrote {len(paths)} images{extra} and {', '.join(p.name for p in written)} to {out}")
-    print(f"{reproduced} of {len(outcomes)} claims reproduced on the nominal plant; "
-          f"see {written[0]}")
+    print(
+        f"{reproduced} of {len(outcomes)} claims reproduced on the nominal plant; see {written[0]}"
+    )
     if summary is not None:
-        print(f"over the Monte Carlo ({summary.plants} plants): {summary.reproduced} of "
-              f"{len(summary.outcomes)} ranking claims hold on every plant")
+        print(
+            f"over the Monte Carlo ({summary.plants} plants): {summary.reproduced} of "
+            f"{len(summary.outcomes)} ranking claims hold on every plant"
+        )
     both = {case: {**results[case], **rivals[case]} for case in results}
     compared = [o for o in claims.evaluate_comparisons(both) if o.holds is not None]
     beyond = (f"beyond the paper: {sum(bool(o.holds) for o in compared)} of {len(compared)} "
@@ -166,8 +203,12 @@ def main(args: argparse.Namespace) -> int:
         over = [o for o in summary.comparisons if o.holds is not None]
         beyond += f", {sum(bool(o.holds) for o in over)} of {len(over)} on every plant"
     print(beyond)
-    failed = [f"{case}/{name}: {r.status_text()}" for case, case_runs in both.items()
-              for name, r in case_runs.items() if r.status != OK]
+    failed = [
+        f"{case}/{name}: {r.status_text()}"
+        for case, case_runs in both.items()
+        for name, r in case_runs.items()
+        if r.status != OK
+    ]
     if failed:
         print("runs that did not complete: " + "; ".join(failed), file=sys.stderr)
         return EXIT_DIVERGED
@@ -198,21 +239,24 @@ def _monte_carlo_plan(args: argparse.Namespace, settings: dict) -> runs.MonteCar
 
 
 def parse_formats(text: str) -> tuple[str, ...]:
-    """"png,svg" -> ("png", "svg"); unknown formats raise ConfigError."""
-    formats = tuple(dict.fromkeys(part.strip().lower() for part in text.split(",")
-                                  if part.strip()))
+    """ "png,svg" -> ("png", "svg"); unknown formats raise ConfigError."""
+    formats = tuple(dict.fromkeys(part.strip().lower() for part in text.split(",") if part.strip()))
     unknown = [f for f in formats if f not in figures.FORMATS]
     if not formats or unknown:
-        raise ConfigError("formats", "must be a comma-separated list of "
-                                     f"{', '.join(figures.FORMATS)}, got {text!r}")
+        raise ConfigError(
+            "formats",
+            f"must be a comma-separated list of {', '.join(figures.FORMATS)}, got {text!r}",
+        )
     return formats
 
 
 def parse_settings(items: list[str]) -> dict:
     """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}. The case and the controller are what the
     command varies, so they cannot be set."""
-    message = ("is chosen by the figures command (both cases, all controllers); use "
-               "--preset for the pair of presets")
+    message = (
+        "is chosen by the figures command (both cases, all controllers); use "
+        "--preset for the pair of presets"
+    )
     return parse_assignments(items, reserved={"case": message, "controller": message})
 
 

@@ -59,8 +59,10 @@ def _load_kernel() -> str | None:
     started = time.perf_counter()
     if load_here() != IN_PROCESS:
         return None
-    return (f"compiled the simulation kernel first: {time.perf_counter() - started:.1f} s "
-            "(once: numba caches it on disk; not in the times above)")
+    return (
+        f"compiled the simulation kernel first: {time.perf_counter() - started:.1f} s "
+        "(once: numba caches it on disk; not in the times above)"
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -121,54 +123,88 @@ def _params(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_command(commands: argparse._SubParsersAction, name: str, summary: str,
-                 manual: str = "docs/cli.md") -> argparse.ArgumentParser:
+def _add_command(
+    commands: argparse._SubParsersAction, name: str, summary: str, manual: str = "docs/cli.md"
+) -> argparse.ArgumentParser:
     """A subcommand whose one-line summary is listed by `python -m sims --help` and heads
     its own `--help`, with the manual page that tells the rest."""
-    return commands.add_parser(name, help=summary,
-                               description=f"{summary[0].upper()}{summary[1:]}. "
-                               f"The manual: {manual}.")
+    return commands.add_parser(
+        name, help=summary, description=f"{summary[0].upper()}{summary[1:]}. The manual: {manual}."
+    )
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m sims", __doc__)
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser,
-                                     title="commands", metavar="COMMAND")
+    commands = parser.add_subparsers(
+        dest="command",
+        required=True,
+        parser_class=CommandParser,
+        title="commands",
+        metavar="COMMAND",
+    )
     run = _add_command(commands, "run", "one controller, a summary and optional exports")
-    run.add_argument("--controller", choices=controllers.ALL_CONTROLLERS, default="antsmc",
-                     help="the controller to run")
+    run.add_argument(
+        "--controller",
+        choices=controllers.ALL_CONTROLLERS,
+        default="antsmc",
+        help="the controller to run",
+    )
     add_base_flags(run)
-    run.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON "
-                     "(- for stdout)")
+    run.add_argument(
+        "--json", metavar="PATH", help="write the metrics summary as JSON (- for stdout)"
+    )
     run.add_argument("--npz", metavar="PATH", help="write the time series as NPZ (- for stdout)")
     run.set_defaults(handler=_run, stdout_flags={"json": ".json", "npz": ".npz"})
-    compare = _add_command(commands, "compare", "several controllers (the paper's three by "
-                           "default), metrics side by side")
+    compare = _add_command(
+        commands,
+        "compare",
+        "several controllers (the paper's three by default), metrics side by side",
+    )
     add_base_flags(compare)
-    compare.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="NAMES",
-                         help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}")
-    compare.add_argument("--json", metavar="PATH", help="write the summaries as JSON "
-                         "(- for stdout)")
+    compare.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLERS),
+        metavar="NAMES",
+        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}",
+    )
+    compare.add_argument(
+        "--json", metavar="PATH", help="write the summaries as JSON (- for stdout)"
+    )
     compare.set_defaults(handler=_compare, stdout_flags={"json": ".json"})
-    bench_parser = _add_command(commands, "bench", "kernel speed against a NumPy baseline",
-                                "docs/performance.md")
+    bench_parser = _add_command(
+        commands, "bench", "kernel speed against a NumPy baseline", "docs/performance.md"
+    )
     bench.add_arguments(bench_parser)
     bench_parser.set_defaults(handler=bench.main, stdout_flags={"json": ".json"})
-    figures_parser = _add_command(commands, "figures", "the paper's Figures 3-12 and a report",
-                                  "docs/reproduction.md")
+    figures_parser = _add_command(
+        commands, "figures", "the paper's Figures 3-12 and a report", "docs/reproduction.md"
+    )
     figures_cli.add_arguments(figures_parser)
     figures_parser.set_defaults(handler=figures_cli.main)
-    sweep_parser = _add_command(commands, "sweep", "many runs: grids, random designs, Monte "
-                                "Carlo; a table of metrics", "docs/sweeps.md")
+    sweep_parser = _add_command(
+        commands,
+        "sweep",
+        "many runs: grids, random designs, Monte Carlo; a table of metrics",
+        "docs/sweeps.md",
+    )
     sweep_cli.add_arguments(sweep_parser)
     sweep_parser.set_defaults(handler=sweep_cli.main)
-    tune_parser = _add_command(commands, "tune", "Pareto-optimal gains (NSGA-II), their fronts "
-                               "and the comparison on equal terms", "docs/tuning.md")
+    tune_parser = _add_command(
+        commands,
+        "tune",
+        "Pareto-optimal gains (NSGA-II), their fronts and the comparison on equal terms",
+        "docs/tuning.md",
+    )
     tune_cli.add_arguments(tune_parser)
     tune_parser.set_defaults(handler=tune_cli.main)
     params = _add_command(commands, "params", "list every parameter with its range")
-    params.add_argument("--law", action="append", default=[], metavar="FILE",
-                        help="load a user control law first (docs/laws.md)")
+    params.add_argument(
+        "--law",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="load a user control law first (docs/laws.md)",
+    )
     params.set_defaults(handler=_params)
     return parser
 

@@ -30,35 +30,71 @@ RESERVED = {"controller": "is chosen with --controller"}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of `python -m sims tune`."""
     add = parser.add_argument
-    add("--controller", default="antsmc", choices=(*ALL_CONTROLLERS, "all"),
-        help="the controller to tune, or all (each with the same budget)")
+    add(
+        "--controller",
+        default="antsmc",
+        choices=(*ALL_CONTROLLERS, "all"),
+        help="the controller to tune, or all (each with the same budget)",
+    )
     add_base_flags(parser, "of the base")
-    add("--space", action="append", default=[], metavar="NAME=LOW:HIGH[:log]",
+    add(
+        "--space",
+        action="append",
+        default=[],
+        metavar="NAME=LOW:HIGH[:log]",
         help="search NAME over [LOW, HIGH] (log-uniform with :log) instead of its default "
-             "range; a gain of another controller applies to that controller only")
-    add("--fix", action="append", default=[], metavar="NAME=VALUE",
-        help="hold a gain at VALUE (removed from the space)")
-    add("--objectives", default="max_abs_error,chattering,peak_torque_initial",
-        help="comma-separated, minimised together (default: all three)")
-    add("--robust", type=int, default=0, metavar="N",
-        help="score each candidate on the same N Monte Carlo plants (default 0: nominal)")
+        "range; a gain of another controller applies to that controller only",
+    )
+    add(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold a gain at VALUE (removed from the space)",
+    )
+    add(
+        "--objectives",
+        default="max_abs_error,chattering,peak_torque_initial",
+        help="comma-separated, minimised together (default: all three)",
+    )
+    add(
+        "--robust",
+        type=int,
+        default=0,
+        metavar="N",
+        help="score each candidate on the same N Monte Carlo plants (default 0: nominal)",
+    )
     add("--robust-stat", default="worst", help="worst (default), p95 or mean over the plants")
-    add("--max-torque", default="rating", metavar="rating|none|N_M",
+    add(
+        "--max-torque",
+        default="rating",
+        metavar="rating|none|N_M",
         help="constraint on peak |tau| over the run, every plant: rating (default) keeps each "
-             "joint within the PUMA560's rated torque (97.6 / 186.4 / 89.4 N m), a number "
-             "bounds every joint, none lifts it")
+        "joint within the PUMA560's rated torque (97.6 / 186.4 / 89.4 N m), a number "
+        "bounds every joint, none lifts it",
+    )
     add("--trials", type=int, default=300, help="trials per controller (the study's total)")
     add("--population", type=int, default=50, help="NSGA-II population: candidates per batch")
     add("--seed", type=int, default=0, help="seed of the sampler and of the plants")
-    add("--kernel", default="batch", choices=("batch", "scalar"),
+    add(
+        "--kernel",
+        default="batch",
+        choices=("batch", "scalar"),
         help="what the search runs on: batch (default; the front is then rerun on the scalar "
-             "kernel, whose numbers are reported) or scalar")
-    add("--scheduler", metavar="ADDRESS|FILE",
-        help="run on a Dask cluster (default: a local cluster on every core)")
+        "kernel, whose numbers are reported) or scalar",
+    )
+    add(
+        "--scheduler",
+        metavar="ADDRESS|FILE",
+        help="run on a Dask cluster (default: a local cluster on every core)",
+    )
     add("--out", type=Path, required=True, help="output directory")
     add("--resume", action="store_true", help="continue the studies saved in --out")
-    add("--report", action="store_true",
-        help="run no trials: write the fronts, figures and verdict of the saved studies")
+    add(
+        "--report",
+        action="store_true",
+        help="run no trials: write the fronts, figures and verdict of the saved studies",
+    )
     add("--quiet", action="store_true", help="no progress bar")  # fmt: skip
 
 
@@ -83,8 +119,10 @@ def build_specs(args: argparse.Namespace) -> list:
     for dimension in overrides:
         group = dimension.name.split(".")[0]
         if group in ALL_CONTROLLERS and group not in tuned_groups:
-            raise ConfigError(dimension.name, f"is a gain of {group}, which is not tuned here "
-                                              f"(--controller {args.controller})")
+            raise ConfigError(
+                dimension.name,
+                f"is a gain of {group}, which is not tuned here (--controller {args.controller})",
+            )
     objectives = tuple(name.strip() for name in args.objectives.split(",") if name.strip())
     max_torque = parse_max_torque(args.max_torque)
     return [
@@ -110,8 +148,11 @@ def main(args: argparse.Namespace) -> int:
     # The search runs on --kernel; every reported number (front, reference, rerun check)
     # is the scalar kernel's.
     reported = tune.default_evaluate(scheduler=args.scheduler, kernel="scalar")
-    searched = (reported if args.kernel == "scalar"
-                else tune.default_evaluate(scheduler=args.scheduler, kernel=args.kernel))
+    searched = (
+        reported
+        if args.kernel == "scalar"
+        else tune.default_evaluate(scheduler=args.scheduler, kernel=args.kernel)
+    )
     rerun = None if searched is reported else reported
     if specs:
         out.mkdir(parents=True, exist_ok=True)
@@ -125,14 +166,17 @@ def main(args: argparse.Namespace) -> int:
             if bar is not None:
                 bar.close()
     except KeyboardInterrupt:
-        print(f"\ninterrupted: the finished generations are saved in {storage}; "
-              "rerun with --resume", file=sys.stderr)
+        print(
+            f"\ninterrupted: the finished generations are saved in {storage}; rerun with --resume",
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED
     results = tune.load_results(storage)
     report = tuned_report.write_report(results, out, evaluate=reported)
     for result in results:
-        print(f"{result.spec.study_name}: {len(result.trials)} trials, "
-              f"front of {len(result.front)}")
+        print(
+            f"{result.spec.study_name}: {len(result.trials)} trials, front of {len(result.front)}"
+        )
     print(f"wrote {', '.join(str(p) for p in report.paths if p.suffix != '.svg')}")
     agree = sum(check.agrees for check in report.checks)
     print(f"rerun check: {agree} of {len(report.checks)} chosen points agree exactly")
@@ -151,8 +195,16 @@ def command_line(args: argparse.Namespace) -> str:
     parts += ["--objectives", args.objectives]
     if args.robust:
         parts += ["--robust", str(args.robust), "--robust-stat", args.robust_stat]
-    parts += ["--trials", str(args.trials), "--population", str(args.population),
-              "--seed", str(args.seed), "--out", str(args.out)]
+    parts += [
+        "--trials",
+        str(args.trials),
+        "--population",
+        str(args.population),
+        "--seed",
+        str(args.seed),
+        "--out",
+        str(args.out),
+    ]
     return shlex.join(parts)
 
 
@@ -171,8 +223,10 @@ class _Bar:
         best = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g}"
                          for name, value in progress.best.items())  # fmt: skip
         best = f"best {best}" if best else "no candidate within the bounds yet"
-        text = (f"tune {self._study} [{'#' * filled}{'.' * (self._width - filled)}] "
-                f"{progress.done}/{progress.total}  front {progress.front_size}  {best}")
+        text = (
+            f"tune {self._study} [{'#' * filled}{'.' * (self._width - filled)}] "
+            f"{progress.done}/{progress.total}  front {progress.front_size}  {best}"
+        )
         sys.stderr.write(("\r" + text + "   ") if self._interactive else text + "\n")
         sys.stderr.flush()
 

@@ -67,8 +67,16 @@ PARAMETERS: tuple[Parameter, ...] = (
               high=1000.0, equation="Sec. IV", words="start gain"),
 )
 # fmt: on
-TUNED = ("antsmc.g0", "antsmc.g1", "antsmc.g2", "antsmc.g3", "antsmc.gamma", "antsmc.upsilon",
-         "antsmc.kappa", "antsmc.eta")  # fmt: skip
+TUNED = (
+    "antsmc.g0",
+    "antsmc.g1",
+    "antsmc.g2",
+    "antsmc.g3",
+    "antsmc.gamma",
+    "antsmc.upsilon",
+    "antsmc.kappa",
+    "antsmc.eta",
+)  # fmt: skip
 
 
 def pack_gains(a: AntsmcGains) -> np.ndarray:
@@ -124,15 +132,19 @@ def state_rates(gains: np.ndarray, e: Vec, ed: Vec, states: tuple[Vec, Vec]) -> 
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
 @njit(cache=True, inline="always")
-def commanded_acceleration(gains: np.ndarray, case: int, eps: float, ed: float,
-                           qdd_ref: float, integral: float, adaptive_gain: float,
-                           surface: float) -> tuple[float, float]:
+def commanded_acceleration(
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    ed: float,
+    qdd_ref: float,
+    integral: float,
+    adaptive_gain: float,
+    surface: float,
+) -> tuple[float, float]:
     """v and s of one joint (`surface`: the Eq. (7) integrand at e, e')."""
     s = ed + integral  # Eq. (7)
     v = (
-        qdd_ref
-        - surface
-        - gains[UPSILON] * s
-        - (adaptive_gain + gains[ETA]) * switch(s, case, eps)
+        qdd_ref - surface - gains[UPSILON] * s - (adaptive_gain + gains[ETA]) * switch(s, case, eps)
     )  # Eq. (21), (29)-(30)
     return v, s

@@ -56,8 +56,9 @@ def check(g: CtpdGains) -> None:
 
 
 @njit(cache=True)
-def commanded_acceleration(gains: np.ndarray, e: float, ed: float,
-                           qdd_ref: float) -> tuple[float, float]:
+def commanded_acceleration(
+    gains: np.ndarray, e: float, ed: float, qdd_ref: float
+) -> tuple[float, float]:
     """v and s of one joint."""
     v = qdd_ref - gains[KD] * ed - gains[KP] * e
     return v, ed + gains[KP] / gains[KD] * e

@@ -31,9 +31,18 @@ def has_states(controller: int) -> bool:
 
 
 @njit(cache=True)
-def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: float, e: float,
-                            ed: float, qdd_ref: float, integral: float, adaptive_gain: float,
-                            surface: float) -> tuple[float, float]:
+def _commanded_acceleration(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: float,
+    ed: float,
+    qdd_ref: float,
+    integral: float,
+    adaptive_gain: float,
+    surface: float,
+) -> tuple[float, float]:
     """v and s of one joint under the law `controller`."""
     if controller == ANTSMC:
         return antsmc.commanded_acceleration(gains, case, eps, ed, qdd_ref, integral,
@@ -44,9 +53,18 @@ def _commanded_acceleration(controller: int, gains: np.ndarray, case: int, eps: 
 
 
 @njit(cache=True)
-def _rival_control(controller: int, gains: np.ndarray, case: int, eps: float, M: Sym,
-                   bias: Vec, e: Vec, ed: Vec, qdd_ref: Vec,
-                   w: Vec) -> tuple[Vec, Vec, Vec]:
+def _rival_control(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    M: Sym,
+    bias: Vec,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    w: Vec,
+) -> tuple[Vec, Vec, Vec]:
     """`control` for the laws beyond the paper's three: tau, s and the super-twisting's w'
     (zeros for the CT-PD)."""
     if controller == STA:
@@ -101,8 +119,9 @@ def control(
 
 
 @njit(cache=True)
-def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
-                        s: Vec) -> tuple[Vec, Vec]:
+def sampled_state_rates(
+    controller: int, gains: np.ndarray, surface: Vec, s: Vec
+) -> tuple[Vec, Vec]:
     """Rates of the law's states at a sample, from what `control` returned there."""
     if controller == ANTSMC:
         return surface, antsmc.adaptation_rates(gains, s)
@@ -112,8 +131,15 @@ def sampled_state_rates(controller: int, gains: np.ndarray, surface: Vec,
 
 
 @njit(cache=True)
-def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
-                states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+def state_rates(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: Vec,
+    ed: Vec,
+    states: tuple[Vec, Vec],
+) -> tuple[Vec, Vec]:
     """Rates of the law's states at e, e' (zeros for a law without)."""
     if controller == ANTSMC:
         return antsmc.state_rates(gains, e, ed, states)
@@ -125,23 +151,47 @@ def state_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Ve
 # The hooks a generated kernel of user laws (`sims.laws`) replaces: for the laws of the
 # table they only forward, so the built-in kernel compiles as it did without them.
 @njit(cache=True)
-def start_states(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
-                 states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+def start_states(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: Vec,
+    ed: Vec,
+    states: tuple[Vec, Vec],
+) -> tuple[Vec, Vec]:
     """The law's states at the first sample, from its errors there (the table's laws keep
     the states the run starts with)."""
     return states
 
 
 @njit(cache=True)
-def sample_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
-                 qdd_ref: Vec, states: tuple[Vec, Vec], surface: Vec,
-                 s: Vec) -> tuple[Vec, Vec]:
+def sample_rates(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    states: tuple[Vec, Vec],
+    surface: Vec,
+    s: Vec,
+) -> tuple[Vec, Vec]:
     """Rates of the law's states at a sample: `sampled_state_rates` for the table's laws."""
     return sampled_state_rates(controller, gains, surface, s)
 
 
 @njit(cache=True)
-def stage_rates(controller: int, gains: np.ndarray, case: int, eps: float, e: Vec, ed: Vec,
-                qdd_ref: Vec, states: tuple[Vec, Vec]) -> tuple[Vec, Vec]:
+def stage_rates(
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    e: Vec,
+    ed: Vec,
+    qdd_ref: Vec,
+    states: tuple[Vec, Vec],
+) -> tuple[Vec, Vec]:
     """Rates of the law's states in an RK4 stage: `state_rates` for the table's laws."""
     return state_rates(controller, gains, case, eps, e, ed, states)

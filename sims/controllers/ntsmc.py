@@ -73,8 +73,9 @@ def _terminal_terms(ed: float, exponent: float) -> tuple[float, float]:
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
 @njit(cache=True, inline="always")
-def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
-                           qdd_ref: float) -> tuple[float, float]:
+def commanded_acceleration(
+    gains: np.ndarray, case: int, eps: float, e: float, ed: float, qdd_ref: float
+) -> tuple[float, float]:
     """v and s of one joint."""
     exponent = gains[EXPONENT]
     rate_term, reaching_term = _terminal_terms(ed, exponent)

@@ -54,8 +54,9 @@ def check(g: SmcGains) -> None:
 
 # Inlined into the kernel's dispatch: the code LLVM sees is one function, as it always was.
 @njit(cache=True, inline="always")
-def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
-                           qdd_ref: float) -> tuple[float, float]:
+def commanded_acceleration(
+    gains: np.ndarray, case: int, eps: float, e: float, ed: float, qdd_ref: float
+) -> tuple[float, float]:
     """v and s of one joint."""
     s = ed + gains[C] * e  # Eq. (47)
     v = qdd_ref - gains[PHI] * ed - (gains[PSI] + gains[ETA]) * switch(s, case, eps)

@@ -74,8 +74,9 @@ def sliding_variable(gains: np.ndarray, e: float, ed: float) -> float:
 
 
 @njit(cache=True)
-def commanded_acceleration(gains: np.ndarray, case: int, eps: float, e: float, ed: float,
-                           qdd_ref: float, w: float) -> tuple[float, float, float]:
+def commanded_acceleration(
+    gains: np.ndarray, case: int, eps: float, e: float, ed: float, qdd_ref: float, w: float
+) -> tuple[float, float, float]:
     """v, s and w' of one joint."""
     s = sliding_variable(gains, e, ed)
     switched = switch(s, case, eps)

@@ -27,8 +27,21 @@ from sims.controllers.switching import sig, switch
 from sims.laws import kernel_module, registry
 from sims.laws.declaration import LawError, LawFile, LawParameter, helper, param, read_law
 
-__all__ = ["LawError", "LawFile", "LawParameter", "helper", "law_files", "load_law",
-           "load_law_source", "load_laws", "loaded", "param", "sig", "switch", "sources"]
+__all__ = [
+    "LawError",
+    "LawFile",
+    "LawParameter",
+    "helper",
+    "law_files",
+    "load_law",
+    "load_law_source",
+    "load_laws",
+    "loaded",
+    "param",
+    "sig",
+    "switch",
+    "sources",
+]
 
 
 def load_law(path: str | Path) -> controllers.Controller:
@@ -41,8 +54,9 @@ def load_law(path: str | Path) -> controllers.Controller:
     try:
         source = Path(path).read_text()
     except (OSError, UnicodeDecodeError) as error:
-        raise LawError(path, f"cannot read it ({getattr(error, 'strerror', None) or error})") \
-            from None
+        raise LawError(
+            path, f"cannot read it ({getattr(error, 'strerror', None) or error})"
+        ) from None
     return load_law_source(source, str(path))
 
 
@@ -55,8 +69,7 @@ def load_law_source(source: str, path: str) -> controllers.Controller:
     where = kernel_module.folder(source)
     copy = where / "law.py"
     kernel_module.write_once(copy, source)
-    law = read_law(path, source, copy, f"sims_law_{digest[:16]}",
-                   taken=controllers.ALL_CONTROLLERS)
+    law = read_law(path, source, copy, f"sims_law_{digest[:16]}", taken=controllers.ALL_CONTROLLERS)
     return registry.register(law)
 
 

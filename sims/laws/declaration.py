@@ -43,8 +43,10 @@ REQUIRED = {
 COMPILE_OPTIONS = {"cache": True, "error_model": "numpy"}
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 # numba's reason when a law calls a Python function it was not told to compile.
-_PLAIN_FUNCTION = re.compile(r"Untyped global name '(\w+)': Cannot determine Numba type of "
-                             r"<class 'function'>")
+_PLAIN_FUNCTION = re.compile(
+    r"Untyped global name '(\w+)': Cannot determine Numba type of "
+    r"<class 'function'>"
+)
 
 
 class LawError(ConfigError):
@@ -76,9 +78,19 @@ class LawParameter:
                          equation="user law", words=self.words)  # fmt: skip
 
 
-def param(name: str, label: str, symbol: str, unit: str, *, low: float, high: float,
-          default: float, words: str, low_open: bool = False,
-          high_open: bool = False) -> LawParameter:
+def param(
+    name: str,
+    label: str,
+    symbol: str,
+    unit: str,
+    *,
+    low: float,
+    high: float,
+    default: float,
+    words: str,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> LawParameter:
     """A gain of a law file: `param("lam", "Surface slope", "λ", "1/s", low=0, high=1000,
     default=10, words="slope", low_open=True)`."""
     return LawParameter(name, label, symbol, unit, float(low), float(high), float(default), words,
@@ -109,8 +121,9 @@ class LawFile:
     initial: Any | None  # numba dispatcher of initial_states, or None (states start at 0)
 
 
-def read_law(path: str, source: str, copy: Path, module_name: str,
-             taken: tuple[str, ...]) -> LawFile:
+def read_law(
+    path: str, source: str, copy: Path, module_name: str, taken: tuple[str, ...]
+) -> LawFile:
     """Run the law's file (`copy`, holding `source`) as module `module_name` and check it.
 
     Args:
@@ -127,12 +140,14 @@ def read_law(path: str, source: str, copy: Path, module_name: str,
         raise LawError(path, "; ".join(problems))
     parameters = tuple(module.PARAMETERS)
     count = len(parameters)
-    control = _compile(path, module.control, "control",
-                       (float64,) * 5 + (int64,) + (float64,) * (1 + count), 4)
+    control = _compile(
+        path, module.control, "control", (float64,) * 5 + (int64,) + (float64,) * (1 + count), 4
+    )
     initial = getattr(module, "initial_states", None)
     if initial is not None:
-        initial = _compile(path, initial, "initial_states",
-                           (float64, float64, int64) + (float64,) * (1 + count), 2)
+        initial = _compile(
+            path, initial, "initial_states", (float64, float64, int64) + (float64,) * (1 + count), 2
+        )
     tuned = getattr(module, "TUNED", tuple(p.name for p in parameters))
     return LawFile(path, source, module.NAME, module.TITLE, getattr(module, "COLOUR", None),
                    str(getattr(module, "EQUATION", "user law")), module.STATES,
@@ -143,8 +158,9 @@ def read_law(path: str, source: str, copy: Path, module_name: str,
 def declaration_problems(module: ModuleType, taken: tuple[str, ...]) -> list[str]:
     """Every missing or malformed declaration of a law's module, each as a phrase (the
     checks that need the parameters' names run when PARAMETERS is a tuple of rows)."""
-    problems = [f"missing {name} ({what})" for name, what in REQUIRED.items()
-                if not hasattr(module, name)]
+    problems = [
+        f"missing {name} ({what})" for name, what in REQUIRED.items() if not hasattr(module, name)
+    ]
     if hasattr(module, "NAME"):
         problems += _name_problems(module.NAME, taken)
     if hasattr(module, "TITLE"):
@@ -164,8 +180,9 @@ def declaration_problems(module: ModuleType, taken: tuple[str, ...]) -> list[str
     if hasattr(module, "control"):
         problems += _signature_problems(module.control, "control", ARGUMENTS + names)
     if getattr(module, "initial_states", None) is not None:
-        problems += _signature_problems(module.initial_states, "initial_states",
-                                        INITIAL_ARGUMENTS + names)
+        problems += _signature_problems(
+            module.initial_states, "initial_states", INITIAL_ARGUMENTS + names
+        )
     return problems
 
 
@@ -196,8 +213,12 @@ def _user_line(error: BaseException, copy: Path) -> str:
 
 
 def _name_problems(name: Any, taken: tuple[str, ...]) -> list[str]:
-    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name) \
-            or name != name.lower():
+    if (
+        not isinstance(name, str)
+        or not name.isidentifier()
+        or keyword.iskeyword(name)
+        or name != name.lower()
+    ):
         return [f"NAME must be a lower-case Python identifier, got {name!r}"]
     if name in taken:
         return [f"NAME {name!r} is taken (controllers: {', '.join(taken)})"]
@@ -212,8 +233,10 @@ def _text_problems(what: str, value: Any) -> list[str]:
 
 def _states_problems(states: Any) -> list[str]:
     if isinstance(states, bool) or not isinstance(states, int) or not 0 <= states <= MAX_STATES:
-        return [f"STATES must be 0, 1 or 2 (the kernel holds {MAX_STATES} states per joint), "
-                f"got {states!r}"]
+        return [
+            f"STATES must be 0, 1 or 2 (the kernel holds {MAX_STATES} states per joint), "
+            f"got {states!r}"
+        ]
     return []
 
 
@@ -221,23 +244,29 @@ def _parameter_problems(rows: tuple[LawParameter, ...] | list[LawParameter]) -> 
     """What is wrong with the rows of PARAMETERS: their number, and each row's."""
     problems = []
     if len(rows) > MAX_PARAMETERS:
-        problems.append(f"PARAMETERS has {len(rows)} rows; the kernel takes at most "
-                        f"{MAX_PARAMETERS}")
+        problems.append(
+            f"PARAMETERS has {len(rows)} rows; the kernel takes at most {MAX_PARAMETERS}"
+        )
     seen: set[str] = set()
     for row in rows:
         if not row.name.isidentifier() or row.name in seen or row.name in ARGUMENTS:
-            problems.append(f"parameter name {row.name!r} must be a new identifier, none of "
-                            f"{', '.join(ARGUMENTS)}")
+            problems.append(
+                f"parameter name {row.name!r} must be a new identifier, none of "
+                f"{', '.join(ARGUMENTS)}"
+            )
         seen.add(row.name)
         if not (math.isfinite(row.low) and math.isfinite(row.high) and row.low < row.high):
-            problems.append(f"parameter {row.name}: low < high, both finite, got "
-                            f"[{row.low:g}, {row.high:g}]")
+            problems.append(
+                f"parameter {row.name}: low < high, both finite, got [{row.low:g}, {row.high:g}]"
+            )
             continue
         try:
             row.row("law").check(row.default)
         except ConfigError:
-            problems.append(f"parameter {row.name}: default {row.default:g} must be "
-                            f"{row.row('law').range_text()}")
+            problems.append(
+                f"parameter {row.name}: default {row.default:g} must be "
+                f"{row.row('law').range_text()}"
+            )
     return problems
 
 
@@ -258,11 +287,15 @@ def _compile(path: str, function: Any, what: str, signature: tuple, returns: int
     try:
         dispatcher.compile(signature)
     except NumbaError as error:
-        raise LawError(path, f"{_where(error)}numba cannot compile {what}: "
-                             f"{_reason(error)}") from None
+        raise LawError(
+            path, f"{_where(error)}numba cannot compile {what}: {_reason(error)}"
+        ) from None
     result = dispatcher.nopython_signatures[-1].return_type
-    if not (isinstance(result, types.BaseTuple) and len(result) == returns
-            and all(isinstance(t, (types.Float, types.Integer, types.Boolean)) for t in result)):
+    if not (
+        isinstance(result, types.BaseTuple)
+        and len(result) == returns
+        and all(isinstance(t, (types.Float, types.Integer, types.Boolean)) for t in result)
+    ):
         raise LawError(path, f"{what} must return {returns} numbers, returns {result}")
     return dispatcher
 
@@ -284,6 +317,7 @@ def _reason(error: NumbaError) -> str:
     text = " ".join(reason) or (lines[0] if lines else type(error).__name__)
     plain = _PLAIN_FUNCTION.search(text)
     if plain:
-        text += (f"; decorate {plain[1]} with @sims.laws.helper (or @numba.njit) to call it "
-                 "from the law")
+        text += (
+            f"; decorate {plain[1]} with @sims.laws.helper (or @numba.njit) to call it from the law"
+        )
     return text

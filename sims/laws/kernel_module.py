@@ -25,8 +25,10 @@ from types import ModuleType
 from sims import integrator
 from sims.plumbing import kernel_cache
 
-DISPATCH_IMPORT = ("from sims.controllers.kernel import control, has_states, sample_rates, "
-                   "stage_rates, start_states\n")
+DISPATCH_IMPORT = (
+    "from sims.controllers.kernel import control, has_states, sample_rates, "
+    "stage_rates, start_states\n"
+)
 COVER = "kernel_cache.cover(KERNEL_MODULES)\n"
 
 
@@ -95,41 +97,69 @@ def dispatch_source(laws: tuple[tuple[int, int, int, bool], ...]) -> str:
 
     def per_joint(code: int, n: int, arguments: str) -> list[str]:
         gains = "".join(f", gains[{i}]" for i in range(n))
-        return [f"        r{j} = law_{code}({arguments.format(j=j)}, case, eps{gains})"
-                for j in range(3)]
+        return [
+            f"        r{j} = law_{code}({arguments.format(j=j)}, case, eps{gains})"
+            for j in range(3)
+        ]
 
     law_arguments = "e[{j}], ed[{j}], qdd_ref[{j}], states[0][{j}], states[1][{j}]"
-    lines += ["", "@njit(cache=True)",
-              "def control(controller, gains, case, eps, M, bias, e, ed, qdd_ref, integral,",
-              "            adaptive_gain):",
-              "    states = (integral, adaptive_gain)"]
+    lines += [
+        "",
+        "@njit(cache=True)",
+        "def control(controller, gains, case, eps, M, bias, e, ed, qdd_ref, integral,",
+        "            adaptive_gain):",
+        "    states = (integral, adaptive_gain)",
+    ]
     for code, n, _, _ in laws:
-        lines += [f"    if controller == {code}:", *per_joint(code, n, law_arguments),
-                  "        v = (float(r0[0]), float(r1[0]), float(r2[0]))",
-                  "        s = (float(r0[1]), float(r1[1]), float(r2[1]))",
-                  "        return add(bias, sym_times(M, v)), s, (0.0, 0.0, 0.0)"]
-    lines += ["    return builtin.control(controller, gains, case, eps, M, bias, e, ed, "
-              "qdd_ref, integral,", "                           adaptive_gain)", ""]
+        lines += [
+            f"    if controller == {code}:",
+            *per_joint(code, n, law_arguments),
+            "        v = (float(r0[0]), float(r1[0]), float(r2[0]))",
+            "        s = (float(r0[1]), float(r1[1]), float(r2[1]))",
+            "        return add(bias, sym_times(M, v)), s, (0.0, 0.0, 0.0)",
+        ]
+    lines += [
+        "    return builtin.control(controller, gains, case, eps, M, bias, e, ed, "
+        "qdd_ref, integral,",
+        "                           adaptive_gain)",
+        "",
+    ]
     for hook, extra in (("sample_rates", ", surface, s"), ("stage_rates", "")):
-        lines += ["", "@njit(cache=True)",
-                  f"def {hook}(controller, gains, case, eps, e, ed, qdd_ref, states{extra}):"]
+        lines += [
+            "",
+            "@njit(cache=True)",
+            f"def {hook}(controller, gains, case, eps, e, ed, qdd_ref, states{extra}):",
+        ]
         for code, n, _, _ in laws:
-            lines += [f"    if controller == {code}:", *per_joint(code, n, law_arguments),
-                      "        return ((float(r0[2]), float(r1[2]), float(r2[2])),",
-                      "                (float(r0[3]), float(r1[3]), float(r2[3])))"]
-        lines += [f"    return builtin.{hook}(controller, gains, case, eps, e, ed, qdd_ref, "
-                  f"states{extra})", ""]
-    lines += ["", "@njit(cache=True)",
-              "def start_states(controller, gains, case, eps, e, ed, states):"]
+            lines += [
+                f"    if controller == {code}:",
+                *per_joint(code, n, law_arguments),
+                "        return ((float(r0[2]), float(r1[2]), float(r2[2])),",
+                "                (float(r0[3]), float(r1[3]), float(r2[3])))",
+            ]
+        lines += [
+            f"    return builtin.{hook}(controller, gains, case, eps, e, ed, qdd_ref, "
+            f"states{extra})",
+            "",
+        ]
+    lines += [
+        "",
+        "@njit(cache=True)",
+        "def start_states(controller, gains, case, eps, e, ed, states):",
+    ]
     for code, n, _, initial in laws:
         if not initial:
             continue
         gains = "".join(f", gains[{i}]" for i in range(n))
-        lines += [f"    if controller == {code}:",
-                  *(f"        i{j} = initial_{code}(e[{j}], ed[{j}], case, eps{gains})"
-                    for j in range(3)),
-                  "        return ((float(i0[0]), float(i1[0]), float(i2[0])),",
-                  "                (float(i0[1]), float(i1[1]), float(i2[1])))"]
+        lines += [
+            f"    if controller == {code}:",
+            *(
+                f"        i{j} = initial_{code}(e[{j}], ed[{j}], case, eps{gains})"
+                for j in range(3)
+            ),
+            "        return ((float(i0[0]), float(i1[0]), float(i2[0])),",
+            "                (float(i0[1]), float(i1[1]), float(i2[1])))",
+        ]
     lines += ["    return builtin.start_states(controller, gains, case, eps, e, ed, states)", ""]
     return "\n".join(lines)
 
@@ -145,12 +175,13 @@ def kernel_source(dispatch_module: str) -> str:
     # No cover: the folder's name keys this copy on every source, and covering the
     # built-in modules again would restamp (and so invalidate) the built-in kernel's cache.
     return generated + source.replace(COVER, "").replace(
-        DISPATCH_IMPORT, f"from {dispatch_module} import control, has_states, sample_rates, "
-                         "stage_rates, start_states\n")
+        DISPATCH_IMPORT,
+        f"from {dispatch_module} import control, has_states, sample_rates, "
+        "stage_rates, start_states\n",
+    )
 
 
-def law_set_folder(laws: tuple[tuple[int, int, int, bool], ...],
-                   sources: tuple[str, ...]) -> Path:
+def law_set_folder(laws: tuple[tuple[int, int, int, bool], ...], sources: tuple[str, ...]) -> Path:
     """The cache folder of a law set: its shape (as `build` takes it) and its sources."""
     return folder(*sources, repr(laws))
 

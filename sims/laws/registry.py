@@ -57,18 +57,34 @@ def register(law: LawFile) -> controllers.Controller:
     names = tuple(p.name for p in law.parameters)
     code = len(controllers.TABLE)
     row = controllers.Controller(
-        law.name, code, law.title, law.colour or COLOURS[len(_laws) % len(COLOURS)],
-        gains_class(law), tuple(p.row(law.name) for p in law.parameters), law.tuned,
-        states=law.states, adaptive=False, proposed=False, paper=False,
-        switching=law.switching, pack=lambda g: np.array([getattr(g, n) for n in names]),
-        check=_no_relations, equation=law.equation, user_law=law)
+        law.name,
+        code,
+        law.title,
+        law.colour or COLOURS[len(_laws) % len(COLOURS)],
+        gains_class(law),
+        tuple(p.row(law.name) for p in law.parameters),
+        law.tuned,
+        states=law.states,
+        adaptive=False,
+        proposed=False,
+        paper=False,
+        switching=law.switching,
+        pack=lambda g: np.array([getattr(g, n) for n in names]),
+        check=_no_relations,
+        equation=law.equation,
+        user_law=law,
+    )
     old = {name: getattr(controllers, name) for name in ("TABLE", "ALL_CONTROLLERS", "RIVALS")}
     controllers.register(row)
     _laws[code] = law
     old_table, old_controller_row = parameters.refresh()
-    _rebind({id(value): getattr(controllers, name) for name, value in old.items()}
-            | {id(old_table): parameters.PARAMETERS,
-               id(old_controller_row): parameters.BY_NAME["controller"]})
+    _rebind(
+        {id(value): getattr(controllers, name) for name, value in old.items()}
+        | {
+            id(old_table): parameters.PARAMETERS,
+            id(old_controller_row): parameters.BY_NAME["controller"],
+        }
+    )
     _build_kernel()
     return row
 
@@ -90,8 +106,10 @@ def law_set() -> tuple[tuple[tuple[int, int, int, bool], ...], tuple[str, ...]]:
     """The loaded laws as `sims.laws.kernel_module.build` takes them: (code, parameters,
     states, has initial_states) per law, and their sources."""
     laws = loaded()
-    shape = tuple((code, len(law.parameters), law.states, law.initial is not None)
-                  for code, law in zip(sorted(_laws), laws))
+    shape = tuple(
+        (code, len(law.parameters), law.states, law.initial is not None)
+        for code, law in zip(sorted(_laws), laws)
+    )
     return shape, tuple(law.source for law in laws)
 
 

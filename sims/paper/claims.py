@@ -31,8 +31,10 @@ from sims.metrics import INITIAL_PERIOD
 from sims.result import OK, SimulationResult
 
 Results = dict[str, dict[str, SimulationResult]]  # case -> controller -> result
-CASE_NAMES = {**{case.name: case.short_title for case in CASES},
-              "both": "Cases " + " and ".join(str(case.number) for case in CASES)}
+CASE_NAMES = {
+    **{case.name: case.short_title for case in CASES},
+    "both": "Cases " + " and ".join(str(case.number) for case in CASES),
+}
 
 # "On the order of 10^k" means within one decade either side of 10^k, upper end open:
 # [10^(k-1), 10^(k+1)). A span "10^a ~ 10^b" is the union of its orders.
@@ -120,8 +122,7 @@ def span_range(span: str, config: SimulationConfig) -> tuple[float, float] | Non
 def stated_error_orders(case: str) -> list[tuple[tuple[str, ...], int]]:
     """The error orders the paper states for a case: (controllers, exponent k of 10^k),
     one entry per order, in the order of `CLAIMS`."""
-    return [(claim.orders_of, k) for claim in CLAIMS if claim.case == case
-            for k in claim.orders]
+    return [(claim.orders_of, k) for claim in CLAIMS if claim.case == case for k in claim.orders]
 
 
 @dataclass(frozen=True)
@@ -272,8 +273,16 @@ def _compared(others: Sequence[str]) -> tuple[str, ...]:
 
 
 def _lowest_on_every_joint_claim(
-    id: str, case: str, text: str, source: str, criterion: str, measure, unit: str, fmt: str,
-    others: Sequence[str] = OTHERS, **view,
+    id: str,
+    case: str,
+    text: str,
+    source: str,
+    criterion: str,
+    measure,
+    unit: str,
+    fmt: str,
+    others: Sequence[str] = OTHERS,
+    **view,
 ) -> Claim:
     """The proposed law's `measure` (a per-joint triple) is below every one of `others`' on
     every joint."""
@@ -311,8 +320,7 @@ def _chattering(results: Results, case: str, name: str) -> float:
 def _chattering_text(results: Results, case: str, names: Sequence[str]) -> str:
     return (
         "; ".join(
-            f"{CONTROLLER_NAMES[name]} {_chattering(results, case, name):.2g}"
-            for name in names
+            f"{CONTROLLER_NAMES[name]} {_chattering(results, case, name):.2g}" for name in names
         )
         + " N m/s"
     )
@@ -332,9 +340,15 @@ def _chattering_claim(
     else:
         criterion = f"chattering index of the proposed law at most {_whose(others)}"
     return Claim(
-        id, text, source, case, criterion, holds,
+        id,
+        text,
+        source,
+        case,
+        criterion,
+        holds,
         lambda results: _chattering_text(results, case, _compared(others)),
-        series="torque", span="window",
+        series="torque",
+        span="window",
     )
 
 
@@ -393,8 +407,18 @@ def _sliding_claim(id: str, case: str, source: str) -> Claim:
     criterion = (f"on every joint, |s| stays below {SLIDING_TOLERANCE:g} (each surface in its "
                  "own unit) from an earlier time for the proposed law than for both "
                  "others")  # fmt: skip
-    return _lowest_on_every_joint_claim(id, case, text, source, criterion, _sliding, "s", ".2f",
-                                        series="sliding_variable", span="approach")
+    return _lowest_on_every_joint_claim(
+        id,
+        case,
+        text,
+        source,
+        criterion,
+        _sliding,
+        "s",
+        ".2f",
+        series="sliding_variable",
+        span="approach",
+    )
 
 
 def _response_claim(
@@ -618,8 +642,10 @@ class Comparison:
 
 def _comparison(paper_id: str, rival: str) -> Comparison:
     id = f"{paper_id}-vs-{rival}"
-    if next(c.case for c in CLAIMS if c.id == paper_id) == "both" and not controller(
-            rival).switching:
+    if (
+        next(c.case for c in CLAIMS if c.id == paper_id) == "both"
+        and not controller(rival).switching
+    ):
         return Comparison(id, paper_id, rival, None, "no switching")
     return Comparison(id, paper_id, rival, _COMPARATIVE[paper_id](id, others=(rival,)))
 

@@ -70,8 +70,12 @@ def _inline_html(text: str) -> str:
             out.append(f"<code>{html.escape(piece[1:-1])}</code>")
         elif piece.startswith("**") and piece.endswith("**") and len(piece) > 3:
             inner = piece[2:-2]
-            css = {"reproduced": "yes", "not reproduced": "no", "holds": "yes",
-                   "does not hold": "no"}.get(inner, "")
+            css = {
+                "reproduced": "yes",
+                "not reproduced": "no",
+                "holds": "yes",
+                "does not hold": "no",
+            }.get(inner, "")
             out.append(
                 f'<strong class="{css}">{html.escape(inner)}</strong>'
                 if css

@@ -87,16 +87,31 @@ class Quantity:
 QUANTITIES = {
     q.name: q
     for q in (
-        Quantity("positions", "Tracking positions", r"$\theta$ (rad)", lambda r: r.q,
-                 desired=True),
-        Quantity("errors", "Tracking errors", r"$e = \theta - \theta_d$ (rad)",
-                 lambda r: r.tracking_error, log_ylabel=r"$|e|$ (rad)"),
+        Quantity("positions", "Tracking positions", r"$\theta$ (rad)", lambda r: r.q, desired=True),
+        Quantity(
+            "errors",
+            "Tracking errors",
+            r"$e = \theta - \theta_d$ (rad)",
+            lambda r: r.tracking_error,
+            log_ylabel=r"$|e|$ (rad)",
+        ),
         Quantity("torques", "Control inputs", r"$\tau$ (N m)", lambda r: r.torque, dense=True),
-        Quantity("sliding", "Sliding variables", r"$s$ (rad/s; NTSMC: rad)",
-                 lambda r: r.sliding_variable, dense=True,
-                 log_ylabel=r"$|s|$ (rad/s; NTSMC: rad)", log_floor=1e-7),
-        Quantity("adaptive", "Adaptive gains", r"$\hat{\Psi}$ (rad/s$^2$)",
-                 lambda r: r.adaptive_gain, controllers=("antsmc",)),
+        Quantity(
+            "sliding",
+            "Sliding variables",
+            r"$s$ (rad/s; NTSMC: rad)",
+            lambda r: r.sliding_variable,
+            dense=True,
+            log_ylabel=r"$|s|$ (rad/s; NTSMC: rad)",
+            log_floor=1e-7,
+        ),
+        Quantity(
+            "adaptive",
+            "Adaptive gains",
+            r"$\hat{\Psi}$ (rad/s$^2$)",
+            lambda r: r.adaptive_gain,
+            controllers=("antsmc",),
+        ),
     )
 }
 
@@ -154,14 +169,18 @@ def settings_text(config: SimulationConfig, preset_name: str) -> str:
     """The footnote every figure carries, so an image says how it was made."""
     beta = config.antsmc.effective_beta
     beta_reading = "tied to γ" if config.antsmc.beta is None else "as printed"
-    period = ("every step" if config.control_period is None
-              else f"{config.control_period * 1e3:g} ms")
-    return (f"preset {preset_name}, β = {beta:.4g} ({beta_reading}), dt = {config.dt:g} s, "
-            f"control {period}, horizon {config.duration:g} s")
+    period = (
+        "every step" if config.control_period is None else f"{config.control_period * 1e3:g} ms"
+    )
+    return (
+        f"preset {preset_name}, β = {beta:.4g} ({beta_reading}), dt = {config.dt:g} s, "
+        f"control {period}, horizon {config.duration:g} s"
+    )
 
 
-def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote: str = ""
-                ) -> Figure:
+def draw_figure(
+    spec: FigureSpec, results: dict[str, SimulationResult], footnote: str = ""
+) -> Figure:
     """One figure of one case: three stacked panels, (a)-(c) for joints 1-3."""
     quantity = QUANTITIES[spec.quantity]
     figure = Figure(figsize=FIGURE_SIZE, dpi=DPI)
@@ -188,13 +207,26 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
         if dense:
             lines.sort(key=lambda line: -_roughness(line[2]))
         for name, t, y in lines:
-            ax.plot(t, y, color=CONTROLLER_COLORS[name], linewidth=0.5 if dense else 1.2,
-                    label=CONTROLLER_NAMES[name], rasterized=dense)
+            ax.plot(
+                t,
+                y,
+                color=CONTROLLER_COLORS[name],
+                linewidth=0.5 if dense else 1.2,
+                label=CONTROLLER_NAMES[name],
+                rasterized=dense,
+            )
         if quantity.desired:
-            ax.plot(any_result.time, any_result.q_des[:, joint], color=DESIRED_COLOR,
-                    linestyle="--", linewidth=1.0, label="Desired")
-        panel_titles.append(ax.set_title(f"({'abc'[joint]}) Joint {joint + 1}", loc="left",
-                                         fontsize=10))
+            ax.plot(
+                any_result.time,
+                any_result.q_des[:, joint],
+                color=DESIRED_COLOR,
+                linestyle="--",
+                linewidth=1.0,
+                label="Desired",
+            )
+        panel_titles.append(
+            ax.set_title(f"({'abc'[joint]}) Joint {joint + 1}", loc="left", fontsize=10)
+        )
         ax.grid(True, linewidth=0.4, alpha=0.5)
         if spec.variant == "log":
             ax.set_ylabel(quantity.log_ylabel)
@@ -203,11 +235,23 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
         else:
             ax.set_ylabel(quantity.ylabel)
         if spec.quantity == "sliding" and spec.variant == "log":
-            ax.axhline(claims.SLIDING_TOLERANCE, color="black", linestyle=":", linewidth=1.2,
-                       label="Sliding tolerance", zorder=5)
+            ax.axhline(
+                claims.SLIDING_TOLERANCE,
+                color="black",
+                linestyle=":",
+                linewidth=1.2,
+                label="Sliding tolerance",
+                zorder=5,
+            )
         if spec.quantity == "errors":
-            ax.axvspan(config.window_start, config.duration, color="0.5", alpha=0.12,
-                       linewidth=0, label="Metric window")
+            ax.axvspan(
+                config.window_start,
+                config.duration,
+                color="0.5",
+                alpha=0.12,
+                linewidth=0,
+                label="Metric window",
+            )
         if spec.quantity == "errors" and spec.variant == "log":
             _annotate(ax, results, metric_info("max_abs_error"), joint, ".1e", " in window")
         if spec.variant == "initial":
@@ -218,8 +262,9 @@ def draw_figure(spec: FigureSpec, results: dict[str, SimulationResult], footnote
     axes[-1].set_xlabel("Time (s)")
     handles, labels = axes[0].get_legend_handles_labels()
     order = sorted(range(len(labels)), key=lambda i: _legend_rank(labels[i]))
-    legend = _legend_beside(panel_titles[0], [handles[i] for i in order],
-                            [labels[i] for i in order])
+    legend = _legend_beside(
+        panel_titles[0], [handles[i] for i in order], [labels[i] for i in order]
+    )
     for line in legend.get_lines():
         line.set_linewidth(2.0)
     figure.suptitle(spec.title, fontsize=11)
@@ -235,9 +280,18 @@ def _legend_beside(title: Text, handles: list, labels: list[str]) -> Legend:
     gap = title.get_window_extent().x1 + LEGEND_GAP_PX
     for rows in range(1, len(labels) + 1):
         columns = math.ceil(len(labels) / rows)
-        legend = ax.legend(handles, labels, loc="lower right", bbox_to_anchor=(1.0, 1.0),
-                           ncols=columns, fontsize=8, frameon=False, borderaxespad=0.1,
-                           handlelength=1.5, columnspacing=1.0)
+        legend = ax.legend(
+            handles,
+            labels,
+            loc="lower right",
+            bbox_to_anchor=(1.0, 1.0),
+            ncols=columns,
+            fontsize=8,
+            frameon=False,
+            borderaxespad=0.1,
+            handlelength=1.5,
+            columnspacing=1.0,
+        )
         if columns == 1 or legend.get_window_extent().x0 >= gap:
             break
     return legend
@@ -270,12 +324,21 @@ def _annotate(ax, results, m: Metric, joint: int, fmt: str, where: str = "") -> 
         result = results.get(name)
         values = None if result is None else m.read(result)
         if values is not None:
-            rows.append(TextArea(f"{CONTROLLER_NAMES[name]}: {values[joint]:{fmt}} {m.unit}",
-                                 textprops={"fontsize": 7.5, "color": CONTROLLER_COLORS[name]}))
+            rows.append(
+                TextArea(
+                    f"{CONTROLLER_NAMES[name]}: {values[joint]:{fmt}} {m.unit}",
+                    textprops={"fontsize": 7.5, "color": CONTROLLER_COLORS[name]},
+                )
+            )
     if len(rows) == 1:
         return
-    box = AnchoredOffsetbox(loc="upper right", child=VPacker(children=rows, pad=0, sep=1),
-                            pad=0.3, borderpad=0.4, frameon=True)
+    box = AnchoredOffsetbox(
+        loc="upper right",
+        child=VPacker(children=rows, pad=0, sep=1),
+        pad=0.3,
+        borderpad=0.4,
+        frameon=True,
+    )
     box.patch.set(facecolor="white", edgecolor="0.8", alpha=0.85)
     ax.add_artist(box)
 
@@ -479,8 +542,13 @@ def draw_heat_map(
             values = cells.values.get((controller, case), np.full(shape, np.nan))
             diverged = cells.diverged.get((controller, case), np.zeros(shape, dtype=int))
             ax.set_facecolor("0.85")
-            mesh = ax.pcolormesh(np.arange(shape[1] + 1) - 0.5, np.arange(shape[0] + 1) - 0.5,
-                                 np.ma.masked_invalid(values), cmap="viridis", norm=norm)
+            mesh = ax.pcolormesh(
+                np.arange(shape[1] + 1) - 0.5,
+                np.arange(shape[0] + 1) - 0.5,
+                np.ma.masked_invalid(values),
+                cmap="viridis",
+                norm=norm,
+            )
             if values.size <= HEAT_MAP_ANNOTATED_CELLS:
                 labelled.append((ax, values, diverged))
             if np.isfinite(values).any():
@@ -520,14 +588,26 @@ def _annotate_cells(ax, values: np.ndarray, diverged: np.ndarray, norm) -> None:
         if diverged[i, j]:
             text += f"\n{diverged[i, j]} div."
         dark = np.isfinite(value) and norm(value) < 0.6
-        labels.append(ax.text(j, i, text, ha="center", va="center",
-                              fontsize=HEAT_MAP_LABEL_SIZE, color="white" if dark else "black"))
+        labels.append(
+            ax.text(
+                j,
+                i,
+                text,
+                ha="center",
+                va="center",
+                fontsize=HEAT_MAP_LABEL_SIZE,
+                color="white" if dark else "black",
+            )
+        )
     panel = ax.get_window_extent()
     cell_width, cell_height = panel.width / values.shape[1], panel.height / values.shape[0]
     extents = [label.get_window_extent() for label in labels]
     # A label's extent scales with its font size.
-    fit = HEAT_MAP_LABEL_FILL * min(min(cell_width / e.width, cell_height / e.height)
-                                    for e in extents if e.width > 0 and e.height > 0)
+    fit = HEAT_MAP_LABEL_FILL * min(
+        min(cell_width / e.width, cell_height / e.height)
+        for e in extents
+        if e.width > 0 and e.height > 0
+    )
     size = min(HEAT_MAP_LABEL_SIZE, HEAT_MAP_LABEL_SIZE * fit)
     for label in labels:
         if size < HEAT_MAP_MIN_LABEL_SIZE:
@@ -594,7 +674,8 @@ def sweep_figures(path: Path, out: Path, formats: tuple[str, ...] = ("png", "svg
         raise ConfigError("--sweep", f"cannot read {path}: {error}") from None
     base = table.attrs.get("base_config")
     footnote = f"table {Path(path).name}" + (
-        f", base dt = {base.dt:g} s, horizon {base.duration:g} s" if base is not None else "")
+        f", base dt = {base.dt:g} s, horizon {base.duration:g} s" if base is not None else ""
+    )
     axes_found = robustness.grid_axes(table)
     if len(axes_found) != 2 and (axes_found or robustness.PLANT_COLUMN not in table):
         raise ConfigError("--sweep", f"{path} is neither a two-parameter grid (it has "

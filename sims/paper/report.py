@@ -336,8 +336,15 @@ def robustness_blocks(
 
 def comparisons_table(outcomes: Sequence[ComparisonOutcome]) -> Table:
     return Table(
-        ("Comparison", "Rival", "Test of the paper's claim", "Case", "Criterion", "Measured",
-         "Verdict"),
+        (
+            "Comparison",
+            "Rival",
+            "Test of the paper's claim",
+            "Case",
+            "Criterion",
+            "Measured",
+            "Verdict",
+        ),
         tuple(
             (
                 f"`{o.comparison.id}`",
@@ -363,7 +370,8 @@ def comparisons_over_plants_table(
         tuple(
             (
                 f"`mc-{o.comparison.id}`",
-                "-" if o.comparison.claim is None
+                "-"
+                if o.comparison.claim is None
                 else f"{o.comparison.claim.criterion}, on every plant",
                 o.measured,
                 on_nominal.get(o.comparison.id, "-"),
@@ -388,10 +396,13 @@ def beyond_blocks(
     unswitched = [CONTROLLER_NAMES[name] for name in names if not controller(name).switching]
     no_switching = (
         f" {' and '.join(unswitched)} has no switching: the case does not change it, and the "
-        "comparison of Case 1 with Case 2 does not apply to it." if unswitched else ""
+        "comparison of Case 1 with Case 2 does not apply to it."
+        if unswitched
+        else ""
     )
     over_plants = (
-        "" if robustness is None or not robustness.comparisons
+        ""
+        if robustness is None or not robustness.comparisons
         else f" Over the {robustness.plants} plants of the Monte Carlo, "
         f"**{sum(bool(o.holds) for o in robustness.comparisons)} of "
         f"{sum(o.holds is not None for o in robustness.comparisons)}** hold on every plant."
@@ -413,8 +424,10 @@ def beyond_blocks(
     if robustness is not None and robustness.comparisons:
         blocks += [
             Heading(3, "Over the Monte Carlo"),
-            Paragraph("Each comparison checked on every plant (a plant on which a compared run "
-                      "diverged counts against it); the spread is of its metric."),
+            Paragraph(
+                "Each comparison checked on every plant (a plant on which a compared run "
+                "diverged counts against it); the spread is of its metric."
+            ),
             comparisons_over_plants_table(robustness, outcomes),
         ]
     blocks += [
@@ -464,8 +477,7 @@ def build_report(
         Heading(2, "Measured"),
         Paragraph("Per joint 1, 2, 3 where three values are given."),
         metrics_table(results),
-        *([] if robustness is None
-          else robustness_blocks(robustness, outcomes, robustness_images)),
+        *([] if robustness is None else robustness_blocks(robustness, outcomes, robustness_images)),
         *([] if rivals is None else beyond_blocks(results, rivals, robustness)),
         Heading(2, "Settings"),
         *settings_blocks(configs, presets),

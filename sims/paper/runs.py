@@ -32,7 +32,8 @@ if TYPE_CHECKING:
 # The members of a pair differ only in the switching function (tested).
 PRESET_PAIRS: tuple[dict[str, str], ...] = tuple(
     {case.name: f"paper_case_{case.number}{suffix}" for case in CASES}
-    for suffix in ("", "_as_printed"))
+    for suffix in ("", "_as_printed")
+)
 DEFAULT_PRESET = "paper_case_1"
 DEFAULT_PLANTS = 200  # as sims.paper.robustness.DEFAULT_PLANTS (tested equal)
 
@@ -58,8 +59,9 @@ def case_configs(
         overrides["dt"] = dt
     if duration is not None:
         overrides["duration"] = duration
-    return {case: preset(name).with_values(overrides)
-            for case, name in preset_pair(preset_name).items()}
+    return {
+        case: preset(name).with_values(overrides) for case, name in preset_pair(preset_name).items()
+    }
 
 
 def run_cases(
@@ -71,6 +73,7 @@ def run_cases(
     gets the overall fraction."""
     results: Results = {}
     for index, (case, config) in enumerate(configs.items()):
+
         def report_fraction(fraction: float, index: int = index) -> None:
             if progress is not None:
                 progress((index + fraction) / len(configs))

@@ -311,19 +311,34 @@ def draw_case(case: str, results: dict[str, TuneResult], references: dict[str, S
         front_label = f"{label}: tuned, {len(result.trials)} trials"
         if len(front):
             front = np.maximum(front, LOG_FLOOR)
-            (line,) = ax.plot(front[:, 0], front[:, 1], color=color, marker="o",
-                              markersize=3.5, linewidth=1.2, drawstyle="steps-post",
-                              label=front_label)
+            (line,) = ax.plot(
+                front[:, 0],
+                front[:, 1],
+                color=color,
+                marker="o",
+                markersize=3.5,
+                linewidth=1.2,
+                drawstyle="steps-post",
+                label=front_label,
+            )
         else:  # still named, so the legend says it was tuned and found nothing
-            (line,) = ax.plot([], [], color=color, marker="o", markersize=3.5, linewidth=1.2,
-                              label=front_label + ", none feasible")
+            (line,) = ax.plot(
+                [],
+                [],
+                color=color,
+                marker="o",
+                markersize=3.5,
+                linewidth=1.2,
+                label=front_label + ", none feasible",
+            )
         handles.append(line)
         ref = reference_plane(result, references[name])
         star = {"marker": "*", "color": color, "edgecolors": "black", "linewidths": 0.8}
         reference = f"{label}: {reference_label(name)}"
         if ref is not None:
-            handles.append(ax.scatter(*np.maximum(ref, LOG_FLOOR), s=160, zorder=5, **star,
-                                      label=reference))
+            handles.append(
+                ax.scatter(*np.maximum(ref, LOG_FLOOR), s=160, zorder=5, **star, label=reference)
+            )
         else:
             handles.append(ax.scatter([], [], s=160, **star, label=reference + " (diverged)"))
     ax.set_xscale("log")
@@ -339,14 +354,29 @@ def draw_case(case: str, results: dict[str, TuneResult], references: dict[str, S
     columns, per_column, top = legend_layout(len(drawn))
     blank = Line2D([], [], linestyle="none", label=" ")
     handles += [blank] * (2 * per_column * columns - len(handles))
-    figure.legend(handles=handles, fontsize=7, loc="lower center",
-                  bbox_to_anchor=(0.5, top + 0.005), ncols=columns, frameon=False,
-                  borderaxespad=0.0, columnspacing=1.2, handlelength=1.6)
+    figure.legend(
+        handles=handles,
+        fontsize=7,
+        loc="lower center",
+        bbox_to_anchor=(0.5, top + 0.005),
+        ncols=columns,
+        frameon=False,
+        borderaxespad=0.0,
+        columnspacing=1.2,
+        handlelength=1.6,
+    )
     spec = results[drawn[0]].spec
     robust = "nominal plant" if spec.robust == 0 else f"{spec.robust_stat} of {spec.robust} plants"
     figure.suptitle(f"{CASE_NAMES[case]}: tuned Pareto fronts, {robust}", fontsize=11, y=0.985)
-    figure.text(0.99, 0.005, f"objectives: {', '.join(spec.objectives)}; front drawn in the "
-                "error-chattering plane", ha="right", va="bottom", fontsize=6.5, color="0.35")
+    figure.text(
+        0.99,
+        0.005,
+        f"objectives: {', '.join(spec.objectives)}; front drawn in the error-chattering plane",
+        ha="right",
+        va="bottom",
+        fontsize=6.5,
+        color="0.35",
+    )
     figure.subplots_adjust(left=0.12, right=0.97, top=top, bottom=0.14)
     return figure
 
@@ -399,8 +429,9 @@ def write_report(
     for case, case_results in by_case.items():
         if not all(has_plane(r) for r in case_results.values()):
             continue
-        figure = draw_case(case, case_results, {n: references[r.spec.study_name]
-                                                for n, r in case_results.items()})
+        figure = draw_case(
+            case, case_results, {n: references[r.spec.study_name] for n, r in case_results.items()}
+        )
         for extension in formats:
             path = out / f"tuned_{case}.{extension}"
             with matplotlib.rc_context({"svg.hashsalt": "tuned"}):
@@ -431,8 +462,12 @@ def verdict_markdown(
     reference gains, the dominance verdicts, the Case 2 question, then the rerun check
     and the optimiser's timing."""
     lines = ["# Gain tuning: the comparison on equal terms", ""]
-    commands = dict.fromkeys(session["command"] for result in results
-                             for session in result.sessions if session.get("command"))
+    commands = dict.fromkeys(
+        session["command"]
+        for result in results
+        for session in result.sessions
+        if session.get("command")
+    )
     lines += [f"`{command}`" for command in commands] + ([""] if commands else [])
     spec = results[0].spec
     robust = ("the nominal plant" if spec.robust == 0
@@ -458,8 +493,12 @@ def verdict_markdown(
                       for i in range(len(result.spec.objectives))]  # fmt: skip
             ref = references[result.spec.study_name]
             ref_values = list(ref.values) if ref.feasible else [math.nan] * len(lowest)
-            cells = [CONTROLLER_NAMES[name], str(len(result.trials)),
-                     str(sum(t.feasible for t in result.trials)), str(len(front))]
+            cells = [
+                CONTROLLER_NAMES[name],
+                str(len(result.trials)),
+                str(sum(t.feasible for t in result.trials)),
+                str(len(front)),
+            ]
             cells += [_g(v) for v in lowest] + [_g(v) for v in ref_values]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
@@ -479,33 +518,45 @@ def verdict_markdown(
 
 def _plane_lines(verdict: CaseVerdict, case_results, references) -> list[str]:
     if not verdict.plane_asked:
-        return ["- An ANTSMC gain set beating both others on error and chattering: not "
-                "asked (this case lacks a study of every controller minimising both)."]
+        return [
+            "- An ANTSMC gain set beating both others on error and chattering: not "
+            "asked (this case lacks a study of every controller minimising both)."
+        ]
     refs = {n: reference_plane(r, references[r.spec.study_name]) for n, r in case_results.items()}
     ref_text = "; ".join(f"{CONTROLLER_NAMES[n]} " + ("diverged" if p is None else _point(p))
                          + ("" if references[case_results[n].spec.study_name].feasible or p is None
                             else " (past the torque bound)")
                          for n, p in refs.items())  # fmt: skip
     yes_no = {True: "**yes**", False: "**no**", None: "undecided (a reference run diverged)"}
-    lines = [f"- ANTSMC beats both others on error *and* chattering at the paper's gains: "
-             f"{yes_no[verdict.reference_beats_both]} ({ref_text})."]
+    lines = [
+        f"- ANTSMC beats both others on error *and* chattering at the paper's gains: "
+        f"{yes_no[verdict.reference_beats_both]} ({ref_text})."
+    ]
     witness = verdict.tuned_beats_references
     if all(refs[o] is not None for o in OTHERS):
         text = "**no** ANTSMC front point has both below the others' paper-gain points"
         if witness is not None:
-            text = (f"**yes**: trial {witness.trial.number} ({_point(witness.point)}), "
-                    "below both on both")
+            text = (
+                f"**yes**: trial {witness.trial.number} ({_point(witness.point)}), "
+                "below both on both"
+            )
         lines.append(f"- A tuned ANTSMC gain set against the others' paper gains: {text}.")
     witness = verdict.tuned_beats_fronts
     if witness is None:
         rivals = " or ".join(CONTROLLER_NAMES[o] for o in OTHERS)
-        text = ("**no**: every ANTSMC point of the error-chattering front is dominated by a "
-                f"tuned {rivals} point, or dominates none of one of their fronts")
+        text = (
+            "**no**: every ANTSMC point of the error-chattering front is dominated by a "
+            f"tuned {rivals} point, or dominates none of one of their fronts"
+        )
     else:
-        beaten = ", ".join(f"{count} of the {size} {CONTROLLER_NAMES[o]} points"
-                           for o, (count, size) in witness.beaten.items())
-        text = (f"**yes**: trial {witness.trial.number} ({_point(witness.point)}) dominates "
-                f"{beaten} of their error-chattering fronts, and none of theirs dominates it")
+        beaten = ", ".join(
+            f"{count} of the {size} {CONTROLLER_NAMES[o]} points"
+            for o, (count, size) in witness.beaten.items()
+        )
+        text = (
+            f"**yes**: trial {witness.trial.number} ({_point(witness.point)}) dominates "
+            f"{beaten} of their error-chattering fronts, and none of theirs dominates it"
+        )
     lines.append(f"- A tuned ANTSMC gain set against the others' tuned fronts: {text}.")
     return lines
 
@@ -518,14 +569,20 @@ def _check_lines(checks: Sequence[RerunCheck]) -> list[str]:
              f"{len(checks)} give exactly the stored numbers."]  # fmt: skip
     for check in checks:
         if not check.agrees:
-            lines.append(f"- {check.study} trial {check.trial}: stored {check.stored}, "
-                         f"rerun {check.rerun}")
+            lines.append(
+                f"- {check.study} trial {check.trial}: stored {check.stored}, rerun {check.rerun}"
+            )
     return lines
 
 
 def _timing_lines(results: Sequence[TuneResult]) -> list[str]:
-    lines = ["## Timing", "", "| study | trials run | wall time (s) | evaluation (s) | "
-             "optimiser overhead per trial (ms) | overhead share |", "|---|---|---|---|---|---|"]
+    lines = [
+        "## Timing",
+        "",
+        "| study | trials run | wall time (s) | evaluation (s) | "
+        "optimiser overhead per trial (ms) | overhead share |",
+        "|---|---|---|---|---|---|",
+    ]
     for result in results:
         for session in result.sessions:
             n, wall, evaluation = (session["trials_run"], session["wall_time_s"],
@@ -533,7 +590,8 @@ def _timing_lines(results: Sequence[TuneResult]) -> list[str]:
             if n == 0:
                 continue
             overhead = wall - evaluation
-            lines.append(f"| {result.spec.study_name} | {n} | {wall:.1f} | {evaluation:.1f} | "
-                         f"{1e3 * overhead / n:.2f} | {overhead / wall:.1%} |")
+            lines.append(
+                f"| {result.spec.study_name} | {n} | {wall:.1f} | {evaluation:.1f} | "
+                f"{1e3 * overhead / n:.2f} | {overhead / wall:.1%} |"
+            )
     return lines
-

@@ -176,9 +176,14 @@ def tunable_parameter(name: str) -> Parameter:
     """The parameter of a name that may be tuned; others raise ConfigError."""
     p = parameter(name)
     group = name.split(".")[0]
-    if (group not in TUNABLE_GROUPS and name not in TUNABLE_TOP) or p.size != 1 or p.kind in (
-        "bool",
-        "choice",
+    if (
+        (group not in TUNABLE_GROUPS and name not in TUNABLE_TOP)
+        or p.size != 1
+        or p.kind
+        in (
+            "bool",
+            "choice",
+        )
     ):
         raise ConfigError(
             name, "cannot be tuned: only a controller's scalar gains and eps can "
@@ -257,14 +262,17 @@ class TuneSpec:
     population: int = DEFAULT_POPULATION
 
     def __post_init__(self) -> None:
-        if not self.objectives or len(set(self.objectives)) != len(self.objectives) or any(
-            name not in OBJECTIVES for name in self.objectives
+        if (
+            not self.objectives
+            or len(set(self.objectives)) != len(self.objectives)
+            or any(name not in OBJECTIVES for name in self.objectives)
         ):
             raise ConfigError("--objectives", f"must be distinct names of {', '.join(OBJECTIVES)}, "
                                               f"got {','.join(self.objectives)!r}")  # fmt: skip
         if self.robust < 0:
-            raise ConfigError("--robust", f"must be 0 (nominal) or a number of plants, "
-                                          f"got {self.robust}")
+            raise ConfigError(
+                "--robust", f"must be 0 (nominal) or a number of plants, got {self.robust}"
+            )
         if self.robust_stat not in ROBUST_STATS:
             raise ConfigError("--robust-stat", f"must be one of {', '.join(ROBUST_STATS)}, "
                                                f"got {self.robust_stat!r}")  # fmt: skip
@@ -295,7 +303,7 @@ class TuneSpec:
         return np.broadcast_to(np.asarray(self.max_torque, dtype=float), len(RATED_TORQUE))
 
     def torque_bound_text(self) -> str:
-        """"the rated 97.6 / 186.4 / 89.4 N m", "150 N m" or "no bound"."""
+        """ "the rated 97.6 / 186.4 / 89.4 N m", "150 N m" or "no bound"."""
         if self.max_torque is None:
             return "no bound"
         if isinstance(self.max_torque, tuple):
@@ -314,8 +322,9 @@ class TuneSpec:
             "objectives": list(self.objectives),
             "robust": self.robust,
             "robust_stat": self.robust_stat,
-            "max_torque": (list(self.max_torque) if isinstance(self.max_torque, tuple)
-                           else self.max_torque),
+            "max_torque": (
+                list(self.max_torque) if isinstance(self.max_torque, tuple) else self.max_torque
+            ),
             "plant_seed": self.plant_seed,
             "population": self.population,
         }
@@ -328,8 +337,11 @@ class TuneSpec:
             objectives=tuple(data["objectives"]),
             robust=data["robust"],
             robust_stat=data["robust_stat"],
-            max_torque=(tuple(data["max_torque"]) if isinstance(data["max_torque"], list)
-                        else data["max_torque"]),
+            max_torque=(
+                tuple(data["max_torque"])
+                if isinstance(data["max_torque"], list)
+                else data["max_torque"]
+            ),
             plant_seed=data["plant_seed"],
             population=data["population"],
         )
@@ -385,6 +397,7 @@ def parse_max_torque(text: str) -> float | tuple[float, ...] | None:
 def run_objectives(rows: pd.DataFrame) -> np.ndarray:
     """Per run (row of `run_configs`): the columns of RUN_COLUMNS, i.e. each objective of
     OBJECTIVES and the peak torque of each joint."""
+
     def worst(name: str) -> np.ndarray:
         return rows[list(metric(name).columns)].to_numpy(dtype=float).max(axis=1)
 
@@ -410,7 +423,7 @@ def _score(spec: TuneSpec, per_run: np.ndarray, ok: np.ndarray, diverged_at: np.
         violations["diverged"] = 1.0 + float(np.mean(1.0 - reached / spec.base.duration))
         return Score(tuple(math.inf for _ in spec.objectives), violations, math.nan)
     violations["diverged"] = 0.0
-    peaks = per_run[:, len(OBJECTIVES):].max(axis=0)  # per joint, worst plant
+    peaks = per_run[:, len(OBJECTIVES) :].max(axis=0)  # per joint, worst plant
     bounds = spec.torque_bounds()
     if bounds is not None:
         # The joint furthest past its bound, relative to it: NSGA-II's way back in.
@@ -626,7 +639,7 @@ def tune(
             writing = writer.submit(_save, saved, backend, study.get_trials(deepcopy=False)[done:])
         done += len(batch)
         trials_run += len(batch)
-        front = _front([*front, *_records(study, study.get_trials(deepcopy=False)[-len(batch):])])
+        front = _front([*front, *_records(study, study.get_trials(deepcopy=False)[-len(batch) :])])
         if on_progress is not None:
             on_progress(_progress(spec, done, trials, front))
     if writing is not None:
@@ -773,13 +786,19 @@ def _open_saved(
     names = {summary.study_name for summary in journal.get_all_studies()}
     if spec.study_name in names:
         if not resume:
-            raise ConfigError("--resume", f"{storage} already holds study {spec.study_name}; "
-                                          "pass --resume to continue it, or choose another --out")
+            raise ConfigError(
+                "--resume",
+                f"{storage} already holds study {spec.study_name}; "
+                "pass --resume to continue it, or choose another --out",
+            )
         saved = optuna.load_study(study_name=spec.study_name, storage=journal)
         stored = saved.user_attrs.get("spec")
         if stored != spec.to_dict():
-            raise ConfigError("--resume", f"study {spec.study_name} in {storage} was made with "
-                                          f"other settings: {_difference(stored, spec.to_dict())}")
+            raise ConfigError(
+                "--resume",
+                f"study {spec.study_name} in {storage} was made with "
+                f"other settings: {_difference(stored, spec.to_dict())}",
+            )
         return saved, backend
     saved = optuna.create_study(study_name=spec.study_name, storage=journal,
                                 directions=["minimize"] * len(spec.objectives))  # fmt: skip
