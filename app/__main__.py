@@ -5,6 +5,7 @@ PUMA560 in a browser, and watch the arm.
     python -m app --port 8090
     python -m app --host 0.0.0.0   # a room: every device on the network can connect
     python -m app --law examples/ismc.py   # a user control law beside the built-ins
+    python -m app --host 0.0.0.0 --lecture # every tab follows the presenter's
 
 Serving a room keeps every limit of one machine (tabs served at once, run length and
 cost, upload size); each tab has its own settings, runs and uploads. Bad input exits
@@ -65,9 +66,20 @@ def room_banner(host: str, port: int) -> str | None:
     return "\n".join([rule, *lines, rule])
 
 
+def lecture_banner(presenter_url: str, own_port: int) -> str:
+    """What `--lecture` prints: the presenter's address (with its token) and where the
+    tabs of their own are served."""
+    return "\n".join([
+        f"Lecture: open {presenter_url} on the presenter's machine",
+        "  (this address drives every follower: keep it to yourself). Every other tab",
+        "  follows it, read only; \"Try it myself\" opens a tab of its own at port "
+        f"{own_port}.",
+    ])
+
+
 def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
          max_sessions: int = 32, autoplay: bool = True, idle_pause: float = 300.0,
-         law: list[str] | None = None) -> None:
+         law: list[str] | None = None, lecture: bool = False) -> None:
     """Start the dashboard and serve until interrupted.
 
     Args:
@@ -80,6 +92,9 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
         idle_pause: Seconds after which a playing tab nobody touched pauses (0: never).
         law: user law files to load (docs/laws.md), before the dashboard's modules are
             imported: they derive their controls from the tables when imported.
+        lecture: serve a lecture hall at `port` (`app.lecture`): the tab opened at the
+            presenter address printed at start drives, every other tab follows it read
+            only; "Try it myself" tabs are served at the next port.
 
     Raises:
         ConfigError: a value out of its range (the message names its flag), or a law file
@@ -98,10 +113,14 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
-                          autoplay=autoplay, idle_pause_s=idle_pause or None)
-    banner = room_banner(host, dashboard.port)
+                          autoplay=autoplay, idle_pause_s=idle_pause or None,
+                          lecture=lecture)
+    hall = dashboard.lecture
+    banner = room_banner(host, dashboard.port if hall is None else hall.port)
     if banner is not None:
         print(banner, flush=True)
+    if hall is not None:
+        print(lecture_banner(hall.presenter_url(), dashboard.port), flush=True)
     try:
         dashboard.server.sleep_forever()
     except KeyboardInterrupt:
@@ -123,6 +142,9 @@ def make_parser() -> argparse.ArgumentParser:
         help="animate the arm as soon as a tab's first runs are done")
     add("--idle-pause", type=float, default=300.0, metavar="SECONDS",
         help="a playing tab nobody touched pauses after this long (0: never)")
+    add("--lecture", action="store_true",
+        help="serve a lecture: the tab opened at the presenter address printed at start "
+        "drives, every other tab follows it read only (tabs of their own: next port)")
     add("--law", action="append", default=[], metavar="FILE",
         help="load a user control law from a Python file (docs/laws.md); repeat for more")
     parser.set_defaults(handler=calling(main))

@@ -27,6 +27,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import viser
 
+from app.lecture import LectureHall
 from app.panels import history
 from app.runtime import viser_compat
 from app.runtime.fair_share import Turns
@@ -72,12 +73,15 @@ class Dashboard:
         autoplay: new tabs start playing the arm when their first runs are done.
         idle_pause_s: a playing tab nobody touched for this long pauses (None: never).
         verbose: let viser print its banner.
+        lecture: serve a lecture hall (`app.lecture`) at `port`: one presenter's tab that
+            every other tab there follows; tabs of their own ("Try it myself") are then
+            served at the next port (`port` of this object).
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, *,
                  sim_threads: int | None = None, max_sessions: int = 32,
                  autoplay: bool = True, idle_pause_s: float | None = 300.0,
-                 verbose: bool = True):
+                 verbose: bool = True, lecture: bool = False):
         self.turns = Turns(sim_threads or os.cpu_count() or 1)
         # Threads only wait for turns: three per tab (one per controller).
         self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions,
@@ -95,10 +99,14 @@ class Dashboard:
         self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
         self._reclaim_due = False
         self._build_lock = threading.Lock()  # sessions are built one at a time
-        self.server = LocalViserServer(host=host, port=port, verbose=verbose)
-        self.server.gui.configure_theme(show_share_button=False, control_width="large",
-                                        brand_color=(112, 72, 232))
-        self.server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
+        hall_server = LocalViserServer(host=host, port=port, verbose=verbose) \
+            if lecture else None
+        own_port = port if hall_server is None or not port else hall_server.get_port() + 1
+        self.server = LocalViserServer(host=host, port=own_port, verbose=verbose)
+        for server in filter(None, (hall_server, self.server)):
+            server.gui.configure_theme(show_share_button=False, control_width="large",
+                                       brand_color=(112, 72, 232))
+            server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         # Load the kernel now, not on the first run; on a first start a child process
@@ -108,6 +116,9 @@ class Dashboard:
             log.info("%s: tabs opened now show their first results once it is done",
                      FIRST_START_TEXT)
         self._warm_up.result.add_done_callback(_log_warm_up)
+        self.lecture = None if hall_server is None else LectureHall(
+            hall_server, lambda client: self._new_session(client, None),
+            own_port=lambda: self.port, clock=self.clock)
 
     @property
     def port(self) -> int:
@@ -134,11 +145,7 @@ class Dashboard:
             # One tab is built at a time: built together, fifty tabs all wait for the
             # slowest; one by one, the first ones are served at once.
             with self._build_lock:
-                session = Session(client, self.pool, autoplay=self.autoplay,
-                                  kernel_ready=self._warm_up.done, turns=self.turns,
-                                  cache=self.cache, clock=self.clock,
-                                  background_pool=self.background_pool,
-                                  page_url=page_url, history_bytes=self.history_bytes)
+                session = self._new_session(client, page_url)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:
@@ -151,6 +158,13 @@ class Dashboard:
                 self.sessions[client.client_id] = session
         if not still_open:
             session.close()
+
+    def _new_session(self, client, page_url: str | None) -> Session:
+        """A session on the shared pools, cache and clock (under `_build_lock`)."""
+        return Session(client, self.pool, autoplay=self.autoplay,
+                       kernel_ready=self._warm_up.done, turns=self.turns, cache=self.cache,
+                       clock=self.clock, background_pool=self.background_pool,
+                       page_url=page_url, history_bytes=self.history_bytes)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -183,6 +197,8 @@ class Dashboard:
         for session in sessions:
             if session is not None:
                 session.close()
+        if self.lecture is not None:
+            self.lecture.close()
         self._warm_up.close()
         self.clock.close()
         self.server.stop()

@@ -5,6 +5,8 @@ its finished result (the moment the tab's status line counts one more run).
     python -m bench.load_clients --clients 50            # serves `python -m app` itself
     python -m bench.load_clients --clients 10 --heavy 2  # two tabs run 400,000-step horizons
     python -m bench.load_clients --url ws://127.0.0.1:8080 --clients 5
+    python -m bench.load_clients --clients 0 --followers 200   # a lecture (bench.followers)
+    python -m bench.load_clients --clients 20 --followers 180  # and tabs of their own
 
 Prints the median, 90th percentile and worst change-to-result latency (for the tabs with
 small settings and, with `--heavy`, for the heavy ones), the time from connecting to the
@@ -71,17 +73,31 @@ class Tab:
         self._status_uuid: str | None = None
 
     @classmethod
-    async def open(cls, url: str, *, timeout: float = 120.0) -> Tab:
-        """Connect, and wait until the first runs are shown."""
+    async def open(cls, url: str, *, timeout: float = 120.0,
+                   needs: tuple[str, ...] = (GAIN,)) -> Tab:
+        """Connect, and wait until the first runs are shown and the widgets labelled
+        `needs` have arrived: the tab is open once it shows a result and can be driven.
+
+        The status line alone does not say so. viser serializes a queued message when it
+        leaves, and a widget's creation message holds the widget's live props: a tab whose
+        first run came from the cache while its construction was still queued receives a
+        status line that says "done" in the first window of messages, and the controls in
+        the windows after it (128 messages a window). Driving it then found no g0 slider.
+        """
         started = time.perf_counter()
         tab = cls(await ViserClient.connect(url, timeout=timeout))
+
+        def opened() -> bool:
+            status = tab.status
+            return status is not None and status.runs >= 1 and all(map(tab.has, needs))
+
         try:
-            await tab.client.wait_for(lambda: tab.status is not None and tab.status.runs >= 1,
-                                      timeout)
+            await tab.client.wait_for(opened, timeout)
         except BaseException:
             await tab.client.drop()
             raise
-        tab.first_result_s = tab.status.received_at - started
+        arrivals = (tab.status.received_at, *(tab.widget(label).changed_at for label in needs))
+        tab.first_result_s = max(arrivals) - started
         return tab
 
     @property
@@ -98,6 +114,10 @@ class Tab:
 
     def widget(self, label: str) -> Widget:
         return self.client.find(label)
+
+    def has(self, label: str) -> bool:
+        """Whether a widget labelled `label` has arrived."""
+        return any(widget.label == label for widget in self.client.widgets.values())
 
     async def set(self, label: str, value) -> None:
         """Change a widget by its label, without waiting for anything."""
@@ -285,11 +305,12 @@ def rss_bytes(pid: int | str = "self", field: str = "VmRSS") -> int:
 
 @contextlib.contextmanager
 def serve(*, max_sessions: int, sim_threads: int | None, autoplay: bool,
-          timeout: float = 180.0) -> Iterator[tuple[str, int]]:
-    """Run `python -m app` on a free loopback port; yield its websocket URL and pid."""
+          timeout: float = 180.0, lecture: bool = False) -> Iterator[tuple[object, int]]:
+    """Run `python -m app` on a free loopback port; yield its websocket URL (with
+    `lecture`, its `bench.followers.LectureUrls`) and pid."""
     command = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", "0",
                "--max-sessions", str(max_sessions),
-               "--autoplay" if autoplay else "--no-autoplay"]
+               "--autoplay" if autoplay else "--no-autoplay"] + (["--lecture"] * lecture)
     if sim_threads:
         command += ["--sim-threads", str(sim_threads)]
     log_path = Path(tempfile.gettempdir()) / f"load_clients_server_{os.getpid()}.log"
@@ -297,7 +318,11 @@ def serve(*, max_sessions: int, sim_threads: int | None, autoplay: bool,
         server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=log, text=True,
                                   cwd=Path(__file__).resolve().parent.parent)
         try:
-            yield served_url(server, timeout), server.pid
+            if lecture:
+                from .followers import served_lecture
+                yield served_lecture(server, timeout), server.pid
+            else:
+                yield served_url(server, timeout), server.pid
         finally:
             stop(server)
             print(f"server log: {log_path}", file=sys.stderr)
@@ -340,7 +365,7 @@ def _wait_for_url(server: subprocess.Popen, timeout: float) -> str:
 
 def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = None,
          sim_threads: int | None = None, autoplay: bool = True, timeout: float = 600.0,
-         json_path: Path | None = None) -> None:
+         json_path: Path | None = None, followers: int = 0, every: float = 3.0) -> None:
     """Drive `clients` concurrent tabs and print the latencies and the server's memory.
 
     Args:
@@ -352,7 +377,17 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
         autoplay: Let the tabs it serves animate the arm, as browser tabs do.
         timeout: Seconds any one wait may take.
         json_path: Also write the figures here.
+        followers: Tabs following a presenter (`python -m app --lecture`,
+            `bench.followers`); the `clients` tabs are then tabs of their own beside them.
+        every: Seconds between the presenter's g0 changes (with `followers`).
     """
+    if followers:
+        if url is not None:
+            raise ConfigError("--url", "a lecture is served by the bench itself (--followers)")
+        return lecture_main(followers, clients, changes=changes, sim_threads=sim_threads,
+                            every_s=every, timeout=timeout, json_path=json_path)
+    if clients < 1:
+        raise ConfigError("--clients", "must be >= 1 without --followers, got 0")
     if url is not None and not re.match(r"wss?://(127\.0\.0\.1|localhost)[:/]", url):
         raise ConfigError("--url", f"only loopback servers: ws://127.0.0.1:PORT, got {url}")
     with contextlib.ExitStack() as stack:
@@ -381,10 +416,49 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
         json_path.write_text(json.dumps(report.summary(), indent=2))
 
 
+def lecture_main(followers: int, clients: int, *, changes: int, sim_threads: int | None,
+                 every_s: float, timeout: float, json_path: Path | None) -> None:
+    """`main` with `--followers`: a lecture of `followers` followers and `clients` tabs
+    of their own, on a server started here."""
+    from .followers import describe, followers_summary, run_lecture
+
+    with serve(max_sessions=max(1, clients), sim_threads=sim_threads, autoplay=True,
+               lecture=True) as (urls, pid):
+        idle = rss_bytes(pid)
+        cpu_before = cpu_seconds(pid), cpu_seconds()
+        started = time.perf_counter()
+        reports, own, presenter = asyncio.run(run_lecture(
+            urls, followers, clients, changes=max(1, changes), every_s=every_s,
+            timeout=timeout, rss=lambda: rss_bytes(pid)))
+        wall = time.perf_counter() - started
+        server_cpu, clients_cpu = cpu_seconds(pid) - cpu_before[0], cpu_seconds() - cpu_before[1]
+        peak = rss_bytes(pid, "VmHWM")
+    load = LoadReport(clients, max(1, changes), own, wall, idle, peak, None, server_cpu,
+                      clients_cpu)
+    summary = load.summary()
+    mib = 1024 * 1024
+    summary["followers"] = followers_summary(
+        reports, presenter, server_cpu_s=server_cpu, tabs=followers + clients + 1,
+        rss_mib={"idle": round(idle / mib, 1), "peak": round(peak / mib, 1)})
+    if clients:
+        print(load.describe())
+    print(describe(summary["followers"]))
+    print(f"  CPU time: server {server_cpu:.1f} s, these clients {clients_cpu:.1f} s, over "
+          f"{wall:.1f} s on {os.cpu_count()} cores")
+    if json_path is not None:
+        json_path.write_text(json.dumps(summary, indent=2))
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.load_clients", __doc__)
     add = parser.add_argument
-    add("--clients", type=bounded(int, 1), default=50, metavar="N", help="tabs opened at once")
+    add("--clients", type=bounded(int, 0), default=50, metavar="N", help="tabs opened at once "
+        "(with --followers: tabs of their own beside the lecture; 0: none)")
+    add("--followers", type=bounded(int, 0), default=0, metavar="N",
+        help="tabs following a presenter who changes g0 every few seconds "
+        "(python -m app --lecture)")
+    add("--every", type=bounded(float, 0), default=3.0, metavar="SECONDS",
+        help="seconds between the presenter's g0 changes (with --followers)")
     add("--changes", type=bounded(int, 0), default=3, metavar="N",
         help="g0 changes per tab, each waited for before the next")
     add("--heavy", type=bounded(int, 0), default=0, metavar="N",

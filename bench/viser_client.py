@@ -12,13 +12,17 @@ It speaks viser's wire protocol (viser 1.1, `viser/infra/_infra.py`,
   then raw binary buffers (meshes, plot data), which this client skips.
 
 It keeps what a test reads: the GUI widgets by uuid (message type, label, value, props),
-notifications, the theme, and when each widget last changed.
+notifications, the theme, the scripts the server asked it to run, and when each widget
+last changed. It runs no script, but one: given a `page_url`, it answers the dashboard's
+read of the page's address (`app.sharing.page_link.read_page_url`) as a tab at that
+address would.
 """
 
 from __future__ import annotations
 
 import asyncio
 import math
+import re
 import time
 import uuid as uuid_module
 from collections.abc import Callable
@@ -30,6 +34,8 @@ import viser
 import websockets
 import zstandard
 
+# The script `app.sharing.page_link.read_page_url` sends, and the key it looks for.
+ADDRESS_READ = re.compile(r'const key="([^"]+)";.*location\.href', re.S)
 UPLOAD_CHUNK_BYTES = 512 * 1024  # what the browser's upload button sends per part
 
 CAMERA = {
@@ -85,8 +91,10 @@ class ViserClient:
     that loop (in `wait_for` predicates, or between awaits).
     """
 
-    def __init__(self, websocket):
+    def __init__(self, websocket, page_url: str | None = None):
         self._websocket = websocket
+        self.page_url = page_url
+        self.scripts: list[str] = []  # the source of every RunJavascriptMessage, in order
         self.widgets: dict[str, Widget] = {}
         self.notifications: list[Notification] = []
         self.theme: dict[str, Any] | None = None
@@ -101,12 +109,14 @@ class ViserClient:
         self._receiver = asyncio.create_task(self._receive())
 
     @classmethod
-    async def connect(cls, url: str, *, timeout: float = 30.0) -> ViserClient:
-        """Open a connection and announce the camera, as a browser tab does."""
+    async def connect(cls, url: str, *, timeout: float = 30.0,
+                      page_url: str | None = None) -> ViserClient:
+        """Open a connection and announce the camera, as a browser tab does; `page_url`:
+        the address the tab says it shows (None: it tells none)."""
         websocket = await asyncio.wait_for(websockets.connect(
             url, subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")],
             max_size=None, compression=None, open_timeout=timeout), timeout)
-        client = cls(websocket)
+        client = cls(websocket, page_url) if page_url is not None else cls(websocket)
         await client.send(CAMERA)
         return client
 
@@ -229,7 +239,20 @@ class ViserClient:
             self.theme = message
         elif kind == "ShareUrlUpdated":
             self.share_urls.append(message["share_url"])
+        elif kind == "RunJavascriptMessage":
+            self.scripts.append(message["source"])
+            self._answer_address_read(message["source"])
         return None
+
+    def _answer_address_read(self, source: str) -> None:
+        """The page-address read's script: its marker entry becomes `page_url`."""
+        read = ADDRESS_READ.match(source)
+        if read is None or self.page_url is None:
+            return
+        key = read.group(1)
+        for name, value in list(self.local_storage.items()):
+            if name.endswith(key) and value == key:
+                self.local_storage[name] = self.page_url
 
     def _local_storage(self, kind: str, message: dict[str, Any]) -> dict[str, Any] | None:
         if kind == "LocalStorageSetItemMessage":

@@ -371,9 +371,20 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
 
 
 def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
-        dashboard, spy):
+        dashboard, spy, monkeypatch):
     # The tabs' own runs, not the Paper tab's background runs of the other case.
     nominal = HEAVY.case
+
+    submitted: list[tuple[str, float]] = []  # (controller, g0) of each run, as submitted
+    submit = dashboard.pool.submit
+
+    def recording_submit(fn, *args, **kwargs):
+        config = args[3]  # run_in_turns(turns, priority, simulate, config, ...)
+        if config.case == nominal:
+            submitted.append((config.controller, config.antsmc.g0))
+        return submit(fn, *args, **kwargs)
+
+    monkeypatch.setattr(dashboard.pool, "submit", recording_submit)
 
     async def scenario():
         heavy, heavy_session = await open_tab(dashboard)
@@ -421,8 +432,13 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         assert heavy_session.results["antsmc"].config.antsmc.g0 == 24.0
         assert small_session.results["antsmc"].config.antsmc.g0 == 23.0
         assert small_result < min(c.ended for c in heavy_b)
-        assert max(c.started for c in spy.of(antsmc__g0=23.0, case=nominal)) <= min(
-            c.started for c in heavy_b) + 0.25
+        # Handed to the pool (its threads FIFO) before the heavy tab's new run: the order
+        # of submission, not of the threads' first steps, which the OS may swap (seen: a
+        # small run's thread first ran 0.35 s after a heavy one's, at load 10).
+        # (the tabs' own controllers: the Paper tab runs the rivals in the background)
+        small_runs_b = [(name, 23.0) for name in small_session.results]
+        heavy_runs_b = [(name, 24.0) for name in heavy_session.results]
+        assert max(map(submitted.index, small_runs_b)) < min(map(submitted.index, heavy_runs_b))
         FIGURES["fairness"] = {
             "heavy_run_s": heavy_s, "small_alone_s": alone,
             "small_behind_a_heavy_run_s": waited,

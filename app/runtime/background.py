@@ -191,12 +191,17 @@ class JobRunner(MailboxThread[Job]):
     Args:
         name: the thread's name.
         on_error: called (on the runner's thread) with the exception of a failed job.
+        before_job: called with the job's `stopped` check before each job starts, and
+            may wait (`app.runtime.fair_share.Turns.wait_quiet`: for the tabs'
+            interactive work); a job stopped meanwhile does not start.
     """
 
-    def __init__(self, name: str, on_error: Callable[[BaseException], None] | None = None):
+    def __init__(self, name: str, on_error: Callable[[BaseException], None] | None = None,
+                 before_job: Callable[[Callable[[], bool]], None] | None = None):
         super().__init__(name)
         self._generation = 0  # bumped by every start and cancel: a job sees it change
         self._on_error = on_error
+        self._before_job = before_job
         self._start_thread()
 
     def start(self, job: Job) -> None:
@@ -224,7 +229,10 @@ class JobRunner(MailboxThread[Job]):
                 return self._closed or self._generation != generation
 
             try:
-                job(stopped)
+                if self._before_job is not None:
+                    self._before_job(stopped)
+                if not stopped():
+                    job(stopped)
             except Exception as error:  # the runner outlives a failed job
                 log.exception("background job failed")
                 if self._on_error is not None and not stopped():

@@ -11,14 +11,26 @@ run's chunk is done and others wait, it hands its slot on and queues again. Who 
    answered in the order they asked, not all slowed down together.
 Chunks are 4096 RK4 steps (a few ms), so a freed core is taken within one chunk.
 
-Threads: any pool thread may call `checkpoint` and `leave`; `_cond` guards the state.
+Turns order the kernel's chunks; the Python around them (a result's charts, claims and
+history) shares one interpreter lock with every tab. So a tab's interactive work, from
+its run's start to its result shown (`interactive_work`), also holds back the panels'
+background jobs: each starts once no tab has interactive work left (`wait_quiet`). A
+change then waits for the other tabs' changes only, never for the background work of
+the room, however many tabs sit watching.
+
+Threads: any pool thread may call `checkpoint` and `leave`; `_lock` guards the state. A
+waiting run sleeps on its own ticket's condition (on that lock), and a freed slot wakes
+only the run it is granted to: with one condition for all, every grant woke every waiting
+run (150 of them under 50 tabs), and those wake-ups were the server's largest Python cost
+(docs/performance.md, "Where a tab's cost goes").
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 INTERACTIVE, BACKGROUND = 0, 1
@@ -31,6 +43,7 @@ class Ticket:
 
     priority: int
     order: int  # when the run started
+    wake: threading.Condition = field(repr=False)  # on the turns' lock: its grant only
     chunks: int = 0  # chunks run so far
     holding: bool = False
     granted: bool = field(default=False, repr=False)
@@ -47,14 +60,16 @@ class Turns:
     def __init__(self, slots: int, *, quantum_chunks: int = 25):
         self.slots = max(1, slots)
         self.quantum_chunks = quantum_chunks
-        self._cond = threading.Condition()
+        self._lock = threading.Lock()
+        self._quiet = threading.Condition(self._lock)  # no interactive work left
+        self._interactive = 0  # tabs' interactive work in progress
         self._free = self.slots
         self._waiting: list[Ticket] = []
         self._order = itertools.count()
 
     def ticket(self, priority: int = INTERACTIVE) -> Ticket:
-        with self._cond:
-            return Ticket(priority, next(self._order))
+        with self._lock:
+            return Ticket(priority, next(self._order), threading.Condition(self._lock))
 
     def checkpoint(self, ticket: Ticket, stop: Callable[[], bool]) -> bool:
         """Between chunks: keep the slot if nobody waits, else queue for the next turn.
@@ -62,7 +77,7 @@ class Turns:
         Returns:
             True if `stop()` said the run should stop (then it holds no slot).
         """
-        with self._cond:
+        with self._lock:
             if ticket.holding:
                 ticket.chunks += 1
                 if not self._waiting:
@@ -74,7 +89,7 @@ class Turns:
                 if stop():
                     self._waiting.remove(ticket)
                     return True
-                self._cond.wait(POLL_S)
+                ticket.wake.wait(POLL_S)
             ticket.granted, ticket.holding = False, True
         if stop():
             self.leave(ticket)
@@ -83,22 +98,48 @@ class Turns:
 
     def leave(self, ticket: Ticket) -> None:
         """The run is over: give back its slot, if it holds one."""
-        with self._cond:
+        with self._lock:
             if ticket in self._waiting:
                 self._waiting.remove(ticket)
             if ticket.holding:
                 self._release(ticket)
                 self._grant()
 
+    @contextlib.contextmanager
+    def interactive_work(self) -> Iterator[None]:
+        """A tab's interactive work, its run and the showing of its result: background
+        jobs wait for the end of all of it (`wait_quiet`)."""
+        with self._lock:
+            self._interactive += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._interactive -= 1
+                if not self._interactive:
+                    self._quiet.notify_all()
+
+    def wait_quiet(self, stop: Callable[[], bool]) -> None:
+        """Block until no tab has interactive work in progress, or `stop()` says so."""
+        with self._lock:
+            while self._interactive and not stop():
+                self._quiet.wait(POLL_S)
+
+    @property
+    def interactive(self) -> int:
+        """Tabs' interactive work in progress (`interactive_work`)."""
+        with self._lock:
+            return self._interactive
+
     @property
     def waiting(self) -> int:
-        with self._cond:
+        with self._lock:
             return len(self._waiting)
 
     @property
     def busy(self) -> int:
         """Slots held right now."""
-        with self._cond:
+        with self._lock:
             return self.slots - self._free
 
     def _rank(self, ticket: Ticket) -> tuple[int, bool, int]:
@@ -114,7 +155,7 @@ class Turns:
             self._waiting.remove(chosen)
             chosen.granted = True
             self._free -= 1
-        self._cond.notify_all()
+            chosen.wake.notify()
 
 
 def run_in_turns(turns: Turns, priority: int, simulate: Callable, config, progress,

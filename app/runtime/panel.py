@@ -79,7 +79,8 @@ class BackgroundPanel:
         self._context = context
         self._pool, self._turns = context.pool, context.turns
         self._current_config = context.current_config
-        self._runner = JobRunner(job_name, on_error=on_error)
+        # A job starts once no tab has interactive work left (its run, its result shown).
+        self._runner = JobRunner(job_name, on_error=on_error, before_job=self._turns.wait_quiet)
 
     @property
     def busy(self) -> bool:

@@ -11,6 +11,12 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
 - `ViserUrdf._joint_frames`, `_joint_map_values` and `_urdf`: `drawn_joints`.
 - A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
   (presenter mode's CSS lays its checkboxes out by it).
+- `ViserServer._websock_server` (its `_handle_incoming_message`, the one dispatch of every
+  message a tab sends to the server-wide GUI and scene) and
+  `viser._messages.SetCameraPositionMessage` / `SetCameraLookAtMessage`: the lecture hall
+  (`app.lecture`) drives every tab's server-wide GUI from its presenters' tabs only
+  (`gate_incoming`), sends its script to all of them (`broadcast_connection`) and moves
+  their cameras together (`broadcast_camera`).
 
 The lost wake-up. `AsyncMessageBuffer.push` runs on whichever thread queues a message
 (our worker, playback and callback threads) and calls `self.message_event.set()` on an
@@ -162,3 +168,35 @@ def drawn_joints(viser_urdf) -> DrawnJoints:
 def element_id(handle) -> str:
     """The id viser gives a GUI input's element in the page (a checkbox's `<input>`)."""
     return handle._impl.uuid
+
+
+def broadcast_connection(server):
+    """What `run_script` queues to when a script is for every tab of `server`: its
+    broadcast (`ViserServer._websock_server`, whose buffer keeps the message for tabs
+    that connect later)."""
+    return server._websock_server
+
+
+def gate_incoming(server, allowed: typing.Callable[[int, object], bool]) -> None:
+    """Hand the server-wide GUI and scene of `server` only the messages `allowed(client_id,
+    message)` passes; the others are dropped before viser reads them. A tab's own
+    (`client.gui`, its camera, its local storage) are dispatched apart and never gated."""
+    websock = server._websock_server
+    dispatch = websock._handle_incoming_message
+
+    async def gated(client_id: int, message) -> None:
+        if allowed(client_id, message):
+            await dispatch(client_id, message)
+
+    websock._handle_incoming_message = gated
+
+
+def broadcast_camera(server, position: tuple[float, float, float],
+                     look_at: tuple[float, float, float]) -> None:
+    """Move the camera of every tab of `server` (and of tabs that connect later, which
+    replay the broadcast), and make it the pose their "Reset View" returns to."""
+    server.initial_camera.position = position
+    server.initial_camera.look_at = look_at
+    websock = server._websock_server
+    websock.queue_message(viser_messages.SetCameraPositionMessage(tuple(position)))
+    websock.queue_message(viser_messages.SetCameraLookAtMessage(tuple(look_at)))

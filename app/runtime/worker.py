@@ -22,6 +22,7 @@ never delays the latest settings by more than one chunk of steps.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import time
@@ -176,12 +177,20 @@ class SimulationWorker(MailboxThread[_Request]):
     def _loop(self) -> None:
         while (run := self._take_request()) is not None:
             try:
-                self._execute(run)
+                with self._work():
+                    self._execute(run)
             except Exception as error:  # the worker outlives any failed run
                 log.exception("simulation run %d failed", run.index)
                 self._report(self._on_error, error)
             finally:
                 self._done()
+
+    def _work(self) -> contextlib.AbstractContextManager:
+        """An interactive worker's run and result count as interactive work: the panels'
+        background jobs start after it (`app.runtime.fair_share.Turns.wait_quiet`)."""
+        if self._priority == INTERACTIVE:
+            return self._turns.interactive_work()
+        return contextlib.nullcontext()
 
     def _execute(self, run: _Run) -> None:
         configs = {name: run.config.with_values({"controller": name})

@@ -35,29 +35,39 @@ def envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
         Array (2 B,): for each bucket its two extremes, earlier one first (both equal
         for a one-sample bucket); NaN for a bucket without finite samples.
     """
+    return envelope_columns(t, np.asarray(y, dtype=float)[:, None], edges)[:, 0]
+
+
+def envelope_columns(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """`envelope` of every column of `y` (N, K) at once: (2 B, K). The buckets are
+    found once for all columns (the run history keeps six series of three joints for
+    every run, `app.views.kept_runs`)."""
     t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    n_buckets = len(edges) - 1
-    out = np.full((n_buckets, 2), np.nan)
+    n_buckets, columns = len(edges) - 1, y.shape[1]
+    out = np.full((n_buckets, 2, columns), np.nan)
     bounds = np.searchsorted(t, edges, side="left")
     bounds[-1] = np.searchsorted(t, edges[-1], side="right")
     filled = np.diff(bounds) > 0
     if not filled.any():
-        return out.ravel()
-    starts = bounds[:-1][filled]
-    y = y[starts[0] : bounds[-1]]
-    starts = starts - starts[0]
-    # Consecutive filled buckets tile y exactly: empty buckets between them hold nothing.
-    low = np.fmin.reduceat(y, starts)
-    high = np.fmax.reduceat(y, starts)
-    bucket = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(y))))
-    index = np.arange(len(y))
-    first_low = np.minimum.reduceat(np.where(y == low[bucket], index, len(y)), starts)
-    first_high = np.minimum.reduceat(np.where(y == high[bucket], index, len(y)), starts)
-    low_first = first_low <= first_high
-    out[filled] = np.where(low_first[:, None], np.column_stack([low, high]),
-                           np.column_stack([high, low]))
-    return out.ravel()
+        return out.reshape(2 * n_buckets, columns)
+    first, stop = bounds[:-1][filled][0], bounds[-1]
+    starts = bounds[:-1][filled] - first
+    # Consecutive filled buckets tile the samples exactly: empty buckets between them
+    # hold nothing.
+    bucket = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, stop - first)))
+    index = np.arange(stop - first)
+    for j in range(columns):
+        column = np.ascontiguousarray(y[first:stop, j], dtype=float)
+        low = np.fmin.reduceat(column, starts)
+        high = np.fmax.reduceat(column, starts)
+        first_low = np.minimum.reduceat(np.where(column == low[bucket], index, len(index)),
+                                        starts)
+        first_high = np.minimum.reduceat(np.where(column == high[bucket], index, len(index)),
+                                         starts)
+        low_first = first_low <= first_high
+        out[filled, 0, j] = np.where(low_first, low, high)
+        out[filled, 1, j] = np.where(low_first, high, low)
+    return out.reshape(2 * n_buckets, columns)
 
 
 def upper_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import sims
-from app.views.envelope import bucket_times, envelope, time_edges
+from app.views.envelope import bucket_times, envelope_columns, time_edges
 from sims import SimulationConfig, SimulationResult
 from sims.metrics import Metrics
 
@@ -69,6 +69,13 @@ _KEPT: dict[tuple[int, float, int], KeptResult] = {}
 _KEPT_LOCK = threading.Lock()
 
 
+def kept_form(result: SimulationResult, buckets: tuple[float, int]) -> KeptResult | None:
+    """The kept form of a live result on `buckets` (duration, samples), if it was made
+    (`keep`): the charts of a run the history kept read their series from it."""
+    with _KEPT_LOCK:
+        return _KEPT.get((id(result), *buckets))
+
+
 def _kept_once(result: SimulationResult, buckets: tuple[float, int], edges: np.ndarray,
                times: np.ndarray) -> KeptResult:
     key = (id(result), *buckets)
@@ -88,8 +95,7 @@ def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> Kep
     def decimated(values: np.ndarray | None) -> np.ndarray | None:
         if values is None:
             return None
-        return np.column_stack([envelope(result.time, values[:, j], edges)
-                                for j in range(values.shape[1])])
+        return envelope_columns(result.time, values, edges)
 
     series = {name: decimated(getattr(result, name)) for name in SERIES}
     return KeptResult(result.config, result.status, result.diverged_at, result.metrics,

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from app.views.envelope import bucket_times, envelope, time_edges, upper_envelope
+from app.views.kept_runs import kept_form
 from sims import CONTROLLERS, SimulationResult
 from sims.controllers import COLOURS, PROPOSED, TABLE
 from sims.joints import SUBSCRIPTS
@@ -134,11 +135,16 @@ def chart_data(
     longest = max(results.values(), key=lambda r: len(r.time))
     edges = time_edges(longest.config.duration, len(longest.time))
 
+    buckets = (longest.config.duration, len(longest.time))
+
     def decimated(result: SimulationResult, what: str, values: np.ndarray) -> np.ndarray:
         def compute() -> np.ndarray:
             column = values[:, joint]
             if log:
                 return log_magnitude(upper_envelope(result.time, np.abs(column), edges))
+            kept = kept_form(result, buckets)  # the same envelope, on the same buckets
+            if kept is not None:
+                return (kept.q_des if what == "desired" else quantity.read(kept))[:, joint]
             return envelope(result.time, column, edges)
 
         return _remembered(result, (what, joint, log, len(edges), edges[-1]), compute)
