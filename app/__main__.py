@@ -42,8 +42,10 @@ def local_addresses(host: str) -> list[str]:
     found = []
     for addresses in psutil.net_if_addrs().values():
         for address in addresses:
-            if address.family == socket.AF_INET and \
-                    not ipaddress.ip_address(address.address).is_loopback:
+            if (
+                address.family == socket.AF_INET
+                and not ipaddress.ip_address(address.address).is_loopback
+            ):
                 found.append(address.address)
     return sorted(set(found))
 
@@ -69,17 +71,25 @@ def room_banner(host: str, port: int) -> str | None:
 def lecture_banner(presenter_url: str, own_port: int) -> str:
     """What `--lecture` prints: the presenter's address (with its token) and where the
     tabs of their own are served."""
-    return "\n".join([
-        f"Lecture: open {presenter_url} on the presenter's machine",
-        "  (this address drives every follower: keep it to yourself). Every other tab",
-        "  follows it, read only; \"Try it myself\" opens a tab of its own at port "
-        f"{own_port}.",
-    ])
+    return "\n".join(
+        [
+            f"Lecture: open {presenter_url} on the presenter's machine",
+            "  (this address drives every follower: keep it to yourself). Every other tab",
+            f'  follows it, read only; "Try it myself" opens a tab of its own at port {own_port}.',
+        ]
+    )
 
 
-def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = None,
-         max_sessions: int = 32, autoplay: bool = True, idle_pause: float = 300.0,
-         law: list[str] | None = None, lecture: bool = False) -> None:
+def main(
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    sim_threads: int | None = None,
+    max_sessions: int = 32,
+    autoplay: bool = True,
+    idle_pause: float = 300.0,
+    law: list[str] | None = None,
+    lecture: bool = False,
+) -> None:
     """Start the dashboard and serve until interrupted.
 
     Args:
@@ -112,9 +122,15 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
     from app.server import Dashboard  # after the laws
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    dashboard = Dashboard(host, port, sim_threads=sim_threads, max_sessions=max_sessions,
-                          autoplay=autoplay, idle_pause_s=idle_pause or None,
-                          lecture=lecture)
+    dashboard = Dashboard(
+        host,
+        port,
+        sim_threads=sim_threads,
+        max_sessions=max_sessions,
+        autoplay=autoplay,
+        idle_pause_s=idle_pause or None,
+        lecture=lecture,
+    )
     hall = dashboard.lecture
     banner = room_banner(host, dashboard.port if hall is None else hall.port)
     if banner is not None:
@@ -132,21 +148,45 @@ def main(host: str = "127.0.0.1", port: int = 8080, sim_threads: int | None = No
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m app", __doc__)
     add = parser.add_argument
-    add("--host", default="127.0.0.1", help="interface to bind; 0.0.0.0 serves a room (every "
-        "device on the network)")
+    add(
+        "--host",
+        default="127.0.0.1",
+        help="interface to bind; 0.0.0.0 serves a room (every device on the network)",
+    )
     add("--port", type=int, default=8080, help="TCP port (0: any free port)")
-    add("--sim-threads", type=int, metavar="N", help="simulation chunks run at once for all "
-        "tabs (default: the cores)")
+    add(
+        "--sim-threads",
+        type=int,
+        metavar="N",
+        help="simulation chunks run at once for all tabs (default: the cores)",
+    )
     add("--max-sessions", type=int, default=32, metavar="N", help="browser tabs served at once")
-    add("--autoplay", action=argparse.BooleanOptionalAction, default=True,
-        help="animate the arm as soon as a tab's first runs are done")
-    add("--idle-pause", type=float, default=300.0, metavar="SECONDS",
-        help="a playing tab nobody touched pauses after this long (0: never)")
-    add("--lecture", action="store_true",
+    add(
+        "--autoplay",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="animate the arm as soon as a tab's first runs are done",
+    )
+    add(
+        "--idle-pause",
+        type=float,
+        default=300.0,
+        metavar="SECONDS",
+        help="a playing tab nobody touched pauses after this long (0: never)",
+    )
+    add(
+        "--lecture",
+        action="store_true",
         help="serve a lecture: the tab opened at the presenter address printed at start "
-        "drives, every other tab follows it read only (tabs of their own: next port)")
-    add("--law", action="append", default=[], metavar="FILE",
-        help="load a user control law from a Python file (docs/laws.md); repeat for more")
+        "drives, every other tab follows it read only (tabs of their own: next port)",
+    )
+    add(
+        "--law",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="load a user control law from a Python file (docs/laws.md); repeat for more",
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

@@ -47,9 +47,11 @@ TOKEN_KEY = "presenter"  # the query key of the presenter's address
 HALL_CLIENT_ID = -1  # the hall's session is nobody's tab
 KEEP_AWAKE_S = 30.0  # a watched hall never pauses for want of a click (`Clock.idle_pause_s`)
 TRY_LABEL = "Try it myself"
-FOLLOWER_NOTE = ('<div id="lecture-note" style="margin:0 0.75em;font-size:0.875rem">'
-                 "<b>Following the presenter</b>: what they show, read only. "
-                 f"<i>{TRY_LABEL}</i> opens a tab of your own with these settings.</div>")
+FOLLOWER_NOTE = (
+    '<div id="lecture-note" style="margin:0 0.75em;font-size:0.875rem">'
+    "<b>Following the presenter</b>: what they show, read only. "
+    f"<i>{TRY_LABEL}</i> opens a tab of your own with these settings.</div>"
+)
 # Every control of the hall is inert in a follower's page but the plot panel's tabs and
 # *Try it myself* (`{try_id}`): the server drops their changes anyway, and a control that
 # moved under the pointer would show what is not in force.
@@ -123,8 +125,9 @@ class HallClient:
 
     client_id = HALL_CLIENT_ID
 
-    def __init__(self, server: viser.ViserServer,
-                 presenters: Callable[[], list[viser.ClientHandle]]):
+    def __init__(
+        self, server: viser.ViserServer, presenters: Callable[[], list[viser.ClientHandle]]
+    ):
         self._server = server
         self._presenters = presenters
         self.gui = server.gui
@@ -161,8 +164,15 @@ class LectureHall:
         token: the presenter token (default: a fresh random one).
     """
 
-    def __init__(self, server: viser.ViserServer, build: Callable[[object], object], *,
-                 own_port: Callable[[], int], clock: Clock, token: str | None = None):
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        build: Callable[[object], object],
+        *,
+        own_port: Callable[[], int],
+        clock: Clock,
+        token: str | None = None,
+    ):
         self.server = server
         self.token = token or secrets.token_urlsafe(16)
         self._own_port = own_port
@@ -174,9 +184,12 @@ class LectureHall:
         gui = server.gui
         # Before the session's widgets: first in the right panel.
         self._note = gui.add_html(FOLLOWER_NOTE, order=-2.0)
-        self.try_button = gui.add_button(TRY_LABEL, order=-1.0, color="violet",
-                                         hint="Leave the lecture: a tab of your own that "
-                                              "starts from the settings shown now.")
+        self.try_button = gui.add_button(
+            TRY_LABEL,
+            order=-1.0,
+            color="violet",
+            hint="Leave the lecture: a tab of your own that starts from the settings shown now.",
+        )
         self.try_button.on_click(self._try_it_myself)
         try_id = viser_compat.element_id(self.try_button)
         self._presenter_css = PRESENTER_CSS.format(try_id=try_id)
@@ -205,8 +218,9 @@ class LectureHall:
         with self._lock:
             if client_id in self._presenters:
                 return True
-        return isinstance(message, viser_messages.GuiUpdateMessage) and \
-            message.uuid == viser_compat.element_id(self.try_button)
+        return isinstance(
+            message, viser_messages.GuiUpdateMessage
+        ) and message.uuid == viser_compat.element_id(self.try_button)
 
     def _connect(self, client: viser.ClientHandle) -> None:
         token = presenter_token(read_page_url(client))
@@ -236,7 +250,8 @@ class LectureHall:
         viser_compat.run_script(
             event.client,
             "location.href=location.protocol+'//'+location.hostname+"
-            f"':{self._own_port()}/?'+{json.dumps(query)};")
+            f"':{self._own_port()}/?'+{json.dumps(query)};",
+        )
 
     def _keep_awake(self) -> None:
         """The clock's thread: a hall with tabs is watched, not abandoned."""

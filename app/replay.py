@@ -61,31 +61,35 @@ def scene_html(result: SimulationResult) -> str:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         server.scene.configure_default_lights(cast_shadow=False)
-        server.scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy",
-                              shadow_opacity=0.0)
+        server.scene.add_grid(
+            "/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy", shadow_opacity=0.0
+        )
         server.initial_camera.position = (1.35, -1.55, 1.25)
         server.initial_camera.look_at = (0.1, 0.0, 0.6)
         urdf = assets.load_urdf()
-        drawn = [ViserUrdf(server, urdf, root_node_name="/arm"),
-                 ViserUrdf(server, urdf, root_node_name="/ghost",
-                           mesh_color_override=GHOST_COLOR)]
+        drawn = [
+            ViserUrdf(server, urdf, root_node_name="/arm"),
+            ViserUrdf(server, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR),
+        ]
         arms = [joint_frames(arm) for arm in drawn]
         duration = float(result.time[-1])
         times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
         tracks = []
         for arm, (handles, actuated, origin_wxyz, axes), angles in zip(
-                drawn, arms, (result.q, result.q_des), strict=True):
+            drawn, arms, (result.q, result.q_des), strict=True
+        ):
             held = held_angles(result, angles, times, len(actuated))
             tracks.append(joint_orientations(origin_wxyz[actuated], axes, held))
             # Every frame at zero angle, fixed ones for good; the serializer's snapshot
             # below takes these poses as the recording's start.
-            for handle, wxyz, offset in zip(handles, origin_wxyz, joint_offsets(arm),
-                                            strict=True):
+            for handle, wxyz, offset in zip(handles, origin_wxyz, joint_offsets(arm), strict=True):
                 handle.wxyz = wxyz
                 handle.position = offset
         serializer = server.get_scene_serializer()
-        moving = [(handles, actuated, np.any(np.ptp(track, axis=0) > 0, axis=-1))
-                  for (handles, actuated, _, _), track in zip(arms, tracks, strict=True)]
+        moving = [
+            (handles, actuated, np.any(np.ptp(track, axis=0) > 0, axis=-1))
+            for (handles, actuated, _, _), track in zip(arms, tracks, strict=True)
+        ]
         for frame in range(len(times)):
             if frame:
                 serializer.insert_sleep(float(times[frame] - times[frame - 1]))
@@ -106,8 +110,11 @@ def replay_figures(results: dict[str, SimulationResult]) -> list[Figure]:
     drawn = []
     for quantity in PLOTTED:
         variant = "log" if quantity == "errors" else ""
-        spec = next(s for s in figures.FIGURES if s.quantity == quantity
-                    and s.case == case and s.variant == variant)
+        spec = next(
+            s
+            for s in figures.FIGURES
+            if s.quantity == quantity and s.case == case and s.variant == variant
+        )
         drawn.append(figures.draw_figure(spec, results))
     return drawn
 
@@ -119,7 +126,7 @@ def plot_svgs(results: dict[str, SimulationResult]) -> list[str]:
         buffer = io.StringIO()
         figure.savefig(buffer, format="svg", metadata={"Date": None})
         text = buffer.getvalue()
-        svgs.append(text[text.index("<svg"):])
+        svgs.append(text[text.index("<svg") :])
     return svgs
 
 
@@ -127,11 +134,17 @@ def metrics_table(results: dict[str, SimulationResult]) -> str:
     """The metrics side by side, as an HTML table."""
     names = list(results)
     rows = comparison_rows(results)
-    head = "".join(f"<th>{html.escape(CONTROLLER_NAMES[results[n].controller])}</th>"
-                   for n in names)
-    body = "".join("<tr><th>" + html.escape(label) + "</th>"
-                   + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>"
-                   for label, cells in rows)
+    head = "".join(
+        f"<th>{html.escape(CONTROLLER_NAMES[results[n].controller])}</th>" for n in names
+    )
+    body = "".join(
+        "<tr><th>"
+        + html.escape(label)
+        + "</th>"
+        + "".join(f"<td>{html.escape(c)}</td>" for c in cells)
+        + "</tr>"
+        for label, cells in rows
+    )
     return f'<table id="metrics"><tr><th></th>{head}</tr>{body}</table>'
 
 
@@ -169,20 +182,23 @@ def replay_html(results: dict[str, SimulationResult]) -> str:
     config = shown.config
     page = scene_html(shown)
     config_json = config.to_json()
-    config_link = ("data:application/json;base64,"
-                   + base64.b64encode(config_json.encode()).decode("ascii"))
-    title = (f"{figures.CASE_TITLES[config.case]}: "
-             + ", ".join(CONTROLLER_NAMES[n] for n in results))
+    config_link = "data:application/json;base64," + base64.b64encode(config_json.encode()).decode(
+        "ascii"
+    )
+    title = f"{figures.CASE_TITLES[config.case]}: " + ", ".join(
+        CONTROLLER_NAMES[n] for n in results
+    )
     panel = (
         f'<style>{_STYLE}</style><div id="replay-panel">'
         '<button id="replay-toggle" '
-        'onclick="document.body.classList.toggle(\'replay-folded\')">'
+        "onclick=\"document.body.classList.toggle('replay-folded')\">"
         "plots and metrics ⇄</button>"
         f"<h3>Vo &amp; Kang (2018) replay: {html.escape(title)}</h3>"
         f"<p>The arm follows {html.escape(CONTROLLER_NAMES[shown.controller])}; the "
         f"translucent ghost follows the reference. Horizon {config.duration:g} s, "
         f"dt = {config.dt:g} s.</p>"
-        "<h4>Metrics</h4>" + metrics_table(results)
+        "<h4>Metrics</h4>"
+        + metrics_table(results)
         + "<h4>Plots</h4>"
         + "".join(f'<div class="plot">{svg}</div>' for svg in plot_svgs(results))
         + '<h4>Config</h4><p><a id="config-download" download="config.json" '
@@ -190,15 +206,19 @@ def replay_html(results: dict[str, SimulationResult]) -> str:
         '(JSON)" takes it back.</p>'
         f'<pre id="config">{html.escape(config_json)}</pre></div>'
     )
-    page = re.sub(r"<title>[^<]*</title>",
-                  f"<title>{html.escape(f'Vo & Kang (2018) replay: {title}')}</title>",
-                  page, count=1)  # viser's player page says only "Viser"
+    page = re.sub(
+        r"<title>[^<]*</title>",
+        f"<title>{html.escape(f'Vo & Kang (2018) replay: {title}')}</title>",
+        page,
+        count=1,
+    )  # viser's player page says only "Viser"
     end = page.rindex("</body>")
     return page[:end] + panel + page[end:]
 
 
-def write_replay(config: SimulationConfig, path: str | Path,
-                 names: tuple[str, ...] = CONTROLLERS) -> dict[str, SimulationResult]:
+def write_replay(
+    config: SimulationConfig, path: str | Path, names: tuple[str, ...] = CONTROLLERS
+) -> dict[str, SimulationResult]:
     """Run the controllers `names` on `config` and write their replay page to `path`.
 
     Returns:
@@ -223,10 +243,15 @@ def _write(args: argparse.Namespace) -> int:
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m app.replay", __doc__)
     add_base_flags(parser)
-    parser.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="NAMES",
-                        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}")
-    parser.add_argument("--out", metavar="PATH", default="replay.html",
-                        help="the HTML file to write (- for stdout)")
+    parser.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLERS),
+        metavar="NAMES",
+        help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)}",
+    )
+    parser.add_argument(
+        "--out", metavar="PATH", default="replay.html", help="the HTML file to write (- for stdout)"
+    )
     parser.set_defaults(handler=_write, stdout_flags={"out": ".html"})
     return parser
 

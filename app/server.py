@@ -78,18 +78,27 @@ class Dashboard:
             served at the next port (`port` of this object).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, *,
-                 sim_threads: int | None = None, max_sessions: int = 32,
-                 autoplay: bool = True, idle_pause_s: float | None = 300.0,
-                 verbose: bool = True, lecture: bool = False):
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        *,
+        sim_threads: int | None = None,
+        max_sessions: int = 32,
+        autoplay: bool = True,
+        idle_pause_s: float | None = 300.0,
+        verbose: bool = True,
+        lecture: bool = False,
+    ):
         self.turns = Turns(sim_threads or os.cpu_count() or 1)
         # Threads only wait for turns: three per tab (one per controller).
-        self.pool = ThreadPoolExecutor(max_workers=3 * max_sessions,
-                                       thread_name_prefix="simulation")
+        self.pool = ThreadPoolExecutor(
+            max_workers=3 * max_sessions, thread_name_prefix="simulation"
+        )
         # The panels' background runs wait for their turns on threads of their own.
         self.background_pool = ThreadPoolExecutor(
-            max_workers=BACKGROUND_THREADS_PER_TAB * max_sessions,
-            thread_name_prefix="background")
+            max_workers=BACKGROUND_THREADS_PER_TAB * max_sessions, thread_name_prefix="background"
+        )
         self.cache = ResultCache()
         self.clock = Clock(idle_pause_s=idle_pause_s, load=lambda: self.turns.waiting)
         self.max_sessions = max_sessions
@@ -99,13 +108,13 @@ class Dashboard:
         self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
         self._reclaim_due = False
         self._build_lock = threading.Lock()  # sessions are built one at a time
-        hall_server = LocalViserServer(host=host, port=port, verbose=verbose) \
-            if lecture else None
+        hall_server = LocalViserServer(host=host, port=port, verbose=verbose) if lecture else None
         own_port = port if hall_server is None or not port else hall_server.get_port() + 1
         self.server = LocalViserServer(host=host, port=own_port, verbose=verbose)
         for server in filter(None, (hall_server, self.server)):
-            server.gui.configure_theme(show_share_button=False, control_width="large",
-                                       brand_color=(112, 72, 232))
+            server.gui.configure_theme(
+                show_share_button=False, control_width="large", brand_color=(112, 72, 232)
+            )
             server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -113,12 +122,20 @@ class Dashboard:
         # compiles it, and the tabs' runs wait for it (`sims.warm_up`).
         self._warm_up = KernelWarmUp()
         if self._warm_up.compiling:
-            log.info("%s: tabs opened now show their first results once it is done",
-                     FIRST_START_TEXT)
+            log.info(
+                "%s: tabs opened now show their first results once it is done", FIRST_START_TEXT
+            )
         self._warm_up.result.add_done_callback(_log_warm_up)
-        self.lecture = None if hall_server is None else LectureHall(
-            hall_server, lambda client: self._new_session(client, None),
-            own_port=lambda: self.port, clock=self.clock)
+        self.lecture = (
+            None
+            if hall_server is None
+            else LectureHall(
+                hall_server,
+                lambda client: self._new_session(client, None),
+                own_port=lambda: self.port,
+                clock=self.clock,
+            )
+        )
 
     @property
     def port(self) -> int:
@@ -137,8 +154,12 @@ class Dashboard:
             if not full:
                 self.sessions[client.client_id] = None
         if full:
-            client.add_notification("Dashboard full", f"{self.max_sessions} tabs are open; "
-                                    "close one and reload.", color="red", with_close_button=False)
+            client.add_notification(
+                "Dashboard full",
+                f"{self.max_sessions} tabs are open; close one and reload.",
+                color="red",
+                with_close_button=False,
+            )
             return
         try:
             page_url = read_page_url(client)  # outside the build lock: one round trip
@@ -161,10 +182,18 @@ class Dashboard:
 
     def _new_session(self, client, page_url: str | None) -> Session:
         """A session on the shared pools, cache and clock (under `_build_lock`)."""
-        return Session(client, self.pool, autoplay=self.autoplay,
-                       kernel_ready=self._warm_up.done, turns=self.turns, cache=self.cache,
-                       clock=self.clock, background_pool=self.background_pool,
-                       page_url=page_url, history_bytes=self.history_bytes)
+        return Session(
+            client,
+            self.pool,
+            autoplay=self.autoplay,
+            kernel_ready=self._warm_up.done,
+            turns=self.turns,
+            cache=self.cache,
+            clock=self.clock,
+            background_pool=self.background_pool,
+            page_url=page_url,
+            history_bytes=self.history_bytes,
+        )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

@@ -93,11 +93,20 @@ class Session:
             `app.panels.history.MAX_BYTES`).
     """
 
-    def __init__(self, client, pool: Executor, *, autoplay: bool = True,
-                 kernel_ready: Callable[[], bool] | None = None, turns: Turns | None = None,
-                 cache: ResultCache | None = None, clock: Clock | None = None,
-                 background_pool: Executor | None = None, page_url: str | None = None,
-                 history_bytes: int = MAX_BYTES):
+    def __init__(
+        self,
+        client,
+        pool: Executor,
+        *,
+        autoplay: bool = True,
+        kernel_ready: Callable[[], bool] | None = None,
+        turns: Turns | None = None,
+        cache: ResultCache | None = None,
+        clock: Clock | None = None,
+        background_pool: Executor | None = None,
+        page_url: str | None = None,
+        history_bytes: int = MAX_BYTES,
+    ):
         self._started = time.perf_counter()
         self.client = client
         self._config_lock = threading.RLock()
@@ -124,27 +133,36 @@ class Session:
             self._build_plot_panel(gui)
             self._build_control_panel(gui, chosen, opened.preset)
             self.scene = ArmScene(client)
-        self.view_controls.attach(playback=self.playback, scene=self.scene,
-                                  history=self.history, link=self.link)
+        self.view_controls.attach(
+            playback=self.playback, scene=self.scene, history=self.history, link=self.link
+        )
         typed_input.install(client)
         self.worker = SimulationWorker(
-            pool, turns=self.turns, cache=cache, on_result=self._on_result,
-            on_progress=self._on_progress, on_error=self._on_error,
-            name=f"simulation-worker-{client.client_id}")
+            pool,
+            turns=self.turns,
+            cache=cache,
+            on_result=self._on_result,
+            on_progress=self._on_progress,
+            on_error=self._on_error,
+            name=f"simulation-worker-{client.client_id}",
+        )
         self.clock.add(self.playback)
         self.worker.submit(self.config, chosen)
         self.files.mark_preset(self.config)
         if link_error is not None:
-            self.notify("Invalid link", f"{link_error}. The default settings are shown.",
-                        color="red")
+            self.notify(
+                "Invalid link", f"{link_error}. The default settings are shown.", color="red"
+            )
         self.view_controls.open_view(opened_view.changes, self.presenter.checkbox)
         self.arm_view.open(opened_view.arms)
         self._show_arm_choices()
         if opened_view.problems:  # a bad view key is only said
-            self.notify("Link: view keys skipped", "; ".join(opened_view.problems),
-                        color="yellow")
-        log.info("tab %d: controls built in %.2f s", client.client_id,
-                 time.perf_counter() - self._started)
+            self.notify("Link: view keys skipped", "; ".join(opened_view.problems), color="yellow")
+        log.info(
+            "tab %d: controls built in %.2f s",
+            client.client_id,
+            time.perf_counter() - self._started,
+        )
 
     @property
     def results(self) -> dict[str, sims.SimulationResult] | None:
@@ -164,69 +182,117 @@ class Session:
     def _build_control_panel(self, gui, chosen: tuple[str, ...], opened_preset: str) -> None:
         """The right panel; `chosen`: the set of controllers, `opened_preset`: the preset
         the tab's link names (the preset box starts there unless another is nearer)."""
-        gui.add_markdown("**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
-                         "Every change reruns the chosen controllers.")
+        gui.add_markdown(
+            "**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
+            "Every change reruns the chosen controllers."
+        )
         self._status = gui.add_html(status_html(self.status, 0))
         self._progress = gui.add_progress_bar(0.0, animated=False)
         view = self.view_controls
         self.presenter = PresenterMode(
-            gui, charts=self.charts, plot_panel=self._plot_panel,
-            plot_panel_width=PLOT_PANEL_WIDTH, metrics=view.metrics,
-            results=lambda: view.results, checkboxes=(view.log_box, *view.visible.values()),
+            gui,
+            charts=self.charts,
+            plot_panel=self._plot_panel,
+            plot_panel_width=PLOT_PANEL_WIDTH,
+            metrics=view.metrics,
+            results=lambda: view.results,
+            checkboxes=(view.log_box, *view.visible.values()),
             lock=self.display_lock,
-            set_presenter=lambda on: view.set_view(presenter=on))
+            set_presenter=lambda on: view.set_view(presenter=on),
+        )
         self.playback_controls = PlaybackControls(
-            gui, self.client, view, scene=lambda: self.scene, user=self._user,
-            busy=lambda: self.worker.busy or view.settling, presenter=self.presenter,
-            notify=self.notify, clock=self.clock)
+            gui,
+            self.client,
+            view,
+            scene=lambda: self.scene,
+            user=self._user,
+            busy=lambda: self.worker.busy or view.settling,
+            presenter=self.presenter,
+            notify=self.notify,
+            clock=self.clock,
+        )
         self.playback = self.playback_controls.playback
         self.arm_view = ArmViewControls(
-            gui, self.display_lock, scene=lambda: self.scene, playback=lambda: self.playback,
+            gui,
+            self.display_lock,
+            scene=lambda: self.scene,
+            playback=lambda: self.playback,
             set_playing=self.playback_controls.set_playing,
             play_button=self.playback_controls.play,
-            on_change=lambda arms: self.link.show_arms(arms))
+            on_change=lambda arms: self.link.show_arms(arms),
+        )
         with gui.add_folder("Presets, overlays, files"):
             self.files = PresetsAndFiles(
-                gui, links.nearest_preset(self.config, opened_preset), quiet=self._quiet,
+                gui,
+                links.nearest_preset(self.config, opened_preset),
+                quiet=self._quiet,
                 user=self._user,
-                apply_config=self.apply_config, keep_overlay=lambda: self.history.show_current(),
+                apply_config=self.apply_config,
+                keep_overlay=lambda: self.history.show_current(),
                 current_config=self._config_in_force,
-                shown=self._shown, send=self._send, notify=self.notify)
-            self.link = PageLink(gui, self.client, self.config,
-                                 call_later=self.clock.call_later, page_url=self.page_url,
-                                 decimals=lambda name: widget_decimals(self.controls, name),
-                                 preset=self.files.preset_for)
+                shown=self._shown,
+                send=self._send,
+                notify=self.notify,
+            )
+            self.link = PageLink(
+                gui,
+                self.client,
+                self.config,
+                call_later=self.clock.call_later,
+                page_url=self.page_url,
+                decimals=lambda name: widget_decimals(self.controls, name),
+                preset=self.files.preset_for,
+            )
         with gui.add_folder("Controllers"):
             self.controller_set = ControllerSet(
-                gui, chosen, on_change=self.set_controllers, user=self._user,
-                notify=lambda title, body: self.notify(title, body, color="yellow"))
+                gui,
+                chosen,
+                on_change=self.set_controllers,
+                user=self._user,
+                notify=lambda title, body: self.notify(title, body, color="yellow"),
+            )
         self.controls = ParameterControls(
-            gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION})
+            gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION}
+        )
 
     def _build_plot_panel(self, gui) -> None:
         panel = self._plot_panel = gui.add_panel()
         with panel.add_tab("Plots"):
-            view = self.view_controls = ViewControls(gui, self.client, self.display_lock,
-                                                     user=self._user)
+            view = self.view_controls = ViewControls(
+                gui, self.client, self.display_lock, user=self._user
+            )
             self.charts = view.charts
             context = PanelContext(
-                gui, panel, self._background_pool, self.turns, self._cache,
-                current_config=lambda: self.config, apply_config=self.apply_config,
-                set_view=view.set_view, charts=view.charts, log_box=view.log_box)
+                gui,
+                panel,
+                self._background_pool,
+                self.turns,
+                self._cache,
+                current_config=lambda: self.config,
+                apply_config=self.apply_config,
+                set_view=view.set_view,
+                charts=view.charts,
+                log_box=view.log_box,
+            )
             self.robustness = RobustnessPanel(context)
             self.tuning = TuningPanel(context)
             self.paper = PaperPanel(context)
             # In this order they get each result (the bands first) and are waited for.
             self.panels: tuple[Panel, ...] = (self.robustness, self.paper, self.tuning)
-            self.history = HistoryPanel(gui, panel, redraw=view.show_overlays,
-                                        notify=self.notify,
-                                        history=RunHistory(max_bytes=self._history_bytes))
+            self.history = HistoryPanel(
+                gui,
+                panel,
+                redraw=view.show_overlays,
+                notify=self.notify,
+                history=RunHistory(max_bytes=self._history_bytes),
+            )
         panel.dock_left()
         panel.set_width(PLOT_PANEL_WIDTH)
         gui.main_panel.dock_right()  # the arm gets the middle of the window
 
     def _user(self, action: Callable[[], None]) -> Callable[[object], None]:
         """A widget callback that counts as somebody using the tab."""
+
         def callback(_event: object) -> None:
             self.playback.touch()
             action()
@@ -357,8 +423,11 @@ class Session:
             panel.on_result(outcome)
         if first and self._autoplay:
             self.playback_controls.set_playing(True)
-            log.info("tab %d: first results shown %.2f s after connecting",
-                     self.client.client_id, time.perf_counter() - self._started)
+            log.info(
+                "tab %d: first results shown %.2f s after connecting",
+                self.client.client_id,
+                time.perf_counter() - self._started,
+            )
         if text.startswith("diverged"):
             self.notify("A run diverged", text.removeprefix("diverged: "), color="yellow")
 

@@ -36,8 +36,9 @@ AWAY = {"duration": 19.0}  # another nominal run, whose Monte Carlo the return c
 def main(plants: int = 200, repeats: int = 3, paused: bool = False) -> None:
     """Time `repeats` Monte Carlos of `plants` plants from the nominal result to shown."""
     if plants > MAX_PLANTS or plants % 10:
-        raise SystemExit(f"error: --plants: expects a multiple of 10 from 10 to {MAX_PLANTS}, "
-                         f"got {plants}")
+        raise SystemExit(
+            f"error: --plants: expects a multiple of 10 from 10 to {MAX_PLANTS}, got {plants}"
+        )
     with dashboard_page(width=1600, height=1000, autoplay=not paused) as (page, session, _):
         defaults = session.config
         panel = session.robustness
@@ -73,23 +74,44 @@ def main(plants: int = 200, repeats: int = 3, paused: bool = False) -> None:
         median = statistics.median(latencies)
         names = ", ".join(session.results)
         arm = "paused" if paused else "playing"
-        print(f"bands of {plants} plants ({names}), arm {arm}, nominal result to shown: median "
-              f"{median:.2f} s over {repeats} (min {min(latencies):.2f}, "
-              f"max {max(latencies):.2f}); the process's first, from the tick: {first:.2f} s")
+        print(
+            f"bands of {plants} plants ({names}), arm {arm}, nominal result to shown: median "
+            f"{median:.2f} s over {repeats} (min {min(latencies):.2f}, "
+            f"max {max(latencies):.2f}); the process's first, from the tick: {first:.2f} s"
+        )
         OUTPUT.mkdir(exist_ok=True)
-        (OUTPUT / "bands_latency.json").write_text(json.dumps(
-            {"plants": plants, "controllers": list(session.results), "arm": arm, "median_s": median,
-             "all_s": latencies, "first_from_tick_s": first}, indent=2))
+        (OUTPUT / "bands_latency.json").write_text(
+            json.dumps(
+                {
+                    "plants": plants,
+                    "controllers": list(session.results),
+                    "arm": arm,
+                    "median_s": median,
+                    "all_s": latencies,
+                    "first_from_tick_s": first,
+                },
+                indent=2,
+            )
+        )
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.bands_latency", __doc__)
-    parser.add_argument("--plants", type=bounded(int, 10), default=200, metavar="N",
-                        help="plants per controller (the panel's slider: 10-500, by 10)")
-    parser.add_argument("--repeats", type=bounded(int, 1), default=3, metavar="R",
-                        help="Monte Carlos timed")
-    parser.add_argument("--paused", action="store_true",
-                        help="with the arm paused (no software drawing beside the bands)")
+    parser.add_argument(
+        "--plants",
+        type=bounded(int, 10),
+        default=200,
+        metavar="N",
+        help="plants per controller (the panel's slider: 10-500, by 10)",
+    )
+    parser.add_argument(
+        "--repeats", type=bounded(int, 1), default=3, metavar="R", help="Monte Carlos timed"
+    )
+    parser.add_argument(
+        "--paused",
+        action="store_true",
+        help="with the arm paused (no software drawing beside the bands)",
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

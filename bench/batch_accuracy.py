@@ -24,8 +24,15 @@ from sims.cli.command import bounded, calling, manual_parser, run_command
 from sims.presets import paper_case_1, paper_case_2
 from sims.study.sweep import monte_carlo_plants
 
-METRICS = ("max_abs_error", "rms_error", "peak_torque", "peak_torque_initial", "chattering",
-           "settle_time", "final_adaptive_gain")
+METRICS = (
+    "max_abs_error",
+    "rms_error",
+    "peak_torque",
+    "peak_torque_initial",
+    "chattering",
+    "settle_time",
+    "final_adaptive_gain",
+)
 
 
 def largest_differences(runs: Sequence, references: Sequence) -> dict[str, float]:
@@ -45,8 +52,10 @@ def largest_differences(runs: Sequence, references: Sequence) -> dict[str, float
 
 
 def _cells(worst: dict[str, float]) -> str:
-    return " | ".join("" if name not in worst else "0" if worst[name] == 0 else
-                      f"{worst[name]:.1e}" for name in METRICS)
+    return " | ".join(
+        "" if name not in worst else "0" if worst[name] == 0 else f"{worst[name]:.1e}"
+        for name in METRICS
+    )
 
 
 def main(plants: int = 200) -> None:
@@ -58,16 +67,21 @@ def main(plants: int = 200) -> None:
             moved = [simulate(dataclasses.replace(config, initial_q=tuple(
                 np.nextafter(np.asarray(config.initial_q, dtype=float), np.inf))))
                 for config in configs]  # fmt: skip
-            print(f"| {law}, {case} | batch vs scalar | "
-                  f"{_cells(largest_differences(run_batch(configs), scalar))} |")
-            print(f"| | scalar, q0 + 1 ulp | {_cells(largest_differences(moved, scalar))} |",
-                  flush=True)
+            print(
+                f"| {law}, {case} | batch vs scalar | "
+                f"{_cells(largest_differences(run_batch(configs), scalar))} |"
+            )
+            print(
+                f"| | scalar, q0 + 1 ulp | {_cells(largest_differences(moved, scalar))} |",
+                flush=True,
+            )
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.batch_accuracy", __doc__)
-    parser.add_argument("--plants", type=bounded(int, 1), default=200, metavar="N",
-                        help="plants per law and case")
+    parser.add_argument(
+        "--plants", type=bounded(int, 1), default=200, metavar="N", help="plants per law and case"
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

@@ -76,25 +76,36 @@ def one_start(cold: bool, timeout_s: float, page=None) -> Start:
         env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="first_start_numba_")
     with tempfile.TemporaryFile("w+") as log:
         started = time.perf_counter()
-        server = subprocess.Popen([sys.executable, "-m", "app", "--port", "0"], env=env,
-                                  cwd=ROOT, stdout=subprocess.PIPE, stderr=log, text=True)
+        server = subprocess.Popen(
+            [sys.executable, "-m", "app", "--port", "0"],
+            env=env,
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            text=True,
+        )
         try:
             url = served_url(server, timeout_s)
             up = time.perf_counter() - started
-            arrived = (asyncio.run(_first_result_at(url, timeout_s)) if page is None
-                       else _first_picture_at(page, url, timeout_s))
+            arrived = (
+                asyncio.run(_first_result_at(url, timeout_s))
+                if page is None
+                else _first_picture_at(page, url, timeout_s)
+            )
             first = arrived - started
             cpu, rss = cpu_seconds(server.pid), rss_bytes(server.pid) / 2**20
         finally:
             stop(server)
         log.seek(0)
-        kernel = [line.split(": ", 1)[-1].strip() for line in log
-                  if re.search(r"simulation kernel", line)]
+        kernel = [
+            line.split(": ", 1)[-1].strip() for line in log if re.search(r"simulation kernel", line)
+        ]
     return Start(up, first, cpu, rss, " | ".join(kernel))
 
 
-def main(cold: bool = False, repeat: int = 1, timeout_s: float = 300.0,
-         browser: bool = False) -> None:
+def main(
+    cold: bool = False, repeat: int = 1, timeout_s: float = 300.0, browser: bool = False
+) -> None:
     """Start the dashboard `repeat` times and time its first results.
 
     Args:
@@ -107,11 +118,13 @@ def main(cold: bool = False, repeat: int = 1, timeout_s: float = 300.0,
         raise ConfigError("--repeat", f"must be >= 1, got {repeat}")
     with _chromium_page() if browser else contextlib.nullcontext() as page:
         starts = [_report(i, one_start(cold, timeout_s, page)) for i in range(repeat)]
-    print(f"{'cold' if cold else 'warm'}{' (Chromium)' if browser else ''}: median first "
-          f"results {statistics.median(s.first_result_s for s in starts):.1f} s, server CPU "
-          f"{statistics.median(s.server_cpu_s for s in starts):.1f} s, RSS "
-          f"{statistics.median(s.server_rss_mib for s in starts):.0f} MiB over {repeat} "
-          f"start(s); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(
+        f"{'cold' if cold else 'warm'}{' (Chromium)' if browser else ''}: median first "
+        f"results {statistics.median(s.first_result_s for s in starts):.1f} s, server CPU "
+        f"{statistics.median(s.server_cpu_s for s in starts):.1f} s, RSS "
+        f"{statistics.median(s.server_rss_mib for s in starts):.0f} MiB over {repeat} "
+        f"start(s); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
 
 
 @contextlib.contextmanager
@@ -131,24 +144,37 @@ def _chromium_page():
 
 def _report(index: int, start: Start) -> Start:
     """Print one start's figures; the start."""
-    print(f"start {index + 1}: server up {start.server_up_s:.1f} s, first results "
-          f"{start.first_result_s:.1f} s, server CPU {start.server_cpu_s:.1f} s, "
-          f"RSS {start.server_rss_mib:.0f} MiB; {start.kernel_log}", flush=True)
+    print(
+        f"start {index + 1}: server up {start.server_up_s:.1f} s, first results "
+        f"{start.first_result_s:.1f} s, server CPU {start.server_cpu_s:.1f} s, "
+        f"RSS {start.server_rss_mib:.0f} MiB; {start.kernel_log}",
+        flush=True,
+    )
     return start
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.first_start", __doc__)
-    parser.add_argument("--cold", action="store_true",
-                        help="give each start an empty numba cache (the first start after "
-                        "installing)")
-    parser.add_argument("--repeat", type=bounded(int, 1), default=1, metavar="N",
-                        help="starts to time")
-    parser.add_argument("--timeout-s", type=bounded(float, 0, strict=True), default=300.0,
-                        metavar="SECONDS", help="longest any one wait may take")
-    parser.add_argument("--browser", action="store_true",
-                        help="the tab a page in headless Chromium (/usr/bin/chromium), not a "
-                        "viser client")
+    parser.add_argument(
+        "--cold",
+        action="store_true",
+        help="give each start an empty numba cache (the first start after installing)",
+    )
+    parser.add_argument(
+        "--repeat", type=bounded(int, 1), default=1, metavar="N", help="starts to time"
+    )
+    parser.add_argument(
+        "--timeout-s",
+        type=bounded(float, 0, strict=True),
+        default=300.0,
+        metavar="SECONDS",
+        help="longest any one wait may take",
+    )
+    parser.add_argument(
+        "--browser",
+        action="store_true",
+        help="the tab a page in headless Chromium (/usr/bin/chromium), not a viser client",
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

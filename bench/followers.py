@@ -56,8 +56,9 @@ def served_lecture(server: subprocess.Popen, timeout: float) -> LectureUrls:
     if len(found) < 3:
         raise RuntimeError(f"the server printed no lecture addresses within {timeout:g} s")
     threading.Thread(target=server.stdout.read, daemon=True).start()
-    return LectureUrls(f"ws://127.0.0.1:{found['hall']}", found["page"],
-                       f"ws://127.0.0.1:{found['own']}")
+    return LectureUrls(
+        f"ws://127.0.0.1:{found['hall']}", found["page"], f"ws://127.0.0.1:{found['own']}"
+    )
 
 
 @dataclasses.dataclass
@@ -74,9 +75,12 @@ def stats(values: list[float]) -> dict | None:
     if not values:
         return None
     ordered = sorted(values)
-    return {"count": len(ordered), "median_s": statistics.median(ordered),
-            "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
-            "worst_s": ordered[-1]}
+    return {
+        "count": len(ordered),
+        "median_s": statistics.median(ordered),
+        "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
+        "worst_s": ordered[-1],
+    }
 
 
 async def open_follower(url: str, index: int, timeout: float) -> tuple[Tab | None, FollowerReport]:
@@ -85,8 +89,7 @@ async def open_follower(url: str, index: int, timeout: float) -> tuple[Tab | Non
     started = time.perf_counter()
     try:
         tab = Tab(await ViserClient.connect(url, timeout=timeout))
-        await tab.client.wait_for(lambda: tab.status is not None and tab.status.runs >= 1,
-                                  timeout)
+        await tab.client.wait_for(lambda: tab.status is not None and tab.status.runs >= 1, timeout)
     except Exception as error:
         report.error = f"open: {type(error).__name__}: {error}"
         return None, report
@@ -100,10 +103,16 @@ async def shown_at(tab: Tab, runs: int, sent: float, timeout: float) -> float:
     return tab.status.received_at - sent
 
 
-async def run_lecture(urls: LectureUrls, followers: int, clients: int, *, changes: int,
-                      every_s: float, timeout: float,
-                      rss: Callable[[], int] | None = None,
-                      ) -> tuple[list[FollowerReport], list, dict]:
+async def run_lecture(
+    urls: LectureUrls,
+    followers: int,
+    clients: int,
+    *,
+    changes: int,
+    every_s: float,
+    timeout: float,
+    rss: Callable[[], int] | None = None,
+) -> tuple[list[FollowerReport], list, dict]:
     """The presenter, `followers` followers and `clients` tabs of their own at once.
 
     Returns:
@@ -111,14 +120,21 @@ async def run_lecture(urls: LectureUrls, followers: int, clients: int, *, change
         the presenter's: its changes' latencies to its own result, and the server's
         resident memory (`rss`) once every follower showed its first picture.
     """
-    presenter = Tab(await ViserClient.connect(urls.hall_ws, page_url=urls.presenter_page,
-                                              timeout=timeout))
+    presenter = Tab(
+        await ViserClient.connect(urls.hall_ws, page_url=urls.presenter_page, timeout=timeout)
+    )
     await presenter.client.wait_for(
-        lambda: presenter.status is not None and presenter.status.runs >= 1, timeout)
-    own = asyncio.gather(*(drive(urls.own_ws, i, changes=changes, heavy=False, timeout=timeout)
-                           for i in range(clients)))
-    opened = await asyncio.gather(*(open_follower(urls.hall_ws, i, timeout)
-                                    for i in range(followers)))
+        lambda: presenter.status is not None and presenter.status.runs >= 1, timeout
+    )
+    own = asyncio.gather(
+        *(
+            drive(urls.own_ws, i, changes=changes, heavy=False, timeout=timeout)
+            for i in range(clients)
+        )
+    )
+    opened = await asyncio.gather(
+        *(open_follower(urls.hall_ws, i, timeout) for i in range(followers))
+    )
     tabs = [(tab, report) for tab, report in opened if tab is not None]
     rss_with_followers = rss() if rss else None
     frames_before = [tab.client.frames for tab, _ in tabs]
@@ -128,8 +144,9 @@ async def run_lecture(urls: LectureUrls, followers: int, clients: int, *, change
         sent = time.perf_counter()
         presenter_latencies.append(await presenter.change(GAIN, value, timeout=timeout))
         runs = presenter.status.runs
-        shown = await asyncio.gather(*(shown_at(tab, runs, sent, timeout) for tab, _ in tabs),
-                                     return_exceptions=True)
+        shown = await asyncio.gather(
+            *(shown_at(tab, runs, sent, timeout) for tab, _ in tabs), return_exceptions=True
+        )
         for (_, report), latency in zip(tabs, shown, strict=True):
             if isinstance(latency, BaseException):
                 report.error = report.error or f"change: {type(latency).__name__}"
@@ -143,13 +160,24 @@ async def run_lecture(urls: LectureUrls, followers: int, clients: int, *, change
     for tab, _ in tabs:
         await tab.close()
     await presenter.close()
-    return [report for _, report in opened], list(own_reports), {
-        "presenter_change_to_result": stats(presenter_latencies),
-        "rss_with_followers_bytes": rss_with_followers}
+    return (
+        [report for _, report in opened],
+        list(own_reports),
+        {
+            "presenter_change_to_result": stats(presenter_latencies),
+            "rss_with_followers_bytes": rss_with_followers,
+        },
+    )
 
 
-def followers_summary(reports: list[FollowerReport], presenter: dict, *,
-                      server_cpu_s: float | None, tabs: int, rss_mib: dict) -> dict:
+def followers_summary(
+    reports: list[FollowerReport],
+    presenter: dict,
+    *,
+    server_cpu_s: float | None,
+    tabs: int,
+    rss_mib: dict,
+) -> dict:
     """The followers' figures, as `--json-path` writes them under "followers";
     `rss_mib`: the server's idle and peak resident memory (MiB), `tabs`: every tab of
     the run (the server's CPU and memory are shared out over them)."""
@@ -161,39 +189,51 @@ def followers_summary(reports: list[FollowerReport], presenter: dict, *,
     return {
         "followers": len(reports),
         "failed": [f"{r.index}: {r.error}" for r in reports if r.error],
-        "first_picture": stats([r.first_picture_s for r in reports
-                                if r.first_picture_s is not None]),
-        "presenter_change_to_follower": stats(
-            [s for r in reports for s in r.change_latencies_s]),
+        "first_picture": stats(
+            [r.first_picture_s for r in reports if r.first_picture_s is not None]
+        ),
+        "presenter_change_to_follower": stats([s for r in reports for s in r.change_latencies_s]),
         "changes_seen": sum(len(r.change_latencies_s) for r in reports),
-        "frames_per_s": None if not frames else {
-            "median": statistics.median(frames), "min": min(frames), "max": max(frames)},
+        "frames_per_s": None
+        if not frames
+        else {"median": statistics.median(frames), "min": min(frames), "max": max(frames)},
         **presenter,
         "server_cpu_s_per_tab": None if server_cpu_s is None else server_cpu_s / max(1, tabs),
-        "server_rss_mib_per_tab": None if rss_mib.get("with_followers") is None else
-        round((rss_mib["with_followers"] - rss_mib["idle"]) / max(1, tabs), 2),
+        "server_rss_mib_per_tab": None
+        if rss_mib.get("with_followers") is None
+        else round((rss_mib["with_followers"] - rss_mib["idle"]) / max(1, tabs), 2),
         "server_rss_mib": rss_mib,
     }
 
 
 def describe(summary: dict) -> str:
     """The followers' lines of the bench's printout."""
-    lines = [f"{summary['followers']} followers of one presenter: "
-             f"{summary['changes_seen']} presenter changes seen"]
-    for key, title in (("first_picture", "connect to first picture"),
-                       ("presenter_change_to_follower", "presenter change to follower"),
-                       ("presenter_change_to_result", "presenter change to its own result")):
+    lines = [
+        f"{summary['followers']} followers of one presenter: "
+        f"{summary['changes_seen']} presenter changes seen"
+    ]
+    for key, title in (
+        ("first_picture", "connect to first picture"),
+        ("presenter_change_to_follower", "presenter change to follower"),
+        ("presenter_change_to_result", "presenter change to its own result"),
+    ):
         if summary.get(key):
             s = summary[key]
-            lines.append(f"  {title}: median {s['median_s']:.2f} s, p90 {s['p90_s']:.2f} s, "
-                         f"worst {s['worst_s']:.2f} s (n = {s['count']})")
+            lines.append(
+                f"  {title}: median {s['median_s']:.2f} s, p90 {s['p90_s']:.2f} s, "
+                f"worst {s['worst_s']:.2f} s (n = {s['count']})"
+            )
     if summary["frames_per_s"]:
         f = summary["frames_per_s"]
-        lines.append(f"  frames a follower receives: median {f['median']:.1f}/s "
-                     f"(min {f['min']:.1f}, max {f['max']:.1f})")
+        lines.append(
+            f"  frames a follower receives: median {f['median']:.1f}/s "
+            f"(min {f['min']:.1f}, max {f['max']:.1f})"
+        )
     if summary["server_cpu_s_per_tab"] is not None:
-        lines.append(f"  server per tab: {summary['server_cpu_s_per_tab']:.3f} s CPU, "
-                     f"{summary['server_rss_mib_per_tab']} MiB; RSS "
-                     f"{summary['server_rss_mib']}")
+        lines.append(
+            f"  server per tab: {summary['server_cpu_s_per_tab']:.3f} s CPU, "
+            f"{summary['server_rss_mib_per_tab']} MiB; RSS "
+            f"{summary['server_rss_mib']}"
+        )
     lines.extend(f"  failed follower {failure}" for failure in summary["failed"][:10])
     return "\n".join(lines)

@@ -73,8 +73,9 @@ class Tab:
         self._status_uuid: str | None = None
 
     @classmethod
-    async def open(cls, url: str, *, timeout: float = 120.0,
-                   needs: tuple[str, ...] = (GAIN,)) -> Tab:
+    async def open(
+        cls, url: str, *, timeout: float = 120.0, needs: tuple[str, ...] = (GAIN,)
+    ) -> Tab:
         """Connect, and wait until the first runs are shown and the widgets labelled
         `needs` have arrived: the tab is open once it shows a result and can be driven.
 
@@ -133,7 +134,8 @@ class Tab:
         def answered() -> bool:
             now = self.status
             return now.runs > before.runs or (
-                now.text.startswith("error") and now.received_at > sent)
+                now.text.startswith("error") and now.received_at > sent
+            )
 
         await self.client.wait_for(answered, timeout)
         return self.status.received_at - sent
@@ -167,8 +169,9 @@ def gain_values(index: int, changes: int, start: float = 15.0) -> list[float]:
     return values[1:]
 
 
-async def drive(url: str, index: int, *, changes: int, heavy: bool, timeout: float,
-                think_s: float = 0.2) -> TabReport:
+async def drive(
+    url: str, index: int, *, changes: int, heavy: bool, timeout: float, think_s: float = 0.2
+) -> TabReport:
     """One tab's life: open, (apply heavy settings,) change g₀ `changes` times, close."""
     report = TabReport(index, heavy)
     rng = random.Random(index)
@@ -214,9 +217,12 @@ class LoadReport:
             if not values:
                 return None
             ordered = sorted(values)
-            return {"count": len(values), "median_s": statistics.median(ordered),
-                    "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
-                    "worst_s": ordered[-1]}
+            return {
+                "count": len(values),
+                "median_s": statistics.median(ordered),
+                "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
+                "worst_s": ordered[-1],
+            }
 
         mib = 1024 * 1024
         return {
@@ -226,44 +232,66 @@ class LoadReport:
             "expected_results": self.clients * self.changes,
             "failed_tabs": [f"{t.index}: {t.error}" for t in self.tabs if t.error],
             "wall_s": self.wall_s,
-            "first_result": stats([t.first_result_s for t in self.tabs
-                                   if t.first_result_s is not None]),
+            "first_result": stats(
+                [t.first_result_s for t in self.tabs if t.first_result_s is not None]
+            ),
             "change_to_result_small": stats(self.latencies(False)),
             "change_to_result_heavy": stats(self.latencies(True)),
-            "server_rss_mib": {name: None if value is None else round(value / mib, 1)
-                               for name, value in (("idle", self.rss_idle_bytes),
-                                                   ("peak", self.rss_peak_bytes),
-                                                   ("after", self.rss_after_bytes))},
+            "server_rss_mib": {
+                name: None if value is None else round(value / mib, 1)
+                for name, value in (
+                    ("idle", self.rss_idle_bytes),
+                    ("peak", self.rss_peak_bytes),
+                    ("after", self.rss_after_bytes),
+                )
+            },
             "server_cpu_s": self.server_cpu_s,
             "clients_cpu_s": self.clients_cpu_s,
         }
 
     def describe(self) -> str:
         s = self.summary()
-        lines = [f"{s['clients']} tabs x {s['changes_per_client']} g0 changes: "
-                 f"{s['results']}/{s['expected_results']} results in {s['wall_s']:.1f} s"]
-        for key, title in (("first_result", "connect to first result"),
-                           ("change_to_result_small", "change to result (small settings)"),
-                           ("change_to_result_heavy", "change to result (heavy settings)")):
+        lines = [
+            f"{s['clients']} tabs x {s['changes_per_client']} g0 changes: "
+            f"{s['results']}/{s['expected_results']} results in {s['wall_s']:.1f} s"
+        ]
+        for key, title in (
+            ("first_result", "connect to first result"),
+            ("change_to_result_small", "change to result (small settings)"),
+            ("change_to_result_heavy", "change to result (heavy settings)"),
+        ):
             if s[key]:
-                lines.append(f"  {title}: median {s[key]['median_s']:.2f} s, p90 "
-                             f"{s[key]['p90_s']:.2f} s, worst {s[key]['worst_s']:.2f} s "
-                             f"(n = {s[key]['count']})")
+                lines.append(
+                    f"  {title}: median {s[key]['median_s']:.2f} s, p90 "
+                    f"{s[key]['p90_s']:.2f} s, worst {s[key]['worst_s']:.2f} s "
+                    f"(n = {s[key]['count']})"
+                )
         rss = s["server_rss_mib"]
         if rss["peak"] is not None:
-            lines.append(f"  server RSS: idle {rss['idle']} MiB, peak {rss['peak']} MiB, "
-                         f"after {rss['after']} MiB")
+            lines.append(
+                f"  server RSS: idle {rss['idle']} MiB, peak {rss['peak']} MiB, "
+                f"after {rss['after']} MiB"
+            )
         if s["server_cpu_s"] is not None:
-            lines.append(f"  CPU time: server {s['server_cpu_s']:.1f} s, these clients "
-                         f"{s['clients_cpu_s']:.1f} s, over {s['wall_s']:.1f} s on "
-                         f"{os.cpu_count()} cores")
+            lines.append(
+                f"  CPU time: server {s['server_cpu_s']:.1f} s, these clients "
+                f"{s['clients_cpu_s']:.1f} s, over {s['wall_s']:.1f} s on "
+                f"{os.cpu_count()} cores"
+            )
         lines.extend(f"  failed tab {failure}" for failure in s["failed_tabs"])
         return "\n".join(lines)
 
 
-async def run_load(url: str, clients: int, *, changes: int = 3, heavy: int = 0,
-                   timeout: float = 300.0, rss: Callable[[], int] | None = None,
-                   sample_s: float = 0.05) -> LoadReport:
+async def run_load(
+    url: str,
+    clients: int,
+    *,
+    changes: int = 3,
+    heavy: int = 0,
+    timeout: float = 300.0,
+    rss: Callable[[], int] | None = None,
+    sample_s: float = 0.05,
+) -> LoadReport:
     """Open `clients` tabs at once (the first `heavy` of them with heavy settings) and
     drive them to the end. `rss` reads the server's resident memory; it is sampled every
     `sample_s` while the tabs run (the peak) and once before and after."""
@@ -279,9 +307,9 @@ async def run_load(url: str, clients: int, *, changes: int = 3, heavy: int = 0,
 
     sampler = asyncio.create_task(sample()) if rss else None
     started = time.perf_counter()
-    tabs = await asyncio.gather(*(
-        drive(url, i, changes=changes, heavy=i < heavy, timeout=timeout)
-        for i in range(clients)))
+    tabs = await asyncio.gather(
+        *(drive(url, i, changes=changes, heavy=i < heavy, timeout=timeout) for i in range(clients))
+    )
     wall = time.perf_counter() - started
     done.set()
     if sampler is not None:
@@ -304,22 +332,43 @@ def rss_bytes(pid: int | str = "self", field: str = "VmRSS") -> int:
 
 
 @contextlib.contextmanager
-def serve(*, max_sessions: int, sim_threads: int | None, autoplay: bool,
-          timeout: float = 180.0, lecture: bool = False) -> Iterator[tuple[object, int]]:
+def serve(
+    *,
+    max_sessions: int,
+    sim_threads: int | None,
+    autoplay: bool,
+    timeout: float = 180.0,
+    lecture: bool = False,
+) -> Iterator[tuple[object, int]]:
     """Run `python -m app` on a free loopback port; yield its websocket URL (with
     `lecture`, its `bench.followers.LectureUrls`) and pid."""
-    command = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", "0",
-               "--max-sessions", str(max_sessions),
-               "--autoplay" if autoplay else "--no-autoplay"] + (["--lecture"] * lecture)
+    command = [
+        sys.executable,
+        "-m",
+        "app",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        "0",
+        "--max-sessions",
+        str(max_sessions),
+        "--autoplay" if autoplay else "--no-autoplay",
+    ] + (["--lecture"] * lecture)
     if sim_threads:
         command += ["--sim-threads", str(sim_threads)]
     log_path = Path(tempfile.gettempdir()) / f"load_clients_server_{os.getpid()}.log"
     with open(log_path, "w") as log:
-        server = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=log, text=True,
-                                  cwd=Path(__file__).resolve().parent.parent)
+        server = subprocess.Popen(
+            command,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            text=True,
+            cwd=Path(__file__).resolve().parent.parent,
+        )
         try:
             if lecture:
                 from .followers import served_lecture
+
                 yield served_lecture(server, timeout), server.pid
             else:
                 yield served_url(server, timeout), server.pid
@@ -363,9 +412,18 @@ def _wait_for_url(server: subprocess.Popen, timeout: float) -> str:
     return found[0]
 
 
-def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = None,
-         sim_threads: int | None = None, autoplay: bool = True, timeout: float = 600.0,
-         json_path: Path | None = None, followers: int = 0, every: float = 3.0) -> None:
+def main(
+    clients: int = 50,
+    changes: int = 3,
+    heavy: int = 0,
+    url: str | None = None,
+    sim_threads: int | None = None,
+    autoplay: bool = True,
+    timeout: float = 600.0,
+    json_path: Path | None = None,
+    followers: int = 0,
+    every: float = 3.0,
+) -> None:
     """Drive `clients` concurrent tabs and print the latencies and the server's memory.
 
     Args:
@@ -384,8 +442,15 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
     if followers:
         if url is not None:
             raise ConfigError("--url", "a lecture is served by the bench itself (--followers)")
-        return lecture_main(followers, clients, changes=changes, sim_threads=sim_threads,
-                            every_s=every, timeout=timeout, json_path=json_path)
+        return lecture_main(
+            followers,
+            clients,
+            changes=changes,
+            sim_threads=sim_threads,
+            every_s=every,
+            timeout=timeout,
+            json_path=json_path,
+        )
     if clients < 1:
         raise ConfigError("--clients", "must be >= 1 without --followers, got 0")
     if url is not None and not re.match(r"wss?://(127\.0\.0\.1|localhost)[:/]", url):
@@ -393,14 +458,22 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
     with contextlib.ExitStack() as stack:
         pid = None
         if url is None:
-            url, pid = stack.enter_context(serve(max_sessions=clients, sim_threads=sim_threads,
-                                                 autoplay=autoplay))
+            url, pid = stack.enter_context(
+                serve(max_sessions=clients, sim_threads=sim_threads, autoplay=autoplay)
+            )
             # One tab first: the kernel is loaded (or compiled, on a very first start).
             asyncio.run(run_load(url, 1, changes=0, timeout=timeout))
         cpu_before = (cpu_seconds(pid), cpu_seconds()) if pid else None
-        report = asyncio.run(run_load(url, clients, changes=changes, heavy=heavy,
-                                      timeout=timeout,
-                                      rss=(lambda: rss_bytes(pid)) if pid else None))
+        report = asyncio.run(
+            run_load(
+                url,
+                clients,
+                changes=changes,
+                heavy=heavy,
+                timeout=timeout,
+                rss=(lambda: rss_bytes(pid)) if pid else None,
+            )
+        )
         if cpu_before is not None:
             report.server_cpu_s = cpu_seconds(pid) - cpu_before[0]
             report.clients_cpu_s = cpu_seconds() - cpu_before[1]
@@ -416,35 +489,59 @@ def main(clients: int = 50, changes: int = 3, heavy: int = 0, url: str | None = 
         json_path.write_text(json.dumps(report.summary(), indent=2))
 
 
-def lecture_main(followers: int, clients: int, *, changes: int, sim_threads: int | None,
-                 every_s: float, timeout: float, json_path: Path | None) -> None:
+def lecture_main(
+    followers: int,
+    clients: int,
+    *,
+    changes: int,
+    sim_threads: int | None,
+    every_s: float,
+    timeout: float,
+    json_path: Path | None,
+) -> None:
     """`main` with `--followers`: a lecture of `followers` followers and `clients` tabs
     of their own, on a server started here."""
     from .followers import describe, followers_summary, run_lecture
 
-    with serve(max_sessions=max(1, clients), sim_threads=sim_threads, autoplay=True,
-               lecture=True) as (urls, pid):
+    with serve(
+        max_sessions=max(1, clients), sim_threads=sim_threads, autoplay=True, lecture=True
+    ) as (urls, pid):
         idle = rss_bytes(pid)
         cpu_before = cpu_seconds(pid), cpu_seconds()
         started = time.perf_counter()
-        reports, own, presenter = asyncio.run(run_lecture(
-            urls, followers, clients, changes=max(1, changes), every_s=every_s,
-            timeout=timeout, rss=lambda: rss_bytes(pid)))
+        reports, own, presenter = asyncio.run(
+            run_lecture(
+                urls,
+                followers,
+                clients,
+                changes=max(1, changes),
+                every_s=every_s,
+                timeout=timeout,
+                rss=lambda: rss_bytes(pid),
+            )
+        )
         wall = time.perf_counter() - started
         server_cpu, clients_cpu = cpu_seconds(pid) - cpu_before[0], cpu_seconds() - cpu_before[1]
         peak = rss_bytes(pid, "VmHWM")
-    load = LoadReport(clients, max(1, changes), own, wall, idle, peak, None, server_cpu,
-                      clients_cpu)
+    load = LoadReport(
+        clients, max(1, changes), own, wall, idle, peak, None, server_cpu, clients_cpu
+    )
     summary = load.summary()
     mib = 1024 * 1024
     summary["followers"] = followers_summary(
-        reports, presenter, server_cpu_s=server_cpu, tabs=followers + clients + 1,
-        rss_mib={"idle": round(idle / mib, 1), "peak": round(peak / mib, 1)})
+        reports,
+        presenter,
+        server_cpu_s=server_cpu,
+        tabs=followers + clients + 1,
+        rss_mib={"idle": round(idle / mib, 1), "peak": round(peak / mib, 1)},
+    )
     if clients:
         print(load.describe())
     print(describe(summary["followers"]))
-    print(f"  CPU time: server {server_cpu:.1f} s, these clients {clients_cpu:.1f} s, over "
-          f"{wall:.1f} s on {os.cpu_count()} cores")
+    print(
+        f"  CPU time: server {server_cpu:.1f} s, these clients {clients_cpu:.1f} s, over "
+        f"{wall:.1f} s on {os.cpu_count()} cores"
+    )
     if json_path is not None:
         json_path.write_text(json.dumps(summary, indent=2))
 
@@ -452,25 +549,67 @@ def lecture_main(followers: int, clients: int, *, changes: int, sim_threads: int
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.load_clients", __doc__)
     add = parser.add_argument
-    add("--clients", type=bounded(int, 0), default=50, metavar="N", help="tabs opened at once "
-        "(with --followers: tabs of their own beside the lecture; 0: none)")
-    add("--followers", type=bounded(int, 0), default=0, metavar="N",
+    add(
+        "--clients",
+        type=bounded(int, 0),
+        default=50,
+        metavar="N",
+        help="tabs opened at once "
+        "(with --followers: tabs of their own beside the lecture; 0: none)",
+    )
+    add(
+        "--followers",
+        type=bounded(int, 0),
+        default=0,
+        metavar="N",
         help="tabs following a presenter who changes g0 every few seconds "
-        "(python -m app --lecture)")
-    add("--every", type=bounded(float, 0), default=3.0, metavar="SECONDS",
-        help="seconds between the presenter's g0 changes (with --followers)")
-    add("--changes", type=bounded(int, 0), default=3, metavar="N",
-        help="g0 changes per tab, each waited for before the next")
-    add("--heavy", type=bounded(int, 0), default=0, metavar="N",
-        help="how many of the tabs first set a 200 s horizon at dt = 0.5 ms")
-    add("--url", metavar="WS_URL", help="a running dashboard's websocket "
-        "(ws://127.0.0.1:PORT; default: start one)")
-    add("--sim-threads", type=bounded(int, 1), metavar="N",
-        help="simulation threads of the server it starts (default: the app's)")
-    add("--autoplay", action=argparse.BooleanOptionalAction, default=True,
-        help="let the tabs it serves animate the arm, as browser tabs do")
-    add("--timeout", type=bounded(float, 0, strict=True), default=600.0, metavar="SECONDS",
-        help="longest any one wait may take")
+        "(python -m app --lecture)",
+    )
+    add(
+        "--every",
+        type=bounded(float, 0),
+        default=3.0,
+        metavar="SECONDS",
+        help="seconds between the presenter's g0 changes (with --followers)",
+    )
+    add(
+        "--changes",
+        type=bounded(int, 0),
+        default=3,
+        metavar="N",
+        help="g0 changes per tab, each waited for before the next",
+    )
+    add(
+        "--heavy",
+        type=bounded(int, 0),
+        default=0,
+        metavar="N",
+        help="how many of the tabs first set a 200 s horizon at dt = 0.5 ms",
+    )
+    add(
+        "--url",
+        metavar="WS_URL",
+        help="a running dashboard's websocket (ws://127.0.0.1:PORT; default: start one)",
+    )
+    add(
+        "--sim-threads",
+        type=bounded(int, 1),
+        metavar="N",
+        help="simulation threads of the server it starts (default: the app's)",
+    )
+    add(
+        "--autoplay",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="let the tabs it serves animate the arm, as browser tabs do",
+    )
+    add(
+        "--timeout",
+        type=bounded(float, 0, strict=True),
+        default=600.0,
+        metavar="SECONDS",
+        help="longest any one wait may take",
+    )
     add("--json-path", type=Path, metavar="PATH", help="also write the figures here as JSON")
     parser.set_defaults(handler=calling(main))
     return parser

@@ -39,8 +39,12 @@ from sims.cli.command import bounded, calling, manual_parser, run_command
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-VIEWS = {"Error": "tracking error", "Torque": "torque", "Angle": "angle vs desired",
-         "Sliding s": "sliding variable"}
+VIEWS = {
+    "Error": "tracking error",
+    "Torque": "torque",
+    "Angle": "angle vs desired",
+    "Sliding s": "sliding variable",
+}
 
 
 @dataclass
@@ -102,7 +106,9 @@ def runs_shown(page) -> int:
 def wait_for_runs(page, at_least: int, timeout_s: float) -> None:
     page.wait_for_function(
         f"Number(document.querySelector('#sim-status')?.dataset.runs) >= {at_least}",
-        timeout=timeout_s * 1000, polling="raf")
+        timeout=timeout_s * 1000,
+        polling="raf",
+    )
 
 
 def click(page, locator) -> float:
@@ -148,11 +154,17 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
                 page.keyboard.press("Enter")
                 log.add("typed", value)
                 deadline = time.monotonic() + timeout_s
-                while session.results is None or session.results["antsmc"].config.antsmc.g0 \
-                        != value or session.worker.busy:
+                while (
+                    session.results is None
+                    or session.results["antsmc"].config.antsmc.g0 != value
+                    or session.worker.busy
+                ):
                     if time.monotonic() > deadline:
-                        figures["lost"] = {"value": value, "server_g0": session.config.antsmc.g0,
-                                           "log": log.tail()}
+                        figures["lost"] = {
+                            "value": value,
+                            "server_g0": session.config.antsmc.g0,
+                            "log": log.tail(),
+                        }
                         return figures
                     time.sleep(0.005)
                 wait_for_runs(page, session.runs_shown, timeout_s)
@@ -163,8 +175,9 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
                     other = "▶ Play" if label == "❚❚ Pause" else "❚❚ Pause"
                     clicked = click(page, page.get_by_role("button", name=label))
                     page.get_by_role("button", name=other).wait_for(timeout=timeout_s * 1000)
-                    figures["play_pause_s"].append((time.perf_counter() - clicked,
-                                                    label == "❚❚ Pause"))
+                    figures["play_pause_s"].append(
+                        (time.perf_counter() - clicked, label == "❚❚ Pause")
+                    )
                 if step % 2 == 0:
                     name = rng.choice([v for v in VIEWS if v != session.view.quantity])
                     playing = session.playback.playing
@@ -172,7 +185,9 @@ def soak(minutes: float, seed: int, timeout_s: float) -> dict:
                     page.wait_for_function(
                         "document.querySelector('.uplot .u-title')?.textContent"
                         f".includes({json.dumps(VIEWS[name])})",
-                        timeout=timeout_s * 1000, polling="raf")
+                        timeout=timeout_s * 1000,
+                        polling="raf",
+                    )
                     figures["view_s"].append((time.perf_counter() - clicked, playing))
                 if step % 7 == 0 and not session.playback.playing:  # the default state
                     click(page, page.get_by_role("button", name="▶ Play"))
@@ -189,12 +204,17 @@ def _stats(values: list[float]) -> dict | None:
     if not values:
         return None
     ordered = sorted(values)
-    return {"n": len(values), "median": statistics.median(values),
-            "p90": ordered[int(0.9 * (len(values) - 1))], "worst": max(values)}
+    return {
+        "n": len(values),
+        "median": statistics.median(values),
+        "p90": ordered[int(0.9 * (len(values) - 1))],
+        "worst": max(values),
+    }
 
 
-def main(minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0,
-         json_path: Path | None = None) -> int:
+def main(
+    minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0, json_path: Path | None = None
+) -> int:
     """Soak the dashboard in its default state.
 
     Args:
@@ -210,8 +230,10 @@ def main(minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0,
             values = [s for s, was_playing in figures[name] if was_playing == playing]
             stats = summary[f"{name}_{state}"] = _stats(values)
             if stats:
-                print(f"{name:13s} {state:8s} n={stats['n']:3d} median {stats['median']:.3f} s"
-                      f"  p90 {stats['p90']:.3f} s  worst {stats['worst']:.3f} s")
+                print(
+                    f"{name:13s} {state:8s} n={stats['n']:3d} median {stats['median']:.3f} s"
+                    f"  p90 {stats['p90']:.3f} s  worst {stats['worst']:.3f} s"
+                )
     if figures["lost"]:
         print(f"LOST: {figures['lost']['value']} never showed; the log's tail:")
         for event in figures["lost"]["log"]:
@@ -224,11 +246,20 @@ def main(minutes: float = 3.0, seed: int = 0, timeout_s: float = 30.0,
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.soak", __doc__)
     add = parser.add_argument
-    add("--minutes", type=bounded(float, 0, strict=True), default=3.0,
-        help="how long to keep typing, pausing and switching views")
+    add(
+        "--minutes",
+        type=bounded(float, 0, strict=True),
+        default=3.0,
+        help="how long to keep typing, pausing and switching views",
+    )
     add("--seed", type=int, default=0, help="of the values and the order of the actions")
-    add("--timeout-s", type=bounded(float, 0, strict=True), default=30.0, metavar="SECONDS",
-        help="a typed value or a view not shown within this long is lost")
+    add(
+        "--timeout-s",
+        type=bounded(float, 0, strict=True),
+        default=30.0,
+        metavar="SECONDS",
+        help="a typed value or a view not shown within this long is lost",
+    )
     add("--json-path", type=Path, metavar="PATH", help="write the figures here as JSON")
     parser.set_defaults(handler=calling(main))
     return parser

@@ -27,8 +27,11 @@ def main(count: int = 12) -> None:
     """Type `count` values into g0's box, each followed by Enter, and time each to shown."""
     with dashboard_page(width=1600, height=1000, autoplay=True) as (page, session, _):
         uuid = session.controls.handle("antsmc.g0")._impl.uuid
-        box = page.locator(f'[id="{uuid}"]').locator("xpath=..").locator(
-            "input.mantine-NumberInput-input")
+        box = (
+            page.locator(f'[id="{uuid}"]')
+            .locator("xpath=..")
+            .locator("input.mantine-NumberInput-input")
+        )
         latencies = []
         for i in range(count):
             assert session.worker.wait_idle(WAIT_MS / 1000)
@@ -43,17 +46,21 @@ def main(count: int = 12) -> None:
             page.wait_for_function(SHOWN.format(shown + 1), timeout=WAIT_MS, polling="raf")
             latencies.append(time.perf_counter() - started)
         median = statistics.median(latencies)
-        print(f"typed g0, Enter to shown: median {1000 * median:.0f} ms over {count} "
-              f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f})")
+        print(
+            f"typed g0, Enter to shown: median {1000 * median:.0f} ms over {count} "
+            f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f})"
+        )
         OUTPUT.mkdir(exist_ok=True)
-        (OUTPUT / "typed_latency.json").write_text(json.dumps(
-            {"median_s": median, "all_s": latencies}, indent=2))
+        (OUTPUT / "typed_latency.json").write_text(
+            json.dumps({"median_s": median, "all_s": latencies}, indent=2)
+        )
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.typed_latency", __doc__)
-    parser.add_argument("--count", type=bounded(int, 1), default=12, metavar="N",
-                        help="values to type")
+    parser.add_argument(
+        "--count", type=bounded(int, 1), default=12, metavar="N", help="values to type"
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

@@ -56,8 +56,9 @@ def decode_window(frame: bytes) -> list[dict[str, Any]]:
     """The messages of one server frame (binary buffers are left as placeholders)."""
     size = int.from_bytes(frame[0:8], "little")
     compressed = int.from_bytes(frame[8:16], "little")
-    inner = zstandard.ZstdDecompressor().decompress(frame[16 : 16 + compressed],
-                                                    max_output_size=size)
+    inner = zstandard.ZstdDecompressor().decompress(
+        frame[16 : 16 + compressed], max_output_size=size
+    )
     return msgspec.msgpack.decode(inner)["messages"]
 
 
@@ -109,13 +110,21 @@ class ViserClient:
         self._receiver = asyncio.create_task(self._receive())
 
     @classmethod
-    async def connect(cls, url: str, *, timeout: float = 30.0,
-                      page_url: str | None = None) -> ViserClient:
+    async def connect(
+        cls, url: str, *, timeout: float = 30.0, page_url: str | None = None
+    ) -> ViserClient:
         """Open a connection and announce the camera, as a browser tab does; `page_url`:
         the address the tab says it shows (None: it tells none)."""
-        websocket = await asyncio.wait_for(websockets.connect(
-            url, subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")],
-            max_size=None, compression=None, open_timeout=timeout), timeout)
+        websocket = await asyncio.wait_for(
+            websockets.connect(
+                url,
+                subprotocols=[websockets.Subprotocol(f"viser-v{viser.__version__}")],
+                max_size=None,
+                compression=None,
+                open_timeout=timeout,
+            ),
+            timeout,
+        )
         client = cls(websocket, page_url) if page_url is not None else cls(websocket)
         await client.send(CAMERA)
         return client
@@ -130,24 +139,42 @@ class ViserClient:
             widget.value = value
         await self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
 
-    async def upload(self, uuid: str, filename: str, content: bytes,
-                     mime_type: str = "application/json") -> None:
+    async def upload(
+        self, uuid: str, filename: str, content: bytes, mime_type: str = "application/json"
+    ) -> None:
         """Send a file through an upload button, in parts as the browser does."""
         transfer = str(uuid_module.uuid4())
         parts = math.ceil(len(content) / UPLOAD_CHUNK_BYTES)
-        await self.send({"type": "FileTransferStartUpload", "source_component_uuid": uuid,
-                         "transfer_uuid": transfer, "filename": filename,
-                         "mime_type": mime_type, "part_count": parts,
-                         "size_bytes": len(content)})
+        await self.send(
+            {
+                "type": "FileTransferStartUpload",
+                "source_component_uuid": uuid,
+                "transfer_uuid": transfer,
+                "filename": filename,
+                "mime_type": mime_type,
+                "part_count": parts,
+                "size_bytes": len(content),
+            }
+        )
         for i in range(parts):
-            part = content[i * UPLOAD_CHUNK_BYTES:(i + 1) * UPLOAD_CHUNK_BYTES]
-            await self.send({"type": "FileTransferPart", "source_component_uuid": uuid,
-                             "transfer_uuid": transfer, "part_index": i, "content": part})
+            part = content[i * UPLOAD_CHUNK_BYTES : (i + 1) * UPLOAD_CHUNK_BYTES]
+            await self.send(
+                {
+                    "type": "FileTransferPart",
+                    "source_component_uuid": uuid,
+                    "transfer_uuid": transfer,
+                    "part_index": i,
+                    "content": part,
+                }
+            )
 
     def find(self, label: str, kind: str | None = None) -> Widget:
         """The one widget with this label (and message type, if given)."""
-        found = [w for w in self.widgets.values()
-                 if w.label == label and (kind is None or w.kind == kind)]
+        found = [
+            w
+            for w in self.widgets.values()
+            if w.label == label and (kind is None or w.kind == kind)
+        ]
         if len(found) != 1:
             raise LookupError(f"{len(found)} widgets labelled {label!r}")
         return found[0]
@@ -159,6 +186,7 @@ class ViserClient:
             TimeoutError: `timeout` (s) passed first.
             ConnectionError: the server closed the connection first.
         """
+
         def ready():
             value = predicate()
             if not value and self.closed:
@@ -225,8 +253,9 @@ class ViserClient:
                         widget.props[name] = value
                 widget.changed_at = now
         elif kind.startswith("Gui") and "props" in message and "container_uuid" in message:
-            self.widgets[message["uuid"]] = Widget(kind, message["uuid"], message.get("value"),
-                                                   dict(message["props"]), now)
+            self.widgets[message["uuid"]] = Widget(
+                kind, message["uuid"], message.get("value"), dict(message["props"]), now
+            )
         elif kind == "GuiRemoveMessage":
             self.widgets.pop(message["uuid"], None)
         elif kind == "ResetGuiMessage":
@@ -234,7 +263,8 @@ class ViserClient:
         elif kind in ("NotificationShowMessage", "NotificationUpdateMessage"):
             props = message["props"]
             self.notifications.append(
-                Notification(props["title"], props["body"], props["color"], now))
+                Notification(props["title"], props["body"], props["color"], now)
+            )
         elif kind == "ThemeConfigurationMessage":
             self.theme = message
         elif kind == "ShareUrlUpdated":
@@ -262,7 +292,10 @@ class ViserClient:
         elif kind == "LocalStorageClearMessage":
             self.local_storage.clear()
         elif kind == "LocalStorageGetItemRequestMessage":
-            return {"type": "LocalStorageGetItemResponseMessage", "error": None,
-                    "value": self.local_storage.get(message["key"]),
-                    "request_uuid": message["request_uuid"]}
+            return {
+                "type": "LocalStorageGetItemResponseMessage",
+                "error": None,
+                "value": self.local_storage.get(message["key"]),
+                "request_uuid": message["request_uuid"],
+            }
         return None

@@ -63,9 +63,11 @@ async def _race(buffer_type: type[AsyncMessageBuffer], seconds: float, n: int) -
             stuck = [i for i in range(n) if last_push[i] - last_window[i] > STALL_S]
             if stuck:
                 event = buffers[stuck[0]].message_event
-                verdict = (f"stalled after {time.monotonic() - started:.1f} s: {len(stuck)} of "
-                           f"{n} buffers get messages but send none (event set: "
-                           f"{event.is_set()}, waiters: {len(event._waiters)})")
+                verdict = (
+                    f"stalled after {time.monotonic() - started:.1f} s: {len(stuck)} of "
+                    f"{n} buffers get messages but send none (event set: "
+                    f"{event.is_set()}, waiters: {len(event._waiters)})"
+                )
     finally:
         stop.set()
         for thread in threads:
@@ -78,8 +80,9 @@ async def _race(buffer_type: type[AsyncMessageBuffer], seconds: float, n: int) -
     return verdict
 
 
-def main(seconds: float = 60.0, buffers: int = 100, switch_interval: float = 1e-5,
-         fixed: bool = False) -> int:
+def main(
+    seconds: float = 60.0, buffers: int = 100, switch_interval: float = 1e-5, fixed: bool = False
+) -> int:
     """Race pushing threads against viser's window generators.
 
     Args:
@@ -102,14 +105,31 @@ def main(seconds: float = 60.0, buffers: int = 100, switch_interval: float = 1e-
 def make_parser() -> argparse.ArgumentParser:
     parser = manual_parser("python -m bench.viser_wakeup_race", __doc__)
     add = parser.add_argument
-    add("--seconds", type=bounded(float, 0, strict=True), default=60.0,
-        help="how long to race when nothing stalls")
-    add("--buffers", type=bounded(int, 1), default=100, metavar="N",
-        help="connections served by the one event loop")
-    add("--switch-interval", type=bounded(float, 0, strict=True), default=1e-5,
-        metavar="SECONDS", help="the interpreter's GIL switch interval during the race")
-    add("--fixed", action="store_true",
-        help="use app.runtime.viser_compat.LoopSafeMessageBuffer instead of viser's buffer")
+    add(
+        "--seconds",
+        type=bounded(float, 0, strict=True),
+        default=60.0,
+        help="how long to race when nothing stalls",
+    )
+    add(
+        "--buffers",
+        type=bounded(int, 1),
+        default=100,
+        metavar="N",
+        help="connections served by the one event loop",
+    )
+    add(
+        "--switch-interval",
+        type=bounded(float, 0, strict=True),
+        default=1e-5,
+        metavar="SECONDS",
+        help="the interpreter's GIL switch interval during the race",
+    )
+    add(
+        "--fixed",
+        action="store_true",
+        help="use app.runtime.viser_compat.LoopSafeMessageBuffer instead of viser's buffer",
+    )
     parser.set_defaults(handler=calling(main))
     return parser
 

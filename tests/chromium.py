@@ -10,8 +10,7 @@ from pathlib import Path
 import pytest
 
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
-                 "--disable-background-networking"]
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 OUTPUT = Path(__file__).resolve().parent.parent / "test-output"  # screenshots
 WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
 FIRST_RUN_SHOWN = "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1"
@@ -32,8 +31,9 @@ def chromium_browser() -> Iterator:
 
 
 @contextlib.contextmanager
-def dashboard_page(*, width: int = 1600, height: int = 1000, autoplay: bool = True,
-                   wait_for_run: bool = True) -> Iterator[tuple]:
+def dashboard_page(
+    *, width: int = 1600, height: int = 1000, autoplay: bool = True, wait_for_run: bool = True
+) -> Iterator[tuple]:
     """A new dashboard and one Chromium tab on it (skips the test without Chromium or
     Playwright).
 

@@ -26,7 +26,6 @@ pytestmark = [
 playwright = pytest.importorskip("playwright.sync_api")
 
 
-
 @pytest.fixture(scope="module")
 def browser():
     with chromium_browser() as chromium:
@@ -42,8 +41,9 @@ def open_tab(browser, dashboard):
     page.goto(f"http://127.0.0.1:{dashboard.port}")
     page.wait_for_selector("canvas", timeout=WAIT_MS)
     wait_for_runs(page, 1)
-    page.wait_for_function("document.querySelectorAll('.uplot canvas').length >= 3",
-                           timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelectorAll('.uplot canvas').length >= 3", timeout=WAIT_MS
+    )
     # Headless Chromium renders WebGL in software; viser says so. Not for screenshots.
     # (dispatch_event: a click would wait for the busy page to hold still.)
     page.wait_for_timeout(500)
@@ -60,7 +60,9 @@ def runs_shown(page) -> int:
 def wait_for_runs(page, at_least: int) -> None:
     page.wait_for_function(
         f"Number(document.querySelector('#sim-status')?.dataset.runs) >= {at_least}",
-        timeout=WAIT_MS, polling="raf")
+        timeout=WAIT_MS,
+        polling="raf",
+    )
 
 
 def settle(dashboard, session) -> None:
@@ -81,8 +83,11 @@ def newest_session(dashboard, before: set[int]):
 def pause(page, session) -> None:
     if session.playback.playing:
         page.get_by_role("button", name="❚❚ Pause").dispatch_event("click")
-        page.wait_for_function("!!document.evaluate(\"//button[contains(., 'Play')]\","
-                               "document, null, 9, null).singleNodeValue", timeout=WAIT_MS)
+        page.wait_for_function(
+            "!!document.evaluate(\"//button[contains(., 'Play')]\","
+            "document, null, 9, null).singleNodeValue",
+            timeout=WAIT_MS,
+        )
 
 
 def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
@@ -120,7 +125,8 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
         taller than the window once the link and the status line wrap to two lines (a
         click below the window reaches nothing)."""
         page.locator(f'[id="{g0._impl.uuid}"]').evaluate(
-            "track => track.scrollIntoView({block: 'center'})")
+            "track => track.scrollIntoView({block: 'center'})"
+        )
 
     def click_g0(fraction: float) -> float:
         """Click the track where it is now (the status line above it grows and shrinks
@@ -128,8 +134,9 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
         track = page.locator(f'[id="{g0._impl.uuid}"]').bounding_box()
         x, y = track["x"] + fraction * track["width"], track["y"] + track["height"] / 2
         window = page.viewport_size
-        assert 0 <= x < window["width"] and 0 <= y < window["height"], \
+        assert 0 <= x < window["width"] and 0 <= y < window["height"], (
             f"the g0 track's point ({x:.0f}, {y:.0f}) is outside the window {window}"
+        )
         page.mouse.click(x, y)
         return g0.min + fraction * (g0.max - g0.min)
 
@@ -159,11 +166,14 @@ def test_tune_g0_and_switch_to_case_2_in_the_browser(dashboard, browser):
     assert session.config.antsmc.g0 == pytest.approx(aimed, abs=tolerance)
     assert repainted > 0
     median = statistics.median(latencies)
-    print(f"slider-to-plot latency: median {1000 * median:.0f} ms over 10 steps "
-          f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f}; "
-          f"first chart repainted in {repainted} of 10)")
-    (OUTPUT / "latency.json").write_text(json.dumps(
-        {"median_s": median, "all_s": latencies, "repainted": repainted}, indent=2))
+    print(
+        f"slider-to-plot latency: median {1000 * median:.0f} ms over 10 steps "
+        f"(min {1000 * min(latencies):.0f}, max {1000 * max(latencies):.0f}; "
+        f"first chart repainted in {repainted} of 10)"
+    )
+    (OUTPUT / "latency.json").write_text(
+        json.dumps({"median_s": median, "all_s": latencies, "repainted": repainted}, indent=2)
+    )
     page.screenshot(path=OUTPUT / "03_g0_changed_log_errors.png")
 
     # Switch to saturation (Case 2).
@@ -223,8 +233,7 @@ def test_a_zoom_made_while_the_arm_plays_stays_and_survives_a_rerun(dashboard, b
     page.mouse.down()
     page.mouse.move(box["x"] + 0.5 * box["width"], y, steps=5)
     page.mouse.up()
-    page.wait_for_function(f"{chart}.scales.x.max - {chart}.scales.x.min < 10",
-                           timeout=WAIT_MS)
+    page.wait_for_function(f"{chart}.scales.x.max - {chart}.scales.x.min < 10", timeout=WAIT_MS)
     zoom = page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]")
     played_from = session.playback.time
     page.wait_for_timeout(3000)
@@ -238,7 +247,6 @@ def test_a_zoom_made_while_the_arm_plays_stays_and_survives_a_rerun(dashboard, b
     wait_for_runs(page, before + 1)
     page.wait_for_timeout(500)
     assert page.evaluate(f"window.__zoomed === {chart}")
-    assert page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]") == \
-        pytest.approx(zoom)
+    assert page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]") == pytest.approx(zoom)
     assert errors == []
     page.close()

@@ -32,8 +32,11 @@ def run(tab: Session, **values) -> None:
 def series_names(tab: Session) -> set[str]:
     """The controllers named in the charts' legends (current runs and overlays)."""
     labels = [s["label"] for handle in tab.charts.handles for s in handle.series]
-    return {label.rsplit("· ", 1)[-1].lower() for label in labels
-            if label.rsplit("· ", 1)[-1].lower() in EVERY_CONTROLLER}
+    return {
+        label.rsplit("· ", 1)[-1].lower()
+        for label in labels
+        if label.rsplit("· ", 1)[-1].lower() in EVERY_CONTROLLER
+    }
 
 
 def test_a_box_per_table_row_and_the_paper_three_ticked(server):
@@ -42,7 +45,8 @@ def test_a_box_per_table_row_and_the_paper_three_ticked(server):
         assert list(boxes) == list(EVERY_CONTROLLER)
         assert tab.controller_set.chosen == sims.CONTROLLERS == tab.controllers
         assert [box.label for box in boxes.values()] == [
-            sims.CONTROLLER_NAMES[name] for name in EVERY_CONTROLLER]
+            sims.CONTROLLER_NAMES[name] for name in EVERY_CONTROLLER
+        ]
 
 
 def test_unticking_smc_runs_and_shows_the_other_two_everywhere(server):
@@ -64,23 +68,28 @@ def test_unticking_smc_runs_and_shows_the_other_two_everywhere(server):
         assert sims.CONTROLLER_NAMES["ntsmc"] in head
         assert f">{sims.CONTROLLER_NAMES['smc']}<" not in head
         assert tuple(tab.history.history.latest.results) == WITHOUT_SMC
-        assert all(tuple(o.results) == WITHOUT_SMC
-                   for o in tab.history.history.overlays(tab.results))
+        assert all(
+            tuple(o.results) == WITHOUT_SMC for o in tab.history.history.overlays(tab.results)
+        )
         assert "SMC</span>" not in tab.history._table.content.replace("NTSMC</span>", "")
         assert not tab.view_controls.visible["smc"].visible  # its show box is hidden
 
         tab.files.download("csv")
         tab.files.download("metrics")
-        name, text = next((n, c.decode()) for n, c in tab.client.downloads.items()
-                          if "_runs_" in n)
+        name, text = next((n, c.decode()) for n, c in tab.client.downloads.items() if "_runs_" in n)
         assert "_antsmc-ntsmc_" in name
         header = next(csv.reader(io.StringIO(text.split("\n", 2)[2])))
         assert "ntsmc.q1 (rad)" in header and f"{first.key}.antsmc.q1 (rad)" in header
-        assert not [column for column in header if column.split(".")[-2:-1] == ["smc"]
-                    or column.startswith(("smc.", f"{first.key}.smc."))]
+        assert not [
+            column
+            for column in header
+            if column.split(".")[-2:-1] == ["smc"]
+            or column.startswith(("smc.", f"{first.key}.smc."))
+        ]
         metrics = next(c for n, c in tab.client.downloads.items() if "_metrics_" in n).decode()
         assert metrics.splitlines()[0].endswith(
-            f"antsmc,ntsmc,{first.key}.antsmc,{first.key}.ntsmc")
+            f"antsmc,ntsmc,{first.key}.antsmc,{first.key}.ntsmc"
+        )
 
         # The Paper tab keeps the paper's three, and says so.
         assert tab.wait_idle(IDLE_TIMEOUT)
@@ -124,9 +133,12 @@ def test_a_link_carries_the_set_only_when_it_differs_from_the_paper_three(server
     bad = links.parse_view("controllers=antsmc,pid")
     assert bad.changes == {} and bad.problems[0].startswith("controllers: must be one or more")
 
-    with fake_tab(server, autoplay=False,
-                  page_url="http://127.0.0.1/?" + links.query_of(
-                      config.with_values(SHORT), view=View(controllers=WITHOUT_SMC))) as tab:
+    with fake_tab(
+        server,
+        autoplay=False,
+        page_url="http://127.0.0.1/?"
+        + links.query_of(config.with_values(SHORT), view=View(controllers=WITHOUT_SMC)),
+    ) as tab:
         assert tab.controllers == WITHOUT_SMC == tab.controller_set.chosen
         assert tuple(tab.results) == WITHOUT_SMC
         assert not tab.client.notifications  # nothing skipped or refused

@@ -26,18 +26,26 @@ from sims.robots.puma560.parameters import tool_positions
 WIDTH, HEIGHT = 1280, 720
 # viser's labels (viser/client/src/label): 12 CSS px text in this font stack, padded by
 # 0.2 of a line (taken as 1.2 em) in both directions.
-LABEL_FONT = ('12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", '
-              '"Helvetica Neue", Arial, sans-serif')
+LABEL_FONT = (
+    '12px -apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", '
+    '"Helvetica Neue", Arial, sans-serif'
+)
 LABEL_LINE_PX = 1.2 * 12
 LABEL_PAD_PX = 0.2 * LABEL_LINE_PX
 SHOULDER_M = 0.7  # m: the shoulder's height over the arm's base
 # The arm's pedestal and shoulder, the part that never moves: a box around them (m).
-PEDESTAL_CORNERS = np.array([(x, y, z) for x in (-0.15, 0.15) for y in (-0.15, 0.15)
-                             for z in (0.0, SHOULDER_M)])
+PEDESTAL_CORNERS = np.array(
+    [(x, y, z) for x in (-0.15, 0.15) for y in (-0.15, 0.15) for z in (0.0, SHOULDER_M)]
+)
 MIN_PEDESTAL_SHARE = 0.06  # of the canvas height: an arm seen, not a speck
-VIEWS = {"angle": ("Angle", False), "error": ("Error", False), "log_error": ("Error", True),
-         "torque": ("Torque", False), "sliding": ("Sliding s", False),
-         "gain": ("Gain Ψ̂", False)}
+VIEWS = {
+    "angle": ("Angle", False),
+    "error": ("Error", False),
+    "log_error": ("Error", True),
+    "torque": ("Torque", False),
+    "sliding": ("Sliding s", False),
+    "gain": ("Gain Ψ̂", False),
+}
 
 
 def wait_until(condition, what: str) -> None:
@@ -59,18 +67,19 @@ def test_five_arms_and_their_labels_fit_the_3d_view(width, height, presenter):
     # the module's fixture keeps its own open until the module ends.
     with dashboard_page(width=width, height=height) as (page, session, _):
         if presenter:
-            page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event(
-                "click")
+            page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event("click")
             wait_until(lambda: session.view.presenter, "presenter mode")
-            page.wait_for_function("!!document.querySelector('#presenter-style')",
-                                   timeout=WAIT_MS)
+            page.wait_for_function("!!document.querySelector('#presenter-style')", timeout=WAIT_MS)
         session.set_controllers(ALL_CONTROLLERS)
         assert session.worker.wait_idle(WAIT_MS / 1000)
         session.arm_view.layout.value = LAYOUT_TITLES[SIDE_BY_SIDE]
         session.arm_view.magnification.value = "x1000"
-        assert_arms_fit(page, session, ALL_CONTROLLERS,
-                        f"fit_five_arms_{width}x{height}"
-                        f"{'_presenter' if presenter else ''}.png")
+        assert_arms_fit(
+            page,
+            session,
+            ALL_CONTROLLERS,
+            f"fit_five_arms_{width}x{height}{'_presenter' if presenter else ''}.png",
+        )
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +111,10 @@ def show_view(page, session, quantity: str, log_error: bool) -> View:
     page.wait_for_function(
         """titles => JSON.stringify([...document.querySelectorAll('.uplot .u-title')]
                                     .map(t => t.textContent)) === JSON.stringify(titles)""",
-        arg=titles, timeout=WAIT_MS, polling="raf")
+        arg=titles,
+        timeout=WAIT_MS,
+        polling="raf",
+    )
     page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     return view
 
@@ -148,7 +160,8 @@ def test_every_plot_view_fits_1280x720_in_presenter_mode(lesson, name):
     # The overlay's lines one entry each, as the current run's (issue 22, point 6).
     current = [row for row in rows if row in {name.upper() for name in CONTROLLERS}]
     assert current and [row for row in rows if overlay in row] == [
-        f"{overlay} · {row}" for row in current], rows
+        f"{overlay} · {row}" for row in current
+    ], rows
     assert sum(row.endswith(" p5-p95") for row in rows) == (3 if view_key(view) else 0), rows
     assert not any(row.endswith((" p5", " worst")) for row in rows), rows
 
@@ -175,14 +188,21 @@ def assert_arms_fit(page, session, names: tuple[str, ...], screenshot: str) -> N
     """Every arm of `names` side by side, each one's whole playback and its label, inside
     the 3D canvas as the client's camera draws them, the labels apart."""
     scene = session.scene
-    wait_until(lambda: all(name in scene.side and scene.side[name].root.visible
-                           and scene.side[name].label.text.endswith("error x1000")
-                           for name in names), "the arms and their labels")
+    wait_until(
+        lambda: all(
+            name in scene.side
+            and scene.side[name].root.visible
+            and scene.side[name].label.text.endswith("error x1000")
+            for name in names
+        ),
+        "the arms and their labels",
+    )
     assert scene.side_names == names
     camera = session.client.camera
-    wait_until(lambda: np.allclose(camera.position, side_camera(len(names), camera.fov)[0],
-                                   atol=1e-3),
-               "the client at the side-by-side camera")
+    wait_until(
+        lambda: np.allclose(camera.position, side_camera(len(names), camera.fov)[0], atol=1e-3),
+        "the client at the side-by-side camera",
+    )
     # viser's own notice of software WebGL covers the far end of the row: closed for the
     # screenshot (the projection below does not depend on it).
     page.evaluate("""() => { for (const n of document.querySelectorAll('[role=alert]'))
@@ -200,16 +220,17 @@ def assert_arms_fit(page, session, names: tuple[str, ...], screenshot: str) -> N
         base = np.asarray(side.root.position)
         # Every pose the arm takes in the playback: its flange, its base and shoulder.
         flange = tool_positions(side.track.angles[:, :3]) + base
-        drawn = project(np.vstack([flange, base, base + (0, 0, SHOULDER_M)]), camera,
-                        width, height)
+        drawn = project(np.vstack([flange, base, base + (0, 0, SHOULDER_M)]), camera, width, height)
         assert drawn[:, 0].min() >= 0 and drawn[:, 0].max() <= width, (name, canvas)
         assert drawn[:, 1].min() >= 0 and drawn[:, 1].max() <= height, (name, canvas)
         pedestal = project(base + PEDESTAL_CORNERS, camera, width, height)
         pedestals.append((*pedestal.min(axis=0), *pedestal.max(axis=0)))
-        text_px = page.evaluate("""([font, text]) => { const c = document.createElement(
+        text_px = page.evaluate(
+            """([font, text]) => { const c = document.createElement(
             'canvas').getContext('2d'); c.font = font; return c.measureText(text).width; }""",
-                                [LABEL_FONT, side.label.text])
-        (x, y), = project((base + side.label.position)[None, :], camera, width, height)
+            [LABEL_FONT, side.label.text],
+        )
+        ((x, y),) = project((base + side.label.position)[None, :], camera, width, height)
         half = (text_px + LABEL_PAD_PX) / 2
         tall = LABEL_LINE_PX + LABEL_PAD_PX
         top = y - tall if side.label.anchor.startswith("bottom") else y
@@ -217,7 +238,7 @@ def assert_arms_fit(page, session, names: tuple[str, ...], screenshot: str) -> N
     for left, top, right, bottom in labels:
         assert 0 <= left < right <= width and 0 <= top < bottom <= height, (labels, canvas)
     for i, a in enumerate(labels):
-        for b in labels[i + 1:]:
+        for b in labels[i + 1 :]:
             assert apart(a, b), ("labels overlap", labels)
         for pedestal in pedestals:
             assert apart(a, pedestal), ("a label lies on an arm", labels, pedestals)

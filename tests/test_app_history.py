@@ -45,9 +45,14 @@ SHORT = {"duration": 1.0, "window_start": 0.2}
 
 def stand_in_runs(config: sims.SimulationConfig, samples: int = 100) -> dict:
     """A run of each controller as far as the history looks: its config and arrays."""
-    return {name: SimpleNamespace(config=config.with_values({"controller": name}),
-                                  time=np.zeros(samples), q=np.zeros((samples, 3)))
-            for name in sims.CONTROLLERS}
+    return {
+        name: SimpleNamespace(
+            config=config.with_values({"controller": name}),
+            time=np.zeros(samples),
+            q=np.zeros((samples, 3)),
+        )
+        for name in sims.CONTROLLERS
+    }
 
 
 def g0(value: float) -> sims.SimulationConfig:
@@ -64,21 +69,34 @@ def test_a_run_is_named_after_the_settings_that_changed_or_the_preset_it_is():
     # Parameters whose symbols coincide are told apart by their controller.
     three = PAPER.with_values({"antsmc.g0": 25.9, "smc.eta": 2.0, "ntsmc.eta": 3.0})
     assert auto_name(3, three, PAPER) == "Run 3: g₀ 25.9, SMC η 2 +1 more"
-    assert auto_name(4, g0(30.0).with_values({"case": "sat"}), g0(30.0)) == \
-        "Run 4: case sat (Case 2)"
+    assert (
+        auto_name(4, g0(30.0).with_values({"case": "sat"}), g0(30.0)) == "Run 4: case sat (Case 2)"
+    )
     # Settings that are a preset's are named after it (a choice of preset, a reset).
-    assert auto_name(5, sims.preset("paper_case_2_as_printed"), PAPER) == \
-        "Run 5: paper_case_2_as_printed"
+    assert (
+        auto_name(5, sims.preset("paper_case_2_as_printed"), PAPER)
+        == "Run 5: paper_case_2_as_printed"
+    )
     assert auto_name(6, PAPER, g0(30.0)) == "Run 6: paper_case_1"
 
 
 def test_the_settings_diff_lists_each_changed_parameter_old_to_new_and_nothing_else():
-    new = PAPER.with_values({"antsmc.g0": 25.0, "antsmc.beta": 0.6, "digital": True,
-                             "initial_q": (0.1, 0.2, 0.3), "controller": "smc"})
+    new = PAPER.with_values(
+        {
+            "antsmc.g0": 25.0,
+            "antsmc.beta": 0.6,
+            "digital": True,
+            "initial_q": (0.1, 0.2, 0.3),
+            "controller": "smc",
+        }
+    )
     changes = setting_diff(PAPER, new)
     assert [(c.name, c.old, c.new) for c in changes] == [
-        ("antsmc.g0", "15", "25"), ("antsmc.beta", "tied to γ", "0.6"),
-        ("digital", "off", "on"), ("initial_q", "(-0.5, -0.5, -0.5)", "(0.1, 0.2, 0.3)")]
+        ("antsmc.g0", "15", "25"),
+        ("antsmc.beta", "tied to γ", "0.6"),
+        ("digital", "off", "on"),
+        ("initial_q", "(-0.5, -0.5, -0.5)", "(0.1, 0.2, 0.3)"),
+    ]
     assert setting_diff(PAPER, PAPER.with_values({"controller": "ntsmc"})) == []
     back = setting_diff(new, PAPER)
     assert [(c.old, c.new) for c in back] == [(c.new, c.old) for c in changes]
@@ -86,8 +104,7 @@ def test_the_settings_diff_lists_each_changed_parameter_old_to_new_and_nothing_e
 
 def test_the_history_keeps_the_newest_runs_up_to_its_count_and_says_which_went():
     history = RunHistory(max_runs=3, transient_s=0.0)
-    dropped_by_run = [history.add(g0(10.0 + i), stand_in_runs(g0(10.0 + i)))[1]
-                      for i in range(5)]
+    dropped_by_run = [history.add(g0(10.0 + i), stand_in_runs(g0(10.0 + i)))[1] for i in range(5)]
     assert [e.number for e in history.entries] == [3, 4, 5]
     assert [[e.number for e in d] for d in dropped_by_run] == [[], [], [], [1], [2]]
     assert history.latest.name == "Run 5: g₀ 14"
@@ -126,8 +143,9 @@ def test_a_passing_run_is_replaced_by_the_next_unless_shown_or_renamed():
     history = RunHistory(transient_s=2.0)
     history.add(PAPER, stand_in_runs(PAPER), now=0.0)
     history.add(g0(16.0), stand_in_runs(g0(16.0)), now=10.0)
-    dragged = [history.add(g0(17.0 + i), stand_in_runs(g0(17.0 + i)), now=10.5 + 0.5 * i)
-               for i in range(4)]  # a drag: a run every 0.5 s
+    dragged = [
+        history.add(g0(17.0 + i), stand_in_runs(g0(17.0 + i)), now=10.5 + 0.5 * i) for i in range(4)
+    ]  # a drag: a run every 0.5 s
     assert [e.number for e in history.entries] == [1, 2]
     assert history.latest.name == "Run 2: g₀ 20"  # named against run 1, not the steps
     assert [dropped for _, dropped in dragged] == [[], [], [], []]  # replaced, not dropped
@@ -137,8 +155,12 @@ def test_a_passing_run_is_replaced_by_the_next_unless_shown_or_renamed():
     history.add(g0(22.0), stand_in_runs(g0(22.0)), now=12.6)
     history.add(g0(23.0), stand_in_runs(g0(23.0)), now=20.0)  # run 4 stood for 7.4 s
     assert [(e.number, e.name) for e in history.entries] == [
-        (1, "Run 1: paper_case_1"), (2, "Run 2: g₀ 20"), (3, "mine"), (4, "Run 4: g₀ 22"),
-        (5, "Run 5: g₀ 23")]
+        (1, "Run 1: paper_case_1"),
+        (2, "Run 2: g₀ 20"),
+        (3, "mine"),
+        (4, "Run 4: g₀ 22"),
+        (5, "Run 5: g₀ 23"),
+    ]
     # A drag back to the settings of the run before renews that run.
     history.add(g0(22.5), stand_in_runs(g0(22.5)), now=30.0)
     entry, dropped = history.add(g0(23.0), stand_in_runs(g0(23.0)), now=30.5)
@@ -187,8 +209,9 @@ def test_a_kept_run_draws_as_its_full_run_and_reruns_to_it_in_full():
             for full_values, kept_values in zip(full_data, kept_data):
                 np.testing.assert_array_equal(kept_values, full_values)
     # The comparison table reads the same metrics.
-    assert comparison_html("now", current, [kept_overlay]) == \
-        comparison_html("now", current, [full_overlay])
+    assert comparison_html("now", current, [kept_overlay]) == comparison_html(
+        "now", current, [full_overlay]
+    )
     # The downloads' full runs: run again, the very same.
     again = kept_overlay.in_full().results
     assert list(again) == list(other)
@@ -255,12 +278,18 @@ def test_the_tables_show_the_diff_and_each_overlays_worst_joint_metrics():
     table = comparison_html(new.name, current, history.overlays(current))
     assert table.count("<th ") == 2 and "g₀: 15 → 25" in table  # the overlay's tooltip
     worst = max(kept["antsmc"].metrics.max_abs_error)
-    row = next(r for r in table.split("<tr>") if r.startswith(
-        '<td style="padding:1px 6px">max |e| (rad) <span style="color:#d62728">ANTSMC'))
+    row = next(
+        r
+        for r in table.split("<tr>")
+        if r.startswith(
+            '<td style="padding:1px 6px">max |e| (rad) <span style="color:#d62728">ANTSMC'
+        )
+    )
     assert f">{worst:.2e}</td>" in row or f">{worst:.3g}</td>" in row
     current_cell, kept_cell = row.split("<td ")[2:]
-    lowest = [current_cell, kept_cell][int(np.argmin(
-        [max(current["antsmc"].metrics.max_abs_error), worst]))]
+    lowest = [current_cell, kept_cell][
+        int(np.argmin([max(current["antsmc"].metrics.max_abs_error), worst]))
+    ]
     assert [c for c in (current_cell, kept_cell) if "background" in c] == [lowest]
     assert comparison_html(new.name, current, []) == ""
 
@@ -288,8 +317,7 @@ def test_every_run_is_kept_named_and_listed_newest_first(tab):
     run(tab)
     run(tab, **{"antsmc.g0": 25.0})
     names = [e.name for e in tab.history.history.entries]
-    assert names == ["Run 1: paper_case_1",
-                     "Run 2: duration 1, window_start 0.2", "Run 3: g₀ 25"]
+    assert names == ["Run 1: paper_case_1", "Run 2: duration 1, window_start 0.2", "Run 3: g₀ 25"]
     assert tab.history.run.options == tuple(reversed(names))
     assert tab.history.run.value == "Run 3: g₀ 25"  # the list follows the newest run
     assert tab.history.history.current_entry(tab.results) is tab.history.history.latest
@@ -304,7 +332,8 @@ def test_a_run_chosen_in_the_list_is_drawn_dashed_with_its_name_and_exported(tab
     labels = legend(tab)
     overlaid = [s for s in tab.charts.handles[0].series if s["label"].startswith(first.name)]
     assert [s["label"] for s in overlaid] == [
-        f"{first.name} · {n}" for n in ("SMC", "NTSMC", "ANTSMC")]
+        f"{first.name} · {n}" for n in ("SMC", "NTSMC", "ANTSMC")
+    ]
     assert all("dash" in s and s["alpha"] < 1 for s in overlaid)
     assert labels.index(overlaid[-1]["label"]) < labels.index("SMC")  # under the current
     data = tab.charts.handles[0].data[labels.index(f"{first.name} · ANTSMC")]
@@ -321,7 +350,8 @@ def test_a_run_chosen_in_the_list_is_drawn_dashed_with_its_name_and_exported(tab
     assert f"{first.key}.antsmc.q1 (rad)" in header and "antsmc.q1 (rad)" in header
     metrics = next(c for n, c in tab.client.downloads.items() if "_metrics_" in n).decode()
     assert metrics.splitlines()[0].endswith(
-        f"ntsmc,{first.key}.antsmc,{first.key}.smc,{first.key}.ntsmc")
+        f"ntsmc,{first.key}.antsmc,{first.key}.smc,{first.key}.ntsmc"
+    )
 
     tab.history.shown.value = False
     assert not any(label.startswith(first.name) for label in legend(tab))
@@ -342,7 +372,9 @@ def test_renaming_the_chosen_run_renames_its_overlay_and_a_taken_name_is_refused
     tab.history.name.value = "paper gains"
     tab.history._rename.value = True
     assert tab.client.notifications[-1][:2] == (
-        "Name refused", f"name: run {first.number} is already called 'paper gains'")
+        "Name refused",
+        f"name: run {first.number} is already called 'paper gains'",
+    )
     assert tab.history.name.value == tab.history.history.latest.name  # shown as it is
 
 
@@ -510,8 +542,7 @@ def test_a_closed_tab_frees_every_run_its_history_kept(server):
         run(session)
         session.history.show_current()
         run(session, **{"antsmc.g0": 25.0})
-        kept = [weakref.ref(r) for e in session.history.history.entries
-                for r in e.results.values()]
+        kept = [weakref.ref(r) for e in session.history.history.entries for r in e.results.values()]
         assert len(kept) == 9  # three runs of three controllers
     finally:
         session.close()
@@ -525,7 +556,6 @@ def test_a_closed_tab_frees_every_run_its_history_kept(server):
 # --- In the browser --------------------------------------------------------------------------
 
 
-
 @pytest.fixture(scope="module")
 def page():
     with dashboard_page(autoplay=False, wait_for_run=False) as (tab, _, dashboard):
@@ -535,7 +565,9 @@ def page():
 def wait_for_runs(page, at_least: int) -> None:
     page.wait_for_function(
         f"Number(document.querySelector('#sim-status')?.dataset.runs) >= {at_least}",
-        timeout=WAIT_MS, polling="raf")
+        timeout=WAIT_MS,
+        polling="raf",
+    )
 
 
 @pytest.mark.browser
@@ -557,9 +589,12 @@ def test_two_runs_and_the_first_shown_as_an_overlay_in_the_browser(page):
     page.get_by_label("Run", exact=True).click()
     page.get_by_role("option", name=first).click()
     page.get_by_text("Overlay on the plots").click()
-    page.wait_for_function("name => [...document.querySelectorAll('.u-legend .u-series')]"
-                           ".some(s => s.textContent.includes(name + ' · ANTSMC'))",
-                           arg=first, timeout=WAIT_MS)
+    page.wait_for_function(
+        "name => [...document.querySelectorAll('.u-legend .u-series')]"
+        ".some(s => s.textContent.includes(name + ' · ANTSMC'))",
+        arg=first,
+        timeout=WAIT_MS,
+    )
     OUTPUT.mkdir(exist_ok=True)
     page.screenshot(path=OUTPUT / "history_01_tab.png")
     page.get_by_role("tab", name="Plots").click()
@@ -572,8 +607,10 @@ def test_two_runs_and_the_first_shown_as_an_overlay_in_the_browser(page):
     # The paper's Fig. 4 view: g₀ = 15 (dashed) against 25.
     page.get_by_role("button", name="Error").click()
     page.get_by_text("log |e|").click()
-    page.wait_for_function("[...document.querySelectorAll('.u-title')].some("
-                           "t => t.textContent.includes('log₁₀'))", timeout=WAIT_MS)
+    page.wait_for_function(
+        "[...document.querySelectorAll('.u-title')].some(t => t.textContent.includes('log₁₀'))",
+        timeout=WAIT_MS,
+    )
     page.locator(".uplot").first.screenshot(path=OUTPUT / "history_03_log_error.png")
     page.locator("#history-comparison").scroll_into_view_if_needed()
     page.locator("#history-comparison").screenshot(path=OUTPUT / "history_04_table.png")

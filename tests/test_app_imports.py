@@ -16,8 +16,11 @@ def local_imports() -> dict[str, set[str]]:
         found = set()
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 1:
-                found |= ({node.module.split(".")[0]} if node.module
-                          else {alias.name for alias in node.names})
+                found |= (
+                    {node.module.split(".")[0]}
+                    if node.module
+                    else {alias.name for alias in node.names}
+                )
         imports[name] = found & set(modules)
     return imports
 

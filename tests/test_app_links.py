@@ -62,8 +62,14 @@ def values_of(p: Parameter) -> st.SearchStrategy:
         value = st.integers(int(p.low), int(min(p.high, 10_000)))
     else:
         high = min(p.high, limits.MAX_DURATION) if p.name == "duration" else p.high
-        value = st.floats(p.low, high, exclude_min=p.low_open, exclude_max=p.high_open,
-                          allow_nan=False, allow_infinity=False)
+        value = st.floats(
+            p.low,
+            high,
+            exclude_min=p.low_open,
+            exclude_max=p.high_open,
+            allow_nan=False,
+            allow_infinity=False,
+        )
     if p.size == 3:
         value = st.tuples(value, value, value)
     return st.one_of(st.none(), value) if p.nullable else value
@@ -83,9 +89,16 @@ def configs(draw) -> sims.SimulationConfig:
 
 def test_every_parameter_kind_is_covered_by_the_round_trips():
     kinds = {(p.kind, p.size, p.nullable) for p in PARAMETERS}
-    assert {("float", 1, False), ("int", 1, False), ("choice", 1, False), ("bool", 1, False),
-            ("float", 3, False), ("float", 1, True), ("float", 3, True),
-            ("int", 1, True)} <= kinds
+    assert {
+        ("float", 1, False),
+        ("int", 1, False),
+        ("choice", 1, False),
+        ("bool", 1, False),
+        ("float", 3, False),
+        ("float", 1, True),
+        ("float", 3, True),
+        ("int", 1, True),
+    } <= kinds
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
@@ -114,22 +127,59 @@ def test_a_number_is_written_exactly_and_without_a_plus(x):
 
 def test_every_setting_changed_at_once_comes_back():
     every = {
-        "controller": "ntsmc", "case": "sat", "eps": 0.3, "antsmc.g0": 25.9,
-        "antsmc.g1": 7.0, "antsmc.g2": 1e-3, "antsmc.g3": 11.5, "antsmc.gamma": 0.7,
-        "antsmc.beta": 0.5, "antsmc.upsilon": 2.5, "antsmc.kappa": 0.05, "antsmc.eta": 0.3,
-        "antsmc.dead_zone": 0.01, "antsmc.initial_gain": 1.5, "smc.c": 3.0, "smc.phi": 3.0,
-        "smc.psi": 10.0, "smc.eta": 0.1, "ntsmc.q": 5, "ntsmc.l": 7, "ntsmc.mu": 1.5,
-        "ntsmc.psi": 5.0, "ntsmc.eta": 0.4, "sta.lam": 12.5, "sta.k1": 8.0, "sta.k2": 40.0,
-        "ctpd.kp": 150.0, "ctpd.kd": 24.5, "disturbance.scale": 0.5,
-        "mismatch.payload": 2.0, "mismatch.mass_error": 0.2, "mismatch.inertia_error": 0.1,
-        "mismatch.seed": 3, "noise.q_std": 1e-4, "noise.qd_std": 1e-3, "noise.seed": 9,
-        "trajectory.kind": "sinusoid", "trajectory.amplitude": (0.1, -0.2, 0.3),
-        "trajectory.period": (5.0, 6.0, 7.0), "trajectory.offset": (0.0, 0.1, -0.1),
-        "trajectory.start": (0.1, 0.1, 0.1), "trajectory.goal": (1.0, -1.0, 0.5),
-        "trajectory.move_time": 3.0, "dt": 5e-4, "control_period": 1e-3, "digital": True,
-        "duration": 10.0, "window_start": 2.0, "tracking_band": 0.1,
-        "torque_limit": (100.0, 200.0, 50.5), "initial_q": (-0.4, 0.2, 0.0),
-        "initial_qd": (0.1, 0.0, -0.1), "record_every": 2,
+        "controller": "ntsmc",
+        "case": "sat",
+        "eps": 0.3,
+        "antsmc.g0": 25.9,
+        "antsmc.g1": 7.0,
+        "antsmc.g2": 1e-3,
+        "antsmc.g3": 11.5,
+        "antsmc.gamma": 0.7,
+        "antsmc.beta": 0.5,
+        "antsmc.upsilon": 2.5,
+        "antsmc.kappa": 0.05,
+        "antsmc.eta": 0.3,
+        "antsmc.dead_zone": 0.01,
+        "antsmc.initial_gain": 1.5,
+        "smc.c": 3.0,
+        "smc.phi": 3.0,
+        "smc.psi": 10.0,
+        "smc.eta": 0.1,
+        "ntsmc.q": 5,
+        "ntsmc.l": 7,
+        "ntsmc.mu": 1.5,
+        "ntsmc.psi": 5.0,
+        "ntsmc.eta": 0.4,
+        "sta.lam": 12.5,
+        "sta.k1": 8.0,
+        "sta.k2": 40.0,
+        "ctpd.kp": 150.0,
+        "ctpd.kd": 24.5,
+        "disturbance.scale": 0.5,
+        "mismatch.payload": 2.0,
+        "mismatch.mass_error": 0.2,
+        "mismatch.inertia_error": 0.1,
+        "mismatch.seed": 3,
+        "noise.q_std": 1e-4,
+        "noise.qd_std": 1e-3,
+        "noise.seed": 9,
+        "trajectory.kind": "sinusoid",
+        "trajectory.amplitude": (0.1, -0.2, 0.3),
+        "trajectory.period": (5.0, 6.0, 7.0),
+        "trajectory.offset": (0.0, 0.1, -0.1),
+        "trajectory.start": (0.1, 0.1, 0.1),
+        "trajectory.goal": (1.0, -1.0, 0.5),
+        "trajectory.move_time": 3.0,
+        "dt": 5e-4,
+        "control_period": 1e-3,
+        "digital": True,
+        "duration": 10.0,
+        "window_start": 2.0,
+        "tracking_band": 0.1,
+        "torque_limit": (100.0, 200.0, 50.5),
+        "initial_q": (-0.4, 0.2, 0.0),
+        "initial_qd": (0.1, 0.0, -0.1),
+        "record_every": 2,
     }
     assert set(every) == {p.name for p in PARAMETERS}
     base = sims.preset("paper_case_1")
@@ -153,29 +203,33 @@ def test_the_readable_example_reads_as_it_says():
     link = parse_query("?preset=paper_case_1&antsmc.g0=25.9&case=sat")
     assert link.preset == "paper_case_1"
     assert link.config == sims.preset("paper_case_1").with_values(
-        {"antsmc.g0": 25.9, "case": "sat"})
+        {"antsmc.g0": 25.9, "case": "sat"}
+    )
     assert parse_query("initial_q=0.1").config.initial_q == (0.1, 0.1, 0.1)  # as --set
     assert parse_query("antsmc.g0=2.5e%2B1").config.antsmc.g0 == 25.0  # %-encoded "+"
     assert parse_query("antsmc.g0=2.5e+1").config.antsmc.g0 == 25.0  # a "+" typed by hand
 
 
-@pytest.mark.parametrize("query, says", [
-    ("antsmc.g0=-1", "antsmc.g0: must be in (0, 1000], got -1.0"),
-    ("antsmc.g0=fast", "antsmc.g0: must be in (0, 1000], got 'fast'"),
-    ("antsmc.gamma=1", "antsmc.gamma: must be in (0, 1), got 1.0"),
-    ("duration=300", "duration: must be at most 200 s in the dashboard, got 300"),
-    ("dt=1e-5", "dt: duration / dt = 2,000,000 steps exceeds the dashboard's limit"),
-    ("window_start=30", "window_start: must be below the horizon duration = 20 s"),
-    ("preset=paper", "preset: must be one of paper_case_1, paper_case_2"),
-    ("antsmc.gg=1", "antsmc.gg: unknown parameter"),
-    ("ntsmc.q=4", "ntsmc.q: must be odd, got 4"),
-    ("ntsmc.q=2.5", "ntsmc.q: must be an integer in [1, 99], got '2.5'"),
-    ("initial_q=1,2", "initial_q: must have 3 values"),
-    ("digital=maybe", "digital: must be true or false, got 'maybe'"),
-    ("case=tanh", "case: must be one of sign, sat, got 'tanh'"),
-    ("antsmc.eta=", "antsmc.eta: must be in (0, 1000], got ''"),
-    ("case=sat&case=sign", "case: is given twice in the link"),
-])
+@pytest.mark.parametrize(
+    "query, says",
+    [
+        ("antsmc.g0=-1", "antsmc.g0: must be in (0, 1000], got -1.0"),
+        ("antsmc.g0=fast", "antsmc.g0: must be in (0, 1000], got 'fast'"),
+        ("antsmc.gamma=1", "antsmc.gamma: must be in (0, 1), got 1.0"),
+        ("duration=300", "duration: must be at most 200 s in the dashboard, got 300"),
+        ("dt=1e-5", "dt: duration / dt = 2,000,000 steps exceeds the dashboard's limit"),
+        ("window_start=30", "window_start: must be below the horizon duration = 20 s"),
+        ("preset=paper", "preset: must be one of paper_case_1, paper_case_2"),
+        ("antsmc.gg=1", "antsmc.gg: unknown parameter"),
+        ("ntsmc.q=4", "ntsmc.q: must be odd, got 4"),
+        ("ntsmc.q=2.5", "ntsmc.q: must be an integer in [1, 99], got '2.5'"),
+        ("initial_q=1,2", "initial_q: must have 3 values"),
+        ("digital=maybe", "digital: must be true or false, got 'maybe'"),
+        ("case=tanh", "case: must be one of sign, sat, got 'tanh'"),
+        ("antsmc.eta=", "antsmc.eta: must be in (0, 1000], got ''"),
+        ("case=sat&case=sign", "case: is given twice in the link"),
+    ],
+)
 def test_a_bad_link_names_the_parameter_and_its_range(query, says):
     with pytest.raises(LinkError) as caught:
         parse_query(query)
@@ -206,12 +260,16 @@ def test_a_tab_opens_the_default_settings_with_the_reason_when_its_link_is_bad()
 
 
 def test_the_query_of_a_pasted_link_and_what_viser_keeps():
-    assert query_part("http://h:8080/?preset=paper_case_2&eps=0.2#top") == \
-        "preset=paper_case_2&eps=0.2"
+    assert (
+        query_part("http://h:8080/?preset=paper_case_2&eps=0.2#top")
+        == "preset=paper_case_2&eps=0.2"
+    )
     assert query_part("?eps=0.2") == "eps=0.2" and query_part("eps=0.2") == "eps=0.2"
     assert query_part("http://h:8080/") == "" and query_part("") == ""
-    assert viser_query("darkMode=&preset=paper_case_2&websocket=ws://h:1&eps=1") == \
-        "darkMode=&websocket=ws://h:1"
+    assert (
+        viser_query("darkMode=&preset=paper_case_2&websocket=ws://h:1&eps=1")
+        == "darkMode=&websocket=ws://h:1"
+    )
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False), st.integers(0, 7))
@@ -231,10 +289,17 @@ def test_a_number_the_widget_shows_coarsely_keeps_five_digits():
 
 
 views = st.builds(
-    View, quantity=st.sampled_from(tuple(QUANTITIES)), log_error=st.booleans(),
+    View,
+    quantity=st.sampled_from(tuple(QUANTITIES)),
+    log_error=st.booleans(),
     presenter=st.booleans(),
-    time_range=st.one_of(st.none(), st.tuples(st.integers(0, 1000), st.integers(1, 1000))
-                         .map(lambda t: (t[0] / 10, (t[0] + t[1]) / 10))))
+    time_range=st.one_of(
+        st.none(),
+        st.tuples(st.integers(0, 1000), st.integers(1, 1000)).map(
+            lambda t: (t[0] / 10, (t[0] + t[1]) / 10)
+        ),
+    ),
+)
 
 
 @given(views)
@@ -250,26 +315,36 @@ def test_a_view_survives_its_link(view):
 def test_a_view_link_reads_as_it_says_and_the_default_view_writes_nothing():
     assert view_query(View()) == ""
     assert set(PLOT_NAMES) == {"angle", "error", "torque", "sliding", "gain"}
-    opened = parse_view("preset=paper_case_2&view.plot=Error&view.log=true&view.presenter=true"
-                        "&view.span=0,0.5")
-    assert opened.changes == {"quantity": "Error", "log_error": True, "presenter": True,
-                              "time_range": (0.0, 0.5)}
+    opened = parse_view(
+        "preset=paper_case_2&view.plot=Error&view.log=true&view.presenter=true&view.span=0,0.5"
+    )
+    assert opened.changes == {
+        "quantity": "Error",
+        "log_error": True,
+        "presenter": True,
+        "time_range": (0.0, 0.5),
+    }
 
 
-@pytest.mark.parametrize("query, says", [
-    ("view.plot=speed", "view.plot: must be one of angle, error, torque, sliding, gain, got "
-                        "'speed'"),
-    ("view.log=yes", "view.log: must be true or false, got 'yes'"),
-    ("view.span=5,2", "view.span: must be START,END in s with 0 <= START < END, got '5,2'"),
-    ("view.span=1,nan", "view.span: must be START,END in s"),
-    ("view.span=1", "view.span: must be START,END in s"),
-    ("view.zoom=2", "view.zoom: unknown view key (known: view.plot, view.log"),
-    ("view.log=true&view.log=false", "view.log: is given twice in the link"),
-    ("view.arms=grid", "view.arms: must be one of one, side, got 'grid'"),
-    ("view.magnify=5", "view.magnify: must be one of 1, 10, 100, 1000, got '5'"),
-    ("view.magnify=1e3", "view.magnify: must be one of 1, 10, 100, 1000, got '1e3'"),
-    ("view.arms=side&view.arms=one", "view.arms: is given twice in the link"),
-])
+@pytest.mark.parametrize(
+    "query, says",
+    [
+        (
+            "view.plot=speed",
+            "view.plot: must be one of angle, error, torque, sliding, gain, got 'speed'",
+        ),
+        ("view.log=yes", "view.log: must be true or false, got 'yes'"),
+        ("view.span=5,2", "view.span: must be START,END in s with 0 <= START < END, got '5,2'"),
+        ("view.span=1,nan", "view.span: must be START,END in s"),
+        ("view.span=1", "view.span: must be START,END in s"),
+        ("view.zoom=2", "view.zoom: unknown view key (known: view.plot, view.log"),
+        ("view.log=true&view.log=false", "view.log: is given twice in the link"),
+        ("view.arms=grid", "view.arms: must be one of one, side, got 'grid'"),
+        ("view.magnify=5", "view.magnify: must be one of 1, 10, 100, 1000, got '5'"),
+        ("view.magnify=1e3", "view.magnify: must be one of 1, 10, 100, 1000, got '1e3'"),
+        ("view.arms=side&view.arms=one", "view.arms: is given twice in the link"),
+    ],
+)
 def test_a_bad_view_key_is_skipped_with_its_reason_and_the_settings_still_apply(query, says):
     opened = parse_view(f"preset=paper_case_2&eps=0.2&view.presenter=true&{query}")
     (problem,) = opened.problems
@@ -279,8 +354,11 @@ def test_a_bad_view_key_is_skipped_with_its_reason_and_the_settings_still_apply(
     assert error is None and link.config == sims.preset("paper_case_2").with_values({"eps": 0.2})
 
 
-arms_views = st.builds(ArmsView, layout=st.sampled_from((ONE_ARM, SIDE_BY_SIDE)),
-                       magnification=st.sampled_from(MAGNIFICATIONS))
+arms_views = st.builds(
+    ArmsView,
+    layout=st.sampled_from((ONE_ARM, SIDE_BY_SIDE)),
+    magnification=st.sampled_from(MAGNIFICATIONS),
+)
 
 
 @given(views, arms_views)
@@ -294,11 +372,15 @@ def test_the_compare_arms_view_survives_its_link(view, arms):
 
 
 def test_the_arms_keys_read_as_they_say_and_an_old_link_asks_for_one_arm():
-    assert query_of(sims.preset("paper_case_1"), arms=ArmsView(SIDE_BY_SIDE, 1000)) == \
-        "preset=paper_case_1&view.arms=side&view.magnify=1000"
+    assert (
+        query_of(sims.preset("paper_case_1"), arms=ArmsView(SIDE_BY_SIDE, 1000))
+        == "preset=paper_case_1&view.arms=side&view.magnify=1000"
+    )
     assert query_of(sims.preset("paper_case_1"), arms=ArmsView()) == "preset=paper_case_1"
     assert parse_view("view.arms=Side&view.magnify=10").arms == {
-        "layout": SIDE_BY_SIDE, "magnification": 10}
+        "layout": SIDE_BY_SIDE,
+        "magnification": 10,
+    }
     old = parse_view("preset=paper_case_2&view.plot=error&view.log=true")  # before the arms
     assert old.arms == {} and old.problems == ()
 
@@ -362,7 +444,8 @@ def test_a_session_opened_at_a_link_runs_its_settings_first(session_at):
     url = f"http://127.0.0.1:8080/?preset=paper_case_2&antsmc.g0=25.9&{SHORT}&darkMode="
     session, client = session_at(url)
     expected = sims.preset("paper_case_2").with_values(
-        {"antsmc.g0": 25.9, "duration": 1.0, "window_start": 0.2})
+        {"antsmc.g0": 25.9, "duration": 1.0, "window_start": 0.2}
+    )
     assert session.config == expected and session.runs_shown == 1
     assert session.results["antsmc"].config == expected
     assert session.controls.read("antsmc.g0") == 25.9
@@ -398,10 +481,21 @@ def test_a_tuning_front_point_gives_a_short_link_to_the_same_widget_values(sessi
     session, _ = session_at(f"http://127.0.0.1:8080/?{SHORT}")
     base = session.config
     # Gains as NSGA-II draws them: every digit a float has.
-    gains = {name: base.get(name) * (1 + 0.0123456789123 * (k + 1))
-             for k, name in enumerate(("antsmc.g0", "antsmc.g1", "antsmc.g2", "antsmc.g3",
-                                       "antsmc.gamma", "antsmc.upsilon", "antsmc.kappa",
-                                       "antsmc.eta"))}
+    gains = {
+        name: base.get(name) * (1 + 0.0123456789123 * (k + 1))
+        for k, name in enumerate(
+            (
+                "antsmc.g0",
+                "antsmc.g1",
+                "antsmc.g2",
+                "antsmc.g3",
+                "antsmc.gamma",
+                "antsmc.upsilon",
+                "antsmc.kappa",
+                "antsmc.eta",
+            )
+        )
+    }
     point = Point("antsmc", gains, (1e-3, 5.0), 7)
     tuning = session.tuning
     tuning._choices = {point.label: point}
@@ -426,27 +520,38 @@ def test_a_tuning_front_point_gives_a_short_link_to_the_same_widget_values(sessi
 
 
 def test_a_session_opened_with_view_keys_shows_that_view_and_its_link_carries_it(session_at):
-    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.plot=error&view.log=true"
-                                 "&view.presenter=true&view.span=0.2,1")
-    assert session.view == View(quantity="Error", log_error=True, presenter=True,
-                                time_range=(0.2, 1.0))
+    session, client = session_at(
+        f"http://127.0.0.1:8080/?{SHORT}&view.plot=error&view.log=true"
+        "&view.presenter=true&view.span=0.2,1"
+    )
+    assert session.view == View(
+        quantity="Error", log_error=True, presenter=True, time_range=(0.2, 1.0)
+    )
     assert session.view_controls.log_box.value
     assert session.presenter.checkbox.value and session.presenter.on
     assert not client.notifications
     wait_for_link(session)
     assert parse_view(session.link.query).changes == {
-        "quantity": "Error", "log_error": True, "presenter": True, "time_range": (0.2, 1.0)}
+        "quantity": "Error",
+        "log_error": True,
+        "presenter": True,
+        "time_range": (0.2, 1.0),
+    }
     session.view_controls.set_view(quantity="Torque", time_range=None)  # as the Plot buttons do
     wait_for_link(session)
     assert parse_view(session.link.query).changes == {
-        "quantity": "Torque", "log_error": True, "presenter": True}
+        "quantity": "Torque",
+        "log_error": True,
+        "presenter": True,
+    }
     assert address_scripts(client)[-1].count("view.") == 3
     assert "&view.plot=torque&view.log=true&view.presenter=true" in address_scripts(client)[-1]
 
 
 def test_a_session_opened_with_a_bad_view_key_says_so_and_keeps_the_rest(session_at):
-    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&eps=0.2&view.plot=speed"
-                                 "&view.log=true")
+    session, client = session_at(
+        f"http://127.0.0.1:8080/?{SHORT}&eps=0.2&view.plot=speed&view.log=true"
+    )
     assert session.config.eps == 0.2 and session.view.log_error
     assert session.view.quantity == View().quantity
     ((title, body, color),) = client.notifications
@@ -455,15 +560,13 @@ def test_a_session_opened_with_a_bad_view_key_says_so_and_keeps_the_rest(session
 
 
 def test_a_session_opened_with_the_arms_keys_shows_them_and_its_link_follows_them(session_at):
-    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.arms=side"
-                                 "&view.magnify=1000")
+    session, client = session_at(f"http://127.0.0.1:8080/?{SHORT}&view.arms=side&view.magnify=1000")
     assert not client.notifications
     assert session.arm_view.layout.value == LAYOUT_TITLES[SIDE_BY_SIDE]
     assert session.arm_view.magnification.value == "x1000"
     assert (session.scene.layout, session.scene.magnification) == (SIDE_BY_SIDE, 1000.0)
     wait_for_link(session)
-    assert parse_view(session.link.query).arms == {"layout": SIDE_BY_SIDE,
-                                                   "magnification": 1000}
+    assert parse_view(session.link.query).arms == {"layout": SIDE_BY_SIDE, "magnification": 1000}
     session.arm_view.layout.value = LAYOUT_TITLES[ONE_ARM]  # as the browser chooses it
     wait_for_link(session)
     assert session.link.query.endswith("&view.magnify=1000")
@@ -504,8 +607,9 @@ def test_the_preset_box_says_the_nearest_preset_as_the_link_does(session_at):
 
 
 def test_a_tab_opened_at_a_link_starts_its_preset_box_at_the_preset_it_names(session_at):
-    session, _ = session_at(f"http://127.0.0.1:8080/?preset=paper_case_1_as_printed"
-                            f"&antsmc.beta=0.5&{SHORT}")
+    session, _ = session_at(
+        f"http://127.0.0.1:8080/?preset=paper_case_1_as_printed&antsmc.beta=0.5&{SHORT}"
+    )
     assert session.files.preset.value == sims.PRESET_TITLES["paper_case_1_as_printed"]
     assert session.link.query.startswith("preset=paper_case_1_as_printed&antsmc.beta=0.5&")
     session_2, _ = session_at(f"http://127.0.0.1:8080/?preset=paper_case_1&case=sat&{SHORT}")
@@ -519,11 +623,19 @@ def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings
 
     jobs, scripts = [], []
     gui = SimpleNamespace(add_html=lambda content: SimpleNamespace(content=content))
-    client = SimpleNamespace(_websock_connection=SimpleNamespace(
-        queue_message=lambda message: scripts.append(message.source)))
+    client = SimpleNamespace(
+        _websock_connection=SimpleNamespace(
+            queue_message=lambda message: scripts.append(message.source)
+        )
+    )
     base = sims.preset("paper_case_1")
-    link = PageLink(gui, client, base, call_later=lambda delay, job: jobs.append((delay, job)),
-                    page_url="http://h:1/?preset=paper_case_1")
+    link = PageLink(
+        gui,
+        client,
+        base,
+        call_later=lambda delay, job: jobs.append((delay, job)),
+        page_url="http://h:1/?preset=paper_case_1",
+    )
     for g0 in range(1, 101):
         link.show(base.with_values({"antsmc.g0": float(g0)}))
     assert [delay for delay, _ in jobs] == [ADDRESS_UPDATE_S]
@@ -539,9 +651,17 @@ def test_a_burst_of_changes_rewrites_the_address_bar_once_with_the_last_settings
 
 # The browser.
 
-LINKED = {"case": "sat", "antsmc.g0": 25.9, "antsmc.beta": 0.5, "ntsmc.q": 5, "ntsmc.l": 7,
-          "trajectory.kind": "point_to_point", "trajectory.goal": (0.1, -0.2, 0.3),
-          "digital": True, "torque_limit": (150.0, 250.0, 90.0)}
+LINKED = {
+    "case": "sat",
+    "antsmc.g0": 25.9,
+    "antsmc.beta": 0.5,
+    "ntsmc.q": 5,
+    "ntsmc.l": 7,
+    "trajectory.kind": "point_to_point",
+    "trajectory.goal": (0.1, -0.2, 0.3),
+    "digital": True,
+    "torque_limit": (150.0, 250.0, 90.0),
+}
 
 
 @pytest.fixture(scope="module")
@@ -558,7 +678,8 @@ def open_tab(context, dashboard, query: str):
     page = context.new_page()
     page.goto(f"http://127.0.0.1:{dashboard.port}/?{query}")
     page.wait_for_function(
-        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS)
+        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS
+    )
     return page, new_session(dashboard, known)
 
 
@@ -588,15 +709,18 @@ def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, brows
         assert shown(session, name) == value, name
     assert session.controls.handle("case").value == "sat (Case 2)"
     # The page shows it: g0's field holds 25.9, the preset box says which preset.
-    page.wait_for_function("Array.from(document.querySelectorAll('input'))"
-                           ".some(i => i.value === '25.9')", timeout=WAIT_MS)
+    page.wait_for_function(
+        "Array.from(document.querySelectorAll('input')).some(i => i.value === '25.9')",
+        timeout=WAIT_MS,
+    )
     assert session.files.preset.value == sims.PRESET_TITLES["paper_case_2"]
     assert session.files.preset.label == "Preset (modified)"
     page.screenshot(path=OUTPUT / "links_opened.png")
 
     page.locator("#copy-link").click()  # a real click: the clipboard wants a gesture
-    page.wait_for_function("document.querySelector('#copy-link').textContent === 'Link copied'",
-                           timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelector('#copy-link').textContent === 'Link copied'", timeout=WAIT_MS
+    )
     copied = page.evaluate("navigator.clipboard.readText()")
     assert copied == f"http://127.0.0.1:{dashboard.port}/?{query_of(expected)}"
     assert parse_query(query_part(copied)).config == expected
@@ -613,7 +737,8 @@ def test_a_link_opens_its_settings_copies_them_and_follows_them(dashboard, brows
     before = set(dashboard.sessions)
     page.reload()
     page.wait_for_function(
-        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS)
+        "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1", timeout=WAIT_MS
+    )
     reloaded = new_session(dashboard, before)
     assert reloaded.config == kept and shown(reloaded, "antsmc.g0") == 30.0
     page.close()
@@ -647,10 +772,13 @@ def test_copy_link_falls_back_where_the_clipboard_api_is_missing(dashboard, brow
     page, session = open_tab(context, dashboard, "preset=paper_case_2&eps=0.25")
     assert page.evaluate("navigator.clipboard === undefined")
     page.locator("#copy-link").click()
-    page.wait_for_function("document.querySelector('#copy-link').textContent === 'Link copied'",
-                           timeout=WAIT_MS)
-    assert reader.evaluate("navigator.clipboard.readText()") == \
-        f"http://127.0.0.1:{dashboard.port}/?preset=paper_case_2&eps=0.25"
+    page.wait_for_function(
+        "document.querySelector('#copy-link').textContent === 'Link copied'", timeout=WAIT_MS
+    )
+    assert (
+        reader.evaluate("navigator.clipboard.readText()")
+        == f"http://127.0.0.1:{dashboard.port}/?preset=paper_case_2&eps=0.25"
+    )
     context.close()
 
 
@@ -682,8 +810,9 @@ def show_claim(page, session, claim_id: str) -> None:
     """The Paper tab's Show button of a claim, pressed on the page, then the Plots tab."""
     page.get_by_role("tab", name="Paper").click(force=True)
     press(page, session.paper._buttons[claim_id])
-    page.wait_for_function("document.querySelector('#paper-shown')?.textContent"
-                           ".includes('Case')", timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelector('#paper-shown')?.textContent.includes('Case')", timeout=WAIT_MS
+    )
     page.get_by_role("tab", name="Plots").click(force=True)
 
 
@@ -697,8 +826,9 @@ def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, bro
     page.get_by_text("Presenter mode", exact=True).click(force=True)
     wait_until(lambda: session.presenter.on, "presenter mode")
     show_claim(page, session, LESSON_CLAIM)
-    wait_until(lambda: session.view.log_error and session.view.time_range is not None,
-               "the claim's view")
+    wait_until(
+        lambda: session.view.log_error and session.view.time_range is not None, "the claim's view"
+    )
     # 3. The arms side by side, the error x1000.
     page.get_by_text("Compare arms", exact=True).click(force=True)
     choose(page, "Arms", LAYOUT_TITLES[SIDE_BY_SIDE])
@@ -709,8 +839,9 @@ def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, bro
     field.locator("xpath=..").locator("input[type=text]").fill("25")
     page.keyboard.press("Enter")
     wait_until(lambda: session.config.antsmc.g0 == 25.0, "g0 = 25")
-    page.wait_for_function("document.querySelector('#page-link').textContent"
-                           ".includes('antsmc.g0=25')", timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelector('#page-link').textContent.includes('antsmc.g0=25')", timeout=WAIT_MS
+    )
     page.screenshot(path=SHOTS / "teacher_1280x720.png")
     # 5. The link, handed out: a student's tab opens the same settings and view.
     link = page.inner_text("#page-link")
@@ -720,34 +851,42 @@ def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, bro
     assert opened.view == session.view
     assert opened.view.presenter and opened.presenter.on
     assert opened.arm_view.arms == ArmsView(SIDE_BY_SIDE, 1000) == session.arm_view.arms
-    wait_until(lambda: opened.scene.layout == SIDE_BY_SIDE
-               and opened.scene.magnification == 1000.0, "the student's arms")
+    wait_until(
+        lambda: opened.scene.layout == SIDE_BY_SIDE and opened.scene.magnification == 1000.0,
+        "the student's arms",
+    )
     student.get_by_text("Compare arms", exact=True).click(force=True)
-    assert student.get_by_role("combobox", name="Arms", exact=True).input_value() == \
-        LAYOUT_TITLES[SIDE_BY_SIDE]
-    assert student.get_by_role("combobox", name="Error magnified", exact=True) \
-        .input_value() == "x1000"
+    assert (
+        student.get_by_role("combobox", name="Arms", exact=True).input_value()
+        == LAYOUT_TITLES[SIDE_BY_SIDE]
+    )
+    assert (
+        student.get_by_role("combobox", name="Error magnified", exact=True).input_value() == "x1000"
+    )
     student.screenshot(path=SHOTS / "student_1280x720.png")
     context.close()
 
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
-def test_the_preset_box_says_case_2_after_a_case_2_show_button_as_the_link_does(
-        dashboard, browser):
+def test_the_preset_box_says_case_2_after_a_case_2_show_button_as_the_link_does(dashboard, browser):
     SHOTS.mkdir(parents=True, exist_ok=True)
     page, session = open_tab(browser, dashboard, "")
     box = page.get_by_role("combobox", name=re.compile(r"^Preset( \(modified\))?$"))
 
     def says(preset: str) -> bool:  # the box shows the preset, unmodified
-        return box.input_value() == sims.PRESET_TITLES[preset] and \
-            page.get_by_text(re.compile(r"^Preset( \(modified\))?$")).inner_text() == "Preset"
+        return (
+            box.input_value() == sims.PRESET_TITLES[preset]
+            and page.get_by_text(re.compile(r"^Preset( \(modified\))?$")).inner_text() == "Preset"
+        )
 
     assert says("paper_case_1")
     show_claim(page, session, "c2-proposed-error-order")
     wait_until(lambda: session.config.case == "sat", "Case 2")
-    page.wait_for_function("document.querySelector('#page-link').textContent"
-                           ".startsWith('?preset=paper_case_2&view.')", timeout=WAIT_MS)
+    page.wait_for_function(
+        "document.querySelector('#page-link').textContent.startsWith('?preset=paper_case_2&view.')",
+        timeout=WAIT_MS,
+    )
     wait_until(lambda: says("paper_case_2"), "the preset box at Case 2")
     page.screenshot(path=SHOTS / "preset_case_2_1600x1000.png")
     # The case switched back by hand: the box follows, unmodified.

@@ -27,8 +27,7 @@ from sims.paper.robustness import PLANT_SPREAD
 from sims.study.sweep import monte_carlo_plants
 from sims.study.tune import OBJECTIVES
 
-SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2,
-         "mismatch.payload": 2.0}
+SHORT = {"duration": 1.0, "window_start": 0.2, "mismatch.mass_error": 0.2, "mismatch.payload": 2.0}
 
 
 @pytest.fixture
@@ -63,8 +62,7 @@ def test_bands_are_the_plants_quantiles_and_are_drawn_on_the_error_plot(tab):
         peaks.append(np.fmax(np.abs(pairs[:, 0]), np.abs(pairs[:, 1])))
     band = band_set.bands[("smc", "Error log")]
     np.testing.assert_allclose(band.worst_high[0], np.nanmax(peaks, axis=0), rtol=1e-6)
-    np.testing.assert_allclose(band.high[0], np.nanquantile(peaks, BAND_HIGH, axis=0),
-                               rtol=1e-6)
+    np.testing.assert_allclose(band.high[0], np.nanquantile(peaks, BAND_HIGH, axis=0), rtol=1e-6)
     assert np.all(band.low <= band.high) and np.all(band.high <= band.worst_high)
 
     # Drawn: a shaded band between two added series per controller.
@@ -124,16 +122,21 @@ def test_the_first_monte_carlo_says_it_waits_for_the_batch_kernels(tab, monkeypa
     said = []
     monkeypatch.setattr(batch_runner, "_loaded", set())  # as in a process's first
     monkeypatch.setattr(batch_runner, "kernel_cached", lambda config, math="vector": True)
-    monkeypatch.setattr(robustness, "run_blocks", lambda *args, **options: said.append(
-        tab.robustness._status.content))
+    monkeypatch.setattr(
+        robustness,
+        "run_blocks",
+        lambda *args, **options: said.append(tab.robustness._status.content),
+    )
     assert tab.apply_config(tab.config.with_values({"duration": 1.0, "window_start": 0.2}))
     assert tab.worker.wait_idle(IDLE_TIMEOUT)
     tab.robustness.plants.value = 10
     tab.robustness.enabled.value = True
     time.sleep(0.05)
     assert tab.robustness.wait_idle(IDLE_TIMEOUT)
-    assert said[-1].endswith("0 of 10 plants per controller · loading the batch kernel of "
-                             "Proposed ANTSMC, SMC, NTSMC</div>")  # from numba's cache
+    assert said[-1].endswith(
+        "0 of 10 plants per controller · loading the batch kernel of "
+        "Proposed ANTSMC, SMC, NTSMC</div>"
+    )  # from numba's cache
     batch_runner._loaded.update(("vector", name) for name in ("antsmc", "smc", "ntsmc"))
     tab.robustness.plants.value = 20
     time.sleep(0.05)
@@ -150,9 +153,14 @@ def test_a_newer_change_cancels_the_bands_and_they_restart_for_it(tab, monkeypat
         starts.append(blocks[0][0].antsmc.g0)
         started = time.monotonic()
         results = real(pool, turns, blocks, **options)
-        calls.append((blocks[0][0].antsmc.g0, sum(len(block) for block in blocks),
-                      sum(len(runs) for runs in results if runs is not None),
-                      time.monotonic() - started))
+        calls.append(
+            (
+                blocks[0][0].antsmc.g0,
+                sum(len(block) for block in blocks),
+                sum(len(runs) for runs in results if runs is not None),
+                time.monotonic() - started,
+            )
+        )
         return results
 
     monkeypatch.setattr(robustness, "run_blocks", recording)
@@ -251,8 +259,13 @@ def test_tuning_takes_the_cli_objectives_and_torque_bound(tab, monkeypatch):
     assert specs[-1].max_torque == 1.0 and tuning.fronts().get("smc", []) == []
 
 
-@pytest.mark.parametrize("bound, says", [(-5.0, "--max-torque: must be a positive number"),
-                                         (math.inf, "--max-torque: must be a positive number")])
+@pytest.mark.parametrize(
+    "bound, says",
+    [
+        (-5.0, "--max-torque: must be a positive number"),
+        (math.inf, "--max-torque: must be a positive number"),
+    ],
+)
 def test_a_bad_torque_bound_is_refused_in_one_line(tab, bound, says):
     tab.tuning.max_torque.value = bound
     tab.tuning.start()
@@ -281,7 +294,6 @@ def test_closing_the_tab_cancels_its_tuning_job(server):
 # --- In headless Chromium -----------------------------------------------------------
 
 
-
 @pytest.fixture(scope="module")
 def page():
     with dashboard_page(autoplay=False) as (tab, session, _):
@@ -293,15 +305,24 @@ def page():
 def test_robustness_bands_in_the_browser(page):
     tab, session = page
     OUTPUT.mkdir(exist_ok=True)
-    assert session.apply_config(session.config.with_values(
-        {"duration": 5.0, "window_start": 1.0, "mismatch.mass_error": 0.2,
-         "mismatch.payload": 3.0}))
+    assert session.apply_config(
+        session.config.with_values(
+            {
+                "duration": 5.0,
+                "window_start": 1.0,
+                "mismatch.mass_error": 0.2,
+                "mismatch.payload": 3.0,
+            }
+        )
+    )
     assert session.worker.wait_idle(WAIT_MS / 1000)
     # force: a plain click would wait for the busy page (software WebGL) to hold still.
     tab.get_by_role("tab", name="Robustness").click(force=True)
     tab.get_by_text("Monte Carlo", exact=True).click(force=True)
-    tab.wait_for_function("document.querySelector('#robustness-status')?.textContent"
-                          ".startsWith('done')", timeout=WAIT_MS)
+    tab.wait_for_function(
+        "document.querySelector('#robustness-status')?.textContent.startsWith('done')",
+        timeout=WAIT_MS,
+    )
     tab.get_by_role("tab", name="Plots").click(force=True)
     tab.get_by_role("button", name="Error").dispatch_event("click")
     tab.get_by_text("log |e|").dispatch_event("click")
@@ -321,8 +342,9 @@ def test_tuning_front_in_the_browser(page):
     session.tuning.trials.value = 12
     tab.get_by_role("tab", name="Tuning").click(force=True)
     tab.get_by_role("button", name="Start tuning").dispatch_event("click")
-    tab.wait_for_function("document.querySelector('#tuning-status')?.textContent"
-                          ".startsWith('done')", timeout=WAIT_MS)
+    tab.wait_for_function(
+        "document.querySelector('#tuning-status')?.textContent.startsWith('done')", timeout=WAIT_MS
+    )
     assert all(session.tuning.fronts()[name] for name in sims.CONTROLLERS)
     tab.wait_for_timeout(1500)
     tab.screenshot(path=OUTPUT / "panels_tuning_front.png")
@@ -355,13 +377,17 @@ def test_the_band_cache_recomputes_only_the_controllers_with_new_plants(monkeypa
     extremes = {"smc": [plant(), plant()], "antsmc": [plant()], "ntsmc": []}
     computed = []
     real = robustness.band_of
-    monkeypatch.setattr(robustness, "band_of",
-                        lambda values, magnitude: computed.append(len(values))
-                        or real(values, magnitude))
+    monkeypatch.setattr(
+        robustness,
+        "band_of",
+        lambda values, magnitude: computed.append(len(values)) or real(values, magnitude),
+    )
     cache = robustness.BandCache()
     first = cache.of(extremes, lambda: False)
     assert sorted(computed) == [1, 1, 1, 2, 2, 2] and {name for name, _ in first} == {
-        "smc", "antsmc"}
+        "smc",
+        "antsmc",
+    }
     extremes["antsmc"].append(plant())
     computed.clear()
     second = cache.of(extremes, lambda: False)
@@ -377,8 +403,9 @@ def _blocks(n_blocks: int, duration: float = 0.3) -> list[list]:
     """Blocks of two SMC plants each, as the panel makes them."""
     from sims.presets import paper_case_1
 
-    base = paper_case_1().with_values({"controller": "smc", **SHORT, "duration": duration,
-                                       "window_start": 0.1})
+    base = paper_case_1().with_values(
+        {"controller": "smc", **SHORT, "duration": duration, "window_start": 0.1}
+    )
     plants = monte_carlo_plants(base, 2 * n_blocks)
     return [plants[i : i + 2] for i in range(0, len(plants), 2)]
 

@@ -92,8 +92,7 @@ def test_every_claim_has_a_plot_a_span_and_the_error_orders_are_the_claims():
     assert both.case == "sign" and both.log_error is True
 
 
-def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
-        server, monkeypatch):
+def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(server, monkeypatch):
     gate, held = threading.Event(), threading.Event()
     real = paper.run_batch
 
@@ -124,8 +123,10 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
 
         # The verdicts and numbers are those of sims.paper.claims on both cases run here.
         config = tab.config
-        runs = {case: sims.simulate_all(config.with_values({"case": case}), ALL_CONTROLLERS)
-                for case in ("sign", "sat")}
+        runs = {
+            case: sims.simulate_all(config.with_values({"case": case}), ALL_CONTROLLERS)
+            for case in ("sign", "sat")
+        }
         expected = evaluate_claims(runs)
         cards = shown(tab)
         for outcome in expected:
@@ -133,8 +134,7 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
             assert verdict == outcome.verdict
             assert outcome.measured.split(";")[0].replace("|", "") in text.replace("|", "")
         reproduced = sum(o.reproduced for o in expected)
-        assert f"{reproduced} of {len(CLAIMS)} reproduced (0 waiting)" in \
-            tab.paper._status.content
+        assert f"{reproduced} of {len(CLAIMS)} reproduced (0 waiting)" in tab.paper._status.content
 
         # Beyond the paper: the verdicts of sims.paper.claims on the rivals' runs made here.
         comparisons = evaluate_comparisons(runs)
@@ -145,12 +145,15 @@ def test_the_other_case_waits_then_every_claim_gets_the_verdict_of_both_runs(
             assert verdict == outcome.verdict
             assert outcome.measured.split(";")[0].replace("|", "") in text.replace("|", "")
         applicable = [o for o in comparisons if o.holds is not None]
-        assert (f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold"
-                in tab.paper._comparisons_status.content)
+        assert (
+            f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold"
+            in tab.paper._comparisons_status.content
+        )
 
 
 def test_a_newer_change_stops_the_other_case_and_it_reruns_for_the_new_settings(
-        server, monkeypatch):
+    server, monkeypatch
+):
     calls, real = [], paper.run_batch
 
     def recording(pool, turns, configs, *, stopped, **options):
@@ -207,16 +210,23 @@ def test_a_claim_sets_up_its_case_plot_log_view_and_time_span(server):
         window = (tab.config.window_start, tab.config.duration)
         assert tab.view.time_range == window
         assert handle.scales["x"]["range"] == list(window)
-        levels = {s["label"]: np.unique(d).tolist() for s, d in zip(handle.series, handle.data)
-                  if s["label"].startswith("paper:")}
-        assert levels == {"paper: ANTSMC ~10^-6 rad": [-6.0],
-                          "paper: SMC, NTSMC ~10^-4 rad": [-4.0],
-                          "paper: SMC, NTSMC ~10^-5 rad": [-5.0]}
+        levels = {
+            s["label"]: np.unique(d).tolist()
+            for s, d in zip(handle.series, handle.data)
+            if s["label"].startswith("paper:")
+        }
+        assert levels == {
+            "paper: ANTSMC ~10^-6 rad": [-6.0],
+            "paper: SMC, NTSMC ~10^-4 rad": [-4.0],
+            "paper: SMC, NTSMC ~10^-5 rad": [-5.0],
+        }
         assert all("dash" in s for s in handle.series if s["label"].startswith("paper:"))
         # A hidden controller's level goes with it.
         tab.view_controls.visible["antsmc"].value = False
         assert [s["label"] for s in handle.series if s["label"].startswith("paper:")] == [
-            "paper: SMC, NTSMC ~10^-4 rad", "paper: SMC, NTSMC ~10^-5 rad"]
+            "paper: SMC, NTSMC ~10^-4 rad",
+            "paper: SMC, NTSMC ~10^-5 rad",
+        ]
         tab.view_controls.visible["antsmc"].value = True
 
         # A claim of both cases keeps the case: no new run is asked for.
@@ -251,48 +261,58 @@ def test_the_paper_tab_in_the_browser():
         page.get_by_role("tab", name="Paper").click(force=True)
         page.wait_for_function(
             "document.querySelector('#paper-status')?.textContent.includes('(0 waiting)')",
-            timeout=WAIT_MS)
+            timeout=WAIT_MS,
+        )
         verdicts = page.eval_on_selector_all(
-            "[id^=paper-claim-]", "cards => cards.map(c => c.dataset.verdict)")
+            "[id^=paper-claim-]", "cards => cards.map(c => c.dataset.verdict)"
+        )
         assert len(verdicts) == len(CLAIMS) and "waiting" not in verdicts
         page.wait_for_function(
             "document.querySelector('#paper-comparisons-status')?.textContent.includes('hold')",
-            timeout=WAIT_MS)
+            timeout=WAIT_MS,
+        )
         page.screenshot(path=OUTPUT / "paper_tab.png")
         page.locator("#paper-comparisons-status").scroll_into_view_if_needed()
         page.screenshot(path=OUTPUT / "paper_beyond.png")
 
-        page.get_by_role("button", name="Show: Case 2 · Torque · 0–0.5 s").dispatch_event(
-            "click")
+        page.get_by_role("button", name="Show: Case 2 · Torque · 0–0.5 s").dispatch_event("click")
         page.wait_for_function(
             "document.querySelector('#paper-shown')?.textContent.includes('Torque')",
-            timeout=WAIT_MS)
+            timeout=WAIT_MS,
+        )
         page.get_by_role("tab", name="Plots").click(force=True)
         page.wait_for_function(
             "[...document.querySelectorAll('.u-title')].some(t => "
             "t.textContent.includes('torque') && t.textContent.includes('0–0.5 s'))",
-            timeout=WAIT_MS)
+            timeout=WAIT_MS,
+        )
         assert session.worker.wait_idle(WAIT_MS / 1000)
         assert session.results["antsmc"].config.case == "sat"
         page.wait_for_function(  # the status line says Case 2's run is shown
             "Number(document.querySelector('#sim-status')?.dataset.runs) >= 2",
-            timeout=WAIT_MS, polling="raf")
+            timeout=WAIT_MS,
+            polling="raf",
+        )
         page.screenshot(path=OUTPUT / "paper_initial_torque.png")
 
         page.get_by_role("tab", name="Paper").click(force=True)
-        page.get_by_role("button", name=re.compile(r"^Show: Case 1 · log \|e\|")).first \
-            .dispatch_event("click")
+        page.get_by_role(
+            "button", name=re.compile(r"^Show: Case 1 · log \|e\|")
+        ).first.dispatch_event("click")
         page.get_by_role("tab", name="Plots").click(force=True)
         page.wait_for_function(
             "[...document.querySelectorAll('.u-legend')].some(l => "
-            "l.textContent.includes('paper: ANTSMC'))", timeout=WAIT_MS)
+            "l.textContent.includes('paper: ANTSMC'))",
+            timeout=WAIT_MS,
+        )
         page.screenshot(path=OUTPUT / "paper_error_orders.png")
 
 
 def test_a_tab_is_idle_once_its_run_and_the_other_case_are_done(server):
     with open_tab(server) as session:
-        assert session.apply_config(session.config.with_values(
-            {"duration": 1.0, "window_start": 0.2, "antsmc.g0": 17.0}))
+        assert session.apply_config(
+            session.config.with_values({"duration": 1.0, "window_start": 0.2, "antsmc.g0": 17.0})
+        )
         assert session.wait_idle(IDLE_TIMEOUT)
         assert not session.worker.busy and not session.paper.busy
         assert session.results["antsmc"].config.antsmc.g0 == 17.0

@@ -128,6 +128,7 @@ def chunked_run(chunks: int, log: list, name: str, gate: threading.Event | None 
     """A stand-in for sims.simulate: `chunks` chunks of 5 ms of work, checking cancel
     before each like the kernel's loop; with a `gate`, the chunks after the first wait
     for it (the run keeps its turn meanwhile)."""
+
     def simulate(config, progress, cancel):
         for chunk in range(chunks):
             if cancel():
@@ -137,6 +138,7 @@ def chunked_run(chunks: int, log: list, name: str, gate: threading.Event | None 
             time.sleep(0.005)
             log.append(name)
         return "ok"
+
     return simulate
 
 
@@ -151,11 +153,25 @@ def test_a_small_run_passes_a_heavy_one_after_the_heavy_ones_quantum():
     turns = Turns(1, quantum_chunks=5)
     log: list[str] = []
     with ThreadPoolExecutor(4) as pool:
-        heavy = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(200, log, "heavy"),
-                            None, None, lambda: False)
+        heavy = pool.submit(
+            run_in_turns,
+            turns,
+            INTERACTIVE,
+            chunked_run(200, log, "heavy"),
+            None,
+            None,
+            lambda: False,
+        )
         wait_until(lambda: len(log) >= 10)  # the heavy run is past its quantum
-        small = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(4, log, "small"),
-                            None, None, lambda: False)
+        small = pool.submit(
+            run_in_turns,
+            turns,
+            INTERACTIVE,
+            chunked_run(4, log, "small"),
+            None,
+            None,
+            lambda: False,
+        )
         assert small.result(WAIT_S) == "ok"
         done_at = len(log)
         assert heavy.result(WAIT_S) == "ok"
@@ -173,14 +189,35 @@ def test_interactive_runs_go_before_background_work_and_runs_otherwise_queue_in_
     # hung so, polling for a waiting run).
     release = threading.Event()
     with ThreadPoolExecutor(4) as pool:
-        first = pool.submit(run_in_turns, turns, INTERACTIVE,
-                            chunked_run(3, log, "first", release), None, None, lambda: False)
+        first = pool.submit(
+            run_in_turns,
+            turns,
+            INTERACTIVE,
+            chunked_run(3, log, "first", release),
+            None,
+            None,
+            lambda: False,
+        )
         wait_until(lambda: log)
-        background = pool.submit(run_in_turns, turns, BACKGROUND,
-                                 chunked_run(3, log, "background"), None, None, lambda: False)
+        background = pool.submit(
+            run_in_turns,
+            turns,
+            BACKGROUND,
+            chunked_run(3, log, "background"),
+            None,
+            None,
+            lambda: False,
+        )
         wait_until(lambda: turns.waiting == 1)
-        second = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(3, log, "second"),
-                             None, None, lambda: False)
+        second = pool.submit(
+            run_in_turns,
+            turns,
+            INTERACTIVE,
+            chunked_run(3, log, "second"),
+            None,
+            None,
+            lambda: False,
+        )
         wait_until(lambda: turns.waiting == 2)
         release.set()
         for future in (first, background, second):
@@ -193,11 +230,13 @@ def test_a_run_cancelled_while_waiting_for_its_turn_gives_up_its_place():
     log: list[str] = []
     stop = threading.Event()
     with ThreadPoolExecutor(4) as pool:
-        running = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "a"),
-                              None, None, lambda: False)
+        running = pool.submit(
+            run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "a"), None, None, lambda: False
+        )
         wait_until(lambda: log)
-        waiting = pool.submit(run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "b"),
-                              None, None, stop.is_set)
+        waiting = pool.submit(
+            run_in_turns, turns, INTERACTIVE, chunked_run(40, log, "b"), None, None, stop.is_set
+        )
         stop.set()
         assert waiting.result(WAIT_S) == "cancelled"
         assert running.result(WAIT_S) == "ok"

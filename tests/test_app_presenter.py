@@ -91,8 +91,11 @@ def test_a_missing_settle_time_says_why_with_the_metrics_tolerance(short_runs):
 def test_a_diverged_run_has_no_settle_time_because_it_diverged(short_runs):
     run = short_runs["smc"]
     diverged = dataclasses.replace(
-        run, status="diverged", diverged_at=0.42,
-        metrics=dataclasses.replace(run.metrics, settle_time=None))
+        run,
+        status="diverged",
+        diverged_at=0.42,
+        metrics=dataclasses.replace(run.metrics, settle_time=None),
+    )
     assert settle_reason(diverged) == ("diverged", "diverged at t = 0.42 s: no settle time")
 
 
@@ -115,9 +118,16 @@ def test_presenter_mode_switches_on_and_back(gui):
     panel = gui.add_panel()
     metrics = gui.add_html("<table id='metrics-table'></table>")
     shown: list[bool] = []
-    mode = PresenterMode(gui, charts=charts, plot_panel=panel, plot_panel_width=620,
-                         metrics=metrics, results=lambda: None, set_presenter=shown.append,
-                         lock=threading.RLock())
+    mode = PresenterMode(
+        gui,
+        charts=charts,
+        plot_panel=panel,
+        plot_panel_width=620,
+        metrics=metrics,
+        results=lambda: None,
+        set_presenter=shown.append,
+        lock=threading.RLock(),
+    )
     mode.checkbox.value = True  # as the tab's checkbox does (callbacks run on assignment)
     assert mode.on and shown == [True]
     assert tuple(h.height for h in charts.handles) == PRESENTER_CHART_HEIGHTS
@@ -153,7 +163,10 @@ def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
             && !!document.querySelector('#metrics-table')
             && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
                               .map(c => c.clientHeight)) === JSON.stringify(heights)""",
-        arg=list(PRESENTER_CHART_HEIGHTS), timeout=WAIT_MS, polling="raf")
+        arg=list(PRESENTER_CHART_HEIGHTS),
+        timeout=WAIT_MS,
+        polling="raf",
+    )
     found = page.evaluate("""() => {
         const box = e => { const r = e.getBoundingClientRect();
                            return [r.left, r.top, r.right, r.bottom]; };
@@ -178,17 +191,26 @@ def test_presenter_mode_fits_the_charts_and_metrics_in_1280x720(page_1280x720):
         """() => !document.querySelector('#presenter-style')
             && [...document.querySelectorAll('.uplot canvas')].every(c => c.clientHeight == 175)
             && document.querySelector('#metrics-table')?.getBoundingClientRect().left < 620""",
-        timeout=WAIT_MS, polling="raf")
+        timeout=WAIT_MS,
+        polling="raf",
+    )
     assert not session.view.presenter
 
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
-@pytest.mark.parametrize("controllers, joints, font", [
-    (ALL_CONTROLLERS[:4], WORST_JOINT, 15), (ALL_CONTROLLERS, WORST_JOINT, 14),
-    (ALL_CONTROLLERS, "joint 3", 14), (ALL_CONTROLLERS, EVERY_JOINT, 12)])
+@pytest.mark.parametrize(
+    "controllers, joints, font",
+    [
+        (ALL_CONTROLLERS[:4], WORST_JOINT, 15),
+        (ALL_CONTROLLERS, WORST_JOINT, 14),
+        (ALL_CONTROLLERS, "joint 3", 14),
+        (ALL_CONTROLLERS, EVERY_JOINT, 12),
+    ],
+)
 def test_with_four_or_five_controllers_the_presenter_metrics_are_legible_in_their_panel(
-        page_1280x720, controllers, joints, font):
+    page_1280x720, controllers, joints, font
+):
     # Five controllers' every-joint table took 11.5 px to keep to its panel: type nobody
     # reads from the back of a room. One joint's table (the worst by default) keeps 14 px.
     page, session = page_1280x720
@@ -207,9 +229,15 @@ def test_with_four_or_five_controllers_the_presenter_metrics_are_legible_in_thei
                                   .map(c => c.clientHeight)) === JSON.stringify(heights)
                 && [...document.querySelectorAll('.uplot')].every(
                     c => c.getBoundingClientRect().right <= width)""",
-            arg=[len(controllers) + 1, list(PRESENTER_CHART_HEIGHTS), PRESENTER_PLOT_PANEL_WIDTH,
-                 joints.replace(" ", "-")],
-            timeout=WAIT_MS, polling="raf")  # the charts laid out for Presenter mode
+            arg=[
+                len(controllers) + 1,
+                list(PRESENTER_CHART_HEIGHTS),
+                PRESENTER_PLOT_PANEL_WIDTH,
+                joints.replace(" ", "-"),
+            ],
+            timeout=WAIT_MS,
+            polling="raf",
+        )  # the charts laid out for Presenter mode
         found = page.evaluate("""() => {
             const table = document.querySelector('#metrics-table');
             const r = table.getBoundingClientRect(), block = table.closest('.metrics-block');
@@ -225,8 +253,9 @@ def test_with_four_or_five_controllers_the_presenter_metrics_are_legible_in_thei
                         return text.getClientRects().length > 1; }).length};
         }""")
         OUTPUT.mkdir(exist_ok=True)
-        page.screenshot(path=OUTPUT / f"presenter_1280x720_{len(controllers)}_"
-                                      f"{joints.replace(' ', '_')}.png")
+        page.screenshot(
+            path=OUTPUT / f"presenter_1280x720_{len(controllers)}_{joints.replace(' ', '_')}.png"
+        )
         left, top, right, bottom = found["box"]
         assert found["scrolled"] == [0, 0] and found["overflow"] <= 0, found
         assert found["margin"] >= 12, found  # the numbers clear of the scrollbar
@@ -244,8 +273,7 @@ def test_with_four_or_five_controllers_the_presenter_metrics_are_legible_in_thei
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
-def test_five_controllers_with_an_overlay_fit_the_plots_tab_beside_a_wide_3d_view(
-        page_1280x720):
+def test_five_controllers_with_an_overlay_fit_the_plots_tab_beside_a_wide_3d_view(page_1280x720):
     # The 3D view was 312 px wide, and with five controllers' view checkboxes and an
     # overlay's legend the third chart, its time axis label with it, ran past 720 px.
     page, session = page_1280x720
@@ -269,7 +297,10 @@ def test_five_controllers_with_an_overlay_fit_the_plots_tab_beside_a_wide_3d_vie
                     l => l.textContent.includes(label))
                 && JSON.stringify([...document.querySelectorAll('.uplot canvas')]
                                   .map(c => c.clientHeight)) === JSON.stringify(heights)""",
-            arg=[list(PRESENTER_CHART_HEIGHTS), first.name], timeout=WAIT_MS, polling="raf")
+            arg=[list(PRESENTER_CHART_HEIGHTS), first.name],
+            timeout=WAIT_MS,
+            polling="raf",
+        )
         page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         found = page.evaluate("""() => {
             const scene = [...document.querySelectorAll('canvas')].find(c => !c.closest('.uplot'));
@@ -320,8 +351,9 @@ def test_every_presenter_y_axis_has_two_or_three_labelled_ticks_in_its_range(ser
     # At 96 px a chart's y axis often carried one label ("0"): uPlot spaces ticks at
     # least 30 px apart on 54 px of axis.
     with fake_tab(server, threads=5, autoplay=False) as session:
-        assert session.apply_config(session.config.with_values(
-            {"duration": 2.0, "window_start": 0.5}))
+        assert session.apply_config(
+            session.config.with_values({"duration": 2.0, "window_start": 0.5})
+        )
         session.set_controllers(ALL_CONTROLLERS)
         assert session.worker.wait_idle(IDLE_TIMEOUT)
         session.presenter.apply(True)

@@ -34,11 +34,17 @@ def ntsmc_compiling(monkeypatch):
     """NTSMC's batch kernel is neither loaded nor in numba's cache, and its child compile
     lasts until the event is set; the other laws' kernels are loaded."""
     compiled = threading.Event()
-    monkeypatch.setattr(batch_runner, "_loaded", {
-        key for key in batch_runner._loaded if key[1] != "ntsmc"})
+    monkeypatch.setattr(
+        batch_runner, "_loaded", {key for key in batch_runner._loaded if key[1] != "ntsmc"}
+    )
     real_cached = batch_runner.kernel_cached
-    monkeypatch.setattr(batch_runner, "kernel_cached", lambda config, math="vector": (
-        compiled.is_set() if config.controller == "ntsmc" else real_cached(config, math)))
+    monkeypatch.setattr(
+        batch_runner,
+        "kernel_cached",
+        lambda config, math="vector": (
+            compiled.is_set() if config.controller == "ntsmc" else real_cached(config, math)
+        ),
+    )
 
     def compile_in_child(names, math="vector", stop=lambda: False):
         while not compiled.wait(0.05) and not stop():
@@ -61,7 +67,8 @@ def robustness_base(name: str) -> SimulationConfig:
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 def test_a_monte_carlo_says_it_waits_for_a_compile_while_the_other_laws_plants_finish(
-        page, ntsmc_compiling):
+    page, ntsmc_compiling
+):
     tab, session, _ = page
     session.robustness.plants.value = 10
     tab.get_by_role("tab", name="Robustness").click(force=True)
@@ -108,8 +115,9 @@ def test_a_new_tabs_first_run_served_from_the_cache_says_so(page):
 
 
 def test_a_run_partly_from_the_cache_says_how_many_and_its_time():
-    results = {name: SimpleNamespace(controller=name, status="ok", alarm_names=())
-               for name in CONTROLLERS}
+    results = {
+        name: SimpleNamespace(controller=name, status="ok", alarm_names=()) for name in CONTROLLERS
+    }
     assert done_text(results, 0.314, ("smc",)) == "done: 3 runs in 0.31 s (1 from the cache)"
     assert done_text(results, 0.0, CONTROLLERS) == "done: 3 runs from the cache"
     assert done_text(results, 0.314) == "done: 3 runs in 0.31 s"

@@ -83,8 +83,9 @@ def test_teach_poses_the_joints_at_the_slider_angles_and_shows_the_drawn_flange(
     angles = np.deg2rad([30.0, -45.5, 60.0])
     np.testing.assert_array_equal(view.angles, angles)
     full = np.append(angles, np.zeros(3))
-    expected = joint_orientations(scene.arm.origin_wxyz[scene.arm.actuated], scene.arm.axes,
-                                  full[None, :])[0]
+    expected = joint_orientations(
+        scene.arm.origin_wxyz[scene.arm.actuated], scene.arm.axes, full[None, :]
+    )[0]
     np.testing.assert_array_equal(actuated_wxyz(scene.arm), expected)
 
     # The same rotations as the URDF's own kinematics (rounding only).
@@ -94,7 +95,8 @@ def test_teach_poses_the_joints_at_the_slider_angles_and_shows_the_drawn_flange(
     for i, handle in zip(scene.arm.actuated, actuated_wxyz(scene.arm), strict=True):
         rotation = viser.transforms.SO3(handle).as_matrix()
         np.testing.assert_allclose(
-            rotation, urdf.get_transform(joints[i].child, joints[i].parent)[:3, :3], atol=1e-12)
+            rotation, urdf.get_transform(joints[i].child, joints[i].parent)[:3, :3], atol=1e-12
+        )
 
     # The readout is the flange the page draws, to its three decimals.
     flange = drawn_flange(scene.arm)
@@ -138,10 +140,9 @@ def test_side_by_side_draws_three_arms_each_following_its_controllers_run(tab, m
     assert not scene._roots["/arm"].visible and not scene._roots["/ghost"].visible
     assert all(side.root.visible for side in scene.side.values())
     bases = np.array([side.root.position for side in scene.side.values()])
-    gaps = [np.linalg.norm(a - b) for i, a in enumerate(bases) for b in bases[i + 1:]]
+    gaps = [np.linalg.norm(a - b) for i, a in enumerate(bases) for b in bases[i + 1 :]]
     assert min(gaps) >= 1.8  # apart: the arm reaches ~0.9 m
-    assert [side.label.text for side in scene.side.values()] == [
-        "Proposed ANTSMC", "SMC", "NTSMC"]
+    assert [side.label.text for side in scene.side.values()] == ["Proposed ANTSMC", "SMC", "NTSMC"]
 
     paused_at(tab, 0.5)
     poses = {}
@@ -162,8 +163,11 @@ def test_side_by_side_draws_three_arms_each_following_its_controllers_run(tab, m
     sent = []
     interface = tab.client.scene._websock_interface
     queue = interface.queue_message
-    monkeypatch.setattr(interface, "queue_message",
-                        lambda message: (sent.append(type(message).__name__), queue(message)))
+    monkeypatch.setattr(
+        interface,
+        "queue_message",
+        lambda message: (sent.append(type(message).__name__), queue(message)),
+    )
     tab.playback_controls.render(3.0)
     assert set(sent) <= {"SetOrientationMessage", "GuiUpdateMessage"}, sent
     assert 1 <= sent.count("SetOrientationMessage") <= 3 * 3  # three joints per arm
@@ -191,8 +195,7 @@ def test_a_magnified_arm_is_drawn_at_the_reference_plus_k_times_the_error(tab):
     for name, side in scene.side.items():
         run = tab.results[name]
         rows = samples(run, side.track.times)
-        drawn = run.q_des[rows] + np.clip(1000.0 * (run.q[rows] - run.q_des[rows]),
-                                          -np.pi, np.pi)
+        drawn = run.q_des[rows] + np.clip(1000.0 * (run.q[rows] - run.q_des[rows]), -np.pi, np.pi)
         np.testing.assert_allclose(side.track.angles[:, :3], drawn, rtol=0, atol=1e-12)
         assert side.label.text.endswith("error x1000")
 
@@ -212,8 +215,7 @@ def test_a_magnified_arm_sends_a_pose_once_its_drawn_joints_moved_visibly(server
         # 100 * 1e-4 rad/s: 0.004 rad after 0.4 s (the grid is 1/30 s).
         assert not scene.pose_at(0.3)
         assert scene.pose_at(0.5)
-        assert np.max(np.abs(scene.track.angles[15, :3] - scene.track.angles[0, :3])) \
-            >= VISIBLE_RAD
+        assert np.max(np.abs(scene.track.angles[15, :3] - scene.track.angles[0, :3])) >= VISIBLE_RAD
         scene.show(layout=SIDE_BY_SIDE)
         assert scene.pose_at(0.0)
         assert not scene.pose_at(0.3)
@@ -260,9 +262,11 @@ def arm_hues(tab) -> dict[str, int]:
     shot = tab.screenshot(clip={"x": 640, "y": 0, "width": 560, "height": 1000})
     rgb = np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return {"antsmc": int(np.sum((r > g + 50) & (r > b + 50))),
-            "smc": int(np.sum((b > r + 50) & (b > g + 15))),
-            "ntsmc": int(np.sum((g > r + 40) & (g > b + 40)))}
+    return {
+        "antsmc": int(np.sum((r > g + 50) & (r > b + 50))),
+        "smc": int(np.sum((b > r + 50) & (b > g + 15))),
+        "ntsmc": int(np.sum((g > r + 40) & (g > b + 40))),
+    }
 
 
 def next_frames(tab, session) -> None:
@@ -276,8 +280,11 @@ def next_frames(tab, session) -> None:
 def shown_side_by_side(session) -> bool:
     with session.display_lock:  # the callback thread builds and shows the arms under it
         scene = session.scene
-        return scene.layout == SIDE_BY_SIDE and len(scene.side) == len(CONTROLLERS) and \
-            all(side.root.visible for side in scene.side.values())
+        return (
+            scene.layout == SIDE_BY_SIDE
+            and len(scene.side) == len(CONTROLLERS)
+            and all(side.root.visible for side in scene.side.values())
+        )
 
 
 def choose(tab, box: str, option: str) -> None:
@@ -307,8 +314,9 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     choose(tab, "Error magnified", "x1000")
     # The labels are drawn in WebGL (no DOM): the server's say what they show. They are
     # written after the arms' tracks are recomputed for the new magnification.
-    wait_until(lambda: scene.side["ntsmc"].label.text == "NTSMC, error x1000",
-               "the magnified labels")
+    wait_until(
+        lambda: scene.side["ntsmc"].label.text == "NTSMC, error x1000", "the magnified labels"
+    )
     assert scene.magnification == 1000.0
     next_frames(tab, session)
     tab.screenshot(path=OUTPUT / "teach_side_by_side_x1000.png")
@@ -324,8 +332,9 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     uuid = session.arm_view.sliders[1]._impl.uuid  # the number field beside q2's slider
     tab.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]").fill("-60")
     tab.keyboard.press("Enter")  # a typed value applies on Enter
-    tab.wait_for_function("document.querySelector('#teach-readout')?.textContent"
-                          ".includes('-1.047')", timeout=WAIT_MS)
+    tab.wait_for_function(
+        "document.querySelector('#teach-readout')?.textContent.includes('-1.047')", timeout=WAIT_MS
+    )
     assert session.arm_view.angles[1] == pytest.approx(np.deg2rad(-60.0))
     tab.screenshot(path=OUTPUT / "teach_mode.png")
     tab.get_by_text("Teach: pose by hand").click(force=True)

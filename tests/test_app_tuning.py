@@ -25,7 +25,8 @@ WITH_STA = ("antsmc", "sta")
 @pytest.fixture
 def tab(server):
     page_url = "http://127.0.0.1/?" + links.query_of(
-        SimulationConfig().with_values(SHORT), view=View(controllers=WITH_STA))
+        SimulationConfig().with_values(SHORT), view=View(controllers=WITH_STA)
+    )
     with fake_tab(server, threads=8, autoplay=False, page_url=page_url) as session:
         assert session.wait_idle(IDLE_TIMEOUT)  # the panels have had the first run
         yield session
@@ -33,8 +34,11 @@ def tab(server):
 
 def front_series(tab) -> dict[str, str]:
     """The chart's front series: controller -> its stroke colour."""
-    return {s["label"].removesuffix(" front").lower(): s["stroke"]
-            for s in tab.tuning.chart.series if s["label"].endswith(" front")}
+    return {
+        s["label"].removesuffix(" front").lower(): s["stroke"]
+        for s in tab.tuning.chart.series
+        if s["label"].endswith(" front")
+    }
 
 
 def test_a_tab_with_sta_chosen_shows_and_tunes_sta(tab, monkeypatch):

@@ -78,8 +78,10 @@ def test_a_fraction_in_an_integer_box_is_refused_not_cut_to_an_integer(session):
     assert session.worker.runs_started == runs
 
 
-@pytest.mark.parametrize(("seconds", "said"), [
-    (20, "20 s"), (0.5, "0.5 s"), (300, "5 min"), (90, "1 min 30 s"), (7200, "2 h")])
+@pytest.mark.parametrize(
+    ("seconds", "said"),
+    [(20, "20 s"), (0.5, "0.5 s"), (300, "5 min"), (90, "1 min 30 s"), (7200, "2 h")],
+)
 def test_a_duration_is_said_as_people_say_it(seconds, said):
     assert human_duration(seconds) == said
 
@@ -120,14 +122,18 @@ def test_presenter_mode_keeps_playing_past_the_idle_pause(server):
 
 # --- In Chromium: keys typed into the real boxes -------------------------------------------
 
+
 def number_box(page, session, name: str):
     """The number box of a parameter: its own input, or the one beside its slider."""
     uuid = session.controls.handle(name)._impl.uuid
     own = page.locator(f'input[id="{uuid}"]')
     if own.count():
         return own
-    return page.locator(f'[id="{uuid}"]').locator("xpath=..").locator(
-        "input.mantine-NumberInput-input")
+    return (
+        page.locator(f'[id="{uuid}"]')
+        .locator("xpath=..")
+        .locator("input.mantine-NumberInput-input")
+    )
 
 
 def type_into(box, text: str, then: str = "Enter") -> None:
@@ -143,12 +149,17 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
         received: dict[str, list[float]] = {}
         for name in ("antsmc.g0", "antsmc.kappa", "dt"):
             handle = session.controls.handle(name)
-            handle.on_update(lambda _, name=name, handle=handle:
-                             received.setdefault(name, []).append(handle.value))
+            handle.on_update(
+                lambda _, name=name, handle=handle: received.setdefault(name, []).append(
+                    handle.value
+                )
+            )
         notices: list[str] = []
         notify = session.notify
-        session.notify = lambda title, body, **options: (notices.append(body),
-                                                         notify(title, body, **options))
+        session.notify = lambda title, body, **options: (
+            notices.append(body),
+            notify(title, body, **options),
+        )
         g0 = number_box(page, session, "antsmc.g0")
         runs = session.worker.runs_started
 
@@ -160,18 +171,22 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
         assert received["antsmc.g0"] == [5000.0, 15.0]  # what it got, and our revert
         assert session.worker.runs_started == runs
 
-        for name, text, value in (("antsmc.g0", "2.5e1", 25.0),
-                                  ("antsmc.g0", "1.2345e1", 12.345),
-                                  ("antsmc.kappa", "1e-3", 1e-3),
-                                  ("dt", "5e-4", 5e-4)):
+        for name, text, value in (
+            ("antsmc.g0", "2.5e1", 25.0),
+            ("antsmc.g0", "1.2345e1", 12.345),
+            ("antsmc.kappa", "1e-3", 1e-3),
+            ("dt", "5e-4", 5e-4),
+        ):
             received.clear()
             runs = session.worker.runs_started
             if name == "dt":
                 page.get_by_text("Simulation", exact=True).click()  # open its folder
             box = number_box(page, session, name)
             type_into(box, text)
-            wait_until(lambda name=name, value=value: session.config.get(name) == value,
-                       f"{text} never came into force")
+            wait_until(
+                lambda name=name, value=value: session.config.get(name) == value,
+                f"{text} never came into force",
+            )
             assert session.worker.wait_idle(IDLE_TIMEOUT)
             assert received[name] == [value], text  # one value, not its prefixes
             assert session.worker.runs_started == runs + 1, text
@@ -191,7 +206,6 @@ def test_typed_values_apply_whole_in_any_notation_in_the_browser():
         assert notices == ["mismatch.seed: must be an integer in [0, 2.14748e+09], got 1.5"]
         wait_until(lambda: seed.input_value() == str(seed_before), "the box kept 1.5")
         assert session.config.mismatch.seed == seed_before
-
 
 
 # A busy page: the 0 ms timers run late, after the next key presses (Chrome runs input

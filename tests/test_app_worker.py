@@ -37,8 +37,15 @@ class FakeSimulate:
     """Stands in for `sims.simulate`: a run is `ticks` sleeps of `tick` s (`slow_ticks`
     for g0 = `slow_g0`), checking `cancel` before each, like the kernel's chunks."""
 
-    def __init__(self, ticks: int = 20, tick: float = 0.01, *, fail_on_g0: float | None = None,
-                 slow_g0: float | None = None, slow_ticks: int = 10_000):
+    def __init__(
+        self,
+        ticks: int = 20,
+        tick: float = 0.01,
+        *,
+        fail_on_g0: float | None = None,
+        slow_g0: float | None = None,
+        slow_ticks: int = 10_000,
+    ):
         self.ticks, self.tick, self.fail_on_g0 = ticks, tick, fail_on_g0
         self.slow_g0, self.slow_ticks = slow_g0, slow_ticks
         self.started = threading.Event()
@@ -76,9 +83,14 @@ def make_worker(pool, monkeypatch, fake: FakeSimulate, **options):
         record.threads.add(threading.current_thread().name)
         record.progress.append(fraction)
 
-    worker = SimulationWorker(pool, on_result=on_result, on_progress=on_progress,
-                              on_error=record.errors.append, name="worker-under-test",
-                              **options)
+    worker = SimulationWorker(
+        pool,
+        on_result=on_result,
+        on_progress=on_progress,
+        on_error=record.errors.append,
+        name="worker-under-test",
+        **options,
+    )
     return worker, record
 
 
@@ -93,14 +105,14 @@ def test_a_request_runs_every_controller_and_reports_from_the_worker_thread(pool
     (outcome,) = record.outcomes
     assert outcome.config == gains(20.0)
     assert {name: r.config.controller for name, r in outcome.results.items()} == {
-        name: name for name in sims.CONTROLLERS}
+        name: name for name in sims.CONTROLLERS
+    }
     assert record.progress[0] == 0.0
     assert record.threads == {"worker-under-test"}
     worker.close()
 
 
-def test_a_burst_of_100_requests_costs_a_handful_of_runs_and_the_last_one_wins(
-        pool, monkeypatch):
+def test_a_burst_of_100_requests_costs_a_handful_of_runs_and_the_last_one_wins(pool, monkeypatch):
     worker, record = make_worker(pool, monkeypatch, FakeSimulate())
     for i in range(100):
         worker.submit(gains(10.0 + i))
@@ -219,8 +231,9 @@ def test_envelope_marks_buckets_without_samples_as_nan():
     t = np.array([0.0, 0.5, 3.5])  # a run that stopped early still has a late sample
     y = np.array([1.0, np.nan, 2.0])
     edges = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
-    np.testing.assert_array_equal(envelope(t, y, edges),
-                                  [1.0, 1.0, np.nan, np.nan, np.nan, np.nan, 2.0, 2.0])
+    np.testing.assert_array_equal(
+        envelope(t, y, edges), [1.0, 1.0, np.nan, np.nan, np.nan, np.nan, 2.0, 2.0]
+    )
     np.testing.assert_array_equal(upper_envelope(t, y, edges)[:2], [1.0, 1.0])
 
 
@@ -326,7 +339,8 @@ def test_whoever_sees_a_new_setting_in_force_finds_its_run_asked_for(session, mo
 
     monkeypatch.setattr(session.controls, "show", slow_show)
     changer = threading.Thread(
-        target=lambda: setattr(session.controls.handle("antsmc.g0"), "value", 21.0))
+        target=lambda: setattr(session.controls.handle("antsmc.g0"), "value", 21.0)
+    )
     changer.start()
     deadline = time.monotonic() + IDLE_TIMEOUT
     while session.config.antsmc.g0 != 21.0:
@@ -408,8 +422,11 @@ def test_a_preset_resets_every_widget(session):
 
 
 def test_a_diverging_run_is_reported_and_the_others_still_show(session):
-    session.apply_config(sims.preset("paper_case_1").with_values(
-        {"dt": 1e-2, "antsmc.upsilon": 1000.0, "duration": 5.0, "window_start": 1.0}))
+    session.apply_config(
+        sims.preset("paper_case_1").with_values(
+            {"dt": 1e-2, "antsmc.upsilon": 1000.0, "duration": 5.0, "window_start": 1.0}
+        )
+    )
     settle(session)
     assert session.status.startswith("diverged: Proposed ANTSMC at t = ")
     assert session.client.notifications[-1][0] == "A run diverged"
@@ -454,8 +471,10 @@ def test_exports_hold_every_run_and_the_exact_config(session):
     session.files.download("npz")
     session.files.download("json")
     # Names end in the UTC time: "vo_kang_case1-sign_antsmc-smc-ntsmc_runs_<time>.csv".
-    downloads = {name.rsplit("_", 1)[0] + "." + name.rsplit(".", 1)[1]: content
-                 for name, content in session.client.downloads.items()}
+    downloads = {
+        name.rsplit("_", 1)[0] + "." + name.rsplit(".", 1)[1]: content
+        for name, content in session.client.downloads.items()
+    }
     text = downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_runs.csv"].decode()
     rows = list(csv.reader(io.StringIO(text.split("\n", 1)[1])))
     assert rows[0][:2] == ["time (s)", "antsmc.q1 (rad)"]
@@ -465,7 +484,8 @@ def test_exports_hold_every_run_and_the_exact_config(session):
         summary = json.loads(str(npz["summary"]))
     assert summary["ntsmc"]["status"] == "ok"
     config = sims.SimulationConfig.from_json(
-        downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_config.json"])
+        downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_config.json"]
+    )
     assert config == session.config
 
 
@@ -475,9 +495,11 @@ def test_loading_a_config_file_applies_it_and_a_bad_file_is_refused(session):
     settle(session)
     assert session.results["antsmc"].config.antsmc.g0 == 12.5
     assert session.controls.handle("antsmc.g0").value == 12.5
-    for content, message in ((b"{not json", "config: not valid JSON"),
-                             (b'{"antsmc": {"g0": -1}}', "antsmc.g0: must be"),
-                             (b'{"duration": 400}', "duration: must be at most")):
+    for content, message in (
+        (b"{not json", "config: not valid JSON"),
+        (b'{"antsmc": {"g0": -1}}', "antsmc.g0: must be"),
+        (b'{"duration": 400}', "duration: must be at most"),
+    ):
         session.files.load_config(SimpleNamespace(name="bad.json", content=content))
         assert session.client.notifications[-1][1].startswith(message)
     settle(session)
@@ -510,13 +532,20 @@ def test_two_sessions_keep_their_own_settings(session, server):
 def test_a_first_start_compiles_the_kernel_outside_the_server_process(tmp_path):
     # An empty numba cache, as after installing: the server's own process must load the
     # kernel from the cache its child wrote, not compile it (no cache miss here).
-    script = ("from app.server import Dashboard\n"
-              "from sims import integrator\n"
-              "dashboard = Dashboard(port=0, verbose=False)\n"
-              "how = dashboard.wait_for_kernel(600).how\n"
-              "print('kernel:', how, '/', integrator.run_steps.stats.cache_misses.total())\n"
-              "dashboard.close()\n")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}, timeout=900)
+    script = (
+        "from app.server import Dashboard\n"
+        "from sims import integrator\n"
+        "dashboard = Dashboard(port=0, verbose=False)\n"
+        "how = dashboard.wait_for_kernel(600).how\n"
+        "print('kernel:', how, '/', integrator.run_steps.stats.cache_misses.total())\n"
+        "dashboard.close()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+        timeout=900,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"kernel: {IN_CHILD} / 0\n" in done.stdout

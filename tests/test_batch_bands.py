@@ -31,10 +31,12 @@ def scalar_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np
     the panel drew from each plant before (its `bucket_extremes`, there cast to float32)."""
     out = {}
     for quantity, values in (("error", result.tracking_error), ("torque", result.torque)):
-        pairs = np.stack([envelope(result.time, values[:, j], edges).reshape(-1, 2)
-                          for j in range(3)])
-        out[quantity] = np.stack([np.fmin(pairs[..., 0], pairs[..., 1]),
-                                  np.fmax(pairs[..., 0], pairs[..., 1])], axis=-1)
+        pairs = np.stack(
+            [envelope(result.time, values[:, j], edges).reshape(-1, 2) for j in range(3)]
+        )
+        out[quantity] = np.stack(
+            [np.fmin(pairs[..., 0], pairs[..., 1]), np.fmax(pairs[..., 0], pairs[..., 1])], axis=-1
+        )
     return out
 
 
@@ -50,8 +52,7 @@ def _largest_difference(runs, results, edges) -> float:
             assert got.shape == want.shape == (3, len(edges) - 1, 2)
             assert np.array_equal(np.isnan(got), np.isnan(want)), quantity
             filled = ~np.isnan(want)
-            relative = np.abs(got[filled] - want[filled]) / np.maximum(np.abs(want[filled]),
-                                                                       1e-300)
+            relative = np.abs(got[filled] - want[filled]) / np.maximum(np.abs(want[filled]), 1e-300)
             worst = max(worst, float(relative.max(initial=0.0)))
     return worst
 
@@ -63,8 +64,10 @@ def _edges(config) -> np.ndarray:
 
 
 @pytest.mark.parametrize("case", ["sign", "sat"])
-@pytest.mark.parametrize(("controller", "math"), [
-    *((name, "vector") for name in ALL_CONTROLLERS), *((name, "libm") for name in LIBM_TWIN)])
+@pytest.mark.parametrize(
+    ("controller", "math"),
+    [*((name, "vector") for name in ALL_CONTROLLERS), *((name, "libm") for name in LIBM_TWIN)],
+)
 def test_batch_extremes_equal_the_scalar_runs_buckets(controller, case, math):
     plants = _plants(controller, case, 4)
     edges = _edges(plants[0])
@@ -122,8 +125,9 @@ def test_the_buckets_leave_the_metrics_as_they_were():
     ("soon", "'soon'"),
 ])  # fmt: skip
 def test_bad_bucket_edges_are_refused_in_one_line(edges, says):
-    with pytest.raises(ValueError, match="bucket_edges must be at least two finite, strictly "
-                                         "ascending times") as raised:
+    with pytest.raises(
+        ValueError, match="bucket_edges must be at least two finite, strictly ascending times"
+    ) as raised:
         runner.run_batch(_plants("smc", "sign", 1), bucket_edges=edges)
     assert "\n" not in str(raised.value) and re.search(says, str(raised.value))
 
@@ -148,11 +152,15 @@ def test_a_cancel_stops_the_batch_between_chunks():
 
 def test_the_bucket_pass_is_vector_code():
     # Compiled here, uncached: numba shows no assembly of code loaded from its cache.
-    bucket_pass = njit(error_model="numpy", fastmath=vector_laws.FLAGS)(
-        kernel._bucket_pass.py_func)
+    bucket_pass = njit(error_model="numpy", fastmath=vector_laws.FLAGS)(kernel._bucket_pass.py_func)
     lanes = kernel.LANES
-    bucket_pass(lanes, (0.0, 0.0, 0.0), np.zeros(12 * lanes), np.zeros(6 * lanes),
-                np.zeros(kernel.EXTREMES_ROWS * lanes))
+    bucket_pass(
+        lanes,
+        (0.0, 0.0, 0.0),
+        np.zeros(12 * lanes),
+        np.zeros(6 * lanes),
+        np.zeros(kernel.EXTREMES_ROWS * lanes),
+    )
     assembly = bucket_pass.inspect_asm(bucket_pass.signatures[0])
     # Packed compares (AVX-512: vcmpltpd into a mask, then masked moves) or minima /
     # maxima on ymm / zmm registers; with a run-time row offset the loop has only scalar

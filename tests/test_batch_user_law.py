@@ -22,7 +22,7 @@ from tests.user_laws import EXAMPLES, law_file, laws_loaded_here
 
 # Two states whose rates read q''_des, one started from the errors: the paths a user law
 # takes that the examples do not all take (two states, q''_des in the RK4 stages).
-TWO_STATES = '''
+TWO_STATES = """
 from sims.laws import param, switch
 
 NAME = "twostates"
@@ -39,7 +39,7 @@ def control(e, ed, qdd_des, x1, x2, case, eps, k):
 
 def initial_states(e, ed, case, eps, k):
     return -0.5 * e, ed
-'''
+"""
 
 # Diverges (a NaN torque) once a lane with k above 50 comes within 0.3 rad of the reference.
 DIVERGING = """
@@ -70,13 +70,16 @@ def test_a_batch_of_an_example_law_agrees_with_the_scalar_kernel(examples, name,
 
 @pytest.mark.parametrize("digital", [False, True])
 def test_a_law_with_two_states_started_from_its_errors_agrees_with_the_scalar_kernel(
-        tmp_path, digital):
+    tmp_path, digital
+):
     path = tmp_path / "twostates.py"
     path.write_text(TWO_STATES)
     with laws_loaded_here():
         sims.laws.load_law(path)
-        plants = [p.with_values({"digital": digital, "control_period": 0.002})
-                  for p in _plants("twostates", "sat", 3)]
+        plants = [
+            p.with_values({"digital": digital, "control_period": 0.002})
+            for p in _plants("twostates", "sat", 3)
+        ]
         runs = runner.run_batch(plants, "libm")
         results = [simulate(c) for c in plants]
     assert _largest_difference(runs, results) <= TOLERANCE["libm"]
@@ -89,8 +92,10 @@ def test_a_run_a_user_law_makes_diverge_is_reported_with_its_time(tmp_path):
     path = law_file(tmp_path, DIVERGING, name="diverging")
     with laws_loaded_here():
         sims.laws.load_law(path)
-        plants = [p.with_values({"duration": 2.0, "window_start": 0.0})
-                  for p in _plants("diverging", "sign", 4)]
+        plants = [
+            p.with_values({"duration": 2.0, "window_start": 0.0})
+            for p in _plants("diverging", "sign", 4)
+        ]
         wild = plants[1].with_values({"diverging.k": 60.0})
         expected = simulate(wild)
         runs = runner.run_batch([plants[0], wild, *plants[2:]])
@@ -104,5 +109,6 @@ def test_a_run_a_user_law_makes_diverge_is_reported_with_its_time(tmp_path):
 
 
 def test_a_sweep_of_a_user_law_on_the_batch_kernel_keeps_the_rows(examples):
-    assert_sweep_rows_agree([*_plants("ismc", "sign", 2), *_plants("nftsmc", "sat", 2)],
-                            TOLERANCE["libm"])
+    assert_sweep_rows_agree(
+        [*_plants("ismc", "sign", 2), *_plants("nftsmc", "sat", 2)], TOLERANCE["libm"]
+    )

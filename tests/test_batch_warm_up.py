@@ -21,21 +21,28 @@ REAL_COMPILE_IN_CHILD = warm_up.compile_in_child
 
 
 def test_the_warm_up_runs_a_batch_of_each_law_and_refuses_an_unknown_name(capsys):
-    assert set(warm_up.warm_up(("vector",), ("smc", "ctpd"))) == {("vector", "smc"),
-                                                                   ("vector", "ctpd")}
+    assert set(warm_up.warm_up(("vector",), ("smc", "ctpd"))) == {
+        ("vector", "smc"),
+        ("vector", "ctpd"),
+    }
     assert warm_up.main(["--math", "vector,fast"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "error: --math: must be a comma-separated list of vector, libm, got 'vector,fast'")
+        "error: --math: must be a comma-separated list of vector, libm, got 'vector,fast'"
+    )
     assert warm_up.main(["--laws", "smc,pid"]) == 2
-    assert capsys.readouterr().err.strip() == ("error: --laws: must be a comma-separated list "
-                                               "of antsmc, smc, ntsmc, sta, ctpd, got 'smc,pid'")
+    assert capsys.readouterr().err.strip() == (
+        "error: --laws: must be a comma-separated list "
+        "of antsmc, smc, ntsmc, sta, ctpd, got 'smc,pid'"
+    )
 
 
 def test_the_cache_check_sees_a_compiled_kernel_and_not_an_empty_cache(tmp_path):
     runner.load_kernel(CTPD)  # compiled into the cache, or loaded from it
     assert runner.kernel_cached(CTPD)
-    check = ("from sims.batch.runner import kernel_cached; from sims.presets import paper_case_1;"
-             " print(kernel_cached(paper_case_1()))")
+    check = (
+        "from sims.batch.runner import kernel_cached; from sims.presets import paper_case_1;"
+        " print(kernel_cached(paper_case_1()))"
+    )
     empty = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True,
                            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
                            check=True)  # fmt: skip
@@ -56,10 +63,16 @@ def recorded(monkeypatch):
     calls: list[tuple] = []
     monkeypatch.setattr(runner, "kernel_loaded", lambda config, math="vector": False)
     monkeypatch.setattr(runner, "kernel_cached", lambda config, math="vector": False)
-    monkeypatch.setattr(warm_up, "compile_in_child",
-                        lambda names, math="vector", stop=None: calls.append(("child", *names)))
-    monkeypatch.setattr(runner, "load_kernel",
-                        lambda config, math="vector": calls.append(("here", config.controller)))
+    monkeypatch.setattr(
+        warm_up,
+        "compile_in_child",
+        lambda names, math="vector", stop=None: calls.append(("child", *names)),
+    )
+    monkeypatch.setattr(
+        runner,
+        "load_kernel",
+        lambda config, math="vector": calls.append(("here", config.controller)),
+    )
     return calls
 
 
@@ -73,8 +86,7 @@ def test_a_stopped_load_loads_nothing_here(recorded):
     assert ("here", "ctpd") not in recorded
 
 
-def test_a_user_laws_kernel_is_left_to_a_child_that_loads_the_law_file(recorded,
-                                                                      monkeypatch):
+def test_a_user_laws_kernel_is_left_to_a_child_that_loads_the_law_file(recorded, monkeypatch):
     commands = []
 
     class Child:  # what Popen gives: a child that has exited
@@ -93,10 +105,22 @@ def test_a_user_laws_kernel_is_left_to_a_child_that_loads_the_law_file(recorded,
     monkeypatch.setattr(warm_up.subprocess, "Popen", Child)
     with laws_loaded_here():
         name = sims.laws.load_law(EXAMPLES / "ismc.py").name
-        background.load_batch_kernel(paper_case_1().with_values({"controller": name}),
-                                     stopped=lambda: False)
-    assert commands == [[sys.executable, "-m", "sims.batch.warm_up", "--math", "vector",
-                         "--law", str(EXAMPLES / "ismc.py"), "--laws", name]]
+        background.load_batch_kernel(
+            paper_case_1().with_values({"controller": name}), stopped=lambda: False
+        )
+    assert commands == [
+        [
+            sys.executable,
+            "-m",
+            "sims.batch.warm_up",
+            "--math",
+            "vector",
+            "--law",
+            str(EXAMPLES / "ismc.py"),
+            "--laws",
+            name,
+        ]
+    ]
     assert recorded == [("here", name)]
 
 
@@ -112,10 +136,12 @@ def test_the_warm_up_loads_a_law_file_and_compiles_its_kernel(capsys):
 
 
 def test_the_warm_up_of_a_law_file_compiles_that_laws_kernel_and_its_help_names_it(
-        monkeypatch, capsys):
+    monkeypatch, capsys
+):
     compiled = []
-    monkeypatch.setattr(warm_up, "warm_up", lambda maths, names: compiled.append(
-        (tuple(maths), tuple(names))) or {})
+    monkeypatch.setattr(
+        warm_up, "warm_up", lambda maths, names: compiled.append((tuple(maths), tuple(names))) or {}
+    )
     ismc = str(EXAMPLES / "ismc.py")
     with laws_loaded_here():
         assert warm_up.main(["--law", ismc]) == 0
@@ -125,5 +151,7 @@ def test_the_warm_up_of_a_law_file_compiles_that_laws_kernel_and_its_help_names_
         with pytest.raises(SystemExit):
             warm_up.main(["--law", ismc, "--help"])
     laws_help = " ".join(capsys.readouterr().out.split("--laws LAWS")[-1].split())
-    assert laws_help.startswith("comma-separated, of antsmc, smc, ntsmc, sta, ctpd, ismc "
-                                "(default: the laws of --law, else the built-ins)")
+    assert laws_help.startswith(
+        "comma-separated, of antsmc, smc, ntsmc, sta, ctpd, ismc "
+        "(default: the laws of --law, else the built-ins)"
+    )

@@ -1,4 +1,4 @@
-""""Beyond the paper": the paper's comparisons applied to the proposed law against each
+""" "Beyond the paper": the paper's comparisons applied to the proposed law against each
 rival, every verdict what the measured numbers say; the report's section, with the
 paper's own sections unchanged by it."""
 
@@ -55,6 +55,7 @@ def _expected(paper_claim: str, results: claims.Results, rival: str) -> bool:
     if paper_claim == "c2-initial-torque":
         return all(a < b for a, b in zip(mine.peak_torque_initial, theirs.peak_torque_initial))
     if paper_claim == "c2-smallest-degradation":
+
         def ratio(name: str) -> float:
             return (max(results["sat"][name].metrics.max_abs_error)
                     / max(results["sign"][name].metrics.max_abs_error))  # fmt: skip
@@ -85,8 +86,9 @@ def test_each_verdict_is_what_the_measured_numbers_say(outcomes, paper_results, 
         assert claims.CONTROLLER_NAMES[comparison.rival] in outcome.measured, comparison.id
 
 
-def test_lower_rival_error_makes_the_lowest_error_comparison_not_hold(outcomes, rival_results,
-                                                                      paper_results):
+def test_lower_rival_error_makes_the_lowest_error_comparison_not_hold(
+    outcomes, rival_results, paper_results
+):
     # The issue's measurement: super-twisting with sign reaches a lower max |e| than ANTSMC.
     proposed = paper_results["sign"][PROPOSED].metrics.max_abs_error
     sta = rival_results["sign"]["sta"].metrics.max_abs_error
@@ -105,7 +107,8 @@ def test_the_same_comparison_follows_a_changed_run(outcomes, paper_results, riva
                       "sta": paper_results["sat"][PROPOSED]}  # fmt: skip
     before = outcomes["c2-proposed-error-smallest-vs-sta"]
     (after,) = claims.evaluate_comparisons(
-        swapped, [c for c in claims.COMPARISONS if c.id == before.comparison.id])
+        swapped, [c for c in claims.COMPARISONS if c.id == before.comparison.id]
+    )
     mine = paper_results["sat"][PROPOSED].metrics.max_abs_error
     theirs = rival_results["sat"]["sta"].metrics.max_abs_error
     assert before.holds == all(a < b for a, b in zip(mine, theirs))
@@ -137,7 +140,8 @@ def _markdown(paper_results, **kwargs) -> str:
 
 
 def test_report_has_the_section_after_the_claims_and_leaves_the_papers_as_they_are(
-        paper_results, rival_results, outcomes):
+    paper_results, rival_results, outcomes
+):
     without = _markdown(paper_results)
     with_rivals = _markdown(paper_results, rivals=rival_results)
     assert "## Beyond the paper" not in without
@@ -161,5 +165,6 @@ def test_report_has_the_section_after_the_claims_and_leaves_the_papers_as_they_a
 
 def test_run_cases_runs_the_controllers_it_is_given(configs, rival_results):
     assert {case: set(runs_) for case, runs_ in rival_results.items()} == {
-        case: set(RIVALS) for case in configs}
+        case: set(RIVALS) for case in configs
+    }
     assert set(RIVALS) < set(ALL_CONTROLLERS)

@@ -87,14 +87,16 @@ class CompilesOnFirstCall:
         return self.kernel(*arguments)
 
 
-@pytest.mark.parametrize("command", [["run", "--controller", "smc"],
-                                     ["compare", "--controllers", "smc,sta"]])
+@pytest.mark.parametrize(
+    "command", [["run", "--controller", "smc"], ["compare", "--controllers", "smc,sta"]]
+)
 def test_a_first_run_says_its_compile_apart_from_the_runs_time(command, monkeypatch, capsys):
     monkeypatch.setattr(integrator, "run_steps", CompilesOnFirstCall(integrator.run_steps))
     assert main([*command, "--duration", "0.5", "--set", "window_start=0.2"]) == 0
     out = capsys.readouterr().out
     times = [float(t) for t in re.findall(r"steps in ([0-9.]+) s", out)] or [
-        float(t) for t in re.search(r"wall time \(s\) +(.*)", out)[1].split()]
+        float(t) for t in re.search(r"wall time \(s\) +(.*)", out)[1].split()
+    ]
     assert times and max(times) < CompilesOnFirstCall.COMPILE_S  # 500 steps: milliseconds
     compiled = re.findall(r"^compiled the simulation kernel first: ([0-9.]+) s \(", out, re.M)
     assert len(compiled) == 1 and float(compiled[0]) >= CompilesOnFirstCall.COMPILE_S
@@ -190,7 +192,8 @@ def test_run_takes_a_rival_and_refuses_its_gains_out_of_range(controller, capsys
     gain = {"sta": "sta.k2", "ctpd": "ctpd.kd"}[controller]
     assert main(["run", "--controller", controller, "--set", f"{gain}=-1"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
-        f"error: {gain}: must be in (0, {'10000' if gain == 'sta.k2' else '1000'}], got -1.0"]
+        f"error: {gain}: must be in (0, {'10000' if gain == 'sta.k2' else '1000'}], got -1.0"
+    ]
 
 
 def test_sweep_and_tune_take_the_rivals(tmp_path, capsys):
@@ -213,9 +216,28 @@ def test_bench_writes_its_figures(tmp_path):
     # The sweep section has its own test (tests/test_sweep.py): here the kernel figures,
     # and the batch section's kernel rows on a few plants (its Monte Carlo and tuning
     # figures are the sweep's and the tuner's code, tested there).
-    assert main(["bench", "--repeats", "5", "--numpy-steps", "20", "--sweep-runs", "0",
-                 "--batch-plants", "4", "--batch-monte-carlo", "0", "--batch-trials", "0",
-                 "--json", str(path)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--repeats",
+                "5",
+                "--numpy-steps",
+                "20",
+                "--sweep-runs",
+                "0",
+                "--batch-plants",
+                "4",
+                "--batch-monte-carlo",
+                "0",
+                "--batch-trials",
+                "0",
+                "--json",
+                str(path),
+            ]
+        )
+        == 0
+    )
     data = json.loads(path.read_text())
     # A row per controller of the table, the paper's three first.
     assert list(data["steps_per_second"]) == [*CONTROLLERS, *RIVALS]
@@ -241,13 +263,21 @@ def test_config_file_is_loaded_before_set_overrides(tmp_path):
     from sims.cli.main import make_parser
 
     path = tmp_path / "tuned.json"
-    path.write_text(SimulationConfig().with_values(
-        {"antsmc.g0": 25.0, "antsmc.g1": 8.0, "case": "sat"}).to_json())
+    path.write_text(
+        SimulationConfig()
+        .with_values({"antsmc.g0": 25.0, "antsmc.g1": 8.0, "case": "sat"})
+        .to_json()
+    )
     args = make_parser().parse_args(
-        ["run", "--config", str(path), "--set", "antsmc.g1=9", "--duration", "8"])
+        ["run", "--config", str(path), "--set", "antsmc.g1=9", "--duration", "8"]
+    )
     config = base_config(args, {"controller": args.controller})
     assert (config.antsmc.g0, config.antsmc.g1, config.case, config.duration) == (
-        25.0, 9.0, "sat", 8.0)
+        25.0,
+        9.0,
+        "sat",
+        8.0,
+    )
 
 
 def test_a_partial_config_file_changes_only_what_it_names(tmp_path):
@@ -258,22 +288,25 @@ def test_a_partial_config_file_changes_only_what_it_names(tmp_path):
 
     path = tmp_path / "g0.json"
     path.write_text('{"antsmc": {"g0": 25}}')
-    args = make_parser().parse_args(["compare", "--preset", "paper_case_2", "--config",
-                                     str(path)])
+    args = make_parser().parse_args(["compare", "--preset", "paper_case_2", "--config", str(path)])
     assert base_config(args) == preset("paper_case_2").with_values({"antsmc.g0": 25.0})
     merged, names = SimulationConfig().with_json_overrides('{"dt": 0.002, "smc": {"c": 3}}')
     assert names == ("dt", "smc.c")
     assert merged == SimulationConfig().with_values({"dt": 0.002, "smc.c": 3.0})
 
 
-@pytest.mark.parametrize("content, parameter", [
-    ('{"antsmc": {"g0": -1}}', "antsmc.g0"),
-    ('{"antsmc": {"zeta": 1}}', "antsmc.zeta"),
-    ("[1, 2]", "config"),
-    ("{not json", "config"),
-])
+@pytest.mark.parametrize(
+    "content, parameter",
+    [
+        ('{"antsmc": {"g0": -1}}', "antsmc.g0"),
+        ('{"antsmc": {"zeta": 1}}', "antsmc.zeta"),
+        ("[1, 2]", "config"),
+        ("{not json", "config"),
+    ],
+)
 def test_a_bad_config_file_exits_2_with_one_line_naming_the_parameter(
-        tmp_path, capsys, content, parameter):
+    tmp_path, capsys, content, parameter
+):
     path = tmp_path / "bad.json"
     path.write_text(content)
     assert main(["run", "--config", str(path), "--duration", "1"]) == 2
@@ -294,15 +327,27 @@ def test_sweeps_and_tuning_start_from_the_same_base_flags_as_a_run(tmp_path, com
 
     path = tmp_path / "g0.json"
     path.write_text('{"antsmc": {"g0": 25}}')
-    flags = ["--preset", "paper_case_1", "--config", str(path), "--case", "sat",
-             "--set", "smc.c=3", "--out", str(tmp_path / "out")]
+    flags = [
+        "--preset",
+        "paper_case_1",
+        "--config",
+        str(path),
+        "--case",
+        "sat",
+        "--set",
+        "smc.c=3",
+        "--out",
+        str(tmp_path / "out"),
+    ]
     args = make_parser().parse_args([command, *flags])
     assert base_config(args) == preset("paper_case_1").with_values(
-        {"antsmc.g0": 25.0, "case": "sat", "smc.c": 3.0})
+        {"antsmc.g0": 25.0, "case": "sat", "smc.c": 3.0}
+    )
 
 
-def _run_into_closed_pipe(arguments: list[str], cwd,
-                          unbuffered: bool = True) -> subprocess.CompletedProcess:
+def _run_into_closed_pipe(
+    arguments: list[str], cwd, unbuffered: bool = True
+) -> subprocess.CompletedProcess:
     """The real CLI with stdout a pipe whose reader is gone before the first write (the
     deterministic form of `| head -1` exiting early); stdout unbuffered (each print
     fails at once) or buffered (the flush fails)."""
@@ -312,8 +357,15 @@ def _run_into_closed_pipe(arguments: list[str], cwd,
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
-        return subprocess.run([sys.executable, "-m", "sims", *arguments], stdout=write_end,
-                              stderr=subprocess.PIPE, text=True, timeout=300, cwd=cwd, env=env)
+        return subprocess.run(
+            [sys.executable, "-m", "sims", *arguments],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+            cwd=cwd,
+            env=env,
+        )
     finally:
         os.close(write_end)
 
@@ -335,8 +387,9 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly(arguments, unbuf
 
 
 def test_a_closed_stdout_does_not_cost_the_run_its_files(tmp_path):
-    process = _run_into_closed_pipe(["run", "--duration", "6", "--json", "run.json",
-                                     "--npz", "run.npz"], tmp_path)
+    process = _run_into_closed_pipe(
+        ["run", "--duration", "6", "--json", "run.json", "--npz", "run.npz"], tmp_path
+    )
     assert (process.returncode, process.stderr) == (EXIT_BROKEN_PIPE, "")
     assert json.loads((tmp_path / "run.json").read_text())["steps"] == 6000
     assert (tmp_path / "run.npz").stat().st_size > 1000
@@ -382,7 +435,8 @@ def test_npz_and_replay_take_dash_for_stdout(tmp_path, monkeypatch, capsysbinary
 def test_only_one_output_can_be_stdout(capsys):
     assert main(["run", "--json", "-", "--npz", "-"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
-        "error: --npz: only one output can be - (stdout); got --json, --npz"]
+        "error: --npz: only one output can be - (stdout); got --json, --npz"
+    ]
 
 
 def test_config_dash_reads_the_config_from_stdin(tmp_path):
@@ -396,26 +450,41 @@ def test_config_dash_reads_the_config_from_stdin(tmp_path):
 
 # --- One command-line style ----------------------------------------------------------------
 
-COMMANDS = ("sims", "app", "app.replay", "bench.first_start", "bench.load_clients",
-            "bench.soak", "bench.typed_latency", "bench.viser_wakeup_race")
+COMMANDS = (
+    "sims",
+    "app",
+    "app.replay",
+    "bench.first_start",
+    "bench.load_clients",
+    "bench.soak",
+    "bench.typed_latency",
+    "bench.viser_wakeup_race",
+)
 SIMS_COMMANDS = ("run", "compare", "bench", "figures", "sweep", "tune", "params")
 
 
 def _parsers() -> dict[str, argparse.ArgumentParser]:
     """Every command's parser and every `python -m sims` subcommand's, by how it is typed."""
-    parsers = {module: importlib.import_module(
-        "sims.cli.main" if module == "sims" else
-        "app.__main__" if module == "app" else module).make_parser() for module in COMMANDS}
-    commands = next(action for action in parsers["sims"]._actions
-                    if isinstance(action, argparse._SubParsersAction))
+    parsers = {
+        module: importlib.import_module(
+            "sims.cli.main" if module == "sims" else "app.__main__" if module == "app" else module
+        ).make_parser()
+        for module in COMMANDS
+    }
+    commands = next(
+        action
+        for action in parsers["sims"]._actions
+        if isinstance(action, argparse._SubParsersAction)
+    )
     parsers.update({f"sims {name}": parser for name, parser in commands.choices.items()})
     return parsers
 
 
 @pytest.mark.parametrize("module", COMMANDS)
 def test_every_command_help_starts_with_the_command_as_typed(module):
-    process = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,
-                             text=True, timeout=120)
+    process = subprocess.run(
+        [sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=120
+    )
     assert (process.returncode, process.stderr) == (0, "")
     assert process.stdout.startswith(f"usage: python -m {module} ")
 
@@ -425,7 +494,7 @@ def test_sims_help_lists_every_subcommand_with_a_one_line_summary(capsys):
         main(["--help"])
     assert exited.value.code == 0
     help_text = capsys.readouterr().out
-    listed = help_text[help_text.index("commands:"):].splitlines()[2:]
+    listed = help_text[help_text.index("commands:") :].splitlines()[2:]
     entries = [line.split(maxsplit=1) for line in listed if not line.startswith(" " * 6)]
     assert [name for name, _ in entries] == list(SIMS_COMMANDS)
     assert all(len(summary) > 10 for _, summary in entries)
@@ -438,7 +507,8 @@ def test_the_replay_is_a_command_of_the_app_not_of_sims(capsys):
     assert capsys.readouterr().err.startswith("error: arguments: argument COMMAND: invalid")
     assert replay_cli(["--set", "antsmc.gamma=2", "--out", "x.html"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
-        "error: antsmc.gamma: must be in (0, 1), got 2.0"]
+        "error: antsmc.gamma: must be in (0, 1), got 2.0"
+    ]
 
 
 @pytest.mark.parametrize("typed, parser", sorted(_parsers().items()))

@@ -38,6 +38,7 @@ def test_charts_from_the_kept_form_are_the_full_runs_charts():
     from_kept = [plots.chart_data(results, [], view, j) for view in views for j in range(3)]
     for (data, series), (kept_data, kept_series) in zip(full, from_kept, strict=True):
         assert series == kept_series
-        assert all(np.array_equal(a, b, equal_nan=True)
-                   for a, b in zip(data, kept_data, strict=True))
+        assert all(
+            np.array_equal(a, b, equal_nan=True) for a, b in zip(data, kept_data, strict=True)
+        )
     assert len(time_edges(config.duration, len(longest.time))) > 2

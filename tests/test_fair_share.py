@@ -39,8 +39,11 @@ def test_a_freed_slot_wakes_only_the_run_it_is_granted_to(monkeypatch):
 
     # No polling in this test: a waiting run wakes only when notified.
     monkeypatch.setattr(fair_share, "POLL_S", 600.0)
-    monkeypatch.setattr(fair_share, "threading", types.SimpleNamespace(
-        Lock=threading.Lock, Condition=CountingCondition))
+    monkeypatch.setattr(
+        fair_share,
+        "threading",
+        types.SimpleNamespace(Lock=threading.Lock, Condition=CountingCondition),
+    )
     turns = Turns(1)
     holder = turns.ticket(INTERACTIVE)
     assert not turns.checkpoint(holder, never)  # it has the one slot
@@ -89,8 +92,7 @@ def test_a_run_and_its_result_shown_are_interactive_work():
     seen: list[int] = []
     pool = ThreadPoolExecutor(3)
     config = sims.preset("paper_case_1").with_values({"duration": 6.0})
-    worker = SimulationWorker(pool, turns=turns, on_result=lambda _: seen.append(
-        turns.interactive))
+    worker = SimulationWorker(pool, turns=turns, on_result=lambda _: seen.append(turns.interactive))
     try:
         worker.submit(config, ("smc",))
         assert worker.wait_idle(120.0)

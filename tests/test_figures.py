@@ -61,8 +61,9 @@ def _assert_not_blank(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as made:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as made:
         yield made
         engine.close_clients()  # the client the command made for the --scheduler address
 
@@ -70,17 +71,38 @@ def cluster():
 @pytest.fixture(scope="module")
 def out(tmp_path_factory, cluster) -> Path:
     directory = tmp_path_factory.mktemp("figures")
-    assert _run_command("--out", str(directory), "--duration", str(SHORT_HORIZON),
-                        "--monte-carlo", str(PLANTS), "--scheduler",
-                        cluster.scheduler_address) == 0
+    assert (
+        _run_command(
+            "--out",
+            str(directory),
+            "--duration",
+            str(SHORT_HORIZON),
+            "--monte-carlo",
+            str(PLANTS),
+            "--scheduler",
+            cluster.scheduler_address,
+        )
+        == 0
+    )
     return directory
 
 
 @pytest.fixture(scope="module")
 def nominal_out(tmp_path_factory) -> Path:
     directory = tmp_path_factory.mktemp("nominal")
-    assert _run_command("--out", str(directory), "--duration", str(SHORT_HORIZON),
-                        "--monte-carlo", "0", "--formats", "png") == 0
+    assert (
+        _run_command(
+            "--out",
+            str(directory),
+            "--duration",
+            str(SHORT_HORIZON),
+            "--monte-carlo",
+            "0",
+            "--formats",
+            "png",
+        )
+        == 0
+    )
     return directory
 
 
@@ -108,16 +130,19 @@ def test_without_the_monte_carlo_there_is_no_robustness_section(nominal_out):
     assert {path.name for path in nominal_out.iterdir()} == expected
     markdown = (nominal_out / "report.md").read_text(encoding="utf-8")
     assert "Robustness" not in markdown and "`mc-" not in markdown
-    assert len(re.findall(r"\*\*(?:reproduced|not reproduced)\*\*", markdown)) == len(
-        claims.CLAIMS)
+    assert len(re.findall(r"\*\*(?:reproduced|not reproduced)\*\*", markdown)) == len(claims.CLAIMS)
 
 
 def test_figure_files_cover_the_papers_figures_3_to_12():
     numbers = {spec.number for spec in figures.FIGURES}
     assert numbers == set(range(3, 13))
     stems = {spec.stem for spec in figures.FIGURES}
-    assert {"fig03_positions_sign", "fig04_errors_sign_log", "fig08_torques_sat",
-            "fig12_adaptive_sat"} <= stems
+    assert {
+        "fig03_positions_sign",
+        "fig04_errors_sign_log",
+        "fig08_torques_sat",
+        "fig12_adaptive_sat",
+    } <= stems
 
 
 def test_robustness_metrics_are_those_of_the_sweep_summary():
@@ -142,10 +167,19 @@ def test_reports_show_every_png_and_state_the_settings(out):
     for stem in [spec.stem for spec in figures.FIGURES] + ROBUSTNESS_STEMS:
         assert f"]({stem}.png)" in markdown
         assert f'src="{stem}.png"' in page
-    for text in ("dt = 0.001 s", f"Horizon: {SHORT_HORIZON:g} s", "β = 2γ/(1+γ) = 0.3333",
-                 "`paper_case_1`", "`paper_case_2`", "`antsmc.g0`", "`record_every`",
-                 "--duration 6", f"--monte-carlo {PLANTS}", f"same {PLANTS} plants",
-                 "link masses ±20 %, inertias ±20 %, payload 0-5 kg"):
+    for text in (
+        "dt = 0.001 s",
+        f"Horizon: {SHORT_HORIZON:g} s",
+        "β = 2γ/(1+γ) = 0.3333",
+        "`paper_case_1`",
+        "`paper_case_2`",
+        "`antsmc.g0`",
+        "`record_every`",
+        "--duration 6",
+        f"--monte-carlo {PLANTS}",
+        f"same {PLANTS} plants",
+        "link masses ±20 %, inertias ±20 %, payload 0-5 kg",
+    ):
         assert text in markdown, text
 
 
@@ -211,8 +245,10 @@ def test_ranking_verdicts_count_the_plants_on_which_the_claim_holds(monte_carlo)
     changed = {o.ranking.id: o for o in robustness.evaluate_ranking(worse)}
     assert changed["mc-c1-proposed-error-smallest"].holding == outcome.holding - 1
     assert not changed["mc-c1-proposed-error-smallest"].reproduced
-    assert changed["mc-c2-proposed-error-smallest"].holding == outcomes[
-        "mc-c2-proposed-error-smallest"].holding  # the other case is untouched
+    assert (
+        changed["mc-c2-proposed-error-smallest"].holding
+        == outcomes["mc-c2-proposed-error-smallest"].holding
+    )  # the other case is untouched
 
     # A diverged run counts against the claim on its plant, as on the nominal plant.
     diverged = monte_carlo.copy()
@@ -223,11 +259,13 @@ def test_ranking_verdicts_count_the_plants_on_which_the_claim_holds(monte_carlo)
     after = {o.ranking.id: o for o in robustness.evaluate_ranking(diverged)}
     before = outcomes["mc-c2-proposed-error-smallest"]
     assert after["mc-c2-proposed-error-smallest"].holding == before.holding - int(
-        _holds_smallest_error(monte_carlo, "sat")[0])
+        _holds_smallest_error(monte_carlo, "sat")[0]
+    )
 
 
-def test_report_states_the_ranking_verdicts_computed_from_the_table(out, monte_carlo,
-                                                                   short_results):
+def test_report_states_the_ranking_verdicts_computed_from_the_table(
+    out, monte_carlo, short_results
+):
     markdown = (out / "report.md").read_text(encoding="utf-8")
     outcomes = robustness.evaluate_ranking(monte_carlo)
     for outcome in outcomes:
@@ -291,7 +329,8 @@ def test_sweep_option_draws_the_box_plots_of_a_saved_monte_carlo(tmp_path, out):
     assert _run_command("--out", str(tmp_path / "boxes"), "--sweep", str(table),
                         "--formats", "png") == 0  # fmt: skip
     assert {p.name for p in (tmp_path / "boxes").iterdir()} == {
-        f"{stem}.png" for stem in ROBUSTNESS_STEMS}
+        f"{stem}.png" for stem in ROBUSTNESS_STEMS
+    }
     for stem in ROBUSTNESS_STEMS:
         assert _png_size(tmp_path / "boxes" / f"{stem}.png") == BOX_PNG_SIZE
 
@@ -329,16 +368,17 @@ def test_claims_table_changes_when_a_gain_changes(short_results):
     assert not baseline["c1-gain-constant"].reproduced
 
     # g0 = 1 weakens the fractional-error term so much that the error stays near 0.3 rad.
-    weak = runs.run_cases(runs.case_configs(duration=SHORT_HORIZON,
-                                            values={"antsmc.g0": 1.0}))
+    weak = runs.run_cases(runs.case_configs(duration=SHORT_HORIZON, values={"antsmc.g0": 1.0}))
     changed = {o.claim.id: o for o in claims.evaluate_claims(weak)}
     assert not changed["c1-proposed-error-order"].reproduced
-    assert changed["c1-proposed-error-order"].measured != baseline[
-        "c1-proposed-error-order"].measured
+    assert (
+        changed["c1-proposed-error-order"].measured != baseline["c1-proposed-error-order"].measured
+    )
 
     # A dead zone (Eq. 43) larger than the chattering of s stops the gain's growth.
-    dead_zone = runs.run_cases(runs.case_configs(duration=SHORT_HORIZON,
-                                                 values={"antsmc.dead_zone": 0.05}))
+    dead_zone = runs.run_cases(
+        runs.case_configs(duration=SHORT_HORIZON, values={"antsmc.dead_zone": 0.05})
+    )
     levelled = {o.claim.id: o for o in claims.evaluate_claims(dead_zone)}
     assert levelled["c1-gain-constant"].reproduced
 
@@ -347,8 +387,9 @@ def test_claims_table_changes_when_a_gain_changes(short_results):
 
 
 def test_measured_values_in_the_table_are_the_run_metrics(short_results):
-    outcome = next(o for o in claims.evaluate_claims(short_results)
-                   if o.claim.id == "c2-initial-torque")
+    outcome = next(
+        o for o in claims.evaluate_claims(short_results) if o.claim.id == "c2-initial-torque"
+    )
     for run in short_results["sat"].values():
         for value in run.metrics.peak_torque_initial:
             assert f"{value:.0f}" in outcome.measured
@@ -356,9 +397,15 @@ def test_measured_values_in_the_table_are_the_run_metrics(short_results):
 
 def test_a_diverged_run_makes_its_claims_not_reproduced(short_results):
     run = short_results["sign"]["antsmc"]
-    empty = Metrics(max_abs_error=None, rms_error=None, peak_torque=run.metrics.peak_torque,
-                    peak_torque_initial=run.metrics.peak_torque_initial, chattering=None,
-                    settle_time=None, final_adaptive_gain=None)
+    empty = Metrics(
+        max_abs_error=None,
+        rms_error=None,
+        peak_torque=run.metrics.peak_torque,
+        peak_torque_initial=run.metrics.peak_torque_initial,
+        chattering=None,
+        settle_time=None,
+        final_adaptive_gain=None,
+    )
     broken = dataclasses.replace(run, status=DIVERGED, diverged_at=1.234, metrics=empty)
     results = {**short_results, "sign": {**short_results["sign"], "antsmc": broken}}
     outcomes = {o.claim.id: o for o in claims.evaluate_claims(results)}
@@ -385,25 +432,29 @@ def test_preset_pairs_differ_only_in_the_switching_function(pair):
 
 
 def test_options_pass_through_to_both_cases():
-    configs = runs.case_configs("paper_case_2_as_printed", dt=5e-4, duration=8.0,
-                                values={"antsmc.g0": 20.0})
+    configs = runs.case_configs(
+        "paper_case_2_as_printed", dt=5e-4, duration=8.0, values={"antsmc.g0": 20.0}
+    )
     assert [c.case for c in configs.values()] == ["sign", "sat"]
     for config in configs.values():
         assert (config.dt, config.duration, config.antsmc.g0) == (5e-4, 8.0, 20.0)
         assert config.antsmc.beta == 0.6
 
 
-@pytest.mark.parametrize("argv", [
-    ("--duration", "3"),  # shorter than the 5 s metric window start
-    ("--dt", "1"),
-    ("--formats", "jpg"),
-    ("--set", "case=sat"),
-    ("--set", "antsmc.g0=-1"),
-    ("--monte-carlo", "-1"),
-    ("--monte-carlo", "20000"),  # 120,000 runs: over the sweep limit
-    ("--seed", "-1"),
-    ("--sweep", "table.json"),
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("--duration", "3"),  # shorter than the 5 s metric window start
+        ("--dt", "1"),
+        ("--formats", "jpg"),
+        ("--set", "case=sat"),
+        ("--set", "antsmc.g0=-1"),
+        ("--monte-carlo", "-1"),
+        ("--monte-carlo", "20000"),  # 120,000 runs: over the sweep limit
+        ("--seed", "-1"),
+        ("--sweep", "table.json"),
+    ],
+)
 def test_bad_options_exit_with_2_and_write_nothing(tmp_path, capsys, argv):
     assert _run_command("--out", str(tmp_path / "never"), *argv) == 2
     assert not (tmp_path / "never").exists()
@@ -413,8 +464,7 @@ def test_bad_options_exit_with_2_and_write_nothing(tmp_path, capsys, argv):
 def test_progress_bar_counts_up_to_100_percent():
     stream = io.StringIO()
     bar = figures_cli.ProgressBar(stream)
-    for fraction, label in ((0.0, "running"), (0.5, "running"), (0.5, "drawing"),
-                            (1.0, "done")):
+    for fraction, label in ((0.0, "running"), (0.5, "running"), (0.5, "drawing"), (1.0, "done")):
         bar.update(fraction, label)
     bar.close()
     lines = stream.getvalue().splitlines()
@@ -433,15 +483,26 @@ def _grid_of_small_errors(columns: int, rows: int, controllers=("antsmc",)) -> p
         for i, gamma in enumerate(np.linspace(0.1, 0.9, rows)):
             for j, g0 in enumerate(np.linspace(5.0, 50.0, columns)):
                 error = 1e-6 * (1.0 + 8.0 * (i * columns + j) / (rows * columns))
-                runs.append({"controller": controller, "case": "sign", "antsmc.g0": g0,
-                             "antsmc.gamma": gamma, "status": DIVERGED if i == j == 0 else "ok",
-                             **{f"max_abs_error_{k}": error * (1 + k / 10) for k in (1, 2, 3)}})
+                runs.append(
+                    {
+                        "controller": controller,
+                        "case": "sign",
+                        "antsmc.g0": g0,
+                        "antsmc.gamma": gamma,
+                        "status": DIVERGED if i == j == 0 else "ok",
+                        **{f"max_abs_error_{k}": error * (1 + k / 10) for k in (1, 2, 3)},
+                    }
+                )
     return pd.DataFrame(runs)
 
 
 def _overlapping_pairs(boxes: list) -> list[tuple[int, int]]:
-    return [(a, b) for a in range(len(boxes)) for b in range(a + 1, len(boxes))
-            if boxes[a].overlaps(boxes[b])]
+    return [
+        (a, b)
+        for a in range(len(boxes))
+        for b in range(a + 1, len(boxes))
+        if boxes[a].overlaps(boxes[b])
+    ]
 
 
 def test_heat_map_labels_of_a_ten_column_grid_do_not_overlap():

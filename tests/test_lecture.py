@@ -16,8 +16,7 @@ from app.server import Dashboard
 from bench.load_clients import GAIN, Tab
 from bench.viser_client import ViserClient
 
-pytestmark = pytest.mark.filterwarnings(
-    "ignore:Queued a .* on a closed connection:UserWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
 WAIT_S = 120.0
 REDIRECT = re.compile(r"location\.href=.*':(\d+)/\?'\+\"([^\"]*)\"")
@@ -40,8 +39,9 @@ async def until(condition, what: str, timeout: float = WAIT_S) -> None:
 
 async def hall_tab(dashboard: Dashboard, page_url: str | None = None) -> Tab:
     """A tab of the hall, once it shows a first result."""
-    client = await ViserClient.connect(f"ws://127.0.0.1:{dashboard.lecture.port}",
-                                       page_url=page_url)
+    client = await ViserClient.connect(
+        f"ws://127.0.0.1:{dashboard.lecture.port}", page_url=page_url
+    )
     tab = Tab(client)
     await client.wait_for(lambda: tab.status is not None and tab.status.runs >= 1, WAIT_S)
     return tab
@@ -53,16 +53,17 @@ def test_the_presenter_token_is_read_from_the_address_only():
     assert presenter_token(None) is None
 
 
-def test_a_follower_cannot_change_settings_and_try_it_myself_starts_a_tab_of_its_own(
-        dashboard):
+def test_a_follower_cannot_change_settings_and_try_it_myself_starts_a_tab_of_its_own(dashboard):
     hall = dashboard.lecture
 
     async def scenario():
         presenter = await hall_tab(dashboard, hall.presenter_url())
         follower = await hall_tab(dashboard)
         stranger = await hall_tab(dashboard, hall.presenter_url().replace(hall.token, "x"))
-        await until(lambda: len(hall.presenters()) == 1 and len(hall.followers) == 2,
-                    "the hall knows its presenter and followers")
+        await until(
+            lambda: len(hall.presenters()) == 1 and len(hall.followers) == 2,
+            "the hall knows its presenter and followers",
+        )
 
         # The presenter drives: the follower shows the same run.
         runs = follower.status.runs
@@ -85,10 +86,12 @@ def test_a_follower_cannot_change_settings_and_try_it_myself_starts_a_tab_of_its
         try_uuid = follower.widget(TRY_LABEL).uuid
         await follower.client.set_value(try_uuid, True)
         await follower.client.wait_for(
-            lambda: any(REDIRECT.search(s) for s in follower.client.scripts), WAIT_S)
+            lambda: any(REDIRECT.search(s) for s in follower.client.scripts), WAIT_S
+        )
         await stranger.client.set_value(try_uuid, True)
         await stranger.client.wait_for(
-            lambda: any(REDIRECT.search(s) for s in stranger.client.scripts), WAIT_S)
+            lambda: any(REDIRECT.search(s) for s in stranger.client.scripts), WAIT_S
+        )
         assert await asyncio.to_thread(hall.session.worker.wait_idle, WAIT_S)
         assert hall.session.config.antsmc.g0 == 25.0
         assert hall.session.config.duration != 5.0
@@ -98,15 +101,13 @@ def test_a_follower_cannot_change_settings_and_try_it_myself_starts_a_tab_of_its
 
         # Try it myself: the tab goes to the dashboard's own server at the link of the
         # settings in force, and opens there as a tab of its own with them.
-        port, query = next(m.groups() for s in follower.client.scripts
-                           if (m := REDIRECT.search(s)))
+        port, query = next(m.groups() for s in follower.client.scripts if (m := REDIRECT.search(s)))
         assert int(port) == dashboard.port
         own_url = f"http://127.0.0.1:{port}/?{query}"
         await follower.client.close()
         own_client = await ViserClient.connect(f"ws://127.0.0.1:{port}", page_url=own_url)
         own = Tab(own_client)
-        await own_client.wait_for(lambda: own.status is not None and own.status.runs >= 1,
-                                  WAIT_S)
+        await own_client.wait_for(lambda: own.status is not None and own.status.runs >= 1, WAIT_S)
         (session,) = dashboard.sessions.values()
         assert session.config == hall.session.config
         assert own.widget(GAIN).value == 25.0

@@ -30,7 +30,8 @@ def late_controls_server():
     def connect(client: viser.ClientHandle) -> None:
         client.gui.add_html(status_html("done: 3 runs from the cache", 1))
         timer = threading.Timer(
-            SLIDER_LATE_S, lambda: client.gui.add_slider(GAIN, 0.0, 100.0, 0.1, 15.0))
+            SLIDER_LATE_S, lambda: client.gui.add_slider(GAIN, 0.0, 100.0, 0.1, 15.0)
+        )
         timer.daemon = True
         timer.start()
 

@@ -33,18 +33,16 @@ def wait_until(condition, what: str) -> None:
 
 def rgb_hex(css: str) -> str:
     """'rgb(214, 39, 40)' -> '#d62728'."""
-    return to_hex(tuple(int(c) / 255 for c in css[css.index("(") + 1:-1].split(",")[:3]))
+    return to_hex(tuple(int(c) / 255 for c in css[css.index("(") + 1 : -1].split(",")[:3]))
 
 
 @pytest.mark.browser
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 @pytest.mark.parametrize("width, height, presenter", [(1280, 720, True), (1600, 1000, False)])
-def test_an_overlays_legend_names_each_run_and_controller_in_its_colour(width, height,
-                                                                         presenter):
+def test_an_overlays_legend_names_each_run_and_controller_in_its_colour(width, height, presenter):
     with dashboard_page(width=width, height=height) as (page, session, _):
         if presenter:
-            page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event(
-                "click")
+            page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event("click")
             wait_until(lambda: session.view.presenter, "presenter mode")
         history = session.history
         history.history.transient_s = 0.0  # the test changes g₀ faster than a user
@@ -55,7 +53,10 @@ def test_an_overlays_legend_names_each_run_and_controller_in_its_colour(width, h
         assert session.worker.wait_idle(WAIT_MS / 1000)
         page.wait_for_function(
             "name => [...document.querySelectorAll('.u-legend .u-series')]"
-            ".some(s => s.textContent.includes(name))", arg=first.name, timeout=WAIT_MS)
+            ".some(s => s.textContent.includes(name))",
+            arg=first.name,
+            timeout=WAIT_MS,
+        )
         legends = page.evaluate(LEGEND_JS)
         OUTPUT.mkdir(exist_ok=True)
         page.screenshot(path=OUTPUT / f"overlay_legend_{width}x{height}.png")

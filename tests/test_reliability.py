@@ -177,8 +177,11 @@ class SimulateSpy:
         """Calls whose config has these values (dotted names as keyword-safe `__`)."""
         with self._lock:
             calls = list(self.calls)
-        return [c for c in calls
-                if all(c.config.get(k.replace("__", ".")) == v for k, v in values.items())]
+        return [
+            c
+            for c in calls
+            if all(c.config.get(k.replace("__", ".")) == v for k, v in values.items())
+        ]
 
     def in_flight(self) -> int:
         with self._lock:
@@ -194,13 +197,15 @@ def spy(monkeypatch):
 
 def shown_metrics(tab: Tab) -> str:
     """The metrics table the tab received."""
-    (widget,) = [w for w in tab.client.widgets.values()
-                 if 'id="metrics-table"' in str(w.props.get("content", ""))]
+    (widget,) = [
+        w
+        for w in tab.client.widgets.values()
+        if 'id="metrics-table"' in str(w.props.get("content", ""))
+    ]
     return widget.props["content"]
 
 
-def assert_shows_a_direct_run_of(tab: Tab, session: Session,
-                                 config: sims.SimulationConfig) -> None:
+def assert_shows_a_direct_run_of(tab: Tab, session: Session, config: sims.SimulationConfig) -> None:
     """The session's results, and the metrics table its tab shows, are those of a
     direct `sims` run of `config`."""
     assert session.config == config
@@ -208,8 +213,9 @@ def assert_shows_a_direct_run_of(tab: Tab, session: Session,
     for name, result in direct.items():
         assert session.results[name].config == result.config
         # The same kernel on the same config: equal to the last bit.
-        np.testing.assert_array_equal(session.results[name].metrics.rms_error,
-                                      result.metrics.rms_error)
+        np.testing.assert_array_equal(
+            session.results[name].metrics.rms_error, result.metrics.rms_error
+        )
     assert shown_metrics(tab) == metrics_html(direct)
 
 
@@ -246,7 +252,8 @@ def max_runs_for(elapsed_s: float) -> int:
 
 
 def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothing(
-        dashboard, monkeypatch):
+    dashboard, monkeypatch
+):
     produced = []  # a weak reference to every result the storm's runs made
 
     def recording(config, progress=None, cancel=None):
@@ -281,8 +288,7 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
         await tab.client.wait_for(lambda: tab.status.runs == session.runs_shown, WAIT_S)
         assert tab.status.text.startswith("done: 3 runs in")
         assert tab.widget(GAIN).value == last["antsmc.g0"]
-        assert_shows_a_direct_run_of(tab, session,
-                                     sims.preset("paper_case_1").with_values(last))
+        assert_shows_a_direct_run_of(tab, session, sims.preset("paper_case_1").with_values(last))
         # Of all the storm's results, only those the tab shows or keeps on purpose live:
         # the current runs (also the Paper tab's nominal ones) and the run history's.
         # (RSS is reported, not asserted: with constant live results it moved by -10 to
@@ -295,16 +301,25 @@ def test_a_slider_storm_costs_few_runs_shows_the_last_settings_and_leaves_nothin
 
         await tab.close()
         await until(lambda: session not in dashboard.sessions.values(), "the session to close")
-        await until(lambda: not any(t.is_alive() for t in session_threads(session)),
-                    "the session's threads to end")
+        await until(
+            lambda: not any(t.is_alive() for t in session_threads(session)),
+            "the session's threads to end",
+        )
         assert tab_threads() <= threads_before
         FIGURES["storm_python"] = {
-            "changes": 300, "seconds": elapsed, "runs_started": runs,
+            "changes": 300,
+            "seconds": elapsed,
+            "runs_started": runs,
             "runs_finished": worker.runs_finished - finished,
-            "runs_bound": max_runs_for(elapsed), "results_made": len(produced),
-            "rss_before_mib": rss_before / MIB, "rss_after_mib": rss_after / MIB}
-        print(f"storm: 300 changes in {elapsed:.2f} s started {runs} runs; RSS "
-              f"{rss_before / MIB:.1f} -> {rss_after / MIB:.1f} MiB")
+            "runs_bound": max_runs_for(elapsed),
+            "results_made": len(produced),
+            "rss_before_mib": rss_before / MIB,
+            "rss_after_mib": rss_after / MIB,
+        }
+        print(
+            f"storm: 300 changes in {elapsed:.2f} s started {runs} runs; RSS "
+            f"{rss_before / MIB:.1f} -> {rss_after / MIB:.1f} MiB"
+        )
 
     run(scenario())
 
@@ -319,8 +334,9 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
 
     def recording_close(session):
         shown = {r.config.antsmc.g0 for r in session.results.values()}
-        snapshots.append((session.config, shown, session.worker.runs_started,
-                          session.worker.runs_cancelled))
+        snapshots.append(
+            (session.config, shown, session.worker.runs_started, session.worker.runs_cancelled)
+        )
         kept.extend(weakref.ref(o) for o in (session, *session.results.values()))
         close(session)
 
@@ -343,7 +359,8 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
     # Each tab waited for each result: one run per change plus the first, none wasted,
     # and what each session showed last is its own last setting.
     assert sorted(config.antsmc.g0 for config, *_ in snapshots) == sorted(
-        tab.values[-1] for tab in report.tabs)
+        tab.values[-1] for tab in report.tabs
+    )
     for config, shown, runs_started, runs_cancelled in snapshots:
         assert (runs_started, runs_cancelled) == (1 + 3, 0)
         assert shown == {config.antsmc.g0}
@@ -358,20 +375,28 @@ def test_ten_tabs_changing_gains_at_once_each_get_their_own_results(dashboard, m
     # collection; sleeping 0.3 s after `close(session)` above makes that happen every
     # time.) A leaked session never goes, and the wait ends in a failure.
     dashboard.cache.clear()  # it keeps recent results on purpose (see trimmed_rss)
-    run(until(lambda: not alive_after_collection(kept),
-              "the closed sessions and their results to be freed"))
+    run(
+        until(
+            lambda: not alive_after_collection(kept),
+            "the closed sessions and their results to be freed",
+        )
+    )
     rss_after = trimmed_rss(dashboard)
     # The resident size is reported, not asserted: in full-suite runs from a fresh clone it
     # grew by 47-71 MiB over this round (with and without a warm-up round) while in a
     # process of its own the same round adds 1-3 MiB after the first; the freed objects
     # above say the growth is not these tabs (the allocator's, not found further).
-    FIGURES["load_10"] = {**summary, "rss_before_mib": rss_before / MIB,
-                          "rss_after_closed_mib": rss_after / MIB}
+    FIGURES["load_10"] = {
+        **summary,
+        "rss_before_mib": rss_before / MIB,
+        "rss_after_closed_mib": rss_after / MIB,
+    }
     print(f"10 tabs: RSS {rss_before / MIB:.0f} -> {rss_after / MIB:.0f} MiB after closing")
 
 
 def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
-        dashboard, spy, monkeypatch):
+    dashboard, spy, monkeypatch
+):
     # The tabs' own runs, not the Paper tab's background runs of the other case.
     nominal = HEAVY.case
 
@@ -392,8 +417,7 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         alone = await small.change(GAIN, 16.0)
 
         runs = heavy.status.runs
-        await heavy.client.upload(heavy.widget(UPLOAD).uuid, "heavy.json",
-                                  HEAVY.to_json().encode())
+        await heavy.client.upload(heavy.widget(UPLOAD).uuid, "heavy.json", HEAVY.to_json().encode())
         await heavy.client.wait_for(lambda: heavy.status.runs > runs, WAIT_S)
         assert heavy_session.config == HEAVY
         heavy_s = heavy_session.worker.last_run_s
@@ -401,8 +425,9 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         # A: the heavy tab's run fills the pool; the small tab asks.
         runs = heavy.status.runs
         await heavy.set(GAIN, 20.0)
-        await until(lambda: len(spy.of(antsmc__g0=20.0, case=nominal)) == 3,
-                    "the heavy run to start")
+        await until(
+            lambda: len(spy.of(antsmc__g0=20.0, case=nominal)) == 3, "the heavy run to start"
+        )
         waited = await small.change(GAIN, 21.0)
         await heavy.client.wait_for(lambda: heavy.status.runs > runs, WAIT_S)
         heavy_a = spy.of(antsmc__g0=20.0, case=nominal)
@@ -416,13 +441,15 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         # queue, and the small tab's result does not wait for the new heavy run.
         runs = heavy.status.runs
         await heavy.set(GAIN, 22.0)
-        await until(lambda: len(spy.of(antsmc__g0=22.0, case=nominal)) == 3,
-                    "the heavy run to start")
+        await until(
+            lambda: len(spy.of(antsmc__g0=22.0, case=nominal)) == 3, "the heavy run to start"
+        )
         small_runs = small_session.worker.runs_started
         small_sent = time.perf_counter()
         await small.set(GAIN, 23.0)
-        await until(lambda: small_session.worker.runs_started > small_runs,
-                    "the small run to be queued")
+        await until(
+            lambda: small_session.worker.runs_started > small_runs, "the small run to be queued"
+        )
         await heavy.set(GAIN, 24.0)
         await small.client.wait_for(lambda: small.status.runs > small_runs, WAIT_S)
         small_result = small.status.received_at
@@ -440,13 +467,17 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
         heavy_runs_b = [(name, 24.0) for name in heavy_session.results]
         assert max(map(submitted.index, small_runs_b)) < min(map(submitted.index, heavy_runs_b))
         FIGURES["fairness"] = {
-            "heavy_run_s": heavy_s, "small_alone_s": alone,
+            "heavy_run_s": heavy_s,
+            "small_alone_s": alone,
             "small_behind_a_heavy_run_s": waited,
             "small_while_heavy_asks_again_s": small_result - small_sent,
-            "pool_threads": dashboard.pool._max_workers}
-        print(f"fairness: heavy run {heavy_s:.2f} s; small change alone {alone:.2f} s, "
-              f"behind a heavy run {waited:.2f} s, while the heavy tab asks again "
-              f"{small_result - small_sent:.2f} s")
+            "pool_threads": dashboard.pool._max_workers,
+        }
+        print(
+            f"fairness: heavy run {heavy_s:.2f} s; small change alone {alone:.2f} s, "
+            f"behind a heavy run {waited:.2f} s, while the heavy tab asks again "
+            f"{small_result - small_sent:.2f} s"
+        )
         await heavy.close()
         await small.close()
 
@@ -459,16 +490,17 @@ def test_a_connection_lost_mid_run_frees_its_work(dashboard, spy, how):
         tab, session = await open_tab(dashboard)
         heavy = HEAVY.with_values({"antsmc.g0": 31.0 if how == "close" else 32.0})
         await tab.client.upload(tab.widget(UPLOAD).uuid, "heavy.json", heavy.to_json().encode())
-        await until(lambda: len(spy.of(antsmc__g0=heavy.antsmc.g0)) == 3,
-                    "the heavy run to start")
+        await until(lambda: len(spy.of(antsmc__g0=heavy.antsmc.g0)) == 3, "the heavy run to start")
         await tab.client.wait_for(lambda: tab.status.text.startswith("running"), WAIT_S)
         lost = time.perf_counter()
         await (tab.close() if how == "close" else tab.drop())
         await until(lambda: session not in dashboard.sessions.values(), "the session to close")
         await until(lambda: spy.in_flight() == 0, "the pool to be free")
         freed = time.perf_counter() - lost
-        await until(lambda: not any(t.is_alive() for t in session_threads(session)),
-                    "the session's threads to end")
+        await until(
+            lambda: not any(t.is_alive() for t in session_threads(session)),
+            "the session's threads to end",
+        )
         calls = spy.of(antsmc__g0=heavy.antsmc.g0)
         assert [c.status for c in calls] == ["cancelled"] * 3
         assert session.worker.runs_cancelled == 1 and session.worker.runs_finished == 1
@@ -483,8 +515,12 @@ def test_a_closed_tab_leaves_no_session_results_or_scene_behind(dashboard):
     async def scenario():
         tab, session = await open_tab(dashboard)
         await tab.change(GAIN, 19.0)
-        refs = [weakref.ref(session), weakref.ref(session.results["antsmc"]),
-                weakref.ref(session.scene), weakref.ref(session.client)]
+        refs = [
+            weakref.ref(session),
+            weakref.ref(session.results["antsmc"]),
+            weakref.ref(session.scene),
+            weakref.ref(session.client),
+        ]
         await tab.close()
         await until(lambda: session not in dashboard.sessions.values(), "the session to close")
         return refs
@@ -529,8 +565,7 @@ def test_a_tab_gone_before_its_session_is_built_leaves_nothing_behind(small_dash
 
 def test_tabs_connecting_together_beyond_the_limit_get_no_session(small_dashboard):
     async def scenario():
-        tabs = await asyncio.gather(*(ViserClient.connect(url(small_dashboard))
-                                      for _ in range(4)))
+        tabs = await asyncio.gather(*(ViserClient.connect(url(small_dashboard)) for _ in range(4)))
         await asyncio.sleep(3.0)  # every tab has its session or its refusal by then
         built = len(small_dashboard.sessions)
         full = sum(any(n.title == "Dashboard full" for n in t.notifications) for t in tabs)
@@ -559,8 +594,7 @@ async def refused(tab: Tab, session: Session, send, title: str) -> str:
     return notification.body
 
 
-def test_settings_beyond_the_limits_are_refused_by_name_even_from_a_hostile_client(
-        dashboard):
+def test_settings_beyond_the_limits_are_refused_by_name_even_from_a_hostile_client(dashboard):
     async def scenario():
         tab, session = await open_tab(dashboard)
 
@@ -569,16 +603,18 @@ def test_settings_beyond_the_limits_are_refused_by_name_even_from_a_hostile_clie
 
         # The browser's widgets stop at their bounds; a client can send anything.
         body = await refused(tab, session, setting("Horizon", 500.0), "Invalid setting")
-        assert body == f"duration: must be at most {limits.MAX_DURATION:g} s in the " \
-                       "dashboard, got 500"
+        assert (
+            body == f"duration: must be at most {limits.MAX_DURATION:g} s in the dashboard, got 500"
+        )
         await tab.client.wait_for(lambda: tab.widget("Horizon").value == 20.0, WAIT_S)
         body = await refused(tab, session, setting("Horizon", 700.0), "Invalid setting")
         assert body.startswith("duration: must be in (0, 600]")
         await tab.change("Horizon", 50.0)
-        body = await refused(tab, session, setting("Integration step", 1e-4),
-                             "Invalid setting")
-        assert body.startswith(f"dt: duration / dt = 500,000 steps exceeds the dashboard's "
-                               f"limit of {limits.MAX_STEPS:,}")
+        body = await refused(tab, session, setting("Integration step", 1e-4), "Invalid setting")
+        assert body.startswith(
+            f"dt: duration / dt = 500,000 steps exceeds the dashboard's "
+            f"limit of {limits.MAX_STEPS:,}"
+        )
         for value in (math.nan, math.inf, -1.0):
             body = await refused(tab, session, setting(GAIN, value), "Invalid setting")
             assert body.startswith("antsmc.g0: must be in (0, 1000]")
@@ -595,8 +631,9 @@ def test_the_longest_horizon_the_dashboard_offers_runs(dashboard):
         tab, session = await open_tab(dashboard)
         runs, seen = tab.status.runs, len(tab.client.notifications)
         await tab.set("Horizon", limits.MAX_DURATION)
-        await tab.client.wait_for(lambda: tab.status.runs > runs
-                                  or len(tab.client.notifications) > seen, WAIT_S)
+        await tab.client.wait_for(
+            lambda: tab.status.runs > runs or len(tab.client.notifications) > seen, WAIT_S
+        )
         notes = [f"{n.title}: {n.body}" for n in tab.client.notifications[seen:]]
         await tab.close()
         return notes, session.results["antsmc"].config.duration
@@ -617,11 +654,13 @@ def test_uploads_that_are_too_large_malformed_or_beyond_the_limits_are_refused(d
         big = (good + " " * 100_000).encode()  # valid JSON, padded past the size limit
         body = await refused(tab, session, upload("big.json", big), "Could not load big.json")
         assert body == f"config: file is {len(big):,} bytes, larger than the 65,536 allowed"
-        body = await refused(tab, session, upload("bad.json", b"{not json"),
-                             "Could not load bad.json")
+        body = await refused(
+            tab, session, upload("bad.json", b"{not json"), "Could not load bad.json"
+        )
         assert body.startswith("config: not valid JSON")
-        body = await refused(tab, session, upload("long.json", b'{"duration": 400}'),
-                             "Invalid config")
+        body = await refused(
+            tab, session, upload("long.json", b'{"duration": 400}'), "Invalid config"
+        )
         assert body.startswith("duration: must be at most 200 s in the dashboard")
         runs = tab.status.runs
         await tab.client.upload(tab.widget(UPLOAD).uuid, "mine.json", good.encode())
@@ -674,7 +713,7 @@ def listening_addresses(port: int) -> set[str]:
                 if table == "tcp":
                     found.add(socket.inet_ntop(socket.AF_INET, raw[::-1]))
                 else:  # four little-endian 32-bit words
-                    words = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+                    words = b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))
                     found.add(socket.inet_ntop(socket.AF_INET6, words))
     return found
 
@@ -693,8 +732,7 @@ def test_the_dashboard_listens_on_loopback_unless_told_otherwise(dashboard):
 # --- Recovery -----------------------------------------------------------------------------
 
 
-def test_a_crash_in_one_simulation_is_reported_to_its_tab_which_keeps_working(
-        dashboard, spy):
+def test_a_crash_in_one_simulation_is_reported_to_its_tab_which_keeps_working(dashboard, spy):
     spy.fail_g0 = 33.3
 
     async def scenario():
@@ -707,15 +745,19 @@ def test_a_crash_in_one_simulation_is_reported_to_its_tab_which_keeps_working(
         await tab.client.wait_for(lambda: len(tab.client.notifications) > seen, WAIT_S)
         notification = tab.client.notifications[-1]
         assert (notification.title, notification.body, notification.color) == (
-            "Simulation failed", "injected fault in the kernel", "red")
+            "Simulation failed",
+            "injected fault in the kernel",
+            "red",
+        )
         assert tab.status.text == "error: injected fault in the kernel"
         await idle(session)
 
         await tab.change(GAIN, 21.0)
         await idle(session)
         assert tab.status.text.startswith("done: 3 runs in")
-        assert_shows_a_direct_run_of(tab, session,
-                                     sims.preset("paper_case_1").with_values({"antsmc.g0": 21.0}))
+        assert_shows_a_direct_run_of(
+            tab, session, sims.preset("paper_case_1").with_values({"antsmc.g0": 21.0})
+        )
         # The other tab saw nothing of it, and still works.
         assert len(other.client.notifications) == other_notes
         assert other.status.runs == other_runs
@@ -731,13 +773,16 @@ def test_a_crash_in_one_simulation_is_reported_to_its_tab_which_keeps_working(
 
 # Software WebGL makes every key press wait for a 3D frame (~80 ms instead of ~20 ms);
 # the arm is not what this test watches, so its canvas is hidden (the plots stay).
-HIDE_SCENE = ("for (const c of document.querySelectorAll('canvas'))"
-              " if (!c.closest('.uplot')) c.style.display = 'none';")
+HIDE_SCENE = (
+    "for (const c of document.querySelectorAll('canvas'))"
+    " if (!c.closest('.uplot')) c.style.display = 'none';"
+)
 
 
 @pytest.mark.browser
 def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
-        dashboard, monkeypatch):
+    dashboard, monkeypatch
+):
     monkeypatch.setattr(dashboard, "autoplay", False)  # software-rendered animation crawls
     with chromium_browser() as browser:
         page = browser.new_page(viewport={"width": 1600, "height": 1000})
@@ -745,7 +790,8 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         page.goto(f"http://127.0.0.1:{dashboard.port}")
         page.wait_for_function(
             "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1",
-            timeout=WAIT_S * 1000)
+            timeout=WAIT_S * 1000,
+        )
         (client_id,) = set(dashboard.sessions) - known
         session = dashboard.sessions[client_id]
         assert session.worker.wait_idle(WAIT_S)
@@ -771,13 +817,15 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         while session.results["antsmc"].config.antsmc != config.antsmc:
             assert time.monotonic() < deadline, (
                 f"the last value's results never came: g0 = {session.config.antsmc.g0} "
-                f"in force, {session.results['antsmc'].config.antsmc.g0} shown")
+                f"in force, {session.results['antsmc'].config.antsmc.g0} shown"
+            )
             time.sleep(0.02)
         assert session.worker.wait_idle(WAIT_S)
         assert session.config == config
         page.wait_for_function(
-            f"Number(document.querySelector('#sim-status').dataset.runs) == "
-            f"{session.runs_shown}", timeout=WAIT_S * 1000)
+            f"Number(document.querySelector('#sim-status').dataset.runs) == {session.runs_shown}",
+            timeout=WAIT_S * 1000,
+        )
         runs = session.worker.runs_started - started
         changes = session.worker.requests - requests
         assert runs <= min(changes, max_runs_for(elapsed + 0.1)), (runs, changes, elapsed)
@@ -788,8 +836,14 @@ def test_a_typing_storm_in_the_browser_ends_with_the_last_value_and_its_results(
         assert session.view_controls.metrics.content == metrics_html(direct)
         rms = page.locator("#metrics-table tr", has_text="RMS e₁").inner_text()
         assert f"{direct['antsmc'].metrics.rms_error[0]:.2e}" in rms
-        FIGURES["storm_browser"] = {"key_presses": 360, "seconds": elapsed,
-                                    "changes_received": changes, "runs_started": runs}
-        print(f"browser storm: 360 key presses in {elapsed:.2f} s sent {changes} "
-              f"changes and started {runs} runs")
+        FIGURES["storm_browser"] = {
+            "key_presses": 360,
+            "seconds": elapsed,
+            "changes_received": changes,
+            "runs_started": runs,
+        }
+        print(
+            f"browser storm: 360 key presses in {elapsed:.2f} s sent {changes} "
+            f"changes and started {runs} runs"
+        )
         page.close()

@@ -46,7 +46,8 @@ def recording(page: str) -> dict:
     """The viser recording embedded in the page, decoded (binary buffers left out)."""
     data = base64.b64decode(re.search(r'__VISER_EMBED_DATA__="([^"]+)"', page).group(1))
     inner = zstandard.ZstdDecompressor().decompress(
-        data[8:], max_output_size=int.from_bytes(data[:8], "little"))
+        data[8:], max_output_size=int.from_bytes(data[:8], "little")
+    )
     length = int.from_bytes(inner[:8], "little")
     return msgspec.msgpack.decode(inner[8 : 8 + length])
 
@@ -77,14 +78,14 @@ def drawn_tool(record: dict, root: str, t: float) -> np.ndarray:
         node = "/".join(parts[:depth])
         step = np.eye(4)
         step[:3, :3] = viser.transforms.SO3(
-            np.asarray(orientations.get(node, (1.0, 0.0, 0.0, 0.0)))).as_matrix()
+            np.asarray(orientations.get(node, (1.0, 0.0, 0.0, 0.0)))
+        ).as_matrix()
         step[:3, 3] = positions.get(node, (0.0, 0.0, 0.0))
         pose = pose @ step
     return pose[:3, 3]
 
 
-def test_the_replay_draws_the_arm_at_the_simulated_and_the_ghost_at_the_reference_pose(
-        replay):
+def test_the_replay_draws_the_arm_at_the_simulated_and_the_ghost_at_the_reference_pose(replay):
     config, path = replay
     record = recording(path.read_text(encoding="utf-8"))
     run = simulate(config.with_values({"controller": "antsmc"}))
@@ -99,8 +100,13 @@ def test_the_replay_draws_the_arm_at_the_simulated_and_the_ghost_at_the_referenc
         for fraction in (0.0, 0.1, 0.37, 0.5, 0.8, 1.0):
             t = frames[round(fraction * (len(frames) - 1))]
             sample = min(int(np.searchsorted(run.time, t)), len(run.time) - 1)
-            np.testing.assert_allclose(drawn_tool(record, root, t), expected[sample],
-                                       rtol=0, atol=tolerance, err_msg=f"{root} at {t} s")
+            np.testing.assert_allclose(
+                drawn_tool(record, root, t),
+                expected[sample],
+                rtol=0,
+                atol=tolerance,
+                err_msg=f"{root} at {t} s",
+            )
 
 
 def test_the_paper_run_replay_is_under_5_mb_and_sends_meshes_once(replay):
@@ -192,8 +198,12 @@ def test_downloads_carry_units_the_metrics_and_the_shown_overlays():
     assert SimulationConfig.from_json(lines[1].split("): ", 1)[1]) == kept["antsmc"].config
     header = lines[2].split(",")
     assert header[0] == "time (s)"
-    assert {"antsmc.q1 (rad)", "smc.torque3 (N m)", "run2.antsmc.q1 (rad)",
-            "run2.antsmc.adaptive_gain2 (rad/s^2)"} <= set(header)
+    assert {
+        "antsmc.q1 (rad)",
+        "smc.torque3 (N m)",
+        "run2.antsmc.q1 (rad)",
+        "run2.antsmc.adaptive_gain2 (rad/s^2)",
+    } <= set(header)
     assert len(lines) - 3 == len(results["antsmc"].time)
     table = np.loadtxt(io.StringIO("\n".join(lines[3:])), delimiter=",")
     column = header.index("run2.antsmc.q1 (rad)")

@@ -35,8 +35,19 @@ def law_replay(tmp_path_factory):
     tables after the block)."""
     path = tmp_path_factory.mktemp("replay") / "law.html"
     with laws_loaded_here():
-        assert cli(["--law", str(EXAMPLES / "ismc.py"), "--controllers", ",".join(NAMES),
-                    "--out", str(path)]) == 0
+        assert (
+            cli(
+                [
+                    "--law",
+                    str(EXAMPLES / "ismc.py"),
+                    "--controllers",
+                    ",".join(NAMES),
+                    "--out",
+                    str(path),
+                ]
+            )
+            == 0
+        )
         colours = {name: COLOURS[name] for name in NAMES}
     return path, colours
 
@@ -102,7 +113,8 @@ def test_the_whole_arm_shows_beside_the_panel_as_the_replay_opens(law_replay, wi
         page.screenshot(path=OUTPUT / f"replay_arm_{width}x{height}.png")
         left, top, canvas_width, canvas_height = page.evaluate(
             """() => { const r = document.querySelector('canvas').getBoundingClientRect();
-                       return [r.left, r.top, r.width, r.height]; }""")
+                       return [r.left, r.top, r.width, r.height]; }"""
+        )
         drawn = project(points, camera, canvas_width, canvas_height) + (left, top)
         assert drawn[:, 0].min() >= left + MARGIN_PX, drawn[:, 0].min()
         assert drawn[:, 0].max() <= left + canvas_width - MARGIN_PX, (drawn[:, 0].max(), left)
@@ -114,14 +126,18 @@ def test_the_whole_arm_shows_beside_the_panel_as_the_replay_opens(law_replay, wi
             """points => points.filter(([x, y]) => {
                    const e = document.elementFromPoint(x, y);
                    return !(e instanceof HTMLCanvasElement) && !e.closest('[role=alert]');
-               }).length""", drawn.tolist())
+               }).length""",
+            drawn.tolist(),
+        )
         assert covered == 0, f"{covered} of {len(drawn)} points of the arm are covered"
         panel = page.locator("#replay-panel").bounding_box()
         assert panel["x"] >= left + canvas_width - 1  # the panel beside the canvas, whole
         assert page.locator("#metrics").is_visible()
         page.click("#replay-toggle")  # folded, the canvas takes the whole width
-        page.wait_for_function("() => document.querySelector('canvas')"
-                               ".getBoundingClientRect().width > 0.95 * innerWidth")
+        page.wait_for_function(
+            "() => document.querySelector('canvas')"
+            ".getBoundingClientRect().width > 0.95 * innerWidth"
+        )
         assert page.locator("#metrics").is_hidden()
 
 
@@ -137,11 +153,15 @@ def test_every_plot_of_the_replay_draws_every_controller_in_its_colour(law_repla
         strokes = page.evaluate(
             """() => [...document.querySelectorAll('#replay-panel .plot svg')].map(svg =>
                    [...new Set([...svg.querySelectorAll('path')].map(
-                       p => getComputedStyle(p).stroke))])""")
+                       p => getComputedStyle(p).stroke))])"""
+        )
         page.locator("#replay-panel .plot").last.screenshot(path=OUTPUT / "replay_law_plot.png")
     assert len(strokes) == 3
     for plot, found in enumerate(strokes):
-        hexes = {to_hex(tuple(int(c) / 255 for c in s[4:-1].split(",")))
-                 for s in found if s.startswith("rgb(")}
+        hexes = {
+            to_hex(tuple(int(c) / 255 for c in s[4:-1].split(",")))
+            for s in found
+            if s.startswith("rgb(")
+        }
         missing = {name for name, colour in colours.items() if to_hex(colour) not in hexes}
         assert not missing, f"plot {plot + 1} draws no {', '.join(sorted(missing))}"

@@ -44,7 +44,11 @@ def test_sta_w_is_minus_k2_times_the_integral_of_sat_s_over_eps_when_integrated(
 def _ctpd_error(kp: float, kd: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The CT-PD's recorded error and the analytic solution of e'' + kd e' + kp e = 0."""
     config = SimulationConfig(
-        controller="ctpd", ctpd=CtpdGains(kp=kp, kd=kd), dt=dt, duration=2.0, window_start=0.5,
+        controller="ctpd",
+        ctpd=CtpdGains(kp=kp, kd=kd),
+        dt=dt,
+        duration=2.0,
+        window_start=0.5,
         disturbance=NO_DISTURBANCE,
     )
     result = simulate(config)

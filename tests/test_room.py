@@ -18,8 +18,7 @@ from app.server import Dashboard
 from app.session import DEFAULT_PRESET
 from bench.load_clients import GAIN, Tab
 
-pytestmark = pytest.mark.filterwarnings(
-    "ignore:Queued a .* on a closed connection:UserWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
 WAIT_S = 120.0
 UPLOAD = "Load config (JSON)"
@@ -61,16 +60,20 @@ def test_one_tab_never_changes_or_reads_another_tabs_settings_or_uploads(dashboa
         # A changes a gain, then uploads a partial config over it.
         await a.change(GAIN, 22.0, timeout=WAIT_S)
         runs = a.status.runs
-        await a.client.upload(a.widget(UPLOAD).uuid, "secret_g1.json",
-                              b'{"antsmc": {"g1": 7.5}}')
+        await a.client.upload(a.widget(UPLOAD).uuid, "secret_g1.json", b'{"antsmc": {"g1": 7.5}}')
         await a.client.wait_for(lambda: a.status.runs > runs, WAIT_S)
         await settled(session_a)
         # A downloads its runs: the file goes to A only.
-        await a.client.send({"type": "GuiUpdateMessage",
-                             "uuid": a.widget("Download runs (CSV)").uuid,
-                             "updates": {"value": True}})
-        await a.client.wait_for(lambda: any(
-            m["type"] == "FileTransferStartDownload" for m in seen_by_a), WAIT_S)
+        await a.client.send(
+            {
+                "type": "GuiUpdateMessage",
+                "uuid": a.widget("Download runs (CSV)").uuid,
+                "updates": {"value": True},
+            }
+        )
+        await a.client.wait_for(
+            lambda: any(m["type"] == "FileTransferStartDownload" for m in seen_by_a), WAIT_S
+        )
 
         # B aims at A's widgets by their ids: a slider and the upload button.
         await b.client.set_value(a.widget(GAIN).uuid, 99.0)
@@ -82,12 +85,21 @@ def test_one_tab_never_changes_or_reads_another_tabs_settings_or_uploads(dashboa
         gain_b = b.widget(GAIN).value
         await a.close()
         await b.close()
-        return (session_a.config, session_b.config, b.client.notifications[notes_b:],
-                a.client.notifications, seen_by_a, seen_by_b, texts_b,
-                session_b.worker.runs_started, gain_b)
+        return (
+            session_a.config,
+            session_b.config,
+            b.client.notifications[notes_b:],
+            a.client.notifications,
+            seen_by_a,
+            seen_by_b,
+            texts_b,
+            session_b.worker.runs_started,
+            gain_b,
+        )
 
-    (config_a, config_b, notes_b, notes_a, seen_by_a, seen_by_b, texts_b,
-     runs_b, gain_b) = asyncio.run(asyncio.wait_for(scenario(), 4 * WAIT_S))
+    (config_a, config_b, notes_b, notes_a, seen_by_a, seen_by_b, texts_b, runs_b, gain_b) = (
+        asyncio.run(asyncio.wait_for(scenario(), 4 * WAIT_S))
+    )
 
     # A has what A asked for, and the partial upload kept A's own g0.
     assert config_a == PRESET.with_values({"antsmc.g0": 22.0, "antsmc.g1": 7.5})
@@ -113,4 +125,3 @@ def test_the_room_banner_warns_and_lists_this_machines_addresses():
         assert not address.startswith("127.")
     assert room_banner("127.0.0.1", 8080) is None
     assert "http://10.1.2.3:9000" in room_banner("10.1.2.3", 9000)
-

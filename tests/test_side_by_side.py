@@ -102,7 +102,8 @@ def test_the_monte_carlo_bands_are_of_all_five(tab):
     assert band_set is not None and band_set.plants == dict.fromkeys(FIVE, 2)
     handle = tab.charts.handles[0]
     assert [fill["fill"] for fill in handle.bands] == [
-        COLOURS[n] + "2e" for n in ("smc", "ntsmc", "sta", "ctpd", "antsmc")]
+        COLOURS[n] + "2e" for n in ("smc", "ntsmc", "sta", "ctpd", "antsmc")
+    ]
 
 
 def test_five_arms_stand_in_a_grid_facing_the_camera(tab):
@@ -130,8 +131,9 @@ def test_five_arms_stand_in_a_grid_facing_the_camera(tab):
     assert distances.min() >= 0.85 * distances.max()  # so each is drawn about the same size
 
 
-@pytest.mark.parametrize("count, grid", [(1, (1, 1)), (2, (1, 2)), (3, (1, 3)),
-                                         (4, (2, 2)), (5, (2, 3))])
+@pytest.mark.parametrize(
+    "count, grid", [(1, (1, 1)), (2, (1, 2)), (3, (1, 3)), (4, (2, 2)), (5, (2, 3))]
+)
 def test_the_grid_has_one_column_of_up_to_three_and_two_of_more(count, grid):
     assert side_grid(count) == grid
     columns, rows = grid

@@ -43,8 +43,7 @@ def test_five_controllers_everywhere_in_chromium():
     dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
     try:
         with chromium_browser() as browser:
-            page = browser.new_page(viewport={"width": 1600, "height": 1000},
-                                    accept_downloads=True)
+            page = browser.new_page(viewport={"width": 1600, "height": 1000}, accept_downloads=True)
             page.goto(f"http://127.0.0.1:{dashboard.port}/?controllers={','.join(FIVE)}")
             page.wait_for_function(FIRST_RUN_SHOWN, timeout=WAIT_MS, polling="raf")
             session = dashboard.session()
@@ -53,12 +52,16 @@ def test_five_controllers_everywhere_in_chromium():
             OUTPUT.mkdir(exist_ok=True)
 
             # The charts and the metrics table.
-            page.wait_for_function("n => document.querySelectorAll('#metrics-table tr')[0]"
-                                   "?.querySelectorAll('th').length === n", arg=1 + len(FIVE),
-                                   timeout=WAIT_MS)
+            page.wait_for_function(
+                "n => document.querySelectorAll('#metrics-table tr')[0]"
+                "?.querySelectorAll('th').length === n",
+                arg=1 + len(FIVE),
+                timeout=WAIT_MS,
+            )
             heads = page.locator("#metrics-table tr").first.locator("th")
             assert [heads.nth(i + 1).inner_text().strip() for i in range(len(FIVE))] == [
-                CONTROLLER_NAMES[name] for name in FIVE]
+                CONTROLLER_NAMES[name] for name in FIVE
+            ]
             rows = legend_rows(page)
             assert set(rows) >= {name.upper() for name in FIVE}, rows
             page.screenshot(path=OUTPUT / "five_plots.png")
@@ -86,7 +89,10 @@ def test_five_controllers_everywhere_in_chromium():
             (overlay,) = session.history.history.overlays(session.results)
             page.wait_for_function(
                 "n => [...document.querySelectorAll('.uplot')][0].querySelectorAll("
-                "'.u-legend .u-series').length >= n", arg=1 + 3 * len(FIVE), timeout=WAIT_MS)
+                "'.u-legend .u-series').length >= n",
+                arg=1 + 3 * len(FIVE),
+                timeout=WAIT_MS,
+            )
             rows = legend_rows(page)
             for name in FIVE:
                 assert f"{overlay.label} · {name.upper()}" in rows, rows
@@ -96,16 +102,21 @@ def test_five_controllers_everywhere_in_chromium():
             # The Tuning tab: a tiny job of every chosen controller.
             tuning = session.tuning
             assert tuple(tuning.controller.options) == (
-                ALL, *(CONTROLLER_NAMES[name] for name in FIVE))
+                ALL,
+                *(CONTROLLER_NAMES[name] for name in FIVE),
+            )
             tuning.trials.value = 8
             page.get_by_role("tab", name="Tuning").click(force=True)
             page.get_by_role("button", name="Start tuning").dispatch_event("click")
-            page.wait_for_function("document.querySelector('#tuning-status')?.textContent"
-                                   ".startsWith('done')", timeout=WAIT_MS)
+            page.wait_for_function(
+                "document.querySelector('#tuning-status')?.textContent.startsWith('done')",
+                timeout=WAIT_MS,
+            )
             assert set(tuning.fronts()) <= set(FIVE)
             labels = [s["label"] for s in tuning.chart.series]
             assert [label for label in labels if label.endswith(" front")] == [
-                f"{name.upper()} front" for name in FIVE]
+                f"{name.upper()} front" for name in FIVE
+            ]
             page.wait_for_timeout(1000)
             page.screenshot(path=OUTPUT / "five_tuning.png")
     finally:

@@ -168,8 +168,11 @@ def test_progress_reaches_one_and_never_goes_back():
 
 def test_a_run_waits_while_a_child_process_compiles_the_kernel(tmp_path):
     go = tmp_path / "go"
-    child = [sys.executable, "-c", "import os, time\n"
-             f"while not os.path.exists({str(go)!r}): time.sleep(0.01)"]
+    child = [
+        sys.executable,
+        "-c",
+        f"import os, time\nwhile not os.path.exists({str(go)!r}): time.sleep(0.01)",
+    ]
     warm_up = KernelWarmUp(child_command=child, cached=lambda: False)
     run = threading.Thread(target=simulate, args=(SHORT,))
     run.start()
@@ -182,7 +185,8 @@ def test_a_run_waits_while_a_child_process_compiles_the_kernel(tmp_path):
 
 
 def test_a_failed_child_compile_leaves_the_kernel_to_this_process():
-    warm_up = KernelWarmUp(child_command=[sys.executable, "-c", "raise SystemExit(3)"],
-                           cached=lambda: False)
+    warm_up = KernelWarmUp(
+        child_command=[sys.executable, "-c", "raise SystemExit(3)"], cached=lambda: False
+    )
     assert warm_up.result.result(60.0).how in (FROM_CACHE, IN_PROCESS)
     assert simulate(SHORT).status == "ok"

@@ -112,8 +112,7 @@ def test_the_cluster_is_on_loopback_with_two_worker_processes(client):
 
 
 @pytest.mark.parametrize("granule, first", [(1, 100), (8, 96)])
-def test_chunks_hold_whole_granules_and_the_first_are_sized_by_the_guess(client, granule,
-                                                                         first):
+def test_chunks_hold_whole_granules_and_the_first_are_sized_by_the_guess(client, granule, first):
     # `sorted` returns its chunk: each result list is one chunk. The guess of 0.01 s per
     # item makes a first chunk of 100 items a second, cut down to whole granules.
     sizes: list[int] = []
@@ -404,8 +403,10 @@ def test_monte_carlo_rows_carry_what_the_plant_they_ran_drew(client, tmp_path):
         assert model[1, puma560.MASS] == link_mass[1]
         wrist = link_mass[2:].sum() + row["mismatch.payload"]  # links 3-6 and the payload
         assert model[2, puma560.MASS] == pytest.approx(wrist, rel=1e-14)
-        np.testing.assert_array_equal(model[:2, puma560.I_XX:puma560.I_ZZ + 1],
-                                      puma560.LINK_INERTIA[:2] * inertia_scale[:2, None])
+        np.testing.assert_array_equal(
+            model[:2, puma560.I_XX : puma560.I_ZZ + 1],
+            puma560.LINK_INERTIA[:2] * inertia_scale[:2, None],
+        )
     # Common random numbers: plant i drew the same for both controllers.
     assert (table.groupby("plant")[list(sweep.MONTE_CARLO_COLUMNS[1:])].nunique() == 1).all().all()
 
@@ -414,15 +415,34 @@ def test_the_sweep_command_runs_a_monte_carlo_on_the_batch_kernel(client, tmp_pa
     tables = {}
     for kernel in ("scalar", "batch"):
         out = tmp_path / f"mc_{kernel}.csv"
-        code = cli.main(["sweep", "--preset", "paper_case_2", "--duration", str(SHORT),
-                         "--set", "mismatch.mass_error=0.2", "--monte-carlo", "4",
-                         "--controllers", "smc,antsmc", "--kernel", kernel, "--quiet",
-                         "--scheduler", client.scheduler.address, "--out", str(out)])
+        code = cli.main(
+            [
+                "sweep",
+                "--preset",
+                "paper_case_2",
+                "--duration",
+                str(SHORT),
+                "--set",
+                "mismatch.mass_error=0.2",
+                "--monte-carlo",
+                "4",
+                "--controllers",
+                "smc,antsmc",
+                "--kernel",
+                kernel,
+                "--quiet",
+                "--scheduler",
+                client.scheduler.address,
+                "--out",
+                str(out),
+            ]
+        )
         assert code == 0
         tables[kernel] = sweep_table.read_table(out)
     scalar, batch = tables["scalar"], tables["batch"]
     assert list(batch.columns) == list(scalar.columns)
     assert (batch["status"] == "ok").all() and len(batch) == 8
     metrics = [c for c in scalar.columns if c in COLUMNS]
-    np.testing.assert_allclose(batch[metrics].to_numpy(float), scalar[metrics].to_numpy(float),
-                               rtol=1e-8, atol=0)  # docs/batch.md: saturation within 1e-8
+    np.testing.assert_allclose(
+        batch[metrics].to_numpy(float), scalar[metrics].to_numpy(float), rtol=1e-8, atol=0
+    )  # docs/batch.md: saturation within 1e-8

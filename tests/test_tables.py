@@ -91,13 +91,17 @@ def test_a_source_edited_after_the_kernels_import_does_not_change_its_key(monkey
     # process started before an edit left a stale batch kernel that later runs loaded).
     digest = kernel_cache.sources_digest(integrator.KERNEL_MODULES)
     edited, read = Path(integrator.__file__), Path.read_bytes
-    monkeypatch.setattr(Path, "read_bytes",
-                        lambda path: read(path) + b"# edited\n" if path == edited else read(path))
+    monkeypatch.setattr(
+        Path,
+        "read_bytes",
+        lambda path: read(path) + b"# edited\n" if path == edited else read(path),
+    )
     assert kernel_cache.sources_digest(integrator.KERNEL_MODULES) == digest
 
 
 def test_an_index_names_no_module_of_ours_and_one_naming_a_moved_module_loads_as_empty(
-        tmp_path, monkeypatch):
+    tmp_path, monkeypatch
+):
     # numba pickles the stamp into every index; an index naming this module's old place
     # (sims.kernel_cache, before sims/plumbing/) made numba raise ModuleNotFoundError on
     # the first run after the move, for every cache in the source tree.
@@ -144,7 +148,8 @@ def test_every_table_of_case_names_derives_from_the_cases():
     assert figures.CASES == robustness.CASES == sweep.CASES == names
     assert {c.name: f"Case {c.number}, {c.function}" for c in CASES} == figures.CASE_TITLES
     assert {name: claims.CASE_NAMES[name] for name in names} == {
-        c.name: f"Case {c.number} ({c.name})" for c in CASES}
+        c.name: f"Case {c.number} ({c.name})" for c in CASES
+    }
     assert {c.name: f"case{c.number}-{c.name}" for c in CASES} == export.CASE_NAMES
     assert {c.name: f"Case {c.number}" for c in CASES} == history.CASE_LABELS
     assert {c.name: c.number for c in CASES} == paper.CASE_NUMBERS
@@ -164,8 +169,9 @@ def test_every_metric_label_derives_from_the_metric_table():
     from sims.metric_table import METRICS, comparison_rows, metric
 
     compared = ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
-    labels = tuple((f"{metric(n).short or metric(n).label} ({metric(n).unit})", n)
-                   for n in compared)
+    labels = tuple(
+        (f"{metric(n).short or metric(n).label} ({metric(n).unit})", n) for n in compared
+    )
     assert labels == history_panel.COMPARED
     assert {n: metric(n).titled for n in robustness.SUMMARY_METRICS} == robustness.METRIC_LABELS
     for label, name, joint, lower_is_better in summary._rows(summary.EVERY_JOINT):
@@ -174,9 +180,12 @@ def test_every_metric_label_derives_from_the_metric_table():
         assert (joint is None) == (not m.per_joint)
     config = SimulationConfig(duration=0.05, window_start=0.0)
     rows = [label for label, _ in comparison_rows({"antsmc": simulate(config)})]
-    expected = [f"{m.text} j{j}" if m.per_joint else m.text for m in METRICS
-                for j in (sims.metric_table.JOINTS if m.per_joint else (0,))]
-    assert rows[-1 - len(expected):-1] == expected
+    expected = [
+        f"{m.text} j{j}" if m.per_joint else m.text
+        for m in METRICS
+        for j in (sims.metric_table.JOINTS if m.per_joint else (0,))
+    ]
+    assert rows[-1 - len(expected) : -1] == expected
 
 
 def test_every_joint_subscript_and_joint_column_derives_from_the_joints_table():

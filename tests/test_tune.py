@@ -56,8 +56,9 @@ def short_spec(controller: str = "smc", space=(), fixed=(), **options) -> TuneSp
 
 @pytest.fixture(scope="module")
 def cluster_address():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         # No dashboard: the scheduler's HTTP server answers /health only.
         port = cluster.scheduler.http_server.port
         with pytest.raises(urllib.error.HTTPError, match="404"):
@@ -187,7 +188,8 @@ def test_by_default_a_candidate_past_the_rating_on_one_joint_is_infeasible():
         scored = evaluate_point(spec, OVER_JOINT_1, evaluate_in_process)
         assert not scored.feasible
         assert scored.violations["max_torque"] == pytest.approx(
-            (peaks[0] - TORQUE_RATING[0]) / TORQUE_RATING[0], rel=1e-12)
+            (peaks[0] - TORQUE_RATING[0]) / TORQUE_RATING[0], rel=1e-12
+        )
     assert evaluate_point(short_spec(), {}, evaluate_in_process).feasible  # the paper's gains
 
 
@@ -232,8 +234,12 @@ def test_robust_score_is_the_worst_over_the_same_plants():
 def test_the_engine_on_a_local_cluster_gives_the_same_trials(cluster_address):
     spec = short_spec(population=6)
     local = tune(spec, trials=6, seed=3, evaluate=evaluate_in_process)
-    on_cluster = tune(spec, trials=6, seed=3,
-                      evaluate=default_evaluate(scheduler=cluster_address, kernel="scalar"))
+    on_cluster = tune(
+        spec,
+        trials=6,
+        seed=3,
+        evaluate=default_evaluate(scheduler=cluster_address, kernel="scalar"),
+    )
     assert on_cluster.trials == local.trials
 
 
@@ -251,10 +257,14 @@ def test_the_engine_on_a_local_cluster_gives_the_same_trials(cluster_address):
         (["--space", "antsmc.g0=1:10"], "antsmc.g0: is a gain of antsmc, which is not tuned"),
         (["--controller", "ntsmc", "--space", "ntsmc.q=2:9"], "ntsmc.q: must be odd"),
         (["--controller", "ntsmc", "--space", "ntsmc.l=3:3"], "ntsmc.l: --space needs LOW"),
-        (["--controller", "ntsmc", "--space", "ntsmc.q=41:49", "--space", "ntsmc.l=5:9"],
-         "ntsmc.l: no odd l"),
-        (["--fix", "smc.c=1", "--fix", "smc.phi=1", "--fix", "smc.psi=1", "--fix", "smc.eta=1"],
-         "--fix: every gain of smc is fixed"),
+        (
+            ["--controller", "ntsmc", "--space", "ntsmc.q=41:49", "--space", "ntsmc.l=5:9"],
+            "ntsmc.l: no odd l",
+        ),
+        (
+            ["--fix", "smc.c=1", "--fix", "smc.phi=1", "--fix", "smc.psi=1", "--fix", "smc.eta=1"],
+            "--fix: every gain of smc is fixed",
+        ),
         (["--objectives", "max_abs_error,speed"], "--objectives: must be distinct names"),
         (["--robust-stat", "median"], "--robust-stat: must be one of worst, p95, mean"),
         (["--max-torque", "-1"], "--max-torque: must be a positive number"),
@@ -274,8 +284,21 @@ def test_bad_spaces_and_options_exit_2_with_one_line_naming_them(flags, named, t
 @pytest.mark.slow
 def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster_address, capsys):
     out = tmp_path / "tuned"
-    flags = ["--case", "sat", "--duration", "1", "--set", "window_start=0.5", "--population", "6",
-             "--scheduler", cluster_address, "--out", str(out), "--quiet"]
+    flags = [
+        "--case",
+        "sat",
+        "--duration",
+        "1",
+        "--set",
+        "window_start=0.5",
+        "--population",
+        "6",
+        "--scheduler",
+        cluster_address,
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(["tune", "--controller", "all", "--trials", "6", *flags]) == 0
     printed = capsys.readouterr().out
     assert "rerun check:" in printed
@@ -303,18 +326,27 @@ def test_tune_command_writes_fronts_configs_figure_and_verdict(tmp_path, cluster
 
 
 def test_the_verdict_has_a_row_and_a_front_comparison_per_tuned_controller(tmp_path):
-    results = [tune(short_spec(name, population=4, max_torque=None), trials=4,
-                    evaluate=evaluate_in_process) for name in ALL_CONTROLLERS]
+    results = [
+        tune(
+            short_spec(name, population=4, max_torque=None), trials=4, evaluate=evaluate_in_process
+        )
+        for name in ALL_CONTROLLERS
+    ]
     assert all(result.front for result in results)  # every front is compared
     report = write_report(results, tmp_path, evaluate=evaluate_in_process, formats=())
     lines = report.markdown.splitlines()
     start = lines.index(next(line for line in lines if line.startswith("| controller |")))
     end = lines.index("", start)  # the case's table ends at a blank line
-    rows = [line.split(" | ")[0].removeprefix("| ") for line in lines[start + 2:end]]
+    rows = [line.split(" | ")[0].removeprefix("| ") for line in lines[start + 2 : end]]
     assert rows == [CONTROLLER_NAMES[name] for name in ALL_CONTROLLERS]
     others = [name for name in ALL_CONTROLLERS if name != PROPOSED]
     for name in others:
-        assert sum(line.startswith(f"- Tuned ANTSMC front vs tuned {CONTROLLER_NAMES[name]} "
-                                   "front: **") for line in lines) == 1, name
+        assert (
+            sum(
+                line.startswith(f"- Tuned ANTSMC front vs tuned {CONTROLLER_NAMES[name]} front: **")
+                for line in lines
+            )
+            == 1
+        ), name
     (verdict,) = report.verdicts
     assert [d.other for d in verdict.dominance] == others

@@ -32,8 +32,9 @@ def tuned(name: str):
 @pytest.fixture(scope="module")
 def every_controller_tuned():
     results = {name: tuned(name) for name in ALL_CONTROLLERS}
-    references = {name: evaluate_point(r.spec, {}, evaluate_in_process)
-                  for name, r in results.items()}
+    references = {
+        name: evaluate_point(r.spec, {}, evaluate_in_process) for name, r in results.items()
+    }
     return results, references
 
 
@@ -42,8 +43,11 @@ def legend_colours(figure) -> dict[str, str]:
     (legend,) = figure.legends
     colours = {}
     for text, handle in zip(legend.get_texts(), legend.legend_handles):
-        colour = (handle.get_color() if hasattr(handle, "get_color") and
-                  not hasattr(handle, "get_facecolor") else handle.get_facecolor()[0])
+        colour = (
+            handle.get_color()
+            if hasattr(handle, "get_color") and not hasattr(handle, "get_facecolor")
+            else handle.get_facecolor()[0]
+        )
         colours[text.get_text()] = to_hex(colour)
     return colours
 
@@ -69,8 +73,7 @@ def test_a_case_with_only_a_rival_tuned_draws_it_without_a_legend_warning(tmp_pa
     result = tuned("ctpd")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # "No artists with labels found to put in legend"
-        report = write_report([result], tmp_path, evaluate=evaluate_in_process,
-                              formats=("png",))
+        report = write_report([result], tmp_path, evaluate=evaluate_in_process, formats=("png",))
     assert tmp_path / "tuned_sign.png" in report.paths
     reference = evaluate_point(result.spec, {}, evaluate_in_process)
     labels = list(legend_colours(draw_case("sign", {"ctpd": result}, {"ctpd": reference})))

@@ -81,8 +81,9 @@ def test_a_tune_searches_on_the_batch_kernel_and_reports_scalar_numbers(kernel_c
     # above would fail on them.
     searched = pd.DataFrame(run_batch_chunk([(0, spec.base.with_values(t.params))
                                              for t in result.front]))  # fmt: skip
-    assert not np.array_equal(run_objectives(searched)[:, :3],
-                              np.array([t.values for t in result.front]))
+    assert not np.array_equal(
+        run_objectives(searched)[:, :3], np.array([t.values for t in result.front])
+    )
     # Saved with the study: the report drawn from the file has the same numbers.
     (loaded,) = load_results(storage)
     assert loaded.front == result.front

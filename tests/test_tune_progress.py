@@ -16,8 +16,7 @@ def evaluate_in_process(configs):
 
 
 def test_progress_of_a_generation_with_no_feasible_candidate_has_an_empty_front():
-    base = SimulationConfig(controller="smc").with_values({"duration": 0.5,
-                                                           "window_start": 0.1})
+    base = SimulationConfig(controller="smc").with_values({"duration": 0.5, "window_start": 0.1})
     spec = TuneSpec(base, build_space("smc"), population=2, max_torque=1.0)  # none within
     progress = []
     result = tune(spec, trials=4, evaluate=evaluate_in_process, on_progress=progress.append)

@@ -26,8 +26,13 @@ SHORT = SimulationConfig(duration=1.0, window_start=0.5)
 @pytest.fixture
 def examples():
     with laws_loaded_here():
-        yield {row.name: row for row in (sims.laws.load_law(EXAMPLES / "ismc.py"),
-                                         sims.laws.load_law(EXAMPLES / "nftsmc.py"))}
+        yield {
+            row.name: row
+            for row in (
+                sims.laws.load_law(EXAMPLES / "ismc.py"),
+                sims.laws.load_law(EXAMPLES / "nftsmc.py"),
+            )
+        }
 
 
 def _numpy_law(name: str, g, case: str, eps: float, e, ed, qdd_des, z):
@@ -53,16 +58,23 @@ def _numpy_run(config: SimulationConfig, n_steps: int) -> np.ndarray:
 
     def reference(t):
         phase, ones = t * PAPER_RATE, np.ones(3)
-        return ((np.cos(phase) - 1) * ones, -PAPER_RATE * np.sin(phase) * ones,
-                -PAPER_RATE**2 * np.cos(phase) * ones)
+        return (
+            (np.cos(phase) - 1) * ones,
+            -PAPER_RATE * np.sin(phase) * ones,
+            -(PAPER_RATE**2) * np.cos(phase) * ones,
+        )
 
     def rates(t, q, qd, z, tau):
         M, bias = dynamics(q, qd, model)
-        friction = np.array(VISCOUS) * qd + np.array(COULOMB) * np.sign(qd) \
+        friction = (
+            np.array(VISCOUS) * qd
+            + np.array(COULOMB) * np.sign(qd)
             + np.array(DISTURBANCE) * np.sin(qd)
+        )
         q_des, qd_des, qdd_des = reference(t)
-        _, _, z_rate = _numpy_law(config.controller, gains, config.case, config.eps,
-                                  q - q_des, qd - qd_des, qdd_des, z)
+        _, _, z_rate = _numpy_law(
+            config.controller, gains, config.case, config.eps, q - q_des, qd - qd_des, qdd_des, z
+        )
         return qd, np.linalg.solve(M, tau - bias - friction), z_rate
 
     q, qd = np.array(config.initial_q), np.array(config.initial_qd)
@@ -72,23 +84,25 @@ def _numpy_run(config: SimulationConfig, n_steps: int) -> np.ndarray:
         t = step * dt
         q_des, qd_des, qdd_des = reference(t)
         M, bias = dynamics(q, qd, model)
-        v, _, _ = _numpy_law(config.controller, gains, config.case, config.eps, q - q_des,
-                             qd - qd_des, qdd_des, z)
+        v, _, _ = _numpy_law(
+            config.controller, gains, config.case, config.eps, q - q_des, qd - qd_des, qdd_des, z
+        )
         tau = bias + M @ v
         k1 = rates(t, q, qd, z, tau)
         k2 = rates(t + dt / 2, *(x + dt / 2 * k for x, k in zip((q, qd, z), k1)), tau)
         k3 = rates(t + dt / 2, *(x + dt / 2 * k for x, k in zip((q, qd, z), k2)), tau)
         k4 = rates(t + dt, *(x + dt * k for x, k in zip((q, qd, z), k3)), tau)
-        q, qd, z = (x + dt / 6 * (a + 2 * b + 2 * c + d)
-                    for x, a, b, c, d in zip((q, qd, z), k1, k2, k3, k4))
+        q, qd, z = (
+            x + dt / 6 * (a + 2 * b + 2 * c + d)
+            for x, a, b, c, d in zip((q, qd, z), k1, k2, k3, k4)
+        )
         qs.append(q)
     return np.array(qs)
 
 
 @pytest.mark.parametrize("case", ["sign", "sat"])
 @pytest.mark.parametrize("name", ["ismc", "nftsmc"])
-def test_an_example_law_in_the_kernel_agrees_with_its_numpy_re_implementation(examples, name,
-                                                                              case):
+def test_an_example_law_in_the_kernel_agrees_with_its_numpy_re_implementation(examples, name, case):
     config = SimulationConfig(controller=name, case=case, duration=0.3, window_start=0.0)
     q = _numpy_run(config, 300)
     result = simulate(config)
@@ -101,8 +115,12 @@ def test_an_example_law_in_the_kernel_agrees_with_its_numpy_re_implementation(ex
 
 # Max |e| over [5, 20] s on the paper's trajectory, nominal plant, dt = 1e-3 s, measured with
 # the defaults: the bound is ten times each (a law that stops tracking fails by orders).
-TRACKS = {("ismc", "sign"): 1.04e-4, ("ismc", "sat"): 1.30e-6,
-          ("nftsmc", "sign"): 6.4e-5, ("nftsmc", "sat"): 6.7e-6}
+TRACKS = {
+    ("ismc", "sign"): 1.04e-4,
+    ("ismc", "sat"): 1.30e-6,
+    ("nftsmc", "sign"): 6.4e-5,
+    ("nftsmc", "sat"): 6.7e-6,
+}
 
 
 @pytest.mark.parametrize(("name", "case"), list(TRACKS))
@@ -156,17 +174,27 @@ def test_loading_the_same_file_twice_gives_its_row(examples):
     assert sims.laws.load_law(EXAMPLES / "ismc.py") is examples["ismc"]
 
 
-@pytest.mark.parametrize(("body", "message"), [
-    ("", r"missing control \(the law, def control\(e, ed, qdd_des, x1, x2, case, eps, "),
-    ("def control(e, ed, qdd_des, x1, x2, case, eps, gain):\n    return 0.0, 0.0, 0.0, 0.0\n",
-     r"control must take \(e, ed, qdd_des, x1, x2, case, eps, k\), got \(.*, gain\)"),
-    ("def control(e, ed, qdd_des, x1, x2, case, eps, k):\n    return e.foo, 0.0, 0.0, 0.0\n",
-     r"testlaw\.py: line 9: numba cannot compile control: Unknown attribute 'foo' of "
-     r"type float64$"),
-    ("def control(e, ed, qdd_des, x1, x2, case, eps, k):\n    return e, e\n",
-     r"control must return 4 numbers, returns UniTuple\(float64 x 2\)"),
-    ("raise RuntimeError('no')\n", r"testlaw\.py: line 8: RuntimeError: no$"),
-])
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("", r"missing control \(the law, def control\(e, ed, qdd_des, x1, x2, case, eps, "),
+        (
+            "def control(e, ed, qdd_des, x1, x2, case, eps, gain):\n"
+            "    return 0.0, 0.0, 0.0, 0.0\n",
+            r"control must take \(e, ed, qdd_des, x1, x2, case, eps, k\), got \(.*, gain\)",
+        ),
+        (
+            "def control(e, ed, qdd_des, x1, x2, case, eps, k):\n    return e.foo, 0.0, 0.0, 0.0\n",
+            r"testlaw\.py: line 9: numba cannot compile control: Unknown attribute 'foo' of "
+            r"type float64$",
+        ),
+        (
+            "def control(e, ed, qdd_des, x1, x2, case, eps, k):\n    return e, e\n",
+            r"control must return 4 numbers, returns UniTuple\(float64 x 2\)",
+        ),
+        ("raise RuntimeError('no')\n", r"testlaw\.py: line 8: RuntimeError: no$"),
+    ],
+)
 def test_a_bad_law_is_one_line_naming_the_file_and_what_is_wrong(tmp_path, body, message):
     path = law_file(tmp_path, body)
     with laws_loaded_here(), pytest.raises(LawError, match=message) as raised:
@@ -185,16 +213,23 @@ def test_a_law_file_missing_declarations_names_each_one(tmp_path):
     path.write_text("NAME = 'Bad Name'\nSTATES = 3\n")  # and the present ones' mistakes
     with laws_loaded_here(), pytest.raises(LawError) as raised:
         sims.laws.load_law(path)
-    for says in ("missing TITLE (", "missing control (", "NAME must be a lower-case",
-                 "STATES must be 0, 1 or 2"):
+    for says in (
+        "missing TITLE (",
+        "missing control (",
+        "NAME must be a lower-case",
+        "STATES must be 0, 1 or 2",
+    ):
         assert says in str(raised.value), says
 
 
 def test_a_law_files_malformed_declarations_are_all_named_in_one_line(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             return 0.0, 0.0, 0.0, 0.0
-    """, header='''
+    """,
+        header="""
 from sims.laws import param
 
 NAME = "Bad Name"
@@ -203,38 +238,53 @@ STATES = 3
 PARAMETERS = (param("k", "Gain", "k", "1/s", low=0.0, high=100.0, default=200.0, words="gain"),
               param("kd", "Damping", "k_d", "1/s", low=5.0, high=1.0, default=2.0, words="d"))
 TUNED = ("k", "kp")
-''')
+""",
+    )
     with laws_loaded_here(), pytest.raises(LawError) as raised:
         sims.laws.load_law(path)
     message = str(raised.value)
     assert "\n" not in message
-    for says in ("NAME must be a lower-case Python identifier, got 'Bad Name'",
-                 "TITLE must be a non-empty string, got ''",
-                 "parameter k: default 200 must be in [0, 100]",
-                 "parameter kd: low < high, both finite, got [5, 1]",
-                 "STATES must be 0, 1 or 2",
-                 "TUNED names 'kp', not in PARAMETERS",
-                 "control must take (e, ed, qdd_des, x1, x2, case, eps, k, kd), got (e, ed, "
-                 "qdd_des, x1, x2, case, eps, k)"):
+    for says in (
+        "NAME must be a lower-case Python identifier, got 'Bad Name'",
+        "TITLE must be a non-empty string, got ''",
+        "parameter k: default 200 must be in [0, 100]",
+        "parameter kd: low < high, both finite, got [5, 1]",
+        "STATES must be 0, 1 or 2",
+        "TUNED names 'kp', not in PARAMETERS",
+        "control must take (e, ed, qdd_des, x1, x2, case, eps, k, kd), got (e, ed, "
+        "qdd_des, x1, x2, case, eps, k)",
+    ):
         assert says in message, says
 
 
 def test_a_law_calling_a_plain_python_helper_is_told_to_decorate_it(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def smooth(s, width):
             return s / (abs(s) + width)
 
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             return qdd_des - k * smooth(ed, eps), ed, 0.0, 0.0
-    """)
-    with laws_loaded_here(), pytest.raises(LawError, match=(
-            r"numba cannot compile control: Untyped global name 'smooth': .*; decorate smooth "
-            r"with @sims\.laws\.helper \(or @numba\.njit\) to call it from the law$")):
+    """,
+    )
+    with (
+        laws_loaded_here(),
+        pytest.raises(
+            LawError,
+            match=(
+                r"numba cannot compile control: Untyped global name 'smooth': .*; decorate smooth "
+                r"with @sims\.laws\.helper \(or @numba\.njit\) to call it from the law$"
+            ),
+        ),
+    ):
         sims.laws.load_law(path)
 
 
 def test_a_law_calls_a_helper_decorated_with_sims_laws_helper(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         from sims.laws import helper
 
         @helper
@@ -243,7 +293,9 @@ def test_a_law_calls_a_helper_decorated_with_sims_laws_helper(tmp_path):
 
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             return qdd_des - k * smooth(ed, eps), ed, 0.0, 0.0
-    """, name="smoothlaw")
+    """,
+        name="smoothlaw",
+    )
     with laws_loaded_here():
         law = sims.laws.load_law(path).user_law
         v, s, _, _ = law.control(0.1, 2.0, 0.5, 0.0, 0.0, 1, 1.0, 10.0)
@@ -251,11 +303,15 @@ def test_a_law_calls_a_helper_decorated_with_sims_laws_helper(tmp_path):
 
 
 def test_a_law_that_returns_nan_is_a_diverged_run_with_its_time(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             v = qdd_des - 2.0 * k * ed - k * k * e
             return v if abs(e) > 0.3 else v / 0.0 * 0.0, ed, 0.0, 0.0
-    """, name="nanlaw")
+    """,
+        name="nanlaw",
+    )
     with laws_loaded_here():
         sims.laws.load_law(path)
         result = simulate(SimulationConfig(controller="nanlaw", duration=2.0, window_start=0.0))
@@ -263,12 +319,16 @@ def test_a_law_that_returns_nan_is_a_diverged_run_with_its_time(tmp_path):
 
 
 def test_a_law_that_raises_at_run_time_fails_the_run_with_its_message(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             if abs(e) < 0.3:
                 raise ValueError("the error came within 0.3 rad")
             return qdd_des - 2.0 * k * ed - k * k * e, ed, 0.0, 0.0
-    """, name="raiser")
+    """,
+        name="raiser",
+    )
     with laws_loaded_here():
         sims.laws.load_law(path)
         with pytest.raises(ValueError, match="the error came within 0.3 rad"):
@@ -281,17 +341,22 @@ def test_the_dashboards_worker_reports_a_law_that_raises_and_runs_on(tmp_path):
 
     from app.runtime.worker import SimulationWorker
 
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             if abs(e) < 0.3:
                 raise ValueError("the error came within 0.3 rad")
             return qdd_des - 2.0 * k * ed - k * k * e, ed, 0.0, 0.0
-    """, name="raiser")
+    """,
+        name="raiser",
+    )
     outcomes, errors = [], []
     with laws_loaded_here(), ThreadPoolExecutor(max_workers=2) as pool:
         sims.laws.load_law(path)
-        worker = SimulationWorker(pool, on_result=outcomes.append, on_error=errors.append,
-                                  controllers=("raiser", "smc"))
+        worker = SimulationWorker(
+            pool, on_result=outcomes.append, on_error=errors.append, controllers=("raiser", "smc")
+        )
         worker.submit(dataclasses.replace(SHORT, duration=2.0))
         assert worker.wait_idle(120)
         worker.submit(SHORT, controllers=("smc",))
@@ -302,8 +367,7 @@ def test_the_dashboards_worker_reports_a_law_that_raises_and_runs_on(tmp_path):
     assert outcomes[0].results["smc"].status == "ok"
 
 
-def test_a_kernel_source_edited_after_the_import_does_not_key_the_laws_cache(
-        monkeypatch, tmp_path):
+def test_a_kernel_source_edited_after_the_import_does_not_key_the_laws_cache(monkeypatch, tmp_path):
     # The folder is keyed on the sources this process compiled from: were it keyed on the
     # disk's text at each load, code compiled from the old text would be stored under the
     # edited text's key and loaded as current later (seen here: a process started before
@@ -311,6 +375,9 @@ def test_a_kernel_source_edited_after_the_import_does_not_key_the_laws_cache(
     monkeypatch.setenv("SIMS_CACHE_DIR", str(tmp_path))
     before = kernel_module.folder("a law")
     edited, read = Path(integrator.__file__), Path.read_bytes
-    monkeypatch.setattr(Path, "read_bytes",
-                        lambda path: read(path) + b"# edited\n" if path == edited else read(path))
+    monkeypatch.setattr(
+        Path,
+        "read_bytes",
+        lambda path: read(path) + b"# edited\n" if path == edited else read(path),
+    )
     assert kernel_module.folder("a law") == before

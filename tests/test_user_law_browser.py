@@ -36,9 +36,22 @@ def _column(page, label: str) -> list[str]:
 def test_a_tab_of_a_dashboard_started_with_a_law_shows_it_and_reruns_its_typed_gain():
     port = _free_port()
     server = subprocess.Popen(
-        [sys.executable, "-m", "app", "--law", "examples/ismc.py", "--port", str(port),
-         "--no-autoplay"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "app",
+            "--law",
+            "examples/ismc.py",
+            "--port",
+            str(port),
+            "--no-autoplay",
+        ],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + WAIT_MS / 1000
         while True:
@@ -55,7 +68,9 @@ def test_a_tab_of_a_dashboard_started_with_a_law_shows_it_and_reruns_its_typed_g
             page.wait_for_function(FIRST_RUN_SHOWN, timeout=WAIT_MS, polling="raf")
             header = page.locator("#metrics-table tr").first.inner_text()
             assert [cell.strip() for cell in header.split("\t")][1:] == [
-                "Proposed ANTSMC", "Integral SMC"]
+                "Proposed ANTSMC",
+                "Integral SMC",
+            ]
             assert page.get_by_text("show ISMC").count() == 1  # its curves' checkbox
             before = _column(page, "RMS e₁")
             runs = page.evaluate(RUNS)
@@ -63,8 +78,11 @@ def test_a_tab_of_a_dashboard_started_with_a_law_shows_it_and_reruns_its_typed_g
             folder = page.locator(".mantine-Paper-root", has_text="Integral SMC").last
             folder.click(position={"x": 30, "y": 8})  # its gains' folder opens
             uuid = page.locator("label", has_text="k switching gain").get_attribute("for")
-            box = page.locator(f'[id="{uuid}"]').locator("xpath=..").locator(
-                "input.mantine-NumberInput-input")
+            box = (
+                page.locator(f'[id="{uuid}"]')
+                .locator("xpath=..")
+                .locator("input.mantine-NumberInput-input")
+            )
             box.click()
             box.press("Control+A")
             box.type("60", delay=30)

@@ -21,44 +21,95 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 def _run(*arguments: str, module: str = "sims") -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *arguments], cwd=ROOT, env=ENV,
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", module, *arguments],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_run_with_a_law_writes_its_summary_and_takes_its_gains(tmp_path):
     out = tmp_path / "run.json"
-    done = _run("run", "--law", "examples/ismc.py", "--controller", "ismc", "--case", "sat",
-                "--duration", "2", "--set", "window_start=1", "--set", "ismc.k=30",
-                "--json", str(out))
+    done = _run(
+        "run",
+        "--law",
+        "examples/ismc.py",
+        "--controller",
+        "ismc",
+        "--case",
+        "sat",
+        "--duration",
+        "2",
+        "--set",
+        "window_start=1",
+        "--set",
+        "ismc.k=30",
+        "--json",
+        str(out),
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("Integral SMC, case sat")
     summary = json.loads(out.read_text())
     assert summary["controller"] == "ismc" and summary["status"] == "ok"
-    again = _run("run", "--law", "examples/ismc.py", "--controller", "ismc", "--case", "sat",
-                 "--duration", "2", "--set", "window_start=1", "--json", str(out))
+    again = _run(
+        "run",
+        "--law",
+        "examples/ismc.py",
+        "--controller",
+        "ismc",
+        "--case",
+        "sat",
+        "--duration",
+        "2",
+        "--set",
+        "window_start=1",
+        "--json",
+        str(out),
+    )
     assert json.loads(out.read_text())["max_abs_error"] != summary["max_abs_error"], again.stderr
 
 
 def test_a_law_numba_cannot_compile_is_one_line_and_exit_2(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             return e.foo, 0.0, 0.0, 0.0
-    """)
+    """,
+    )
     done = _run("run", "--law", str(path), "--controller", "testlaw")
     assert done.returncode == 2
-    assert done.stderr == (f"error: --law: {path}: line 10: numba cannot compile control: "
-                           "Unknown attribute 'foo' of type float64\n")
+    assert done.stderr == (
+        f"error: --law: {path}: line 10: numba cannot compile control: "
+        "Unknown attribute 'foo' of type float64\n"
+    )
 
 
 def test_a_law_that_raises_fails_the_run_in_one_line_with_exit_4(tmp_path):
-    path = law_file(tmp_path, """
+    path = law_file(
+        tmp_path,
+        """
         def control(e, ed, qdd_des, x1, x2, case, eps, k):
             if abs(e) < 0.3:
                 raise ValueError("the error came within 0.3 rad")
             return qdd_des - 2.0 * k * ed - k * k * e, ed, 0.0, 0.0
-    """, name="raiser")
-    done = _run("run", "--law", str(path), "--controller", "raiser", "--duration", "2",
-                "--set", "window_start=1")
+    """,
+        name="raiser",
+    )
+    done = _run(
+        "run",
+        "--law",
+        str(path),
+        "--controller",
+        "raiser",
+        "--duration",
+        "2",
+        "--set",
+        "window_start=1",
+    )
     assert done.returncode == 4
     assert done.stderr == "error: a run failed: ValueError: the error came within 0.3 rad\n"
 
@@ -75,30 +126,53 @@ def test_the_dashboard_refuses_to_start_with_a_bad_law_in_one_line(tmp_path):
 def test_a_sweep_with_a_law_runs_on_the_local_dask_workers(tmp_path, capsys):
     table = tmp_path / "sweep.csv"
     with laws_loaded_here():
-        assert main(["sweep", "--law", str(EXAMPLES / "ismc.py"), "--controllers", "ismc,smc",
-                     "--grid", "ismc.k=10,30", "--duration", "0.5", "--set",
-                     "window_start=0.2", "--out", str(table), "--quiet"]) == 0
+        assert (
+            main(
+                [
+                    "sweep",
+                    "--law",
+                    str(EXAMPLES / "ismc.py"),
+                    "--controllers",
+                    "ismc,smc",
+                    "--grid",
+                    "ismc.k=10,30",
+                    "--duration",
+                    "0.5",
+                    "--set",
+                    "window_start=0.2",
+                    "--out",
+                    str(table),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     rows = table.read_text().splitlines()
     header = rows[0].split(",")
     controllers = [row.split(",")[header.index("controller")] for row in rows[1:]]
     assert sorted(controllers) == ["ismc", "ismc", "smc", "smc"]
 
 
-@pytest.mark.parametrize("query", ["controller=examples/ismc.py", "law=examples/ismc.py",
-                                   "controller=ismc", "ismc.k=10"])
+@pytest.mark.parametrize(
+    "query", ["controller=examples/ismc.py", "law=examples/ismc.py", "controller=ismc", "ismc.k=10"]
+)
 def test_no_link_can_name_a_law_file(query):
     try:
         link = links.parse_query(query)
     except links.LinkError as error:
         assert "\n" not in str(error)
     else:  # a key that is no setting is not read at all
-        assert link.config == SimulationConfig.from_dict(links.sims.preset(link.preset)
-                                                         .to_dict())
+        assert link.config == SimulationConfig.from_dict(links.sims.preset(link.preset).to_dict())
 
 
-@pytest.mark.parametrize("upload", ['{"controller": "examples/ismc.py"}',
-                                    '{"law": "examples/ismc.py"}',
-                                    '{"user_gains": [["ismc", {"k": 1}]]}'])
+@pytest.mark.parametrize(
+    "upload",
+    [
+        '{"controller": "examples/ismc.py"}',
+        '{"law": "examples/ismc.py"}',
+        '{"user_gains": [["ismc", {"k": 1}]]}',
+    ],
+)
 def test_no_config_upload_can_name_a_law_file(upload):
     with pytest.raises(links.ConfigError) as raised:
         SimulationConfig().with_json_overrides(upload)
@@ -120,8 +194,14 @@ def test_a_law_compiles_once_and_later_starts_load_it_from_the_disk_cache(tmp_pa
     env = {**ENV, "SIMS_CACHE_DIR": str(tmp_path / "cache")}
 
     def start(law: Path) -> list[str]:
-        done = subprocess.run([sys.executable, "-c", RUN_AND_COUNT, str(law)], cwd=ROOT,
-                              env=env, capture_output=True, text=True, timeout=600)
+        done = subprocess.run(
+            [sys.executable, "-c", RUN_AND_COUNT, str(law)],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert done.returncode == 0, done.stderr
         return done.stdout.split()
 
@@ -129,23 +209,40 @@ def test_a_law_compiles_once_and_later_starts_load_it_from_the_disk_cache(tmp_pa
     law.write_text((EXAMPLES / "ismc.py").read_text())
     assert start(law) == ["ok", "1", "0"]  # compiled
     assert start(law) == ["ok", "0", "1"]  # loaded from the cache
-    law.write_text(law.read_text().replace("default=20.0,\n          words=\"switching",
-                                           "default=25.0,\n          words=\"switching"))
+    law.write_text(
+        law.read_text().replace(
+            'default=20.0,\n          words="switching', 'default=25.0,\n          words="switching'
+        )
+    )
     assert start(law) == ["ok", "1", "0"]  # an edited law is a new kernel, not a stale one
     assert len(list((tmp_path / "cache").iterdir())) == 4  # two laws, their two kernels
 
 
 def test_a_replay_with_a_law_shows_it_beside_the_chosen_controllers(tmp_path):
     out = tmp_path / "replay.html"
-    done = _run("--law", "examples/ismc.py", "--controllers", "antsmc,ismc", "--duration",
-                "1", "--set", "window_start=0.5", "--out", str(out), module="app.replay")
+    done = _run(
+        "--law",
+        "examples/ismc.py",
+        "--controllers",
+        "antsmc,ismc",
+        "--duration",
+        "1",
+        "--set",
+        "window_start=0.5",
+        "--out",
+        str(out),
+        module="app.replay",
+    )
     assert done.returncode == 0, done.stderr
     page = out.read_text()
-    assert "<title>Vo &amp; Kang (2018) replay: Case 1, sign(s): Proposed ANTSMC, " \
-           "Integral SMC</title>" in page
+    assert (
+        "<title>Vo &amp; Kang (2018) replay: Case 1, sign(s): Proposed ANTSMC, "
+        "Integral SMC</title>" in page
+    )
     assert "<th>Integral SMC</th>" in page  # its column of the metrics table
     unknown = _run("--controllers", "antsmc,ismc", "--out", str(out), module="app.replay")
     assert unknown.returncode == 2
     assert unknown.stderr.strip().splitlines() == [
         "error: --controllers: must be a comma-separated list of antsmc, smc, ntsmc, sta, "
-        "ctpd, got 'antsmc,ismc'"]
+        "ctpd, got 'antsmc,ismc'"
+    ]

@@ -32,8 +32,7 @@ from bench.viser_client import ViserClient
 
 WAIT_S = 120.0  # a first tab waits for the kernel and its first runs on a loaded machine
 
-pytestmark = pytest.mark.filterwarnings(
-    "ignore:Queued a .* on a closed connection:UserWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 
 
 class RecordingClient(ViserClient):
@@ -167,10 +166,10 @@ def test_a_tab_starts_without_its_address_when_no_script_can_be_sent(monkeypatch
     def moved(**_):
         raise AttributeError("module 'viser._messages' has no attribute 'RunJavascriptMessage'")
 
-    monkeypatch.setattr(viser_compat, "viser_messages",
-                        SimpleNamespace(RunJavascriptMessage=moved))
+    monkeypatch.setattr(viser_compat, "viser_messages", SimpleNamespace(RunJavascriptMessage=moved))
     dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
     try:
+
         async def scenario():
             tab = await Tab.open(f"ws://127.0.0.1:{dashboard.port}", timeout=WAIT_S)
             try:

@@ -13,14 +13,14 @@ from sims.laws import registry
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-HEADER = '''
+HEADER = """
 from sims.laws import param, switch
 
 NAME = "{name}"
 TITLE = "A test law"
 STATES = 0
 PARAMETERS = (param("k", "Gain", "k", "1/s", low=0.0, high=100.0, default=10.0, words="gain"),)
-'''
+"""
 
 
 @contextlib.contextmanager
@@ -28,8 +28,13 @@ def laws_loaded_here() -> Iterator[None]:
     """Whatever laws the block loads are gone from the tables after it."""
     names = ("TABLE", "ALL_CONTROLLERS", "RIVALS")
     saved = {name: getattr(controllers, name) for name in names}
-    dicts = [controllers.BY_NAME, controllers.CONTROLLER_NAMES, controllers.COLOURS,
-             controllers.CODES, parameters.BY_NAME]
+    dicts = [
+        controllers.BY_NAME,
+        controllers.CONTROLLER_NAMES,
+        controllers.COLOURS,
+        controllers.CODES,
+        parameters.BY_NAME,
+    ]
     saved_dicts = [dict(d) for d in dicts]
     table, controller_row = parameters.PARAMETERS, parameters.BY_NAME["controller"]
     run_steps, laws = integrator.run_steps, dict(registry._laws)

@@ -147,8 +147,14 @@ def setting_diff(old: SimulationConfig, new: SimulationConfig) -> list[Change]:
             continue
         before, after = old.get(parameter.name), new.get(parameter.name)
         if before != after:
-            changes.append(Change(parameter.name, SHORT_NAMES[parameter.name],
-                                  format_value(parameter, before), format_value(parameter, after)))
+            changes.append(
+                Change(
+                    parameter.name,
+                    SHORT_NAMES[parameter.name],
+                    format_value(parameter, before),
+                    format_value(parameter, after),
+                )
+            )
     return changes
 
 
@@ -165,8 +171,7 @@ def _preset_of(config: SimulationConfig) -> str | None:
     return None
 
 
-def auto_name(number: int, config: SimulationConfig,
-              previous: SimulationConfig | None) -> str:
+def auto_name(number: int, config: SimulationConfig, previous: SimulationConfig | None) -> str:
     """ "Run 1: paper_case_1" (the settings are a preset's, named as `--preset` takes it),
     "Run 7: g₀ 25.9, γ 0.5 +1 more" (the settings changed since the run before), or for
     a first run off every preset, "Run 1: paper_case_2, g₀ 20" (its nearest preset and
@@ -191,8 +196,9 @@ def _changes_text(changes: Sequence[Change]) -> str:
 class RunHistory:
     """The kept runs, oldest first, bounded by count and bytes. Not thread-safe."""
 
-    def __init__(self, max_runs: int = MAX_RUNS, max_bytes: int = MAX_BYTES,
-                 transient_s: float = TRANSIENT_S):
+    def __init__(
+        self, max_runs: int = MAX_RUNS, max_bytes: int = MAX_BYTES, transient_s: float = TRANSIENT_S
+    ):
         if max_runs < 1:
             raise ValueError(f"max_runs: must be at least 1, got {max_runs}")
         self.max_runs, self.max_bytes, self.transient_s = max_runs, max_bytes, transient_s
@@ -226,8 +232,14 @@ class RunHistory:
         came within `transient_s` of that run's change."""
         self._changes.append((time.monotonic() if now is None else now, config))
 
-    def add(self, config: SimulationConfig, results: Runs, *, now: float | None = None,
-            kept: Runs | None = None) -> tuple[HistoryEntry, list[HistoryEntry]]:
+    def add(
+        self,
+        config: SimulationConfig,
+        results: Runs,
+        *,
+        now: float | None = None,
+        kept: Runs | None = None,
+    ) -> tuple[HistoryEntry, list[HistoryEntry]]:
         """Keep a finished run, named after what changed since the newest kept run.
 
         A passing run, one whose settings the user changed again within `transient_s`
@@ -249,14 +261,18 @@ class RunHistory:
             shown; never the new one.
         """
         now = time.monotonic() if now is None else now
-        changed_at = next((t for t, c in reversed(self._changes) if c == config and t <= now),
-                          now)
+        changed_at = next((t for t, c in reversed(self._changes) if c == config and t <= now), now)
         kept = results if kept is None else kept
         self._on_screen = results
         latest = self.latest
-        passing = latest is not None and not (latest.shown or latest.renamed) and (
-            self._next_change(latest.changed_at, changed_at) - latest.changed_at
-            < self.transient_s)
+        passing = (
+            latest is not None
+            and not (latest.shown or latest.renamed)
+            and (
+                self._next_change(latest.changed_at, changed_at) - latest.changed_at
+                < self.transient_s
+            )
+        )
         if passing:
             self._entries.pop()
         number = latest.number if passing else self._count + 1
@@ -287,7 +303,8 @@ class RunHistory:
 
     def _over_bounds(self) -> bool:
         return len(self._entries) > self.max_runs or (
-            len(self._entries) > 1 and self.nbytes > self.max_bytes)
+            len(self._entries) > 1 and self.nbytes > self.max_bytes
+        )
 
     def rename(self, number: int, name: str) -> HistoryEntry:
         """Give a kept run a new name: one line, at most MAX_NAME_LENGTH characters, not
@@ -296,8 +313,7 @@ class RunHistory:
         if not name:
             raise ValueError("name: must not be empty")
         if len(name) > MAX_NAME_LENGTH:
-            raise ValueError(f"name: must be at most {MAX_NAME_LENGTH} characters, "
-                             f"got {len(name)}")
+            raise ValueError(f"name: must be at most {MAX_NAME_LENGTH} characters, got {len(name)}")
         other = self.by_name(name)
         if other is not None and other.number != number:
             raise ValueError(f"name: run {other.number} is already called {name!r}")
@@ -325,8 +341,11 @@ class RunHistory:
         newest = self.current_entry(current)
         overlays = []
         for e in self._entries:
-            runs = e.results if not current else {
-                name: run for name, run in e.results.items() if name in current}
+            runs = (
+                e.results
+                if not current
+                else {name: run for name, run in e.results.items() if name in current}
+            )
             if e.shown and e is not newest and runs:
                 overlays.append(Overlay(overlay_label(e, case), e.key, e.config, runs))
         return overlays

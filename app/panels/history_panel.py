@@ -41,8 +41,10 @@ from sims.parameters import BY_NAME, Parameter
 CELL = "text-align:right;padding:1px 6px"
 BEST = ";background:#d3f9d8;font-weight:600"  # as in the metrics table
 # (row label, metric attribute): worst joint for the per-joint ones.
-COMPARED = tuple((metric(name).titled, name) for name in
-                 ("max_abs_error", "rms_error", "chattering", "peak_torque_initial"))
+COMPARED = tuple(
+    (metric(name).titled, name)
+    for name in ("max_abs_error", "rms_error", "chattering", "peak_torque_initial")
+)
 
 
 def _worst(result: SimulationResult | None, attribute: str) -> float | None:
@@ -69,25 +71,34 @@ def comparison_html(current_name: str, current: Runs, overlays: Sequence[Overlay
         return ""
     config = next(iter(current.values())).config
     columns = [(current_name + " (current)", current, "")] + [
-        (o.label, o.results, diff_text(setting_diff(config, o.config))) for o in overlays]
-    head = "".join(f'<th style="{CELL}" title="{html.escape(tip)}">{html.escape(name)}</th>'
-                   for name, _, tip in columns)
+        (o.label, o.results, diff_text(setting_diff(config, o.config))) for o in overlays
+    ]
+    head = "".join(
+        f'<th style="{CELL}" title="{html.escape(tip)}">{html.escape(name)}</th>'
+        for name, _, tip in columns
+    )
     rows = []
     for label, attribute in COMPARED:
         for controller in (name for name in EVERY_CONTROLLER if name in current):
             values = [_worst(runs.get(controller), attribute) for _, runs, _ in columns]
             present = [v for v in values if v is not None]
             best = min(present) if len(present) > 1 else None  # lower is better, each row
-            cells = "".join(f'<td style="{CELL}{BEST if v is not None and v == best else ""}">'
-                            f"{_number(v)}</td>" for v in values)
-            rows.append(f'<tr><td style="padding:1px 6px">{html.escape(label)} '
-                        f'<span style="color:{COLORS[controller]}">{controller.upper()}</span>'
-                        f"</td>{cells}</tr>")
-    return ('<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
-            "<div>Compared with the overlays: worst joint, lowest per row highlighted; "
-            "hover a run for its settings."
-            '</div><table id="history-comparison" style="border-collapse:collapse;width:100%">'
-            f"<tr><th></th>{head}</tr>{''.join(rows)}</table></div>")
+            cells = "".join(
+                f'<td style="{CELL}{BEST if v is not None and v == best else ""}">{_number(v)}</td>'
+                for v in values
+            )
+            rows.append(
+                f'<tr><td style="padding:1px 6px">{html.escape(label)} '
+                f'<span style="color:{COLORS[controller]}">{controller.upper()}</span>'
+                f"</td>{cells}</tr>"
+            )
+    return (
+        '<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
+        "<div>Compared with the overlays: worst joint, lowest per row highlighted; "
+        "hover a run for its settings."
+        '</div><table id="history-comparison" style="border-collapse:collapse;width:100%">'
+        f"<tr><th></th>{head}</tr>{''.join(rows)}</table></div>"
+    )
 
 
 def diff_text(changes: Sequence[Change]) -> str:
@@ -102,16 +113,22 @@ def diff_html(old: HistoryEntry | None, new: HistoryEntry | None) -> str:
     if old is None or new is None:
         return '<div id="history-diff" style="font-size:0.8em">Choose two kept runs.</div>'
     changes = setting_diff(old.config, new.config)
-    caption = (f"{html.escape(old.name)} → {html.escape(new.name)}: "
-               f"{len(changes)} setting{'s' if len(changes) != 1 else ''} differ"
-               f"{'s' if len(changes) == 1 else ''}")
+    caption = (
+        f"{html.escape(old.name)} → {html.escape(new.name)}: "
+        f"{len(changes)} setting{'s' if len(changes) != 1 else ''} differ"
+        f"{'s' if len(changes) == 1 else ''}"
+    )
     rows = "".join(
         f'<tr><td style="padding:1px 6px" title="{html.escape(c.name)}">'
         f"{html.escape(c.label)}{_unit(BY_NAME[c.name])}</td>"
         f'<td style="{CELL}">{html.escape(c.old)}</td><td>→</td>'
-        f'<td style="{CELL}">{html.escape(c.new)}</td></tr>' for c in changes)
-    return (f'<div id="history-diff" style="font-size:0.8em"><div>{caption}</div>'
-            f'<table style="border-collapse:collapse">{rows}</table></div>')
+        f'<td style="{CELL}">{html.escape(c.new)}</td></tr>'
+        for c in changes
+    )
+    return (
+        f'<div id="history-diff" style="font-size:0.8em"><div>{caption}</div>'
+        f'<table style="border-collapse:collapse">{rows}</table></div>'
+    )
 
 
 def _unit(parameter: Parameter) -> str:
@@ -135,8 +152,15 @@ class HistoryPanel:
         history: the runs to keep (default: an empty `RunHistory()`).
     """
 
-    def __init__(self, gui, panel, *, redraw: Callable[[], None],
-                 notify: Callable[[str, str], None], history: RunHistory | None = None):
+    def __init__(
+        self,
+        gui,
+        panel,
+        *,
+        redraw: Callable[[], None],
+        notify: Callable[[str, str], None],
+        history: RunHistory | None = None,
+    ):
         self._redraw, self._notify = redraw, notify
         self._lock = threading.RLock()
         self._quiet = QuietWrites()  # our own writes of the lists and the box
@@ -153,23 +177,27 @@ class HistoryPanel:
                 f"whose settings were changed again within {self.history.transient_s:g} s, "
                 "a step of a slider drag, gives way to the next). Show any of them dashed "
                 "under the current run; the metrics get a column each, the downloads "
-                "carry them.")
+                "carry them."
+            )
             self._status = gui.add_html(self._status_html(""))
             self.run = gui.add_dropdown("Run", (NONE_SHOWN,))
             self.name = gui.add_text("Name", "", hint="Press Rename to apply.")
             self._rename = gui.add_button("Rename")
-            self.shown = gui.add_checkbox("Overlay on the plots", False,
-                                          hint="Drawn dashed, its name in the legend.")
+            self.shown = gui.add_checkbox(
+                "Overlay on the plots", False, hint="Drawn dashed, its name in the legend."
+            )
             self._hide = gui.add_button("Hide all overlays")
             self.other = gui.add_dropdown("Compare settings with", (NONE_SHOWN,))
             self._diff = gui.add_html(diff_html(None, None))
         self.run.on_update(self._quiet.unless_writing(lambda: self.choose(self.run.value)))
         self._rename.on_click(lambda _: self.rename(self.name.value))
-        self.shown.on_update(self._quiet.unless_writing(
-            lambda: self.show_run(self._chosen, self.shown.value)))
+        self.shown.on_update(
+            self._quiet.unless_writing(lambda: self.show_run(self._chosen, self.shown.value))
+        )
         self._hide.on_click(lambda _: self.hide_all())
-        self.other.on_update(self._quiet.unless_writing(
-            lambda: self.compare_with(self.other.value)))
+        self.other.on_update(
+            self._quiet.unless_writing(lambda: self.compare_with(self.other.value))
+        )
 
     # viser's callback threads, under the session's config lock.
     def on_change(self, config: SimulationConfig) -> None:
@@ -192,21 +220,30 @@ class HistoryPanel:
             if latest is None or self._compared in (None, latest.number):
                 self._compared = entry.number
             self._write_widgets()
-            text = (f"dropped {', '.join(f'run {e.number}' for e in dropped)} "
-                    "(history full)") if dropped else ""
+            text = (
+                (f"dropped {', '.join(f'run {e.number}' for e in dropped)} (history full)")
+                if dropped
+                else ""
+            )
             self._status.content = self._status_html(text)
             lost = [e for e in dropped if e.shown]
             others = [o for o in self.history.overlays(results) if o.config.case != config.case]
-            case_changed = previous is not None and next(
-                iter(previous.values())).config.case != config.case
+            case_changed = (
+                previous is not None and next(iter(previous.values())).config.case != config.case
+            )
         if lost:
-            self._notify("Overlay dropped", f"{', '.join(e.name for e in lost)}: the history "
-                         f"keeps {self.history.max_runs} runs and "
-                         f"{self.history.max_bytes >> 20} MiB; the oldest went.")
+            self._notify(
+                "Overlay dropped",
+                f"{', '.join(e.name for e in lost)}: the history "
+                f"keeps {self.history.max_runs} runs and "
+                f"{self.history.max_bytes >> 20} MiB; the oldest went.",
+            )
         if case_changed and others:
-            self._notify(f"Now {CASE_LABELS[config.case]} ({config.case})",
-                         "Overlays kept from the other case, labelled so: "
-                         f"{', '.join(o.label for o in others)}.")
+            self._notify(
+                f"Now {CASE_LABELS[config.case]} ({config.case})",
+                "Overlays kept from the other case, labelled so: "
+                f"{', '.join(o.label for o in others)}.",
+            )
 
     # Any thread (the charts and downloads read these under the session's display lock).
     def overlays(self, current: Runs | None) -> list[Overlay]:
@@ -221,8 +258,7 @@ class HistoryPanel:
                 return
             entry = self.history.current_entry(current)
             name = entry.name if entry is not None else "current run"
-            self._table.content = comparison_html(name, current,
-                                                  self.history.overlays(current))
+            self._table.content = comparison_html(name, current, self.history.overlays(current))
 
     # viser's callback threads (and tests): change under `_lock`, then redraw without it.
     def choose(self, name: str) -> None:
@@ -307,8 +343,10 @@ class HistoryPanel:
         if not entries:
             line = "no runs yet"
         else:
-            line = (f"{len(entries)} run{'s' if len(entries) != 1 else ''} kept, "
-                    f"{self.history.nbytes / 2**20:.0f} MiB, "
-                    f"{sum(e.shown for e in entries)} shown")
+            line = (
+                f"{len(entries)} run{'s' if len(entries) != 1 else ''} kept, "
+                f"{self.history.nbytes / 2**20:.0f} MiB, "
+                f"{sum(e.shown for e in entries)} shown"
+            )
         line = " · ".join(t for t in (line, text) if t)
         return f'<div id="history-status" style="font-size:0.8em">{html.escape(line)}</div>'

@@ -49,8 +49,12 @@ from sims.paper.claims import (
 CASE_NUMBERS = {case.name: case.number for case in CASES}
 OTHER_CASE = {a.name: b.name for a, b in zip(CASES, reversed(CASES), strict=True)}  # two cases
 # The plot (a key of app.views.plots.QUANTITIES) that shows each series a claim is about.
-PLOTS = {"tracking_error": "Error", "torque": "Torque", "sliding_variable": "Sliding s",
-         "adaptive_gain": "Gain Ψ̂"}
+PLOTS = {
+    "tracking_error": "Error",
+    "torque": "Torque",
+    "sliding_variable": "Sliding s",
+    "adaptive_gain": "Gain Ψ̂",
+}
 # The status line's addition when the tab runs another set than the paper's three.
 OWN_RUNS_NOTE = " (the claims are on the paper's three controllers, run here for them)"
 GROUPS = (*CASE_NUMBERS, "both")  # one folder per claim case, in this order
@@ -75,17 +79,23 @@ class ClaimView:
     def text(self) -> str:
         """E.g. "Case 2 · Torque · 0–0.5 s"."""
         plot = "log |e|" if self.quantity == "Error" and self.log_error else self.quantity
-        span = ("whole run" if self.time_range is None
-                else f"{self.time_range[0]:g}–{self.time_range[1]:g} s")
+        span = (
+            "whole run"
+            if self.time_range is None
+            else f"{self.time_range[0]:g}–{self.time_range[1]:g} s"
+        )
         return f"Case {CASE_NUMBERS[self.case]} · {plot} · {span}"
 
 
 def claim_view(claim: Claim, config: SimulationConfig) -> ClaimView:
     """The view that shows `claim` under `config` (a claim of both cases keeps its case)."""
     quantity = PLOTS[claim.series]
-    return ClaimView(claim.case if claim.case in OTHER_CASE else config.case, quantity,
-                     claim.log_scale if quantity == "Error" else None,
-                     span_range(claim.span, config))
+    return ClaimView(
+        claim.case if claim.case in OTHER_CASE else config.case,
+        quantity,
+        claim.log_scale if quantity == "Error" else None,
+        span_range(claim.span, config),
+    )
 
 
 def waiting_for(claim: Claim, have: Sequence[str]) -> str | None:
@@ -120,16 +130,18 @@ def card_html(state: ClaimState) -> str:
     """A claim's verdict, what the paper says, the numbers measured and the criterion."""
     claim, verdict = state.claim, state.verdict
     color = COLORS[verdict]
-    headline = (f"waiting for {state.waiting}" if state.outcome is None else verdict)
-    measured = ("–" if state.outcome is None else html.escape(state.outcome.measured))
-    return (f'<div id="paper-claim-{claim.id}" data-verdict="{verdict}" class="paper-text" '
-            f'style="font-size:0.78em;border-left:3px solid {color};padding:1px 0 1px 6px">'
-            f'<div><b style="color:{color}">{MARKS[verdict]} {html.escape(headline)}</b> · '
-            f"{html.escape(claim.source)}</div>"
-            f"<div><i>paper</i>: {html.escape(claim.text)}</div>"
-            f"<div><i>measured</i>: {measured}</div>"
-            f'<div style="color:#868e96"><i>test</i>: {html.escape(claim.criterion)}</div>'
-            "</div>")
+    headline = f"waiting for {state.waiting}" if state.outcome is None else verdict
+    measured = "–" if state.outcome is None else html.escape(state.outcome.measured)
+    return (
+        f'<div id="paper-claim-{claim.id}" data-verdict="{verdict}" class="paper-text" '
+        f'style="font-size:0.78em;border-left:3px solid {color};padding:1px 0 1px 6px">'
+        f'<div><b style="color:{color}">{MARKS[verdict]} {html.escape(headline)}</b> · '
+        f"{html.escape(claim.source)}</div>"
+        f"<div><i>paper</i>: {html.escape(claim.text)}</div>"
+        f"<div><i>measured</i>: {measured}</div>"
+        f'<div style="color:#868e96"><i>test</i>: {html.escape(claim.criterion)}</div>'
+        "</div>"
+    )
 
 
 def comparison_html(comparison_id: str, outcome: ComparisonOutcome | None) -> str:
@@ -141,22 +153,26 @@ def comparison_html(comparison_id: str, outcome: ComparisonOutcome | None) -> st
     headline = RIVALS_WAITING if outcome is None else verdict
     measured = "–" if outcome is None else html.escape(outcome.measured)
     criterion = "–" if comparison.claim is None else html.escape(comparison.claim.criterion)
-    return (f'<div id="paper-comparison-{comparison.id}" data-verdict="{html.escape(verdict)}" '
-            f'class="paper-text" style="font-size:0.78em;border-left:3px solid '
-            f'{COLORS[look]};padding:1px 0 1px 6px">'
-            f'<div><b style="color:{COLORS[look]}">{MARKS[look]} {html.escape(headline)}</b> · '
-            f"vs {html.escape(CONTROLLER_NAMES[comparison.rival])} · "
-            f"{html.escape(CASE_NAMES[comparison.case])} · <i>{comparison.paper_claim}</i></div>"
-            f"<div><i>measured</i>: {measured}</div>"
-            f'<div style="color:#868e96"><i>test</i>: {criterion}</div>'
-            "</div>")
+    return (
+        f'<div id="paper-comparison-{comparison.id}" data-verdict="{html.escape(verdict)}" '
+        f'class="paper-text" style="font-size:0.78em;border-left:3px solid '
+        f'{COLORS[look]};padding:1px 0 1px 6px">'
+        f'<div><b style="color:{COLORS[look]}">{MARKS[look]} {html.escape(headline)}</b> · '
+        f"vs {html.escape(CONTROLLER_NAMES[comparison.rival])} · "
+        f"{html.escape(CASE_NAMES[comparison.case])} · <i>{comparison.paper_claim}</i></div>"
+        f"<div><i>measured</i>: {measured}</div>"
+        f'<div style="color:#868e96"><i>test</i>: {criterion}</div>'
+        "</div>"
+    )
 
 
 def comparisons_status(outcomes: Sequence[ComparisonOutcome]) -> str:
     """E.g. "9 of 15 hold (1 not applicable)"."""
     applicable = [o for o in outcomes if o.holds is not None]
-    return (f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold "
-            f"({len(outcomes) - len(applicable)} not applicable)")
+    return (
+        f"{sum(bool(o.holds) for o in applicable)} of {len(applicable)} hold "
+        f"({len(outcomes) - len(applicable)} not applicable)"
+    )
 
 
 def status_text(states: Sequence[ClaimState], config: SimulationConfig) -> str:
@@ -166,9 +182,11 @@ def status_text(states: Sequence[ClaimState], config: SimulationConfig) -> str:
     reproduced = sum(s.outcome.reproduced for s in done)
     other = CASE_NUMBERS[OTHER_CASE[config.case]]
     state = "run" if len(done) == len(states) else "running"
-    return (f"{reproduced} of {len(done)} reproduced ({len(states) - len(done)} waiting) · "
-            f"Case {CASE_NUMBERS[config.case]} from this tab's run, Case {other} {state} in "
-            "the background")
+    return (
+        f"{reproduced} of {len(done)} reproduced ({len(states) - len(done)} waiting) · "
+        f"Case {CASE_NUMBERS[config.case]} from this tab's run, Case {other} {state} in "
+        "the background"
+    )
 
 
 class PaperPanel(BackgroundPanel):
@@ -190,11 +208,13 @@ class PaperPanel(BackgroundPanel):
                 '<div class="paper-text" style="font-size:0.875em"><b>The paper\'s claims</b> '
                 "(Sec. IV-V), each checked on this tab's runs at the current settings; the "
                 "other case runs in the background. <i>Show</i> sets up the <b>Plots</b> tab "
-                "to show the claim (its case, plot and time span).</div>")
+                "to show the claim (its case, plot and time span).</div>"
+            )
             self._status = gui.add_html(self._status_html("waiting for the first run"))
             self._shown = gui.add_html(self._shown_html(None))
-            self._whole = gui.add_button("Show the whole run",
-                                         hint="The Plots tab's full time range.")
+            self._whole = gui.add_button(
+                "Show the whole run", hint="The Plots tab's full time range."
+            )
             self._whole.on_click(lambda _: self.show_whole_run())
             config = context.current_config()
             for group in GROUPS:
@@ -211,21 +231,27 @@ class PaperPanel(BackgroundPanel):
                 gui.add_html(
                     '<div class="paper-text" style="font-size:0.78em">The paper\'s '
                     "comparisons applied to the proposed law against each rival, on the "
-                    "rivals' runs of both cases: not claims of the paper.</div>")
+                    "rivals' runs of both cases: not claims of the paper.</div>"
+                )
                 self._comparisons_status = gui.add_html(
-                    self._comparisons_status_html(RIVALS_WAITING))
+                    self._comparisons_status_html(RIVALS_WAITING)
+                )
                 for comparison in COMPARISONS:
                     self._comparisons[comparison.id] = gui.add_html(
-                        comparison_html(comparison.id, None))
+                        comparison_html(comparison.id, None)
+                    )
 
     # The session's worker thread.
     def on_result(self, outcome: RunOutcome) -> None:
         """A nominal result is shown: evaluate its claims and run the other case."""
         with self._lock:
             previous, self._nominal = self._nominal, outcome
-            kept = (previous is not None and previous.config == outcome.config
-                    and tuple(previous.results) == tuple(outcome.results)  # its note holds
-                    and (self._complete == outcome.config or self._runner.busy))
+            kept = (
+                previous is not None
+                and previous.config == outcome.config
+                and tuple(previous.results) == tuple(outcome.results)  # its note holds
+                and (self._complete == outcome.config or self._runner.busy)
+            )
             if not kept:
                 self._complete = None
         if not kept:
@@ -237,7 +263,8 @@ class PaperPanel(BackgroundPanel):
         config = self._current_config()
         view = claim_view(CLAIMS_BY_ID[claim_id], config)
         if view.case != config.case and not self._apply_config(
-                config.with_values({"case": view.case})):
+            config.with_values({"case": view.case})
+        ):
             return
         changes = {"quantity": view.quantity, "time_range": view.time_range}
         if view.log_error is not None:
@@ -270,8 +297,9 @@ class PaperPanel(BackgroundPanel):
         if not self._publish(config, results, stale, note):
             return
         # The rivals' runs of both cases, in one batch.
-        rival_runs = self._runs([config.with_values({"case": case}) for case in results],
-                                RIVALS, own, stale)
+        rival_runs = self._runs(
+            [config.with_values({"case": case}) for case in results], RIVALS, own, stale
+        )
         if rival_runs is None:
             return
         for case, runs in rival_runs.items():
@@ -281,9 +309,13 @@ class PaperPanel(BackgroundPanel):
                 if self._nominal is outcome:
                     self._complete = config
 
-    def _runs(self, configs: Sequence[SimulationConfig], names: Sequence[str],
-              have: dict[str, dict[str, SimulationResult]], stale: Callable[[], bool]
-              ) -> dict[str, dict[str, SimulationResult]] | None:
+    def _runs(
+        self,
+        configs: Sequence[SimulationConfig],
+        names: Sequence[str],
+        have: dict[str, dict[str, SimulationResult]],
+        stale: Callable[[], bool],
+    ) -> dict[str, dict[str, SimulationResult]] | None:
         """The runs of the controllers `names` under each of `configs`, as case ->
         controller -> result: those in `have` (the same shape), the cached ones, the others
         run here in one batch; None if stopped."""
@@ -295,12 +327,14 @@ class PaperPanel(BackgroundPanel):
             for name in names:
                 run_config = config.with_values({"controller": name})
                 case_runs[name] = had.get(name) or (
-                    self._cache.get(run_config) if self._cache is not None else None)
+                    self._cache.get(run_config) if self._cache is not None else None
+                )
                 if case_runs[name] is None:
                     missing.append(run_config)
         if missing:
-            for result in run_batch(self._pool, self._turns, missing, stopped=stale,
-                                    in_flight=self._turns.slots):
+            for result in run_batch(
+                self._pool, self._turns, missing, stopped=stale, in_flight=self._turns.slots
+            ):
                 if result is None:
                     return None
                 runs[result.config.case][result.config.controller] = result
@@ -308,8 +342,13 @@ class PaperPanel(BackgroundPanel):
                     self._cache.put(result)
         return None if stale() else runs
 
-    def _publish(self, config: SimulationConfig, results: dict[str, dict[str, SimulationResult]],
-                 stale: Callable[[], bool], note: str = "") -> bool:
+    def _publish(
+        self,
+        config: SimulationConfig,
+        results: dict[str, dict[str, SimulationResult]],
+        stale: Callable[[], bool],
+        note: str = "",
+    ) -> bool:
         """Show the claims' states for `results`; False (nothing shown) if stale."""
         states = claim_states(results)
         if stale():
@@ -324,8 +363,9 @@ class PaperPanel(BackgroundPanel):
         self._status.content = self._status_html(status_text(states, config) + note)
         return True
 
-    def _publish_comparisons(self, outcomes: Sequence[ComparisonOutcome] | None,
-                             stale: Callable[[], bool]) -> bool:
+    def _publish_comparisons(
+        self, outcomes: Sequence[ComparisonOutcome] | None, stale: Callable[[], bool]
+    ) -> bool:
         """Show the comparisons' verdicts (None: waiting for the rivals' runs); False
         (nothing shown) if stale."""
         by_id = {} if outcomes is None else {o.comparison.id: o for o in outcomes}
@@ -356,5 +396,6 @@ class PaperPanel(BackgroundPanel):
 
     @staticmethod
     def _shown_html(view: ClaimView | None) -> str:
-        return line_html("paper-shown", "" if view is None else f"Plots tab set to {view.text()}",
-                         "paper-text")
+        return line_html(
+            "paper-shown", "" if view is None else f"Plots tab set to {view.text()}", "paper-text"
+        )

@@ -70,9 +70,11 @@ from sims.study.sweep_table import PERCENTILE, SUMMARY_METRICS, summary_table
 
 MIN_PLANTS, MAX_PLANTS, DEFAULT_PLANTS = 10, 500, 50
 # The spread's sliders: (parameter, label, factor from the parameter to the slider, step).
-SPREAD_SLIDERS = (("mismatch.mass_error", "Link masses ± (%)", 100.0, 1.0),
-                  ("mismatch.inertia_error", "Link inertias ± (%)", 100.0, 1.0),
-                  ("mismatch.payload", "Payload up to (kg)", 1.0, 0.1))
+SPREAD_SLIDERS = (
+    ("mismatch.mass_error", "Link masses ± (%)", 100.0, 1.0),
+    ("mismatch.inertia_error", "Link inertias ± (%)", 100.0, 1.0),
+    ("mismatch.payload", "Payload up to (kg)", 1.0, 0.1),
+)
 BAND_LOW, BAND_HIGH = 0.05, 0.95  # the shaded band: these quantiles over the plants
 REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
@@ -86,8 +88,10 @@ def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:
     extremes = run.extremes
     if extremes is None:
         raise ValueError("the plant's run has no bucket extremes (run it with bucket_edges)")
-    return {"Error": extremes.error.astype(np.float32),
-            "Torque": extremes.torque.astype(np.float32)}
+    return {
+        "Error": extremes.error.astype(np.float32),
+        "Torque": extremes.torque.astype(np.float32),
+    }
 
 
 def plant_row(config: SimulationConfig, run: BatchRun) -> dict:
@@ -143,10 +147,18 @@ def band_of(extremes: list[np.ndarray] | np.ndarray, magnitude: bool) -> Band:
     # stays NaN, as on the charts: nanmax's result without its copies and warnings.
     if magnitude:
         peak = np.fmax(np.abs(low), np.abs(high))
-        return Band(nan_quantile(peak, BAND_LOW), nan_quantile(peak, BAND_HIGH),
-                    np.fmax.reduce(peak, axis=0), None)
-    return Band(nan_quantile(low, BAND_LOW), nan_quantile(high, BAND_HIGH),
-                np.fmax.reduce(high, axis=0), np.fmin.reduce(low, axis=0))
+        return Band(
+            nan_quantile(peak, BAND_LOW),
+            nan_quantile(peak, BAND_HIGH),
+            np.fmax.reduce(peak, axis=0),
+            None,
+        )
+    return Band(
+        nan_quantile(low, BAND_LOW),
+        nan_quantile(high, BAND_HIGH),
+        np.fmax.reduce(high, axis=0),
+        np.fmin.reduce(low, axis=0),
+    )
 
 
 class BandCache:
@@ -157,8 +169,9 @@ class BandCache:
     def __init__(self) -> None:
         self._bands: dict[str, tuple[int, dict[tuple[str, str], Band]]] = {}
 
-    def of(self, extremes: dict[str, list[dict[str, np.ndarray]]],
-           stale: Callable[[], bool]) -> dict[tuple[str, str], Band] | None:
+    def of(
+        self, extremes: dict[str, list[dict[str, np.ndarray]]], stale: Callable[[], bool]
+    ) -> dict[tuple[str, str], Band] | None:
         """Every band of the controllers with plants; None if `stale()` turned True."""
         out: dict[tuple[str, str], Band] = {}
         for name, per_plant in extremes.items():
@@ -169,9 +182,11 @@ class BandCache:
                 if stale():
                     return None
                 error = np.stack([p["Error"] for p in per_plant]).astype(float)
-                cached = {(name, "Error"): band_of(error, False),
-                          (name, "Error log"): band_of(error, True),
-                          (name, "Torque"): band_of([p["Torque"] for p in per_plant], False)}
+                cached = {
+                    (name, "Error"): band_of(error, False),
+                    (name, "Error log"): band_of(error, True),
+                    (name, "Torque"): band_of([p["Torque"] for p in per_plant], False),
+                }
                 self._bands[name] = (len(per_plant), cached)
             out.update(cached)
         return out
@@ -194,9 +209,13 @@ def view_key(view: View) -> str | None:
     return "Error log" if view.quantity == "Error" and view.log_error else view.quantity
 
 
-def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set: BandSet | None,
-               view: View, joint: int) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...],
-                                                tuple[dict, ...] | None]:
+def with_bands(
+    data: tuple[np.ndarray, ...],
+    series: tuple[dict, ...],
+    band_set: BandSet | None,
+    view: View,
+    joint: int,
+) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...], tuple[dict, ...] | None]:
     """A chart's data and series with the bands of the visible controllers appended.
 
     Returns:
@@ -212,20 +231,30 @@ def with_bands(data: tuple[np.ndarray, ...], series: tuple[dict, ...], band_set:
         if band is None or name not in view.visible:
             continue
         color, label = COLORS[name], name.upper()
-        lines = [(band.high, f"{label} p{100 * BAND_HIGH:g}", {"width": 0.6, "alpha": 0.5}),
-                 (band.low, f"{label} p{100 * BAND_LOW:g}", {"width": 0.6, "alpha": 0.5}),
-                 (band.worst_high, f"{label} worst", {"width": 0.8, "dash": [2, 3]})]
+        lines = [
+            (band.high, f"{label} p{100 * BAND_HIGH:g}", {"width": 0.6, "alpha": 0.5}),
+            (band.low, f"{label} p{100 * BAND_LOW:g}", {"width": 0.6, "alpha": 0.5}),
+            (band.worst_high, f"{label} worst", {"width": 0.8, "dash": [2, 3]}),
+        ]
         if band.worst_low is not None:
             lines.append((band.worst_low, f"{label} worst", {"width": 0.8, "dash": [2, 3]}))
         fills.append({"series": (len(series), len(series) + 1), "fill": color + "2e"})
         for i, (values, text, style) in enumerate(lines):
             column = np.repeat(values[joint], 2)  # both points of each bucket
             data.append(log_magnitude(column) if log else column)
-            line = {"label": text, "stroke": color, "spanGaps": True,
-                    "points": {"show": False}, **style}
+            line = {
+                "label": text,
+                "stroke": color,
+                "spanGaps": True,
+                "points": {"show": False},
+                **style,
+            }
             # One legend entry per band: its first line names them all.
-            series.append({**line, "label": f"{label} p{100 * BAND_LOW:g}-p{100 * BAND_HIGH:g}"}
-                          if i == 0 else unlisted(line))
+            series.append(
+                {**line, "label": f"{label} p{100 * BAND_LOW:g}-p{100 * BAND_HIGH:g}"}
+                if i == 0
+                else unlisted(line)
+            )
     return tuple(data), tuple(series), tuple(fills) or None
 
 
@@ -241,11 +270,17 @@ class BandedCharts(JointCharts):
 
     def __init__(self, gui, **options):
         super().__init__(gui, **options)
-        self.bands_of: Callable[[dict[str, SimulationResult]], BandSet | None] = (
-            lambda results: None)
+        self.bands_of: Callable[[dict[str, SimulationResult]], BandSet | None] = lambda results: (
+            None
+        )
 
-    def show(self, results: dict[str, SimulationResult], overlays: Sequence[Overlay],
-             view: View, cursor_time: float | None) -> None:
+    def show(
+        self,
+        results: dict[str, SimulationResult],
+        overlays: Sequence[Overlay],
+        view: View,
+        cursor_time: float | None,
+    ) -> None:
         self._view, self._cursor_time = view, cursor_time
         band_set = self.bands_of(results)
         duration = max(r.config.duration for r in results.values())
@@ -263,23 +298,37 @@ class BandedCharts(JointCharts):
 def summary_html(table: pd.DataFrame, plants: int, total: int) -> str:
     """Median / p95 / worst of each summary metric per controller, and the diverged share."""
     labels = ("median", f"p{PERCENTILE}", "worst")
-    head = "".join(f'<th colspan="3" style="color:{COLORS[row.controller]}">'
-                   f"{CONTROLLER_NAMES[row.controller]}</th>" for row in table.itertuples())
-    sub = "".join(f'<th style="text-align:right;padding:0 4px">{label}</th>'
-                  for _ in table.itertuples() for label in labels)
+    head = "".join(
+        f'<th colspan="3" style="color:{COLORS[row.controller]}">'
+        f"{CONTROLLER_NAMES[row.controller]}</th>"
+        for row in table.itertuples()
+    )
+    sub = "".join(
+        f'<th style="text-align:right;padding:0 4px">{label}</th>'
+        for _ in table.itertuples()
+        for label in labels
+    )
     rows = []
     for name in SUMMARY_METRICS:
-        cells = "".join(f'<td style="text-align:right;padding:0 4px">'
-                        f"{_number(getattr(row, f'{name}_{label}'))}</td>"
-                        for row in table.itertuples() for label in labels)
+        cells = "".join(
+            f'<td style="text-align:right;padding:0 4px">'
+            f"{_number(getattr(row, f'{name}_{label}'))}</td>"
+            for row in table.itertuples()
+            for label in labels
+        )
         rows.append(f"<tr><td>{html.escape(METRIC_LABELS[name])}</td>{cells}</tr>")
-    diverged = "".join(f'<td colspan="3" style="text-align:center">{100 * row.diverged_share:.0f} %'
-                       f" of {row.runs}</td>" for row in table.itertuples())
+    diverged = "".join(
+        f'<td colspan="3" style="text-align:center">{100 * row.diverged_share:.0f} %'
+        f" of {row.runs}</td>"
+        for row in table.itertuples()
+    )
     rows.append(f"<tr><td>diverged</td>{diverged}</tr>")
-    return ('<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
-            f"<div>Monte Carlo: {plants} of {total} plant runs; worst joint per run.</div>"
-            '<table id="robustness-table" style="border-collapse:collapse;width:100%">'
-            f"<tr><th></th>{head}</tr><tr><th></th>{sub}</tr>{''.join(rows)}</table></div>")
+    return (
+        '<div style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
+        f"<div>Monte Carlo: {plants} of {total} plant runs; worst joint per run.</div>"
+        '<table id="robustness-table" style="border-collapse:collapse;width:100%">'
+        f"<tr><th></th>{head}</tr><tr><th></th>{sub}</tr>{''.join(rows)}</table></div>"
+    )
 
 
 def _number(value: float) -> str:
@@ -312,16 +361,24 @@ class RobustnessPanel(BackgroundPanel):
                 "worst plant; summary under the metrics. Each plant draws its link masses, "
                 "inertias and payload from the spread below (by default that of "
                 "`python -m sims figures`), its disturbance scale from 0 to twice the "
-                "current one, and fresh sensor noise at the current level.")
-            self.enabled = gui.add_checkbox("Monte Carlo", False,
-                                            hint="Runs below every tab's interactive reruns.")
+                "current one, and fresh sensor noise at the current level."
+            )
+            self.enabled = gui.add_checkbox(
+                "Monte Carlo", False, hint="Runs below every tab's interactive reruns."
+            )
             self.plants = gui.add_slider("Plants N", MIN_PLANTS, MAX_PLANTS, 10, DEFAULT_PLANTS)
             self.spread = {
-                name: gui.add_slider(label, 0.0, parameter(name).high * factor, step,
-                                     PLANT_SPREAD[name] * factor,
-                                     hint=f"{parameter(name).label}: each plant draws "
-                                          "within this. Not the nominal run's plant.")
-                for name, label, factor, step in SPREAD_SLIDERS}
+                name: gui.add_slider(
+                    label,
+                    0.0,
+                    parameter(name).high * factor,
+                    step,
+                    PLANT_SPREAD[name] * factor,
+                    hint=f"{parameter(name).label}: each plant draws "
+                    "within this. Not the nominal run's plant.",
+                )
+                for name, label, factor, step in SPREAD_SLIDERS
+            }
             self._spread_text = gui.add_html("")
             self._status = gui.add_html(self._status_html("off"))
         self._settings = (False, DEFAULT_PLANTS, self._spread_values())
@@ -345,24 +402,29 @@ class RobustnessPanel(BackgroundPanel):
         return config.with_values(self._spread_values())
 
     def _spread_values(self) -> dict[str, float]:
-        return {name: float(self.spread[name].value) / factor
-                for name, _, factor, _ in SPREAD_SLIDERS}
+        return {
+            name: float(self.spread[name].value) / factor for name, _, factor, _ in SPREAD_SLIDERS
+        }
 
     def _show_spread(self, config: SimulationConfig) -> None:
         self._spread_text.content = (
             '<div id="robustness-spread" style="font-size:0.8em">Drawn: '
-            f"{html.escape(spread_text(self.plant_base(config)))}</div>")
+            f"{html.escape(spread_text(self.plant_base(config)))}</div>"
+        )
 
     def on_result(self, outcome: RunOutcome) -> None:
         """A nominal result is shown: start its Monte Carlo (if the box is ticked)."""
         self._show_spread(outcome.config)
         with self._lock:
             previous, self._nominal = self._nominal, outcome
-            kept = (previous is not None and previous.config == outcome.config
-                    and tuple(previous.results) == tuple(outcome.results)  # the same set
-                    and self._settings == (self.enabled.value, int(self.plants.value),
-                                           self._spread_values())
-                    and (self._published is not None or self._runner.busy))
+            kept = (
+                previous is not None
+                and previous.config == outcome.config
+                and tuple(previous.results) == tuple(outcome.results)  # the same set
+                and self._settings
+                == (self.enabled.value, int(self.plants.value), self._spread_values())
+                and (self._published is not None or self._runner.busy)
+            )
         if not kept:
             self._restart()
         elif self._published is not None:
@@ -380,24 +442,29 @@ class RobustnessPanel(BackgroundPanel):
             self._runner.start(lambda stopped: self._run(outcome, n, spread, stopped))
         else:
             self._runner.cancel()
-            self._status.content = self._status_html("off" if not enabled else
-                                                     "waiting for the run")
+            self._status.content = self._status_html(
+                "off" if not enabled else "waiting for the run"
+            )
             self._table.content = ""
         if had_bands:
             self._redraw()
 
     # The runner's thread.
-    def _run(self, outcome: RunOutcome, n: int, spread: dict[str, float],
-             stopped: Callable[[], bool]) -> None:
+    def _run(
+        self, outcome: RunOutcome, n: int, spread: dict[str, float], stopped: Callable[[], bool]
+    ) -> None:
         config, chosen = outcome.config, tuple(outcome.results)  # the tab's set
         edges = nominal_edges(outcome.results)
         base = config.with_values(spread)
-        plants = {name: monte_carlo_plants(base.with_values({"controller": name}), n,
-                                           MONTE_CARLO_SEED) for name in chosen}
+        plants = {
+            name: monte_carlo_plants(base.with_values({"controller": name}), n, MONTE_CARLO_SEED)
+            for name in chosen
+        }
         size = block_size(n)
         # Every controller's first block, then the second...: the bands of all fill in.
-        blocks = [plants[name][start : start + size] for start in range(0, n, size)
-                  for name in chosen]
+        blocks = [
+            plants[name][start : start + size] for start in range(0, n, size) for name in chosen
+        ]
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in chosen}
         rows: list[dict] = []
         bands = BandCache()
@@ -413,15 +480,30 @@ class RobustnessPanel(BackgroundPanel):
                 self._publish(outcome, extremes, bands, rows, n, stale, kernels_text(blocks))
                 next_draw = time.monotonic() + REDRAW_S
 
-        self._status.content = self._status_html(f"0 of {n} plants per controller"
-                                                 + kernels_text(blocks))
-        run_blocks(self._pool, self._turns, blocks, stopped=stale, bucket_edges=edges,
-                   on_block=finished, in_flight=self._turns.slots)
+        self._status.content = self._status_html(
+            f"0 of {n} plants per controller" + kernels_text(blocks)
+        )
+        run_blocks(
+            self._pool,
+            self._turns,
+            blocks,
+            stopped=stale,
+            bucket_edges=edges,
+            on_block=finished,
+            in_flight=self._turns.slots,
+        )
         self._publish(outcome, extremes, bands, rows, n, stale)
 
-    def _publish(self, outcome: RunOutcome, extremes: dict[str, list[dict[str, np.ndarray]]],
-                 cache: BandCache, rows: list[dict], n: int, stale: Callable[[], bool],
-                 waiting: str = "") -> None:
+    def _publish(
+        self,
+        outcome: RunOutcome,
+        extremes: dict[str, list[dict[str, np.ndarray]]],
+        cache: BandCache,
+        rows: list[dict],
+        n: int,
+        stale: Callable[[], bool],
+        waiting: str = "",
+    ) -> None:
         """Show the bands and the table of the plants finished so far; `waiting` (while
         some run) says what their blocks still wait for (`kernels_text`)."""
         if not rows or stale():
@@ -438,7 +520,8 @@ class RobustnessPanel(BackgroundPanel):
         done = min(plants.values())
         state = "done" if done == n else "running"
         self._status.content = self._status_html(
-            f"{state}: {done} of {n} plants per controller" + (waiting if done < n else ""))
+            f"{state}: {done} of {n} plants per controller" + (waiting if done < n else "")
+        )
         self._table.content = summary_html(table, len(rows), n * len(outcome.results))
         self._redraw()
 
@@ -451,16 +534,21 @@ def kernels_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:
     """What the blocks wait for while a law's batch kernel is not loaded in this process:
     its compile (20-45 s, on the first Monte Carlo of a built-in law after an install, and
     of a user law or a new set of them), else its load from numba's disk cache (~0.7 s)."""
-    waiting = {block[0].controller: block[0] for block in blocks
-               if not batch_runner.kernel_loaded(block[0])}
+    waiting = {
+        block[0].controller: block[0]
+        for block in blocks
+        if not batch_runner.kernel_loaded(block[0])
+    }
     cached = {name: batch_runner.kernel_cached(config) for name, config in waiting.items()}
     compiling = [CONTROLLER_NAMES[name] for name in waiting if not cached[name]]
     loading = [CONTROLLER_NAMES[name] for name in waiting if cached[name]]
     text = ""
     if compiling:
         each = " each" if len(compiling) > 1 else ""
-        text += (f" · compiling the batch kernel of {', '.join(compiling)} (once per install "
-                 f"or law, 20-45 s{each})")
+        text += (
+            f" · compiling the batch kernel of {', '.join(compiling)} (once per install "
+            f"or law, 20-45 s{each})"
+        )
     if loading:
         text += f" · loading the batch kernel of {', '.join(loading)}"
     return text

@@ -64,7 +64,9 @@ from sims.study.tune import (
 # Every choice of two or three of `sims tune`'s objectives; the first two span the chart.
 OBJECTIVE_CHOICES = {
     " + ".join(OBJECTIVE_LABELS[name][0] for name in chosen): chosen
-    for size in (2, 3) for chosen in itertools.combinations(OBJECTIVES, size)}
+    for size in (2, 3)
+    for chosen in itertools.combinations(OBJECTIVES, size)
+}
 DEFAULT_OBJECTIVES = ("max_abs_error", "chattering")
 DEFAULT_TORQUE_BOUND = "rating"  # sims tune's --max-torque default: each joint's rated torque
 PAPER_PRESETS = PRESET_PAIRS[0]
@@ -90,8 +92,10 @@ class Point:
 
     @property
     def label(self) -> str:
-        scores = ", ".join(f"{OBJECTIVE_LABELS[name][0]} {value:.3g} {OBJECTIVE_LABELS[name][1]}"
-                           for name, value in zip(self.objectives, self.values))
+        scores = ", ".join(
+            f"{OBJECTIVE_LABELS[name][0]} {value:.3g} {OBJECTIVE_LABELS[name][1]}"
+            for name, value in zip(self.objectives, self.values)
+        )
         return f"{self.controller.upper()} trial {self.number}: {scores}"
 
 
@@ -114,9 +118,12 @@ def tune_choices(controllers: tuple[str, ...]) -> tuple[str, ...]:
     return (ALL, *(CONTROLLER_NAMES[name] for name in controllers))
 
 
-def scatter_data(fronts: dict[str, list[Point]], current: dict[str, Point],
-                 paper: dict[str, Point],
-                 controllers: tuple[str, ...] = CONTROLLERS) -> tuple[np.ndarray, ...]:
+def scatter_data(
+    fronts: dict[str, list[Point]],
+    current: dict[str, Point],
+    paper: dict[str, Point],
+    controllers: tuple[str, ...] = CONTROLLERS,
+) -> tuple[np.ndarray, ...]:
     """Aligned uPlot data: log10 of the first objective as x; log10 of the second for the
     front of each of `controllers`, then the current gains, then the paper's (NaN where a
     series has no point)."""
@@ -149,24 +156,51 @@ def scatter_scales(data: tuple[np.ndarray, ...]) -> dict:
     return {"x": {"time": False, "range": ranges[0]}, "y": {"range": ranges[1]}}
 
 
-def scatter_series(objectives: tuple[str, ...] = DEFAULT_OBJECTIVES,
-                   controllers: tuple[str, ...] = CONTROLLERS) -> tuple[dict, ...]:
+def scatter_series(
+    objectives: tuple[str, ...] = DEFAULT_OBJECTIVES, controllers: tuple[str, ...] = CONTROLLERS
+) -> tuple[dict, ...]:
     """The chart's series: x, a front per controller of `controllers` in its colour, then
     the two rings (as `scatter_data` orders them)."""
     ring = {"stroke": "rgba(0,0,0,0)", "spanGaps": False}
-    paper_label = ("paper's gains" if set(controllers) <= set(CONTROLLERS)
-                   else "paper's gains (a rival's: its defaults)")
+    paper_label = (
+        "paper's gains"
+        if set(controllers) <= set(CONTROLLERS)
+        else "paper's gains (a rival's: its defaults)"
+    )
     return (
         {"label": f"log₁₀ {OBJECTIVE_LABELS[objectives[0]][0]}"},
-        *({"label": f"{name.upper()} front", "stroke": COLORS[name], "width": 1,
-           "spanGaps": True, "points": {"show": True, "size": 7, "fill": COLORS[name]}}
-          for name in controllers),
-        {"label": "current gains", **ring,
-         "points": {"show": True, "size": 12, "width": 2, "stroke": CURRENT_COLOR,
-                    "fill": "#fff0"}},
-        {"label": paper_label, **ring,
-         "points": {"show": True, "size": 16, "width": 2, "stroke": PAPER_COLOR,
-                    "fill": "#fff0"}},
+        *(
+            {
+                "label": f"{name.upper()} front",
+                "stroke": COLORS[name],
+                "width": 1,
+                "spanGaps": True,
+                "points": {"show": True, "size": 7, "fill": COLORS[name]},
+            }
+            for name in controllers
+        ),
+        {
+            "label": "current gains",
+            **ring,
+            "points": {
+                "show": True,
+                "size": 12,
+                "width": 2,
+                "stroke": CURRENT_COLOR,
+                "fill": "#fff0",
+            },
+        },
+        {
+            "label": paper_label,
+            **ring,
+            "points": {
+                "show": True,
+                "size": 16,
+                "width": 2,
+                "stroke": PAPER_COLOR,
+                "fill": "#fff0",
+            },
+        },
     )
 
 
@@ -178,12 +212,19 @@ def scatter_title(objectives: tuple[str, ...]) -> str:
 
 def scatter_axes(objectives: tuple[str, ...]) -> tuple[dict, dict]:
     (x, x_unit), (y, y_unit) = (OBJECTIVE_LABELS[name] for name in objectives[:2])
-    return ({"label": f"log₁₀ {x} ({x_unit}), worst joint", "size": 36},
-            {"label": f"log₁₀ {y} ({y_unit})", "size": 48})
+    return (
+        {"label": f"log₁₀ {x} ({x_unit}), worst joint", "size": 36},
+        {"label": f"log₁₀ {y} ({y_unit})", "size": 48},
+    )
 
 
-def _point(controller: str, params: dict[str, Any], values: tuple[float, ...],
-           number: int, objectives: tuple[str, ...]) -> Point | None:
+def _point(
+    controller: str,
+    params: dict[str, Any],
+    values: tuple[float, ...],
+    number: int,
+    objectives: tuple[str, ...],
+) -> Point | None:
     if not all(math.isfinite(v) and v > 0 for v in values):
         return None  # infeasible, or nothing to draw on log axes
     return Point(controller, params, tuple(values), number, objectives)
@@ -210,36 +251,58 @@ class TuningPanel(BackgroundPanel):
             gui.add_markdown(
                 "**Gain tuning** (NSGA-II, as `python -m sims tune`) for the current case and "
                 "settings: the Pareto front of the objectives, live. Pick a point to load "
-                "its gains.")
+                "its gains."
+            )
             self.controller = gui.add_dropdown(
-                "Tune", tune_choices(self._shown), initial_value=ALL,
-                hint="One of the controllers the tab shows (the Controllers folder), or all.")
+                "Tune",
+                tune_choices(self._shown),
+                initial_value=ALL,
+                hint="One of the controllers the tab shows (the Controllers folder), or all.",
+            )
             self.objectives = gui.add_dropdown(
-                "Objectives", tuple(OBJECTIVE_CHOICES),
-                initial_value=next(label for label, chosen in OBJECTIVE_CHOICES.items()
-                                   if chosen == DEFAULT_OBJECTIVES),
+                "Objectives",
+                tuple(OBJECTIVE_CHOICES),
+                initial_value=next(
+                    label
+                    for label, chosen in OBJECTIVE_CHOICES.items()
+                    if chosen == DEFAULT_OBJECTIVES
+                ),
                 hint="Minimised together; the chart shows the first two. Peak |τ| is over "
-                     "the first 0.5 s, worst joint.")
+                "the first 0.5 s, worst joint.",
+            )
             self.max_torque = gui.add_text(
-                "Max peak |τ| (N m)", DEFAULT_TORQUE_BOUND,
+                "Max peak |τ| (N m)",
+                DEFAULT_TORQUE_BOUND,
                 hint="Constraint (sims tune --max-torque): peak |τ| over the whole run. rating: "
-                     "each joint within its rated torque (97.6 / 186.4 / 89.4 N m); a number: "
-                     "every joint at most this; none: no bound.")
+                "each joint within its rated torque (97.6 / 186.4 / 89.4 N m); a number: "
+                "every joint at most this; none: no bound.",
+            )
             self.trials = gui.add_slider("Trials each", MIN_TRIALS, MAX_TRIALS, 4, DEFAULT_TRIALS)
-            self.limit = gui.add_slider("Time limit (s)", MIN_LIMIT_S, MAX_LIMIT_S, 5,
-                                        DEFAULT_LIMIT_S, hint="For the whole job.")
+            self.limit = gui.add_slider(
+                "Time limit (s)",
+                MIN_LIMIT_S,
+                MAX_LIMIT_S,
+                5,
+                DEFAULT_LIMIT_S,
+                hint="For the whole job.",
+            )
             start = gui.add_button("Start tuning", hint="Cancels a job already running.")
             start.on_click(lambda _: self.start())
             stop = gui.add_button("Stop")
             stop.on_click(lambda _: self.stop())
             self._status = gui.add_html(self._status_html("no job yet"))
             self.chart = gui.add_uplot(
-                data=scatter_data({}, {}, {}), series=scatter_series(),
+                data=scatter_data({}, {}, {}),
+                series=scatter_series(),
                 title=scatter_title(DEFAULT_OBJECTIVES),
                 scales=scatter_scales(scatter_data({}, {}, {})),
-                axes=scatter_axes(DEFAULT_OBJECTIVES), height=320, padding=(10, 24, 0, 0))
-            self.choice = gui.add_dropdown("Load front point", (NO_CHOICE,),
-                                           hint="Loads the point's gains; the tab reruns.")
+                axes=scatter_axes(DEFAULT_OBJECTIVES),
+                height=320,
+                padding=(10, 24, 0, 0),
+            )
+            self.choice = gui.add_dropdown(
+                "Load front point", (NO_CHOICE,), hint="Loads the point's gains; the tab reruns."
+            )
             self.choice.on_update(self._quiet.unless_writing(self._choose))
 
     # Any thread.
@@ -274,7 +337,8 @@ class TuningPanel(BackgroundPanel):
         if gone and self._runner.busy:
             self._runner.cancel()
             self._status.content = self._status_html(
-                f"stopped: {', '.join(CONTROLLER_NAMES[n] for n in gone)} no longer chosen")
+                f"stopped: {', '.join(CONTROLLER_NAMES[n] for n in gone)} no longer chosen"
+            )
         self._draw()
 
     def fronts(self) -> dict[str, list[Point]]:
@@ -285,8 +349,9 @@ class TuningPanel(BackgroundPanel):
         """Start a job for the current settings with the budget in the widgets."""
         config = self._current_config()
         chosen, shown = self.controller.value, self.controllers
-        controllers = shown if chosen == ALL else tuple(
-            n for n in shown if CONTROLLER_NAMES[n] == chosen)
+        controllers = (
+            shown if chosen == ALL else tuple(n for n in shown if CONTROLLER_NAMES[n] == chosen)
+        )
         if not controllers:  # a choice the set has just left
             self._status.content = self._status_html(f"cannot start: {chosen} is not chosen")
             return
@@ -294,22 +359,31 @@ class TuningPanel(BackgroundPanel):
         objectives = OBJECTIVE_CHOICES[self.objectives.value]
         try:  # the bound as sims tune checks it
             max_torque = parse_max_torque(str(self.max_torque.value))
-            TuneSpec(base=config, space=build_space(config.controller), objectives=objectives,
-                     max_torque=max_torque)
+            TuneSpec(
+                base=config,
+                space=build_space(config.controller),
+                objectives=objectives,
+                max_torque=max_torque,
+            )
         except ConfigError as error:
             self._status.content = self._status_html(f"cannot start: {error}")
             return
         with self._lock:
             self._fronts, self._current, self._paper = {}, {}, {}
             self._objectives, self._job = objectives, controllers
-        for name, value in (("title", scatter_title(objectives)),
-                            ("axes", scatter_axes(objectives))):
+        for name, value in (
+            ("title", scatter_title(objectives)),
+            ("axes", scatter_axes(objectives)),
+        ):
             if getattr(self.chart, name) != value:
                 setattr(self.chart, name, value)
         self._draw()
         self._status.content = self._status_html("starting")
-        self._runner.start(lambda stopped: self._run(config, controllers, trials, limit_s,
-                                                     objectives, max_torque, stopped))
+        self._runner.start(
+            lambda stopped: self._run(
+                config, controllers, trials, limit_s, objectives, max_torque, stopped
+            )
+        )
 
     def stop(self) -> None:
         if self._runner.busy:
@@ -330,41 +404,65 @@ class TuningPanel(BackgroundPanel):
         self._apply_config(config)
 
     # The runner's thread.
-    def _run(self, config: SimulationConfig, controllers: tuple[str, ...], trials: int,
-             limit_s: float, objectives: tuple[str, ...],
-             max_torque: float | tuple[float, ...] | None,
-             stopped: Callable[[], bool]) -> None:
+    def _run(
+        self,
+        config: SimulationConfig,
+        controllers: tuple[str, ...],
+        trials: int,
+        limit_s: float,
+        objectives: tuple[str, ...],
+        max_torque: float | tuple[float, ...] | None,
+        stopped: Callable[[], bool],
+    ) -> None:
         started = time.monotonic()
         for k, name in enumerate(controllers):
             deadline = started + limit_s * (k + 1) / len(controllers)
             base = config.with_values({"controller": name})
-            spec = TuneSpec(base=base, space=build_space(name), objectives=objectives,
-                            max_torque=max_torque, population=population(trials))
-            self._tune_one(spec, trials, stopped,
-                           lambda deadline=deadline: stopped() or time.monotonic() > deadline)
+            spec = TuneSpec(
+                base=base,
+                space=build_space(name),
+                objectives=objectives,
+                max_torque=max_torque,
+                population=population(trials),
+            )
+            self._tune_one(
+                spec,
+                trials,
+                stopped,
+                lambda deadline=deadline: stopped() or time.monotonic() > deadline,
+            )
             if stopped():
                 return
-        self._publish(f"done in {time.monotonic() - started:.1f} s: " + ", ".join(
-            f"{CONTROLLER_NAMES[n]} front of {len(self._fronts.get(n, []))}"
-            for n in controllers))
+        self._publish(
+            f"done in {time.monotonic() - started:.1f} s: "
+            + ", ".join(
+                f"{CONTROLLER_NAMES[n]} front of {len(self._fronts.get(n, []))}"
+                for n in controllers
+            )
+        )
 
-    def _tune_one(self, spec: TuneSpec, trials: int, cancelled: Callable[[], bool],
-                  stop: Callable[[], bool]) -> None:
+    def _tune_one(
+        self, spec: TuneSpec, trials: int, cancelled: Callable[[], bool], stop: Callable[[], bool]
+    ) -> None:
         """Mark the current and the paper's gains of the spec's controller, then tune it
         until `stop()` (the time limit, or `cancelled()`: then nothing more is shown)."""
         base, name, objectives = spec.base, spec.controller, spec.objectives
 
         def evaluate(configs):
-            results = run_batch(self._pool, self._turns, configs, stopped=stop,
-                                in_flight=self._turns.slots)
+            results = run_batch(
+                self._pool, self._turns, configs, stopped=stop, in_flight=self._turns.slots
+            )
             return rows_table(configs, results)
 
         current = {d.name: base.get(d.name) for d in spec.space}
         paper = sims.preset(PAPER_PRESETS[base.case])
-        for markers, params in ((self._current, current),
-                                (self._paper, {d: paper.get(d) for d in current})):
-            point = _point(name, params, evaluate_point(spec, params, evaluate).values, -1,
-                           objectives)
+        for markers, params in (
+            (self._current, current),
+            (self._paper, {d: paper.get(d) for d in current}),
+        ):
+            point = _point(
+                name, params, evaluate_point(spec, params, evaluate).values, -1, objectives
+            )
             if point is not None and not cancelled():
                 self._keep(markers, name, point)
         live: list[Point] = []
@@ -376,23 +474,38 @@ class TuningPanel(BackgroundPanel):
             for k, config in enumerate(configs):
                 scored = score(spec, rows.iloc[[k]])  # one plant per candidate
                 params = {d.name: config.get(d.name) for d in spec.space}
-                point = (_point(name, params, scored.values, len(live), objectives)
-                         if scored.feasible else None)
+                point = (
+                    _point(name, params, scored.values, len(live), objectives)
+                    if scored.feasible
+                    else None
+                )
                 if point is not None:
                     live.append(point)
             self._keep(self._fronts, name, front_of(live))
             return rows
 
-        result = tune(spec, trials=trials, seed=SEED, evaluate=evaluate_live, should_stop=stop,
-                      on_progress=lambda state: cancelled() or self._publish(
-                          f"{CONTROLLER_NAMES[name]}: {state.done} of {state.total} trials, "
-                          f"front of {state.front_size}"))
+        result = tune(
+            spec,
+            trials=trials,
+            seed=SEED,
+            evaluate=evaluate_live,
+            should_stop=stop,
+            on_progress=lambda state: (
+                cancelled()
+                or self._publish(
+                    f"{CONTROLLER_NAMES[name]}: {state.done} of {state.total} trials, "
+                    f"front of {state.front_size}"
+                )
+            ),
+        )
         if cancelled():
             return
         points = [_point(name, t.params, t.values, t.number, objectives) for t in result.front]
         self._keep(self._fronts, name, front_of([p for p in points if p is not None]))
-        self._publish(f"{CONTROLLER_NAMES[name]}: {len(result.trials)} trials in "
-                      f"{result.wall_time_s:.1f} s, front of {len(result.front)}")
+        self._publish(
+            f"{CONTROLLER_NAMES[name]}: {len(result.trials)} trials in "
+            f"{result.wall_time_s:.1f} s, front of {len(result.front)}"
+        )
 
     def _keep(self, points: dict[str, Any], name: str, value: Any) -> None:
         """Store a controller's front or marker, unless it has left the set (its job is

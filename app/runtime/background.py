@@ -43,18 +43,25 @@ log = logging.getLogger(__name__)
 Job = Callable[[Callable[[], bool]], None]  # a job gets its `stopped()` check
 
 
-def rows_table(configs: Sequence[SimulationConfig],
-               results: Sequence[SimulationResult | None]) -> pd.DataFrame:
+def rows_table(
+    configs: Sequence[SimulationConfig], results: Sequence[SimulationResult | None]
+) -> pd.DataFrame:
     """The rows `sims.study.sweep.run_configs` uses for its summaries and scores
     (`sims.study.sweep.result_row`), one per config, in order; a run that did not happen
     (None) is "cancelled", with no metrics."""
-    return pd.DataFrame([result_row(c, r) if r is not None else _cancelled_row(c)
-                         for c, r in zip(configs, results)])
+    return pd.DataFrame(
+        [result_row(c, r) if r is not None else _cancelled_row(c) for c, r in zip(configs, results)]
+    )
 
 
 def _cancelled_row(config: SimulationConfig) -> dict:
-    return {"controller": config.controller, "case": config.case, "status": "cancelled",
-            "diverged_at": math.nan, **dict.fromkeys(COLUMNS, math.nan)}
+    return {
+        "controller": config.controller,
+        "case": config.case,
+        "status": "cancelled",
+        "diverged_at": math.nan,
+        **dict.fromkeys(COLUMNS, math.nan),
+    }
 
 
 def run_batch(
@@ -130,9 +137,14 @@ def run_blocks(
     return runs
 
 
-def _simulate_block(configs: Sequence[SimulationConfig], _progress: None,
-                    cancel: Callable[[], bool], *, bucket_edges: np.ndarray | None,
-                    stopped: Callable[[], bool]) -> list[BatchRun]:
+def _simulate_block(
+    configs: Sequence[SimulationConfig],
+    _progress: None,
+    cancel: Callable[[], bool],
+    *,
+    bucket_edges: np.ndarray | None,
+    stopped: Callable[[], bool],
+) -> list[BatchRun]:
     """`run_in_turns`'s `simulate` for a block on the batch kernel: the law's kernel is
     loaded first, before the first `cancel` takes a turn (`load_batch_kernel`)."""
     load_batch_kernel(configs[0], stopped)
@@ -162,9 +174,15 @@ def load_batch_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> 
 Item = TypeVar("Item")
 
 
-def _run_tasks(pool: Executor, turns: Turns, simulate: Callable, items: Iterable[Item],
-               stopped: Callable[[], bool], finished: Callable[[int, Any], None],
-               in_flight: int) -> None:
+def _run_tasks(
+    pool: Executor,
+    turns: Turns,
+    simulate: Callable,
+    items: Iterable[Item],
+    stopped: Callable[[], bool],
+    finished: Callable[[int, Any], None],
+    in_flight: int,
+) -> None:
     """`simulate(item, None, cancel)` of each item on the pool in BACKGROUND turns, at
     most `in_flight` at once; `finished(index, outcome)` on this thread as each ends."""
     running: dict[Future, int] = {}
@@ -175,8 +193,9 @@ def _run_tasks(pool: Executor, turns: Turns, simulate: Callable, items: Iterable
             if item is None:
                 break
             index, task = item
-            running[pool.submit(run_in_turns, turns, BACKGROUND, simulate, task, None,
-                                stopped)] = index
+            running[pool.submit(run_in_turns, turns, BACKGROUND, simulate, task, None, stopped)] = (
+                index
+            )
         if not running:
             return
         done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -196,8 +215,12 @@ class JobRunner(MailboxThread[Job]):
             interactive work); a job stopped meanwhile does not start.
     """
 
-    def __init__(self, name: str, on_error: Callable[[BaseException], None] | None = None,
-                 before_job: Callable[[Callable[[], bool]], None] | None = None):
+    def __init__(
+        self,
+        name: str,
+        on_error: Callable[[BaseException], None] | None = None,
+        before_job: Callable[[Callable[[], bool]], None] | None = None,
+    ):
         super().__init__(name)
         self._generation = 0  # bumped by every start and cancel: a job sees it change
         self._on_error = on_error

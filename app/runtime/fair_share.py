@@ -158,8 +158,14 @@ class Turns:
             chosen.wake.notify()
 
 
-def run_in_turns(turns: Turns, priority: int, simulate: Callable, config, progress,
-                 should_stop: Callable[[], bool]):
+def run_in_turns(
+    turns: Turns,
+    priority: int,
+    simulate: Callable,
+    config,
+    progress,
+    should_stop: Callable[[], bool],
+):
     """`simulate(config, progress, cancel)` taking turns with the other runs."""
     ticket = turns.ticket(priority)
     try:

@@ -60,7 +60,8 @@ class MailboxThread(Generic[Item]):
         """Block until nothing is pending or running; False if `timeout` (s) passed first."""
         with self._cond:
             return self._cond.wait_for(
-                lambda: self._closed or (self._pending is None and not self._busy), timeout)
+                lambda: self._closed or (self._pending is None and not self._busy), timeout
+            )
 
     def close(self, timeout: float | None = 5.0) -> None:
         """Stop: the pending item is dropped and the thread ends after its current one."""

@@ -74,8 +74,13 @@ class BackgroundPanel:
         on_error: called on the runner's thread with the exception of a failed job.
     """
 
-    def __init__(self, context: PanelContext, job_name: str, *,
-                 on_error: Callable[[BaseException], None] | None = None):
+    def __init__(
+        self,
+        context: PanelContext,
+        job_name: str,
+        *,
+        on_error: Callable[[BaseException], None] | None = None,
+    ):
         self._context = context
         self._pool, self._turns = context.pool, context.turns
         self._current_config = context.current_config
@@ -95,8 +100,9 @@ class BackgroundPanel:
     def close(self) -> None:
         self._runner.close()
 
-    def _stale_check(self, config: SimulationConfig,
-                     stopped: Callable[[], bool]) -> Callable[[], bool]:
+    def _stale_check(
+        self, config: SimulationConfig, stopped: Callable[[], bool]
+    ) -> Callable[[], bool]:
         """True once the job is stopped or the tab runs other settings than `config`."""
         return lambda: stopped() or self._current_config() != config
 
@@ -104,8 +110,7 @@ class BackgroundPanel:
 def line_html(element_id: str, text: str, css_class: str | None = None) -> str:
     """A panel's one-line status (or similar), found by its id."""
     attribute = "" if css_class is None else f' class="{css_class}"'
-    return (f'<div id="{element_id}"{attribute} style="font-size:0.8em">'
-            f"{html.escape(text)}</div>")
+    return f'<div id="{element_id}"{attribute} style="font-size:0.8em">{html.escape(text)}</div>'
 
 
 class QuietWrites:
@@ -129,6 +134,7 @@ class QuietWrites:
 
     def unless_writing(self, action: Callable[[], None]) -> Callable[[object], None]:
         """A widget callback that runs `action` unless the write is ours."""
+
         def callback(_event: object) -> None:
             if not self.active:
                 action()

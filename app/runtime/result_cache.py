@@ -27,8 +27,7 @@ class ResultCache:
     def __init__(self, capacity_bytes: int = CAPACITY_BYTES):
         self.capacity_bytes = capacity_bytes
         self._lock = threading.Lock()
-        self._results: OrderedDict[SimulationConfig, tuple[SimulationResult, int]] = \
-            OrderedDict()
+        self._results: OrderedDict[SimulationConfig, tuple[SimulationResult, int]] = OrderedDict()
         self._bytes = 0
 
     def get(self, config: SimulationConfig) -> SimulationResult | None:

@@ -143,9 +143,12 @@ def run_script(client, source: str) -> bool:
     except Exception as error:  # a moved private API costs the script, never the caller
         if not _script_failure_logged.is_set():
             _script_failure_logged.set()
-            log.warning("cannot run script in viser's tabs (%s: %s): the address bar and "
-                        "typed values fall back to viser's own behaviour",
-                        type(error).__name__, error)
+            log.warning(
+                "cannot run script in viser's tabs (%s: %s): the address bar and "
+                "typed values fall back to viser's own behaviour",
+                type(error).__name__,
+                error,
+            )
         return False
     return True
 
@@ -161,8 +164,11 @@ class DrawnJoints(typing.NamedTuple):
 
 def drawn_joints(viser_urdf) -> DrawnJoints:
     """The frames and joints of a `viser.extras.ViserUrdf` (private attributes)."""
-    return DrawnJoints(list(viser_urdf._joint_frames), list(viser_urdf._joint_map_values),
-                       list(viser_urdf._urdf.actuated_joint_names))
+    return DrawnJoints(
+        list(viser_urdf._joint_frames),
+        list(viser_urdf._joint_map_values),
+        list(viser_urdf._urdf.actuated_joint_names),
+    )
 
 
 def element_id(handle) -> str:
@@ -191,8 +197,9 @@ def gate_incoming(server, allowed: typing.Callable[[int, object], bool]) -> None
     websock._handle_incoming_message = gated
 
 
-def broadcast_camera(server, position: tuple[float, float, float],
-                     look_at: tuple[float, float, float]) -> None:
+def broadcast_camera(
+    server, position: tuple[float, float, float], look_at: tuple[float, float, float]
+) -> None:
     """Move the camera of every tab of `server` (and of tabs that connect later, which
     replay the broadcast), and make it the pose their "Reset View" returns to."""
     server.initial_camera.position = position

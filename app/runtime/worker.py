@@ -146,8 +146,7 @@ class SimulationWorker(MailboxThread[_Request]):
         self.runs_cancelled = 0
         self._start_thread()
 
-    def submit(self, config: SimulationConfig,
-               controllers: tuple[str, ...] | None = None) -> None:
+    def submit(self, config: SimulationConfig, controllers: tuple[str, ...] | None = None) -> None:
         """Ask for a run of `config` by `controllers` (None: the worker's own), replacing
         any request not yet started."""
         with self._cond:
@@ -166,7 +165,8 @@ class SimulationWorker(MailboxThread[_Request]):
                 seen = self.requests
                 wait_s = min(self._settle_s, deadline - time.monotonic())
                 if wait_s <= 0 or not self._cond.wait_for(
-                        lambda seen=seen: self._closed or self.requests != seen, wait_s):
+                    lambda seen=seen: self._closed or self.requests != seen, wait_s
+                ):
                     break
             request = self._take()
             if request is None:
@@ -193,16 +193,23 @@ class SimulationWorker(MailboxThread[_Request]):
         return contextlib.nullcontext()
 
     def _execute(self, run: _Run) -> None:
-        configs = {name: run.config.with_values({"controller": name})
-                   for name in run.controllers}
+        configs = {name: run.config.with_values({"controller": name}) for name in run.controllers}
         cached = {name: self._cache.get(c) for name, c in configs.items()} if self._cache else {}
         for name, result in cached.items():
             if result is not None:
                 run.fractions[name] = 1.0
         futures: dict[str, Future[SimulationResult]] = {
-            name: self._pool.submit(run_in_turns, self._turns, self._priority, sims.simulate,
-                                    config, run.progress_of(name), run.should_stop)
-            for name, config in configs.items() if cached.get(name) is None
+            name: self._pool.submit(
+                run_in_turns,
+                self._turns,
+                self._priority,
+                sims.simulate,
+                config,
+                run.progress_of(name),
+                run.should_stop,
+            )
+            for name, config in configs.items()
+            if cached.get(name) is None
         }
         self._report(self._on_progress, 0.0)
         while futures and wait(futures.values(), timeout=self._progress_interval_s).not_done:
@@ -217,8 +224,13 @@ class SimulationWorker(MailboxThread[_Request]):
             for result in computed.values():
                 self._cache.put(result)
         results = {name: cached.get(name) or computed[name] for name in run.controllers}
-        outcome = RunOutcome(run.config, results, time.perf_counter() - run.started, run.index,
-                             tuple(name for name in run.controllers if name not in computed))
+        outcome = RunOutcome(
+            run.config,
+            results,
+            time.perf_counter() - run.started,
+            run.index,
+            tuple(name for name in run.controllers if name not in computed),
+        )
         self.last_run_s = outcome.wall_time_s
         if not self._closed:
             self._report(self._on_result, outcome)

@@ -22,16 +22,24 @@ from sims.metric_table import METRICS
 Runs = dict[str, SimulationResult]
 
 UNITS = {
-    "time": "s", "q": "rad", "qd": "rad/s", "q_des": "rad", "qd_des": "rad/s",
-    "qdd_des": "rad/s^2", "tracking_error": "rad", "torque": "N m",
-    "sliding_variable": "rad/s; NTSMC: rad", "adaptive_gain": "rad/s^2",
+    "time": "s",
+    "q": "rad",
+    "qd": "rad/s",
+    "q_des": "rad",
+    "qd_des": "rad/s",
+    "qdd_des": "rad/s^2",
+    "tracking_error": "rad",
+    "torque": "N m",
+    "sliding_variable": "rad/s; NTSMC: rad",
+    "adaptive_gain": "rad/s^2",
     "integral_term": "rad/s^2",
 }
 CASE_NAMES = {case.name: case.file_stem for case in CASES}
 
 
-def file_name(case: str, controllers: Iterable[str], what: str, extension: str, *,
-              now: datetime | None = None) -> str:
+def file_name(
+    case: str, controllers: Iterable[str], what: str, extension: str, *, now: datetime | None = None
+) -> str:
     """E.g. "vo_kang_case1-sign_antsmc-smc-ntsmc_runs_20261213T102500Z.csv".
 
     Args:
@@ -64,7 +72,8 @@ def _columns(runs: dict[str, SimulationResult]) -> dict[str, np.ndarray]:
     columns = {f"time ({UNITS['time']})": time}
     for label, result in runs.items():
         same_grid = len(result.time) <= len(time) and np.array_equal(
-            result.time, time[: len(result.time)])
+            result.time, time[: len(result.time)]
+        )
         for key, values in result.to_arrays().items():
             if key == "time":
                 continue
@@ -95,8 +104,7 @@ def results_csv(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
         name = " ".join(overlay.label.split())
         buffer.write(f"# {overlay.key} config ({name}): {_config_json(overlay.results)}\n")
     table = np.column_stack(list(columns.values()))
-    np.savetxt(buffer, table, delimiter=",", header=",".join(columns), comments="",
-               fmt="%.9g")
+    np.savetxt(buffer, table, delimiter=",", header=",".join(columns), comments="", fmt="%.9g")
     return buffer.getvalue().encode()
 
 
@@ -121,12 +129,16 @@ def results_npz(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
     """Arrays named "antsmc/q", "run7.antsmc/q" etc., plus the configs ("config",
     "run7/config"), the overlays' names ("run7/name") and each run's summary as JSON."""
     runs = _runs(results, overlays)
-    arrays = {f"{label}/{key}": values for label, result in runs.items()
-              for key, values in result.to_arrays().items()}
+    arrays = {
+        f"{label}/{key}": values
+        for label, result in runs.items()
+        for key, values in result.to_arrays().items()
+    }
     arrays["config"] = np.array(next(iter(results.values())).config.to_json())
     for overlay in overlays:
         arrays[f"{overlay.key}/config"] = np.array(
-            next(iter(overlay.results.values())).config.to_json())
+            next(iter(overlay.results.values())).config.to_json()
+        )
         arrays[f"{overlay.key}/name"] = np.array(overlay.label)
     arrays["summary"] = np.array(json.dumps({n: r.summary_dict() for n, r in runs.items()}))
     buffer = io.BytesIO()

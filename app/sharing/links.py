@@ -52,12 +52,26 @@ ARMS_NAMES = {"one": ONE_ARM, "side": SIDE_BY_SIDE}  # the arms' layout in a lin
 MAX_QUERY_CHARS = 8192  # every parameter changed takes about 1.5 kB
 # Search parameters viser 1.1's client reads itself (client/src: App.tsx, GuiState.ts,
 # DevSettingsStore.ts, CameraControls.tsx, SearchParamsUtils.ts).
-VISER_KEYS = frozenset({
-    "websocket", "playbackPath", "darkMode", "hideViserLogo", "showStats", "fixedDpr",
-    "logCamera", "dummyWindowDimensions", "dummyWindowTitle", "forceOrbitOriginTool",
-    "initialCameraPosition", "initialCameraLookAt", "initialCameraUp", "initialCameraFov",
-    "initialCameraNear", "initialCameraFar",
-})
+VISER_KEYS = frozenset(
+    {
+        "websocket",
+        "playbackPath",
+        "darkMode",
+        "hideViserLogo",
+        "showStats",
+        "fixedDpr",
+        "logCamera",
+        "dummyWindowDimensions",
+        "dummyWindowTitle",
+        "forceOrbitOriginTool",
+        "initialCameraPosition",
+        "initialCameraLookAt",
+        "initialCameraUp",
+        "initialCameraFov",
+        "initialCameraNear",
+        "initialCameraFar",
+    }
+)
 
 
 class LinkError(ConfigError):
@@ -80,8 +94,9 @@ class Link:
 
 def differences(config: SimulationConfig, base: SimulationConfig) -> dict[str, Any]:
     """The settings of `config` that differ from `base`, by dotted name, in table order."""
-    return {p.name: config.get(p.name) for p in PARAMETERS
-            if config.get(p.name) != base.get(p.name)}
+    return {
+        p.name: config.get(p.name) for p in PARAMETERS if config.get(p.name) != base.get(p.name)
+    }
 
 
 @functools.cache
@@ -94,6 +109,7 @@ def nearest_preset(config: SimulationConfig, preferred: str | None = None) -> st
     """The preset from which `config` differs in the fewest settings: `preferred` when it
     is one such (the preset box keeps its preset on a tie), else the first in
     `sims.PRESETS` order."""
+
     def distance(name: str) -> int:
         return len(differences(config, _preset(name)))
 
@@ -103,9 +119,14 @@ def nearest_preset(config: SimulationConfig, preferred: str | None = None) -> st
     return nearest
 
 
-def query_of(config: SimulationConfig, preset: str | None = None, *,
-             view: View | None = None, arms: ArmsView | None = None,
-             decimals: Callable[[str], int | None] | None = None) -> str:
+def query_of(
+    config: SimulationConfig,
+    preset: str | None = None,
+    *,
+    view: View | None = None,
+    arms: ArmsView | None = None,
+    decimals: Callable[[str], int | None] | None = None,
+) -> str:
     """The query string (without "?") of `config`: the preset, then every setting that
     differs from it, then the view's keys.
 
@@ -125,7 +146,8 @@ def query_of(config: SimulationConfig, preset: str | None = None, *,
     changed = differences(config, _preset(name))
     parts = [f"{PRESET_KEY}={name}"] + [
         f"{key}={format_value(value, None if decimals is None else decimals(key))}"
-        for key, value in changed.items()]
+        for key, value in changed.items()
+    ]
     if view is not None and (written := view_query(view)):
         parts.append(written)
     if arms is not None and (written := arms_query(arms)):
@@ -221,10 +243,13 @@ def parse_view(query: str) -> ViewLink:
     # Each view key: what it sets ("view": a `View` field, "arms": an `ArmsView` field),
     # the field, and the reader of its text.
     readers: dict[str, tuple[str, str, Callable[[str], Any]]] = {
-        "plot": ("view", "quantity", _plot), "log": ("view", "log_error", _flag),
-        "presenter": ("view", "presenter", _flag), "span": ("view", "time_range", _span),
+        "plot": ("view", "quantity", _plot),
+        "log": ("view", "log_error", _flag),
+        "presenter": ("view", "presenter", _flag),
+        "span": ("view", "time_range", _span),
         "arms": ("arms", "layout", _arms_layout),
-        "magnify": ("arms", "magnification", _magnification)}
+        "magnify": ("arms", "magnification", _magnification),
+    }
     found: dict[str, dict[str, Any]] = {"view": {}, "arms": {}}
     problems: list[str] = []
     for key, text in _pairs(query):
@@ -235,8 +260,10 @@ def parse_view(query: str) -> ViewLink:
         else:
             reader = readers.get(key.removeprefix(VIEW_PREFIX))
         if reader is None:
-            problems.append(f"{key}: unknown view key (known: "
-                            f"{', '.join(VIEW_PREFIX + name for name in readers)})")
+            problems.append(
+                f"{key}: unknown view key (known: "
+                f"{', '.join(VIEW_PREFIX + name for name in readers)})"
+            )
             continue
         target, name, read = reader
         if name in found[target]:
@@ -255,8 +282,9 @@ def controller_set(text: str) -> tuple[str, ...]:
     names = [name.strip().lower() for name in text.split(",") if name.strip()]
     unknown = [name for name in names if name not in EVERY_CONTROLLER]
     if unknown or not names:
-        raise ValueError("must be one or more of " + ", ".join(EVERY_CONTROLLER)
-                         + ", separated by commas")
+        raise ValueError(
+            "must be one or more of " + ", ".join(EVERY_CONTROLLER) + ", separated by commas"
+        )
     return tuple(name for name in EVERY_CONTROLLER if name in names)
 
 
@@ -295,8 +323,7 @@ def _span(text: str) -> tuple[float, float]:
         start, end = (float(part) for part in parts)
     except ValueError:
         start = end = math.nan
-    if len(parts) != 2 or not (math.isfinite(start) and math.isfinite(end)
-                               and 0 <= start < end):
+    if len(parts) != 2 or not (math.isfinite(start) and math.isfinite(end) and 0 <= start < end):
         raise ValueError("must be START,END in s with 0 <= START < END")
     return start, end
 
@@ -324,8 +351,11 @@ def _pairs(query: str) -> list[tuple[str, str]]:
 def viser_query(query: str) -> str:
     """The part of a query that viser's client reads (kept when the address bar is
     rewritten), in its original order, as given."""
-    kept = [item for item in query.lstrip("?").split("&")
-            if item and unquote(item.partition("=")[0]) in VISER_KEYS]
+    kept = [
+        item
+        for item in query.lstrip("?").split("&")
+        if item and unquote(item.partition("=")[0]) in VISER_KEYS
+    ]
     return "&".join(kept)
 
 
@@ -343,9 +373,14 @@ def parse_query(query: str) -> Link:
         LinkError: naming each bad parameter and its range; nothing of the link applies.
     """
     if len(query) > MAX_QUERY_CHARS:
-        raise LinkError([ConfigError(
-            "link", f"is {len(query):,} characters long, more than the {MAX_QUERY_CHARS:,} "
-            "allowed")])
+        raise LinkError(
+            [
+                ConfigError(
+                    "link",
+                    f"is {len(query):,} characters long, more than the {MAX_QUERY_CHARS:,} allowed",
+                )
+            ]
+        )
     preset_name = next(iter(PRESETS))
     values: dict[str, Any] = {}
     problems: list[ConfigError] = []

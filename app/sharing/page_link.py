@@ -59,8 +59,10 @@ _BUTTON_STYLE = (  # close to viser's own buttons beside it
     "border-radius:4px;cursor:pointer;font:inherit;font-size:0.875rem;font-weight:600;"
     "color:white;background:rgb(112,72,232)"
 )
-_LINK_STYLE = ("display:block;margin:4px 0.75em 0;font-size:0.75em;word-break:break-all;"
-               "user-select:all;opacity:0.8")
+_LINK_STYLE = (
+    "display:block;margin:4px 0.75em 0;font-size:0.75em;word-break:break-all;"
+    "user-select:all;opacity:0.8"
+)
 
 
 def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
@@ -77,11 +79,15 @@ def read_page_url(client, timeout_s: float = READ_TIMEOUT_S) -> str | None:
     """
     key = f"page-url-{uuid.uuid4().hex}"
     client.local_storage.set_item(key, key)
-    sent = run_script(client, (
-        f"const key={json.dumps(key)};"
-        "for(const k of Object.keys(localStorage)){"
-        "if(k.endsWith(key)&&localStorage.getItem(k)===key){"
-        "localStorage.setItem(k,location.href);}}"))
+    sent = run_script(
+        client,
+        (
+            f"const key={json.dumps(key)};"
+            "for(const k of Object.keys(localStorage)){"
+            "if(k.endsWith(key)&&localStorage.getItem(k)===key){"
+            "localStorage.setItem(k,location.href);}}"
+        ),
+    )
     if not sent:
         client.local_storage.remove_item(key)
         return None
@@ -118,11 +124,17 @@ class PageLink:
             says, `PresetsAndFiles.preset_for`); None: the nearest (`app.sharing.links`).
     """
 
-    def __init__(self, gui, client, config: SimulationConfig, *,
-                 call_later: Callable[[float, Callable[[], None]], None],
-                 page_url: str | None = None,
-                 decimals: Callable[[str], int | None] | None = None,
-                 preset: Callable[[SimulationConfig], str] | None = None):
+    def __init__(
+        self,
+        gui,
+        client,
+        config: SimulationConfig,
+        *,
+        call_later: Callable[[float, Callable[[], None]], None],
+        page_url: str | None = None,
+        decimals: Callable[[str], int | None] | None = None,
+        preset: Callable[[SimulationConfig], str] | None = None,
+    ):
         self._client = client
         self._call_later = call_later
         self._decimals = decimals
@@ -152,13 +164,21 @@ class PageLink:
 
     def _query(self) -> str:
         """Under `_lock`: the link of the settings, view and arms shown."""
-        return query_of(self._config, self._preset(self._config), view=self._view,
-                        arms=self._arms, decimals=self._decimals)
+        return query_of(
+            self._config,
+            self._preset(self._config),
+            view=self._view,
+            arms=self._arms,
+            decimals=self._decimals,
+        )
 
     def _follow(self, **changes) -> None:
         with self._lock:
-            shown = (changes.get("config", self._config), changes.get("view", self._view),
-                     changes.get("arms", self._arms))
+            shown = (
+                changes.get("config", self._config),
+                changes.get("view", self._view),
+                changes.get("arms", self._arms),
+            )
             if self._closed or shown == (self._config, self._view, self._arms):
                 return
             self._config, self._view, self._arms = shown
@@ -187,15 +207,20 @@ class PageLink:
                 return
             self._address_shown = query
         search = "?" + "&".join(part for part in (query, self._kept) if part)
-        run_script(self._client, f"history.replaceState(history.state,'',"
-                                 f"location.pathname+{json.dumps(search)}+location.hash);")
+        run_script(
+            self._client,
+            f"history.replaceState(history.state,'',"
+            f"location.pathname+{json.dumps(search)}+location.hash);",
+        )
 
     def _content(self) -> str:
         search = "?" + self.query
-        return (f'<button id="copy-link" type="button" style="{_BUTTON_STYLE}" '
-                f'data-query="{html.escape(search)}" '
-                f'onclick="{html.escape(_COPY_SCRIPT)}">Copy link</button>'
-                f'<code id="page-link" style="{_LINK_STYLE}">{html.escape(search)}</code>')
+        return (
+            f'<button id="copy-link" type="button" style="{_BUTTON_STYLE}" '
+            f'data-query="{html.escape(search)}" '
+            f'onclick="{html.escape(_COPY_SCRIPT)}">Copy link</button>'
+            f'<code id="page-link" style="{_LINK_STYLE}">{html.escape(search)}</code>'
+        )
 
     def close(self) -> None:
         """The tab is gone: nothing more is sent."""

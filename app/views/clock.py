@@ -41,9 +41,16 @@ class Clock:
         load: how many simulations wait for a core right now.
     """
 
-    def __init__(self, *, max_fps: float = 15.0, frame_budget: float = 60.0,
-                 loaded_fps: float = 4.0, busy_fps: float = 2.0,
-                 idle_pause_s: float | None = 300.0, load: Callable[[], int] = lambda: 0):
+    def __init__(
+        self,
+        *,
+        max_fps: float = 15.0,
+        frame_budget: float = 60.0,
+        loaded_fps: float = 4.0,
+        busy_fps: float = 2.0,
+        idle_pause_s: float | None = 300.0,
+        load: Callable[[], int] = lambda: 0,
+    ):
         self.max_fps, self.frame_budget = max_fps, frame_budget
         self.loaded_fps, self.busy_fps = loaded_fps, busy_fps
         self.idle_pause_s = idle_pause_s
@@ -116,8 +123,9 @@ class Clock:
                 self._cond.wait(timeout)
         return True
 
-    def _run_all(self, jobs: list[Callable[[], None]], due: list[Playback], now: float,
-                 playing: int) -> None:
+    def _run_all(
+        self, jobs: list[Callable[[], None]], due: list[Playback], now: float, playing: int
+    ) -> None:
         for job in jobs:
             self._safely(job)
         waiting = self._load() if due else 0

@@ -60,10 +60,10 @@ def envelope_columns(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndar
         column = np.ascontiguousarray(y[first:stop, j], dtype=float)
         low = np.fmin.reduceat(column, starts)
         high = np.fmax.reduceat(column, starts)
-        first_low = np.minimum.reduceat(np.where(column == low[bucket], index, len(index)),
-                                        starts)
-        first_high = np.minimum.reduceat(np.where(column == high[bucket], index, len(index)),
-                                         starts)
+        first_low = np.minimum.reduceat(np.where(column == low[bucket], index, len(index)), starts)
+        first_high = np.minimum.reduceat(
+            np.where(column == high[bucket], index, len(index)), starts
+        )
         low_first = first_low <= first_high
         out[filled, 0, j] = np.where(low_first, low, high)
         out[filled, 1, j] = np.where(low_first, high, low)

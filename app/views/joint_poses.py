@@ -32,12 +32,16 @@ def joint_offsets(viser_urdf) -> np.ndarray:
     in the order of `joint_frames`: array (n_frames, 3). A revolute joint turns its
     frame about its origin, so these never move; ViserUrdf leaves every frame at zero
     until they are set, which stacks all links at the base."""
-    return np.array([np.zeros(3) if joint.origin is None else joint.origin[:3, 3]
-                     for joint in drawn_joints(viser_urdf).joints], dtype=float)
+    return np.array(
+        [
+            np.zeros(3) if joint.origin is None else joint.origin[:3, 3]
+            for joint in drawn_joints(viser_urdf).joints
+        ],
+        dtype=float,
+    )
 
 
-def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray,
-                       angles: np.ndarray) -> np.ndarray:
+def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """wxyz of actuated frames: the joint origin, then the angle about the joint axis.
 
     Args:
@@ -56,10 +60,15 @@ def joint_orientations(origin_wxyz: np.ndarray, axes: np.ndarray,
 def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
 
 
 def _matrix_quaternion(r: np.ndarray) -> np.ndarray:
@@ -67,8 +76,9 @@ def _matrix_quaternion(r: np.ndarray) -> np.ndarray:
     trace = np.trace(r)
     if trace > 0:
         k = 2.0 * math.sqrt(1.0 + trace)
-        return np.array([0.25 * k, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k,
-                         (r[1, 0] - r[0, 1]) / k])
+        return np.array(
+            [0.25 * k, (r[2, 1] - r[1, 2]) / k, (r[0, 2] - r[2, 0]) / k, (r[1, 0] - r[0, 1]) / k]
+        )
     i = int(np.argmax(np.diag(r)))
     j, l = (i + 1) % 3, (i + 2) % 3
     k = 2.0 * math.sqrt(1.0 + r[i, i] - r[j, j] - r[l, l])
@@ -80,8 +90,9 @@ def _matrix_quaternion(r: np.ndarray) -> np.ndarray:
     return q
 
 
-def held_angles(result: SimulationResult, angles: np.ndarray, times: np.ndarray,
-                 n_actuated: int) -> np.ndarray:
+def held_angles(
+    result: SimulationResult, angles: np.ndarray, times: np.ndarray, n_actuated: int
+) -> np.ndarray:
     """Angles at the playback times, padded with zeros for the wrist; a diverged run
     holds its last finite pose."""
     rows = np.minimum(np.searchsorted(result.time, times), len(result.time) - 1)
@@ -91,8 +102,9 @@ def held_angles(result: SimulationResult, angles: np.ndarray, times: np.ndarray,
     return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]
 
 
-def magnified_angles(q: np.ndarray, q_des: np.ndarray, magnification: float, *,
-                     max_deviation: float = math.pi) -> np.ndarray:
+def magnified_angles(
+    q: np.ndarray, q_des: np.ndarray, magnification: float, *, max_deviation: float = math.pi
+) -> np.ndarray:
     """Angles that show a tracking error k times larger: q_d + k (q - q_d).
 
     After the first seconds the three controllers' errors are 1e-6 to 1e-2 rad, far

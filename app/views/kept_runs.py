@@ -76,8 +76,9 @@ def kept_form(result: SimulationResult, buckets: tuple[float, int]) -> KeptResul
         return _KEPT.get((id(result), *buckets))
 
 
-def _kept_once(result: SimulationResult, buckets: tuple[float, int], edges: np.ndarray,
-               times: np.ndarray) -> KeptResult:
+def _kept_once(
+    result: SimulationResult, buckets: tuple[float, int], edges: np.ndarray, times: np.ndarray
+) -> KeptResult:
     key = (id(result), *buckets)
     with _KEPT_LOCK:
         kept = _KEPT.get(key)
@@ -98,12 +99,19 @@ def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> Kep
         return envelope_columns(result.time, values, edges)
 
     series = {name: decimated(getattr(result, name)) for name in SERIES}
-    return KeptResult(result.config, result.status, result.diverged_at, result.metrics,
-                      result.steps, result.wall_time_s, times, **series)
+    return KeptResult(
+        result.config,
+        result.status,
+        result.diverged_at,
+        result.metrics,
+        result.steps,
+        result.wall_time_s,
+        times,
+        **series,
+    )
 
 
-def in_full(results: dict[str, SimulationResult | KeptResult]
-            ) -> dict[str, SimulationResult]:
+def in_full(results: dict[str, SimulationResult | KeptResult]) -> dict[str, SimulationResult]:
     """The full runs: each kept one run again from its config (the same result, the kernel
     being deterministic), the others as they are."""
     rerun = [name for name, result in results.items() if isinstance(result, KeptResult)]

@@ -38,8 +38,11 @@ OVERLAY_DASHES = ([8, 5], [2, 3], [12, 4, 2, 4], [5, 2], [1, 4])
 REFERENCE_COLOR = "#495057"  # the paper's stated levels for several controllers
 REFERENCE_STYLE = {"width": 1.0, "dash": [16, 3, 2, 3, 2, 3]}  # thin dash-dot-dot, unlike every run
 CURSOR_COLOR = "#7048e8"
-PRESENTER_AXIS_FONTS = {"font": "16px sans-serif", "labelFont": "bold 15px sans-serif",
-                        "labelSize": 24}
+PRESENTER_AXIS_FONTS = {
+    "font": "16px sans-serif",
+    "labelFont": "bold 15px sans-serif",
+    "labelSize": 24,
+}
 # A legend names each group of lines once (a controller's Monte Carlo band): uPlot gives
 # a series' `class` to its legend row, and this style hides the rows of the group's other
 # lines. The lines stay drawn.
@@ -75,15 +78,18 @@ class Quantity:
 
 
 QUANTITIES: dict[str, Quantity] = {
-    "Angle": Quantity("angle vs desired", "θ", "rad", lambda r: r.q, "Fig. 3/6",
-                      with_desired=True),
+    "Angle": Quantity("angle vs desired", "θ", "rad", lambda r: r.q, "Fig. 3/6", with_desired=True),
     "Error": Quantity("tracking error", "e", "rad", lambda r: r.tracking_error, "Fig. 4/7"),
     "Torque": Quantity("torque", "τ", "N m", lambda r: r.torque, "Fig. 5/8"),
-    "Sliding s": Quantity("sliding variable", "s", "", lambda r: r.sliding_variable,
-                          "Fig. 9/10"),
-    "Gain Ψ̂": Quantity("adaptive gain of the proposed law", "Ψ̂", "rad/s²",
-                       lambda r: r.adaptive_gain, "Fig. 11/12",
-                       short_title="ANTSMC adaptive gain"),
+    "Sliding s": Quantity("sliding variable", "s", "", lambda r: r.sliding_variable, "Fig. 9/10"),
+    "Gain Ψ̂": Quantity(
+        "adaptive gain of the proposed law",
+        "Ψ̂",
+        "rad/s²",
+        lambda r: r.adaptive_gain,
+        "Fig. 11/12",
+        short_title="ANTSMC adaptive gain",
+    ),
 }
 
 
@@ -106,8 +112,9 @@ class View:
 _DECIMATED: dict[int, dict[tuple, np.ndarray]] = {}
 
 
-def _remembered(result: SimulationResult, key: tuple, compute: Callable[[], np.ndarray]
-                ) -> np.ndarray:
+def _remembered(
+    result: SimulationResult, key: tuple, compute: Callable[[], np.ndarray]
+) -> np.ndarray:
     table = _DECIMATED.get(id(result))
     if table is None:
         table = _DECIMATED[id(result)] = {}
@@ -153,11 +160,24 @@ def chart_data(
     series: list[dict] = [{"label": "t (s)"}]
     if quantity.with_desired:
         data.append(decimated(longest, "desired", longest.q_des))
-        series.append({"label": "desired", "stroke": DESIRED_COLOR, "width": 1.5,
-                       "dash": [3, 3], "spanGaps": True, "points": {"show": False}})
-    runs = [(o.results, o.label, {"dash": OVERLAY_DASHES[i % len(OVERLAY_DASHES)],
-                                  "width": 1.2, "alpha": 0.6})
-            for i, o in enumerate(overlays)]
+        series.append(
+            {
+                "label": "desired",
+                "stroke": DESIRED_COLOR,
+                "width": 1.5,
+                "dash": [3, 3],
+                "spanGaps": True,
+                "points": {"show": False},
+            }
+        )
+    runs = [
+        (
+            o.results,
+            o.label,
+            {"dash": OVERLAY_DASHES[i % len(OVERLAY_DASHES)], "width": 1.2, "alpha": 0.6},
+        )
+        for i, o in enumerate(overlays)
+    ]
     for runs_of, overlay, style in [*runs, (results, "", {"width": 1.2})]:
         for name in DRAW_ORDER:
             result = runs_of.get(name)
@@ -167,16 +187,23 @@ def chart_data(
             if values is None:
                 continue
             data.append(decimated(result, view.quantity, values))
-            series.append({"label": f"{overlay} · {name.upper()}" if overlay else name.upper(),
-                           "stroke": COLORS[name], "spanGaps": True,
-                           "points": {"show": False}, **style})
+            series.append(
+                {
+                    "label": f"{overlay} · {name.upper()}" if overlay else name.upper(),
+                    "stroke": COLORS[name],
+                    "spanGaps": True,
+                    "points": {"show": False},
+                    **style,
+                }
+            )
     if log:
         data, series = _with_references(data, series, longest.config.case, view)
     return tuple(data), tuple(series)
 
 
-def _with_references(data: list[np.ndarray], series: list[dict], case: str,
-                     view: View) -> tuple[list[np.ndarray], list[dict]]:
+def _with_references(
+    data: list[np.ndarray], series: list[dict], case: str, view: View
+) -> tuple[list[np.ndarray], list[dict]]:
     """The log-error chart with the paper's stated error orders of `case` (sims.paper.claims) as
     thin dash-dot-dot lines at log10 = k, put first so the runs draw over them (in
     presenter mode without the unit: the title has it, and the legend needs the room)."""
@@ -187,9 +214,14 @@ def _with_references(data: list[np.ndarray], series: list[dict], case: str,
             continue
         who = ", ".join(name.upper() for name in names)
         levels.append(np.full(len(data[0]), float(k)))
-        styles.append({"label": f"paper: {who} ~{order_text(k)}{unit}",
-                       "stroke": COLORS[names[0]] if len(names) == 1 else REFERENCE_COLOR,
-                       "points": {"show": False}, **REFERENCE_STYLE})
+        styles.append(
+            {
+                "label": f"paper: {who} ~{order_text(k)}{unit}",
+                "stroke": COLORS[names[0]] if len(names) == 1 else REFERENCE_COLOR,
+                "points": {"show": False},
+                **REFERENCE_STYLE,
+            }
+        )
     return data[:1] + levels + data[1:], series[:1] + styles + series[1:]
 
 
@@ -221,7 +253,7 @@ def presenter_y_ticks(series: Sequence[np.ndarray]) -> YTicks | None:
     pad = Y_PAD * (high - low)
     low, high = low - pad, high + pad
     exponent = math.floor(math.log10(high - low))
-    for step in (m * 10.0 ** e for e in range(exponent, exponent - 3, -1) for m in (5, 2, 1)):
+    for step in (m * 10.0**e for e in range(exponent, exponent - 3, -1) for m in (5, 2, 1)):
         first, last = math.ceil(low / step), math.floor(high / step)
         if last - first + 1 >= 2:
             break
@@ -244,19 +276,22 @@ def _tick_label(value: float, step: float) -> str:
     return f"{mantissa}e{int(exponent)}"
 
 
-def chart_options(view: View, joint: int, cursor_time: float | None, duration: float,
-                  data: Sequence[np.ndarray]) -> dict[str, object]:
+def chart_options(
+    view: View, joint: int, cursor_time: float | None, duration: float, data: Sequence[np.ndarray]
+) -> dict[str, object]:
     """A chart's title, scales and axes for its data (x first, then every series): in
     presenter mode its y axis carries `presenter_y_ticks` of the data."""
     ticks = presenter_y_ticks(data[1:]) if view.presenter else None
-    return {"title": chart_title(view, joint),
-            "scales": chart_scales(duration, view.time_range,
-                                   None if ticks is None else ticks.range),
-            "axes": chart_axes(view, joint, cursor_time, ticks)}
+    return {
+        "title": chart_title(view, joint),
+        "scales": chart_scales(duration, view.time_range, None if ticks is None else ticks.range),
+        "axes": chart_axes(view, joint, cursor_time, ticks),
+    }
 
 
-def chart_axes(view: View, joint: int, cursor_time: float | None,
-               y_ticks: YTicks | None = None) -> tuple[dict, ...]:
+def chart_axes(
+    view: View, joint: int, cursor_time: float | None, y_ticks: YTicks | None = None
+) -> tuple[dict, ...]:
     """x axis, y axis with the unit (and with `y_ticks` when given), and a third axis
     whose only grid line is the playback cursor (None: no cursor). Axes are options:
     changing them makes the browser rebuild the chart, so the cursor is only placed
@@ -267,8 +302,9 @@ def chart_axes(view: View, joint: int, cursor_time: float | None,
     symbol = f"log₁₀|e{SUBSCRIPTS[joint]}|" if log else quantity.symbol + SUBSCRIPTS[joint]
     # A presenter chart is too short for a rotated label with its unit: the title has it.
     y_label = symbol if view.presenter else symbol + unit
-    ticks = {} if y_ticks is None else {"splits": list(y_ticks.values),
-                                        "values": list(y_ticks.labels)}
+    ticks = (
+        {} if y_ticks is None else {"splits": list(y_ticks.values), "values": list(y_ticks.labels)}
+    )
     # uPlot draws axis text on its canvas: page CSS cannot enlarge it, these options do.
     fonts = PRESENTER_AXIS_FONTS if view.presenter else {}
     if view.presenter:
@@ -284,13 +320,22 @@ def chart_axes(view: View, joint: int, cursor_time: float | None,
 
 def cursor_axis(cursor_time: float | None) -> dict:
     """The axis whose only grid line is the playback cursor (None: no line)."""
-    return {"scale": "x", "side": 0, "splits": [] if cursor_time is None else [cursor_time],
-            "size": 2, "ticks": {"show": False}, "stroke": "rgba(0,0,0,0)",
-            "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5}}
+    return {
+        "scale": "x",
+        "side": 0,
+        "splits": [] if cursor_time is None else [cursor_time],
+        "size": 2,
+        "ticks": {"show": False},
+        "stroke": "rgba(0,0,0,0)",
+        "grid": {"show": True, "stroke": CURSOR_COLOR, "width": 1.5},
+    }
 
 
-def chart_scales(duration: float, time_range: tuple[float, float] | None = None,
-                 y_range: tuple[float, float] | None = None) -> dict:
+def chart_scales(
+    duration: float,
+    time_range: tuple[float, float] | None = None,
+    y_range: tuple[float, float] | None = None,
+) -> dict:
     """A fixed x range, the whole run or the part of `time_range` inside it: viser then
     keeps a user's zoom across data updates (with an automatic x range it re-derives the
     zoom from stale bounds and can show [0, 1]). The y range is uPlot's own, or
@@ -304,15 +349,20 @@ def chart_scales(duration: float, time_range: tuple[float, float] | None = None,
 
 def chart_title(view: View, joint: int) -> str:
     quantity = QUANTITIES[view.quantity]
-    what = "log₁₀ |tracking error|, bucket max" if (
-        view.quantity == "Error" and view.log_error) else quantity.title
+    what = (
+        "log₁₀ |tracking error|, bucket max"
+        if (view.quantity == "Error" and view.log_error)
+        else quantity.title
+    )
     if view.presenter:  # a title of one line at the presenter's font (app.views.presenter)
-        what = "log₁₀ |error|, bucket max" if what.startswith("log") else (
-            quantity.short_title or what)
+        what = (
+            "log₁₀ |error|, bucket max"
+            if what.startswith("log")
+            else (quantity.short_title or what)
+        )
     if view.presenter and quantity.unit:  # its y label has no room for the unit
         what += f", {quantity.unit}"
-    span = "" if view.time_range is None else (
-        f", {view.time_range[0]:g}–{view.time_range[1]:g} s")
+    span = "" if view.time_range is None else (f", {view.time_range[0]:g}–{view.time_range[1]:g} s")
     return f"Joint {joint + 1}: {what} ({quantity.figure}){span}"
 
 

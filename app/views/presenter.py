@@ -75,7 +75,8 @@ PRESENTER_CSS = """<style id="presenter-style">
 # names the input inside.
 CHECKBOX_CELL_CSS = (
     'div:has(> .mantine-Flex-root [id="{id}"]) '
-    "{{ display: inline-block !important; width: 33.3% !important; vertical-align: top; }}")
+    "{{ display: inline-block !important; width: 33.3% !important; vertical-align: top; }}"
+)
 
 
 def checkbox_cells_css(checkboxes: Sequence) -> str:
@@ -103,10 +104,19 @@ class PresenterMode:
         lock: the lock that guards the display handles.
     """
 
-    def __init__(self, gui, *, charts: JointCharts, plot_panel, plot_panel_width: int,
-                 metrics, results: Callable[[], dict[str, SimulationResult] | None],
-                 checkboxes: Sequence = (),
-                 set_presenter: Callable[[bool], None], lock: threading.RLock):
+    def __init__(
+        self,
+        gui,
+        *,
+        charts: JointCharts,
+        plot_panel,
+        plot_panel_width: int,
+        metrics,
+        results: Callable[[], dict[str, SimulationResult] | None],
+        checkboxes: Sequence = (),
+        set_presenter: Callable[[bool], None],
+        lock: threading.RLock,
+    ):
         self._gui = gui
         self._charts = charts
         self._normal_heights = tuple(handle.height for handle in charts.handles)
@@ -117,15 +127,23 @@ class PresenterMode:
         self._set_presenter = set_presenter
         self._lock = lock
         self.checkbox = gui.add_checkbox(
-            "Presenter mode", False,
+            "Presenter mode",
+            False,
             hint="For a projector: larger text in the plots, the metrics and the status; "
-                 "the metrics move up here, so at 1280x720 everything fits the window.")
-        self._style = gui.add_html(PRESENTER_CSS.replace(
-            "</style>", checkbox_cells_css(checkboxes) + "</style>"), visible=False)
+            "the metrics move up here, so at 1280x720 everything fits the window.",
+        )
+        self._style = gui.add_html(
+            PRESENTER_CSS.replace("</style>", checkbox_cells_css(checkboxes) + "</style>"),
+            visible=False,
+        )
         self.joints = gui.add_dropdown(
-            "Metrics of", JOINT_CHOICES, initial_value=WORST_JOINT, visible=False,
+            "Metrics of",
+            JOINT_CHOICES,
+            initial_value=WORST_JOINT,
+            visible=False,
             hint="The table below: the worst joint's metrics (each the largest of the "
-                 "three joints), one joint's, or every joint's (smaller type).")
+            "three joints), one joint's, or every joint's (smaller type).",
+        )
         self._metrics = gui.add_html("", visible=False)
         self.checkbox.on_update(lambda _: self.apply(self.checkbox.value))
         self.joints.on_update(lambda _: self.metrics_changed())
@@ -141,18 +159,19 @@ class PresenterMode:
                 return
             self._style.visible = on
             heights = PRESENTER_CHART_HEIGHTS if on else self._normal_heights
-            for joint, (handle, height) in enumerate(zip(self._charts.handles, heights,
-                                                         strict=True)):
+            for joint, (handle, height) in enumerate(
+                zip(self._charts.handles, heights, strict=True)
+            ):
                 handle.height = height
                 # Once, without the cursor's values: one line of series names.
                 handle.legend = {"show": joint == 0, "live": False} if on else None
             self._metrics.content = self._table() if on else ""
             self._metrics.visible = self.joints.visible = on
             self._plot_metrics.visible = not on
-            self._plot_panel.set_width(PRESENTER_PLOT_PANEL_WIDTH if on
-                                       else self._plot_panel_width)
-            self._gui.main_panel.set_width(PRESENTER_MAIN_PANEL_WIDTH if on
-                                           else NORMAL_MAIN_PANEL_WIDTH)
+            self._plot_panel.set_width(PRESENTER_PLOT_PANEL_WIDTH if on else self._plot_panel_width)
+            self._gui.main_panel.set_width(
+                PRESENTER_MAIN_PANEL_WIDTH if on else NORMAL_MAIN_PANEL_WIDTH
+            )
             self._set_presenter(on)
 
     def metrics_changed(self) -> None:

@@ -117,15 +117,17 @@ class PoseTrack:
             q_d + k (q - q_d); 1 draws the simulated angles.
     """
 
-    def __init__(self, result: SimulationResult, frames: JointFrames,
-                 magnification: float = 1.0):
+    def __init__(self, result: SimulationResult, frames: JointFrames, magnification: float = 1.0):
         duration = float(result.time[-1]) if len(result.time) else 0.0
         self.times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
         n = len(frames.actuated)
         self.actual = held_angles(result, result.q, self.times, n)
         desired = held_angles(result, result.q_des, self.times, n)
-        drawn = self.actual if magnification == 1.0 else magnified_angles(
-            self.actual, desired, magnification)
+        drawn = (
+            self.actual
+            if magnification == 1.0
+            else magnified_angles(self.actual, desired, magnification)
+        )
         self.angles = np.concatenate([drawn, desired], axis=1)  # the arm's, then the ghost's
         self.arm = frames.orientations(self.angles[:, :n])
         self.ghost = frames.orientations(self.angles[:, n:])
@@ -135,8 +137,9 @@ class PoseTrack:
 
     def moved(self, frame: int, shown: int | None, columns: slice = slice(None)) -> bool:
         """Whether some drawn joint turned by `VISIBLE_RAD` between two frames."""
-        return shown is None or bool(np.max(np.abs(
-            self.angles[frame, columns] - self.angles[shown, columns])) >= VISIBLE_RAD)
+        return shown is None or bool(
+            np.max(np.abs(self.angles[frame, columns] - self.angles[shown, columns])) >= VISIBLE_RAD
+        )
 
 
 def arm_joint_limits() -> np.ndarray:
@@ -176,22 +179,36 @@ class ArmScene:
         self._scene.configure_environment_map(None)
         self._scene.configure_default_lights(cast_shadow=False)
         # Sky above, ground below: lights the arm's sides the way the map did, for less.
-        self._scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
-                                         ground_color=(120, 120, 130), intensity=2.2,
-                                         wxyz=(0.7071068, 0.7071068, 0.0, 0.0))
-        self._grid = self._scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1,
-                                          plane="xy", shadow_opacity=0.0)
+        self._scene.add_light_hemisphere(
+            "/lights/sky",
+            sky_color=(255, 255, 255),
+            ground_color=(120, 120, 130),
+            intensity=2.2,
+            wxyz=(0.7071068, 0.7071068, 0.0, 0.0),
+        )
+        self._grid = self._scene.add_grid(
+            "/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy", shadow_opacity=0.0
+        )
         # Parents of what the layouts show and hide (ViserUrdf makes no root node).
-        self._roots = {name: self._scene.add_frame(name, show_axes=False)
-                       for name in ("/arm", "/ghost", "/traces")}
+        self._roots = {
+            name: self._scene.add_frame(name, show_axes=False)
+            for name in ("/arm", "/ghost", "/traces")
+        }
         with _BUILD_LOCK:
             urdf = shared_urdf()
-            self.arm = JointFrames(ViserUrdf(client, urdf, root_node_name="/arm",
-                                             mesh_color_override=ARM_COLOR))
-            self.ghost = JointFrames(ViserUrdf(client, urdf, root_node_name="/ghost",
-                                               mesh_color_override=GHOST_COLOR))
-        self._label = self._scene.add_label("/arm/label", "", position=(0.0, 0.0, LABEL_HEIGHT),
-                                            visible=False, anchor="bottom-center")
+            self.arm = JointFrames(
+                ViserUrdf(client, urdf, root_node_name="/arm", mesh_color_override=ARM_COLOR)
+            )
+            self.ghost = JointFrames(
+                ViserUrdf(client, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR)
+            )
+        self._label = self._scene.add_label(
+            "/arm/label",
+            "",
+            position=(0.0, 0.0, LABEL_HEIGHT),
+            visible=False,
+            anchor="bottom-center",
+        )
         zero = np.zeros(len(self.arm.actuated))
         self.arm.place(zero)
         self.ghost.place(zero)
@@ -206,8 +223,9 @@ class ArmScene:
         self.teaching = False
         self._set_camera(ONE_ARM)
 
-    def follow(self, result: SimulationResult, *,
-               runs: dict[str, SimulationResult] | None = None) -> None:
+    def follow(
+        self, result: SimulationResult, *, runs: dict[str, SimulationResult] | None = None
+    ) -> None:
         """Play this run from now on (its poses are computed here, once).
 
         Args:
@@ -327,15 +345,29 @@ class ArmScene:
             for name in missing:
                 root_name = f"/side/{name}"
                 root = self._scene.add_frame(root_name, show_axes=False, visible=False)
-                frames = JointFrames(ViserUrdf(self._client, urdf, root_node_name=root_name,
-                                               mesh_color_override=_tint(COLORS[name])))
+                frames = JointFrames(
+                    ViserUrdf(
+                        self._client,
+                        urdf,
+                        root_node_name=root_name,
+                        mesh_color_override=_tint(COLORS[name]),
+                    )
+                )
                 frames.place(zero)
-                self._scene.add_grid(f"{root_name}/floor", width=SIDE_FLOOR,
-                                     height=SIDE_FLOOR, cell_size=0.2, plane="xy",
-                                     shadow_opacity=0.0)
-                label = self._scene.add_label(f"{root_name}/label", CONTROLLER_NAMES[name],
-                                              position=SIDE_LABEL_POSITION,
-                                              anchor="top-center")
+                self._scene.add_grid(
+                    f"{root_name}/floor",
+                    width=SIDE_FLOOR,
+                    height=SIDE_FLOOR,
+                    cell_size=0.2,
+                    plane="xy",
+                    shadow_opacity=0.0,
+                )
+                label = self._scene.add_label(
+                    f"{root_name}/label",
+                    CONTROLLER_NAMES[name],
+                    position=SIDE_LABEL_POSITION,
+                    anchor="top-center",
+                )
                 self.side[name] = SideArm(root, frames, label)
 
     def _show_layout(self) -> None:
@@ -356,8 +388,11 @@ class ArmScene:
             side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
 
     def _set_camera(self, layout: str) -> None:
-        position, look_at = (side_camera(len(self.side_names), self._client.camera.fov)
-                             if layout == SIDE_BY_SIDE else ONE_ARM_CAMERA)
+        position, look_at = (
+            side_camera(len(self.side_names), self._client.camera.fov)
+            if layout == SIDE_BY_SIDE
+            else ONE_ARM_CAMERA
+        )
         self._client.camera.position = position
         self._client.camera.look_at = look_at
 
@@ -370,13 +405,13 @@ class ArmScene:
             self._trace("/traces/desired", result.q_des[rows], DESIRED_TRACE_COLOR, 0.006)
         self._trace("/traces/actual", result.q[rows], _rgb(color), 0.009)
 
-    def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int],
-               size: float) -> None:
+    def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int], size: float) -> None:
         finite = angles[np.all(np.isfinite(angles), axis=1)]
         if len(finite) >= 2:
             points = tool_positions(finite).astype(np.float32)
-            self._scene.add_point_cloud(name, points, rgb, point_size=size,
-                                        point_shape="circle", point_shading="flat")
+            self._scene.add_point_cloud(
+                name, points, rgb, point_size=size, point_shape="circle", point_shading="flat"
+            )
 
 
 def side_grid(count: int) -> tuple[int, int]:
@@ -412,15 +447,17 @@ def side_camera(count: int, fov: float) -> tuple[tuple[float, ...], tuple[float,
     framed = SIDE_MARGIN * max(rows * height, columns * width / SIDE_ASPECT)
     distance = framed / 2 / math.tan(fov / 2)
     look_at = (0.0, 0.0, (rows - 1) * height / 2 + SIDE_CELL_MIDDLE)
-    position = (0.0, -distance * math.cos(SIDE_ELEVATION),
-                look_at[2] + distance * math.sin(SIDE_ELEVATION))
+    position = (
+        0.0,
+        -distance * math.cos(SIDE_ELEVATION),
+        look_at[2] + distance * math.sin(SIDE_ELEVATION),
+    )
     return position, look_at
 
 
 def _tint(hex_color: str) -> tuple[float, float, float]:
     """A controller's colour, lightened halfway to the arm's so the shading still shows."""
-    return tuple(0.5 * c / 255.0 + 0.5 * a for c, a in zip(_rgb(hex_color), ARM_COLOR,
-                                                            strict=True))
+    return tuple(0.5 * c / 255.0 + 0.5 * a for c, a in zip(_rgb(hex_color), ARM_COLOR, strict=True))
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:
@@ -440,9 +477,13 @@ class Playback:
         on_idle: called when the clock paused the tab because nobody used it.
     """
 
-    def __init__(self, render: Callable[[float], None], *,
-                 busy: Callable[[], bool] = lambda: False,
-                 on_idle: Callable[[], None] = lambda: None):
+    def __init__(
+        self,
+        render: Callable[[float], None],
+        *,
+        busy: Callable[[], bool] = lambda: False,
+        on_idle: Callable[[], None] = lambda: None,
+    ):
         self.render, self.busy, self.on_idle = render, busy, on_idle
         self._lock = threading.Lock()  # guards the clock state below
         self._time = 0.0

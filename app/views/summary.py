@@ -20,8 +20,9 @@ def running_text(fraction: float) -> str:
     return f"running {round(100 * fraction)} %"
 
 
-def done_text(results: dict[str, SimulationResult], wall_time_s: float,
-              from_cache: tuple[str, ...] = ()) -> str:
+def done_text(
+    results: dict[str, SimulationResult], wall_time_s: float, from_cache: tuple[str, ...] = ()
+) -> str:
     """ "done: 3 runs in 0.31 s" ("done: 3 runs from the cache" when `from_cache` names
     them all, "... in 0.31 s (1 from the cache)" when some), or "diverged: SMC at
     t = 1.73 s" if any run diverged; then each alarm raised and its runs:
@@ -29,7 +30,8 @@ def done_text(results: dict[str, SimulationResult], wall_time_s: float,
     diverged = [r for r in results.values() if r.status == "diverged"]
     if diverged:
         text = "diverged: " + ", ".join(
-            f"{CONTROLLER_NAMES[r.controller]} at t = {r.diverged_at:.2f} s" for r in diverged)
+            f"{CONTROLLER_NAMES[r.controller]} at t = {r.diverged_at:.2f} s" for r in diverged
+        )
     elif from_cache and len(from_cache) == len(results):
         text = f"done: {len(results)} runs from the cache"
     else:
@@ -40,14 +42,22 @@ def done_text(results: dict[str, SimulationResult], wall_time_s: float,
 
 def alarm_texts(results: dict[str, SimulationResult]) -> list[str]:
     """One "tracking lost: SMC, NTSMC" per alarm some run raises, in `ALARM_NAMES` order."""
-    raised = {name: [r for r in results.values() if name in r.alarm_names]
-              for name in ALARM_NAMES}
-    return [f"{name}: " + ", ".join(CONTROLLER_NAMES[r.controller] for r in runs)
-            for name, runs in raised.items() if runs]
+    raised = {name: [r for r in results.values() if name in r.alarm_names] for name in ALARM_NAMES}
+    return [
+        f"{name}: " + ", ".join(CONTROLLER_NAMES[r.controller] for r in runs)
+        for name, runs in raised.items()
+        if runs
+    ]
 
 
-SHOWN = ("max_abs_error", "rms_error", "peak_torque", "chattering", "settle_time",
-         "final_adaptive_gain")  # the table's metrics (`sims.metric_table`), in order
+SHOWN = (
+    "max_abs_error",
+    "rms_error",
+    "peak_torque",
+    "chattering",
+    "settle_time",
+    "final_adaptive_gain",
+)  # the table's metrics (`sims.metric_table`), in order
 # Which joints' metrics a table shows (presenter mode's "Metrics of" switch): every one,
 # the worst (each cell the largest of the three joints' values), or one joint.
 EVERY_JOINT, WORST_JOINT = "every joint", "worst joint"
@@ -74,8 +84,7 @@ def _rows(joints: str) -> tuple[tuple[str, str, int | str | None, bool | None], 
     return tuple(rows)
 
 
-def _value(result: SimulationResult, attribute: str, joint: int | str | None
-           ) -> float | None:
+def _value(result: SimulationResult, attribute: str, joint: int | str | None) -> float | None:
     value = getattr(result.metrics, attribute)
     if value is not None and joint == WORST_JOINT:
         finite = [v for v in value if math.isfinite(v)]
@@ -117,12 +126,15 @@ def settle_reason(result: SimulationResult) -> tuple[str, str]:
     if result.status != "ok":
         return result.status, f"the run is {result.status}: no settle time"
     end = result.config.duration
-    return (f"never < {tolerance}",
-            f"max |e| is still ≥ {tolerance} at t = {end:g} s: it never stays below it")
+    return (
+        f"never < {tolerance}",
+        f"max |e| is still ≥ {tolerance} at t = {end:g} s: it never stays below it",
+    )
 
 
-def metrics_html(results: dict[str, SimulationResult], *, joints: str = EVERY_JOINT,
-                 compact: bool = False) -> str:
+def metrics_html(
+    results: dict[str, SimulationResult], *, joints: str = EVERY_JOINT, compact: bool = False
+) -> str:
     """A table, one column per controller and one row per metric; the best value of
     each metric is highlighted (the adaptive gain has no "best").
 
@@ -137,7 +149,9 @@ def metrics_html(results: dict[str, SimulationResult], *, joints: str = EVERY_JO
     window = next(iter(results.values())).config
     head = "".join(
         f'<th style="color:{COLORS[name]};text-align:right">'
-        f"{name.upper() if compact else CONTROLLER_NAMES[name]}</th>" for name in results)
+        f"{name.upper() if compact else CONTROLLER_NAMES[name]}</th>"
+        for name in results
+    )
     rows = []
     for label, attribute, joint, lower_is_better in _rows(joints):
         values = [_value(r, attribute, joint) for r in results.values()]
@@ -146,24 +160,32 @@ def metrics_html(results: dict[str, SimulationResult], *, joints: str = EVERY_JO
         present = [v for v in values if v is not None]
         best = min(present) if lower_is_better and len(present) > 1 else None
         cells = "".join(
-            _settle_cell(r, compact) if v is None and attribute == "settle_time" else
-            '<td class="number" style="text-align:right;padding:1px 6px;'
+            _settle_cell(r, compact)
+            if v is None and attribute == "settle_time"
+            else '<td class="number" style="text-align:right;padding:1px 6px;'
             + ("background:#d3f9d8;font-weight:600" if v is not None and v == best else "")
             + f'">{_format(v, compact=compact)}</td>'
-            for r, v in zip(results.values(), values, strict=True))
+            for r, v in zip(results.values(), values, strict=True)
+        )
         rows.append(f'<tr><td style="padding:1px 6px">{html.escape(label)}</td>{cells}</tr>')
     if not compact:
         status = "".join(
             f'<td style="text-align:right;padding:1px 6px">{html.escape(r.status_text())}</td>'
-            for r in results.values())
+            for r in results.values()
+        )
         rows.append(f'<tr><td style="padding:1px 6px">status</td>{status}</tr>')
-        rows.append(f'<tr><td style="padding:1px 6px">alarms</td>'
-                    f'{"".join(_alarm_cell(r) for r in results.values())}</tr>')
+        rows.append(
+            f'<tr><td style="padding:1px 6px">alarms</td>'
+            f"{''.join(_alarm_cell(r) for r in results.values())}</tr>"
+        )
     of = {EVERY_JOINT: "", WORST_JOINT: " of the worst joint (the largest of the three)"}
     span = f"[{window.window_start:g}, {window.duration:g}] s"
-    caption = (f"{joints.capitalize()}: errors over {span}; best highlighted." if compact
-               else f"Metrics{of.get(joints, ' of ' + joints)}: errors over the window "
-                    f"{span}; best value per row highlighted.")
+    caption = (
+        f"{joints.capitalize()}: errors over {span}; best highlighted."
+        if compact
+        else f"Metrics{of.get(joints, ' of ' + joints)}: errors over the window "
+        f"{span}; best value per row highlighted."
+    )
     return (
         '<div class="metrics-block" style="font-size:0.75em;overflow-x:auto;padding-right:12px">'
         f"<div>{caption}</div>"
@@ -177,8 +199,10 @@ def _settle_cell(result: SimulationResult, compact: bool = False) -> str:
     text, reason = settle_reason(result)
     if compact:
         text = text.split(" ")[0]  # "never", "diverged"
-    return (f'<td class="settle-reason" style="text-align:right;padding:1px 6px;color:#868e96" '
-            f'title="{html.escape(reason)}">{html.escape(text)}</td>')
+    return (
+        f'<td class="settle-reason" style="text-align:right;padding:1px 6px;color:#868e96" '
+        f'title="{html.escape(reason)}">{html.escape(text)}</td>'
+    )
 
 
 def _alarm_cell(result: SimulationResult) -> str:
@@ -188,8 +212,10 @@ def _alarm_cell(result: SimulationResult) -> str:
         return f'<td style="{style}">–</td>'
     names = ", ".join(alarm.name for alarm in result.alarms)
     reasons = "\n".join(alarm.text for alarm in result.alarms)
-    return (f'<td class="alarm" style="{style};{ALARM_STYLE}" '
-            f'title="{html.escape(reasons)}">{html.escape(names)}</td>')
+    return (
+        f'<td class="alarm" style="{style};{ALARM_STYLE}" '
+        f'title="{html.escape(reasons)}">{html.escape(names)}</td>'
+    )
 
 
 def status_html(text: str, runs_shown: int) -> str:
@@ -199,5 +225,6 @@ def status_html(text: str, runs_shown: int) -> str:
     status, *alarms = text.split(ALARM_SEPARATOR)
     shown = html.escape(status) + "".join(
         f'{ALARM_SEPARATOR}<span class="alarm" style="{ALARM_STYLE}">{html.escape(alarm)}</span>'
-        for alarm in alarms)
+        for alarm in alarms
+    )
     return f'<div id="sim-status" data-runs="{runs_shown}" style="{style}">{shown}</div>'

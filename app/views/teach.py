@@ -52,9 +52,17 @@ class ArmViewControls:
             carries it).
     """
 
-    def __init__(self, gui, display_lock: threading.RLock, *, scene: Callable[[], ArmScene],
-                 playback: Callable[[], Playback], set_playing: Callable[[bool], None],
-                 play_button, on_change: Callable[[ArmsView], None] | None = None):
+    def __init__(
+        self,
+        gui,
+        display_lock: threading.RLock,
+        *,
+        scene: Callable[[], ArmScene],
+        playback: Callable[[], Playback],
+        set_playing: Callable[[bool], None],
+        play_button,
+        on_change: Callable[[ArmsView], None] | None = None,
+    ):
         self._lock, self._scene, self._playback = display_lock, scene, playback
         self._set_playing, self._play = set_playing, play_button
         self._on_change = on_change or (lambda _arms: None)
@@ -63,25 +71,37 @@ class ArmViewControls:
         self.limits = arm_joint_limits()
         with gui.add_folder("Compare arms", expand_by_default=False):
             self.layout = gui.add_dropdown(
-                "Arms", tuple(LAYOUT_TITLES.values()),
+                "Arms",
+                tuple(LAYOUT_TITLES.values()),
                 hint="After ~2 s the arms look alike: see the chosen controllers' arms side "
-                     "by side, or magnify their error.")
+                "by side, or magnify their error.",
+            )
             self.layout.on_update(lambda _: self._show())
             self.magnification = gui.add_dropdown(
-                "Error magnified", tuple(f"x{k}" for k in MAGNIFICATIONS),
+                "Error magnified",
+                tuple(f"x{k}" for k in MAGNIFICATIONS),
                 hint="Arms drawn at q_d + k (q - q_d), k times the tracking error (at most "
-                     "half a turn); the ghost stays at the reference q_d.")
+                "half a turn); the ghost stays at the reference q_d.",
+            )
             self.magnification.on_update(lambda _: self._show())
         with gui.add_folder("Teach", expand_by_default=False):
             self.teaching = gui.add_checkbox(
-                "Teach: pose by hand", False,
-                hint="The arm follows the sliders; untick to go back to the playback.")
+                "Teach: pose by hand",
+                False,
+                hint="The arm follows the sliders; untick to go back to the playback.",
+            )
             self.teaching.on_update(lambda _: self._set_teaching(self.teaching.value))
             self.sliders = []
             for joint, (lower, upper) in enumerate(np.rad2deg(self.limits), start=1):
-                slider = gui.add_slider(f"q{joint} (deg)", round(lower, 1), round(upper, 1),
-                                        SLIDER_STEP_DEG, 0.0, disabled=True,
-                                        hint=f"Joint {joint}, within the URDF's limits.")
+                slider = gui.add_slider(
+                    f"q{joint} (deg)",
+                    round(lower, 1),
+                    round(upper, 1),
+                    SLIDER_STEP_DEG,
+                    0.0,
+                    disabled=True,
+                    hint=f"Joint {joint}, within the URDF's limits.",
+                )
                 slider.on_update(lambda _: self._on_slider())
                 self.sliders.append(slider)
             self.readout = gui.add_html(_readout_html(None))
@@ -94,8 +114,10 @@ class ArmViewControls:
     @property
     def arms(self) -> ArmsView:
         """What the dropdowns ask the arms to show."""
-        return ArmsView(LAYOUTS[tuple(LAYOUT_TITLES.values()).index(self.layout.value)],
-                        int(self.magnification.value.lstrip("x")))
+        return ArmsView(
+            LAYOUTS[tuple(LAYOUT_TITLES.values()).index(self.layout.value)],
+            int(self.magnification.value.lstrip("x")),
+        )
 
     def open(self, changes: dict[str, object]) -> None:
         """The arms a link asks for (`ArmsView` fields), in the dropdowns and the scene."""
@@ -156,6 +178,8 @@ def _readout_html(angles: np.ndarray | None) -> str:
         return f'<div id="teach-readout" style="font-size:0.85em">{TEACH_HINT}</div>'
     x, y, z = tool_positions(angles[None, :])[0]
     q = ", ".join(f"{a:.3f}" for a in angles)
-    return (f'<div id="teach-readout" style="font-size:0.85em">Tool (flange) at '
-            f"x = {x:.3f} m, y = {y:.3f} m, z = {z:.3f} m<br>q = ({q}) rad"
-            "</div>")
+    return (
+        f'<div id="teach-readout" style="font-size:0.85em">Tool (flange) at '
+        f"x = {x:.3f} m, y = {y:.3f} m, z = {z:.3f} m<br>q = ({q}) rad"
+        "</div>"
+    )

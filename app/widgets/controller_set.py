@@ -18,8 +18,10 @@ REFUSED_TITLE = "One controller at least"
 
 def legend_html() -> str:
     """Each controller's title in its colour, the colour it has in every chart."""
-    names = " · ".join(f'<span style="color:{row.colour};font-weight:600">■ '
-                       f"{html.escape(row.title)}</span>" for row in TABLE)
+    names = " · ".join(
+        f'<span style="color:{row.colour};font-weight:600">■ {html.escape(row.title)}</span>'
+        for row in TABLE
+    )
     return f'<div id="controller-colours" style="font-size:0.8em">{names}</div>'
 
 
@@ -34,18 +36,25 @@ class ControllerSet:
         user: wraps a widget callback so it counts as somebody using the tab.
     """
 
-    def __init__(self, gui, chosen: tuple[str, ...], *,
-                 on_change: Callable[[tuple[str, ...]], None],
-                 notify: Callable[[str, str], None],
-                 user: Callable[[Callable[[], None]], Callable[[object], None]]):
+    def __init__(
+        self,
+        gui,
+        chosen: tuple[str, ...],
+        *,
+        on_change: Callable[[tuple[str, ...]], None],
+        notify: Callable[[str, str], None],
+        user: Callable[[Callable[[], None]], Callable[[object], None]],
+    ):
         self._on_change, self._notify = on_change, notify
         self._writing = False  # our own writes of the boxes
         gui.add_html(legend_html())
         self.boxes = {}
         for row in TABLE:
-            box = gui.add_checkbox(row.title, row.name in chosen,
-                                   hint=f"Run and show {row.title} ({row.equation}), drawn in "
-                                        f"{row.colour}.")
+            box = gui.add_checkbox(
+                row.title,
+                row.name in chosen,
+                hint=f"Run and show {row.title} ({row.equation}), drawn in {row.colour}.",
+            )
             box.on_update(user(lambda name=row.name: self._changed(name)))
             self.boxes[row.name] = box
 
@@ -69,7 +78,9 @@ class ControllerSet:
         chosen = self.chosen
         if not chosen:
             self.show((name,))
-            self._notify(REFUSED_TITLE, "The tab runs at least one controller: tick another "
-                         "before unticking this one.")
+            self._notify(
+                REFUSED_TITLE,
+                "The tab runs at least one controller: tick another before unticking this one.",
+            )
             return
         self._on_change(chosen)

@@ -25,8 +25,19 @@ GROUPS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
     ("Reference trajectory", ("trajectory.",), False),
     ("Initial state", ("initial_q", "initial_qd"), False),
     ("Disturbance and model mismatch", ("disturbance.", "mismatch.", "noise."), False),
-    ("Simulation", ("duration", "dt", "control_period", "digital", "window_start",
-                    "tracking_band", "torque_limit"), False),
+    (
+        "Simulation",
+        (
+            "duration",
+            "dt",
+            "control_period",
+            "digital",
+            "window_start",
+            "tracking_band",
+            "torque_limit",
+        ),
+        False,
+    ),
 )
 # Trajectory fields that matter for each reference kind (the others are hidden).
 TRAJECTORY_FIELDS = {
@@ -70,8 +81,12 @@ def grouped_parameters() -> list[tuple[str, list[Parameter], bool]]:
     claimed: set[str] = set(SKIPPED)
     groups = []
     for title, members, expanded in GROUPS:
-        chosen = [p for p in PARAMETERS if p.name not in claimed and any(
-            p.name.startswith(m) if m.endswith(".") else p.name == m for m in members)]
+        chosen = [
+            p
+            for p in PARAMETERS
+            if p.name not in claimed
+            and any(p.name.startswith(m) if m.endswith(".") else p.name == m for m in members)
+        ]
         claimed.update(p.name for p in chosen)
         groups.append((title, chosen, expanded))
     rest = [p for p in PARAMETERS if p.name not in claimed]
@@ -105,8 +120,14 @@ def _fine_step(values: tuple[float, ...], low: float) -> float:
 class Field:
     """The widget (and, for a nullable parameter, its "none" checkbox) of one parameter."""
 
-    def __init__(self, gui, p: Parameter, config: SimulationConfig,
-                 on_change: Callable[[str], None], cap: float | None):
+    def __init__(
+        self,
+        gui,
+        p: Parameter,
+        config: SimulationConfig,
+        on_change: Callable[[str], None],
+        cap: float | None,
+    ):
         self.parameter = p
         self.none_box = None
         self._cap = min(p.high, cap) if cap is not None else p.high
@@ -115,8 +136,10 @@ class Field:
         if p.nullable:
             meaning = p.null_meaning.split(":")[0]
             self.none_box = gui.add_checkbox(
-                f"{p.symbol or p.label}: {meaning}", is_none,
-                hint=f"{p.label}: none means {p.null_meaning}. ({p.name})")
+                f"{p.symbol or p.label}: {meaning}",
+                is_none,
+                hint=f"{p.label}: none means {p.null_meaning}. ({p.name})",
+            )
             self.none_box.on_update(lambda _: on_change(p.name))
         if is_none:  # a display value for the widget while the parameter is none
             shown = SHOWN_WHEN_NONE.get(p.name)
@@ -126,27 +149,38 @@ class Field:
         if p.kind == "choice":
             self._labels = dict(zip(p.choices, _choice_labels(p), strict=True))
             self._choices = {text: choice for choice, text in self._labels.items()}
-            self.input = gui.add_dropdown(label, tuple(self._labels.values()),
-                                          initial_value=self._labels[default], hint=_hint(p))
+            self.input = gui.add_dropdown(
+                label,
+                tuple(self._labels.values()),
+                initial_value=self._labels[default],
+                hint=_hint(p),
+            )
         elif p.kind == "bool":
             self.input = gui.add_checkbox(label, default, hint=_hint(p))
         elif p.size == 3:
             step = _fine_step(default, p.low)
-            self.input = gui.add_vector3(label, default, min=(p.low,) * 3,
-                                         max=(self._cap,) * 3, step=step, hint=_hint(p))
+            self.input = gui.add_vector3(
+                label, default, min=(p.low,) * 3, max=(self._cap,) * 3, step=step, hint=_hint(p)
+            )
         elif _uses_slider(p):
-            self.input = gui.add_slider(label, *self._slider_range(default), default,
-                                        hint=_hint(p, " Drag to the end to widen the slider."))
+            self.input = gui.add_slider(
+                label,
+                *self._slider_range(default),
+                default,
+                hint=_hint(p, " Drag to the end to widen the slider."),
+            )
         elif p.kind == "int":
             # A float box that steps by 1: viser casts what a box sends to the type of its
             # value, and the box's formatter drops what its precision has no room for, so an
             # int box turned a typed 3.5 into 3 unseen; this one sends 3.5, refused by name.
-            self.input = gui.add_number(label, float(default), min=int(p.low),
-                                        max=int(self._cap), step=1, hint=_hint(p))
+            self.input = gui.add_number(
+                label, float(default), min=int(p.low), max=int(self._cap), step=1, hint=_hint(p)
+            )
         else:
             step = _fine_step((default,), p.low)
-            self.input = gui.add_number(label, default, min=p.low, max=self._cap, step=step,
-                                        hint=_hint(p))
+            self.input = gui.add_number(
+                label, default, min=p.low, max=self._cap, step=step, hint=_hint(p)
+            )
         if p.kind in ("float", "int"):
             self.input.precision = TYPED_DECIMALS
         self.input.disabled = is_none
@@ -165,8 +199,11 @@ class Field:
         handle = self.input
         # Dragged to the end: twice the range; typed past it: a range that shows the value.
         # A value past the parameter's bound widens nothing (it is refused).
-        if _uses_slider(self.parameter) and handle.max <= handle.value <= self._cap \
-                and handle.max < self._cap:
+        if (
+            _uses_slider(self.parameter)
+            and handle.max <= handle.value <= self._cap
+            and handle.max < self._cap
+        ):
             self._widen(min(self._cap, nice_up(max(handle.max * 2.0, handle.value))))
         on_change(self.parameter.name)
 
@@ -207,7 +244,7 @@ class Field:
 
 
 def _choice_labels(p: Parameter) -> list[str]:
-    """"sign (Case 1)" when the equation names one case per choice, else the choice."""
+    """ "sign (Case 1)" when the equation names one case per choice, else the choice."""
     cases = p.equation.split(" / ")
     if len(cases) == len(p.choices):
         return [f"{choice} ({case})" for choice, case in zip(p.choices, cases, strict=True)]
@@ -225,8 +262,14 @@ class ParameterControls:
         caps: a tighter display bound per parameter name (the dashboard's limits).
     """
 
-    def __init__(self, gui, config: SimulationConfig, on_change: Callable[[str], None],
-                 *, caps: dict[str, float] | None = None):
+    def __init__(
+        self,
+        gui,
+        config: SimulationConfig,
+        on_change: Callable[[str], None],
+        *,
+        caps: dict[str, float] | None = None,
+    ):
         caps = caps or {}
         self.fields: dict[str, Field] = {}
         self.folders = {}
@@ -268,7 +311,6 @@ class ParameterControls:
             if field.input.label != label:
                 field.input.label = label
             # Tied, the slider shows 2γ/(1+γ) exactly; its box shows the step's digits.
-            digits = (max(0, -math.floor(math.log10(field.input.step))) if tied
-                      else TYPED_DECIMALS)
+            digits = max(0, -math.floor(math.log10(field.input.step))) if tied else TYPED_DECIMALS
             if field.input.precision != digits:
                 field.input.precision = digits

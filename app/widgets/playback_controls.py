@@ -46,9 +46,19 @@ class PlaybackControls:
         clock: the dashboard's clock (its idle pause).
     """
 
-    def __init__(self, gui, client, view_controls: ViewControls, *,
-                 scene: Callable[[], ArmScene], user: UserCallback, busy: Callable[[], bool],
-                 presenter: PresenterMode, notify: Callable[[str, str], None], clock: Clock):
+    def __init__(
+        self,
+        gui,
+        client,
+        view_controls: ViewControls,
+        *,
+        scene: Callable[[], ArmScene],
+        user: UserCallback,
+        busy: Callable[[], bool],
+        presenter: PresenterMode,
+        notify: Callable[[str, str], None],
+        clock: Clock,
+    ):
         self._client, self._view, self._scene = client, view_controls, scene
         self._presenter, self._notify, self._clock = presenter, notify, clock
         self._time_shown_at = 0.0
@@ -58,15 +68,20 @@ class PlaybackControls:
             self.play.on_click(user(lambda: self.set_playing(not self.playback.playing)))
             self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0)
             self.time.on_update(self._on_scrub)
-            self.speed = gui.add_dropdown("Speed", tuple(f"x{s}" for s in SPEEDS),
-                                          initial_value="x1",
-                                          hint="The paper's reference has a ~99 s period.")
+            self.speed = gui.add_dropdown(
+                "Speed",
+                tuple(f"x{s}" for s in SPEEDS),
+                initial_value="x1",
+                hint="The paper's reference has a ~99 s period.",
+            )
             self.speed.on_update(user(self._set_speed))
             self.loop = gui.add_checkbox("Loop", True)
             self.loop.on_update(lambda _: setattr(self.playback, "loop", self.loop.value))
             self.arm = gui.add_dropdown(
-                "Arm shows", tuple(CONTROLLER_NAMES[n] for n in CONTROLLERS),
-                hint="Whose joint angles the arm follows; the ghost follows the reference.")
+                "Arm shows",
+                tuple(CONTROLLER_NAMES[n] for n in CONTROLLERS),
+                hint="Whose joint angles the arm follows; the ghost follows the reference.",
+            )
             self.arm.on_update(user(self._select_arm))
 
     def set_duration(self, duration: float) -> None:
@@ -91,8 +106,11 @@ class PlaybackControls:
                 self.playback.playing = True
             return
         self.set_playing(False)
-        self._notify("Playback paused", "Nobody used this tab for "
-                     f"{human_duration(self._clock.idle_pause_s)}; press Play to go on.")
+        self._notify(
+            "Playback paused",
+            "Nobody used this tab for "
+            f"{human_duration(self._clock.idle_pause_s)}; press Play to go on.",
+        )
 
     def render(self, t: float) -> None:
         """The clock's thread: pose the arm at time `t` (s) and, paused, place the cursors."""
@@ -102,8 +120,11 @@ class PlaybackControls:
             now = time.monotonic()
             with self._client.atomic():  # one batch per frame: the pose and the time
                 moved = self._scene().pose_at(t)
-                if moved or not self.playback.playing or \
-                        now - self._time_shown_at >= TIME_DISPLAY_S:
+                if (
+                    moved
+                    or not self.playback.playing
+                    or now - self._time_shown_at >= TIME_DISPLAY_S
+                ):
                     self.time.value = round(t, 2)
                     self._time_shown_at = now
             if not self.playback.playing:

@@ -42,22 +42,36 @@ class PresetsAndFiles:
         notify: shows the tab a notification (title, body, color=...).
     """
 
-    def __init__(self, gui, preset: str, *, quiet: QuietWrites, user: UserCallback,
-                 apply_config: Callable[[SimulationConfig], bool],
-                 keep_overlay: Callable[[], None],
-                 current_config: Callable[[], SimulationConfig], shown: Callable[[], Shown],
-                 send: Callable[[str, bytes], None], notify: Callable[..., None]):
+    def __init__(
+        self,
+        gui,
+        preset: str,
+        *,
+        quiet: QuietWrites,
+        user: UserCallback,
+        apply_config: Callable[[SimulationConfig], bool],
+        keep_overlay: Callable[[], None],
+        current_config: Callable[[], SimulationConfig],
+        shown: Callable[[], Shown],
+        send: Callable[[str, bytes], None],
+        notify: Callable[..., None],
+    ):
         self._apply_config, self._current_config, self._shown = apply_config, current_config, shown
         self._send, self._notify, self._quiet = send, notify, quiet
         self.preset = gui.add_dropdown(
-            "Preset", tuple(PRESET_TITLES.values()), initial_value=PRESET_TITLES[preset],
-            hint="Choosing one applies it; later changes are yours until a reset.")
+            "Preset",
+            tuple(PRESET_TITLES.values()),
+            initial_value=PRESET_TITLES[preset],
+            hint="Choosing one applies it; later changes are yours until a reset.",
+        )
         self.preset.on_update(quiet.unless_writing(self._apply_preset))
         reset = gui.add_button("Reset to preset")
         reset.on_click(quiet.unless_writing(self._apply_preset))
-        keep = gui.add_button("Overlay the current run",
-                              hint="Drawn dashed under the next runs; the History tab "
-                              "(left) lists every run, to show, rename and compare.")
+        keep = gui.add_button(
+            "Overlay the current run",
+            hint="Drawn dashed under the next runs; the History tab "
+            "(left) lists every run, to show, rename and compare.",
+        )
         keep.on_click(user(keep_overlay))
         for kind, label in downloads.KINDS.items():
             button = gui.add_button(label)
@@ -89,17 +103,20 @@ class PresetsAndFiles:
             self._notify(f"Could not load {uploaded.name}", str(error), color="red")
             return
         if self._apply_config(config):
-            shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6
-                                            else "")
-            body = (f"{shown} applied over the current settings; the others kept theirs."
-                    if len(names) < len(sims.PARAMETERS) else "Every setting from the file.")
+            shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6 else "")
+            body = (
+                f"{shown} applied over the current settings; the others kept theirs."
+                if len(names) < len(sims.PARAMETERS)
+                else "Every setting from the file."
+            )
             self._notify("Config loaded", f"{uploaded.name}: {body}", color="green")
 
     def download(self, kind: str) -> None:
         """Send the file of `kind` (a key of `app.sharing.downloads.KINDS`)."""
         results, overlays = self._shown()
-        downloads.download(kind, self._current_config(), results, overlays, send=self._send,
-                           notify=self._notify)
+        downloads.download(
+            kind, self._current_config(), results, overlays, send=self._send, notify=self._notify
+        )
 
     def _preset_name(self) -> str:
         return next(n for n, title in PRESET_TITLES.items() if title == self.preset.value)

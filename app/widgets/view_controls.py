@@ -57,22 +57,34 @@ class ViewControls:
         self._link: PageLink | None = None
         self.quantity = gui.add_button_group("Plot", tuple(QUANTITIES))
         self.quantity.on_click(user(lambda: self.set_view(quantity=self.quantity.value)))
-        self.log_box = gui.add_checkbox("log |e|", False, hint="Error plot: log-magnitude "
-                                        "(upper envelope), errors span 1e-6 to 1e-1 rad.")
+        self.log_box = gui.add_checkbox(
+            "log |e|",
+            False,
+            hint="Error plot: log-magnitude (upper envelope), errors span 1e-6 to 1e-1 rad.",
+        )
         self.log_box.on_update(user(lambda: self.set_view(log_error=self.log_box.value)))
         self.visible = {}
         for name in EVERY_CONTROLLER:  # a box per controller of the set (the others hidden)
-            box = gui.add_checkbox(f"show {name.upper()}", True,
-                                   hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}",
-                                   visible=name in self.view.controllers)
-            box.on_update(user(lambda: self.set_view(visible=tuple(
-                n for n in EVERY_CONTROLLER if self.visible[n].value))))
+            box = gui.add_checkbox(
+                f"show {name.upper()}",
+                True,
+                hint=f"{CONTROLLER_NAMES[name]}, drawn in {COLORS[name]}",
+                visible=name in self.view.controllers,
+            )
+            box.on_update(
+                user(
+                    lambda: self.set_view(
+                        visible=tuple(n for n in EVERY_CONTROLLER if self.visible[n].value)
+                    )
+                )
+            )
             self.visible[name] = box
         self.charts = BandedCharts(gui)
         self.metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
 
-    def attach(self, *, playback: Playback, scene: ArmScene, history: HistoryPanel,
-               link: PageLink) -> None:
+    def attach(
+        self, *, playback: Playback, scene: ArmScene, history: HistoryPanel, link: PageLink
+    ) -> None:
         """The parts built after the Plots tab: the playback (its cursor), the scene (the
         traces), the run history (the overlays) and the page link (it carries the view)."""
         self._playback, self._scene, self._history, self._link = playback, scene, history, link
@@ -126,8 +138,7 @@ class ViewControls:
     def select_arm(self, title: str) -> None:
         """The arm follows the controller called `title` (`sims.CONTROLLER_NAMES`)."""
         with self.lock:
-            self.arm_controller = next(
-                n for n in EVERY_CONTROLLER if CONTROLLER_NAMES[n] == title)
+            self.arm_controller = next(n for n in EVERY_CONTROLLER if CONTROLLER_NAMES[n] == title)
             self.draw_traces()
 
     def draw_charts(self) -> None:
@@ -135,8 +146,9 @@ class ViewControls:
         if self.results is not None:
             cursor = None if self._playback.playing else self._playback.time
             with self._client.atomic():
-                self.charts.show(self.results, self._history.overlays(self.results),
-                                 self.view, cursor)
+                self.charts.show(
+                    self.results, self._history.overlays(self.results), self.view, cursor
+                )
             self._quiet_until = time.monotonic() + CHART_QUIET_S
 
     def draw_traces(self) -> None:
