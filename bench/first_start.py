@@ -6,7 +6,7 @@ from the server's start to the tab's first results.
     python -m bench.first_start --repeat 3          # the cache as it is (warm)
     python -m bench.first_start --browser           # the tab a page in headless Chromium
 
-The tab is a viser client of this process's (`bench.load_clients.Tab`), or with
+The tab is a viser client of this process's (`bench.tab.Tab`), or with
 `--browser` a page in headless Chromium (Debian's, driven by Playwright; started before
 the server, as a user's browser is open already), which also loads, parses and draws the
 page: the first results are then those the page shows (its status line's run count).
@@ -34,7 +34,8 @@ from pathlib import Path
 from sims.cli.command import bounded, calling, manual_parser, run_command
 from sims.parameters import ConfigError
 
-from .load_clients import Tab, cpu_seconds, rss_bytes, served_url, stop
+from .load_clients import cpu_seconds, rss_bytes, served_url, stop
+from .tab import Tab
 
 ROOT = Path(__file__).resolve().parent.parent
 

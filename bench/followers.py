@@ -20,7 +20,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from .load_clients import GAIN, Tab, drive, gain_values
+from .tab import GAIN, Tab, drive, gain_values
 from .viser_client import ViserClient
 
 LECTURE_LINE = re.compile(r"Lecture: open (http://127\.0\.0\.1:(\d+)/\?presenter=\S+)")
@@ -116,7 +116,7 @@ async def run_lecture(
     """The presenter, `followers` followers and `clients` tabs of their own at once.
 
     Returns:
-        The followers' reports, the tabs of their own's (`load_clients.TabReport`), and
+        The followers' reports, the tabs of their own's (`bench.tab.TabReport`), and
         the presenter's: its changes' latencies to its own result, and the server's
         resident memory (`rss`) once every follower showed its first picture.
     """

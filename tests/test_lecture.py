@@ -13,7 +13,7 @@ import pytest
 
 from app.lecture import TRY_LABEL, presenter_token
 from app.server import Dashboard
-from bench.load_clients import GAIN, Tab
+from bench.tab import GAIN, Tab
 from bench.viser_client import ViserClient
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")

@@ -1,4 +1,4 @@
-"""The many-tab bench's headless tab (`bench.load_clients.Tab`): it is open once it shows
+"""The many-tab bench's headless tab (`bench.tab.Tab`): it is open once it shows
 a result and the controls it drives have arrived.
 
 A 50-tab run delivered 147 of its 150 results: three tabs found no g0 slider. Their
@@ -18,7 +18,7 @@ import pytest
 import viser
 
 from app.views.summary import status_html
-from bench.load_clients import GAIN, Tab
+from bench.tab import GAIN, Tab
 
 SLIDER_LATE_S = 1.0  # the gap between the status line and the controls
 

@@ -2,7 +2,7 @@
 many tabs, heavy settings beside small ones, dropped connections, refused input, and a
 crash inside one simulation.
 
-Tabs are `bench.load_clients.Tab`s: headless viser clients that speak the browser's wire
+Tabs are `bench.tab.Tab`s: headless viser clients that speak the browser's wire
 protocol (see `bench.viser_client`), so every change below crosses a real websocket and
 viser's message handling. The server runs in this process, so the tests also read its
 sessions, workers and threads. `sims.simulate` (what the worker calls) is wrapped by a
@@ -40,7 +40,8 @@ from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
 from app.session import Session
 from app.views.summary import metrics_html
-from bench.load_clients import GAIN, Tab, rss_bytes, run_load
+from bench.load_clients import rss_bytes, run_load
+from bench.tab import GAIN, Tab
 from bench.viser_client import ViserClient
 
 pytestmark = [

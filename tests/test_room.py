@@ -1,5 +1,5 @@
 """A room of tabs on one dashboard: each tab's settings, uploads and downloads are its
-own. Two headless tabs (`bench.load_clients.Tab`, real websockets on loopback) share a
+own. Two headless tabs (`bench.tab.Tab`, real websockets on loopback) share a
 server; one changes settings, uploads a partial config and downloads its runs, and the
 other never sees any of it, nor can reach the first tab's widgets by their ids.
 
@@ -16,7 +16,7 @@ import sims
 from app.__main__ import local_addresses, room_banner
 from app.server import Dashboard
 from app.session import DEFAULT_PRESET
-from bench.load_clients import GAIN, Tab
+from bench.tab import GAIN, Tab
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 

@@ -27,7 +27,7 @@ from app.runtime.viser_compat import (
     run_script,
 )
 from app.server import Dashboard, LocalViserServer
-from bench.load_clients import Tab
+from bench.tab import Tab
 from bench.viser_client import ViserClient
 
 WAIT_S = 120.0  # a first tab waits for the kernel and its first runs on a loaded machine
