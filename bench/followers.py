@@ -20,7 +20,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from .tab import GAIN, Tab, drive, gain_values
+from .tab import GAIN, Tab, drive, gain_values, stats
 from .viser_client import ViserClient
 
 LECTURE_LINE = re.compile(r"Lecture: open (http://127\.0\.0\.1:(\d+)/\?presenter=\S+)")
@@ -68,19 +68,6 @@ class FollowerReport:
     change_latencies_s: list[float] = dataclasses.field(default_factory=list)
     frames_per_s: float | None = None
     error: str = ""
-
-
-def stats(values: list[float]) -> dict | None:
-    """Count, median, 90th percentile and worst of `values` (s)."""
-    if not values:
-        return None
-    ordered = sorted(values)
-    return {
-        "count": len(ordered),
-        "median_s": statistics.median(ordered),
-        "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
-        "worst_s": ordered[-1],
-    }
 
 
 async def open_follower(url: str, index: int, timeout: float) -> tuple[Tab | None, FollowerReport]:

@@ -25,7 +25,6 @@ import json
 import os
 import re
 import signal
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -37,7 +36,7 @@ from pathlib import Path
 from sims.cli.command import bounded, calling, manual_parser, run_command
 from sims.parameters import ConfigError
 
-from .tab import TabReport, drive
+from .tab import TabReport, drive, stats
 
 
 @dataclasses.dataclass
@@ -56,17 +55,6 @@ class LoadReport:
         return [s for tab in self.tabs if tab.heavy == heavy for s in tab.latencies_s]
 
     def summary(self) -> dict:
-        def stats(values: list[float]) -> dict | None:
-            if not values:
-                return None
-            ordered = sorted(values)
-            return {
-                "count": len(values),
-                "median_s": statistics.median(ordered),
-                "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
-                "worst_s": ordered[-1],
-            }
-
         mib = 1024 * 1024
         return {
             "clients": self.clients,

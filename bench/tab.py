@@ -9,6 +9,7 @@ import dataclasses
 import html
 import random
 import re
+import statistics
 import time
 
 from sims.parameters import parameter
@@ -169,3 +170,16 @@ async def drive(
     finally:
         await tab.close()
     return report
+
+
+def stats(values: list[float]) -> dict | None:
+    """Count, median, 90th percentile and worst of `values` (s)."""
+    if not values:
+        return None
+    ordered = sorted(values)
+    return {
+        "count": len(ordered),
+        "median_s": statistics.median(ordered),
+        "p90_s": ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))],
+        "worst_s": ordered[-1],
+    }
