@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -209,11 +210,12 @@ def test_a_law_compiles_once_and_later_starts_load_it_from_the_disk_cache(tmp_pa
     law.write_text((EXAMPLES / "ismc.py").read_text())
     assert start(law) == ["ok", "1", "0"]  # compiled
     assert start(law) == ["ok", "0", "1"]  # loaded from the cache
-    law.write_text(
-        law.read_text().replace(
-            'default=20.0,\n          words="switching', 'default=25.0,\n          words="switching'
-        )
+    source = law.read_text()
+    edited = re.sub(
+        r'default=20\.0,(\s+)words="switching', r'default=25.0,\1words="switching', source
     )
+    assert edited != source  # the switching gain's default, whatever the layout
+    law.write_text(edited)
     assert start(law) == ["ok", "1", "0"]  # an edited law is a new kernel, not a stale one
     assert len(list((tmp_path / "cache").iterdir())) == 4  # two laws, their two kernels
 
