@@ -8,6 +8,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import functools
+import inspect
 from types import SimpleNamespace
 
 import pytest
@@ -188,3 +189,41 @@ def test_a_tab_starts_without_its_address_when_no_script_can_be_sent(monkeypatch
 def test_a_checkbox_s_element_id_is_its_handle_s_id(local_server):
     box = local_server.gui.add_checkbox("shown", True)
     assert element_id(box) == box._impl.uuid and len(element_id(box)) == 36
+
+
+# --- What the lecture hall reaches into (`app.lecture`) ---------------------------------------
+
+
+def test_the_halls_private_parts_have_the_shape_it_uses(local_server):
+    websock = viser_compat.broadcast_connection(local_server)
+    assert websock is local_server._websock_server and callable(websock.queue_message)
+    # gate_incoming replaces the one dispatch of every message a tab sends: it must be the
+    # instance's attribute viser calls, with (client_id, message), a coroutine.
+    handler = type(websock)._handle_incoming_message
+    assert list(inspect.signature(handler).parameters) == ["self", "client_id", "message"]
+    assert inspect.iscoroutinefunction(handler)
+    assert "self._handle_incoming_message(" in inspect.getsource(type(websock))
+    # broadcast_camera builds the two camera messages from a position and a look-at.
+    for message, field in (
+        (_messages.SetCameraPositionMessage, "position"),
+        (_messages.SetCameraLookAtMessage, "look_at"),
+    ):
+        assert list(inspect.signature(message).parameters)[0] == field
+
+
+def test_a_gated_server_hands_its_widgets_only_the_allowed_messages(local_server):
+    seen: list[tuple[int, object]] = []
+    websock = local_server._websock_server
+    dispatch = websock._handle_incoming_message
+
+    async def recording(client_id, message):
+        seen.append((client_id, message))
+
+    websock._handle_incoming_message = recording
+    try:
+        viser_compat.gate_incoming(local_server, lambda client_id, message: client_id == 7)
+        for client_id in (3, 7):
+            asyncio.run(websock._handle_incoming_message(client_id, "a message"))
+    finally:
+        websock._handle_incoming_message = dispatch
+    assert seen == [(7, "a message")]
