@@ -191,9 +191,9 @@ class LectureHall:
             hint="Leave the lecture: a tab of your own that starts from the settings shown now.",
         )
         self.try_button.on_click(self._try_it_myself)
-        try_id = viser_compat.element_id(self.try_button)
-        self._presenter_css = PRESENTER_CSS.format(try_id=try_id)
-        gui.add_html(READ_ONLY_CSS.format(try_id=try_id))
+        self._try_id = viser_compat.element_id(self.try_button)
+        self._presenter_css = PRESENTER_CSS.format(try_id=self._try_id)
+        gui.add_html(READ_ONLY_CSS.format(try_id=self._try_id))
         viser_compat.gate_incoming(server, self._allowed)
         self.session = build(HallClient(server, self.presenters))
         server.on_client_connect(self._connect)
@@ -218,9 +218,9 @@ class LectureHall:
         with self._lock:
             if client_id in self._presenters:
                 return True
-        return isinstance(
-            message, viser_messages.GuiUpdateMessage
-        ) and message.uuid == viser_compat.element_id(self.try_button)
+        return isinstance(message, viser_messages.GuiUpdateMessage) and (
+            message.uuid == self._try_id
+        )
 
     def _connect(self, client: viser.ClientHandle) -> None:
         token = presenter_token(read_page_url(client))
