@@ -1,7 +1,11 @@
 """Simulation configs: typed, frozen, validated in one place, round-tripping through JSON.
 
 Defaults are the paper's Section IV settings, with beta tied to gamma (Eq. 7); see
-`sims.presets` for the named variants. Every leaf field has an entry in
+`sims.presets` for the named variants. The robot is the paper's 3-DOF PUMA560 unless
+`robot` names another (`sims.robots`): a per-joint field (angles, rates, limits, the
+reference's) holds one value per joint of that robot, and `SimulationConfig.for_robot`
+gives a robot's defaults (its initial state, reference, horizon and gains). Every leaf
+field has an entry in
 `sims.parameters.PARAMETERS`, which gives its range, unit and symbol. Each law's group of
 gains is its module's dataclass (`sims.controllers`), one field per row of its table.
 A user law (`sims.laws`) has a group too, named by the law: read as `config.<law>`, given
@@ -19,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from sims import controllers
+from sims import controllers, robots
 from sims.controllers import (  # noqa: F401 - their old home
     ALL_CONTROLLERS,
     CONTROLLER_NAMES,
@@ -31,6 +35,7 @@ from sims.controllers.ctpd import CtpdGains
 from sims.controllers.ntsmc import NtsmcGains
 from sims.controllers.smc import SmcGains
 from sims.controllers.sta import StaGains
+from sims.parameter import PER_JOINT
 from sims.parameters import (
     BY_NAME,
     MAX_RECORDED_SAMPLES,
@@ -72,8 +77,9 @@ class Noise:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Reference: the paper's Eq. (46), a quintic point-to-point move, or a sinusoid
-    `offset + amplitude sin(2 pi t / period)` per joint."""
+    """Reference: the paper's Eq. (46), a quintic point-to-point move, a sinusoid
+    `offset + amplitude sin(2 pi t / period)` per joint, or the robot's own (its
+    sidecar's [reference], e.g. the planar arm's exponentials)."""
 
     kind: str = "paper"
     amplitude: Triple = (0.5, 0.5, 0.5)
@@ -88,6 +94,7 @@ class Trajectory:
 class SimulationConfig:
     """Everything that determines one run."""
 
+    robot: str = robots.DEFAULT
     controller: str = "antsmc"
     case: str = "sign"
     eps: float = 0.15
@@ -116,11 +123,53 @@ class SimulationConfig:
 
     def __post_init__(self) -> None:
         self._check_user_gains()
+        dof = self.robot_model.dof
         for name, value in _leaves(self):
-            normalised = BY_NAME[name].check(value)
+            row = BY_NAME[name]
+            normalised = row.check(value)
+            if row.size == PER_JOINT and normalised is not None:
+                normalised = _per_joint(name, normalised, dof, self.robot)
             if repr(normalised) != repr(value):
                 _set_leaf(self, name, normalised)
         self._check_relations()
+
+    @property
+    def robot_model(self) -> robots.Robot:
+        """The robot of `robot` (`sims.robots.get`): raises ConfigError if it cannot load."""
+        return robots.get(self.robot)
+
+    @property
+    def dof(self) -> int:
+        """The robot's number of actuated joints."""
+        return self.robot_model.dof
+
+    @classmethod
+    def for_robot(cls, robot: str, **values: Any) -> SimulationConfig:
+        """A robot's defaults (`SimulationConfig()` for the PUMA560): its initial state,
+        its reference and horizon, its gains where the paper's do not fit, and the other
+        per-joint fields sized to its joints; `values` (fields, as keywords) on top.
+
+        Raises:
+            ConfigError: the robot cannot load, or a value is invalid.
+        """
+        model = robots.get(robot)
+        n = model.dof
+        tree = cls().to_dict()
+        tree["robot"] = robot
+        trajectory = tree["trajectory"]
+        for key, value in trajectory.items():
+            if isinstance(value, list):
+                trajectory[key] = [value[j % len(value)] for j in range(n)]
+        trajectory["kind"] = "paper" if model.reference.kind == "paper" else "robot"
+        tree["duration"] = model.reference.duration
+        tree["window_start"] = min(tree["window_start"], model.reference.duration / 2)
+        tree["initial_q"] = model.initial_q.tolist()
+        tree["initial_qd"] = model.initial_qd.tolist()
+        for law, gains in model.gains.items():
+            if law in tree:
+                tree[law].update(gains)
+        config = cls._from_tree(tree)
+        return dataclasses.replace(config, **values) if values else config
 
     def __getattr__(self, name: str) -> Any:
         """A user law's group (only asked for names that are no field)."""
@@ -201,8 +250,9 @@ class SimulationConfig:
         return value
 
     def with_values(self, values: dict[str, Any]) -> SimulationConfig:
-        """A copy with some dotted parameters replaced; the result is validated."""
-        tree = self.to_dict()
+        """A copy with some dotted parameters replaced; the result is validated. A new
+        `robot` starts from that robot's defaults (`for_robot`), the other values on top."""
+        tree = self._base_for(values.get("robot", self.robot))
         for name, value in values.items():
             parameter(name)
             *groups, leaf = name.split(".")
@@ -211,6 +261,24 @@ class SimulationConfig:
                 node = node[group]
             node[leaf] = value
         return SimulationConfig.from_dict(tree)
+
+    def _base_for(self, robot: Any) -> dict[str, Any]:
+        """This config's data on `robot`: for another robot, every field whose default
+        depends on the robot (the per-joint ones, the reference, the horizon, the gains
+        either robot's sidecar sets) takes the new robot's default."""
+        tree = self.to_dict()
+        if robot == self.robot:
+            return tree
+        parameter("robot").check(robot)
+        old, new = SimulationConfig.for_robot(self.robot), SimulationConfig.for_robot(robot)
+        for name, value in _leaves(new):
+            if BY_NAME[name].size == PER_JOINT or value != old.get(name):
+                *groups, leaf = name.split(".")
+                node = tree
+                for group in groups:
+                    node = node[group]
+                node[leaf] = list(value) if isinstance(value, tuple) else value
+        return tree
 
     # JSON.
     def to_dict(self) -> dict[str, Any]:
@@ -236,10 +304,26 @@ class SimulationConfig:
 
     @classmethod
     def from_dict(cls, data: Any) -> SimulationConfig:
-        """Build from plain data. Missing keys take their defaults; unknown keys and bad
-        values raise ConfigError naming the field."""
+        """Build from plain data. Missing keys take their defaults, the robot's when
+        `robot` names another than the PUMA560 (`for_robot`); unknown keys and bad values
+        raise ConfigError naming the field."""
         if not isinstance(data, dict):
             raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
+        robot = data.get("robot", robots.DEFAULT)
+        if robot != robots.DEFAULT and isinstance(robot, str):
+            parameter("robot").check(robot)
+            tree = cls.for_robot(robot).to_dict()
+            for key, value in data.items():
+                if isinstance(value, dict) and isinstance(tree.get(key), dict):
+                    tree[key].update(value)
+                else:
+                    tree[key] = value
+            data = tree
+        return cls._from_tree(data)
+
+    @classmethod
+    def _from_tree(cls, data: dict[str, Any]) -> SimulationConfig:
+        """`from_dict` of data whose missing keys take the dataclass's defaults."""
         groups = {
             f.name: _group_type(f) for f in dataclasses.fields(cls) if f.name != "user_gains"
         }  # data only: a law's gains come by its name
@@ -284,7 +368,7 @@ class SimulationConfig:
         data = _parse_json(text)
         if not isinstance(data, dict):
             raise ConfigError("config", f"must be a JSON object, got {type(data).__name__}")
-        tree = self.to_dict()
+        tree = self._base_for(data.get("robot", self.robot))
         names: list[str] = []
         for key, value in data.items():
             if isinstance(value, dict) and isinstance(tree.get(key), dict):
@@ -322,6 +406,18 @@ def _parse_json(text: str | bytes) -> Any:
         return json.loads(text)
     except (ValueError, UnicodeDecodeError) as error:
         raise ConfigError("config", f"not valid JSON ({error})") from None
+
+
+def _per_joint(name: str, values: tuple, dof: int, robot: str) -> tuple:
+    """A per-joint value with one entry per joint of the robot: one value is every
+    joint's; another count raises ConfigError."""
+    if len(values) == 1:
+        return values * dof
+    if len(values) != dof:
+        raise ConfigError(
+            name, f"must have {dof} values (one per joint of {robot}), got {len(values)}"
+        )
+    return values
 
 
 def _samples(n_steps: int, stride: int) -> int:

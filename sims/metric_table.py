@@ -2,8 +2,9 @@
 and how to read it from a `SimulationResult`.
 
 Names are the keys of `SimulationResult.summary_dict()`. In a table of runs (a sweep, a
-tuning study) a per-joint metric becomes one column per joint, `max_abs_error_1`,
-`max_abs_error_2`, `max_abs_error_3`; a scalar keeps its name (`chattering`). A value that
+tuning study) a per-joint metric becomes one column per joint of the robot,
+`max_abs_error_1`, `max_abs_error_2`, `max_abs_error_3` on the PUMA560 (`columns(n)` for
+another robot's n); a scalar keeps its name (`chattering`). A value that
 does not exist (no metric window reached, never settled, no adaptive gain) is NaN there.
 """
 
@@ -14,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sims.alarms import ALARM_NAMES
-from sims.joints import JOINTS, SUBSCRIPTS
+from sims.joints import JOINTS, SUBSCRIPTS, joints
 from sims.metrics import INITIAL_PERIOD
 from sims.result import SimulationResult
 
@@ -60,17 +61,24 @@ class Metric:
 
     @property
     def columns(self) -> tuple[str, ...]:
-        """Its column names in a table of runs."""
-        return tuple(joint_column(self.name, j) for j in JOINTS) if self.per_joint else (self.name,)
+        """Its column names in a table of runs of the PUMA560."""
+        return self.columns_of(len(JOINTS))
+
+    def columns_of(self, n: int) -> tuple[str, ...]:
+        """Its column names in a table of runs of an n-joint robot."""
+        if not self.per_joint:
+            return (self.name,)
+        return tuple(joint_column(self.name, j) for j in joints(n))
 
     def values(self, result: SimulationResult) -> dict[str, float]:
         """Its columns for one run; NaN where the value does not exist."""
         value = self.read(result)
         if not self.per_joint:
             return {self.name: math.nan if value is None else float(value)}
+        names = self.columns_of(len(result.metrics.peak_torque))  # one peak per joint
         if value is None:
-            return dict.fromkeys(self.columns, math.nan)
-        return {column: float(v) for column, v in zip(self.columns, value)}
+            return dict.fromkeys(names, math.nan)
+        return {column: float(v) for column, v in zip(names, value)}
 
 
 def joint_column(name: str, joint: int) -> str:
@@ -109,8 +117,13 @@ def metric(name: str) -> Metric:
         raise KeyError(f"unknown metric {name!r}; known: {', '.join(BY_NAME)}") from None
 
 
+def columns(n: int) -> tuple[str, ...]:
+    """Every metric column of a table of runs of an n-joint robot (`COLUMNS` for 3)."""
+    return tuple(column for metric in METRICS for column in metric.columns_of(n))
+
+
 def metric_values(result: SimulationResult) -> dict[str, float]:
-    """Every metric column of one run (`COLUMNS`, in order)."""
+    """Every metric column of one run (`columns(n)` of its n joints, in order)."""
     values: dict[str, float] = {}
     for m in METRICS:
         values.update(m.values(result))
@@ -121,6 +134,7 @@ def comparison_rows(results: dict[str, SimulationResult]) -> list[tuple[str, lis
     """The rows of a side-by-side table of runs (the CLI's `compare`, the replay page):
     a label and one formatted cell per run, "-" where a value does not exist."""
     names = list(results)
+    n = max(len(results[name].metrics.peak_torque) for name in names)
     rows: list[tuple[str, list[str]]] = []
     rows.append(("status", [results[n].status_text() for n in names]))
     for alarm in ALARM_NAMES:
@@ -130,8 +144,11 @@ def comparison_rows(results: dict[str, SimulationResult]) -> list[tuple[str, lis
         if not m.per_joint:
             rows.append((m.text, [m.missing if v is None else format(v, m.fmt) for v in values]))
             continue
-        for index, joint in enumerate(JOINTS):
-            cells = [m.missing if v is None else format(v[index], m.fmt) for v in values]
+        for index, joint in enumerate(joints(n)):
+            cells = [
+                m.missing if v is None or index >= len(v) else format(v[index], m.fmt)
+                for v in values
+            ]
             rows.append((f"{m.text} j{joint}", cells))
     rows.append(("wall time (s)", [f"{results[n].wall_time_s:.3f}" for n in names]))
     return rows

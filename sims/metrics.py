@@ -20,17 +20,60 @@ from sims.plumbing.vector3 import Vec
 SETTLE_TOLERANCE = 1e-3  # rad
 INITIAL_PERIOD = 0.5  # s
 
-# Accumulator layout.
+# Accumulator layout of the PUMA560's three joints; `layout(n)` gives any arm's (the same
+# blocks, n wide: `layout(3)` is this one).
 MAX_ERROR, SQUARED_ERROR, WINDOW_SAMPLES = 0, 3, 6
 PEAK_TORQUE, PEAK_TORQUE_INITIAL, VARIATION, PREVIOUS_TORQUE = 7, 10, 13, 16
 HAS_PREVIOUS, LAST_UNSETTLED_STEP = 19, 20
 N_ACCUMULATORS = 21
 
 
-def new_accumulators() -> np.ndarray:
-    acc = np.zeros(N_ACCUMULATORS)
-    acc[LAST_UNSETTLED_STEP] = -1.0
+@njit(cache=True)
+def layout(n: int) -> tuple[int, int, int, int, int, int, int, int, int]:
+    """The accumulators' offsets for n joints: max |e|, sum e^2, window samples, peak
+    |tau|, its initial peak, variation, previous tau, has-previous, last unsettled step."""
+    return 0, n, 2 * n, 2 * n + 1, 3 * n + 1, 4 * n + 1, 5 * n + 1, 6 * n + 1, 6 * n + 2
+
+
+def new_accumulators(n: int = 3) -> np.ndarray:
+    """Fresh accumulators of an n-joint run."""
+    acc = np.zeros(6 * n + 3)
+    acc[layout(n)[8]] = -1.0
     return acc
+
+
+@njit(cache=True)
+def record_joint_errors(acc: np.ndarray, step: int, in_window: bool, e: np.ndarray) -> None:
+    """`record_error` of an n-joint arm (e an array of n)."""
+    n = e.shape[0]
+    max_error, squared, samples, _, _, _, _, _, unsettled = layout(n)
+    worst = 0.0
+    for j in range(n):
+        magnitude = abs(e[j])
+        worst = max(worst, magnitude)
+        if in_window:
+            acc[max_error + j] = max(acc[max_error + j], magnitude)
+            acc[squared + j] += e[j] * e[j]
+    if in_window:
+        acc[samples] += 1.0
+    if worst >= SETTLE_TOLERANCE:
+        acc[unsettled] = step
+
+
+@njit(cache=True)
+def record_joint_torques(acc: np.ndarray, t: float, in_window: bool, tau: np.ndarray) -> None:
+    """`record_torque` of an n-joint arm (tau an array of n)."""
+    n = tau.shape[0]
+    _, _, _, peak, initial, variation, previous, has_previous, _ = layout(n)
+    for j in range(n):
+        magnitude = abs(tau[j])
+        acc[peak + j] = max(acc[peak + j], magnitude)
+        if t <= INITIAL_PERIOD:
+            acc[initial + j] = max(acc[initial + j], magnitude)
+        if in_window and acc[has_previous] > 0.0:
+            acc[variation + j] += abs(tau[j] - acc[previous + j])
+        acc[previous + j] = tau[j]
+    acc[has_previous] = 1.0
 
 
 @njit(cache=True)
@@ -63,8 +106,8 @@ def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec) -> None:
 
 @dataclass(frozen=True)
 class Metrics:
-    """Per-joint values are 3-tuples; None where a value does not exist (no window
-    reached, never settled, no adaptive gain)."""
+    """Per-joint values are tuples, one value per joint; None where a value does not exist
+    (no window reached, never settled, no adaptive gain)."""
 
     max_abs_error: tuple[float, ...] | None
     rms_error: tuple[float, ...] | None
@@ -84,21 +127,22 @@ def finish(
     completed: bool,
     final_adaptive_gain: np.ndarray | None,
 ) -> Metrics:
-    """Turn the accumulators of a run that reached `end_time` into Metrics."""
-    samples = acc[WINDOW_SAMPLES]
+    """Turn the accumulators of a run that reached `end_time` into Metrics (any number
+    of joints: the accumulators' size says how many)."""
+    n = (acc.size - 3) // 6
+    max_error, squared, window, peak, initial, variation, _, _, unsettled = layout(n)
+    samples = acc[window]
     window_length = end_time - window_start
     has_window = completed and samples > 0 and window_length > 0
-    last_unsettled = int(acc[LAST_UNSETTLED_STEP])
+    last_unsettled = int(acc[unsettled])
     final_step = round(end_time / dt)
     settled = completed and last_unsettled < final_step
     return Metrics(
-        max_abs_error=_triple(acc[MAX_ERROR : MAX_ERROR + 3]) if has_window else None,
-        rms_error=_triple(np.sqrt(acc[SQUARED_ERROR : SQUARED_ERROR + 3] / samples))
-        if has_window
-        else None,
-        peak_torque=_triple(acc[PEAK_TORQUE : PEAK_TORQUE + 3]),
-        peak_torque_initial=_triple(acc[PEAK_TORQUE_INITIAL : PEAK_TORQUE_INITIAL + 3]),
-        chattering=float(np.mean(acc[VARIATION : VARIATION + 3]) / window_length)
+        max_abs_error=_triple(acc[max_error : max_error + n]) if has_window else None,
+        rms_error=_triple(np.sqrt(acc[squared : squared + n] / samples)) if has_window else None,
+        peak_torque=_triple(acc[peak : peak + n]),
+        peak_torque_initial=_triple(acc[initial : initial + n]),
+        chattering=float(np.mean(acc[variation : variation + n]) / window_length)
         if has_window
         else None,
         settle_time=(last_unsettled + 1) * dt if settled else None,

@@ -7,6 +7,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from sims.joints import MAX_JOINTS
+
+PER_JOINT = 3  # `Parameter.size` of one value per joint (the paper's arm has three)
+
 
 class ConfigError(ValueError):
     """A configuration value is invalid. `str(error)` is one line naming the parameter."""
@@ -28,7 +32,10 @@ class Parameter:
         kind: "float", "int", "bool" or "choice".
         low, high: allowed range for numbers; `low_open` / `high_open` exclude the bound.
         choices: allowed values for kind "choice".
-        size: 1 for a scalar, 3 for a per-joint triple.
+        files: kind "choice" also takes the path of a file with one of these suffixes
+            (the robot: a built-in's name or a .urdf/.toml description).
+        size: 1 for a scalar, `PER_JOINT` for one value per joint of the config's robot
+            (three on the PUMA560; the config checks the count).
         nullable: None is allowed; `null_meaning` says what it means.
         equation: where the paper defines it ("" if not from the paper).
         words: one or two words a widget shows beside `symbol` ("" without a symbol).
@@ -44,6 +51,7 @@ class Parameter:
     low_open: bool = False
     high_open: bool = False
     choices: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()
     size: int = 1
     nullable: bool = False
     null_meaning: str = ""
@@ -59,6 +67,8 @@ class Parameter:
         """The allowed values, as a validation error or a tooltip states them."""
         if self.kind == "choice":
             text = "one of " + ", ".join(self.choices)
+            if self.files:
+                text += " or a " + "/".join(self.files) + " file"
         elif self.kind == "bool":
             text = "true or false"
         else:
@@ -67,8 +77,8 @@ class Parameter:
             text = f"in {left}{_fmt(self.low)}, {_fmt(self.high)}{right}"
             if self.kind == "int":
                 text = "an integer " + text
-        if self.size == 3:
-            text = "3 values, each " + text
+        if self.size == PER_JOINT:
+            text = "one value per joint, each " + text
         if self.nullable:
             text += f", or none ({self.null_meaning})"
         return text
@@ -80,16 +90,21 @@ class Parameter:
             if self.nullable:
                 return None
             raise ConfigError(self.name, f"must be {self.range_text()}, got none")
-        if self.size == 3:
+        if self.size == PER_JOINT:
             if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
                 raise ConfigError(self.name, f"must be {self.range_text()}, got {value!r}")
-            if len(value) != 3:
-                raise ConfigError(self.name, f"must have 3 values (joints 1-3), got {len(value)}")
+            if not 1 <= len(value) <= MAX_JOINTS:
+                raise ConfigError(
+                    self.name,
+                    f"must have one value per joint (1 to {MAX_JOINTS}), got {len(value)}",
+                )
             return tuple(self._check_scalar(v) for v in value)
         return self._check_scalar(value)
 
     def _check_scalar(self, value: Any) -> Any:
         if self.kind == "choice":
+            if self.files and isinstance(value, str) and value.endswith(self.files):
+                return value
             if value not in self.choices:
                 raise ConfigError(self.name, f"must be {self.range_text()}, got {value!r}")
             return value
@@ -116,10 +131,8 @@ class Parameter:
         text = text.strip()
         if self.nullable and text.lower() in ("none", "null", "off", "auto", "tied"):
             return None
-        if self.size == 3:
+        if self.size == PER_JOINT:  # one value: every joint's (the config spreads it)
             parts = [part for part in text.replace(" ", ",").split(",") if part]
-            if len(parts) == 1:
-                parts = parts * 3
             return self.check([self._parse_scalar(part) for part in parts])
         return self.check(self._parse_scalar(text))
 

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import math
 
-from sims import controllers
+from sims import controllers, robots
 from sims.controllers import CASE_NAMES
-from sims.parameter import ConfigError, Parameter, gain
+from sims.parameter import PER_JOINT, ConfigError, Parameter, gain
 
 MAX_STEPS = 5_000_000  # RK4 steps in one run: a few seconds of one core
 MAX_RECORDED_SAMPLES = 100_000  # samples kept per run when record_every is automatic
 MAX_JOINT_ANGLE = 10.0  # rad: beyond this a run counts as diverged
 
 _SEED = {"kind": "int", "low": 0, "high": 2**31 - 1}
-_ANGLE = {"low": -math.pi, "high": math.pi, "size": 3}
+_ANGLE = {"low": -math.pi, "high": math.pi, "size": PER_JOINT}
 
 
 def _table() -> tuple[Parameter, ...]:
@@ -43,6 +43,8 @@ def _controller_rows() -> tuple[Parameter, ...]:
 
 # fmt: off
 _OTHER_ROWS: tuple[Parameter, ...] = (
+    # The plant: a built-in robot (`sims.robots.TABLE`) or a description file.
+    Parameter("robot", "Robot", kind="choice", choices=robots.NAMES, files=(".urdf", ".toml")),
     # Plant uncertainty the controllers do not know.
     Parameter("disturbance.scale", "Friction and disturbance scale", low=0.0, high=10.0,
               equation="Eq. (45)"),
@@ -55,9 +57,10 @@ _OTHER_ROWS: tuple[Parameter, ...] = (
     Parameter("noise.seed", "Noise seed", **_SEED),
     # Reference trajectory.
     Parameter("trajectory.kind", "Reference", kind="choice",
-              choices=("paper", "point_to_point", "sinusoid"), equation="Eq. (46)"),
+              choices=("paper", "point_to_point", "sinusoid", "robot"), equation="Eq. (46)"),
     Parameter("trajectory.amplitude", "Sinusoid amplitude", unit="rad", **_ANGLE),
-    Parameter("trajectory.period", "Sinusoid period", unit="s", low=0.1, high=1000.0, size=3),
+    Parameter("trajectory.period", "Sinusoid period", unit="s", low=0.1, high=1000.0,
+              size=PER_JOINT),
     Parameter("trajectory.offset", "Sinusoid offset", unit="rad", **_ANGLE),
     Parameter("trajectory.start", "Move start", unit="rad", **_ANGLE),
     Parameter("trajectory.goal", "Move goal", unit="rad", **_ANGLE),
@@ -72,9 +75,9 @@ _OTHER_ROWS: tuple[Parameter, ...] = (
     Parameter("tracking_band", "Tracking band (max error in the window)", unit="rad", low=0.0,
               high=10.0, low_open=True),
     Parameter("torque_limit", "Torque limit", unit="N m", low=0.0, high=1e4, low_open=True,
-              size=3, nullable=True, null_meaning="no saturation"),
+              size=PER_JOINT, nullable=True, null_meaning="no saturation"),
     Parameter("initial_q", "Initial angles", "θ(0)", "rad", **_ANGLE, words="angles"),
-    Parameter("initial_qd", "Initial rates", "θ̇(0)", "rad/s", low=-10.0, high=10.0, size=3,
+    Parameter("initial_qd", "Initial rates", "θ̇(0)", "rad/s", low=-10.0, high=10.0, size=PER_JOINT,
               words="rates"),
     Parameter("record_every", "Keep every k-th sample", kind="int", low=1, high=1_000_000,
               nullable=True, null_meaning=f"automatic, at most {MAX_RECORDED_SAMPLES:,} samples"),

@@ -10,10 +10,12 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from sims import integrator as k
-from sims import trajectories
+from sims import robots, trajectories
 from sims.config import SimulationConfig
 from sims.controllers import CONTROLLERS, case, controller, pack_gains
+from sims.laws.registry import arm_kernel
 from sims.metrics import finish, new_accumulators
+from sims.plumbing import compile_wait
 from sims.plumbing.compile_wait import wait_while_compiling
 from sims.result import CANCELLED, DIVERGED, OK, SimulationResult
 from sims.robots.puma560 import parameters as puma560
@@ -52,22 +54,47 @@ def simulate(
         The result; a diverged or cancelled run keeps the samples up to where it stopped.
         While a child process compiles the kernel (`sims.warm_up`), the run waits for it.
     """
-    wait_while_compiling()
+    on_puma560 = config.robot == robots.DEFAULT
+    wait_while_compiling(compile_wait.PUMA560 if on_puma560 else compile_wait.ARM)
     started = time.perf_counter()
     n_steps, stride, rows = config.n_steps, config.record_stride, config.recorded_samples
-    record = np.full((rows, k.RECORD_COLUMNS), np.nan)
+    if on_puma560:
+        run_steps, arguments, acc, record = _puma560_run(config)
+    else:
+        run_steps, arguments, acc, record = _arm_run(config)
+    status, stopped_at = OK, n_steps
+    step = 0
+    while step <= n_steps:
+        if cancel is not None and cancel():
+            status, stopped_at = CANCELLED, step
+            break
+        last = min(step + CHUNK_STEPS, n_steps + 1)
+        code, reached = run_steps(step, last, *arguments)
+        if code == k.DIVERGED:
+            status, stopped_at = DIVERGED, reached
+            break
+        step = last
+        if progress is not None:
+            progress(min(1.0, step / (n_steps + 1)))
+    kept = rows if status == OK else stopped_at // stride + 1
+    return _result(config, status, stopped_at, record[:kept], acc, time.perf_counter() - started)
+
+
+def _puma560_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.ndarray]:
+    """The closed-form kernel of the paper's PUMA560 and its arguments: run_steps, its
+    arguments after the step range, the accumulators and the record it fills."""
+    record = np.full((config.recorded_samples, k.RECORD_COLUMNS), np.nan)
     state = np.zeros(k.STATE_SIZE)
     state[0:3], state[3:6] = config.initial_q, config.initial_qd
     law = controller(config.controller)
     if law.adaptive:  # the slot is the super-twisting's w otherwise, w(0) = 0
         state[9:12] = config.antsmc.initial_gain
-    held = np.zeros(6)
     acc = new_accumulators()
     trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
     limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     plant, nominal = plant_model(config), NOMINAL_MODEL
     arguments = (
-        n_steps,
+        config.n_steps,
         config.dt,
         config.control_steps,
         config.digital,
@@ -87,33 +114,72 @@ def simulate(
         config.noise.seed,
         config.window_start,
         state,
-        held,
+        np.zeros(6),
         acc,
-        stride,
+        config.record_stride,
         record,
     )
-    status, stopped_at = OK, n_steps
-    step = 0
-    while step <= n_steps:
-        if cancel is not None and cancel():
-            status, stopped_at = CANCELLED, step
-            break
-        last = min(step + CHUNK_STEPS, n_steps + 1)
-        code, reached = k.run_steps(step, last, *arguments)
-        if code == k.DIVERGED:
-            status, stopped_at = DIVERGED, reached
-            break
-        step = last
-        if progress is not None:
-            progress(min(1.0, step / (n_steps + 1)))
-    kept = rows if status == OK else stopped_at // stride + 1
-    return _result(config, status, stopped_at, record[:kept], acc, time.perf_counter() - started)
+    return k.run_steps, arguments, acc, record
+
+
+def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.ndarray]:
+    """`_puma560_run` of any other robot: the arm kernel (`sims.arm`)."""
+    from sims.arm import integrator as arm  # its first import loads (or compiles) it
+    from sims.arm.plant import packed_plant
+    from sims.arm.reference import pack
+    from sims.robots.compiled import new_work
+
+    robot = config.robot_model
+    n = robot.dof
+    record = np.full((config.recorded_samples, arm.record_columns(n)), np.nan)
+    state = np.zeros(4 * n)
+    state[0:n], state[n : 2 * n] = config.initial_q, config.initial_qd
+    law = controller(config.controller)
+    if law.adaptive:
+        state[3 * n :] = config.antsmc.initial_gain
+    acc = new_accumulators(n)
+    trajectory_kind, trajectory_params = pack(config.trajectory, robot)
+    limit = np.full(n, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
+    plant = packed_plant(config)
+    arguments = (
+        config.n_steps,
+        config.dt,
+        config.control_steps,
+        config.digital,
+        law.code,
+        pack_gains(config),
+        case(config.case).code,
+        config.eps,
+        limit,
+        trajectory_kind,
+        trajectory_params,
+        plant.plant,
+        plant.nominal,
+        plant.plant_is_nominal,
+        plant.gravity,
+        plant.friction,
+        plant.disturbances,
+        config.disturbance.scale,
+        np.array([config.noise.q_std, config.noise.qd_std]),
+        config.noise.seed,
+        config.window_start,
+        state,
+        np.zeros(2 * n),
+        acc,
+        config.record_stride,
+        record,
+        new_work(n),
+    )
+    return arm_kernel().run_steps, arguments, acc, record
 
 
 def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationResult:
     completed = status == OK
     law = controller(config.controller)
-    state = record[:, k.ADAPTIVE : k.ADAPTIVE + 3]
+    n = config.dof
+    block = (0, *(1 + i * n for i in range(8)))  # time, then the n columns of each series
+    TIME, Q, QD, Q_DES, QD_DES, QDD_DES, TORQUE, SLIDING, ADAPTIVE = block
+    state = record[:, ADAPTIVE : ADAPTIVE + n]
     adaptive = state if law.adaptive else None
     integral_term = state if law.name == "sta" else None
     final_gain = None
@@ -123,14 +189,14 @@ def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationRes
         config=config,
         status=status,
         diverged_at=(stopped_at + 1) * config.dt if status == DIVERGED else None,
-        time=record[:, k.TIME],
-        q=record[:, k.Q : k.Q + 3],
-        qd=record[:, k.QD : k.QD + 3],
-        q_des=record[:, k.Q_DES : k.Q_DES + 3],
-        qd_des=record[:, k.QD_DES : k.QD_DES + 3],
-        qdd_des=record[:, k.QDD_DES : k.QDD_DES + 3],
-        torque=record[:, k.TORQUE : k.TORQUE + 3],
-        sliding_variable=record[:, k.SLIDING : k.SLIDING + 3],
+        time=record[:, TIME],
+        q=record[:, Q : Q + n],
+        qd=record[:, QD : QD + n],
+        q_des=record[:, Q_DES : Q_DES + n],
+        qd_des=record[:, QD_DES : QD_DES + n],
+        qdd_des=record[:, QDD_DES : QDD_DES + n],
+        torque=record[:, TORQUE : TORQUE + n],
+        sliding_variable=record[:, SLIDING : SLIDING + n],
         adaptive_gain=adaptive,
         integral_term=integral_term,
         metrics=finish(

@@ -10,6 +10,7 @@ from sims.plumbing.vector3 import Vec
 
 PAPER, POINT_TO_POINT, SINUSOID = 0, 1, 2
 KINDS = {"paper": PAPER, "point_to_point": POINT_TO_POINT, "sinusoid": SINUSOID}
+KINDS["robot"] = PAPER  # the robot's own reference: the PUMA560's is Eq. (46) (`sims.arm`)
 PAPER_RATE = 1.0 / (5.0 * np.pi)  # Eq. (46): argument t / (5 pi)
 
 

@@ -14,6 +14,10 @@ While the child compiles, `sims.simulate` waits for it rather than compile a sec
 
 With user laws loaded (`sims.laws`), the kernel is theirs (`sims.integrator.run_steps`, the
 generated kernel of every loaded law), and the child loads the same law files first.
+
+Every robot but the PUMA560 runs on the arm kernel (`sims.arm`, about 15 s to compile).
+`KernelWarmUp(arm=True)` (the dashboard's) compiles it in a second child once the
+PUMA560's kernel is in; runs on another robot wait for that one meanwhile.
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
-from sims import integrator
+from sims import integrator, robots
 from sims.config import SimulationConfig
+from sims.laws.registry import arm_kernel
 from sims.plumbing import compile_wait, kernel_cache
 from sims.simulation import simulate
 
@@ -44,6 +49,8 @@ FROM_CACHE, IN_CHILD, IN_PROCESS = (
 FIRST_START_TEXT = "compiling the simulation kernel (first start only, 10-30 s)"
 CHILD_TIMEOUT_S = 600.0
 CHILD_COMMAND = (sys.executable, "-c", "from sims.warm_up import main; main()")
+ARM_CHILD_COMMAND = (sys.executable, "-c", "from sims.warm_up import main; main(arm=True)")
+ARM_ROBOT = "planar2"  # the robot whose run loads the arm kernel
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
 log = logging.getLogger(__name__)
@@ -62,11 +69,18 @@ def kernel_cached() -> bool:
     return bool(kernel_cache.cached_signatures(integrator.run_steps))
 
 
-def load_here() -> str:
-    """Load (or compile) the kernel in this process; say which happened."""
-    misses = integrator.run_steps.stats.cache_misses.total()
-    simulate(SimulationConfig(duration=0.01, window_start=0.0))
-    return FROM_CACHE if integrator.run_steps.stats.cache_misses.total() == misses else IN_PROCESS
+def arm_kernel_cached() -> bool:
+    """Whether numba's cache holds the arm kernel (of the loaded laws) as its source is."""
+    return bool(kernel_cache.cached_signatures(arm_kernel().run_steps))
+
+
+def load_here(robot: str = robots.DEFAULT) -> str:
+    """Load (or compile) the kernel `robot` runs on in this process; say which happened."""
+    arm = robot != robots.DEFAULT
+    run_steps = arm_kernel().run_steps if arm else integrator.run_steps
+    misses = run_steps.stats.cache_misses.total()
+    simulate(SimulationConfig.for_robot(robot, duration=0.01, window_start=0.0))
+    return FROM_CACHE if run_steps.stats.cache_misses.total() == misses else IN_PROCESS
 
 
 class KernelWarmUp:
@@ -75,19 +89,30 @@ class KernelWarmUp:
     Args:
         child_command: the child that compiles the kernel when it is not cached.
         cached: says whether it is (default `kernel_cached`).
+        arm: then load the arm kernel too (compiled in a child of its own if not cached);
+            `arm_result` says how.
     """
 
     def __init__(
-        self, child_command: Sequence[str] | None = None, cached: Callable[[], bool] = kernel_cached
+        self,
+        child_command: Sequence[str] | None = None,
+        cached: Callable[[], bool] = kernel_cached,
+        arm: bool = False,
     ):
         self._child_command = list(child_command or (*CHILD_COMMAND, *loaded_law_files()))
         self._child: subprocess.Popen | None = None
         self._closed = False
         self._lock = threading.Lock()  # guards _child and _closed
         self.result: Future[WarmUp] = Future()
+        self.arm_result: Future[WarmUp] = Future()
         self.compiling = not cached()
-        if self.compiling:  # before any run can start, so none compiles a copy of its own
-            compile_wait.close()
+        self.arm_compiling = arm and not arm_kernel_cached()
+        # Before any run can start, so none compiles a copy of its own.
+        if self.compiling:
+            compile_wait.close(compile_wait.PUMA560)
+        if self.arm_compiling:
+            compile_wait.close(compile_wait.ARM)
+        self._arm = arm
         threading.Thread(target=self._run, name="kernel-warm-up", daemon=True).start()
 
     def done(self) -> bool:
@@ -102,27 +127,35 @@ class KernelWarmUp:
             child.kill()
 
     def _run(self) -> None:
+        self._warm(self.result, self.compiling, self._child_command, robots.DEFAULT)
+        if self._arm:
+            command = [*ARM_CHILD_COMMAND, *loaded_law_files()]
+            self._warm(self.arm_result, self.arm_compiling, command, ARM_ROBOT)
+
+    def _warm(self, result: Future, compiling: bool, command: list[str], robot: str) -> None:
+        """Compile one kernel in a child if it is not cached, then load it here."""
+        kernel = compile_wait.PUMA560 if robot == robots.DEFAULT else compile_wait.ARM
         started = time.perf_counter()
         try:
-            compiled_in_child = self.compiling and self._compile_in_child()
+            compiled_in_child = compiling and self._compile_in_child(command, kernel)
             if self._closed:  # stopped meanwhile: compiling here is not wanted either
-                self.result.cancel()
+                result.cancel()
                 return
-            how = load_here()
+            how = load_here(robot)
             if compiled_in_child and how == FROM_CACHE:
                 how = IN_CHILD
-            self.result.set_result(WarmUp(how, time.perf_counter() - started))
+            result.set_result(WarmUp(how, time.perf_counter() - started))
         except BaseException as error:  # noqa: BLE001 - handed to whoever waits
-            self.result.set_exception(error)
+            result.set_exception(error)
         finally:
-            compile_wait.reopen()
+            compile_wait.reopen(kernel)
 
-    def _compile_in_child(self) -> bool:
+    def _compile_in_child(self, command: list[str], kernel: str) -> bool:
         with self._lock:
             if self._closed:
                 return False
             self._child = subprocess.Popen(
-                self._child_command,
+                command,
                 cwd=_PACKAGE_ROOT,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
@@ -138,7 +171,7 @@ class KernelWarmUp:
             )
             return False
         finally:
-            compile_wait.reopen()  # runs may go: the kernel is in the cache, or they compile it
+            compile_wait.reopen(kernel)  # runs may go: it is in the cache, or they compile it
         if self._child.returncode != 0:
             log.warning(
                 "the kernel's child compile failed (exit %s); compiling it here: %s",
@@ -155,14 +188,17 @@ def loaded_law_files() -> tuple[str, ...]:
     return tuple(os.path.abspath(law.path) for law in laws.loaded()) if laws else ()
 
 
-def main() -> None:
-    """Compile or load the kernel, with the law files named on the command line."""
+def main(arm: bool = False) -> None:
+    """Compile or load the kernel (the arm kernel with `arm`), with the law files named on
+    the command line."""
     if len(sys.argv) > 1:
         from sims.laws import load_laws
 
         load_laws(sys.argv[1:])
     started = time.perf_counter()
-    print(f"simulation kernel {load_here()} in {time.perf_counter() - started:.1f} s")
+    how = load_here(ARM_ROBOT if arm else robots.DEFAULT)
+    name = "arm kernel" if arm else "simulation kernel"
+    print(f"{name} {how} in {time.perf_counter() - started:.1f} s")
 
 
 if __name__ == "__main__":

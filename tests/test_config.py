@@ -132,7 +132,7 @@ def test_missing_keys_take_their_defaults():
         ("antsmc.g0", "20", 20.0),
         ("antsmc.beta", "tied", None),
         ("antsmc.beta", "0.6", 0.6),
-        ("torque_limit", "50", (50.0, 50.0, 50.0)),
+        ("torque_limit", "50", (50.0,)),  # one value: every joint's (below)
         ("initial_q", "0.1,0.2,0.3", (0.1, 0.2, 0.3)),
         ("digital", "true", True),
         ("ntsmc.q", "3", 3),
@@ -141,6 +141,25 @@ def test_missing_keys_take_their_defaults():
 )
 def test_command_line_values_are_parsed_by_the_table(name, text, value):
     assert BY_NAME[name].parse(text) == value
+
+
+@pytest.mark.parametrize("robot, count", [("puma560", 3), ("planar2", 2), ("puma560_6dof", 6)])
+def test_one_value_of_a_per_joint_field_is_every_joints_of_the_robot(robot, count):
+    config = SimulationConfig.for_robot(robot).with_values({"torque_limit": (50.0,)})
+    assert config.torque_limit == (50.0,) * count
+    with pytest.raises(ConfigError, match=f"initial_q: must have {count} values"):
+        SimulationConfig.for_robot(robot).with_values({"initial_q": (0.1,) * (count + 1)})
+
+
+def test_a_robots_defaults_round_trip_and_fill_what_json_leaves_out():
+    assert SimulationConfig.for_robot("puma560") == SimulationConfig()
+    planar = SimulationConfig.for_robot("planar2")
+    assert (planar.dof, planar.initial_q, planar.duration) == (2, (1.0, 1.5), 10.0)
+    assert planar.trajectory.kind == "robot"
+    assert SimulationConfig.from_json(planar.to_json()) == planar
+    assert SimulationConfig.from_dict({"robot": "planar2"}) == planar
+    six = SimulationConfig.from_dict({"robot": "puma560_6dof", "antsmc": {"g0": 20}})
+    assert six.dof == 6 and six.antsmc.g0 == 20.0 and len(six.trajectory.goal) == 6
 
 
 @pytest.mark.parametrize("duration", [99.999, 100.0, 100.001, 200.0, 600.0])

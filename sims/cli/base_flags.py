@@ -1,8 +1,10 @@
 """The flags every command shares to describe the config it starts from.
 
 `--law FILE` loads a user control law first (docs/laws.md), so that the rest may name it;
-then `--preset`, then `--config FILE` (whole or partial JSON), then `--case`, `--dt`,
-`--duration`, then each `--set NAME=VALUE`: later ones win. `run`, `compare`, `sweep`,
+then `--preset`, then `--robot NAME|PATH` (a built-in robot or a URDF/sidecar file: its
+defaults for the fields that depend on the robot, docs/robots.md), then `--config FILE`
+(whole or partial JSON), then `--case`, `--dt`, `--duration`, then each
+`--set NAME=VALUE`: later ones win. `run`, `compare`, `sweep`,
 `tune` and `python -m app.replay` take them all; `figures` takes `--set` (it runs both
 cases itself).
 """
@@ -11,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from sims import robots
 from sims.config import SimulationConfig
 from sims.controllers import CASE_NAMES
 from sims.laws import load_laws
@@ -33,6 +37,12 @@ def add_base_flags(parser: argparse.ArgumentParser, of: str = "") -> None:
         help="load a user control law from a Python file (docs/laws.md); repeat for more",
     )
     add("--preset", choices=tuple(PRESETS), help=f"start from a preset{suffix}")
+    add(
+        "--robot",
+        metavar="NAME|PATH",
+        help=f"the robot{suffix}: {', '.join(robots.NAMES)} (default {robots.DEFAULT}), "
+        "or a .urdf/.toml file (docs/robots.md)",
+    )
     add(
         "--config",
         metavar="FILE",
@@ -90,12 +100,28 @@ def base_config(
     """
     load_laws(getattr(args, "law", []))
     config = preset(args.preset) if args.preset else SimulationConfig()
+    if getattr(args, "robot", None):
+        config = config.with_values({"robot": robot_name(args.robot)})
     if args.config:
         config, _ = config.with_json_overrides(_read_config_file(args.config))
     flags = {name: getattr(args, name) for name in DIRECT_FLAGS if getattr(args, name) is not None}
     return config.with_values(
         {**flags, **parse_assignments(args.set, reserved=reserved), **(values or {})}
     )
+
+
+def robot_name(text: str) -> str:
+    """A built-in robot's name as given, a file's path made absolute (so that the config
+    names the same file from any directory, and on this machine's Dask workers)."""
+    if text in robots.NAMES:
+        return text
+    path = Path(text)
+    if path.suffix not in (".urdf", ".toml"):
+        raise ConfigError(
+            "--robot",
+            f"must be one of {', '.join(robots.NAMES)} or a .urdf/.toml file, got {text!r}",
+        )
+    return str(path.resolve())
 
 
 def _read_config_file(path: str) -> bytes:

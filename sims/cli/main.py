@@ -22,12 +22,12 @@ import sys
 import time
 from collections.abc import Sequence
 
-from sims import controllers, parameters
+from sims import controllers, parameters, robots
 from sims.benchmarks import kernel as bench
 from sims.cli import figures as figures_cli
 from sims.cli import sweep as sweep_cli
 from sims.cli import tune as tune_cli
-from sims.cli.base_flags import add_base_flags, base_config
+from sims.cli.base_flags import add_base_flags, base_config, robot_name
 from sims.cli.command import EXIT_BROKEN_PIPE as EXIT_BROKEN_PIPE  # the tests' name for it
 from sims.cli.command import (
     EXIT_DIVERGED,
@@ -52,29 +52,39 @@ def _write_json(path: str, data: object) -> None:
         handle.write("\n")
 
 
-def _load_kernel() -> str | None:
-    """Load the simulation kernel before the runs, so that their times are their own; on
-    the first run after an install or with a new set of laws numba compiles it, and the
-    line that says so and how long it took (else None)."""
+def _load_kernel(config: SimulationConfig) -> str | None:
+    """Load the simulation kernel of the config's robot before the runs, so that their
+    times are their own; on the first run after an install or with a new set of laws numba
+    compiles it, and the line that says so and how long it took (else None)."""
     started = time.perf_counter()
-    if load_here() != IN_PROCESS:
+    if load_here(config.robot) != IN_PROCESS:
         return None
+    name = "simulation kernel" if config.robot == robots.DEFAULT else "arm kernel (every robot)"
     return (
-        f"compiled the simulation kernel first: {time.perf_counter() - started:.1f} s "
+        f"compiled the {name} first: {time.perf_counter() - started:.1f} s "
         "(once: numba caches it on disk; not in the times above)"
     )
 
 
+def robot_line(config: SimulationConfig) -> str:
+    """ "robot: Two-link planar arm (planar2, 2 joints)" for another robot than the
+    PUMA560, "" for it (every output of the paper's arm stays as it was)."""
+    if config.robot == robots.DEFAULT:
+        return ""
+    model = config.robot_model
+    return f"robot: {model.title} ({model.name}, {model.dof} joints)\n"
+
+
 def _run(args: argparse.Namespace) -> int:
     config = base_config(args, {"controller": args.controller})
-    compiled = _load_kernel()
+    compiled = _load_kernel(config)
     result = simulate(config)
     # The files first: a closed stdout must not cost them.
     if args.json:
         _write_json(args.json, result.summary_dict())
     if args.npz:
         result.save_npz(args.npz)
-    print(result.summary())
+    print(robot_line(config) + result.summary())
     if compiled:
         print(compiled)
     return EXIT_DIVERGED if result.status == DIVERGED else 0
@@ -100,14 +110,14 @@ def _compare(args: argparse.Namespace) -> int:
 
     names = parse_names(args.controllers, controllers.ALL_CONTROLLERS, "--controllers")
     config = base_config(args)
-    compiled = _load_kernel()
+    compiled = _load_kernel(config)
     results = simulate_all(config, names)
     if args.json:
         _write_json(args.json, {name: r.summary_dict() for name, r in results.items()})
     window = f"window [{config.window_start:g}, {config.duration:g}] s"
     unswitched = [CONTROLLER_NAMES[n] for n in names if not controller(n).switching]
     no_switching = f" ({', '.join(unswitched)}: no switching)" if unswitched else ""
-    print(f"case {config.case}{no_switching}, dt = {config.dt:g} s, {window}")
+    print(f"{robot_line(config)}case {config.case}{no_switching}, dt = {config.dt:g} s, {window}")
     print(comparison_table(results))
     if compiled:
         print(compiled)
@@ -115,7 +125,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _params(args: argparse.Namespace) -> int:
-    defaults = SimulationConfig()
+    defaults = SimulationConfig.for_robot(robot_name(args.robot) if args.robot else robots.DEFAULT)
     for p in parameters.PARAMETERS:
         symbol = f" ({p.symbol})" if p.symbol else ""
         unit = f" [{p.unit}]" if p.unit else ""
@@ -204,6 +214,9 @@ def make_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="FILE",
         help="load a user control law first (docs/laws.md)",
+    )
+    params.add_argument(
+        "--robot", metavar="NAME|PATH", help="the defaults of this robot (docs/robots.md)"
     )
     params.set_defaults(handler=_params)
     return parser

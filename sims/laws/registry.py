@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import threading
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -116,3 +118,21 @@ def law_set() -> tuple[tuple[tuple[int, int, int, bool], ...], tuple[str, ...]]:
 def _build_kernel() -> None:
     module = kernel_module.build(*law_set())
     integrator.run_steps = module.run_steps
+
+
+def arm_kernel() -> ModuleType:
+    """The arm kernel of every loaded law (`sims.arm.integrator` without user laws),
+    built on first use after a law loads."""
+    from sims.arm import integrator as builtin
+
+    if not _laws:
+        return builtin
+    shape, sources = law_set()
+    with _arm_lock:  # the runs of a comparison ask at once, from their threads
+        if shape not in _arm_kernels:
+            _arm_kernels[shape] = kernel_module.build_arm(shape, sources)
+        return _arm_kernels[shape]
+
+
+_arm_kernels: dict[tuple, ModuleType] = {}
+_arm_lock = threading.Lock()

@@ -14,7 +14,7 @@ dynamics; the `puma560` row here is the same arm as data, equal to it to roundin
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 from sims.parameter import ConfigError
@@ -79,6 +79,16 @@ def get(name_or_path: str | Path) -> Robot:
         raise ConfigError(
             "robot", f"{name_or_path!r} is not one of {', '.join(NAMES)} nor a .urdf/.toml file"
         )
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        stamp = 0  # `load` says the file cannot be read
+    return _from_file(path.resolve(), stamp)
+
+
+@lru_cache(maxsize=32)
+def _from_file(path: Path, stamp: int) -> Robot:
+    """A description file's robot, read again when the file changes (`stamp`: its mtime)."""
     return load(path)
 
 

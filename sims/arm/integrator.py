@@ -1,0 +1,283 @@
+"""The arm kernel's loop: fixed-step RK4 of an n-joint robot under a sampled controller.
+
+The twin of `sims.integrator` (the PUMA560's closed-form kernel) for any robot: the same
+zero-order hold, the same choice of riding the law's states in the RK4 state
+(`digital=False`) or stepping them by forward Euler at the samples (`digital=True`), the
+same reuse of the sample's model in the first stage when nothing separates the measured
+state from the plant's. The dynamics are the robot's bodies' arrays
+(`sims.robots.compiled`); the friction is Eq. (45)'s form with the robot's coefficients,
+plus the sines its sidecar adds (functions of time), all scaled by the disturbance scale.
+
+Arrays: the state (4n,) is q, qd and the law's two states per joint; `held` (2n,) the
+held torque and the sliding variable; the record's columns are `columns(n)`'s.
+
+The import of the dispatch to the laws (`sims.arm.laws`) is one line: a kernel of user
+laws (`sims.laws.kernel_module.build_arm`) is this source with that line pointed at its own.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from numba import njit
+
+from sims import controllers, metrics, parameters, trajectories
+from sims.arm import laws, reference
+from sims.arm.laws import has_states, joint_law, joint_start
+from sims.arm.reference import reference_into
+from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
+from sims.controllers import kernel as controller_kernel
+from sims.metrics import record_joint_errors, record_joint_torques
+from sims.parameters import MAX_JOINT_ANGLE
+from sims.plumbing import kernel_cache
+from sims.robots import compiled
+from sims.robots.compiled import mass_and_bias, solve_spd
+from sims.robots.puma560 import friction
+from sims.robots.puma560.friction import gaussian
+
+OK, DIVERGED = 0, 1
+
+
+def columns(n: int) -> tuple[int, ...]:
+    """The record's first column of each block for n joints: time, then q, qd, q_des,
+    qd_des, qdd_des, tau, s and the law's second state, n columns each (n = 3: the
+    columns of `sims.integrator`)."""
+    return (0, *(1 + block * n for block in range(8)))
+
+
+def record_columns(n: int) -> int:
+    """The record's width for n joints."""
+    return 1 + 8 * n
+
+
+@njit(cache=True)
+def _friction(qd, t, coefficients, disturbances, scale, out) -> None:
+    """Eq. (45)'s form with the robot's coefficients, plus its sines at t, times `scale`."""
+    for j in range(qd.shape[0]):
+        f = (
+            coefficients[j, 0] * qd[j]
+            + coefficients[j, 1] * np.sign(qd[j])
+            + coefficients[j, 2] * np.sin(qd[j])
+        )
+        for k in range(disturbances.shape[0]):
+            f += disturbances[k, 1 + j] * np.sin(disturbances[k, 0] * t)
+        out[j] = scale * f
+
+
+@njit(cache=True)
+def _acceleration(M, bias, qd, tau, t, terms, qdd, work) -> None:
+    """qdd = M^-1 (tau - C qd - G - F(qd, t)), Eq. (2) with the friction F."""
+    coefficients, disturbances, scale, rhs = terms[0], terms[1], terms[2], terms[3]
+    _friction(qd, t, coefficients, disturbances, scale, rhs)
+    for j in range(qd.shape[0]):
+        rhs[j] = tau[j] - bias[j] - rhs[j]
+    solve_spd(M, rhs, qdd, work)
+
+
+@njit(cache=True)
+def _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, out, work) -> None:
+    """Time derivative of y = (q, qd, x1, x2) with the torque held, into `out`.
+
+    Args:
+        desired: (q_des, qd_des, qdd_des) at t; read when the law's states ride along.
+        law: (integrate its states, code, gains, case, eps).
+    """
+    integrate, controller, gains, case, eps = law
+    mass_and_bias(y[0], y[1], plant, gravity, M, bias, work)
+    _acceleration(M, bias, y[1], tau, t, terms, out[1], work)
+    n = y.shape[1]
+    for j in range(n):
+        out[0, j] = y[1, j]
+        if integrate:
+            e, ed = y[0, j] - desired[0][j], y[1, j] - desired[1][j]
+            _, _, r1, r2 = joint_law(controller, gains, case, eps, e, ed, desired[2][j],
+                                     y[2, j], y[3, j])  # fmt: skip
+            out[2, j], out[3, j] = r1, r2
+        else:
+            out[2, j], out[3, j] = 0.0, 0.0
+
+
+@njit(cache=True)
+def _stage(y, k, h, out) -> None:
+    for i in range(4):
+        for j in range(y.shape[1]):
+            out[i, j] = y[i, j] + h * k[i, j]
+
+
+@njit(cache=True)
+def _rk4_combine(y, k1, k2, k3, k4, dt, out) -> None:
+    sixth = dt / 6.0
+    for i in range(4):
+        for j in range(y.shape[1]):
+            out[i, j] = y[i, j] + ((k1[i, j] + k4[i, j]) + (k2[i, j] + k3[i, j]) * 2.0) * sixth
+
+
+@njit(cache=True)
+def _finite(y) -> bool:
+    total = 0.0
+    for j in range(y.shape[1]):
+        if abs(y[0, j]) > MAX_JOINT_ANGLE:
+            return False
+        total += y[0, j] + y[1, j] + y[2, j] + y[3, j]
+    return np.isfinite(total)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_steps(
+    first_step: int,
+    last_step: int,
+    n_steps: int,
+    dt: float,
+    control_steps: int,
+    digital: bool,
+    controller: int,
+    gains: np.ndarray,
+    case: int,
+    eps: float,
+    torque_limit: np.ndarray,
+    trajectory_kind: int,
+    trajectory_params: np.ndarray,
+    plant: np.ndarray,
+    nominal: np.ndarray,
+    plant_is_nominal: bool,
+    gravity: float,
+    friction_coefficients: np.ndarray,
+    disturbances: np.ndarray,
+    disturbance_scale: float,
+    noise: np.ndarray,
+    noise_seed: int,
+    window_start: float,
+    state: np.ndarray,
+    held: np.ndarray,
+    acc: np.ndarray,
+    stride: int,
+    record: np.ndarray,
+    work: np.ndarray,
+):
+    """Advance the run through steps first_step .. last_step - 1 (step n_steps only
+    samples and records the final state), as `sims.integrator.run_steps` does.
+
+    Args:
+        plant, nominal: (n, BODY_COLUMNS) bodies (`sims.robots.compiled.pack`).
+        friction_coefficients: (n, 3); disturbances: (k, 1 + n) (`sims.arm.plant`).
+        state: (4n,) q, qd, x1, x2, updated in place; held: (2n,) tau and s.
+        acc: metric accumulators of n joints (`sims.metrics.new_accumulators(n)`).
+        record: (rows, 1 + 8n) output; row k // stride gets step k.
+        work: the dynamics' scratch (`sims.robots.compiled.new_work(n)`).
+
+    Returns:
+        (status, step): OK and last_step, or DIVERGED and the step whose result was
+        non-finite or beyond MAX_JOINT_ANGLE.
+    """
+    n = plant.shape[0]
+    controller_has_states = has_states(controller)  # raises for an unknown code
+    integrate_controller = controller_has_states and not digital
+    law = (integrate_controller, controller, gains, case, eps)
+    M, bias = np.empty((n, n)), np.empty(n)
+    terms = (friction_coefficients, disturbances, disturbance_scale, np.empty(n))
+    y, y_next, y_stage = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
+    k1, k2, k3, k4 = np.empty((4, n)), np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
+    for i in range(4):
+        y[i] = state[i * n : (i + 1) * n]
+    tau, s = held[:n].copy(), held[n:].copy()
+    v = np.empty(n)
+    x_rates = np.empty((2, n))
+    e, ed = np.empty(n), np.empty(n)
+    q_meas, qd_meas = np.empty(n), np.empty(n)
+    desired = (np.empty(n), np.empty(n), np.empty(n))
+    half_desired = (np.empty(n), np.empty(n), np.empty(n))
+    measured_is_state = noise[0] == 0.0 and noise[1] == 0.0
+    control_dt = control_steps * dt
+    half = 0.5 * dt
+    blocks = (1, 1 + n, 1 + 2 * n, 1 + 3 * n, 1 + 4 * n, 1 + 5 * n, 1 + 6 * n, 1 + 7 * n)
+    # The reference at the end of a step is the next step's: evaluate it once.
+    reference_into(trajectory_kind, trajectory_params, first_step * dt, *desired)
+    for step in range(first_step, last_step):
+        t = step * dt
+        in_window = t >= window_start - 1e-12
+        sampled = step % control_steps == 0
+        if sampled:
+            sample = step // control_steps
+            for j in range(n):  # q's noise draws, then qd's: channels j of two keys
+                q_meas[j] = y[0, j]
+                qd_meas[j] = y[1, j]
+                if noise[0] != 0.0:
+                    q_meas[j] += noise[0] * gaussian(noise_seed, 2 * sample, j)
+                if noise[1] != 0.0:
+                    qd_meas[j] += noise[1] * gaussian(noise_seed, 2 * sample + 1, j)
+                e[j], ed[j] = q_meas[j] - desired[0][j], qd_meas[j] - desired[1][j]
+            if step == 0:
+                for j in range(n):
+                    y[2, j], y[3, j] = joint_start(controller, gains, case, eps, e[j], ed[j],
+                                                   y[2, j], y[3, j])  # fmt: skip
+            mass_and_bias(q_meas, qd_meas, nominal, gravity, M, bias, work)
+            for j in range(n):
+                v[j], s[j], x_rates[0, j], x_rates[1, j] = joint_law(
+                    controller, gains, case, eps, e[j], ed[j], desired[2][j], y[2, j], y[3, j]
+                )
+            for i in range(n):  # tau = C qd + G + M v, clipped to the limit
+                total = bias[i]
+                for j in range(n):
+                    total += M[i, j] * v[j]
+                tau[i] = min(max(total, -torque_limit[i]), torque_limit[i])
+            record_joint_torques(acc, t, in_window, tau)
+            if digital and controller_has_states:  # forward Euler at the sample
+                for j in range(n):
+                    y[2, j] += x_rates[0, j] * control_dt
+                    y[3, j] += x_rates[1, j] * control_dt
+        for j in range(n):
+            e[j] = y[0, j] - desired[0][j]
+        record_joint_errors(acc, step, in_window, e)
+        if step % stride == 0 or step == n_steps:
+            row = record[step // stride] if step % stride == 0 else record[record.shape[0] - 1]
+            row[0] = t
+            for j in range(n):
+                row[blocks[0] + j], row[blocks[1] + j] = y[0, j], y[1, j]
+                row[blocks[2] + j] = desired[0][j]
+                row[blocks[3] + j] = desired[1][j]
+                row[blocks[4] + j] = desired[2][j]
+                row[blocks[5] + j], row[blocks[6] + j], row[blocks[7] + j] = tau[j], s[j], y[3, j]
+        if step == n_steps:
+            break
+        if sampled and measured_is_state:
+            if not plant_is_nominal:
+                mass_and_bias(y[0], y[1], plant, gravity, M, bias, work)
+            _acceleration(M, bias, y[1], tau, t, terms, k1[1], work)
+            for j in range(n):  # the law's rates at the sample are its states' here
+                k1[0, j] = y[1, j]
+                k1[2, j] = x_rates[0, j] if integrate_controller else 0.0
+                k1[3, j] = x_rates[1, j] if integrate_controller else 0.0
+        else:
+            _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, k1, work)
+        if integrate_controller:
+            reference_into(trajectory_kind, trajectory_params, t + half, *half_desired)
+        _stage(y, k1, half, y_stage)
+        _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k2, work)
+        _stage(y, k2, half, y_stage)
+        _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k3, work)
+        reference_into(trajectory_kind, trajectory_params, (step + 1) * dt, *desired)
+        _stage(y, k3, dt, y_stage)
+        _rates(y_stage, tau, t + dt, desired, plant, gravity, terms, law, M, bias, k4, work)
+        _rk4_combine(y, k1, k2, k3, k4, dt, y_next)
+        if not _finite(y_next):
+            _save(state, held, y, tau, s)
+            return DIVERGED, step
+        y[:] = y_next
+    _save(state, held, y, tau, s)
+    return OK, last_step
+
+
+@njit(cache=True)
+def _save(state: np.ndarray, held: np.ndarray, y, tau, s) -> None:
+    n = y.shape[1]
+    for i in range(4):
+        state[i * n : (i + 1) * n] = y[i]
+    held[:n] = tau
+    held[n:] = s
+
+
+KERNEL_MODULES = (sys.modules[__name__], laws, reference, controllers, switching, antsmc, smc,
+                  ntsmc, sta, ctpd, controller_kernel, metrics, parameters, trajectories,
+                  compiled, friction)  # fmt: skip
+kernel_cache.cover(KERNEL_MODULES)

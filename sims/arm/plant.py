@@ -1,0 +1,72 @@
+"""A config's robot as the arm kernel reads it: the bodies of the plant and of the nominal
+model the controllers know, and what the controllers do not know (friction and
+disturbance), packed once per run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sims.config import SimulationConfig
+from sims.robots import Robot, compiled
+from sims.robots.mismatch import perturbed_chain
+
+# Columns of the friction array: Eq. (45)'s form per joint.
+VISCOUS, COULOMB, SINE = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class PackedPlant:
+    """What `sims.arm.integrator.run_steps` takes of the robot.
+
+    Attributes:
+        plant, nominal: (n, BODY_COLUMNS) bodies of the simulated arm and of the model.
+        plant_is_nominal: the config has no mismatch.
+        gravity: m/s^2 along -z of the root link.
+        friction: (n, 3) viscous, Coulomb and sine coefficients (N m s/rad, N m, N m).
+        disturbances: (k, 1 + n) frequency (rad/s) and amplitude per joint (N m) of
+            each sine the robot's sidecar adds; (0, 1 + n) for none.
+    """
+
+    plant: np.ndarray
+    nominal: np.ndarray
+    plant_is_nominal: bool
+    gravity: float
+    friction: np.ndarray
+    disturbances: np.ndarray
+
+
+def packed_plant(config: SimulationConfig) -> PackedPlant:
+    """The packed plant of `config`'s robot with its mismatch."""
+    robot = config.robot_model
+    m = config.mismatch
+    nominal = compiled.pack(robot.chain, robot.armature)
+    exact = m.payload == 0.0 and m.mass_error == 0.0 and m.inertia_error == 0.0
+    if exact:
+        plant = nominal
+    else:
+        chain = perturbed_chain(robot, m.payload, m.mass_error, m.inertia_error, m.seed)
+        plant = compiled.pack(chain, robot.armature)
+    return PackedPlant(
+        plant=plant,
+        nominal=nominal,
+        plant_is_nominal=exact,
+        gravity=robot.gravity,
+        friction=friction_array(robot),
+        disturbances=disturbance_array(robot),
+    )
+
+
+def friction_array(robot: Robot) -> np.ndarray:
+    """(n, 3): Eq. (45)'s coefficients of each joint."""
+    f = robot.friction
+    return np.ascontiguousarray(np.column_stack([f.viscous, f.coulomb, f.sine]), dtype=float)
+
+
+def disturbance_array(robot: Robot) -> np.ndarray:
+    """(k, 1 + n): each sidecar sine's frequency and amplitudes."""
+    rows = [np.concatenate([[d.frequency], d.amplitude]) for d in robot.disturbances]
+    if not rows:
+        return np.zeros((0, 1 + robot.dof))
+    return np.ascontiguousarray(np.vstack(rows), dtype=float)

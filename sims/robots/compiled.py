@@ -1,0 +1,360 @@
+"""Compiled M(q), C(q, qd) qd + G(q) and M^-1 b of any `Chain`, for the n-joint kernel.
+
+`pack(chain, armature)` turns a chain into one float array, a row per body, that the
+`@njit` functions read: `mass_and_bias` (both from one kinematics pass), `bias_only`, and
+`solve_spd`. They allocate nothing: the caller passes the outputs and a scratch array
+(`new_work`). They equal `sims.robots.rigid_body` plus the armature to rounding
+(tests/test_robots_compiled.py).
+
+The algorithms are Featherstone's (Rigid Body Dynamics Algorithms, 2008): recursive
+Newton-Euler (Table 5.1) for the bias and composite rigid bodies (Table 6.2) for M, written
+with 3-D vectors (angular and linear parts apart, accelerations of the frame origins, as
+Craig's Newton-Euler) rather than 6x6 matrices. Each body lives in its joint-aligned frame:
+joint i's frame turned by a constant rotation that makes the joint axis z (the identity
+when it already is). A joint's motion is then Rz(q_i): one sine, one cosine and 12 products
+per body, shared by both passes; `pack` folds the constant rotations into the rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sims.plumbing.vector3 import ZERO, Rot, Sym, Vec, add, cross, rotate, rotate_sym, sym_times
+from sims.robots.chain import Chain
+
+# Columns of a packed body row; vectors and tensors in the body's joint-aligned frame.
+ROTATION = 0  # 9: the frame at q_i = 0 in the parent body's frame (row-major)
+TRANSLATION = 9  # 3: its origin, on joint i's axis, in the parent body's frame (m)
+MASS = 12  # kg
+FIRST_MOMENT = 13  # 3: mass times centre of mass (kg m)
+INERTIA = 16  # 6: about the frame's origin (not the centre), xx, yy, zz, xy, xz, yz (kg m^2)
+ARMATURE = 22  # J_m G^2 (kg m^2), on M's diagonal
+BODY_COLUMNS = 23
+
+# Scratch per body in `work`: the body's rotation into its parent (9), and the force (3) and
+# moment (3) its own motion needs, from the outward pass for the inward one.
+_SCRATCH_ROTATION, _SCRATCH_FORCE, _SCRATCH_MOMENT = 0, 9, 12
+_SCRATCH_PER_BODY = 15
+
+
+def _aligning_rotation(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose z column is the unit `axis`: the joint-aligned frame in the
+    joint frame; exact for a coordinate axis, the identity for +z."""
+    largest = int(np.argmax(np.abs(axis)))
+    x = np.cross(np.eye(3)[(largest + 2) % 3], axis)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(axis, x), axis])
+
+
+def pack(chain: Chain, armature: np.ndarray) -> np.ndarray:
+    """The chain as a C-contiguous (n, BODY_COLUMNS) float64 array, one row per body (the
+    columns are this module's constants), with `armature` (n,) on M's diagonal."""
+    n = chain.dof
+    armature = np.asarray(armature, dtype=float)
+    if armature.shape != (n,):
+        raise ValueError(f"armature must have {n} entries, got shape {armature.shape}")
+    bodies = np.zeros((n, BODY_COLUMNS))
+    parent_alignment = np.eye(3)  # the root link's own frame
+    for i in range(n):
+        alignment = _aligning_rotation(chain.axis[i])
+        origin = chain.joint_origin[i]
+        com = alignment.T @ chain.com[i]
+        mass = chain.mass[i]
+        # Parallel-axis theorem: the inertia about the frame's origin.
+        inertia = alignment.T @ chain.inertia[i] @ alignment
+        inertia += mass * (com @ com * np.eye(3) - np.outer(com, com))
+        row = bodies[i]
+        row[ROTATION : ROTATION + 9] = (parent_alignment.T @ origin[:3, :3] @ alignment).ravel()
+        row[TRANSLATION : TRANSLATION + 3] = parent_alignment.T @ origin[:3, 3]
+        row[MASS] = mass
+        row[FIRST_MOMENT : FIRST_MOMENT + 3] = mass * com
+        row[INERTIA : INERTIA + 6] = inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
+        row[ARMATURE] = armature[i]
+        parent_alignment = alignment
+    return bodies
+
+
+def work_size(n: int) -> int:
+    """The length of the scratch array `mass_and_bias`, `bias_only` and `solve_spd` of an
+    n-joint chain need (one array serves all three, in turn)."""
+    return max(_SCRATCH_PER_BODY * n, n * n)
+
+
+def new_work(n: int) -> np.ndarray:
+    """A scratch array for an n-joint chain."""
+    return np.zeros(work_size(n))
+
+
+@njit(cache=True, inline="always")
+def _vec(array: np.ndarray, start: int) -> Vec:
+    return (array[start], array[start + 1], array[start + 2])
+
+
+@njit(cache=True, inline="always")
+def _body_vec(bodies: np.ndarray, i: int, column: int) -> Vec:
+    return (bodies[i, column], bodies[i, column + 1], bodies[i, column + 2])
+
+
+@njit(cache=True, inline="always")
+def _body_sym(bodies: np.ndarray, i: int) -> Sym:
+    return (
+        bodies[i, INERTIA],
+        bodies[i, INERTIA + 1],
+        bodies[i, INERTIA + 2],
+        bodies[i, INERTIA + 3],
+        bodies[i, INERTIA + 4],
+        bodies[i, INERTIA + 5],
+    )
+
+
+@njit(cache=True, inline="always")
+def _body_rotation(bodies: np.ndarray, i: int) -> Rot:
+    return (
+        bodies[i, ROTATION],
+        bodies[i, ROTATION + 1],
+        bodies[i, ROTATION + 2],
+        bodies[i, ROTATION + 3],
+        bodies[i, ROTATION + 4],
+        bodies[i, ROTATION + 5],
+        bodies[i, ROTATION + 6],
+        bodies[i, ROTATION + 7],
+        bodies[i, ROTATION + 8],
+    )
+
+
+@njit(cache=True, inline="always")
+def _stored_rotation(work: np.ndarray, i: int) -> Rot:
+    k = _SCRATCH_PER_BODY * i + _SCRATCH_ROTATION
+    return (
+        work[k],
+        work[k + 1],
+        work[k + 2],
+        work[k + 3],
+        work[k + 4],
+        work[k + 5],
+        work[k + 6],
+        work[k + 7],
+        work[k + 8],
+    )
+
+
+@njit(cache=True, inline="always")
+def _rotate_back(R: Rot, v: Vec) -> Vec:
+    """R^T v."""
+    return (
+        R[0] * v[0] + R[3] * v[1] + R[6] * v[2],
+        R[1] * v[0] + R[4] * v[1] + R[7] * v[2],
+        R[2] * v[0] + R[5] * v[1] + R[8] * v[2],
+    )
+
+
+@njit(cache=True, inline="always")
+def _transmit(R: Rot, origin: Vec, force: Vec, moment: Vec) -> tuple[Vec, Vec]:
+    """A force and a moment about a body's origin, in its parent's frame and about the
+    parent's origin."""
+    parent_force = rotate(R, force)
+    return parent_force, add(rotate(R, moment), cross(origin, parent_force))
+
+
+@njit(cache=True, inline="always")
+def _inertia_in_parent(
+    R: Rot, origin: Vec, mass: float, first_moment: Vec, inertia: Sym
+) -> tuple[Vec, Sym]:
+    """A body's first moment and inertia about its origin, moved into its parent's frame
+    and about the parent's origin.
+
+    I_parent = R I R^T + 2 (p . u) 1 - (p u^T + u p^T), u = R h + (m / 2) p: the
+    parallel-axis theorem for a body whose first moment R h is not zero."""
+    h = rotate(R, first_moment)
+    turned = rotate_sym(R, inertia)
+    px, py, pz = origin
+    ux, uy, uz = h[0] + 0.5 * mass * px, h[1] + 0.5 * mass * py, h[2] + 0.5 * mass * pz
+    twice_pu = 2.0 * (px * ux + py * uy + pz * uz)
+    moved = (
+        turned[0] + twice_pu - 2.0 * px * ux,
+        turned[1] + twice_pu - 2.0 * py * uy,
+        turned[2] + twice_pu - 2.0 * pz * uz,
+        turned[3] - (px * uy + ux * py),
+        turned[4] - (px * uz + ux * pz),
+        turned[5] - (py * uz + uy * pz),
+    )
+    return (h[0] + mass * px, h[1] + mass * py, h[2] + mass * pz), moved
+
+
+@njit(cache=True)
+def _outward_pass(
+    q: np.ndarray, qd: np.ndarray, bodies: np.ndarray, gravity: float, work: np.ndarray
+) -> None:
+    """Per body: its rotation into its parent and the force and moment about its origin
+    that its motion at (q, qd, qdd = 0) needs, gravity as an upward acceleration of the base
+    (Featherstone Table 5.1, outward loop); into `work`."""
+    angular_velocity = ZERO
+    angular_acceleration = ZERO
+    acceleration = (0.0, 0.0, gravity)  # of the parent's origin
+    for i in range(bodies.shape[0]):
+        c, s = math.cos(q[i]), math.sin(q[i])
+        B = _body_rotation(bodies, i)
+        # R = B Rz(q_i): the frame at q_i = 0 turned about its z axis.
+        R = (
+            c * B[0] + s * B[1], c * B[1] - s * B[0], B[2],
+            c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
+            c * B[6] + s * B[7], c * B[7] - s * B[6], B[8],
+        )  # fmt: skip
+        origin = _body_vec(bodies, i, TRANSLATION)
+        # The origin's acceleration, from the parent's origin's, then in this frame.
+        acceleration = _rotate_back(
+            R,
+            add(
+                add(acceleration, cross(angular_acceleration, origin)),
+                cross(angular_velocity, cross(angular_velocity, origin)),
+            ),
+        )
+        inherited = _rotate_back(R, angular_velocity)
+        rate = qd[i]
+        angular_velocity = (inherited[0], inherited[1], inherited[2] + rate)
+        # inherited x (rate z): the joint's axis carried round by the parent's rotation.
+        angular_acceleration = add(
+            _rotate_back(R, angular_acceleration), (rate * inherited[1], -rate * inherited[0], 0.0)
+        )
+        mass = bodies[i, MASS]
+        first_moment = _body_vec(bodies, i, FIRST_MOMENT)
+        inertia = _body_sym(bodies, i)
+        # Newton-Euler about the origin: f = m a + wd x h + w x (w x h),
+        # n = I wd + w x (I w) + h x a.
+        force = add(
+            (mass * acceleration[0], mass * acceleration[1], mass * acceleration[2]),
+            add(
+                cross(angular_acceleration, first_moment),
+                cross(angular_velocity, cross(angular_velocity, first_moment)),
+            ),
+        )
+        moment = add(
+            add(
+                sym_times(inertia, angular_acceleration),
+                cross(angular_velocity, sym_times(inertia, angular_velocity)),
+            ),
+            cross(first_moment, acceleration),
+        )
+        k = _SCRATCH_PER_BODY * i
+        for j in range(9):
+            work[k + _SCRATCH_ROTATION + j] = R[j]
+        for j in range(3):
+            work[k + _SCRATCH_FORCE + j] = force[j]
+            work[k + _SCRATCH_MOMENT + j] = moment[j]
+
+
+@njit(cache=True)
+def mass_and_bias(
+    q: np.ndarray,
+    qd: np.ndarray,
+    bodies: np.ndarray,
+    gravity: float,
+    M: np.ndarray,
+    bias: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """M(q) (n, n), armature included, into `M`, and C(q, qd) qd + G(q) (n,) into `bias`,
+    gravity `gravity` (m/s^2) along -z of the root link; `work` from `new_work(n)`."""
+    _outward_pass(q, qd, bodies, gravity, work)
+    # Carried inward: what bodies i+1.. put on body i through joint i+1 (force, moment
+    # about body i's origin) and their composite first moment and inertia, in i's frame.
+    outer_force, outer_moment = ZERO, ZERO
+    outer_mass, outer_first_moment = 0.0, ZERO
+    outer_inertia = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(bodies.shape[0] - 1, -1, -1):
+        k = _SCRATCH_PER_BODY * i
+        force = add(_vec(work, k + _SCRATCH_FORCE), outer_force)
+        moment = add(_vec(work, k + _SCRATCH_MOMENT), outer_moment)
+        bias[i] = moment[2]
+        mass = bodies[i, MASS] + outer_mass
+        first_moment = add(_body_vec(bodies, i, FIRST_MOMENT), outer_first_moment)
+        own = _body_sym(bodies, i)
+        inertia = (
+            own[0] + outer_inertia[0],
+            own[1] + outer_inertia[1],
+            own[2] + outer_inertia[2],
+            own[3] + outer_inertia[3],
+            own[4] + outer_inertia[4],
+            own[5] + outer_inertia[5],
+        )
+        M[i, i] = inertia[2] + bodies[i, ARMATURE]
+        # Column i (Table 6.2): the composite's momentum under a unit rate of joint i,
+        # z x h and I z, carried inward joint by joint.
+        column_force = (-first_moment[1], first_moment[0], 0.0)
+        column_moment = (inertia[4], inertia[5], inertia[2])
+        for j in range(i - 1, -1, -1):
+            column_force, column_moment = _transmit(
+                _stored_rotation(work, j + 1),
+                _body_vec(bodies, j + 1, TRANSLATION),
+                column_force,
+                column_moment,
+            )
+            M[i, j] = column_moment[2]
+            M[j, i] = column_moment[2]
+        if i > 0:
+            R = _stored_rotation(work, i)
+            origin = _body_vec(bodies, i, TRANSLATION)
+            outer_force, outer_moment = _transmit(R, origin, force, moment)
+            outer_mass = mass
+            outer_first_moment, outer_inertia = _inertia_in_parent(
+                R, origin, mass, first_moment, inertia
+            )
+
+
+@njit(cache=True)
+def bias_only(
+    q: np.ndarray,
+    qd: np.ndarray,
+    bodies: np.ndarray,
+    gravity: float,
+    bias: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """C(q, qd) qd + G(q) (n,) into `bias`, as `mass_and_bias` gives it, without M."""
+    _outward_pass(q, qd, bodies, gravity, work)
+    outer_force, outer_moment = ZERO, ZERO
+    for i in range(bodies.shape[0] - 1, -1, -1):
+        k = _SCRATCH_PER_BODY * i
+        force = add(_vec(work, k + _SCRATCH_FORCE), outer_force)
+        moment = add(_vec(work, k + _SCRATCH_MOMENT), outer_moment)
+        bias[i] = moment[2]
+        if i > 0:
+            outer_force, outer_moment = _transmit(
+                _stored_rotation(work, i), _body_vec(bodies, i, TRANSLATION), force, moment
+            )
+
+
+@njit(cache=True)
+def solve_spd(M: np.ndarray, rhs: np.ndarray, x: np.ndarray, work: np.ndarray) -> None:
+    """x = M^-1 rhs for a symmetric positive-definite M (n, n), by Cholesky M = L L^T,
+    L built in `work` from M's lower triangle (M is left as it is; `x` may be `rhs`).
+    An M that is not positive definite gives x all NaN."""
+    n = M.shape[0]
+    # Cholesky-Banachiewicz, row by row; L's diagonal is kept as its reciprocal so the
+    # solves below multiply.
+    for i in range(n):
+        for j in range(i + 1):
+            s = M[i, j]
+            for k in range(j):
+                s -= work[i * n + k] * work[j * n + k]
+            if i == j:
+                if not s > 0.0:
+                    for k in range(n):
+                        x[k] = np.nan
+                    return
+                work[i * n + i] = 1.0 / math.sqrt(s)
+            else:
+                work[i * n + j] = s * work[j * n + j]
+    for i in range(n):  # L y = rhs
+        s = rhs[i]
+        for k in range(i):
+            s -= work[i * n + k] * x[k]
+        x[i] = s * work[i * n + i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= work[k * n + i] * x[k]
+        x[i] = s * work[i * n + i]
