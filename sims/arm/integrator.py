@@ -37,6 +37,7 @@ from sims.robots.puma560 import friction
 from sims.robots.puma560.friction import gaussian
 
 OK, DIVERGED = 0, 1
+PLANT_NOISE_SEED_OFFSET = 2**31  # the friction noise's draws apart from the measurements'
 
 
 def columns(n: int) -> tuple[int, ...]:
@@ -52,13 +53,15 @@ def record_columns(n: int) -> int:
 
 
 @njit(cache=True)
-def _friction(qd, t, coefficients, disturbances, scale, out) -> None:
-    """Eq. (45)'s form with the robot's coefficients, plus its sines at t, times `scale`."""
+def _friction(qd, t, coefficients, disturbances, scale, torque_noise, out) -> None:
+    """Eq. (45)'s form with the robot's coefficients, plus its sines at t and the step's
+    noise torque, times `scale`."""
     for j in range(qd.shape[0]):
         f = (
             coefficients[j, 0] * qd[j]
             + coefficients[j, 1] * np.sign(qd[j])
             + coefficients[j, 2] * np.sin(qd[j])
+            + torque_noise[j]
         )
         for k in range(disturbances.shape[0]):
             f += disturbances[k, 1 + j] * np.sin(disturbances[k, 0] * t)
@@ -68,8 +71,8 @@ def _friction(qd, t, coefficients, disturbances, scale, out) -> None:
 @njit(cache=True)
 def _acceleration(M, bias, qd, tau, t, terms, qdd, work) -> None:
     """qdd = M^-1 (tau - C qd - G - F(qd, t)), Eq. (2) with the friction F."""
-    coefficients, disturbances, scale, rhs = terms[0], terms[1], terms[2], terms[3]
-    _friction(qd, t, coefficients, disturbances, scale, rhs)
+    coefficients, disturbances, scale, rhs, torque_noise = terms
+    _friction(qd, t, coefficients, disturbances, scale, torque_noise, rhs)
     for j in range(qd.shape[0]):
         rhs[j] = tau[j] - bias[j] - rhs[j]
     solve_spd(M, rhs, qdd, work)
@@ -160,7 +163,7 @@ def run_steps(
 
     Args:
         plant, nominal: (n, BODY_COLUMNS) bodies (`sims.robots.compiled.pack`).
-        friction_coefficients: (n, 3); disturbances: (k, 1 + n) (`sims.arm.plant`).
+        friction_coefficients: (n, 4); disturbances: (k, 1 + n) (`sims.arm.plant`).
         state: (4n,) q, qd, x1, x2, updated in place; held: (2n,) tau and s.
         acc: metric accumulators of n joints (`sims.metrics.new_accumulators(n)`).
         record: (rows, 1 + 8n) output; row k // stride gets step k.
@@ -175,7 +178,9 @@ def run_steps(
     integrate_controller = controller_has_states and not digital
     law = (integrate_controller, controller, gains, case, eps)
     M, bias = np.empty((n, n)), np.empty(n)
-    terms = (friction_coefficients, disturbances, disturbance_scale, np.empty(n))
+    torque_noise = np.zeros(n)  # the friction's Gaussian torque, held over a step
+    noisy_plant = np.any(friction_coefficients[:, 3] != 0.0)
+    terms = (friction_coefficients, disturbances, disturbance_scale, np.empty(n), torque_noise)
     y, y_next, y_stage = np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
     k1, k2, k3, k4 = np.empty((4, n)), np.empty((4, n)), np.empty((4, n)), np.empty((4, n))
     for i in range(4):
@@ -240,6 +245,10 @@ def run_steps(
                 row[blocks[5] + j], row[blocks[6] + j], row[blocks[7] + j] = tau[j], s[j], y[3, j]
         if step == n_steps:
             break
+        if noisy_plant:  # its own key space: the measurement noise's seed, moved by 2^31
+            for j in range(n):
+                draw = gaussian(noise_seed + PLANT_NOISE_SEED_OFFSET, step, j)
+                torque_noise[j] = friction_coefficients[j, 3] * draw
         if sampled and measured_is_state:
             if not plant_is_nominal:
                 mass_and_bias(y[0], y[1], plant, gravity, M, bias, work)

@@ -12,8 +12,8 @@ from sims.config import SimulationConfig
 from sims.robots import Robot, compiled
 from sims.robots.mismatch import perturbed_chain
 
-# Columns of the friction array: Eq. (45)'s form per joint.
-VISCOUS, COULOMB, SINE = 0, 1, 2
+# Columns of the friction array: Eq. (45)'s form per joint, and a Gaussian torque's std.
+VISCOUS, COULOMB, SINE, NOISE = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -24,7 +24,8 @@ class PackedPlant:
         plant, nominal: (n, BODY_COLUMNS) bodies of the simulated arm and of the model.
         plant_is_nominal: the config has no mismatch.
         gravity: m/s^2 along -z of the root link.
-        friction: (n, 3) viscous, Coulomb and sine coefficients (N m s/rad, N m, N m).
+        friction: (n, 4) viscous, Coulomb and sine coefficients (N m s/rad, N m, N m) and
+            the standard deviation of a Gaussian torque (N m), drawn anew every step.
         disturbances: (k, 1 + n) frequency (rad/s) and amplitude per joint (N m) of
             each sine the robot's sidecar adds; (0, 1 + n) for none.
     """
@@ -59,9 +60,10 @@ def packed_plant(config: SimulationConfig) -> PackedPlant:
 
 
 def friction_array(robot: Robot) -> np.ndarray:
-    """(n, 3): Eq. (45)'s coefficients of each joint."""
+    """(n, 4): Eq. (45)'s coefficients of each joint and its torque noise's std."""
     f = robot.friction
-    return np.ascontiguousarray(np.column_stack([f.viscous, f.coulomb, f.sine]), dtype=float)
+    columns = [f.viscous, f.coulomb, f.sine, f.noise]
+    return np.ascontiguousarray(np.column_stack(columns), dtype=float)
 
 
 def disturbance_array(robot: Robot) -> np.ndarray:
