@@ -193,10 +193,11 @@ def test_every_joint_subscript_and_joint_column_derives_from_the_joints_table():
     from sims import alarms, joints, metric_table
 
     assert metric_table.JOINTS is joints.JOINTS
-    assert plots.SUBSCRIPTS is joints.SUBSCRIPTS and len(joints.SUBSCRIPTS) == len(joints.JOINTS)
+    assert plots.SUBSCRIPTS is joints.SUBSCRIPTS and len(joints.SUBSCRIPTS) == joints.MAX_JOINTS
     assert not hasattr(alarms, "JOINTS")  # its subscripts are the table's
     m = metric_table.metric("max_abs_error")
     assert m.columns == tuple(f"max_abs_error_{j}" for j in joints.JOINTS)
+    assert m.columns_of(6) == tuple(f"max_abs_error_{j}" for j in range(1, 7))
     assert [m.joint_label(i) for i in range(3)] == ["max |e₁|", "max |e₂|", "max |e₃|"]
     assert metric_table.metric("rms_error").joint_label(1) == "RMS e₂"
 

@@ -52,7 +52,7 @@ def record_columns(n: int) -> int:
     return 1 + 8 * n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _friction(qd, t, coefficients, disturbances, scale, torque_noise, out) -> None:
     """Eq. (45)'s form with the robot's coefficients, plus its sines at t and the step's
     noise torque, times `scale`."""
@@ -68,7 +68,7 @@ def _friction(qd, t, coefficients, disturbances, scale, torque_noise, out) -> No
         out[j] = scale * f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _acceleration(M, bias, qd, tau, t, terms, qdd, work) -> None:
     """qdd = M^-1 (tau - C qd - G - F(qd, t)), Eq. (2) with the friction F."""
     coefficients, disturbances, scale, rhs, torque_noise = terms
@@ -78,7 +78,7 @@ def _acceleration(M, bias, qd, tau, t, terms, qdd, work) -> None:
     solve_spd(M, rhs, qdd, work)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, out, work) -> None:
     """Time derivative of y = (q, qd, x1, x2) with the torque held, into `out`.
 
@@ -101,14 +101,14 @@ def _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, out, work) -
             out[2, j], out[3, j] = 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stage(y, k, h, out) -> None:
     for i in range(4):
         for j in range(y.shape[1]):
             out[i, j] = y[i, j] + h * k[i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rk4_combine(y, k1, k2, k3, k4, dt, out) -> None:
     sixth = dt / 6.0
     for i in range(4):
@@ -116,7 +116,7 @@ def _rk4_combine(y, k1, k2, k3, k4, dt, out) -> None:
             out[i, j] = y[i, j] + ((k1[i, j] + k4[i, j]) + (k2[i, j] + k3[i, j]) * 2.0) * sixth
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finite(y) -> bool:
     total = 0.0
     for j in range(y.shape[1]):
@@ -197,7 +197,9 @@ def run_steps(
     half = 0.5 * dt
     blocks = (1, 1 + n, 1 + 2 * n, 1 + 3 * n, 1 + 4 * n, 1 + 5 * n, 1 + 6 * n, 1 + 7 * n)
     # The reference at the end of a step is the next step's: evaluate it once.
-    reference_into(trajectory_kind, trajectory_params, first_step * dt, *desired)
+    reference_into(
+        trajectory_kind, trajectory_params, first_step * dt, desired[0], desired[1], desired[2]
+    )
     for step in range(first_step, last_step):
         t = step * dt
         in_window = t >= window_start - 1e-12
@@ -260,12 +262,21 @@ def run_steps(
         else:
             _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, k1, work)
         if integrate_controller:
-            reference_into(trajectory_kind, trajectory_params, t + half, *half_desired)
+            reference_into(
+                trajectory_kind,
+                trajectory_params,
+                t + half,
+                half_desired[0],
+                half_desired[1],
+                half_desired[2],
+            )
         _stage(y, k1, half, y_stage)
         _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k2, work)
         _stage(y, k2, half, y_stage)
         _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k3, work)
-        reference_into(trajectory_kind, trajectory_params, (step + 1) * dt, *desired)
+        reference_into(
+            trajectory_kind, trajectory_params, (step + 1) * dt, desired[0], desired[1], desired[2]
+        )
         _stage(y, k3, dt, y_stage)
         _rates(y_stage, tau, t + dt, desired, plant, gravity, terms, law, M, bias, k4, work)
         _rk4_combine(y, k1, k2, k3, k4, dt, y_next)

@@ -26,7 +26,7 @@ def has_states(controller: int) -> bool:
     return builtin_has_states(controller)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def joint_law(
     controller: int,
     gains: np.ndarray,
@@ -57,7 +57,7 @@ def joint_law(
     return v, s, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def joint_start(
     controller: int, gains: np.ndarray, case: int, eps: float, e: float, ed: float,
     x1: float, x2: float,

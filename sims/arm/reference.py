@@ -37,7 +37,7 @@ def pack(trajectory: Trajectory, robot: Robot) -> tuple[int, np.ndarray]:
     return EXPONENTIALS, np.vstack([params, *rows])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     """Desired angle, rate and acceleration of one joint at time t."""
     if kind != EXPONENTIALS:
@@ -52,7 +52,7 @@ def joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
     return q, qd, qdd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_into(
     kind: int, params: np.ndarray, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 ) -> None:
