@@ -43,9 +43,9 @@ def new_accumulators(n: int = 3) -> np.ndarray:
 
 
 @njit(cache=True)
-def record_joint_errors(acc: np.ndarray, step: int, in_window: bool, e: np.ndarray) -> None:
-    """`record_error` of an n-joint arm (e an array of n)."""
-    n = e.shape[0]
+def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec | np.ndarray) -> None:
+    """Accumulate the step's tracking errors e (a tuple or an array, one per joint)."""
+    n = len(e)
     max_error, squared, samples, _, _, _, _, _, unsettled = layout(n)
     worst = 0.0
     for j in range(n):
@@ -61,9 +61,9 @@ def record_joint_errors(acc: np.ndarray, step: int, in_window: bool, e: np.ndarr
 
 
 @njit(cache=True)
-def record_joint_torques(acc: np.ndarray, t: float, in_window: bool, tau: np.ndarray) -> None:
-    """`record_torque` of an n-joint arm (tau an array of n)."""
-    n = tau.shape[0]
+def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec | np.ndarray) -> None:
+    """Accumulate a sample's torques tau (a tuple or an array, one per joint)."""
+    n = len(tau)
     _, _, _, peak, initial, variation, previous, has_previous, _ = layout(n)
     for j in range(n):
         magnitude = abs(tau[j])
@@ -74,34 +74,6 @@ def record_joint_torques(acc: np.ndarray, t: float, in_window: bool, tau: np.nda
             acc[variation + j] += abs(tau[j] - acc[previous + j])
         acc[previous + j] = tau[j]
     acc[has_previous] = 1.0
-
-
-@njit(cache=True)
-def record_error(acc: np.ndarray, step: int, in_window: bool, e: Vec) -> None:
-    worst = 0.0
-    for j in range(3):
-        magnitude = abs(e[j])
-        worst = max(worst, magnitude)
-        if in_window:
-            acc[MAX_ERROR + j] = max(acc[MAX_ERROR + j], magnitude)
-            acc[SQUARED_ERROR + j] += e[j] * e[j]
-    if in_window:
-        acc[WINDOW_SAMPLES] += 1.0
-    if worst >= SETTLE_TOLERANCE:
-        acc[LAST_UNSETTLED_STEP] = step
-
-
-@njit(cache=True)
-def record_torque(acc: np.ndarray, t: float, in_window: bool, tau: Vec) -> None:
-    for j in range(3):
-        magnitude = abs(tau[j])
-        acc[PEAK_TORQUE + j] = max(acc[PEAK_TORQUE + j], magnitude)
-        if t <= INITIAL_PERIOD:
-            acc[PEAK_TORQUE_INITIAL + j] = max(acc[PEAK_TORQUE_INITIAL + j], magnitude)
-        if in_window and acc[HAS_PREVIOUS] > 0.0:
-            acc[VARIATION + j] += abs(tau[j] - acc[PREVIOUS_TORQUE + j])
-        acc[PREVIOUS_TORQUE + j] = tau[j]
-    acc[HAS_PREVIOUS] = 1.0
 
 
 @dataclass(frozen=True)

@@ -86,38 +86,17 @@ def _puma560_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray,
     record = np.full((config.recorded_samples, k.RECORD_COLUMNS), np.nan)
     state = np.zeros(k.STATE_SIZE)
     state[0:3], state[3:6] = config.initial_q, config.initial_qd
-    law = controller(config.controller)
-    if law.adaptive:  # the slot is the super-twisting's w otherwise, w(0) = 0
+    if controller(config.controller).adaptive:  # the slot is the super-twisting's w otherwise
         state[9:12] = config.antsmc.initial_gain
     acc = new_accumulators()
-    trajectory_kind, trajectory_params = trajectories.pack(config.trajectory)
-    limit = np.full(3, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     plant, nominal = plant_model(config), NOMINAL_MODEL
     arguments = (
-        config.n_steps,
-        config.dt,
-        config.control_steps,
-        config.digital,
-        law.code,
-        pack_gains(config),
-        case(config.case).code,
-        config.eps,
-        limit,
-        trajectory_kind,
-        trajectory_params,
+        *_law_arguments(config, 3, trajectories.pack(config.trajectory)),
         plant,
         nominal,
         np.array_equal(plant, nominal),
         puma560.GRAVITY,
-        config.disturbance.scale,
-        np.array([config.noise.q_std, config.noise.qd_std]),
-        config.noise.seed,
-        config.window_start,
-        state,
-        np.zeros(6),
-        acc,
-        config.record_stride,
-        record,
+        *_run_arguments(config, state, np.zeros(6), acc, record),
     )
     return k.run_steps, arguments, acc, record
 
@@ -134,43 +113,57 @@ def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.
     record = np.full((config.recorded_samples, arm.record_columns(n)), np.nan)
     state = np.zeros(4 * n)
     state[0:n], state[n : 2 * n] = config.initial_q, config.initial_qd
-    law = controller(config.controller)
-    if law.adaptive:
+    if controller(config.controller).adaptive:
         state[3 * n :] = config.antsmc.initial_gain
     acc = new_accumulators(n)
-    trajectory_kind, trajectory_params = pack(config.trajectory, robot)
-    limit = np.full(n, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
     plant = packed_plant(config)
     arguments = (
-        config.n_steps,
-        config.dt,
-        config.control_steps,
-        config.digital,
-        law.code,
-        pack_gains(config),
-        case(config.case).code,
-        config.eps,
-        limit,
-        trajectory_kind,
-        trajectory_params,
+        *_law_arguments(config, n, pack(config.trajectory, robot)),
         plant.plant,
         plant.nominal,
         plant.plant_is_nominal,
         plant.gravity,
         plant.friction,
         plant.disturbances,
+        *_run_arguments(config, state, np.zeros(2 * n), acc, record),
+        new_work(n),
+    )
+    return arm_kernel().run_steps, arguments, acc, record
+
+
+def _law_arguments(config: SimulationConfig, n: int, trajectory: tuple[int, np.ndarray]) -> tuple:
+    """The kernels' arguments from the horizon to the reference (both kernels' first)."""
+    limit = np.full(n, np.inf) if config.torque_limit is None else np.array(config.torque_limit)
+    return (
+        config.n_steps,
+        config.dt,
+        config.control_steps,
+        config.digital,
+        controller(config.controller).code,
+        pack_gains(config),
+        case(config.case).code,
+        config.eps,
+        limit,
+        *trajectory,
+    )
+
+
+def _run_arguments(
+    config: SimulationConfig, state: np.ndarray, held: np.ndarray, acc: np.ndarray,
+    record: np.ndarray,
+) -> tuple:  # fmt: skip
+    """The kernels' arguments from the disturbance scale to the record (both kernels')."""
+    return (
         config.disturbance.scale,
         np.array([config.noise.q_std, config.noise.qd_std]),
         config.noise.seed,
         config.window_start,
         state,
-        np.zeros(2 * n),
+        held,
         acc,
         config.record_stride,
         record,
-        new_work(n),
     )
-    return arm_kernel().run_steps, arguments, acc, record
 
 
 def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationResult:

@@ -28,7 +28,7 @@ from sims.arm.laws import has_states, joint_law, joint_start
 from sims.arm.reference import reference_into
 from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
 from sims.controllers import kernel as controller_kernel
-from sims.metrics import record_joint_errors, record_joint_torques
+from sims.metrics import record_error, record_torque
 from sims.parameters import MAX_JOINT_ANGLE
 from sims.plumbing import kernel_cache
 from sims.robots import compiled
@@ -228,14 +228,14 @@ def run_steps(
                 for j in range(n):
                     total += M[i, j] * v[j]
                 tau[i] = min(max(total, -torque_limit[i]), torque_limit[i])
-            record_joint_torques(acc, t, in_window, tau)
+            record_torque(acc, t, in_window, tau)
             if digital and controller_has_states:  # forward Euler at the sample
                 for j in range(n):
                     y[2, j] += x_rates[0, j] * control_dt
                     y[3, j] += x_rates[1, j] * control_dt
         for j in range(n):
             e[j] = y[0, j] - desired[0][j]
-        record_joint_errors(acc, step, in_window, e)
+        record_error(acc, step, in_window, e)
         if step % stride == 0 or step == n_steps:
             row = record[step // stride] if step % stride == 0 else record[record.shape[0] - 1]
             row[0] = t
