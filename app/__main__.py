@@ -6,6 +6,12 @@ PUMA560 in a browser, and watch the arm.
     python -m app --host 0.0.0.0   # a room: every device on the network can connect
     python -m app --law examples/ismc.py   # a user control law beside the built-ins
     python -m app --host 0.0.0.0 --lecture # every tab follows the presenter's
+    python -m app --robot planar2 --robot my_arm.urdf   # the robots a tab may choose
+
+Every tab may choose its robot among those of `--robot` (default: the built-in ones,
+`sims.robots.NAMES`), and opens on the first; a URDF or sidecar file given there is read
+at start (a bad one: one line, exit 2). A robot from a file loads from this command line
+only: a link or an uploaded config may name it, never another file.
 
 Serving a room keeps every limit of one machine (tabs served at once, run length and
 cost, upload size); each tab has its own settings, runs and uploads. Bad input exits
@@ -24,6 +30,8 @@ import sys
 
 import psutil
 
+from sims import robots as robot_table
+from sims.cli.base_flags import robot_name
 from sims.cli.command import calling, manual_parser, run_command
 from sims.laws import load_laws
 from sims.parameters import ConfigError
@@ -80,6 +88,19 @@ def lecture_banner(presenter_url: str, own_port: int) -> str:
     )
 
 
+def offered_robots(given: list[str] | None) -> tuple[str, ...]:
+    """The robots of `--robot` (built-in names, files made absolute), each read once to
+    check it, without repeats; every built-in robot when none is given.
+
+    Raises:
+        ConfigError: an unknown name, or a file that is no robot (one line).
+    """
+    names = tuple(dict.fromkeys(robot_name(text) for text in given or ())) or robot_table.NAMES
+    for name in names:
+        robot_table.get(name)
+    return names
+
+
 def main(
     host: str = "127.0.0.1",
     port: int = 8080,
@@ -89,6 +110,7 @@ def main(
     idle_pause: float = 300.0,
     law: list[str] | None = None,
     lecture: bool = False,
+    robot: list[str] | None = None,
 ) -> None:
     """Start the dashboard and serve until interrupted.
 
@@ -105,10 +127,13 @@ def main(
         lecture: serve a lecture hall at `port` (`app.lecture`): the tab opened at the
             presenter address printed at start drives, every other tab follows it read
             only; "Try it myself" tabs are served at the next port.
+        robot: the robots a tab may choose from (`offered_robots`), the first a new
+            tab's.
 
     Raises:
-        ConfigError: a value out of its range (the message names its flag), or a law file
-            that cannot be loaded (LawError: the file, the line, the reason).
+        ConfigError: a value out of its range (the message names its flag), a law file
+            that cannot be loaded (LawError: the file, the line, the reason), or a robot
+            that cannot be.
     """
     if not 0 <= port <= MAX_PORT:
         raise ConfigError("--port", f"must be in [0, {MAX_PORT}] (0: any free port), got {port}")
@@ -118,6 +143,7 @@ def main(
         raise ConfigError("--max-sessions", f"must be >= 1, got {max_sessions}")
     if idle_pause < 0:
         raise ConfigError("--idle-pause", f"must be >= 0 s (0: never), got {idle_pause:g}")
+    robots = offered_robots(robot)
     load_laws(law or [])
     from app.server import Dashboard  # after the laws
 
@@ -130,6 +156,7 @@ def main(
         autoplay=autoplay,
         idle_pause_s=idle_pause or None,
         lecture=lecture,
+        robots=robots,
     )
     hall = dashboard.lecture
     banner = room_banner(host, dashboard.port if hall is None else hall.port)
@@ -179,6 +206,14 @@ def make_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="serve a lecture: the tab opened at the presenter address printed at start "
         "drives, every other tab follows it read only (tabs of their own: next port)",
+    )
+    add(
+        "--robot",
+        action="append",
+        default=[],
+        metavar="NAME|PATH",
+        help=f"a robot a tab may choose: {', '.join(robot_table.NAMES)} or a .urdf/.toml "
+        "file (docs/robots.md); repeat for more (default: every built-in one)",
     )
     add(
         "--law",

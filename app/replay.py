@@ -7,12 +7,12 @@
 The chosen controllers (`--controllers`, default the paper's three; `--law FILE` adds a
 user law, docs/laws.md) run on the config the base flags describe (those of `python -m
 sims run`); the page opens offline from disk, no server needed: the arm's animation
-recorded with viser's scene serializer (the meshes once, then per frame only the
-orientations of the three actuated joints, of the arm and of a ghost at the reference, at
+recorded with viser's scene serializer (the robot's URDF once, then per frame only the
+orientations of its moving joints, of the arm and of a ghost at the reference, at
 `FRAME_RATE`), the run's plots as SVGs drawn by `sims.paper.figures` (every controller
-of the page in its colour), the metrics, and the config as JSON (which the dashboard's
-"Load config" takes back). A diverged run exits with code 3 (the page is still written);
-bad input with code 2 and one line.
+of the page in its colour, a panel per joint), the metrics, and the config as JSON (which
+the dashboard's "Load config" takes back). A diverged run exits with code 3 (the page is
+still written); bad input with code 2 and one line.
 """
 
 from __future__ import annotations
@@ -31,7 +31,15 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from app.views.joint_poses import held_angles, joint_frames, joint_offsets, joint_orientations
+from app.runtime.viser_compat import drawn_joints
+from app.views.joint_poses import (
+    held_angles,
+    joint_frames,
+    joint_map,
+    joint_offsets,
+    joint_orientations,
+)
+from app.views.staging import staging
 from sims import controllers
 from sims.cli.base_flags import add_base_flags, base_config
 from sims.cli.command import EXIT_DIVERGED, manual_parser, run_command
@@ -55,18 +63,24 @@ def scene_html(result: SimulationResult) -> str:
     import viser
     from viser.extras import ViserUrdf
 
-    import assets
+    from app.views.scene import load_urdf
 
+    robot = result.config.robot_model
+    stage = staging(robot)
     with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner regardless
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         server.scene.configure_default_lights(cast_shadow=False)
         server.scene.add_grid(
-            "/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy", shadow_opacity=0.0
+            "/ground",
+            width=stage.ground,
+            height=stage.ground,
+            cell_size=stage.ground_cell,
+            plane="xy",
+            shadow_opacity=0.0,
         )
-        server.initial_camera.position = (1.35, -1.55, 1.25)
-        server.initial_camera.look_at = (0.1, 0.0, 0.6)
-        urdf = assets.load_urdf()
+        server.initial_camera.position, server.initial_camera.look_at = stage.camera
+        urdf = load_urdf(robot.urdf)
         drawn = [
             ViserUrdf(server, urdf, root_node_name="/arm"),
             ViserUrdf(server, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR),
@@ -78,7 +92,8 @@ def scene_html(result: SimulationResult) -> str:
         for arm, (handles, actuated, origin_wxyz, axes), angles in zip(
             drawn, arms, (result.q, result.q_des), strict=True
         ):
-            held = held_angles(result, angles, times, len(actuated))
+            names = [drawn_joints(arm).joints[i].name for i in actuated]
+            held = held_angles(result, angles, times, joint_map(names, robot))
             tracks.append(joint_orientations(origin_wxyz[actuated], axes, held))
             # Every frame at zero angle, fixed ones for good; the serializer's snapshot
             # below takes these poses as the recording's start.
@@ -95,7 +110,7 @@ def scene_html(result: SimulationResult) -> str:
                 serializer.insert_sleep(float(times[frame] - times[frame - 1]))
             for (handles, actuated, moves), track in zip(moving, tracks, strict=True):
                 for k, i in enumerate(actuated):
-                    if moves[k]:  # the wrist joints never move: no messages for them
+                    if moves[k]:  # a locked joint never moves: no messages for it
                         handles[i].wxyz = track[frame, k]
         return serializer.as_html()
     finally:

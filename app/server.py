@@ -23,10 +23,12 @@ import gc
 import logging
 import os
 import threading
+from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import viser
 
+import sims.robots
 from app.lecture import LectureHall
 from app.panels import history
 from app.runtime import viser_compat
@@ -76,6 +78,8 @@ class Dashboard:
         lecture: serve a lecture hall (`app.lecture`) at `port`: one presenter's tab that
             every other tab there follows; tabs of their own ("Try it myself") are then
             served at the next port (`port` of this object).
+        robots: the robots a tab may choose from (`python -m app --robot`): built-in
+            names, and files given there; a tab opens on the first.
     """
 
     def __init__(
@@ -89,7 +93,11 @@ class Dashboard:
         idle_pause_s: float | None = 300.0,
         verbose: bool = True,
         lecture: bool = False,
+        robots: Sequence[str] = sims.robots.NAMES,
     ):
+        if not robots:
+            raise ValueError("robots: the dashboard offers at least one")
+        self.robots = tuple(robots)
         self.turns = Turns(sim_threads or os.cpu_count() or 1)
         # Threads only wait for turns: three per tab (one per controller).
         self.pool = ThreadPoolExecutor(
@@ -119,8 +127,9 @@ class Dashboard:
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         # Load the kernel now, not on the first run; on a first start a child process
-        # compiles it, and the tabs' runs wait for it (`sims.warm_up`).
-        self._warm_up = KernelWarmUp()
+        # compiles it, and the tabs' runs wait for it (`sims.warm_up`); then the arm
+        # kernel, when a tab may choose another robot than the PUMA560.
+        self._warm_up = KernelWarmUp(arm=any(name != sims.robots.DEFAULT for name in self.robots))
         if self._warm_up.compiling:
             log.info(
                 "%s: tabs opened now show their first results once it is done", FIRST_START_TEXT
@@ -193,6 +202,7 @@ class Dashboard:
             background_pool=self.background_pool,
             page_url=page_url,
             history_bytes=self.history_bytes,
+            robots=self.robots,
         )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:

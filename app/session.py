@@ -32,7 +32,7 @@ import logging
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 
 import sims
@@ -56,7 +56,7 @@ from app.views.summary import done_text, running_text, status_html
 from app.views.teach import ArmViewControls
 from app.widgets import typed_input
 from app.widgets.controller_set import ControllerSet
-from app.widgets.controls import ParameterControls
+from app.widgets.controls import ParameterControls, robot_field
 from app.widgets.playback_controls import PlaybackControls
 from app.widgets.presets_and_files import PresetsAndFiles, Shown
 from app.widgets.view_controls import ViewControls
@@ -91,6 +91,8 @@ class Session:
             query's settings apply from the first run (None: the default preset).
         history_bytes: what the tab's run history may hold (default
             `app.panels.history.MAX_BYTES`).
+        robots: the robots the tab may choose from (`python -m app --robot`: built-in
+            names and files given there); a tab whose link names none opens on the first.
     """
 
     def __init__(
@@ -106,14 +108,16 @@ class Session:
         background_pool: Executor | None = None,
         page_url: str | None = None,
         history_bytes: int = MAX_BYTES,
+        robots: Sequence[str] = sims.robots.NAMES,
     ):
         self._started = time.perf_counter()
         self.client = client
+        self.robots = tuple(robots)
         self._config_lock = threading.RLock()
         self.display_lock = threading.RLock()
         self._quiet = QuietWrites()  # our own writes of the parameter widgets
         self.page_url = page_url
-        opened, link_error = links.open_link(page_url, DEFAULT_PRESET)
+        opened, link_error = links.open_link(page_url, DEFAULT_PRESET, offered=self.robots)
         opened_view = links.parse_view(links.query_part(page_url or ""))
         chosen = opened_view.changes.get("controllers", sims.CONTROLLERS)
         self.config: SimulationConfig = opened.config
@@ -132,7 +136,7 @@ class Session:
         with client.atomic():
             self._build_plot_panel(gui)
             self._build_control_panel(gui, chosen, opened.preset)
-            self.scene = ArmScene(client)
+            self.scene = ArmScene(client, self.config.robot_model)
         self.view_controls.attach(
             playback=self.playback, scene=self.scene, history=self.history, link=self.link
         )
@@ -182,10 +186,8 @@ class Session:
     def _build_control_panel(self, gui, chosen: tuple[str, ...], opened_preset: str) -> None:
         """The right panel; `chosen`: the set of controllers, `opened_preset`: the preset
         the tab's link names (the preset box starts there unless another is nearer)."""
-        gui.add_markdown(
-            "**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on a PUMA560. "
-            "Every change reruns the chosen controllers."
-        )
+        self._intro = gui.add_markdown(intro_markdown(self.config.robot_model))
+        self.robot_choice = robot_field(gui, self.config, self._on_parameter, self.robots)
         self._status = gui.add_html(status_html(self.status, 0))
         self._progress = gui.add_progress_bar(0.0, animated=False)
         view = self.view_controls
@@ -233,6 +235,7 @@ class Session:
                 shown=self._shown,
                 send=self._send,
                 notify=self.notify,
+                offered=self.robots,
             )
             self.link = PageLink(
                 gui,
@@ -252,14 +255,19 @@ class Session:
                 notify=lambda title, body: self.notify(title, body, color="yellow"),
             )
         self.controls = ParameterControls(
-            gui, self.config, self._on_parameter, caps={"duration": limits.MAX_DURATION}
+            gui,
+            self.config,
+            self._on_parameter,
+            caps={"duration": limits.MAX_DURATION},
+            apart={"robot": self.robot_choice},
         )
 
     def _build_plot_panel(self, gui) -> None:
         panel = self._plot_panel = gui.add_panel()
-        with panel.add_tab("Plots"):
+        plots_tab = panel.add_tab("Plots")
+        with plots_tab:
             view = self.view_controls = ViewControls(
-                gui, self.client, self.display_lock, user=self._user
+                gui, self.client, self.display_lock, user=self._user, tab=plots_tab
             )
             self.charts = view.charts
             context = PanelContext(
@@ -323,7 +331,10 @@ class Session:
             self.files.mark_preset(self.config)
 
     def _checked_with(self, name: str) -> SimulationConfig:
-        return limits.check(self.config.with_values({name: self.controls.read(name)}))
+        value = self.controls.read(name)
+        if name == "robot":
+            limits.check_robot(value, self.robots)
+        return limits.check(self.config.with_values({name: value}))
 
     def _revert_invalid(self, name: str) -> None:
         """The clock's thread: if the widget still shows a refused value, say why and
@@ -341,6 +352,7 @@ class Session:
         the dashboard refuses it."""
         self.playback.touch()
         try:
+            limits.check_robot(config.robot, self.robots)
             limits.check(config)
         except ConfigError as error:
             self.notify("Invalid config", str(error), color="red")
@@ -407,9 +419,13 @@ class Session:
     def _on_result(self, outcome: RunOutcome) -> None:
         text = done_text(outcome.results, outcome.wall_time_s, outcome.from_cache)
         view = self.view_controls
+        robot = outcome.config.robot_model
         with self.display_lock:
             first = view.results is None
             self.runs_shown += 1
+            if not view.closed:
+                self._intro.content = intro_markdown(robot)
+            self.arm_view.set_robot(robot)
             self.playback_controls.set_duration(outcome.config.duration)
             self.history.on_result(outcome.config, outcome.results)
             # Plots and text first: a scene change makes the browser render 3D frames.
@@ -465,3 +481,12 @@ class Session:
         self.link.close()
         if self._own_clock:
             self.clock.close()
+
+
+def intro_markdown(robot: sims.robots.Robot) -> str:
+    """The line atop the controls: the paper, and the robot the runs shown are of."""
+    on = "a PUMA560" if robot.name == sims.robots.DEFAULT else f"the {robot.title}"
+    return (
+        f"**Vo & Kang (2018)**: adaptive NTSMC vs SMC vs NTSMC on {on}. "
+        "Every change reruns the chosen controllers."
+    )

@@ -181,10 +181,11 @@ def test_every_setting_changed_at_once_comes_back():
         "initial_qd": (0.1, 0.0, -0.1),
         "record_every": 2,
     }
-    assert set(every) == {p.name for p in PARAMETERS}
+    # The robot would change every per-joint value's count too: tests/test_app_robots.py.
+    assert set(every) == {p.name for p in PARAMETERS} - {"robot"}
     base = sims.preset("paper_case_1")
     config = base.with_values(every)
-    assert len(differences(config, base)) == len(PARAMETERS)
+    assert len(differences(config, base)) == len(PARAMETERS) - 1
     query = query_of(config, "paper_case_1")
     assert "antsmc.g0=25.9" in query and "torque_limit=100,200,50.5" in query
     assert parse_query(query).config == config

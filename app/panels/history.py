@@ -18,12 +18,14 @@ The History tab is `app.panels.history_panel`.
 Runs of another case than the current one are kept, because comparing the sign switch
 with the saturation is one of the paper's own comparisons, but never silently: their
 legend names carry the case ("Run 2: g₀ 20 (Case 1)"), and the panel says so in a
-notification when the case changes while such overlays are shown.
+notification when the case changes while such overlays are shown. Runs of another robot
+are kept too, but drawn only over runs of their own robot (their joints are not the
+current one's); a switch of robot is named as one change ("Run 4: robot planar2"), not
+as the per-joint values that come with it.
 """
 
 from __future__ import annotations
 
-import functools
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -32,7 +34,7 @@ from typing import Any
 
 import sims
 from app.runtime.result_cache import result_bytes as run_bytes
-from app.sharing.links import nearest_preset
+from app.sharing.links import nearest_preset, preset_on
 from app.views.overlay import Overlay
 from sims import PARAMETERS, SimulationConfig, SimulationResult
 from sims.controllers import ALL_CONTROLLERS, CASES
@@ -140,8 +142,14 @@ def format_value(parameter: Parameter, value: Any) -> str:
 
 
 def setting_diff(old: SimulationConfig, new: SimulationConfig) -> list[Change]:
-    """The parameters `new` changes from `old`, in the parameter table's order."""
+    """The parameters `new` changes from `old`, in the parameter table's order; for
+    another robot, the robot and what differs from `old` moved to it (the new robot's
+    defaults for what depends on it are not changes of their own)."""
     changes = []
+    if old.robot != new.robot:
+        names = (old.robot_model.name, new.robot_model.name)
+        changes.append(Change("robot", SHORT_NAMES["robot"], *names))
+        old = old.with_values({"robot": new.robot})
     for parameter in PARAMETERS:
         if parameter.name in IGNORED:
             continue
@@ -158,14 +166,11 @@ def setting_diff(old: SimulationConfig, new: SimulationConfig) -> list[Change]:
     return changes
 
 
-@functools.cache
-def _presets() -> tuple[tuple[str, SimulationConfig], ...]:
-    return tuple((name, sims.preset(name)) for name in sims.PRESET_TITLES)
-
-
 def _preset_of(config: SimulationConfig) -> str | None:
-    """The name of the preset `config` equals (the controller field aside), if any."""
-    for name, preset in _presets():
+    """The name of the preset `config` equals on its robot (the controller field aside),
+    if any."""
+    for name in sims.PRESET_TITLES:
+        preset = preset_on(name, config.robot)
         if replace(config, controller=preset.controller) == preset:
             return name
     return None
@@ -177,11 +182,13 @@ def auto_name(number: int, config: SimulationConfig, previous: SimulationConfig 
     a first run off every preset, "Run 1: paper_case_2, g₀ 20" (its nearest preset and
     what differs from it)."""
     preset = _preset_of(config)
+    robot = "" if config.robot == sims.robots.DEFAULT else f" on {config.robot_model.name}"
     if preset is not None and (previous is None or setting_diff(previous, config)):
-        return f"Run {number}: {preset}"
+        return f"Run {number}: {preset}{robot}"
     if previous is None:
         base = nearest_preset(config)
-        return f"Run {number}: {base}, {_changes_text(setting_diff(sims.preset(base), config))}"
+        changes = _changes_text(setting_diff(preset_on(base, config.robot), config))
+        return f"Run {number}: {base}{robot}, {changes}"
     changes = setting_diff(previous, config)
     return f"Run {number}: {_changes_text(changes) if changes else 'same settings'}"
 
@@ -335,9 +342,11 @@ class RunHistory:
     def overlays(self, current: Runs | None) -> list[Overlay]:
         """The shown runs but the current one (the newest, if it holds `current`), oldest
         first, each with the runs of the controllers `current` has (the tab's set; a run
-        with none of them is left out); a run of another case than the current one has it
-        in its label: "Run 2: g₀ 20 (Case 1)"."""
-        case = None if not current else next(iter(current.values())).config.case
+        with none of them is left out) and of its robot (a run of another robot is left
+        out too); a run of another case than the current one has it in its label: "Run 2:
+        g₀ 20 (Case 1)"."""
+        shown = None if not current else next(iter(current.values())).config
+        case = None if shown is None else shown.case
         newest = self.current_entry(current)
         overlays = []
         for e in self._entries:
@@ -346,7 +355,8 @@ class RunHistory:
                 if not current
                 else {name: run for name, run in e.results.items() if name in current}
             )
-            if e.shown and e is not newest and runs:
+            same_robot = shown is None or e.config.robot == shown.robot
+            if e.shown and e is not newest and runs and same_robot:
                 overlays.append(Overlay(overlay_label(e, case), e.key, e.config, runs))
         return overlays
 

@@ -16,6 +16,9 @@ each rival (`sims.paper.claims.COMPARISONS`). The rivals' runs of both cases (th
 the tab's own run) run after the other case's, the same way; until they are in, the
 section says "waiting for the rivals' runs".
 
+The claims are the paper's, on its 3-DOF PUMA560: when the tab runs another robot, the
+tab says so (each claim "waiting for the PUMA560") and runs nothing.
+
 Threads: the session's worker thread hands over each nominal result (`on_result`); the
 panel's `JobRunner` thread (`app.runtime.panel.BackgroundPanel`) evaluates the claims, runs the
 other case and writes the claims' text; viser's callback threads run the buttons
@@ -32,7 +35,7 @@ from dataclasses import dataclass
 from app.runtime.background import run_batch
 from app.runtime.panel import BackgroundPanel, PanelContext, line_html
 from app.runtime.worker import RunOutcome
-from sims import CONTROLLERS, SimulationConfig, SimulationResult
+from sims import CONTROLLERS, SimulationConfig, SimulationResult, robots
 from sims.controllers import CASES, CONTROLLER_NAMES, RIVALS
 from sims.paper.claims import (
     CASE_NAMES,
@@ -62,6 +65,11 @@ COLORS = {"reproduced": "#2b8a3e", "not reproduced": "#c92a2a", "waiting": "#868
 MARKS = {"reproduced": "✓", "not reproduced": "✗", "waiting": "…"}
 CLAIMS_BY_ID = {claim.id: claim for claim in CLAIMS}
 RIVALS_WAITING = "waiting for the rivals' runs"
+PUMA = "the PUMA560"  # what every claim waits for on another robot
+PUMA_ONLY = (
+    "The paper's claims are on its 3-DOF PUMA560; this tab runs the {title}. "
+    "Choose the PUMA560 (3-DOF) as the Robot to check them."
+)
 # A comparison's verdict -> the colour and mark of the claims' verdict it reads like.
 COMPARISON_VERDICTS = {"holds": "reproduced", "does not hold": "not reproduced"}
 
@@ -243,7 +251,14 @@ class PaperPanel(BackgroundPanel):
 
     # The session's worker thread.
     def on_result(self, outcome: RunOutcome) -> None:
-        """A nominal result is shown: evaluate its claims and run the other case."""
+        """A nominal result is shown: evaluate its claims and run the other case (on the
+        PUMA560; on another robot, say that the claims are the PUMA560's)."""
+        if outcome.config.robot != robots.DEFAULT:
+            with self._lock:
+                self._nominal, self._complete = outcome, None
+            self._runner.cancel()
+            self._show_puma_only(outcome.config)
+            return
         with self._lock:
             previous, self._nominal = self._nominal, outcome
             kept = (
@@ -378,6 +393,21 @@ class PaperPanel(BackgroundPanel):
         status = RIVALS_WAITING if outcomes is None else comparisons_status(outcomes)
         self._comparisons_status.content = self._comparisons_status_html(status)
         return True
+
+    def _show_puma_only(self, config: SimulationConfig) -> None:
+        """Every claim and comparison waits for the PUMA560, and the status says why."""
+        for claim in CLAIMS:
+            card = self._cards[claim.id]
+            content = card_html(ClaimState(claim, None, PUMA))
+            if card.content != content:
+                card.content = content
+        for comparison_id, card in self._comparisons.items():
+            card.content = comparison_html(comparison_id, None)
+        title = config.robot_model.title
+        self._status.content = self._status_html(PUMA_ONLY.format(title=title))
+        self._comparisons_status.content = self._comparisons_status_html(
+            f"waiting for {PUMA}: the comparisons are on it too"
+        )
 
     def _failed(self, error: BaseException) -> None:
         self._status.content = self._status_html(f"failed: {error}")

@@ -24,6 +24,9 @@ again. 200 plants of each of the paper's three controllers, 20 s of Case 1, are 
 plant by plant on the scalar kernel; `python -m bench.bands_latency`, docs/batch.md,
 "The dashboard's bands").
 
+The batch kernel is the 3-DOF PUMA560's: on another robot the panel says so and runs
+nothing.
+
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
 thread (`app.runtime.panel.BackgroundPanel`) runs the plants and computes the band statistics,
@@ -53,12 +56,11 @@ from app.views.plots import (
     JointCharts,
     View,
     chart_data,
-    chart_options,
     log_magnitude,
     time_edges,
     unlisted,
 )
-from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult
+from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult, robots
 from sims.batch import runner as batch_runner
 from sims.batch.kernel import LANES
 from sims.batch.runner import VECTOR_WIDTH, BatchRun
@@ -80,6 +82,7 @@ REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
 BANDED = ("Error", "Torque")  # the quantities that get bands
 METRIC_LABELS = {name: metric(name).titled for name in SUMMARY_METRICS}
+PUMA_ONLY = "the Monte Carlo runs on the PUMA560 (3-DOF) only: the batch kernel is that arm's"
 
 
 def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:
@@ -273,6 +276,7 @@ class BandedCharts(JointCharts):
         self.bands_of: Callable[[dict[str, SimulationResult]], BandSet | None] = lambda results: (
             None
         )
+        self._band_set: BandSet | None = None
 
     def show(
         self,
@@ -281,18 +285,18 @@ class BandedCharts(JointCharts):
         view: View,
         cursor_time: float | None,
     ) -> None:
-        self._view, self._cursor_time = view, cursor_time
-        band_set = self.bands_of(results)
-        duration = max(r.config.duration for r in results.values())
-        for joint, handle in enumerate(self.handles):
-            data, series = chart_data(results, overlays, view, joint)
-            data, series, bands = with_bands(data, series, band_set, view, joint)
-            # Options only when they change (a rebuild in the browser); data always.
-            options = chart_options(view, joint, cursor_time, duration, data)
-            for name, value in (*options.items(), ("series", series), ("bands", bands)):
-                if getattr(handle, name) != value:
-                    setattr(handle, name, value)
-            handle.data = data
+        self._band_set = self.bands_of(results)
+        super().show(results, overlays, view, cursor_time)
+
+    def chart(
+        self,
+        results: dict[str, SimulationResult],
+        overlays: Sequence[Overlay],
+        view: View,
+        joint: int,
+    ) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...], tuple[dict, ...] | None]:
+        data, series = chart_data(results, overlays, view, joint)
+        return with_bands(data, series, self._band_set, view, joint)
 
 
 def summary_html(table: pd.DataFrame, plants: int, total: int) -> str:
@@ -438,12 +442,13 @@ class RobustnessPanel(BackgroundPanel):
             self._published, self._settings = None, (enabled, n, spread)
         if outcome is not None:
             self._show_spread(outcome.config)
-        if enabled and outcome is not None:
+        puma = outcome is None or outcome.config.robot == robots.DEFAULT
+        if enabled and outcome is not None and puma:
             self._runner.start(lambda stopped: self._run(outcome, n, spread, stopped))
         else:
             self._runner.cancel()
             self._status.content = self._status_html(
-                "off" if not enabled else "waiting for the run"
+                PUMA_ONLY if not puma else "off" if not enabled else "waiting for the run"
             )
             self._table.content = ""
         if had_bands:

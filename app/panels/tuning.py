@@ -19,7 +19,9 @@ The panel follows the tab's set (`on_result`: the controllers of the run shown):
 `sims.controllers.TABLE`'s order and each in its colour; a controller leaving the set
 takes its front with it and stops a job that tunes it.
 
-One job per tab: a new start cancels the running job, and so does closing the tab.
+One job per tab: a new start cancels the running job, and so does closing the tab. A
+job tunes the robot of the settings it started from (any robot: its candidates run on the
+scalar kernel, `app.runtime.background.run_batch`).
 
 Threads: viser's callback threads start, stop and choose (`start`, `stop`, `_choose`);
 the panel's `JobRunner` thread (`app.runtime.panel.BackgroundPanel`) runs the job and writes the
@@ -274,8 +276,8 @@ class TuningPanel(BackgroundPanel):
                 "Max peak |τ| (N m)",
                 DEFAULT_TORQUE_BOUND,
                 hint="Constraint (sims tune --max-torque): peak |τ| over the whole run. rating: "
-                "each joint within its rated torque (97.6 / 186.4 / 89.4 N m); a number: "
-                "every joint at most this; none: no bound.",
+                "each joint within the robot's rated torque (the PUMA560's 97.6 / 186.4 / "
+                "89.4 N m); a number: every joint at most this; none: no bound.",
             )
             self.trials = gui.add_slider("Trials each", MIN_TRIALS, MAX_TRIALS, 4, DEFAULT_TRIALS)
             self.limit = gui.add_slider(

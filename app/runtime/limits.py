@@ -1,9 +1,14 @@
-"""What one dashboard request may cost: tighter than the `sims` limits, so a tab stays
-snappy and no request holds a core for long or allocates much memory."""
+"""What one dashboard request may cost and ask for: tighter than the `sims` limits, so a
+tab stays snappy and no request holds a core for long or allocates much memory; and only
+the robots the dashboard offers (`python -m app --robot`), so that a browser never makes
+the server read a file."""
 
 from __future__ import annotations
 
-from sims import ConfigError, SimulationConfig
+from collections.abc import Sequence
+from typing import Any
+
+from sims import ConfigError, SimulationConfig, robots
 from sims.parameters import MAX_RECORDED_SAMPLES
 
 MAX_DURATION = 200.0  # s: two periods of the paper's ~99 s reference
@@ -33,3 +38,20 @@ def check(config: SimulationConfig) -> SimulationConfig:
             "raise it or leave it automatic",
         )
     return config
+
+
+def check_robot(robot: Any, offered: Sequence[str]) -> None:
+    """Raise ConfigError (one line) unless `robot` is one the dashboard offers: a
+    built-in's name, or a file given on its command line. Checked before a config of a
+    link or an upload is built, which would read the file."""
+    if robot in offered:
+        return
+    if isinstance(robot, str) and robot not in robots.NAMES:
+        raise ConfigError(
+            "robot",
+            f"{robot!r}: robots from files load only from the command line "
+            "(python -m app --robot FILE), never from a link or an upload",
+        )
+    raise ConfigError(
+        "robot", f"{robot!r} is not offered by this dashboard; one of {', '.join(offered)}"
+    )

@@ -109,20 +109,29 @@ def results_csv(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
 
 
 def metrics_csv(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
-    """One row per metric (and joint) with its unit, one column per run; empty where a
-    value does not exist (no window reached, never settled, no adaptive gain)."""
+    """One row per metric (and joint: as many as the run with the most) with its unit, one
+    column per run; empty where a value does not exist (no window reached, never settled,
+    no adaptive gain, a joint the run's robot lacks)."""
     runs = _runs(results, overlays)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["metric", "joint", "unit", *runs])
     writer.writerow(["status", "", "", *(r.status_text() for r in runs.values())])
+    joints = max(r.config.dof for r in runs.values())
     for metric in METRICS:
-        values = [metric.values(r) for r in runs.values()]
-        for index, column in enumerate(metric.columns):
-            joint = str(index + 1) if metric.per_joint else ""
-            cells = ["" if math.isnan(v[column]) else f"{v[column]:.9g}" for v in values]
-            writer.writerow([metric.name, joint, metric.unit, *cells])
+        values = [metric.read(r) for r in runs.values()]
+        if not metric.per_joint:
+            writer.writerow([metric.name, "", metric.unit, *map(_cell, values)])
+            continue
+        for j in range(joints):
+            cells = [_cell(None if v is None or j >= len(v) else v[j]) for v in values]
+            writer.writerow([metric.name, str(j + 1), metric.unit, *cells])
     return buffer.getvalue().encode()
+
+
+def _cell(value: float | None) -> str:
+    """A metric's cell: empty where the value does not exist."""
+    return "" if value is None or math.isnan(value) else f"{value:.9g}"
 
 
 def results_npz(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:

@@ -15,6 +15,15 @@ value (a gain loaded from a tuning front point, 25.938470123456789, on a slider 
 one decimal, is written 25.938): a link stays short, and a value a widget cannot resolve
 is still carried to within 5e-5 of itself. Without them every number is written exactly.
 
+The robot comes right after the preset when it is not the PUMA560:
+`?preset=paper_case_1&robot=planar2` is Case 1 on the planar arm, the other settings
+written where they differ from the preset on that robot (the robot's defaults for its
+joints, reference and horizon: `SimulationConfig.with_values`), so per-joint values have
+its number of joints. A link without `robot` is the PUMA560's, as every link before
+there were robots. A robot from a file is refused unless this dashboard was started with
+that very file (`python -m app --robot FILE`, `app.runtime.limits.check_robot`): a link
+never makes the server read a file.
+
 The view rides along under `view.` keys, written only where it differs from the default
 view: `view.plot=error&view.log=true&view.presenter=true&view.span=2,5` (the plot, the
 log |e| box, presenter mode and the time span a claim is shown over), and
@@ -29,20 +38,21 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
-from urllib.parse import unquote
+from urllib.parse import quote, unquote
 
 import sims
 from app.runtime import limits
 from app.views.plots import EVERY_CONTROLLER, QUANTITIES, View
 from app.views.scene import ONE_ARM, SIDE_BY_SIDE
 from app.views.teach import MAGNIFICATIONS, ArmsView
-from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig
+from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, robots
 from sims.parameters import parameter
 
 PRESET_KEY = "preset"
+ROBOT_KEY = "robot"
 SIGNIFICANT_DIGITS = 5  # a shortened number keeps at least these (within 5e-5 of it)
 VIEW_PREFIX = "view."
 CONTROLLERS_KEY = "controllers"  # the tab's set of controllers (a `View` field)
@@ -105,13 +115,21 @@ def _preset(name: str) -> SimulationConfig:
     return sims.preset(name)
 
 
+@functools.lru_cache(maxsize=64)
+def preset_on(name: str, robot: str = robots.DEFAULT) -> SimulationConfig:
+    """A preset's config on `robot`: the preset's own settings, the robot's defaults for
+    what depends on it (`SimulationConfig.with_values`)."""
+    base = _preset(name)
+    return base if robot == base.robot else base.with_values({ROBOT_KEY: robot})
+
+
 def nearest_preset(config: SimulationConfig, preferred: str | None = None) -> str:
-    """The preset from which `config` differs in the fewest settings: `preferred` when it
-    is one such (the preset box keeps its preset on a tie), else the first in
-    `sims.PRESETS` order."""
+    """The preset from which `config` differs in the fewest settings, each preset taken
+    on `config`'s robot: `preferred` when it is one such (the preset box keeps its preset
+    on a tie), else the first in `sims.PRESETS` order."""
 
     def distance(name: str) -> int:
-        return len(differences(config, _preset(name)))
+        return len(differences(config, preset_on(name, config.robot)))
 
     nearest = min(PRESETS, key=distance)
     if preferred in PRESETS and distance(preferred) == distance(nearest):
@@ -140,11 +158,13 @@ def query_of(
             it, numbers are shortened (see the module docstring), else written exactly.
 
     Returns:
-        e.g. "preset=paper_case_1&antsmc.g0=25.9&case=sat".
+        e.g. "preset=paper_case_1&antsmc.g0=25.9&case=sat", or on another robot
+        "preset=paper_case_1&robot=planar2&...".
     """
     name = nearest_preset(config) if preset is None else preset
-    changed = differences(config, _preset(name))
-    parts = [f"{PRESET_KEY}={name}"] + [
+    changed = differences(config, preset_on(name, config.robot))
+    robot = [] if config.robot == robots.DEFAULT else [f"{ROBOT_KEY}={quote(config.robot)}"]
+    parts = [f"{PRESET_KEY}={name}", *robot] + [
         f"{key}={format_value(value, None if decimals is None else decimals(key))}"
         for key, value in changed.items()
     ]
@@ -359,12 +379,14 @@ def viser_query(query: str) -> str:
     return "&".join(kept)
 
 
-def parse_query(query: str) -> Link:
+def parse_query(query: str, *, offered: Sequence[str] = robots.NAMES) -> Link:
     """The preset and config a link's query asks for, validated like any config the
     dashboard runs (`Parameter.parse`, `SimulationConfig.with_values`, `limits.check`).
 
     Args:
         query: the query string, with or without its leading "?".
+        offered: the robots the dashboard offers (`python -m app --robot`); a link's
+            robot must be one (without `robot`, the PUMA560).
 
     Returns:
         The link's preset (`paper_case_1` when it names none) and config.
@@ -397,7 +419,14 @@ def parse_query(query: str) -> Link:
                 sims.preset(text)
                 preset_name = text
             else:
+                if key == ROBOT_KEY:
+                    limits.check_robot(text, offered)  # before anything reads a file
                 values[key] = parameter(key).parse(text)
+        except ConfigError as error:
+            problems.append(error)
+    if ROBOT_KEY not in seen:
+        try:
+            limits.check_robot(robots.DEFAULT, offered)
         except ConfigError as error:
             problems.append(error)
     if problems:
@@ -409,21 +438,26 @@ def parse_query(query: str) -> Link:
     return Link(preset_name, config)
 
 
-def open_link(url: str | None, default_preset: str) -> tuple[Link, LinkError | None]:
+def open_link(
+    url: str | None, default_preset: str, *, offered: Sequence[str] = robots.NAMES
+) -> tuple[Link, LinkError | None]:
     """What a tab opened at `url` starts with.
 
     Args:
         url: the page's address (or a pasted link, or a bare query); None: unknown.
         default_preset: the preset a tab opens with when the link asks for nothing.
+        offered: the robots the dashboard offers; a tab the link asks nothing of opens
+            on the first.
 
     Returns:
         The link's preset and config, and None; or, when the link is invalid, the
         default preset's and the error saying what was wrong.
     """
     query = query_part(url or "")
+    default = Link(default_preset, preset_on(default_preset, offered[0]))
     if not [key for key, _ in _pairs(query) if _is_setting(key)]:
-        return Link(default_preset, sims.preset(default_preset)), None
+        return default, None
     try:
-        return parse_query(query), None
+        return parse_query(query, offered=offered), None
     except LinkError as error:
-        return Link(default_preset, sims.preset(default_preset)), error
+        return default, error

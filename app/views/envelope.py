@@ -40,7 +40,7 @@ def envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
 def envelope_columns(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """`envelope` of every column of `y` (N, K) at once: (2 B, K). The buckets are
-    found once for all columns (the run history keeps six series of three joints for
+    found once for all columns (the run history keeps six series of every joint for
     every run, `app.views.kept_runs`)."""
     t = np.asarray(t, dtype=float)
     n_buckets, columns = len(edges) - 1, y.shape[1]

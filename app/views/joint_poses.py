@@ -9,11 +9,59 @@ orientations for a whole run are one vectorised quaternion product.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from app.runtime.viser_compat import drawn_joints
 from sims.result import SimulationResult
+from sims.robots import Robot
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """Which of a robot's joint angles turns each movable joint a URDF's drawing has: its
+    actuated joints follow q, the others stand at the robot's locked angles (the
+    PUMA560's wrist at zero).
+
+    Attributes:
+        columns: per drawn movable joint, the column of q that turns it (-1: locked).
+        locked: per drawn movable joint, its angle while locked (rad; 0 where it moves).
+    """
+
+    columns: np.ndarray
+    locked: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        """The robot's number of joints (the columns of its q)."""
+        return int(self.columns.max()) + 1
+
+    def drawn(self, q: np.ndarray) -> np.ndarray:
+        """The drawn joints' angles (N, n_drawn) for the robot's angles q (N, n)."""
+        q = np.asarray(q, dtype=float)
+        out = np.broadcast_to(self.locked, (len(q), len(self.columns))).copy()
+        moving = self.columns >= 0
+        out[:, moving] = q[:, self.columns[moving]]
+        return out
+
+    def joint_angles(self, drawn: np.ndarray) -> np.ndarray:
+        """The robot's angles (N, n) of drawn angles (N, n_drawn)."""
+        order = np.argsort(np.where(self.columns >= 0, self.columns, len(self.columns)))
+        return np.asarray(drawn)[:, order[: self.dof]]
+
+
+def joint_map(drawn_names: Sequence[str], robot: Robot) -> JointMap:
+    """The map from `robot`'s joints to the movable joints `drawn_names` of its URDF."""
+    index = {name: j for j, name in enumerate(robot.joints)}
+    missing = [name for name in robot.joints if name not in drawn_names]
+    if missing:
+        raise ValueError(f"joints {missing} of {robot.name} are not movable joints of its URDF")
+    return JointMap(
+        np.array([index.get(name, -1) for name in drawn_names], dtype=int),
+        np.array([0.0 if name in index else robot.locked.get(name, 0.0) for name in drawn_names]),
+    )
 
 
 def joint_frames(viser_urdf) -> tuple[list, list[int], np.ndarray, np.ndarray]:
@@ -91,13 +139,12 @@ def _matrix_quaternion(r: np.ndarray) -> np.ndarray:
 
 
 def held_angles(
-    result: SimulationResult, angles: np.ndarray, times: np.ndarray, n_actuated: int
+    result: SimulationResult, angles: np.ndarray, times: np.ndarray, joints: JointMap
 ) -> np.ndarray:
-    """Angles at the playback times, padded with zeros for the wrist; a diverged run
-    holds its last finite pose."""
+    """The drawn joints' angles at the playback times (the locked ones at their angles);
+    a diverged run holds its last finite pose."""
     rows = np.minimum(np.searchsorted(result.time, times), len(result.time) - 1)
-    full = np.zeros((len(rows), n_actuated))
-    full[:, : angles.shape[1]] = angles[rows]
+    full = joints.drawn(angles[rows])
     finite = np.all(np.isfinite(full), axis=1)
     return full[np.maximum.accumulate(np.where(finite, np.arange(len(rows)), 0))]
 
@@ -107,7 +154,7 @@ def magnified_angles(
 ) -> np.ndarray:
     """Angles that show a tracking error k times larger: q_d + k (q - q_d).
 
-    After the first seconds the three controllers' errors are 1e-6 to 1e-2 rad, far
+    After the first seconds the paper's three controllers' errors are 1e-6 to 1e-2 rad, far
     below what a drawn arm shows; drawn at k = 100 or 1000 they part. The magnified
     deviation is clipped at `max_deviation`: beyond half a turn a drawn angle no longer
     says how large the error is (the start, where e(0) = 0.5 rad, is clipped at k >= 10).

@@ -32,7 +32,7 @@ SERIES = ("q", "q_des", "tracking_error", "torque", "sliding_variable", "adaptiv
 @dataclass(frozen=True, eq=False)
 class KeptResult:
     """A run as the history keeps it: `SimulationResult`'s config, status and metrics, and
-    the series in `SERIES` decimated (time: two points a bucket; the others (2 B, 3))."""
+    the series in `SERIES` decimated (time: two points a bucket; the others (2 B, n joints))."""
 
     config: SimulationConfig
     status: str

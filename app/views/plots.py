@@ -20,7 +20,7 @@ from app.views.envelope import bucket_times, envelope, time_edges, upper_envelop
 from app.views.kept_runs import kept_form
 from sims import CONTROLLERS, SimulationResult
 from sims.controllers import COLOURS, PROPOSED, TABLE
-from sims.joints import SUBSCRIPTS
+from sims.joints import JOINTS, MAX_JOINTS, SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
 
 if TYPE_CHECKING:
@@ -277,25 +277,37 @@ def _tick_label(value: float, step: float) -> str:
 
 
 def chart_options(
-    view: View, joint: int, cursor_time: float | None, duration: float, data: Sequence[np.ndarray]
+    view: View,
+    joint: int,
+    cursor_time: float | None,
+    duration: float,
+    data: Sequence[np.ndarray],
+    *,
+    time_label: bool = False,
 ) -> dict[str, object]:
     """A chart's title, scales and axes for its data (x first, then every series): in
-    presenter mode its y axis carries `presenter_y_ticks` of the data."""
+    presenter mode its y axis carries `presenter_y_ticks` of the data; `time_label`: the
+    lowest chart, whose x axis is labelled."""
     ticks = presenter_y_ticks(data[1:]) if view.presenter else None
     return {
         "title": chart_title(view, joint),
         "scales": chart_scales(duration, view.time_range, None if ticks is None else ticks.range),
-        "axes": chart_axes(view, joint, cursor_time, ticks),
+        "axes": chart_axes(view, joint, cursor_time, ticks, time_label=time_label),
     }
 
 
 def chart_axes(
-    view: View, joint: int, cursor_time: float | None, y_ticks: YTicks | None = None
+    view: View,
+    joint: int,
+    cursor_time: float | None,
+    y_ticks: YTicks | None = None,
+    *,
+    time_label: bool = False,
 ) -> tuple[dict, ...]:
-    """x axis, y axis with the unit (and with `y_ticks` when given), and a third axis
-    whose only grid line is the playback cursor (None: no cursor). Axes are options:
-    changing them makes the browser rebuild the chart, so the cursor is only placed
-    while the playback is paused."""
+    """x axis (labelled "t (s)" when `time_label`: the lowest chart), y axis with the unit
+    (and with `y_ticks` when given), and a third axis whose only grid line is the playback
+    cursor (None: no cursor). Axes are options: changing them makes the browser rebuild the
+    chart, so the cursor is only placed while the playback is paused."""
     quantity = QUANTITIES[view.quantity]
     log = view.quantity == "Error" and view.log_error
     unit = f" ({quantity.unit})" if quantity.unit else ""
@@ -310,9 +322,9 @@ def chart_axes(
     if view.presenter:
         x_size, y_size = 32, 84
     else:
-        x_size, y_size = (36 if joint == 2 else 28), 64
+        x_size, y_size = (36 if time_label else 28), 64
     return (
-        {"label": "t (s)" if joint == 2 else None, "size": x_size, **fonts},
+        {"label": "t (s)" if time_label else None, "size": x_size, **fonts},
         {"label": y_label, "size": y_size, **fonts, **ticks},
         cursor_axis(cursor_time),
     )
@@ -370,29 +382,142 @@ def _duration(results: dict[str, SimulationResult]) -> float:
     return max(r.config.duration for r in results.values())
 
 
+NORMAL_CHART_HEIGHT = 175  # px: a chart's canvas when the robot has at most three joints
+MANY_JOINTS_CHART_HEIGHT = 120  # px: each of more joints' charts (the panel scrolls)
+# Presenter mode at 1280x720 shows at most three joints' charts at once (the others are a
+# click away, `joint_pages`): their canvas heights fit the window with a legend of four
+# lines, shown once under the first chart; the lowest holds the time axis label.
+PRESENTER_CHART_HEIGHTS = (96, 96, 120)  # three joints: the PUMA560's
+PRESENTER_PAGE_HEIGHTS = {1: (320,), 2: (172, 196), 3: PRESENTER_CHART_HEIGHTS}
+PAGE_JOINTS = 3  # the most joints' charts presenter mode shows at once
+
+
+def joint_pages(n: int) -> tuple[range, ...]:
+    """The joints (from 0) presenter mode shows together: all of up to three, else the
+    fewest groups of at most three, as even as can be (6: 1-3, 4-6; 7: 1-3, 4-5, 6-7)."""
+    count = -(-n // PAGE_JOINTS)
+    sizes = [n // count + (1 if k < n % count else 0) for k in range(count)]
+    starts = np.cumsum([0, *sizes])
+    return tuple(range(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:]))
+
+
+def page_title(joints: range) -> str:
+    """ "Joints 1-3", "Joint 7"."""
+    first, last = joints.start + 1, joints.stop
+    return f"Joint {first}" if first == last else f"Joints {first}–{last}"
+
+
 class JointCharts:
-    """The three per-joint charts of the plot panel.
+    """The per-joint charts of the plot panel: one per joint of the robot of the runs
+    shown (2 to 7; they are added and removed as the robot changes), all shown or, in
+    presenter mode, one page of `joint_pages` at a time (`arrange`).
 
     Not thread-safe: the session calls it under its display lock only.
+
+    Args:
+        gui: the tab's GUI API, at the panel where the charts go.
+        height: a chart's canvas height (px) for up to three joints.
+        container: where charts added later go (the panel they are built in; None: the
+            GUI's current container).
     """
 
-    def __init__(self, gui, *, height: int = 175):
-        blank = (np.array([0.0, 1.0]), np.array([np.nan, np.nan]))
-        self.handles = [
-            gui.add_uplot(
-                data=blank,
-                series=({"label": "t (s)"}, {"label": "waiting for the first run"}),
-                title=f"Joint {joint + 1}",
-                scales={"x": {"time": False}},
-                cursor={"sync": {"key": "joints"}},
-                height=height,
-                padding=(10, 24, 0, 0),
-            )
-            for joint in range(3)
-        ]
+    def __init__(self, gui, *, height: int = NORMAL_CHART_HEIGHT, container=None):
+        self._gui, self._container, self._height = gui, container, height
+        self.handles = [self._add_chart(joint) for joint in range(len(JOINTS))]
+        self._orders = [handle.order for handle in self.handles]
         self._legend_style = gui.add_html(LEGEND_CSS)
         self._view: View | None = None
         self._cursor_time: float | None = None
+        self._presenter_page: range | None = None  # presenter mode's joints; None: off
+
+    def _add_chart(self, joint: int, order: float | None = None):
+        blank = (np.array([0.0, 1.0]), np.array([np.nan, np.nan]))
+        return self._gui.add_uplot(
+            data=blank,
+            series=({"label": "t (s)"}, {"label": "waiting for the first run"}),
+            title=f"Joint {joint + 1}",
+            scales={"x": {"time": False}},
+            cursor={"sync": {"key": "joints"}},
+            height=self.normal_height(max(joint + 1, len(JOINTS))),
+            padding=(10, 24, 0, 0),
+            order=order,
+        )
+
+    def normal_height(self, joints: int | None = None) -> int:
+        """A chart's canvas height (px) outside presenter mode for `joints` charts (default:
+        those there are)."""
+        count = len(self.handles) if joints is None else joints
+        return self._height if count <= len(JOINTS) else min(self._height, MANY_JOINTS_CHART_HEIGHT)
+
+    @property
+    def shown(self) -> range:
+        """The joints whose charts are shown."""
+        return self._presenter_page or range(len(self.handles))
+
+    def set_joints(self, n: int) -> bool:
+        """One chart per joint of an n-joint robot (charts added after the last, or
+        removed); True if their number changed (then `arrange` them again)."""
+        if n == len(self.handles):
+            return False
+        while len(self.handles) > n:
+            self.handles.pop().remove()
+        while len(self.handles) < n:
+            joint = len(self.handles)
+            order = (
+                self._orders[joint]
+                if joint < len(self._orders)
+                else self._orders[-1] + (joint - len(self._orders) + 1) / MAX_JOINTS
+            )
+            if self._container is None:
+                self.handles.append(self._add_chart(joint, order))
+            else:
+                with self._container:
+                    self.handles.append(self._add_chart(joint, order))
+        self.arrange(None if self._presenter_page is None else joint_pages(n)[0])
+        return True
+
+    def arrange(self, presenter_page: range | None) -> None:
+        """Show every chart at its normal height (None), or, for presenter mode, the
+        charts of `presenter_page` only, at `PRESENTER_PAGE_HEIGHTS`, the legend once
+        under the first (without the cursor's values: one line of series names)."""
+        self._presenter_page = presenter_page
+        heights = PRESENTER_PAGE_HEIGHTS[len(presenter_page)] if presenter_page is not None else ()
+        for joint, handle in enumerate(self.handles):
+            shown = presenter_page is None or joint in presenter_page
+            if presenter_page is None:
+                height, legend = self.normal_height(), None
+            elif shown:
+                height = heights[joint - presenter_page.start]
+                legend = {"show": joint == presenter_page.start, "live": False}
+            else:
+                height, legend = handle.height, handle.legend
+            # Each a prop of its own: sent only when it changes (the chart is rebuilt).
+            for name, value in (("visible", shown), ("height", height), ("legend", legend)):
+                if getattr(handle, name) != value:
+                    setattr(handle, name, value)
+        if self._view is not None:
+            self._redraw_axes()
+
+    def _redraw_axes(self) -> None:
+        """The x axis label on the lowest chart shown (after a page change)."""
+        lowest = self.shown[-1]
+        for joint, handle in enumerate(self.handles):
+            if handle.axes is None:  # not drawn yet: `show` gives it its axes
+                continue
+            if (handle.axes[0].get("label") is not None) != (joint == lowest):
+                axes = chart_axes(self._view, joint, self._cursor_time, time_label=joint == lowest)
+                handle.axes = (axes[0], *handle.axes[1:])
+
+    def chart(
+        self,
+        results: dict[str, SimulationResult],
+        overlays: Sequence[Overlay],
+        view: View,
+        joint: int,
+    ) -> tuple[tuple[np.ndarray, ...], tuple[dict, ...], tuple[dict, ...] | None]:
+        """One joint's chart: its data, series and uPlot `bands` (None here)."""
+        data, series = chart_data(results, overlays, view, joint)
+        return data, series, None
 
     def show(
         self,
@@ -402,14 +527,19 @@ class JointCharts:
         cursor_time: float | None,
     ) -> None:
         """Redraw every chart for these results, the overlays (kept runs drawn dashed)
-        and this view (cursor: see chart_axes)."""
+        and this view (cursor: see chart_axes). The results' robot must have as many
+        joints as there are charts (`set_joints`)."""
         self._view, self._cursor_time = view, cursor_time
+        lowest = self.shown[-1]
+        duration = _duration(results)
         for joint, handle in enumerate(self.handles):
-            data, series = chart_data(results, overlays, view, joint)
-            options = chart_options(view, joint, cursor_time, _duration(results), data)
+            data, series, bands = self.chart(results, overlays, view, joint)
+            options = chart_options(
+                view, joint, cursor_time, duration, data, time_label=joint == lowest
+            )
             # Options are sent only when they change: a new option object makes the
             # browser rebuild the chart, new data only redraws it.
-            for name, value in (*options.items(), ("series", series)):
+            for name, value in (*options.items(), ("series", series), ("bands", bands)):
                 if getattr(handle, name) != value:
                     setattr(handle, name, value)
             handle.data = data

@@ -12,9 +12,11 @@ What viser 1.1.1 offers, and what this uses of it:
   `app.views.plots.chart_axes` when `View.presenter` is on; chart heights and legends are
   props of each chart handle.
 
-At a 1280x720 window the three joints' charts fill the plot panel, and the metrics
-table moves next to the status line at the top of the main panel, so both are in view
-without scrolling; the arm in the middle gets what is left, 380 px: enough for five arms
+At a 1280x720 window three joints' charts fill the plot panel (a robot with more joints
+shows three at a time, `app.views.plots.joint_pages`, chosen with the "Charts of" buttons
+beside the metrics), and the metrics table moves next to the status line at the top of
+the main panel, so both are in view without scrolling; the arm in the middle gets what
+is left, 380 px: enough for five arms
 side by side (`app.views.scene` frames them for a view at least half as wide as high). That
 table is the presenter's own: the worst joint's metrics by default, or one joint's, or
 every joint's ("Metrics of"), under the controllers' short names, so that five
@@ -31,9 +33,11 @@ import threading
 from collections.abc import Callable, Sequence
 
 from app.runtime.viser_compat import element_id
-from app.views.plots import JointCharts
-from app.views.summary import JOINT_CHOICES, WORST_JOINT, metrics_html
+from app.views.plots import PRESENTER_CHART_HEIGHTS, JointCharts, joint_pages, page_title
+from app.views.summary import WORST_JOINT, joint_choices, metrics_html
 from sims import SimulationResult
+
+__all__ = ["PRESENTER_CHART_HEIGHTS", "PresenterMode", "checkbox_cells_css"]
 
 NORMAL_MAIN_PANEL_WIDTH = 384  # px: viser's "large" control width, 24 em of 16 px
 # px: 1280 - 480 - 420 leaves the 3D view 380 px (372 inside the panels' scrollbars),
@@ -41,11 +45,7 @@ NORMAL_MAIN_PANEL_WIDTH = 384  # px: viser's "large" control width, 24 em of 16 
 # (tests/test_app_fit.py checks both).
 PRESENTER_PLOT_PANEL_WIDTH = 480
 PRESENTER_MAIN_PANEL_WIDTH = 420  # px: one joint's metrics of five controllers at 14 px
-# Canvas heights (px) of joints 1-3 that fit a 720 px window with a legend of four lines
-# (the log-error view with its reference levels, an overlay and bands): it is shown once,
-# under the first chart (the series are the same), the third chart holds the time axis
-# label, and the y axes are labelled without their unit (the titles carry it).
-PRESENTER_CHART_HEIGHTS = (96, 96, 120)
+# The charts' canvas heights: `app.views.plots.PRESENTER_CHART_HEIGHTS`.
 PRESENTER_CSS = """<style id="presenter-style">
 .uplot .u-title { font-size: 17px !important; padding: 2px 0 0 0 !important;
                   white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
@@ -119,7 +119,6 @@ class PresenterMode:
     ):
         self._gui = gui
         self._charts = charts
-        self._normal_heights = tuple(handle.height for handle in charts.handles)
         self._plot_panel = plot_panel
         self._plot_panel_width = plot_panel_width
         self._plot_metrics = metrics
@@ -136,13 +135,19 @@ class PresenterMode:
             PRESENTER_CSS.replace("</style>", checkbox_cells_css(checkboxes) + "</style>"),
             visible=False,
         )
+        self._pages = joint_pages(len(charts.handles))
+        self.page = gui.add_button_group(
+            "Charts of", tuple(map(page_title, self._pages)), visible=False
+        )
+        self._page = self._pages[0]
+        self.page.on_click(lambda _: self.show_page(self.page.value))
         self.joints = gui.add_dropdown(
             "Metrics of",
-            JOINT_CHOICES,
+            joint_choices(len(charts.handles)),
             initial_value=WORST_JOINT,
             visible=False,
             hint="The table below: the worst joint's metrics (each the largest of the "
-            "three joints), one joint's, or every joint's (smaller type).",
+            "joints'), one joint's, or every joint's (smaller type).",
         )
         self._metrics = gui.add_html("", visible=False)
         self.checkbox.on_update(lambda _: self.apply(self.checkbox.value))
@@ -158,15 +163,10 @@ class PresenterMode:
             if on == self.on:
                 return
             self._style.visible = on
-            heights = PRESENTER_CHART_HEIGHTS if on else self._normal_heights
-            for joint, (handle, height) in enumerate(
-                zip(self._charts.handles, heights, strict=True)
-            ):
-                handle.height = height
-                # Once, without the cursor's values: one line of series names.
-                handle.legend = {"show": joint == 0, "live": False} if on else None
+            self._charts.arrange(self._page if on else None)
             self._metrics.content = self._table() if on else ""
             self._metrics.visible = self.joints.visible = on
+            self.page.visible = on and len(self._pages) > 1
             self._plot_metrics.visible = not on
             self._plot_panel.set_width(PRESENTER_PLOT_PANEL_WIDTH if on else self._plot_panel_width)
             self._gui.main_panel.set_width(
@@ -174,9 +174,32 @@ class PresenterMode:
             )
             self._set_presenter(on)
 
-    def metrics_changed(self) -> None:
-        """New results, or another "Metrics of": the presenter's table follows."""
+    def show_page(self, title: str) -> None:
+        """Show the charts of the joints `title` names ("Joints 4–6": a `page_title`)."""
         with self._lock:
+            page = next(p for p in self._pages if page_title(p) == title)
+            if page == self._page:
+                return
+            self._page = page
+            if self.on:
+                self._charts.arrange(page)
+
+    def metrics_changed(self) -> None:
+        """New results (maybe of a robot with another number of joints), or another
+        "Metrics of": the presenter's table, its joint choices and the pages follow."""
+        with self._lock:
+            n = len(self._charts.handles)
+            pages = joint_pages(n)
+            if pages != self._pages:
+                self._pages, self._page = pages, pages[0]
+                self.page.options = tuple(map(page_title, pages))
+                self.page.value = page_title(self._page)
+                self.page.visible = self.on and len(pages) > 1
+                if self.on:
+                    self._charts.arrange(self._page)
+            choices = joint_choices(n)
+            if tuple(self.joints.options) != choices:
+                self.joints.options = choices  # a joint the robot lacks: the worst joint
             if self.on:
                 self._metrics.content = self._table()
 

@@ -1,20 +1,22 @@
-"""The 3D scene of one tab: the PUMA560 at the simulated angles, a translucent ghost at
-the desired angles, the tool-point traces, and the playback clock that animates them.
+"""The 3D scene of one tab: the robot at the simulated angles, a translucent ghost at the
+desired angles, the tool-point traces, and the playback clock that animates them. The
+robot is drawn from its URDF (`sims.robots.Robot.urdf`) and framed by `app.views.staging`;
+`ArmScene.set_robot` switches to another one.
 
 Playback is cheap by construction: when results arrive, `PoseTrack` turns the angles
 into the orientation of every moving joint frame on a fixed grid of playback times
 (`FRAME_RATE` per simulated second), so a frame is a lookup plus one orientation update
-per actuated joint (three for the arm, three for the ghost) sent in one atomic batch. No
-forward kinematics runs while the arm plays, and the wrist joints, held at zero, are
-placed once. A pose is sent only when some joint moved by `VISIBLE_RAD` since the last
-one: every pose makes the browser draw a 3D frame, and the paper's reference moves slowly.
+per joint that turned (viser sends a pose only when it changed), for the arm and the
+ghost, in one atomic batch. No forward kinematics runs while the arm plays; the joints a
+robot does not actuate (the 3-DOF PUMA560's wrist) stand at its locked angles. A pose is
+sent only when some joint moved by `VISIBLE_RAD` since the last one: every pose makes the
+browser draw a 3D frame, and the paper's reference moves slowly.
 
 The same holds for the other views (`ArmScene.show`, `ArmScene.teach`): the arms side by
-side (a grid facing the camera, `side_grid`) are built once per tab from the model
-already loaded and then only posed (three
-orientations each per frame, each arm sent only when it moved visibly), a magnified error
-is one more `PoseTrack` of the drawn angles q_d + k (q - q_d), and teaching poses the arm
-at the angles given, no run involved.
+side (a grid facing the camera, `side_grid`) are built once per tab and robot from the
+model already loaded and then only posed (each arm sent only when it moved visibly), a
+magnified error is one more `PoseTrack` of the drawn angles q_d + k (q - q_d), and
+teaching poses the arm at the angles given, no run involved.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 from viser.extras import ViserUrdf
@@ -32,21 +36,27 @@ from viser.extras import ViserUrdf
 import assets
 from app.runtime.viser_compat import drawn_joints
 from app.views.joint_poses import (
+    JointMap,
     held_angles,
     joint_frames,
+    joint_map,
     joint_offsets,
     joint_orientations,
     magnified_angles,
 )
 from app.views.plots import COLORS
-from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult
+from app.views.staging import PUMA_STAGING, Staging, staging
+from sims import CONTROLLER_NAMES, CONTROLLERS, SimulationResult, robots
 from sims.controllers import TABLE
-from sims.robots.puma560.parameters import tool_positions
+from sims.robots import Robot
+from sims.robots.kinematics import tool_positions
 
 log = logging.getLogger(__name__)
 
 TRACE_POINTS = 400  # samples of the tool path drawn per trace
-ARM_COLOR = (0.80, 0.82, 0.86)  # a plain material: the meshes' own is metallic, dark unlit
+# A plain material for every robot: the PUMA560's meshes' own is metallic, dark unlit, and
+# so are the URDF colours of the planar arm's boxes.
+ARM_COLOR = (0.80, 0.82, 0.86)
 GHOST_COLOR = (0.35, 0.55, 0.95, 0.28)
 DESIRED_TRACE_COLOR = (40, 40, 40)
 SPEEDS = (1, 2, 5, 10, 20, 50)  # the paper's reference has a ~99 s period
@@ -54,16 +64,10 @@ FRAME_RATE = 30.0  # poses per simulated second kept for playback
 VISIBLE_RAD = 0.004  # a pose is sent only once some joint moved this much (~2 mm at the tool)
 ONE_ARM, SIDE_BY_SIDE = "one arm", "side by side"
 LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
-LABEL_HEIGHT = 1.3  # m above the arm's base, just over the shoulder
-ONE_ARM_CAMERA = ((1.35, -1.55, 1.25), (0.1, 0.0, 0.6))  # (position, look at)
 # Side by side, the arms stand in a grid that faces the camera, all at the same depth, so
 # each is seen whole and the same size: columns across the view, rows one above the other,
-# each arm on a floor of its own with its label under it. A cell holds whatever an arm
-# drawn at x1000 reaches (0.9 m around the shoulder) and its label.
-SIDE_CELL = (2.0, 2.3)  # m: width (x) and height (z) of a cell of the grid
-SIDE_CELL_MIDDLE = 0.7  # m: the middle of what an arm may cover, over its base
-SIDE_FLOOR = 1.6  # m: the side of an arm's own floor
-SIDE_LABEL_POSITION = (0.0, -0.2, -0.2)  # m from the arm's base: under its floor's front
+# each arm on a floor of its own with its label under it; a cell of the grid is the
+# robot's (`app.views.staging.Staging.side_cell`).
 # The narrowest view the grid is framed for, width over height: presenter mode's 3D view
 # at 1280x720 is 0.54, the 3D view at 1600x1000 0.59 (tests/test_app_fit.py).
 SIDE_ASPECT = 0.5
@@ -72,37 +76,62 @@ SIDE_MARGIN = 1.15  # the framed height over what the grid needs: room for the l
 _BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
 
 
-@functools.lru_cache(maxsize=1)
-def shared_urdf():
-    """The PUMA560 model with its meshes, loaded once: the scenes only read it (their
-    poses come from `PoseTrack`, never from the model's own configuration)."""
-    return assets.load_urdf()
+def load_urdf(path: Path = assets.URDF_PATH):
+    """A robot's URDF (the PUMA560's by default) with its meshes, as yourdfpy reads it."""
+    if path == assets.URDF_PATH:
+        return assets.load_urdf()
+    import yourdfpy
+
+    return yourdfpy.URDF.load(
+        str(path),
+        build_scene_graph=True,
+        load_meshes=True,
+        filename_handler=partial(yourdfpy.filename_handler_magic, dir=str(path.parent)),
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def shared_urdf(path: Path = assets.URDF_PATH):
+    """`load_urdf`, once per file for every tab: the scenes only read it (under
+    `_BUILD_LOCK`; their poses come from `PoseTrack`, never from the model's own
+    configuration)."""
+    return load_urdf(path)
 
 
 class JointFrames:
     """The joint frames of a URDF drawn by `ViserUrdf`, posed from joint angles (see
-    `app.views.joint_poses`: only the actuated frames' orientations move)."""
+    `app.views.joint_poses`: only the movable frames' orientations move).
 
-    def __init__(self, viser_urdf: ViserUrdf):
+    Args:
+        viser_urdf: the drawn URDF.
+        robot: the robot it draws (default: the PUMA560), which says which of its joints
+            follow the angles and where the others are locked.
+    """
+
+    def __init__(self, viser_urdf: ViserUrdf, robot: Robot | None = None):
         self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
         joints = drawn_joints(viser_urdf).joints
         self.names = [joints[i].name for i in self.actuated]
         self.positions = joint_offsets(viser_urdf)
+        self.map: JointMap = joint_map(self.names, robot or robots.get(robots.DEFAULT))
 
     def orientations(self, angles: np.ndarray) -> np.ndarray:
-        """wxyz of the actuated frames for angles (N, n_actuated): array (N, n_actuated, 4)."""
+        """wxyz of the movable frames for their angles (N, n_movable): (N, n_movable, 4)."""
         return joint_orientations(self.origin_wxyz[self.actuated], self.axes, angles)
 
-    def place(self, angles: np.ndarray) -> None:
-        """Set every frame (fixed ones included) for one set of actuated angles."""
-        wxyz = self.orientations(np.asarray(angles)[None, :])[0]
-        moving = dict(zip(self.actuated, wxyz, strict=True))
+    def pose_of(self, q: np.ndarray) -> np.ndarray:
+        """wxyz (n_movable, 4) of the movable frames for the robot's joint angles q (n,)."""
+        return self.orientations(self.map.drawn(np.asarray(q, dtype=float)[None, :]))[0]
+
+    def place(self, q: np.ndarray) -> None:
+        """Set every frame (fixed ones included) for the robot's joint angles q (n,)."""
+        moving = dict(zip(self.actuated, self.pose_of(q), strict=True))
         for i, handle in enumerate(self.handles):
             handle.position = self.positions[i]
             handle.wxyz = moving.get(i, self.origin_wxyz[i])
 
     def set_orientations(self, wxyz: np.ndarray) -> None:
-        """Set the actuated frames' orientations (n_actuated, 4)."""
+        """Set the movable frames' orientations (n_movable, 4)."""
         for i, value in zip(self.actuated, wxyz, strict=True):
             self.handles[i].wxyz = value
 
@@ -121,8 +150,8 @@ class PoseTrack:
         duration = float(result.time[-1]) if len(result.time) else 0.0
         self.times = np.linspace(0.0, duration, max(2, int(duration * FRAME_RATE) + 1))
         n = len(frames.actuated)
-        self.actual = held_angles(result, result.q, self.times, n)
-        desired = held_angles(result, result.q_des, self.times, n)
+        self.actual = held_angles(result, result.q, self.times, frames.map)
+        desired = held_angles(result, result.q_des, self.times, frames.map)
         drawn = (
             self.actual
             if magnification == 1.0
@@ -142,19 +171,27 @@ class PoseTrack:
         )
 
 
-def arm_joint_limits() -> np.ndarray:
-    """The URDF's position limits of joints 1-3 (rad): array (3, 2), lower then upper."""
-    joints = shared_urdf().actuated_joints[:3]
-    return np.array([(joint.limit.lower, joint.limit.upper) for joint in joints])
+def joint_limits(robot: Robot) -> np.ndarray:
+    """The URDF's position limits of the robot's joints (rad): array (n, 2), lower then
+    upper; half a turn either way for a continuous joint."""
+    lower = np.where(np.isfinite(robot.chain.lower), robot.chain.lower, -math.pi)
+    upper = np.where(np.isfinite(robot.chain.upper), robot.chain.upper, math.pi)
+    return np.column_stack([lower, upper])
 
 
 class SideArm:
-    """One controller's arm of the side-by-side view, built once per tab."""
+    """One controller's arm of the side-by-side view, built once per tab and robot."""
 
-    def __init__(self, root, frames: JointFrames, label):
-        self.root, self.frames, self.label = root, frames, label
+    def __init__(self, root, viser_urdf: ViserUrdf, frames: JointFrames, floor, label):
+        self.root, self.viser_urdf, self.frames = root, viser_urdf, frames
+        self.floor, self.label = floor, label
         self.track: PoseTrack | None = None
         self.shown_frame: int | None = None
+
+    def remove(self) -> None:
+        """Take the arm out of the scene (another robot is shown): its root, and with it
+        everything under it."""
+        self.root.remove()
 
 
 class ArmScene:
@@ -166,11 +203,17 @@ class ArmScene:
     loaded, then shown and hidden), or, while
     teaching, the arm alone at angles set by hand. Either layout may magnify the
     tracking error (`show(magnification=k)`).
+
+    Args:
+        client: the tab's viser client.
+        robot: the robot drawn first (default: the PUMA560); `set_robot` changes it.
     """
 
-    def __init__(self, client):
+    def __init__(self, client, robot: Robot | None = None):
         self._client = client
         self._scene = client.scene
+        self.robot = robot or robots.get(robots.DEFAULT)
+        self.staging: Staging = staging(self.robot)
         # What a 3D frame costs decides how interactive the page stays while the arm
         # plays: in software WebGL (headless Chromium, many school laptops) the
         # environment map and fat-line traces took ~40 ms each of a ~185 ms frame, so the
@@ -186,32 +229,20 @@ class ArmScene:
             intensity=2.2,
             wxyz=(0.7071068, 0.7071068, 0.0, 0.0),
         )
-        self._grid = self._scene.add_grid(
-            "/ground", width=2.0, height=2.0, cell_size=0.1, plane="xy", shadow_opacity=0.0
-        )
+        self._grid = self._add_ground()
         # Parents of what the layouts show and hide (ViserUrdf makes no root node).
         self._roots = {
             name: self._scene.add_frame(name, show_axes=False)
             for name in ("/arm", "/ghost", "/traces")
         }
-        with _BUILD_LOCK:
-            urdf = shared_urdf()
-            self.arm = JointFrames(
-                ViserUrdf(client, urdf, root_node_name="/arm", mesh_color_override=ARM_COLOR)
-            )
-            self.ghost = JointFrames(
-                ViserUrdf(client, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR)
-            )
+        self._build_arm_and_ghost()
         self._label = self._scene.add_label(
             "/arm/label",
             "",
-            position=(0.0, 0.0, LABEL_HEIGHT),
+            position=(0.0, 0.0, self.staging.label_height),
             visible=False,
             anchor="bottom-center",
         )
-        zero = np.zeros(len(self.arm.actuated))
-        self.arm.place(zero)
-        self.ghost.place(zero)
         self.track: PoseTrack | None = None
         self._shown_frame: int | None = None
         self._desired_key = None  # the desired path is redrawn only when it changes
@@ -223,13 +254,74 @@ class ArmScene:
         self.teaching = False
         self._set_camera(ONE_ARM)
 
+    def _add_ground(self):
+        size = self.staging.ground
+        return self._scene.add_grid(
+            "/ground",
+            width=size,
+            height=size,
+            cell_size=self.staging.ground_cell,
+            plane="xy",
+            shadow_opacity=0.0,
+        )
+
+    def _build_arm_and_ghost(self) -> None:
+        """The arm and its ghost from the robot's URDF, at its initial pose's locked angles."""
+        with _BUILD_LOCK:
+            urdf = shared_urdf(self.robot.urdf)
+            self._arm_urdf = ViserUrdf(
+                self._client, urdf, root_node_name="/arm", mesh_color_override=ARM_COLOR
+            )
+            self._ghost_urdf = ViserUrdf(
+                self._client, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR
+            )
+        self.arm = JointFrames(self._arm_urdf, self.robot)
+        self.ghost = JointFrames(self._ghost_urdf, self.robot)
+        zero = np.zeros(self.robot.dof)
+        self.arm.place(zero)
+        self.ghost.place(zero)
+
+    def set_robot(self, robot: Robot) -> bool:
+        """Draw `robot` from now on (its URDF, framing and locked joints); the runs
+        followed so far are forgotten until the next `follow`. False if it is the robot
+        drawn already."""
+        if _same_robot(robot, self.robot):
+            return False
+        same_urdf = robot.urdf == self.robot.urdf
+        self.robot, self.staging = robot, staging(robot)
+        for side in self.side.values():
+            side.remove()
+        self.side = {}
+        if same_urdf:
+            self.arm = JointFrames(self._arm_urdf, robot)
+            self.ghost = JointFrames(self._ghost_urdf, robot)
+            zero = np.zeros(robot.dof)
+            self.arm.place(zero)
+            self.ghost.place(zero)
+        else:
+            # The drawn URDF's root and everything under it (`ViserUrdf.remove` removes
+            # node by node, warning of each child its parent took along).
+            for root in ("/arm", "/ghost"):
+                self._scene.remove_by_name(f"{root}/visual")
+            self._build_arm_and_ghost()
+            self._grid.remove()
+            self._grid = self._add_ground()
+        self._scene.remove_by_name("/traces/desired")
+        self._scene.remove_by_name("/traces/actual")
+        self._label.position = (0.0, 0.0, self.staging.label_height)
+        self.track, self._followed, self._runs, self._desired_key = None, None, {}, None
+        self._forget_shown()
+        self._show_layout()
+        self._set_camera(self.layout)
+        return True
+
     def follow(
         self, result: SimulationResult, *, runs: dict[str, SimulationResult] | None = None
     ) -> None:
         """Play this run from now on (its poses are computed here, once).
 
         Args:
-            result: the run the arm and the ghost follow.
+            result: the run the arm and the ghost follow (of the robot drawn).
             runs: every controller's run, for the side-by-side arms.
         """
         self._followed, self._runs = result, dict(runs or {})
@@ -265,22 +357,21 @@ class ArmScene:
             self._set_camera(self.layout)
 
     def angles_at(self, t: float) -> np.ndarray:
-        """The followed run's simulated joint angles 1-3 at playback time t (rad); zeros
-        before the first run."""
+        """The followed run's simulated joint angles at playback time t (rad, one per
+        joint of the robot); zeros before the first run."""
         if self.track is None:
-            return np.zeros(3)
-        return self.track.actual[self.track.frame(t), :3].copy()
+            return np.zeros(self.robot.dof)
+        return self.arm.map.joint_angles(self.track.actual[[self.track.frame(t)]])[0]
 
     def teach(self, angles: np.ndarray) -> None:
-        """Pose the arm alone at these joint angles (rad, joints 1-3; the wrist at zero)
-        until `end_teach`; the playback does not move it meanwhile."""
+        """Pose the arm alone at these joint angles (rad, one per joint of the robot; the
+        locked joints at their angles) until `end_teach`; the playback does not move it
+        meanwhile."""
         if not self.teaching:
             self.teaching = True
             self._show_layout()
-        full = np.zeros(len(self.arm.actuated))
-        full[: len(angles)] = angles
         with self._client.atomic():
-            self.arm.set_orientations(self.arm.orientations(full[None, :])[0])
+            self.arm.set_orientations(self.arm.pose_of(angles))
 
     def end_teach(self) -> None:
         """Back to the playback: the next `pose_at` draws the run again."""
@@ -334,41 +425,40 @@ class ArmScene:
             side.shown_frame = None
 
     def _build_side_arms(self) -> None:
-        """The arms of the side-by-side controllers not built yet (each once per tab),
-        from the model already loaded."""
+        """The arms of the side-by-side controllers not built yet (each once per tab and
+        robot), from the model already loaded."""
         missing = [name for name in self.side_names if name not in self.side]
         if not missing:
             return
-        zero = np.zeros(len(self.arm.actuated))
+        stage = self.staging
         with _BUILD_LOCK:
-            urdf = shared_urdf()
+            urdf = shared_urdf(self.robot.urdf)
             for name in missing:
                 root_name = f"/side/{name}"
                 root = self._scene.add_frame(root_name, show_axes=False, visible=False)
-                frames = JointFrames(
-                    ViserUrdf(
-                        self._client,
-                        urdf,
-                        root_node_name=root_name,
-                        mesh_color_override=_tint(COLORS[name]),
-                    )
+                viser_urdf = ViserUrdf(
+                    self._client,
+                    urdf,
+                    root_node_name=root_name,
+                    mesh_color_override=_tint(COLORS[name]),
                 )
-                frames.place(zero)
-                self._scene.add_grid(
+                frames = JointFrames(viser_urdf, self.robot)
+                frames.place(np.zeros(self.robot.dof))
+                floor = self._scene.add_grid(
                     f"{root_name}/floor",
-                    width=SIDE_FLOOR,
-                    height=SIDE_FLOOR,
-                    cell_size=0.2,
+                    width=stage.side_floor,
+                    height=stage.side_floor,
+                    cell_size=stage.side_floor_cell,
                     plane="xy",
                     shadow_opacity=0.0,
                 )
                 label = self._scene.add_label(
                     f"{root_name}/label",
                     CONTROLLER_NAMES[name],
-                    position=SIDE_LABEL_POSITION,
+                    position=stage.side_label_position,
                     anchor="top-center",
                 )
-                self.side[name] = SideArm(root, frames, label)
+                self.side[name] = SideArm(root, viser_urdf, frames, floor, label)
 
     def _show_layout(self) -> None:
         side_by_side = self.layout == SIDE_BY_SIDE and not self.teaching
@@ -384,14 +474,14 @@ class ArmScene:
         for name, side in self.side.items():
             side.root.visible = side_by_side and name in names
             if name in names:
-                side.root.position = side_offset(names.index(name), len(names))
+                side.root.position = side_offset(names.index(name), len(names), self.staging)
             side.label.text = ", ".join(filter(None, (CONTROLLER_NAMES[name], magnified)))
 
     def _set_camera(self, layout: str) -> None:
         position, look_at = (
-            side_camera(len(self.side_names), self._client.camera.fov)
+            side_camera(len(self.side_names), self._client.camera.fov, self.staging)
             if layout == SIDE_BY_SIDE
-            else ONE_ARM_CAMERA
+            else self.staging.camera
         )
         self._client.camera.position = position
         self._client.camera.look_at = look_at
@@ -408,17 +498,17 @@ class ArmScene:
     def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int], size: float) -> None:
         finite = angles[np.all(np.isfinite(angles), axis=1)]
         if len(finite) >= 2:
-            points = tool_positions(finite).astype(np.float32)
+            points = tool_positions(self.robot, finite).astype(np.float32)
             self._scene.add_point_cloud(
                 name, points, rgb, point_size=size, point_shape="circle", point_shading="flat"
             )
 
 
-def side_grid(count: int) -> tuple[int, int]:
+def side_grid(count: int, stage: Staging = PUMA_STAGING) -> tuple[int, int]:
     """(columns, rows) of the side-by-side grid of `count` arms: the one that needs the
-    least framed height in a view of `SIDE_ASPECT` (one column of up to three, two
-    columns of four or five)."""
-    width, height = SIDE_CELL
+    least framed height in a view of `SIDE_ASPECT` (for the PUMA560: one column of up to
+    three, two columns of four or five)."""
+    width, height = stage.side_cell
 
     def framed_height(columns: int) -> float:
         rows = -(-count // columns)
@@ -428,25 +518,29 @@ def side_grid(count: int) -> tuple[int, int]:
     return columns, -(-count // columns)
 
 
-def side_offset(index: int, count: int) -> tuple[float, float, float]:
+def side_offset(
+    index: int, count: int, stage: Staging = PUMA_STAGING
+) -> tuple[float, float, float]:
     """Where (m) the base of arm `index` of `count` stands: in TABLE's order along each
     row from the top left, a shorter last row centred, the bottom row on the ground."""
-    columns, rows = side_grid(count)
+    columns, rows = side_grid(count, stage)
     row, column = divmod(index, columns)
     in_row = min(columns, count - row * columns)
-    width, height = SIDE_CELL
+    width, height = stage.side_cell
     return ((column - (in_row - 1) / 2) * width, 0.0, (rows - 1 - row) * height)
 
 
-def side_camera(count: int, fov: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def side_camera(
+    count: int, fov: float, stage: Staging = PUMA_STAGING
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """The side-by-side camera (position, look at) for `count` arms in a view of vertical
     field of view `fov` (rad): a little above the grid's middle, framing all of it in a
     view at least `SIDE_ASPECT` wide."""
-    columns, rows = side_grid(count)
-    width, height = SIDE_CELL
+    columns, rows = side_grid(count, stage)
+    width, height = stage.side_cell
     framed = SIDE_MARGIN * max(rows * height, columns * width / SIDE_ASPECT)
     distance = framed / 2 / math.tan(fov / 2)
-    look_at = (0.0, 0.0, (rows - 1) * height / 2 + SIDE_CELL_MIDDLE)
+    look_at = (0.0, 0.0, (rows - 1) * height / 2 + stage.side_cell_middle)
     position = (
         0.0,
         -distance * math.cos(SIDE_ELEVATION),
@@ -458,6 +552,11 @@ def side_camera(count: int, fov: float) -> tuple[tuple[float, ...], tuple[float,
 def _tint(hex_color: str) -> tuple[float, float, float]:
     """A controller's colour, lightened halfway to the arm's so the shading still shows."""
     return tuple(0.5 * c / 255.0 + 0.5 * a for c, a in zip(_rgb(hex_color), ARM_COLOR, strict=True))
+
+
+def _same_robot(a: Robot, b: Robot) -> bool:
+    """Whether two robots are drawn alike: one URDF, the same joints moving and locked."""
+    return (a.name, a.urdf, a.joints, a.locked) == (b.name, b.urdf, b.joints, b.locked)
 
 
 def _rgb(hex_color: str) -> tuple[int, int, int]:

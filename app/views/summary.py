@@ -9,6 +9,7 @@ from app.views.plots import COLORS
 from sims import CONTROLLER_NAMES, SimulationResult
 from sims.alarms import ALARM_NAMES
 from sims.joints import JOINTS
+from sims.joints import joints as joint_numbers
 from sims.metric_table import metric
 from sims.metrics import SETTLE_TOLERANCE
 
@@ -59,20 +60,31 @@ SHOWN = (
     "final_adaptive_gain",
 )  # the table's metrics (`sims.metric_table`), in order
 # Which joints' metrics a table shows (presenter mode's "Metrics of" switch): every one,
-# the worst (each cell the largest of the three joints' values), or one joint.
+# the worst (each cell the largest of the joints' values), or one joint.
 EVERY_JOINT, WORST_JOINT = "every joint", "worst joint"
-JOINT_CHOICES = (WORST_JOINT, *(f"joint {j}" for j in JOINTS), EVERY_JOINT)
+COUNT_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven"}
 
 
-def _rows(joints: str) -> tuple[tuple[str, str, int | str | None, bool | None], ...]:
+def joint_choices(n: int) -> tuple[str, ...]:
+    """The "Metrics of" choices of an n-joint robot: the worst joint, each joint, every one."""
+    return (WORST_JOINT, *(f"joint {j}" for j in joint_numbers(n)), EVERY_JOINT)
+
+
+JOINT_CHOICES = joint_choices(len(JOINTS))  # the PUMA560's
+
+
+def _rows(
+    joints: str, n: int = len(JOINTS)
+) -> tuple[tuple[str, str, int | str | None, bool | None], ...]:
     """(row label, metric attribute, joint index, `WORST_JOINT` or None, lower is better)
-    of the table of `joints` (one of `JOINT_CHOICES`)."""
-    if joints not in JOINT_CHOICES:
-        raise ValueError(f"joints must be one of {JOINT_CHOICES}, got {joints!r}")
+    of the table of `joints` (one of `joint_choices(n)`) of an n-joint robot."""
+    choices = joint_choices(n)
+    if joints not in choices:
+        raise ValueError(f"joints must be one of {choices}, got {joints!r}")
     if joints == EVERY_JOINT:
-        shown: list[int | str] = list(range(len(JOINTS)))
+        shown: list[int | str] = list(range(n))
     else:
-        shown = [WORST_JOINT if joints == WORST_JOINT else JOINT_CHOICES.index(joints) - 1]
+        shown = [WORST_JOINT if joints == WORST_JOINT else choices.index(joints) - 1]
     rows = []
     for m in map(metric, SHOWN):
         if not m.per_joint:
@@ -140,20 +152,21 @@ def metrics_html(
 
     Args:
         results: the runs, by controller.
-        joints: whose metrics (one of `JOINT_CHOICES`).
+        joints: whose metrics (one of `joint_choices` of the runs' robot).
         compact: for a narrow panel (presenter mode): the controllers' short names in
             the head, shorter exponents and caption, a missing settle time as "never"
             (its reason in the tooltip), and no status and alarm rows (the status line
             above the table says both).
     """
     window = next(iter(results.values())).config
+    n = window.dof
     head = "".join(
         f'<th style="color:{COLORS[name]};text-align:right">'
         f"{name.upper() if compact else CONTROLLER_NAMES[name]}</th>"
         for name in results
     )
     rows = []
-    for label, attribute, joint, lower_is_better in _rows(joints):
+    for label, attribute, joint, lower_is_better in _rows(joints, n):
         values = [_value(r, attribute, joint) for r in results.values()]
         if all(v is None for v in values) and attribute == "final_adaptive_gain":
             continue
@@ -178,7 +191,8 @@ def metrics_html(
             f'<tr><td style="padding:1px 6px">alarms</td>'
             f"{''.join(_alarm_cell(r) for r in results.values())}</tr>"
         )
-    of = {EVERY_JOINT: "", WORST_JOINT: " of the worst joint (the largest of the three)"}
+    count = COUNT_WORDS.get(n, str(n))
+    of = {EVERY_JOINT: "", WORST_JOINT: f" of the worst joint (the largest of the {count})"}
     span = f"[{window.window_start:g}, {window.duration:g}] s"
     caption = (
         f"{joints.capitalize()}: errors over {span}; best highlighted."

@@ -7,7 +7,8 @@ What the "Compare arms" folder shows is an `ArmsView`, which the tab's link carr
 Threads: the widget callbacks run on viser's callback threads and change the scene under
 the session's display lock, like every other change of what is displayed. The clock's
 thread keeps posing the arm for the playback (`ArmScene.pose_at`), which leaves it alone
-while teaching. The tool position shown comes from `sims.robots.puma560.parameters.tool_positions`.
+while teaching. The sliders are the robot's joints (`set_robot`: another robot's, within
+its URDF's limits); the tool position shown comes from `sims.robots.kinematics`.
 """
 
 from __future__ import annotations
@@ -19,8 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.runtime.panel import QuietWrites
-from app.views.scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, arm_joint_limits
-from sims.robots.puma560.parameters import tool_positions
+from app.views.scene import LAYOUTS, ONE_ARM, SIDE_BY_SIDE, ArmScene, Playback, joint_limits
+from app.views.staging import is_puma
+from sims import robots
+from sims.robots import Robot
+from sims.robots.kinematics import tool_link, tool_positions
 
 MAGNIFICATIONS = (1, 10, 100, 1000)  # k: the arms drawn at q_d + k (q - q_d)
 # The set has one to five controllers (the "Controllers" folder): an arm each.
@@ -68,7 +72,8 @@ class ArmViewControls:
         self._on_change = on_change or (lambda _arms: None)
         self._quiet = QuietWrites()  # our own writes of the sliders
         self._resume = False  # whether the playback played when teaching began
-        self.limits = arm_joint_limits()
+        self.robot = robots.get(robots.DEFAULT)
+        self.limits = joint_limits(self.robot)
         with gui.add_folder("Compare arms", expand_by_default=False):
             self.layout = gui.add_dropdown(
                 "Arms",
@@ -84,27 +89,52 @@ class ArmViewControls:
                 "half a turn); the ghost stays at the reference q_d.",
             )
             self.magnification.on_update(lambda _: self._show())
-        with gui.add_folder("Teach", expand_by_default=False):
+        with gui.add_folder("Teach", expand_by_default=False) as self._teach_folder:
             self.teaching = gui.add_checkbox(
                 "Teach: pose by hand",
                 False,
                 hint="The arm follows the sliders; untick to go back to the playback.",
             )
             self.teaching.on_update(lambda _: self._set_teaching(self.teaching.value))
-            self.sliders = []
-            for joint, (lower, upper) in enumerate(np.rad2deg(self.limits), start=1):
-                slider = gui.add_slider(
-                    f"q{joint} (deg)",
-                    round(lower, 1),
-                    round(upper, 1),
-                    SLIDER_STEP_DEG,
-                    0.0,
-                    disabled=True,
-                    hint=f"Joint {joint}, within the URDF's limits.",
-                )
-                slider.on_update(lambda _: self._on_slider())
-                self.sliders.append(slider)
-            self.readout = gui.add_html(_readout_html(None))
+            self._gui = gui
+            self.sliders = self._add_sliders()
+            self.readout = gui.add_html(_readout_html(None, self.robot))
+
+    def _add_sliders(self) -> list:
+        """A slider per joint of the robot, within its URDF's limits, under the checkbox
+        (in the Teach folder: the caller is in it)."""
+        sliders = []
+        count = len(self.limits)
+        for joint, (lower, upper) in enumerate(np.rad2deg(self.limits), start=1):
+            slider = self._gui.add_slider(
+                f"q{joint} (deg)",
+                round(lower, 1),
+                round(upper, 1),
+                SLIDER_STEP_DEG,
+                0.0,
+                disabled=not self.teaching.value,
+                hint=f"Joint {joint}, within the URDF's limits.",
+                # Between the checkbox and the readout, whatever was built before.
+                order=self.teaching.order + joint / (count + 1),
+            )
+            slider.on_update(lambda _: self._on_slider())
+            sliders.append(slider)
+        return sliders
+
+    def set_robot(self, robot: Robot) -> None:
+        """Teach `robot`'s joints from now on (teaching, if on, ends first)."""
+        with self._lock:
+            if robot is self.robot:
+                return
+            if self._scene().teaching:
+                self._set_teaching(False)
+            self.teaching.value = False
+            self.robot, self.limits = robot, joint_limits(robot)
+            for slider in self.sliders:
+                slider.remove()
+            with self._teach_folder:
+                self.sliders = self._add_sliders()
+            self.readout.content = _readout_html(None, robot)
 
     @property
     def angles(self) -> np.ndarray:
@@ -150,7 +180,7 @@ class ArmViewControls:
                 self._pose()
             else:
                 scene.end_teach()
-                self.readout.content = _readout_html(None)
+                self.readout.content = _readout_html(None, self.robot)
             for slider in self.sliders:
                 slider.disabled = not on
             self._play.disabled = on
@@ -170,16 +200,18 @@ class ArmViewControls:
         """Under the display lock: the arm at the sliders' angles, and where its tool is."""
         angles = self.angles
         self._scene().teach(angles)
-        self.readout.content = _readout_html(angles)
+        self.readout.content = _readout_html(angles, self.robot)
 
 
-def _readout_html(angles: np.ndarray | None) -> str:
+def _readout_html(angles: np.ndarray | None, robot: Robot) -> str:
+    """Where the robot's tool is at `angles` (None: the hint instead)."""
     if angles is None:
         return f'<div id="teach-readout" style="font-size:0.85em">{TEACH_HINT}</div>'
-    x, y, z = tool_positions(angles[None, :])[0]
+    x, y, z = tool_positions(robot, angles[None, :])[0]
     q = ", ".join(f"{a:.3f}" for a in angles)
+    tool = "flange" if is_puma(robot) else tool_link(robot)
     return (
-        f'<div id="teach-readout" style="font-size:0.85em">Tool (flange) at '
+        f'<div id="teach-readout" style="font-size:0.85em">Tool ({tool}) at '
         f"x = {x:.3f} m, y = {y:.3f} m, z = {z:.3f} m<br>q = ({q}) rad"
         "</div>"
     )

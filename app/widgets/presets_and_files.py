@@ -5,7 +5,9 @@
 The preset box says the preset the settings in force are nearest to (it keeps its own on
 a tie), marked "modified" once a setting differs from it; the tab's link starts from the
 same preset (`preset_for`). So a Case 2 Show button of the Paper tab, or the case
-switched to sat, turns the box to Case 2.
+switched to sat, turns the box to Case 2. A preset is applied on the tab's robot
+(`app.sharing.links.preset_on`: the robot's defaults for its joints, reference and
+horizon), and a config file may name only a robot the dashboard offers.
 
 Threads: viser's callback threads run the buttons; a download reads the config in force
 and the runs shown through the callables it is given (which take the session's locks).
@@ -13,15 +15,18 @@ and the runs shown through the callables it is given (which take the session's l
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
 
 import sims
+from app.runtime import limits
 from app.runtime.panel import QuietWrites
 from app.sharing import downloads
-from app.sharing.links import nearest_preset
+from app.sharing.links import nearest_preset, preset_on
 from app.views.overlay import Overlay
 from app.widgets.view_controls import UserCallback
 from sims import PRESET_TITLES, ConfigError, SimulationConfig, SimulationResult
+from sims.config import MAX_CONFIG_BYTES
 
 Shown = tuple[dict[str, SimulationResult] | None, Sequence[Overlay]]
 
@@ -40,6 +45,7 @@ class PresetsAndFiles:
         shown: the runs shown and their overlays.
         send: sends the tab a file (name, content).
         notify: shows the tab a notification (title, body, color=...).
+        offered: the robots the dashboard offers (`python -m app --robot`).
     """
 
     def __init__(
@@ -55,7 +61,9 @@ class PresetsAndFiles:
         shown: Callable[[], Shown],
         send: Callable[[str, bytes], None],
         notify: Callable[..., None],
+        offered: Sequence[str] = sims.robots.NAMES,
     ):
+        self._offered = tuple(offered)
         self._apply_config, self._current_config, self._shown = apply_config, current_config, shown
         self._send, self._notify, self._quiet = send, notify, quiet
         self.preset = gui.add_dropdown(
@@ -90,7 +98,7 @@ class PresetsAndFiles:
         if self.preset.value != PRESET_TITLES[name]:
             with self._quiet.writing():  # showing it, not applying it
                 self.preset.value = PRESET_TITLES[name]
-        label = "Preset" if config == sims.preset(name) else "Preset (modified)"
+        label = "Preset" if config == preset_on(name, config.robot) else "Preset (modified)"
         if self.preset.label != label:
             self.preset.label = label
 
@@ -98,6 +106,7 @@ class PresetsAndFiles:
         """Apply an uploaded config JSON (`uploaded.name`, `uploaded.content`), whole or
         partial: the settings it leaves out keep their current values."""
         try:
+            limits.check_robot(_robot_in(uploaded.content, self._current_config()), self._offered)
             config, names = self._current_config().with_json_overrides(uploaded.content)
         except ConfigError as error:
             self._notify(f"Could not load {uploaded.name}", str(error), color="red")
@@ -122,4 +131,17 @@ class PresetsAndFiles:
         return next(n for n, title in PRESET_TITLES.items() if title == self.preset.value)
 
     def _apply_preset(self) -> None:
-        self._apply_config(sims.preset(self._preset_name()))
+        """The preset on the tab's robot."""
+        self._apply_config(preset_on(self._preset_name(), self._current_config().robot))
+
+
+def _robot_in(content: bytes, current: SimulationConfig) -> object:
+    """The robot a config file names (the current one when it names none, or when it is
+    no JSON object, or too large: `with_json_overrides` says so)."""
+    if len(content) > MAX_CONFIG_BYTES:
+        return current.robot
+    try:
+        data = json.loads(content)
+    except ValueError:
+        return current.robot
+    return data.get("robot", current.robot) if isinstance(data, dict) else current.robot

@@ -41,9 +41,10 @@ class ViewControls:
         client: the tab's viser client (its `atomic` batches a redraw).
         lock: the session's display lock.
         user: wraps a widget callback so it counts as somebody using the tab.
+        tab: the Plots tab (charts added when a robot has more joints go there).
     """
 
-    def __init__(self, gui, client, lock: threading.RLock, *, user: UserCallback):
+    def __init__(self, gui, client, lock: threading.RLock, *, user: UserCallback, tab=None):
         self.lock = lock
         self._client = client
         self.results: dict[str, sims.SimulationResult] | None = None
@@ -79,7 +80,7 @@ class ViewControls:
                 )
             )
             self.visible[name] = box
-        self.charts = BandedCharts(gui)
+        self.charts = BandedCharts(gui, container=tab)
         self.metrics = gui.add_html("<div>Metrics appear after the first run.</div>")
 
     def attach(
@@ -116,8 +117,10 @@ class ViewControls:
             self.set_view(**changes)
 
     def show_results(self, results: dict[str, sims.SimulationResult]) -> None:
-        """Under `lock`: new results, in the charts and the metrics table."""
+        """Under `lock`: new results, in the charts (one per joint of their robot) and the
+        metrics table."""
         self.results = results
+        self.charts.set_joints(next(iter(results.values())).config.dof)
         self.draw_charts()
         self.metrics.content = metrics_html(results)
 
@@ -157,5 +160,6 @@ class ViewControls:
             name = self.arm_controller
             if name not in self.results:  # a run of the set before this one
                 name = PROPOSED if PROPOSED in self.results else next(iter(self.results))
+            self._scene.set_robot(self.results[name].config.robot_model)
             self._scene.follow(self.results[name], runs=self.results)
             self._scene.set_traces(self.results[name], COLORS[name])
