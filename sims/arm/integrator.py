@@ -56,16 +56,20 @@ def record_columns(n: int) -> int:
 def _friction(qd, t, coefficients, disturbances, scale, torque_noise, out) -> None:
     """Eq. (45)'s form with the robot's coefficients, plus its sines at t and the step's
     noise torque, times `scale`."""
-    for j in range(qd.shape[0]):
-        f = (
+    n = qd.shape[0]
+    for j in range(n):
+        out[j] = (
             coefficients[j, 0] * qd[j]
             + coefficients[j, 1] * np.sign(qd[j])
             + coefficients[j, 2] * np.sin(qd[j])
             + torque_noise[j]
         )
-        for k in range(disturbances.shape[0]):
-            f += disturbances[k, 1 + j] * np.sin(disturbances[k, 0] * t)
-        out[j] = scale * f
+    for k in range(disturbances.shape[0]):  # each sine once, for every joint
+        wave = np.sin(disturbances[k, 0] * t)
+        for j in range(n):
+            out[j] += disturbances[k, 1 + j] * wave
+    for j in range(n):
+        out[j] *= scale
 
 
 @njit(cache=True, inline="always")
