@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from sims import trajectories
+from sims import robots, trajectories
 from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
@@ -195,14 +195,19 @@ def run_batch(
             its runs not finished then being CANCELLED (as `sims.simulate`'s `cancel`).
 
     Raises:
-        ValueError: the configs do not share a batch key (`group` sorts them), `math` is
-            unknown, or the bucket edges are not edges.
+        ValueError: the configs do not share a batch key (`group` sorts them), one is of
+            another robot than the PUMA560 (the kernel is its closed form; any robot runs
+            on `sims.simulate`), `math` is unknown, or the bucket edges are not edges.
 
     A user law's runs take the libm math whatever `math` says (`sims.batch.user_laws`).
     """
     edges = None if bucket_edges is None else check_bucket_edges(bucket_edges)
     if not configs:
         return []
+    others = sorted({config.robot for config in configs} - {robots.DEFAULT})
+    if others:
+        raise ValueError(f"the batch kernel runs the {robots.DEFAULT} only, not "
+                         f"{', '.join(others)} (sims.simulate runs any robot)")  # fmt: skip
     keys = {batch_key(config) for config in configs}
     if len(keys) > 1:
         raise ValueError("configs of one batch must share controller, case, eps, dt, control "

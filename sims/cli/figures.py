@@ -6,9 +6,11 @@ Runs Case 1 and Case 2 with every controller, the paper's three and the rivals
 (`sims.paper.runs`), the robustness Monte Carlo on the same plants for all of them unless
 `--monte-carlo 0`, draws the figures and box plots (`sims.paper.figures`)
 and writes `report.md` and `report.html` (`sims.paper.report`) and `monte_carlo.parquet`
-beside them. `--sweep FILE` only draws a saved sweep table. Every option is checked, and
-the Monte Carlo built and its cluster reached, before anything runs; a bad one exits with
-code 2 and one line naming it.
+beside them. `--sweep FILE` only draws a saved sweep table. `--robot NAME|PATH` (another
+robot than the PUMA560) draws the same figures of that robot on its defaults and nothing
+else: the paper's claims, its report and its Monte Carlo are the PUMA560's. Every option
+is checked, and the Monte Carlo built and its cluster reached, before anything runs; a
+bad one exits with code 2 and one line naming it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import threading
 from pathlib import Path
 from typing import IO
 
-from sims.cli.base_flags import parse_assignments
+from sims import robots
+from sims.cli.base_flags import parse_assignments, robot_name
 from sims.controllers import ALL_CONTROLLERS, CONTROLLERS, RIVALS
 from sims.paper import claims, figures, report, runs
 from sims.parameters import ConfigError
@@ -28,6 +31,7 @@ from sims.presets import PRESETS
 from sims.result import OK
 
 MONTE_CARLO_TABLE = "monte_carlo.parquet"
+OTHER_ROBOTS = tuple(name for name in robots.NAMES if name != robots.DEFAULT)
 EXIT_DIVERGED, EXIT_INVALID, EXIT_INTERRUPTED = 1, 2, 130
 
 
@@ -55,6 +59,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="either preset of a pair; its Case 1 / Case 2 partner is used "
         "for the other case (paper_case_1 <-> paper_case_2, "
         "paper_case_1_as_printed <-> paper_case_2_as_printed)",
+    )
+    parser.add_argument(
+        "--robot",
+        metavar="NAME|PATH",
+        help=f"draw the figures of another robot, {', '.join(OTHER_ROBOTS)} or a "
+        f".urdf/.toml file, on its defaults (default {robots.DEFAULT}: the paper's arm, "
+        "with the claims, report and Monte Carlo)",
     )
     parser.add_argument(
         "--formats",
@@ -111,12 +122,17 @@ def main(args: argparse.Namespace) -> int:
             print(f"wrote {len(paths)} images to {args.out}")
             return 0
         settings = parse_settings(getattr(args, "set", None) or [])
+        robot = robot_name(args.robot) if getattr(args, "robot", None) else robots.DEFAULT
+        if robot != robots.DEFAULT:
+            settings = {"robot": robot, **settings}  # the robot first: its defaults, then --set
         configs = runs.case_configs(args.preset, dt=args.dt, duration=args.duration,
                                     values=settings)  # fmt: skip
-        plan = _monte_carlo_plan(args, settings)
+        plan = None if robot != robots.DEFAULT else _monte_carlo_plan(args, settings)
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_INVALID
+    if robot != robots.DEFAULT:
+        return robot_figures(args, configs, formats)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pair = runs.preset_pair(args.preset)
@@ -215,6 +231,33 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def robot_figures(args: argparse.Namespace, configs: dict, formats: tuple[str, ...]) -> int:
+    """The figures of another robot than the PUMA560 (`configs`: its Case 1 and Case 2),
+    and nothing else. Returns 0, or 1 when a run diverged (the figures are still drawn)."""
+    model = configs["sign"].robot_model
+    paper_arm = robots.get(robots.DEFAULT).title
+    print(f"the paper's claims are for the {paper_arm}: drawing the figures of {model.title} "
+          f"({model.name}) only, no claims checked, no report, no Monte Carlo")  # fmt: skip
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = ProgressBar()
+    bar.update(0.0, "running simulations")
+    results = runs.run_cases(configs, lambda f: bar.update(0.2 * f, "running simulations"))
+    paths = figures.write_figures(results, out, formats=formats,
+                                  presets=runs.preset_pair(args.preset),
+                                  progress=lambda f: bar.update(0.2 + 0.8 * f,
+                                                                "drawing figures"))  # fmt: skip
+    bar.update(1.0, "done")
+    bar.close()
+    print(f"wrote {len(paths)} images to {out}")
+    failed = [f"{case}/{name}: {r.status_text()}" for case, case_runs in results.items()
+              for name, r in case_runs.items() if r.status != OK]  # fmt: skip
+    if failed:
+        print("runs that did not complete: " + "; ".join(failed), file=sys.stderr)
+        return EXIT_DIVERGED
+    return 0
+
+
 def _monte_carlo_plan(args: argparse.Namespace, settings: dict) -> runs.MonteCarloPlan | None:
     """The Monte Carlo, checked and built before anything runs; None for `--monte-carlo
     0`. The local cluster (or the --scheduler one) is reached here too, so an unreachable
@@ -252,12 +295,13 @@ def parse_formats(text: str) -> tuple[str, ...]:
 
 def parse_settings(items: list[str]) -> dict:
     """["antsmc.g0=20"] -> {"antsmc.g0": 20.0}. The case and the controller are what the
-    command varies, so they cannot be set."""
+    command varies, and the robot has its flag, so they cannot be set."""
     message = (
         "is chosen by the figures command (both cases, all controllers); use "
         "--preset for the pair of presets"
     )
-    return parse_assignments(items, reserved={"case": message, "controller": message})
+    reserved = {"case": message, "controller": message, "robot": "is chosen with --robot"}
+    return parse_assignments(items, reserved=reserved)
 
 
 def _command_line(args: argparse.Namespace) -> str:

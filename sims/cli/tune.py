@@ -70,18 +70,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rating",
         metavar="rating|none|N_M",
         help="constraint on peak |tau| over the run, every plant: rating (default) keeps each "
-        "joint within the PUMA560's rated torque (97.6 / 186.4 / 89.4 N m), a number "
-        "bounds every joint, none lifts it",
+        "joint within the robot's rated torque (the PUMA560's 97.6 / 186.4 / 89.4 N m, "
+        "another robot's <limit effort>), a number bounds every joint, none lifts it",
     )
     add("--trials", type=int, default=300, help="trials per controller (the study's total)")
     add("--population", type=int, default=50, help="NSGA-II population: candidates per batch")
     add("--seed", type=int, default=0, help="seed of the sampler and of the plants")
     add(
         "--kernel",
-        default="batch",
         choices=("batch", "scalar"),
-        help="what the search runs on: batch (default; the front is then rerun on the scalar "
-        "kernel, whose numbers are reported) or scalar",
+        help="what the search runs on: batch (the default on the PUMA560; the front is then "
+        "rerun on the scalar kernel, whose numbers are reported) or scalar (the default, "
+        "and the only kernel, on any other robot)",
     )
     add(
         "--scheduler",
@@ -138,20 +138,22 @@ def build_specs(args: argparse.Namespace) -> list:
 def main(args: argparse.Namespace) -> int:
     """Tune, then write the report. Returns 0, 2 on bad options, 130 on Ctrl-C."""
     from sims.paper import tuned_report
-    from sims.study import tune
+    from sims.study import sweep, tune
 
     if args.trials < 1:
         raise ConfigError("--trials", f"must be at least 1, got {args.trials}")
     specs = [] if args.report else build_specs(args)
     out: Path = args.out
     storage = out / tune.STUDY_FILE
-    # The search runs on --kernel; every reported number (front, reference, rerun check)
-    # is the scalar kernel's.
+    # The search runs on --kernel (by default the fastest that runs the robot); every
+    # reported number (front, reference, rerun check) is the scalar kernel's.
+    kernel = args.kernel or (sweep.default_kernel(specs[0].base) if specs else "scalar")
+    sweep.check_kernel(kernel, {spec.base.robot for spec in specs})
     reported = tune.default_evaluate(scheduler=args.scheduler, kernel="scalar")
     searched = (
         reported
-        if args.kernel == "scalar"
-        else tune.default_evaluate(scheduler=args.scheduler, kernel=args.kernel)
+        if kernel == "scalar"
+        else tune.default_evaluate(scheduler=args.scheduler, kernel=kernel)
     )
     rerun = None if searched is reported else reported
     if specs:
@@ -186,7 +188,7 @@ def main(args: argparse.Namespace) -> int:
 def command_line(args: argparse.Namespace) -> str:
     """The command that reproduces `args`, for the report."""
     parts = ["python", "-m", "sims", "tune", "--controller", args.controller]
-    for name in ("case", "preset", "dt", "duration", "max_torque", "kernel", "scheduler"):
+    for name in ("case", "preset", "robot", "dt", "duration", "max_torque", "kernel", "scheduler"):
         if getattr(args, name) is not None:
             parts += [f"--{name.replace('_', '-')}", str(getattr(args, name))]
     for option, items in (("--set", args.set), ("--space", args.space), ("--fix", args.fix)):

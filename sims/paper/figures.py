@@ -1,7 +1,8 @@
 """The paper's Figures 3-12 and the robustness figures, drawn from results.
 
 Every figure of Section IV in the paper's layout (`draw_figure`: panels (a), (b), (c) for
-joints 1-3, stacked, the controllers overlaid, one case a figure), the box plots of a
+joints 1-3, stacked, the controllers overlaid, one case a figure; a panel per joint for
+another robot than the PUMA560, its name in the title), the box plots of a
 Monte Carlo table (`draw_robustness`: max |e|, RMS e, chattering and the initial peak
 torque, a panel per case) and the heat map of one metric over a two-parameter grid of a
 saved sweep table (`draw_heat_map`); `write_*` save them. This module only draws: every
@@ -16,6 +17,7 @@ draws everything here beside the report (`sims.paper.report`).
 from __future__ import annotations
 
 import math
+import string
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +31,7 @@ from matplotlib.legend import Legend
 from matplotlib.offsetbox import AnchoredOffsetbox, TextArea, VPacker
 from matplotlib.text import Text
 
+from sims import robots
 from sims.config import CONTROLLER_NAMES, CONTROLLERS, SimulationConfig
 from sims.controllers import CASE_NAMES, CODES, COLOURS, PROPOSED
 from sims.controllers import CASES as CASE_TABLE
@@ -49,9 +52,11 @@ CASE_TITLES = {case.name: case.title for case in CASE_TABLE}
 CONTROLLER_COLORS = COLOURS
 DESIRED_COLOR = "black"
 FIGURE_SIZE = (7.5, 8.0)  # inches; with DPI the PNGs are 750 x 800 pixels
+PANELS = 3  # joints FIGURE_SIZE holds; a robot with more grows the figure by a third each
 DPI = 100
 LEGEND_GAP_PX = 12  # between the top panel's title and the legend beside it
 MARGINS = {"left": 0.115, "right": 0.975, "top": 0.915, "bottom": 0.075, "hspace": 0.28}
+TITLE_Y = 0.98  # the figure's title (matplotlib's default height)
 FORMATS = ("png", "svg", "pdf")
 INITIAL_PERIOD = 0.5  # s; the span of sims.metrics' peak_torque_initial
 # Agg draws a 20,000-sample chattering line about four times faster in chunks.
@@ -172,8 +177,9 @@ def settings_text(config: SimulationConfig, preset_name: str) -> str:
     period = (
         "every step" if config.control_period is None else f"{config.control_period * 1e3:g} ms"
     )
+    robot = "" if config.robot == robots.DEFAULT else f"robot {config.robot_model.name}, "
     return (
-        f"preset {preset_name}, β = {beta:.4g} ({beta_reading}), dt = {config.dt:g} s, "
+        f"{robot}preset {preset_name}, β = {beta:.4g} ({beta_reading}), dt = {config.dt:g} s, "
         f"control {period}, horizon {config.duration:g} s"
     )
 
@@ -181,14 +187,18 @@ def settings_text(config: SimulationConfig, preset_name: str) -> str:
 def draw_figure(
     spec: FigureSpec, results: dict[str, SimulationResult], footnote: str = ""
 ) -> Figure:
-    """One figure of one case: three stacked panels, (a)-(c) for joints 1-3."""
+    """One figure of one case: a panel per joint, stacked: (a)-(c) for the PUMA560's
+    joints 1-3."""
     quantity = QUANTITIES[spec.quantity]
-    figure = Figure(figsize=FIGURE_SIZE, dpi=DPI)
-    # Fixed margins rather than a layout engine: every figure has the same size and
-    # furniture, and constrained layout would double the drawing time.
-    axes = figure.subplots(3, 1, sharex=True, gridspec_kw=MARGINS)
     any_result = next(iter(results.values()))
     config = any_result.config
+    joints = config.dof
+    width, height = FIGURE_SIZE
+    figure = Figure(figsize=(width, height * max(joints, PANELS) / PANELS), dpi=DPI)
+    # Fixed margins rather than a layout engine: every figure of a robot has the same size
+    # and furniture, and constrained layout would double the drawing time.
+    margins, title_y = _layout(joints)
+    axes = figure.subplots(joints, 1, sharex=True, squeeze=False, gridspec_kw=margins)[:, 0]
     drawn = draw_order(results) if quantity.controllers is None else quantity.controllers
     panel_titles = []
     for joint, ax in enumerate(axes):
@@ -225,7 +235,9 @@ def draw_figure(
                 label="Desired",
             )
         panel_titles.append(
-            ax.set_title(f"({'abc'[joint]}) Joint {joint + 1}", loc="left", fontsize=10)
+            ax.set_title(
+                f"({string.ascii_lowercase[joint]}) Joint {joint + 1}", loc="left", fontsize=10
+            )
         )
         ax.grid(True, linewidth=0.4, alpha=0.5)
         if spec.variant == "log":
@@ -267,10 +279,23 @@ def draw_figure(
     )
     for line in legend.get_lines():
         line.set_linewidth(2.0)
-    figure.suptitle(spec.title, fontsize=11)
+    robot = "" if config.robot == robots.DEFAULT else f", {config.robot_model.title}"
+    figure.suptitle(spec.title + robot, fontsize=11, y=title_y)
     if footnote:
         figure.text(0.99, 0.004, footnote, ha="right", va="bottom", fontsize=6.5, color="0.35")
     return figure
+
+
+def _layout(joints: int) -> tuple[dict[str, float], float]:
+    """MARGINS and the title's height (figure fractions) for a figure of `joints` panels:
+    a taller figure (more than PANELS) keeps the title's and the time axis's room in
+    inches."""
+    if joints <= PANELS:
+        return MARGINS, TITLE_Y
+    scale = joints / PANELS
+    margins = {**MARGINS, "top": 1.0 - (1.0 - MARGINS["top"]) / scale,
+               "bottom": MARGINS["bottom"] / scale}  # fmt: skip
+    return margins, 1.0 - (1.0 - TITLE_Y) / scale
 
 
 def _legend_beside(title: Text, handles: list, labels: list[str]) -> Legend:

@@ -4,22 +4,27 @@
 core of this machine by default, or a Dask cluster) and returns a `pandas.DataFrame` with
 one row per config, in the order given; `kernel="batch"` runs a task's configs on the batch
 kernel (`sims.batch`: the runs of one controller, case and horizon stepped in lockstep,
-vectorised; docs/batch.md), as Monte Carlo and tuning do. Its columns:
+vectorised; docs/batch.md), as Monte Carlo and tuning do; the batch kernel runs the
+PUMA560 only, every other robot (`config.robot`) runs on the scalar kernel. Its columns
+(`run_columns(n)` for a robot of n joints, `RUN_COLUMNS` for the PUMA560's 3):
 
 - `index` (position in `configs`), `controller`, `case`, `status` ("ok", "diverged"),
   `diverged_at` (s, NaN unless diverged);
 - every metric of `python -m sims run`, named as in `SimulationResult.summary_dict()`,
-  per-joint metrics one column per joint (`sims.metric_table`): `max_abs_error_1..3`,
-  `rms_error_1..3`, `peak_torque_1..3`, `peak_torque_initial_1..3`, `chattering`,
-  `settle_time`, `final_adaptive_gain_1..3` (NaN where a value does not exist, e.g. the
-  gain of SMC), then `steps` and `wall_time_s` (the run's own time, as in `sims run`);
+  per-joint metrics one column per joint (`sims.metric_table.columns(n)`):
+  `max_abs_error_1..n`, `rms_error_1..n`, `peak_torque_1..n`, `peak_torque_initial_1..n`,
+  `chattering`, `settle_time`, `final_adaptive_gain_1..n` (NaN where a value does not
+  exist, e.g. the gain of SMC), then `steps` and `wall_time_s` (the run's own time, as
+  in `sims run`);
 - the seeds `mismatch.seed` and `noise.seed`, and `config`: the JSON of the dotted
-  parameters that differ from `SimulationConfig()`, from which `config_of(row)` rebuilds
-  the config exactly.
+  parameters that differ from the robot's defaults (`SimulationConfig.for_robot`; for
+  another robot than the PUMA560 `robot` is one of them), from which `config_of(row)`
+  rebuilds the config exactly.
 
 A sweep (`run_sweep`) adds after `case` what varies: the grid and sample parameters and,
-for a Monte Carlo, `plant` (its number) and what the plant drew (`MONTE_CARLO_COLUMNS`):
-`mismatch.payload` (kg), `disturbance.scale`, and per link i = 1..6 `mass_scale_i` and
+for a Monte Carlo, `plant` (its number) and what the plant drew (`monte_carlo_columns`):
+`mismatch.payload` (kg), `disturbance.scale`, and per link i of the robot's Monte Carlo
+(`Robot.mismatch.links`: 1..6 on the PUMA560, `MONTE_CARLO_COLUMNS`) `mass_scale_i` and
 `inertia_scale_i`, the factors of the nominal mass and inertia tensor, to regress a
 metric on the mismatch.
 
@@ -37,6 +42,7 @@ runs.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -51,19 +57,27 @@ import numpy as np
 import pandas as pd
 from scipy.stats import qmc
 
+from sims import robots
 from sims.batch.runner import SECONDS_PER_RUN_STEP, VECTOR_WIDTH, BatchRun, run_many
 from sims.batch.runner import group as batch_groups
 from sims.config import Disturbance, SimulationConfig
 from sims.controllers import CASE_NAMES
-from sims.metric_table import COLUMNS, metric_values
+from sims.metric_table import columns, metric_values
 from sims.parameters import BY_NAME, ConfigError, parameter
 from sims.result import SimulationResult
-from sims.robots.puma560 import parameters as puma560
+from sims.robots.mismatch import link_scales
 from sims.simulation import simulate
 from sims.study import engine
 
-RUN_COLUMNS = ("index", "controller", "case", "status", "diverged_at", *COLUMNS, "steps",
-               "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
+
+def run_columns(n: int) -> tuple[str, ...]:
+    """The columns of a table of runs of an n-joint robot, in order."""
+    return ("index", "controller", "case", "status", "diverged_at", *columns(n), "steps",
+            "wall_time_s", "mismatch.seed", "noise.seed", "config")  # fmt: skip
+
+
+PUMA560_JOINTS = robots.get(robots.DEFAULT).dof
+RUN_COLUMNS = run_columns(PUMA560_JOINTS)
 DESIGNS = ("sobol", "lhs", "uniform")
 KERNELS = ("scalar", "batch")
 CASES = CASE_NAMES
@@ -98,13 +112,17 @@ def run_configs(
             within the vector math's rounding, docs/batch.md).
 
     Returns:
-        The rows in the order of `configs` (columns: see the module docstring). Local,
-        on every core, when `client` and `scheduler` are None.
+        The rows in the order of `configs` (columns: `run_columns(n)` for the configs'
+        robot of n joints, the most joints among them if they differ). Local, on every
+        core, when `client` and `scheduler` are None.
 
     Raises:
+        ConfigError: an unknown kernel, or "batch" for a robot other than the PUMA560.
         SweepInterrupted: on Ctrl-C, with the rows finished so far.
         sims.study.engine.EngineError: the cluster cannot be reached or has no workers.
     """
+    check_kernel(kernel, {config.robot for config in configs})
+    names = run_columns(max((config.dof for config in configs), default=PUMA560_JOINTS))
     rows: list[dict] = []
     bar = ProgressLine(len(configs)) if progress else None
     seen: set[int] = set()
@@ -116,10 +134,8 @@ def run_configs(
         if bar is not None:
             bar.update(len(rows))
         if on_rows is not None and fresh:
-            on_rows(pd.DataFrame(fresh, columns=RUN_COLUMNS))
+            on_rows(pd.DataFrame(fresh, columns=names))
 
-    if kernel not in KERNELS:
-        raise ConfigError("kernel", f"must be one of {', '.join(KERNELS)}, got {kernel!r}")
     items = list(enumerate(configs))
     if kernel == "batch":
         # Configs that step together (`sims.batch.runner.batch_key`) side by side, so that
@@ -136,11 +152,32 @@ def run_configs(
             **(BATCH_CHUNKS if kernel == "batch" else {}),
         )
     except KeyboardInterrupt as stop:
-        raise SweepInterrupted(_table(rows)) from stop
+        raise SweepInterrupted(_table(rows, names)) from stop
     finally:
         if bar is not None:
             bar.close()
-    return _table(rows)
+    return _table(rows, names)
+
+
+def check_kernel(kernel: str, robot_names: set[str] | frozenset[str]) -> None:
+    """Refuse an unknown kernel, and the batch kernel for a robot it does not run (it is
+    the PUMA560's closed form: docs/batch.md).
+
+    Raises:
+        ConfigError: naming --kernel, in one line.
+    """
+    if kernel not in KERNELS:
+        raise ConfigError("--kernel", f"must be one of {', '.join(KERNELS)}, got {kernel!r}")
+    others = sorted(robot_names - {robots.DEFAULT})
+    if kernel == "batch" and others:
+        raise ConfigError("--kernel", f"batch runs the {robots.DEFAULT} only; "
+                                      f"{', '.join(others)} runs on --kernel scalar")  # fmt: skip
+
+
+def default_kernel(config: SimulationConfig) -> str:
+    """The fastest kernel that runs the config's robot: "batch" for the PUMA560, "scalar"
+    for any other."""
+    return "batch" if config.robot == robots.DEFAULT else "scalar"
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -151,8 +188,8 @@ class SweepInterrupted(KeyboardInterrupt):
         self.rows = rows
 
 
-def _table(rows: list[dict]) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=RUN_COLUMNS).sort_values("index", ignore_index=True)
+def _table(rows: list[dict], names: tuple[str, ...]) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=names).sort_values("index", ignore_index=True)
 
 
 def run_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
@@ -212,8 +249,12 @@ def run_row(index: int, config: SimulationConfig) -> dict:
 
 
 # Configs <-> rows.
-_DEFAULT = SimulationConfig()
 _LEAVES: tuple[tuple[str, ...], ...] = tuple(tuple(name.split(".")) for name in BY_NAME)
+
+
+@functools.lru_cache(maxsize=32)
+def _defaults(robot: str) -> SimulationConfig:
+    return SimulationConfig.for_robot(robot)
 
 
 def _leaf(config: SimulationConfig, path: tuple[str, ...]) -> Any:
@@ -224,11 +265,14 @@ def _leaf(config: SimulationConfig, path: tuple[str, ...]) -> Any:
 
 
 def overrides(config: SimulationConfig) -> dict[str, Any]:
-    """The dotted parameters whose values differ from `SimulationConfig()`."""
-    changed = {}
+    """The dotted parameters whose values differ from the robot's defaults
+    (`SimulationConfig.for_robot`, `SimulationConfig()` for the PUMA560), and `robot` for
+    another robot: `SimulationConfig().with_values(overrides(config)) == config`."""
+    defaults = _defaults(config.robot)
+    changed = {} if config.robot == robots.DEFAULT else {"robot": config.robot}
     for path in _LEAVES:
         value = _leaf(config, path)
-        if value != _leaf(_DEFAULT, path):
+        if value != _leaf(defaults, path):
             changed[".".join(path)] = value
     return changed
 
@@ -271,9 +315,11 @@ def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[Si
 
     Plant i draws, from `numpy.random.default_rng([seed, i])`:
 
-    - `mismatch.seed`: each link's mass and inertia scaled by 1 + error * U(-1, 1), with
-      base's `mismatch.mass_error` and `mismatch.inertia_error` (`sims.robots.puma560.parameters`);
-    - `mismatch.payload`: U(0, base payload), i.e. "up to" base's payload;
+    - `mismatch.seed`: the mass and inertia of each link of the robot's Monte Carlo
+      (`Robot.mismatch.links`) scaled by 1 + error * U(-1, 1), with base's
+      `mismatch.mass_error` and `mismatch.inertia_error` (`sims.robots.mismatch`);
+    - `mismatch.payload`: U(0, base payload), i.e. "up to" base's payload, at the
+      robot's payload point;
     - `disturbance.scale`: U(0, 2 x base scale), mean at base's (capped at its range);
     - `noise.seed`: a fresh noise sequence at base's `noise.q_std` and `noise.qd_std`.
 
@@ -304,24 +350,32 @@ def monte_carlo_plants(base: SimulationConfig, n: int, seed: int = 0) -> list[Si
     return plants
 
 
-LINKS = range(1, 7)
-# What each Monte Carlo plant drew, so that a metric can be regressed on the mismatch:
-# link i's mass and inertia tensor are sims.robots.puma560.parameters's LINK_MASS[i - 1] and
-# LINK_INERTIA[i - 1] times `mass_scale_i` and `inertia_scale_i` (link 1 has no mass).
-MONTE_CARLO_COLUMNS = ("plant", "mismatch.payload", "disturbance.scale",
-                       *(f"mass_scale_{i}" for i in LINKS),
-                       *(f"inertia_scale_{i}" for i in LINKS))  # fmt: skip
+def monte_carlo_columns(links: int) -> tuple[str, ...]:
+    """What each Monte Carlo plant of a robot whose Monte Carlo varies `links` links drew,
+    so that a metric can be regressed on the mismatch: the mass and inertia tensor of
+    link i of `Robot.mismatch.links` are its URDF's times `mass_scale_i` and
+    `inertia_scale_i` (on the PUMA560 link 1 has no mass)."""
+    numbers = range(1, links + 1)
+    return ("plant", "mismatch.payload", "disturbance.scale",
+            *(f"mass_scale_{i}" for i in numbers),
+            *(f"inertia_scale_{i}" for i in numbers))  # fmt: skip
+
+
+MONTE_CARLO_COLUMNS = monte_carlo_columns(len(robots.get(robots.DEFAULT).mismatch.links))
 
 
 def plant_draws(config: SimulationConfig) -> dict[str, float]:
-    """A Monte Carlo plant's MONTE_CARLO_COLUMNS but `plant`: what `config` runs on."""
+    """A Monte Carlo plant's `monte_carlo_columns` but `plant`: what `config` runs on."""
     m = config.mismatch
-    mass_scale, inertia_scale = puma560.link_scales(m.mass_error, m.inertia_error, m.seed)
+    mass_scale, inertia_scale = link_scales(
+        config.robot_model, m.mass_error, m.inertia_error, m.seed
+    )
+    numbers = range(1, len(mass_scale) + 1)
     return {
         "mismatch.payload": m.payload,
         "disturbance.scale": config.disturbance.scale,
-        **{f"mass_scale_{i}": float(v) for i, v in zip(LINKS, mass_scale)},
-        **{f"inertia_scale_{i}": float(v) for i, v in zip(LINKS, inertia_scale)},
+        **{f"mass_scale_{i}": float(v) for i, v in zip(numbers, mass_scale)},
+        **{f"inertia_scale_{i}": float(v) for i, v in zip(numbers, inertia_scale)},
     }
 
 
@@ -445,6 +499,8 @@ def _known(name: str, spec: str):
         raise ConfigError(spec, "unknown parameter (see `python -m sims params`)") from None
     if name in ("controller", "case"):
         raise ConfigError(spec, f"use --{name}s to vary the {name}")
+    if name == "robot":
+        raise ConfigError(spec, "a sweep runs one robot: give it with --robot")
     return p
 
 
@@ -499,7 +555,7 @@ def build_sweep(
     spec: SweepSpec, max_runs: int = MAX_RUNS
 ) -> tuple[list[SimulationConfig], pd.DataFrame]:
     """Every config of the sweep, and a table of what varies (`index`, the grid and
-    sample parameters, and for a Monte Carlo its MONTE_CARLO_COLUMNS: `plant` and what
+    sample parameters, and for a Monte Carlo its `monte_carlo_columns`: `plant` and what
     the plant drew), one row per config.
 
     Raises:

@@ -22,7 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sims.config import CONTROLLER_NAMES, SimulationConfig
-from sims.metric_table import BY_NAME
+from sims.metric_table import BY_NAME, joint_column
 from sims.parameters import ConfigError
 from sims.result import DIVERGED, OK
 
@@ -87,12 +87,21 @@ def read_table(path: str | Path) -> pd.DataFrame:
     return table
 
 
+def joint_columns(table: pd.DataFrame, name: str) -> list[str]:
+    """A per-joint metric's columns in a table of runs: `name_1` .. `name_n` for the n
+    joints of the table's robot."""
+    found: list[str] = []
+    while joint_column(name, len(found) + 1) in table.columns:
+        found.append(joint_column(name, len(found) + 1))
+    return found
+
+
 def run_value(table: pd.DataFrame, name: str) -> pd.Series:
     """Each run's value of a metric: the worst (largest) joint of a per-joint metric."""
     m = BY_NAME[name]
     if not m.per_joint:
         return table[name]
-    return table[list(m.columns)].max(axis=1, skipna=False)
+    return table[joint_columns(table, name)].max(axis=1, skipna=False)
 
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:

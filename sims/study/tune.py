@@ -6,8 +6,10 @@ the chattering index, and the peak torque over the first 0.5 s (worst joint). Th
 optimiser is optuna's NSGA-II, with the simulated binary crossover and polynomial
 mutation of Deb et al. (2002), driven by ask/tell: each generation (`population`
 candidates) is asked for, run as one batch through `sims.study.sweep.run_configs` (every core,
-or a Dask cluster), and told. The search runs on the batch kernel (`sims.batch`, 3-5x
-faster) by default; the numbers a study reports are the scalar kernel's: after the search
+or a Dask cluster), and told. On the PUMA560 the search runs on the batch kernel
+(`sims.batch`, 3-5x faster) by default, on any other robot on the scalar kernel (the
+batch kernel is the PUMA560's closed form: `sims.study.sweep.default_kernel`); the
+numbers a study reports are the scalar kernel's: after a search on the batch kernel
 the front's points are rerun on it (`rerun`) and the front is taken again from those
 numbers, so `python -m sims run --config` of a front point gives exactly its numbers.
 NSGA-II because it is the established evolutionary method
@@ -17,9 +19,9 @@ evaluates a whole generation at once, which is what a batch engine wants.
 
 A run that diverges is infeasible, not merely bad: it carries a positive constraint
 value and never reaches the front; so does a candidate whose peak |tau| over the run, on
-any plant, passes `max_torque` on any joint: by default the PUMA560's rated torque per
-joint (`RATED_TORQUE`), else one bound for every joint, or None for no bound. With
-`robust=N` every candidate meets the same N Monte Carlo plants
+any plant, passes `max_torque` on any joint: by default the robot's rated torque per
+joint (`RATING`: `sims.alarms.rating_of`), else one bound for every joint, or None for
+no bound. With `robust=N` every candidate meets the same N Monte Carlo plants
 (`sims.study.sweep.monte_carlo_plants`: common random numbers) and each objective is
 the worst, the 95th percentile (linear interpolation) or the mean over them.
 
@@ -54,12 +56,12 @@ from optuna.samplers.nsgaii import PolynomialMutation, SBXCrossover
 from optuna.storages import JournalStorage
 from optuna.storages.journal import BaseJournalBackend, JournalFileBackend
 
+from sims.alarms import rating_of
 from sims.config import SimulationConfig
 from sims.controllers import ALL_CONTROLLERS
 from sims.controllers import TABLE as CONTROLLER_TABLE
 from sims.metric_table import metric
 from sims.parameters import ConfigError, Parameter, parameter
-from sims.robots.puma560.parameters import TORQUE_RATING
 from sims.study import pareto
 
 OBJECTIVES = ("max_abs_error", "chattering", "peak_torque_initial")
@@ -73,8 +75,8 @@ LOG_DECADES = 4  # a default log range spans this many decades below the table's
 EXPONENT_MARGIN = 0.01  # default exponent range: (0, 1) less this margin at both ends
 ODD_INTEGERS = ("ntsmc.q", "ntsmc.l")  # Eq. (48) needs odd q and l with 1 < l/q < 2
 DEFAULT_POPULATION = 50
-RATED_TORQUE: tuple[float, ...] = tuple(float(v) for v in TORQUE_RATING)  # N m, per joint
-MAX_TORQUE_WORDS = {"rating": RATED_TORQUE, "none": None}  # --max-torque's named values
+RATING = "rating"  # a TuneSpec's max_torque: the base robot's rated torque per joint
+MAX_TORQUE_WORDS = {"rating": RATING, "none": None}  # --max-torque's named values
 STUDY_FILE = "study.log"
 
 # Settings that define the problem (plant, reference, step, horizon) are not gains:
@@ -247,7 +249,8 @@ class TuneSpec:
         robust: 0 for the nominal plant only, else the number of Monte Carlo plants.
         robust_stat: "worst", "p95" or "mean" over the plants.
         max_torque: bound on peak |tau| over the run on every plant (N m): one per joint
-            (default: the rated torque), one for every joint, or None for no bound.
+            (default RATING: the base robot's rated torque, `sims.alarms.rating_of`,
+            stored as its numbers), one for every joint, or None for no bound.
         plant_seed: the Monte Carlo's seed.
         population: candidates per NSGA-II generation (one batch).
     """
@@ -257,11 +260,13 @@ class TuneSpec:
     objectives: tuple[str, ...] = OBJECTIVES
     robust: int = 0
     robust_stat: str = "worst"
-    max_torque: float | tuple[float, ...] | None = RATED_TORQUE
+    max_torque: float | tuple[float, ...] | str | None = RATING
     plant_seed: int = 0
     population: int = DEFAULT_POPULATION
 
     def __post_init__(self) -> None:
+        if self.max_torque == RATING:
+            object.__setattr__(self, "max_torque", rating_of(self.base))
         if (
             not self.objectives
             or len(set(self.objectives)) != len(self.objectives)
@@ -278,7 +283,7 @@ class TuneSpec:
                                                f"got {self.robust_stat!r}")  # fmt: skip
         if self.max_torque is not None:
             bounds = np.atleast_1d(np.asarray(self.max_torque, dtype=float))
-            if bounds.size not in (1, len(RATED_TORQUE)) or not np.all(
+            if bounds.size not in (1, self.base.dof) or not np.all(
                 (bounds > 0) & np.isfinite(bounds)
             ):
                 raise ConfigError("--max-torque", "must be a positive number of N m, rating "
@@ -300,14 +305,14 @@ class TuneSpec:
         """The bound on each joint's peak |tau| (N m), or None for no bound."""
         if self.max_torque is None:
             return None
-        return np.broadcast_to(np.asarray(self.max_torque, dtype=float), len(RATED_TORQUE))
+        return np.broadcast_to(np.asarray(self.max_torque, dtype=float), self.base.dof)
 
     def torque_bound_text(self) -> str:
         """ "the rated 97.6 / 186.4 / 89.4 N m", "150 N m" or "no bound"."""
         if self.max_torque is None:
             return "no bound"
         if isinstance(self.max_torque, tuple):
-            named = "the rated " if self.max_torque == RATED_TORQUE else ""
+            named = "the rated " if self.max_torque == rating_of(self.base) else ""
             return named + " / ".join(f"{bound:g}" for bound in self.max_torque) + " N m"
         return f"{self.max_torque:g} N m on every joint"
 
@@ -374,13 +379,19 @@ class Score:
         return all(v <= 0.0 for v in self.violations.values())
 
 
-PEAK_TORQUE_COLUMNS = metric("peak_torque").columns  # peak |tau| over the run, per joint
-RUN_COLUMNS = (*OBJECTIVES, *PEAK_TORQUE_COLUMNS)
+def run_columns(n: int) -> tuple[str, ...]:
+    """The columns of `run_objectives` for an n-joint robot: the objectives, then peak
+    |tau| over the run of each joint."""
+    return (*OBJECTIVES, *metric("peak_torque").columns_of(n))
 
 
-def parse_max_torque(text: str) -> float | tuple[float, ...] | None:
-    """`--max-torque`: "rating" -> RATED_TORQUE (per joint), "none" -> None, a positive
-    number -> that bound on every joint; anything else raises ConfigError."""
+RUN_COLUMNS = run_columns(3)  # the PUMA560's; the objectives come first for any robot
+
+
+def parse_max_torque(text: str) -> float | str | None:
+    """`--max-torque`: "rating" -> RATING (the base robot's rated torque per joint),
+    "none" -> None, a positive number -> that bound on every joint; anything else raises
+    ConfigError."""
     word = text.strip().lower()
     if word in MAX_TORQUE_WORDS:
         return MAX_TORQUE_WORDS[word]
@@ -395,14 +406,15 @@ def parse_max_torque(text: str) -> float | tuple[float, ...] | None:
 
 
 def run_objectives(rows: pd.DataFrame) -> np.ndarray:
-    """Per run (row of `run_configs`): the columns of RUN_COLUMNS, i.e. each objective of
-    OBJECTIVES and the peak torque of each joint."""
+    """Per run (row of `run_configs`): the columns of `run_columns(n)` for the rows' n
+    joints, i.e. each objective of OBJECTIVES and the peak torque of each joint."""
+    from sims.study.sweep_table import joint_columns
 
     def worst(name: str) -> np.ndarray:
-        return rows[list(metric(name).columns)].to_numpy(dtype=float).max(axis=1)
+        return rows[joint_columns(rows, name)].to_numpy(dtype=float).max(axis=1)
 
     chattering = rows["chattering"].to_numpy(dtype=float)
-    peaks = rows[list(PEAK_TORQUE_COLUMNS)].to_numpy(dtype=float)
+    peaks = rows[joint_columns(rows, "peak_torque")].to_numpy(dtype=float)
     return np.column_stack([worst("max_abs_error"), chattering, worst("peak_torque_initial"),
                             peaks])  # fmt: skip
 
@@ -575,10 +587,12 @@ def tune(
         resume: continue the study of this name in `storage`; without it an existing
             study of that name is an error (nothing is overwritten).
         evaluate: runs a generation's configs and returns the rows of `run_configs`
-            (default: the sweep engine on the batch kernel, locally).
+            (default: the sweep engine, locally, on the batch kernel for the PUMA560 and
+            the scalar kernel for another robot: `sims.study.sweep.default_kernel`).
         rerun: runs the front's points again after the search, for the numbers the study
             reports (`rerun_front`). Default: the sweep engine on the scalar kernel when
-            `evaluate` is the default, else none (the numbers of `evaluate` are reported).
+            `evaluate` is the default on the batch kernel, else none (the numbers of
+            `evaluate` are reported).
         on_progress: called after each generation.
         should_stop: checked before each generation; True ends the loop early (the
             finished generations are kept).
@@ -590,8 +604,12 @@ def tune(
     if trials < 1:
         raise ConfigError("--trials", f"must be at least 1, got {trials}")
     if evaluate is None:
-        evaluate = default_evaluate(kernel="batch")
-        rerun = default_evaluate(kernel="scalar") if rerun is None else rerun
+        from sims.study.sweep import default_kernel
+
+        kernel = default_kernel(spec.base)
+        evaluate = default_evaluate(kernel=kernel)
+        if kernel != "scalar" and rerun is None:
+            rerun = default_evaluate(kernel="scalar")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     saved, backend = _open_saved(spec, storage, resume)
     study = optuna.create_study(directions=["minimize"] * len(spec.objectives))
