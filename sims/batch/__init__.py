@@ -5,7 +5,9 @@ runs the vector axis (docs/batch.md).
   returns each run's status, metrics and final state (`BatchRun`);
 - `sims.batch.kernel`: the compiled loop (`advance`), on `sims.batch.vector_laws` and the
   vector math of `sims.batch.vector_math`; `sims.batch.kernel_libm`, generated from it
-  (`python -m sims.batch.generate`), is the same loop on the scalar kernel's libm functions.
+  (`python -m sims.batch.generate`), is the same loop on the scalar kernel's libm functions;
+- `sims.batch.arm_runner` / `sims.batch.arm_kernel`: the same for every other robot, n
+  joints (`run_many_arm`; the arm kernel's bits with `math="libm"`).
 
 The Monte Carlo runs on it (`sims.study.sweep.run_configs(kernel="batch")`); single runs,
 sweeps by default, tuning and the dashboard keep the scalar kernel

@@ -6,7 +6,10 @@
   (`SimulationConfig()`), measured in the same run, alternating with the robot's runs so
   that both see the same load: their ratio. Timed in CPU seconds of the thread that runs
   them (`time.thread_time`): on a shared machine the wall clock also counts the time other
-  jobs hold the core, which moved these figures by up to 40 % between runs;
+  jobs hold the core, which moved these figures by up to 40 % between runs; for a robot
+  other than the PUMA560 also its batch kernel (`sims.batch.arm_runner.run_many_arm`,
+  BATCH_PLANTS Monte Carlo plants in one call) in the same turns, per run-step, and its
+  ratio to the scalar kernel;
 - Monte Carlo (`--monte-carlo N`): N plants of the robot (ANTSMC, link masses and
   inertias ±20 %, `sims.study.sweep.monte_carlo_plants`) through
   `sims.study.sweep.run_configs` on the scalar kernel, on the warm local cluster (one
@@ -30,6 +33,7 @@ from sims.config import CONTROLLERS, SimulationConfig
 from sims.simulation import simulate
 
 MONTE_CARLO_SPREAD = {"mismatch.mass_error": 0.2, "mismatch.inertia_error": 0.2}
+BATCH_PLANTS = 64  # one block of the batch kernel's lanes
 WARM_UP_RUNS = 8  # the Monte Carlo's warm-up: every worker loads the kernel
 
 
@@ -61,18 +65,25 @@ def robot_config(robot: str, duration: float | None = None, **values: object) ->
 def kernel_rates(robot: str, repeats: int, duration: float | None = None) -> dict:
     """Per controller of the paper: the robot's and the PUMA560's RK4 steps per second
     on the scalar kernel, and the robot's over the PUMA560's."""
+    from sims.batch.arm_runner import run_many_arm
+    from sims.study.sweep import monte_carlo_plants
+
     rates = {}
     for name in CONTROLLERS:
         config = robot_config(robot, duration, controller=name)
         baseline = dataclasses.replace(SimulationConfig(), controller=name)
-        seconds = interleaved_medians(
-            {"robot": lambda c=config: simulate(c), "puma560": lambda c=baseline: simulate(c)},
-            repeats,
-        )
+        runs = {"robot": lambda c=config: simulate(c), "puma560": lambda c=baseline: simulate(c)}
+        if robot != robots.DEFAULT:
+            plants = monte_carlo_plants(config.with_values(MONTE_CARLO_SPREAD), BATCH_PLANTS)
+            runs["batch"] = lambda p=plants: run_many_arm(p)
+        seconds = interleaved_medians(runs, repeats)
         robot_rate = config.n_steps / seconds["robot"]
         puma560_rate = baseline.n_steps / seconds["puma560"]
         rates[name] = {"robot": robot_rate, "puma560": puma560_rate,
                        "ratio": robot_rate / puma560_rate}  # fmt: skip
+        if "batch" in seconds:
+            batch_rate = BATCH_PLANTS * config.n_steps / seconds["batch"]
+            rates[name] |= {"batch": batch_rate, "batch_ratio": batch_rate / robot_rate}
     return rates
 
 
@@ -120,8 +131,10 @@ def report(figures: dict) -> str:
              f"{robots.DEFAULT} on its closed-form kernel ({figures['baseline_steps_per_run']:,} "
              f"steps), CPU time of one core, median of {figures['repeats']}:"]  # fmt: skip
     for name, rates in figures["kernel"].items():
+        batch = (f"   batch kernel {rates['batch']:12,.0f} run-steps/s, "
+                 f"{rates['batch_ratio']:.1f}x the scalar" if "batch" in rates else "")  # fmt: skip
         lines.append(f"{name:7s} {rates['robot']:12,.0f} RK4 steps/s   {robots.DEFAULT} "
-                     f"{rates['puma560']:12,.0f}   ratio {rates['ratio']:.2f}x")  # fmt: skip
+                     f"{rates['puma560']:12,.0f}   ratio {rates['ratio']:.2f}x{batch}")  # fmt: skip
     if "monte_carlo" in figures:
         mc = figures["monte_carlo"]
         lines.append(f"Monte Carlo: {mc['plants']:,} plants x {mc['steps_per_run']:,} steps "
