@@ -60,3 +60,32 @@ def dashboard_page(
             yield page, session, dashboard
     finally:
         dashboard.close()
+
+
+# Where a click reaches the element, once it is shown where it is laid out: the middle of
+# its first box (the first line's, for a label that wraps), if what is drawn there is the
+# element; null until then. A forced click would land where the element is laid out,
+# shown there or not: the controls of a folder just expanded are laid out (and found)
+# while the folder's Collapse still clips them to height 0, for a frame of the busy page
+# (measured: up to 0.67 s after the click on the folder), and a click then lands on the
+# folder: the dropdown never opens. An element laid out beyond the window is scrolled to
+# (and looked at again on the next poll): nothing is drawn there to be hit.
+WHERE_IT_IS_SHOWN = """element => {
+    const box = [...element.getClientRects()].find(r => r.width * r.height >= 1);
+    if (!box) return null;
+    const x = box.x + box.width / 2, y = box.y + box.height / 2;
+    if (x < 0 || y < 0 || x >= window.innerWidth || y >= window.innerHeight) {
+        element.scrollIntoView({block: "center", inline: "center"});
+        return null;
+    }
+    const hit = document.elementFromPoint(x, y);
+    return hit !== null && element.contains(hit) ? [x, y] : null;
+}"""
+
+
+def click(tab, locator) -> None:
+    """A click on an element where it is shown, scrolled to if it is beyond the window (the
+    mouse's: a plain click would wait for the busy page, software WebGL, to hold still)."""
+    element = locator.element_handle(timeout=WAIT_MS)
+    point = tab.wait_for_function(WHERE_IT_IS_SHOWN, arg=element, timeout=WAIT_MS)
+    tab.mouse.click(*point.json_value())

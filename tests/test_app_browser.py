@@ -237,7 +237,10 @@ def test_a_zoom_made_while_the_arm_plays_stays_and_survives_a_rerun(dashboard, b
     zoom = page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]")
     played_from = session.playback.time
     page.wait_for_timeout(3000)
-    assert session.playback.playing and session.playback.time > played_from + 1.0
+    # The playback loops: from 19.9 s of the 20 s horizon it goes on at 2.9 s (a run of
+    # the whole suite on a loaded machine met that), so the time played is taken modulo it.
+    played = (session.playback.time - played_from) % session.playback.duration
+    assert session.playback.playing and played > 1.0
     assert page.evaluate(f"window.__zoomed === {chart}")  # not rebuilt
     assert page.evaluate(f"[{chart}.scales.x.min, {chart}.scales.x.max]") == zoom
 

@@ -17,7 +17,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from chromium import OUTPUT, WAIT_MS, chromium_browser
+from chromium import OUTPUT, WAIT_MS, chromium_browser, click
 from fakes import FakeClient
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -803,8 +803,8 @@ def press(page, handle) -> None:
 
 
 def choose(page, box: str, option: str) -> None:
-    page.get_by_role("combobox", name=box, exact=True).click(force=True)
-    page.get_by_role("option", name=option, exact=True).click(force=True)
+    click(page, page.get_by_role("combobox", name=box, exact=True))
+    click(page, page.get_by_role("option", name=option, exact=True))
 
 
 def show_claim(page, session, claim_id: str) -> None:
@@ -831,7 +831,7 @@ def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, bro
         lambda: session.view.log_error and session.view.time_range is not None, "the claim's view"
     )
     # 3. The arms side by side, the error x1000.
-    page.get_by_text("Compare arms", exact=True).click(force=True)
+    click(page, page.get_by_text("Compare arms", exact=True))
     choose(page, "Arms", LAYOUT_TITLES[SIDE_BY_SIDE])
     choose(page, "Error magnified", "x1000")
     wait_until(lambda: session.scene.magnification == 1000.0, "the arms x1000")
@@ -856,7 +856,7 @@ def test_the_lessons_view_comes_back_from_its_link_in_another_tab(dashboard, bro
         lambda: opened.scene.layout == SIDE_BY_SIDE and opened.scene.magnification == 1000.0,
         "the student's arms",
     )
-    student.get_by_text("Compare arms", exact=True).click(force=True)
+    click(student, student.get_by_text("Compare arms", exact=True))
     assert (
         student.get_by_role("combobox", name="Arms", exact=True).input_value()
         == LAYOUT_TITLES[SIDE_BY_SIDE]

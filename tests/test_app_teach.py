@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from chromium import OUTPUT, WAIT_MS, dashboard_page
+from chromium import OUTPUT, WAIT_MS, click, dashboard_page
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import assets
@@ -288,9 +288,8 @@ def shown_side_by_side(session) -> bool:
 
 
 def choose(tab, box: str, option: str) -> None:
-    # force / dispatch: a plain click would wait for the busy page (software WebGL).
-    tab.get_by_role("combobox", name=box).click(force=True)
-    tab.get_by_role("option", name=option).click(force=True)
+    click(tab, tab.get_by_role("combobox", name=box))
+    click(tab, tab.get_by_role("option", name=option))
 
 
 @pytest.mark.browser
@@ -300,7 +299,7 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     OUTPUT.mkdir(exist_ok=True)
     scene = session.scene
     wait_until(lambda: session.playback.playing, "autoplay")
-    tab.get_by_text("Compare arms", exact=True).click(force=True)
+    click(tab, tab.get_by_text("Compare arms", exact=True))
     choose(tab, "Arms", LAYOUT_TITLES[SIDE_BY_SIDE])
     wait_until(lambda: shown_side_by_side(session), "the side-by-side layout")
     nodes = session.client.scene._handle_from_node_name
@@ -326,8 +325,8 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     assert scene._label.visible and scene._label.text == "error x1000"
     tab.screenshot(path=OUTPUT / "teach_one_arm_x1000.png")
 
-    tab.get_by_text("Teach", exact=True).click(force=True)
-    tab.get_by_text("Teach: pose by hand").click(force=True)
+    click(tab, tab.get_by_text("Teach", exact=True))
+    click(tab, tab.get_by_text("Teach: pose by hand"))
     wait_until(lambda: scene.teaching and not session.playback.playing, "teach mode")
     uuid = session.arm_view.sliders[1]._impl.uuid  # the number field beside q2's slider
     tab.locator(f'[id="{uuid}"]').locator("xpath=..").locator("input[type=text]").fill("-60")
@@ -337,5 +336,5 @@ def test_side_by_side_magnified_and_teach_in_the_browser(page):
     )
     assert session.arm_view.angles[1] == pytest.approx(np.deg2rad(-60.0))
     tab.screenshot(path=OUTPUT / "teach_mode.png")
-    tab.get_by_text("Teach: pose by hand").click(force=True)
+    click(tab, tab.get_by_text("Teach: pose by hand"))
     wait_until(lambda: not scene.teaching and session.playback.playing, "the playback back")
