@@ -103,14 +103,13 @@ def _puma560_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray,
 
 def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.ndarray]:
     """`_puma560_run` of any other robot: the arm kernel (`sims.arm`)."""
-    from sims.arm import integrator as arm  # its first import loads (or compiles) it
     from sims.arm.plant import packed_plant
     from sims.arm.reference import pack
     from sims.robots.compiled import new_work
 
     robot = config.robot_model
     n = robot.dof
-    record = np.full((config.recorded_samples, arm.record_columns(n)), np.nan)
+    record = np.full((config.recorded_samples, 1 + 8 * n), np.nan)  # record_blocks(n)
     state = np.zeros(4 * n)
     state[0:n], state[n : 2 * n] = config.initial_q, config.initial_qd
     if controller(config.controller).adaptive:
@@ -129,6 +128,13 @@ def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.
         new_work(n),
     )
     return arm_kernel().run_steps, arguments, acc, record
+
+
+def record_blocks(n: int) -> tuple[int, ...]:
+    """The first column of each block of an n-joint record: the time, then q, qd, q_des,
+    qd_des, qdd_des, tau, s and the law's second state, n columns each (both kernels':
+    for n = 3 the columns of `sims.integrator`)."""
+    return (0, *(1 + block * n for block in range(8)))
 
 
 def _law_arguments(config: SimulationConfig, n: int, trajectory: tuple[int, np.ndarray]) -> tuple:
@@ -170,8 +176,7 @@ def _result(config, status, stopped_at, record, acc, wall_time) -> SimulationRes
     completed = status == OK
     law = controller(config.controller)
     n = config.dof
-    block = (0, *(1 + i * n for i in range(8)))  # time, then the n columns of each series
-    TIME, Q, QD, Q_DES, QD_DES, QDD_DES, TORQUE, SLIDING, ADAPTIVE = block
+    TIME, Q, QD, Q_DES, QD_DES, QDD_DES, TORQUE, SLIDING, ADAPTIVE = record_blocks(n)
     state = record[:, ADAPTIVE : ADAPTIVE + n]
     adaptive = state if law.adaptive else None
     integral_term = state if law.name == "sta" else None

@@ -9,7 +9,8 @@ state from the plant's. The dynamics are the robot's bodies' arrays
 plus the sines its sidecar adds (functions of time), all scaled by the disturbance scale.
 
 Arrays: the state (4n,) is q, qd and the law's two states per joint; `held` (2n,) the
-held torque and the sliding variable; the record's columns are `columns(n)`'s.
+held torque and the sliding variable; the record's columns are
+`sims.simulation.record_blocks(n)`'s.
 
 The import of the dispatch to the laws (`sims.arm.laws`) is one line: a kernel of user
 laws (`sims.laws.kernel_module.build_arm`) is this source with that line pointed at its own.
@@ -38,18 +39,6 @@ from sims.robots.puma560.friction import gaussian
 
 OK, DIVERGED = 0, 1
 PLANT_NOISE_SEED_OFFSET = 2**31  # the friction noise's draws apart from the measurements'
-
-
-def columns(n: int) -> tuple[int, ...]:
-    """The record's first column of each block for n joints: time, then q, qd, q_des,
-    qd_des, qdd_des, tau, s and the law's second state, n columns each (n = 3: the
-    columns of `sims.integrator`)."""
-    return (0, *(1 + block * n for block in range(8)))
-
-
-def record_columns(n: int) -> int:
-    """The record's width for n joints."""
-    return 1 + 8 * n
 
 
 @njit(cache=True, inline="always")

@@ -42,7 +42,7 @@ def packed_plant(config: SimulationConfig) -> PackedPlant:
     """The packed plant of `config`'s robot with its mismatch."""
     robot = config.robot_model
     m = config.mismatch
-    nominal = compiled.pack(robot.chain, robot.armature)
+    nominal = robot.bodies
     exact = m.payload == 0.0 and m.mass_error == 0.0 and m.inertia_error == 0.0
     if exact:
         plant = nominal

@@ -9,13 +9,14 @@ does for the 3-DOF PUMA560.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from sims.parameter import ConfigError
-from sims.robots import rigid_body, sidecar
+from sims.robots import compiled, rigid_body, sidecar
 from sims.robots.chain import Chain, build_chain
 from sims.robots.sidecar import Disturbance, Friction, Mismatch, Reference
 from sims.robots.urdf import read_urdf
@@ -64,6 +65,12 @@ class Robot:
     def dof(self) -> int:
         """The number of actuated joints n."""
         return self.chain.dof
+
+    @functools.cached_property
+    def bodies(self) -> np.ndarray:
+        """The nominal chain as the compiled dynamics read it, armature included
+        (`sims.robots.compiled.pack`): packed once, read by every run of the robot."""
+        return compiled.pack(self.chain, self.armature)
 
     @property
     def joints(self) -> tuple[str, ...]:
