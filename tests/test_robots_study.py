@@ -1,9 +1,9 @@
 """Sweeps, Monte Carlo, tuning and figures on another robot than the PUMA560: the planar
 two-link arm's tables have its two joints' columns, its Monte Carlo varies its own links
-and payload, the tuner keeps it within its own rating, the batch kernel (the PUMA560's
-closed form) is refused for it in one line, and `figures --robot` draws its figures and
-says the paper's claims are the PUMA560's. Short horizons and few runs, on a real Dask
-cluster on 127.0.0.1 without a dashboard."""
+and payload, the tuner keeps it within its own rating, and `figures --robot` draws its
+figures and says the paper's claims are the PUMA560's (the batch kernel on it:
+tests/test_batch_arm_tools.py). Short horizons and few runs, on a real Dask cluster on
+127.0.0.1 without a dashboard."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ import pytest
 
 from sims import SimulationConfig, simulate
 from sims.alarms import rating_of
-from sims.batch.runner import run_batch
 from sims.cli import figures as figures_cli
 from sims.cli import main as cli
 from sims.metric_table import columns, metric_values
@@ -100,20 +99,6 @@ def test_a_row_rebuilds_a_setting_that_equals_the_puma560s_default_but_not_the_r
     assert sweep.overrides(SimulationConfig()) == {}
 
 
-def test_the_batch_kernel_is_refused_for_another_robot_in_one_line(capsys):
-    with pytest.raises(ConfigError, match="--kernel: batch runs the puma560 only"):
-        sweep.run_configs([_base()], kernel="batch")
-    with pytest.raises(ValueError, match="batch kernel runs the puma560 only"):
-        run_batch([_base()])
-    argv = ["sweep", "--robot", ROBOT, "--grid", "smc.c=5,10", "--kernel", "batch"]
-    assert cli.main(argv) == 2
-    assert capsys.readouterr().err.strip().splitlines() == [
-        "error: --kernel: batch runs the puma560 only; planar2 runs on --kernel scalar"
-    ]
-    assert sweep.default_kernel(_base()) == "scalar"
-    assert sweep.default_kernel(SimulationConfig()) == "batch"
-
-
 def test_a_sweep_refuses_the_robot_as_an_axis():
     with pytest.raises(ConfigError, match="one robot"):
         sweep.parse_grid("robot=planar2,puma560")
@@ -129,7 +114,7 @@ def test_the_tuners_default_bound_is_the_robots_own_rating():
         tune.TuneSpec(spec.base, spec.space, max_torque=(97.6, 186.4, 89.4))
 
 
-def test_tune_robot_planar2_runs_a_couple_of_trials_on_the_scalar_kernel(client, tmp_path):
+def test_tune_robot_planar2_runs_a_couple_of_trials(client, tmp_path):
     out = tmp_path / "tuned"
     argv = ["tune", "--robot", ROBOT, "--controller", "smc", "--duration", str(SHORT),
             "--trials", "2", "--population", "2", "--quiet",
@@ -144,14 +129,6 @@ def test_tune_robot_planar2_runs_a_couple_of_trials_on_the_scalar_kernel(client,
     assert (out / "front.csv").is_file() and (out / "verdict.md").is_file()
     for path in (out / "configs").glob("*.json"):
         assert json.loads(path.read_text())["robot"] == ROBOT
-
-
-def test_tune_refuses_the_batch_kernel_for_another_robot(tmp_path, capsys):
-    argv = ["tune", "--robot", ROBOT, "--kernel", "batch", "--trials", "2",
-            "--out", str(tmp_path / "never")]  # fmt: skip
-    assert cli.main(argv) == 2
-    assert "--kernel: batch runs the puma560 only" in capsys.readouterr().err
-    assert not (tmp_path / "never").exists()
 
 
 def test_figures_robot_planar2_says_the_claims_are_the_puma560s_and_draws_only(

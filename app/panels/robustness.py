@@ -24,8 +24,9 @@ again. 200 plants of each of the paper's three controllers, 20 s of Case 1, are 
 plant by plant on the scalar kernel; `python -m bench.bands_latency`, docs/batch.md,
 "The dashboard's bands").
 
-The batch kernel is the 3-DOF PUMA560's: on another robot the panel says so and runs
-nothing.
+The bands are the 3-DOF PUMA560's: the n-joint batch kernel, which runs every other robot's
+Monte Carlo (`python -m sims sweep --monte-carlo N --kernel batch`), keeps no per-bucket
+extremes, so on another robot the panel says so and runs nothing.
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
@@ -82,7 +83,10 @@ REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
 BANDED = ("Error", "Torque")  # the quantities that get bands
 METRIC_LABELS = {name: metric(name).titled for name in SUMMARY_METRICS}
-PUMA_ONLY = "the Monte Carlo runs on the PUMA560 (3-DOF) only: the batch kernel is that arm's"
+PUMA_ONLY = (
+    "the bands run on the PUMA560 (3-DOF) only: the other robots' batch kernel "
+    "keeps no bands yet (python -m sims sweep --monte-carlo N runs them)"
+)
 
 
 def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:

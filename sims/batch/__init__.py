@@ -9,7 +9,9 @@ runs the vector axis (docs/batch.md).
 - `sims.batch.arm_runner` / `sims.batch.arm_kernel`: the same for every other robot, n
   joints (`run_many_arm`; the arm kernel's bits with `math="libm"`).
 
-The Monte Carlo runs on it (`sims.study.sweep.run_configs(kernel="batch")`); single runs,
-sweeps by default, tuning and the dashboard keep the scalar kernel
+The Monte Carlo, `sweep --kernel batch` and tuning's search run on it, on every robot
+(`sims.study.sweep.run_configs(kernel="batch")`; `runner.run_batch` hands the PUMA560's
+batches to its closed-form kernel and the others' to the n-joint one); single runs, sweeps
+by default and the dashboard's nominal runs keep the scalar kernel
 (`sims.simulation.simulate`), which records samples and gives `sims run`'s bits.
 """

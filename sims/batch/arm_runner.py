@@ -6,7 +6,7 @@ turn the lanes' accumulators into each run's `Metrics` (`sims.batch.runner.Batch
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -15,19 +15,13 @@ from sims.arm.plant import PackedPlant, packed_plant
 from sims.arm.reference import pack as pack_reference
 from sims.batch import arm_kernel
 from sims.batch.arm_kernel import VECTOR_LAWS
-from sims.batch.runner import CHUNK_STEPS, MATHS, BatchRun, Math, batch_key
+from sims.batch.runner import CHUNK_STEPS, MATHS, BatchRun, Math, group
 from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
 from sims.metrics import finish, new_accumulators
 from sims.result import CANCELLED, DIVERGED, OK
 from sims.robots.compiled import ARMATURE, ROTATION, TRANSLATION
-
-
-def arm_batch_key(config: SimulationConfig) -> Hashable:
-    """Configs with equal keys step together: the same robot, and `batch_key`'s law, case,
-    step, horizon, sampling, reference, window and noise or none."""
-    return (config.robot, batch_key(config))
 
 
 def check_arm_config(config: SimulationConfig) -> None:
@@ -50,8 +44,9 @@ def run_many_arm(
     *,
     math: Math = "vector",
 ) -> list[BatchRun]:
-    """Run any configs of the arm kernel's robots, grouped into batches (`arm_batch_key`);
-    the runs in the order given.
+    """Run any configs of the arm kernel's robots, grouped into batches
+    (`sims.batch.runner.batch_key`: robot, law, case, step, horizon, ...); the runs in the
+    order given.
 
     Args:
         configs: validated configs; their robots may differ (a batch per robot).
@@ -72,11 +67,8 @@ def run_many_arm(
         raise ValueError(f"math must be one of {', '.join(MATHS)}, got {math!r}")
     for config in configs:
         check_arm_config(config)
-    groups: dict[Hashable, list[int]] = {}
-    for index, config in enumerate(configs):
-        groups.setdefault(arm_batch_key(config), []).append(index)
     runs: list[BatchRun | None] = [None] * len(configs)
-    for indices in groups.values():
+    for indices in group(configs):
         batch = [configs[i] for i in indices]
         for index, run in zip(indices, _run_batch(batch, math, cancel)):
             runs[index] = run

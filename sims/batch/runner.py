@@ -1,6 +1,8 @@
 """Run many configs on the batch kernel: group them into batches that can step together,
 pack each batch as arrays with the run as the last axis, and turn the lanes' accumulators
-into each run's `Metrics` (and, asked for, its per-bucket extremes: `BucketExtremes`)."""
+into each run's `Metrics` (and, asked for, its per-bucket extremes: `BucketExtremes`).
+The PUMA560's batches run here, on its closed-form kernel; every other robot's on the
+n-joint kernel (`sims.batch.arm_runner`), to which `run_batch` hands them."""
 
 from __future__ import annotations
 
@@ -60,7 +62,8 @@ class BatchRun:
         steps: the steps run (the diverged step for a diverged run).
         diverged_at: the time of the step that diverged (s), as `SimulationResult`'s.
         metrics: as `SimulationResult.metrics`.
-        state: (12,) the final state (the one before the diverged step).
+        state: the final state (the one before the diverged step): (12,) on the PUMA560,
+            the arm kernel's (4n,) on an n-joint robot.
         wall_time_s: the batch's wall time over its runs.
         extremes: with `bucket_edges`, the samples' extremes per bucket; else None.
     """
@@ -75,12 +78,23 @@ class BatchRun:
 
 
 def batch_key(config: SimulationConfig) -> Hashable:
-    """Configs with equal keys step together: the same law, case, step, horizon, sampling
-    and reference, and all with or all without measurement noise."""
+    """Configs with equal keys step together: the same robot, law, case, step, horizon,
+    sampling and reference, and all with or all without measurement noise."""
     noisy = config.noise.q_std != 0.0 or config.noise.qd_std != 0.0
-    return (config.controller, config.case, config.eps, config.dt, config.control_steps,
-            config.n_steps, config.digital, config.trajectory, config.window_start,
-            noisy)  # fmt: skip
+    return (config.robot, config.controller, config.case, config.eps, config.dt,
+            config.control_steps, config.n_steps, config.digital, config.trajectory,
+            config.window_start, noisy)  # fmt: skip
+
+
+def runs_on_batch(config: SimulationConfig) -> bool:
+    """Whether a batch kernel runs `config`: the PUMA560's runs every law, a user law's too
+    (`sims.batch.user_laws`); the n-joint one, every other robot's, the built-in laws only
+    (`sims.batch.arm_runner.check_arm_config`; a user law's runs need `sims.simulate`)."""
+    if config.robot == robots.DEFAULT:
+        return True
+    from sims.batch.arm_kernel import VECTOR_LAWS
+
+    return controller(config.controller).code in VECTOR_LAWS
 
 
 def group(configs: Sequence[SimulationConfig]) -> list[list[int]]:
@@ -183,35 +197,43 @@ def run_batch(
     cancel: Callable[[], bool] | None = None,
 ) -> list[BatchRun]:
     """Run configs of one `batch_key` in lockstep, a block of the kernel's LANES at a time
-    (their arrays, ~1.2 kB a run, stay in the L2 cache).
+    (their arrays, ~1.2 kB a run, stay in the L2 cache): the PUMA560's on its closed-form
+    batch kernel, any other robot's on the n-joint one (`sims.batch.arm_runner.run_many_arm`,
+    whose `BatchRun.state` is the arm kernel's 4n values).
 
     Args:
         configs: validated configs of one batch key.
         math: "vector" (the batch kernel's own exp, log, sin, cos) or "libm".
         bucket_edges: time bucket edges (s), ascending (`app.views.envelope.time_edges`): each
             run then also reports the extremes of its recorded samples per bucket
-            (`BatchRun.extremes`). The configs must then share their record stride.
+            (`BatchRun.extremes`). The configs must then share their record stride, and be
+            the PUMA560's (the n-joint kernel keeps no buckets).
         cancel: checked before every CHUNK_STEPS steps of a block; True stops the batch,
             its runs not finished then being CANCELLED (as `sims.simulate`'s `cancel`).
 
     Raises:
-        ValueError: the configs do not share a batch key (`group` sorts them), one is of
-            another robot than the PUMA560 (the kernel is its closed form; any robot runs
-            on `sims.simulate`), `math` is unknown, or the bucket edges are not edges.
+        ValueError: the configs do not share a batch key (`group` sorts them), `math` is
+            unknown, the bucket edges are not edges or are asked of another robot than the
+            PUMA560, or a batch kernel does not run the configs (`runs_on_batch`: a user law
+            on another robot runs on `sims.simulate`).
 
     A user law's runs take the libm math whatever `math` says (`sims.batch.user_laws`).
     """
     edges = None if bucket_edges is None else check_bucket_edges(bucket_edges)
     if not configs:
         return []
-    others = sorted({config.robot for config in configs} - {robots.DEFAULT})
-    if others:
-        raise ValueError(f"the batch kernel runs the {robots.DEFAULT} only, not "
-                         f"{', '.join(others)} (sims.simulate runs any robot)")  # fmt: skip
     keys = {batch_key(config) for config in configs}
     if len(keys) > 1:
-        raise ValueError("configs of one batch must share controller, case, eps, dt, control "
-                         "steps, duration, digital, trajectory, window and noise")  # fmt: skip
+        raise ValueError("configs of one batch must share robot, controller, case, eps, dt, "
+                         "control steps, duration, digital, trajectory, window and "
+                         "noise")  # fmt: skip
+    if configs[0].robot != robots.DEFAULT:
+        if edges is not None:
+            raise ValueError(f"bucket_edges: the n-joint batch kernel ({configs[0].robot}) "
+                             f"keeps no buckets; the {robots.DEFAULT}'s does")  # fmt: skip
+        from sims.batch.arm_runner import run_many_arm
+
+        return run_many_arm(configs, cancel, math=math)
     if edges is not None and len({config.record_stride for config in configs}) > 1:
         raise ValueError("configs of one batch with bucket_edges must share record_every")
     kernel = _kernel(math, configs[0].controller)

@@ -76,7 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="with --robot: also time a Monte Carlo of N plants on the local cluster",
+        help="with --robot: also time a Monte Carlo of N plants on the local cluster, on the "
+        "scalar and on the batch kernel",
     )
     parser.add_argument(
         "--duration",

@@ -12,10 +12,11 @@
   ratio to the scalar kernel;
 - Monte Carlo (`--monte-carlo N`): N plants of the robot (ANTSMC, link masses and
   inertias ±20 %, `sims.study.sweep.monte_carlo_plants`) through
-  `sims.study.sweep.run_configs` on the scalar kernel, on the warm local cluster (one
-  worker per core): the wall time, runs/s and RK4 steps/s per worker, and RK4 steps per
-  CPU second of the workers' processes (their whole CPU time over the Monte Carlo, the
-  engine's share included: what the wall clock would give on cores of their own).
+  `sims.study.sweep.run_configs` on the scalar kernel and on the batch kernel (vector
+  math), one after the other, on the warm local cluster (one worker per core): per kernel
+  the wall time, runs/s and RK4 steps/s per worker, and RK4 steps per CPU second of the
+  workers' processes (their whole CPU time over the Monte Carlo, the engine's share
+  included: what the wall clock would give on cores of their own).
 
 Medians of `--repeats` runs after a warm-up (the kernel loaded from numba's cache, the
 workers started); the Monte Carlo is timed by the wall clock, so it depends on the load.
@@ -87,9 +88,10 @@ def kernel_rates(robot: str, repeats: int, duration: float | None = None) -> dic
     return rates
 
 
-def monte_carlo(robot: str, plants: int, duration: float | None = None) -> dict:
-    """The wall time of a Monte Carlo of `plants` plants of the robot on the scalar kernel,
-    on the warm local cluster."""
+def monte_carlo(robot: str, plants: int, duration: float | None = None,
+                kernel: str = "scalar") -> dict:  # fmt: skip
+    """The wall time of a Monte Carlo of `plants` plants of the robot on `kernel` ("scalar"
+    or "batch"), on the warm local cluster."""
     from sims.study import engine
     from sims.study.sweep import monte_carlo_plants, run_configs
 
@@ -97,15 +99,15 @@ def monte_carlo(robot: str, plants: int, duration: float | None = None) -> dict:
     configs = monte_carlo_plants(base, plants)
     client = engine.local_client()
     workers = engine.available_cores()
-    run_configs(configs[:WARM_UP_RUNS], client=client)
+    run_configs(configs[:WARM_UP_RUNS], client=client, kernel=kernel)
     cpu_before = client.run(time.process_time)
     started = time.perf_counter()
-    table = run_configs(configs, client=client)
+    table = run_configs(configs, client=client, kernel=kernel)
     wall = time.perf_counter() - started
     cpu = sum(client.run(time.process_time).values()) - sum(cpu_before.values())
     steps = int(table["steps"].sum())
-    return {"plants": plants, "steps_per_run": base.n_steps, "workers": workers,
-            "wall_s": wall, "runs_per_s": plants / wall,
+    return {"kernel": kernel, "plants": plants, "steps_per_run": base.n_steps,
+            "workers": workers, "wall_s": wall, "runs_per_s": plants / wall,
             "steps_per_s_per_worker": steps / wall / workers,
             "steps_per_cpu_s": steps / cpu}  # fmt: skip
 
@@ -120,7 +122,8 @@ def measure(robot: str, repeats: int, plants: int = 0, duration: float | None = 
                      "repeats": repeats,
                      "kernel": kernel_rates(robot, repeats, duration)}  # fmt: skip
     if plants > 0:
-        figures["monte_carlo"] = monte_carlo(robot, plants, duration)
+        figures["monte_carlo"] = [monte_carlo(robot, plants, duration, kernel)
+                                  for kernel in ("scalar", "batch")]  # fmt: skip
     return figures
 
 
@@ -135,9 +138,9 @@ def report(figures: dict) -> str:
                  f"{rates['batch_ratio']:.1f}x the scalar" if "batch" in rates else "")  # fmt: skip
         lines.append(f"{name:7s} {rates['robot']:12,.0f} RK4 steps/s   {robots.DEFAULT} "
                      f"{rates['puma560']:12,.0f}   ratio {rates['ratio']:.2f}x{batch}")  # fmt: skip
-    if "monte_carlo" in figures:
-        mc = figures["monte_carlo"]
-        lines.append(f"Monte Carlo: {mc['plants']:,} plants x {mc['steps_per_run']:,} steps "
+    for mc in figures.get("monte_carlo", []):
+        lines.append(f"Monte Carlo, {mc['kernel']} kernel: {mc['plants']:,} plants x "
+                     f"{mc['steps_per_run']:,} steps "
                      f"on {mc['workers']} workers in {mc['wall_s']:.1f} s "
                      f"({mc['runs_per_s']:.1f} runs/s, "
                      f"{mc['steps_per_s_per_worker']:,.0f} RK4 steps/s per worker, "

@@ -77,9 +77,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--kernel",
         choices=("scalar", "batch"),
         default="scalar",
-        help="scalar: each row equals `sims run` bit for bit, any robot; batch (the PUMA560 "
-        "only): the runs of one controller and case stepped together (docs/batch.md), "
-        "faster, within 1e-8 (sign switching: within a one-ulp change of the start)",
+        help="scalar: each row equals `sims run` bit for bit; batch: the runs of one "
+        "controller and case stepped together (docs/batch.md), faster, within 1e-8 (sign "
+        "switching: within a one-ulp change of the start); both any robot (a user law on "
+        "another robot than the PUMA560 runs on scalar either way)",
     )
     parser.add_argument(
         "--max-runs",
@@ -115,7 +116,6 @@ def main(args: argparse.Namespace) -> int:
 
     spec = spec_from_args(args)
     configs, design = sweep.build_sweep(spec, args.max_runs or sweep.MAX_RUNS)
-    sweep.check_kernel(args.kernel, {spec.base.robot})
     if args.out is not None:
         sweep_table.table_format(args.out)
     if args.resume and args.out is None:

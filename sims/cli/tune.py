@@ -79,9 +79,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add(
         "--kernel",
         choices=("batch", "scalar"),
-        help="what the search runs on: batch (the default on the PUMA560; the front is then "
-        "rerun on the scalar kernel, whose numbers are reported) or scalar (the default, "
-        "and the only kernel, on any other robot)",
+        help="what the search runs on: batch (the default, any robot; the front is then "
+        "rerun on the scalar kernel, whose numbers are reported) or scalar (the default for "
+        "a user law on another robot than the PUMA560: the n-joint batch kernel runs the "
+        "built-in laws only, and leaves a user law's runs to the scalar kernel)",
     )
     add(
         "--scheduler",
@@ -145,24 +146,20 @@ def main(args: argparse.Namespace) -> int:
     specs = [] if args.report else build_specs(args)
     out: Path = args.out
     storage = out / tune.STUDY_FILE
-    # The search runs on --kernel (by default the fastest that runs the robot); every
-    # reported number (front, reference, rerun check) is the scalar kernel's.
-    kernel = args.kernel or (sweep.default_kernel(specs[0].base) if specs else "scalar")
-    sweep.check_kernel(kernel, {spec.base.robot for spec in specs})
+    # Each search runs on --kernel (by default the fastest that runs its law on the robot,
+    # `sims.study.sweep.default_kernel`); every reported number (front, reference, rerun
+    # check) is the scalar kernel's.
     reported = tune.default_evaluate(scheduler=args.scheduler, kernel="scalar")
-    searched = (
-        reported
-        if kernel == "scalar"
-        else tune.default_evaluate(scheduler=args.scheduler, kernel=kernel)
-    )
-    rerun = None if searched is reported else reported
+    batch = tune.default_evaluate(scheduler=args.scheduler, kernel="batch")
     if specs:
         out.mkdir(parents=True, exist_ok=True)
     try:
         for spec in specs:
             bar = None if args.quiet else _Bar(spec.study_name)
+            on_batch = (args.kernel or sweep.default_kernel(spec.base)) == "batch"
             tune.tune(spec, trials=args.trials, seed=args.seed, storage=storage,
-                      resume=args.resume, evaluate=searched, rerun=rerun,
+                      resume=args.resume, evaluate=batch if on_batch else reported,
+                      rerun=reported if on_batch else None,
                       on_progress=None if bar is None else bar.update,
                       command=command_line(args))  # fmt: skip
             if bar is not None:

@@ -3,9 +3,11 @@
 `run_configs(configs)` runs any list of configs on the batch engine (`sims.study.engine`: every
 core of this machine by default, or a Dask cluster) and returns a `pandas.DataFrame` with
 one row per config, in the order given; `kernel="batch"` runs a task's configs on the batch
-kernel (`sims.batch`: the runs of one controller, case and horizon stepped in lockstep,
-vectorised; docs/batch.md), as Monte Carlo and tuning do; the batch kernel runs the
-PUMA560 only, every other robot (`config.robot`) runs on the scalar kernel. Its columns
+kernel (`sims.batch`: the runs of one robot, controller, case and horizon stepped in
+lockstep, vectorised; docs/batch.md), as Monte Carlo and tuning do: the PUMA560's on its
+closed-form batch kernel, every other robot's on the n-joint one, except a user law on
+another robot than the PUMA560, which the n-joint kernel has no form of: its rows are the
+scalar kernel's (`sims.batch.runner.runs_on_batch`). Its columns
 (`run_columns(n)` for a robot of n joints, `RUN_COLUMNS` for the PUMA560's 3):
 
 - `index` (position in `configs`), `controller`, `case`, `status` ("ok", "diverged"),
@@ -58,7 +60,14 @@ import pandas as pd
 from scipy.stats import qmc
 
 from sims import robots
-from sims.batch.runner import SECONDS_PER_RUN_STEP, VECTOR_WIDTH, BatchRun, run_many
+from sims.batch.runner import (
+    SECONDS_PER_RUN_STEP,
+    VECTOR_WIDTH,
+    BatchRun,
+    Math,
+    run_many,
+    runs_on_batch,
+)
 from sims.batch.runner import group as batch_groups
 from sims.config import Disturbance, SimulationConfig
 from sims.controllers import CASE_NAMES
@@ -96,6 +105,7 @@ def run_configs(
     progress: bool = False,
     on_rows: Callable[[pd.DataFrame], None] | None = None,
     kernel: str = "scalar",
+    math: Math = "vector",
 ) -> pd.DataFrame:
     """Run each config (each names its controller) and return one row per config.
 
@@ -108,8 +118,11 @@ def run_configs(
             they arrive.
         kernel: "scalar" (`sims.simulation.simulate`: a row has the numbers of
             `python -m sims run`, bit for bit) or "batch" (`sims.batch`: the runs of a task
-            stepped in lockstep, vectorised, 3-5x faster; the same columns, the numbers
-            within the vector math's rounding, docs/batch.md).
+            stepped in lockstep, vectorised, 3-7x faster; the same columns, the numbers
+            within the vector math's rounding, docs/batch.md; a user law on another robot
+            than the PUMA560 on the scalar kernel, `run_batch_chunk`).
+        math: the batch kernel's, `sims.batch.runner.run_batch`'s: "vector" or "libm" (its
+            rows then equal the scalar kernel's bit for bit, about half as fast).
 
     Returns:
         The rows in the order of `configs` (columns: `run_columns(n)` for the configs'
@@ -117,11 +130,11 @@ def run_configs(
         core, when `client` and `scheduler` are None.
 
     Raises:
-        ConfigError: an unknown kernel, or "batch" for a robot other than the PUMA560.
+        ConfigError: an unknown kernel.
         SweepInterrupted: on Ctrl-C, with the rows finished so far.
         sims.study.engine.EngineError: the cluster cannot be reached or has no workers.
     """
-    check_kernel(kernel, {config.robot for config in configs})
+    check_kernel(kernel)
     names = run_columns(max((config.dof for config in configs), default=PUMA560_JOINTS))
     rows: list[dict] = []
     bar = ProgressLine(len(configs)) if progress else None
@@ -143,7 +156,7 @@ def run_configs(
         items = [(i, configs[i]) for indices in batch_groups(configs) for i in indices]
     try:
         engine.run_chunks(
-            run_batch_chunk if kernel == "batch" else run_chunk,
+            functools.partial(run_batch_chunk, math=math) if kernel == "batch" else run_chunk,
             items,
             [config.n_steps for _, config in items],
             receive,
@@ -159,25 +172,21 @@ def run_configs(
     return _table(rows, names)
 
 
-def check_kernel(kernel: str, robot_names: set[str] | frozenset[str]) -> None:
-    """Refuse an unknown kernel, and the batch kernel for a robot it does not run (it is
-    the PUMA560's closed form: docs/batch.md).
+def check_kernel(kernel: str) -> None:
+    """Refuse an unknown kernel.
 
     Raises:
         ConfigError: naming --kernel, in one line.
     """
     if kernel not in KERNELS:
         raise ConfigError("--kernel", f"must be one of {', '.join(KERNELS)}, got {kernel!r}")
-    others = sorted(robot_names - {robots.DEFAULT})
-    if kernel == "batch" and others:
-        raise ConfigError("--kernel", f"batch runs the {robots.DEFAULT} only; "
-                                      f"{', '.join(others)} runs on --kernel scalar")  # fmt: skip
 
 
 def default_kernel(config: SimulationConfig) -> str:
-    """The fastest kernel that runs the config's robot: "batch" for the PUMA560, "scalar"
-    for any other."""
-    return "batch" if config.robot == robots.DEFAULT else "scalar"
+    """The fastest kernel that runs the config: "batch" wherever a batch kernel runs its
+    law on its robot (`sims.batch.runner.runs_on_batch`: every built-in law on every robot,
+    a user law on the PUMA560), "scalar" for a user law on another robot."""
+    return "batch" if runs_on_batch(config) else "scalar"
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -197,11 +206,15 @@ def run_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
     return [run_row(index, config) for index, config in items]
 
 
-def run_batch_chunk(items: list[tuple[int, SimulationConfig]]) -> list[dict]:
-    """Runs on a worker: the configs on the batch kernel (`sims.batch`), those that step
-    together as one batch; returns each (index, config)'s row."""
-    runs = run_many([config for _, config in items])
-    return [batch_row(index, config, run) for (index, config), run in zip(items, runs)]
+def run_batch_chunk(items: list[tuple[int, SimulationConfig]], math: Math = "vector") -> list[dict]:
+    """Runs on a worker: the configs a batch kernel runs (`sims.batch.runner.runs_on_batch`)
+    on it with `math`, those that step together as one batch, and the others (a user law on
+    another robot than the PUMA560) on the scalar kernel; returns each (index, config)'s
+    row, in the order given."""
+    batched = [(index, config) for index, config in items if runs_on_batch(config)]
+    runs = run_many([config for _, config in batched], math)
+    rows = {index: batch_row(index, config, run) for (index, config), run in zip(batched, runs)}
+    return [rows[index] if index in rows else run_row(index, config) for index, config in items]
 
 
 def batch_row(index: int, config: SimulationConfig, run: BatchRun) -> dict:
@@ -617,10 +630,12 @@ def run_sweep(
     skip: set[int] | frozenset[int] = frozenset(),
     built: tuple[list[SimulationConfig], pd.DataFrame] | None = None,
     kernel: str = "scalar",
+    math: Math = "vector",
 ) -> pd.DataFrame:
     """Build and run a sweep: the design columns joined to `run_configs`' rows. Runs
     whose index is in `skip` (already done, `--resume`) are left out; `built` is
-    `build_sweep(spec)` when the caller has it already; `kernel` as `run_configs`'."""
+    `build_sweep(spec)` when the caller has it already; `kernel` and `math` as
+    `run_configs`'."""
     configs, design = build_sweep(spec) if built is None else built
     todo = [i for i in range(len(configs)) if i not in skip]
 
@@ -636,6 +651,7 @@ def run_sweep(
             progress=progress,
             on_rows=None if on_rows is None else (lambda chunk: on_rows(renumber(chunk))),
             kernel=kernel,
+            math=math,
         )
     except SweepInterrupted as stop:
         raise SweepInterrupted(renumber(stop.rows)) from stop.__cause__

@@ -6,10 +6,11 @@ the chattering index, and the peak torque over the first 0.5 s (worst joint). Th
 optimiser is optuna's NSGA-II, with the simulated binary crossover and polynomial
 mutation of Deb et al. (2002), driven by ask/tell: each generation (`population`
 candidates) is asked for, run as one batch through `sims.study.sweep.run_configs` (every core,
-or a Dask cluster), and told. On the PUMA560 the search runs on the batch kernel
-(`sims.batch`, 3-5x faster) by default, on any other robot on the scalar kernel (the
-batch kernel is the PUMA560's closed form: `sims.study.sweep.default_kernel`); the
-numbers a study reports are the scalar kernel's: after a search on the batch kernel
+or a Dask cluster), and told. The search runs on the batch kernel (`sims.batch`, 3-7x
+faster) by default, on every robot (the PUMA560's closed-form batch kernel, the n-joint
+one for the others), and on the scalar kernel for a user law on another robot than the
+PUMA560, which the n-joint batch kernel has no form of (`sims.study.sweep.default_kernel`);
+the numbers a study reports are the scalar kernel's: after a search on the batch kernel
 the front's points are rerun on it (`rerun`) and the front is taken again from those
 numbers, so `python -m sims run --config` of a front point gives exactly its numbers.
 NSGA-II because it is the established evolutionary method
@@ -587,8 +588,8 @@ def tune(
         resume: continue the study of this name in `storage`; without it an existing
             study of that name is an error (nothing is overwritten).
         evaluate: runs a generation's configs and returns the rows of `run_configs`
-            (default: the sweep engine, locally, on the batch kernel for the PUMA560 and
-            the scalar kernel for another robot: `sims.study.sweep.default_kernel`).
+            (default: the sweep engine, locally, on `sims.study.sweep.default_kernel`: the
+            batch kernel, the scalar one for a user law on another robot than the PUMA560).
         rerun: runs the front's points again after the search, for the numbers the study
             reports (`rerun_front`). Default: the sweep engine on the scalar kernel when
             `evaluate` is the default on the batch kernel, else none (the numbers of
