@@ -103,6 +103,7 @@ def _puma560_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray,
 
 def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.ndarray]:
     """`_puma560_run` of any other robot: the arm kernel (`sims.arm`)."""
+    from sims.arm.integrator import new_scratch
     from sims.arm.plant import packed_plant
     from sims.arm.reference import pack
     from sims.robots.compiled import new_work
@@ -126,6 +127,7 @@ def _arm_run(config: SimulationConfig) -> tuple[Callable, tuple, np.ndarray, np.
         plant.disturbances,
         *_run_arguments(config, state, np.zeros(2 * n), acc, record),
         new_work(n),
+        new_scratch(n),
     )
     return arm_kernel().run_steps, arguments, acc, record
 

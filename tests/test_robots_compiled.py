@@ -44,7 +44,7 @@ def compiled_dynamics(
     n = chain.dof
     M, bias = np.full((n, n), np.nan), np.full(n, np.nan)
     compiled.mass_and_bias(
-        q, qd, compiled.pack(chain, armature), gravity, M, bias, compiled.new_work(n)
+        np.stack([q, qd]), compiled.pack(chain, armature), gravity, M, bias, compiled.new_work(n)
     )
     return M, bias
 
@@ -70,14 +70,12 @@ def test_mass_and_bias_equal_the_numpy_reference_to_1e_10(name):
     bodies = compiled.pack(robot.chain, robot.armature)
     assert bodies.shape == (n, compiled.BODY_COLUMNS) and bodies.flags.c_contiguous
     work = compiled.new_work(n)
-    M, bias, bias_alone = np.empty((n, n)), np.empty(n), np.empty(n)
+    M, bias = np.empty((n, n)), np.empty(n)
     for q, qd in random_states(n, 50):
-        compiled.mass_and_bias(q, qd, bodies, robot.gravity, M, bias, work)
-        compiled.bias_only(q, qd, bodies, robot.gravity, bias_alone, work)
+        compiled.mass_and_bias(np.stack([q, qd]), bodies, robot.gravity, M, bias, work)
         assert_relative(M, robot.mass_matrix(q), 1e-10)
         expected_bias = robot.coriolis_torque(q, qd) + robot.gravity_torque(q)
         assert_relative(bias, expected_bias, 1e-10)
-        np.testing.assert_array_equal(bias_alone, bias)  # the same operations, in order
 
 
 @pytest.mark.parametrize("name", sims.robots.NAMES)
@@ -87,7 +85,7 @@ def test_solve_spd_solves_and_leaves_m_as_it_is(name):
     bodies, work = compiled.pack(robot.chain, robot.armature), compiled.new_work(n)
     M, bias, x = np.empty((n, n)), np.empty(n), np.empty(n)
     for q, qd in random_states(n, 20):
-        compiled.mass_and_bias(q, qd, bodies, robot.gravity, M, bias, work)
+        compiled.mass_and_bias(np.stack([q, qd]), bodies, robot.gravity, M, bias, work)
         before = M.copy()
         compiled.solve_spd(M, bias, x, work)
         np.testing.assert_array_equal(M, before)

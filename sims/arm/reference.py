@@ -59,3 +59,12 @@ def reference_into(
     """The desired angles, rates and accelerations of every joint at t, into q, qd, qdd."""
     for joint in range(q.shape[0]):
         q[joint], qd[joint], qdd[joint] = joint_reference(kind, params, t, joint)
+
+
+@njit(cache=True, inline="always")
+def reference_rows(kind: int, params: np.ndarray, t: float, desired: np.ndarray) -> None:
+    """`reference_into` into the rows of one (3, n) array: q_des, qd_des, qdd_des."""
+    for joint in range(desired.shape[1]):
+        desired[0, joint], desired[1, joint], desired[2, joint] = joint_reference(
+            kind, params, t, joint
+        )

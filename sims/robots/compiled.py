@@ -1,9 +1,9 @@
 """Compiled M(q), C(q, qd) qd + G(q) and M^-1 b of any `Chain`, for the n-joint kernel.
 
 `pack(chain, armature)` turns a chain into one float array, a row per body, that the
-`@njit` functions read: `mass_and_bias` (both from one kinematics pass), `bias_only`, and
-`solve_spd`. They allocate nothing: the caller passes the outputs and a scratch array
-(`new_work`). They equal `sims.robots.rigid_body` plus the armature to rounding
+`@njit` functions read: `mass_and_bias` (both from one kinematics pass) and `solve_spd`.
+They allocate nothing: the caller passes the outputs and a scratch array (`new_work`).
+They equal `sims.robots.rigid_body` plus the armature to rounding
 (tests/test_robots_compiled.py).
 
 The algorithms are Featherstone's (Rigid Body Dynamics Algorithms, 2008): recursive
@@ -78,8 +78,8 @@ def pack(chain: Chain, armature: np.ndarray) -> np.ndarray:
 
 
 def work_size(n: int) -> int:
-    """The length of the scratch array `mass_and_bias`, `bias_only` and `solve_spd` of an
-    n-joint chain need (one array serves all three, in turn)."""
+    """The length of the scratch array `mass_and_bias` and `solve_spd` of an n-joint chain
+    need (one array serves both, in turn)."""
     return max(_SCRATCH_PER_BODY * n, n * n)
 
 
@@ -185,17 +185,15 @@ def _inertia_in_parent(
 
 
 @njit(cache=True)
-def _outward_pass(
-    q: np.ndarray, qd: np.ndarray, bodies: np.ndarray, gravity: float, work: np.ndarray
-) -> None:
+def _outward_pass(state: np.ndarray, bodies: np.ndarray, gravity: float, work: np.ndarray) -> None:
     """Per body: its rotation into its parent and the force and moment about its origin
-    that its motion at (q, qd, qdd = 0) needs, gravity as an upward acceleration of the base
-    (Featherstone Table 5.1, outward loop); into `work`."""
+    that its motion at (q, qd, qdd = 0) = (state[0], state[1]) needs, gravity as an upward
+    acceleration of the base (Featherstone Table 5.1, outward loop); into `work`."""
     angular_velocity = ZERO
     angular_acceleration = ZERO
     acceleration = (0.0, 0.0, gravity)  # of the parent's origin
     for i in range(bodies.shape[0]):
-        c, s = math.cos(q[i]), math.sin(q[i])
+        c, s = math.cos(state[0, i]), math.sin(state[0, i])
         B = _body_rotation(bodies, i)
         # R = B Rz(q_i): the frame at q_i = 0 turned about its z axis.
         R = (
@@ -213,7 +211,7 @@ def _outward_pass(
             ),
         )
         inherited = _rotate_back(R, angular_velocity)
-        rate = qd[i]
+        rate = state[1, i]
         angular_velocity = (inherited[0], inherited[1], inherited[2] + rate)
         # inherited x (rate z): the joint's axis carried round by the parent's rotation.
         angular_acceleration = add(
@@ -248,8 +246,7 @@ def _outward_pass(
 
 @njit(cache=True)
 def mass_and_bias(
-    q: np.ndarray,
-    qd: np.ndarray,
+    state: np.ndarray,
     bodies: np.ndarray,
     gravity: float,
     M: np.ndarray,
@@ -257,8 +254,10 @@ def mass_and_bias(
     work: np.ndarray,
 ) -> None:
     """M(q) (n, n), armature included, into `M`, and C(q, qd) qd + G(q) (n,) into `bias`,
-    gravity `gravity` (m/s^2) along -z of the root link; `work` from `new_work(n)`."""
-    _outward_pass(q, qd, bodies, gravity, work)
+    at q = state[0], qd = state[1] (`state` of 2 rows or more, n columns; its rows are read,
+    not sliced, as the kernels hold their states), gravity `gravity` (m/s^2) along -z of
+    the root link; `work` from `new_work(n)`."""
+    _outward_pass(state, bodies, gravity, work)
     # Carried inward: what bodies i+1.. put on body i through joint i+1 (force, moment
     # about body i's origin) and their composite first moment and inertia, in i's frame.
     outer_force, outer_moment = ZERO, ZERO
@@ -301,29 +300,6 @@ def mass_and_bias(
             outer_mass = mass
             outer_first_moment, outer_inertia = _inertia_in_parent(
                 R, origin, mass, first_moment, inertia
-            )
-
-
-@njit(cache=True)
-def bias_only(
-    q: np.ndarray,
-    qd: np.ndarray,
-    bodies: np.ndarray,
-    gravity: float,
-    bias: np.ndarray,
-    work: np.ndarray,
-) -> None:
-    """C(q, qd) qd + G(q) (n,) into `bias`, as `mass_and_bias` gives it, without M."""
-    _outward_pass(q, qd, bodies, gravity, work)
-    outer_force, outer_moment = ZERO, ZERO
-    for i in range(bodies.shape[0] - 1, -1, -1):
-        k = _SCRATCH_PER_BODY * i
-        force = add(_vec(work, k + _SCRATCH_FORCE), outer_force)
-        moment = add(_vec(work, k + _SCRATCH_MOMENT), outer_moment)
-        bias[i] = moment[2]
-        if i > 0:
-            outer_force, outer_moment = _transmit(
-                _stored_rotation(work, i), _body_vec(bodies, i, TRANSLATION), force, moment
             )
 
 
