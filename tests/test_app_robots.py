@@ -205,14 +205,13 @@ def test_presenter_mode_pages_six_joints_three_at_a_time(server):
         assert tab.presenter.joints.value == "worst joint"
 
 
-def test_the_paper_s_and_the_batch_kernel_s_tabs_say_they_are_the_puma560_s(server):
+def test_the_paper_tab_says_it_is_the_puma560_s(server):
+    # (The Robustness tab's bands run on every robot: tests/test_bands_robots.py.)
     with fake_tab(server, autoplay=False) as tab:
         choose_robot(tab, "planar2")
         assert tab.wait_idle(IDLE_TIMEOUT)
         assert "PUMA560" in tab.paper._status.content
         assert all('data-verdict="waiting"' in card.content for card in tab.paper._cards.values())
-        tab.robustness.enabled.value = True
-        assert "PUMA560" in tab.robustness._status.content and not tab.robustness.busy
 
 
 def test_tuning_tunes_the_planar_arm(server):

@@ -94,8 +94,10 @@ def test_run_batch_hands_another_robots_configs_to_the_n_joint_kernel():
     np.testing.assert_array_equal(_values(mixed[2]), _values(runs[1]))
     with pytest.raises(ValueError, match="configs of one batch must share robot"):
         run_batch([planar[0], six])
-    with pytest.raises(ValueError, match="bucket_edges: the n-joint batch kernel"):
-        run_batch(planar, bucket_edges=[0.0, 0.25, 0.5])
+    # With bucket edges, the n-joint kernel's per-bucket extremes: 2 joints, 2 buckets.
+    bucketed = run_batch(planar, "libm", bucket_edges=[0.0, 0.25, 0.5])
+    assert [run.extremes.error.shape for run in bucketed] == [(2, 2, 2)] * 2
+    np.testing.assert_array_equal(_values(bucketed[0]), _values(runs[0]))
 
 
 def test_a_planar2_sweep_on_the_batch_kernel_with_libm_equals_the_scalar_sweep(client):

@@ -140,7 +140,9 @@ def test_the_warm_up_of_a_law_file_compiles_that_laws_kernel_and_its_help_names_
 ):
     compiled = []
     monkeypatch.setattr(
-        warm_up, "warm_up", lambda maths, names: compiled.append((tuple(maths), tuple(names))) or {}
+        warm_up,
+        "warm_up",
+        lambda maths, names, robot=None: compiled.append((tuple(maths), tuple(names))) or {},
     )
     ismc = str(EXAMPLES / "ismc.py")
     with laws_loaded_here():

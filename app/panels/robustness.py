@@ -6,27 +6,33 @@ plants for every controller) for each controller at BACKGROUND priority
 (`app.runtime.background`). The plants spread over the tab's own link mass, inertia and payload
 magnitudes, by default `sims.paper.robustness.PLANT_SPREAD` (what `python -m sims figures`
 draws: ±20 % and 0-5 kg), and over the disturbance and noise of the current settings;
-the tab says which (`spread_text`). The plants run on the batch kernel (`sims.batch`,
-user laws too), in blocks of up to its LANES plants of one controller, a block a pool
-task (`app.runtime.background.run_blocks`), which takes its CPU turns between chunks of
-steps. The kernel keeps no samples: it reduces each plant's samples, as it goes, to the min
-and max of its tracking error and applied torque per time bucket (the edges of the nominal
-charts, `app.views.plots.time_edges`; the buckets `app.views.envelope.envelope` puts the
-scalar run's samples in, within the batch kernel's rounding: docs/batch.md), so N = 500 costs a few
-tens of MB, not the full series; a diverged plant's buckets after its divergence are
-empty. Across the plants, per bucket, the charts get a shaded band from the 5th to the
-95th percentile and a thin line for the worst plant; the metrics get median / p95 /
-worst columns and the diverged share (`sims.study.sweep_table.summary_table`, of each
-plant's `result_row`). The bands fill in as blocks finish; any newer change of the
-settings stops the Monte Carlo (within a chunk), and the next nominal result starts it
-again. 200 plants of each of the paper's three controllers, 20 s of Case 1, are shown
-2.0-2.7 s after the nominal result with the arm playing on the shared 2-core machine (10-19 s
-plant by plant on the scalar kernel; `python -m bench.bands_latency`, docs/batch.md,
-"The dashboard's bands").
+the tab says which (`spread_text`). On every robot: the plants are the robot's own Monte
+Carlo (its sidecar's `[mismatch]` links and payload point, `sims.robots.mismatch`), and
+the bands are drawn on each of its n joints' charts. The plants run on the batch kernel
+(`sims.batch`: the PUMA560's closed-form one, user laws too; the n-joint one on any other
+robot), in blocks of up to its LANES plants of one controller, a block a pool task
+(`app.runtime.background.run_blocks`), which takes its CPU turns between chunks of steps.
+The kernel keeps no samples: it reduces each plant's samples, as it goes, to the min and
+max of its tracking error and applied torque per joint and time bucket (the edges of the
+nominal charts, `app.views.plots.time_edges`; the buckets `app.views.envelope.envelope` puts
+the scalar run's samples in, within the batch kernel's rounding: docs/batch.md), so N = 500
+costs a few tens of MB, not the full series; a diverged plant's buckets after its
+divergence are empty. A user law on another robot than the PUMA560, which the n-joint batch
+kernel does not run, runs plant by plant on the scalar kernel (`sims.simulate`), its
+samples reduced to the same buckets here (`result_extremes`). Across the plants, per
+bucket, the charts get a shaded band from the 5th to the 95th percentile and a thin line
+for the worst plant; the metrics get median / p95 / worst columns and the diverged share
+(`sims.study.sweep_table.summary_table`, of each plant's `result_row`). The bands fill in
+as blocks finish; any newer change of the settings stops the Monte Carlo (within a chunk),
+and the next nominal result starts it again. 200 plants of each of the paper's three
+controllers, 20 s of Case 1, are shown 2.0-2.7 s after the nominal result with the arm
+playing on the shared 2-core machine (10-19 s plant by plant on the scalar kernel;
+`python -m bench.bands_latency`, docs/batch.md, "The dashboard's bands").
 
-The bands are the 3-DOF PUMA560's: the n-joint batch kernel, which runs every other robot's
-Monte Carlo (`python -m sims sweep --monte-carlo N --kernel batch`), keeps no per-bucket
-extremes, so on another robot the panel says so and runs nothing.
+A batch kernel not in numba's disk cache is compiled by a child process, not in the server
+(whose tabs its compile would stall): a law's PUMA560 kernel by
+`app.runtime.background.load_batch_kernel`, the n-joint kernel (one for every law and
+robot) by this panel first (`_compile_n_joint_kernel`).
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
@@ -47,9 +53,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from app.runtime.background import run_batch as run_scalar
 from app.runtime.background import run_blocks
 from app.runtime.panel import BackgroundPanel, PanelContext, line_html
 from app.runtime.worker import RunOutcome
+from app.views.envelope import envelope_columns
 from app.views.overlay import Overlay
 from app.views.plots import (
     COLORS,
@@ -63,6 +71,7 @@ from app.views.plots import (
 )
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult, robots
 from sims.batch import runner as batch_runner
+from sims.batch import warm_up as batch_warm_up
 from sims.batch.kernel import LANES
 from sims.batch.runner import VECTOR_WIDTH, BatchRun
 from sims.metric_table import metric
@@ -83,14 +92,10 @@ REDRAW_S = 1.0  # the bands are redrawn at most this often while plants finish
 MONTE_CARLO_SEED = 0
 BANDED = ("Error", "Torque")  # the quantities that get bands
 METRIC_LABELS = {name: metric(name).titled for name in SUMMARY_METRICS}
-PUMA_ONLY = (
-    "the bands run on the PUMA560 (3-DOF) only: the other robots' batch kernel "
-    "keeps no bands yet (python -m sims sweep --monte-carlo N runs them)"
-)
 
 
 def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:
-    """One plant's error and torque per bucket, (3 joints, buckets, [min, max]) as float32
+    """One plant's error and torque per bucket, (n joints, buckets, [min, max]) as float32
     (what the bands keep of it)."""
     extremes = run.extremes
     if extremes is None:
@@ -99,6 +104,18 @@ def plant_extremes(run: BatchRun) -> dict[str, np.ndarray]:
         "Error": extremes.error.astype(np.float32),
         "Torque": extremes.torque.astype(np.float32),
     }
+
+
+def result_extremes(result: SimulationResult, edges: np.ndarray) -> dict[str, np.ndarray]:
+    """`plant_extremes` of a plant run on the scalar kernel: its recorded error and torque
+    samples per bucket of `edges` (`app.views.envelope.envelope_columns`), (n joints,
+    buckets, [min, max]) as float32; NaN for a bucket without a sample."""
+    out = {}
+    for quantity, values in (("Error", result.tracking_error), ("Torque", result.torque)):
+        pairs = envelope_columns(result.time, values, edges).reshape(len(edges) - 1, 2, -1)
+        low, high = np.fmin(pairs[:, 0], pairs[:, 1]), np.fmax(pairs[:, 0], pairs[:, 1])
+        out[quantity] = np.stack([low.T, high.T], axis=-1).astype(np.float32)
+    return out
 
 
 def plant_row(config: SimulationConfig, run: BatchRun) -> dict:
@@ -117,7 +134,7 @@ def block_size(n: int) -> int:
 
 @dataclass(frozen=True)
 class Band:
-    """Per joint and bucket (3, B): the band's edges and the worst plant's envelope
+    """Per joint and bucket (n, B): the band's edges and the worst plant's envelope
     (`worst_low` is None for a magnitude, which has only an upper worst)."""
 
     low: np.ndarray
@@ -144,11 +161,12 @@ def band_of(extremes: list[np.ndarray] | np.ndarray, magnitude: bool) -> Band:
     """The band over plants of one controller and quantity.
 
     Args:
-        extremes: per plant, (3, B, 2) bucket minima and maxima (a list, or stacked).
+        extremes: per plant, (n joints, B, 2) bucket minima and maxima (a list, or
+            stacked).
         magnitude: the band of the bucket max |value| (the log view), else of the signed
             value (the 5th percentile of the bucket minima to the 95th of the maxima).
     """
-    stacked = np.asarray(extremes, dtype=float)  # (N, 3, B, 2)
+    stacked = np.asarray(extremes, dtype=float)  # (N, n, B, 2)
     low, high = stacked[..., 0], stacked[..., 1]
     # fmax / fmin skip NaN (a bucket a plant did not reach), and a bucket no plant reached
     # stays NaN, as on the charts: nanmax's result without its copies and warnings.
@@ -446,13 +464,12 @@ class RobustnessPanel(BackgroundPanel):
             self._published, self._settings = None, (enabled, n, spread)
         if outcome is not None:
             self._show_spread(outcome.config)
-        puma = outcome is None or outcome.config.robot == robots.DEFAULT
-        if enabled and outcome is not None and puma:
+        if enabled and outcome is not None:
             self._runner.start(lambda stopped: self._run(outcome, n, spread, stopped))
         else:
             self._runner.cancel()
             self._status.content = self._status_html(
-                PUMA_ONLY if not puma else "off" if not enabled else "waiting for the run"
+                "off" if not enabled else "waiting for the run"
             )
             self._table.content = ""
         if had_bands:
@@ -469,38 +486,60 @@ class RobustnessPanel(BackgroundPanel):
             name: monte_carlo_plants(base.with_values({"controller": name}), n, MONTE_CARLO_SEED)
             for name in chosen
         }
+        # The laws a batch kernel runs go in blocks; a user law on another robot than the
+        # PUMA560 (`runs_on_batch`) plant by plant on the scalar kernel, after them.
+        batched = [name for name in chosen if batch_runner.runs_on_batch(plants[name][0])]
         size = block_size(n)
         # Every controller's first block, then the second...: the bands of all fill in.
         blocks = [
-            plants[name][start : start + size] for start in range(0, n, size) for name in chosen
+            plants[name][start : start + size] for start in range(0, n, size) for name in batched
         ]
+        singles = [plants[name][i] for i in range(n) for name in chosen if name not in batched]
         extremes: dict[str, list[dict[str, np.ndarray]]] = {name: [] for name in chosen}
         rows: list[dict] = []
         bands = BandCache()
         next_draw = time.monotonic() + REDRAW_S
         stale = self._stale_check(config, stopped)
 
-        def finished(index: int, runs: list[BatchRun]) -> None:
+        def add(plant: SimulationConfig, reduced: dict[str, np.ndarray], row: dict) -> None:
             nonlocal next_draw
-            for plant, run in zip(blocks[index], runs):
-                extremes[plant.controller].append(plant_extremes(run))
-                rows.append(plant_row(plant, run))
+            extremes[plant.controller].append(reduced)
+            rows.append(row)
             if time.monotonic() >= next_draw:
                 self._publish(outcome, extremes, bands, rows, n, stale, kernels_text(blocks))
                 next_draw = time.monotonic() + REDRAW_S
 
+        def finished(index: int, runs: list[BatchRun]) -> None:
+            for plant, run in zip(blocks[index], runs):
+                add(plant, plant_extremes(run), plant_row(plant, run))
+
+        def finished_single(index: int, result: SimulationResult) -> None:
+            plant = singles[index]
+            add(plant, result_extremes(result, edges), result_row(plant, result))
+
         self._status.content = self._status_html(
             f"0 of {n} plants per controller" + kernels_text(blocks)
         )
-        run_blocks(
-            self._pool,
-            self._turns,
-            blocks,
-            stopped=stale,
-            bucket_edges=edges,
-            on_block=finished,
-            in_flight=self._turns.slots,
-        )
+        if blocks:
+            _compile_n_joint_kernel(blocks[0][0], stale)
+            run_blocks(
+                self._pool,
+                self._turns,
+                blocks,
+                stopped=stale,
+                bucket_edges=edges,
+                on_block=finished,
+                in_flight=self._turns.slots,
+            )
+        if singles and not stale():
+            run_scalar(
+                self._pool,
+                self._turns,
+                singles,
+                stopped=stale,
+                on_result=finished_single,
+                in_flight=self._turns.slots,
+            )
         self._publish(outcome, extremes, bands, rows, n, stale)
 
     def _publish(
@@ -539,10 +578,29 @@ class RobustnessPanel(BackgroundPanel):
         return line_html("robustness-status", text)
 
 
+def _compile_n_joint_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> None:
+    """On another robot than the PUMA560, the n-joint batch kernel compiled into numba's
+    disk cache by a child process if it is neither loaded nor cached (the blocks' load,
+    `app.runtime.background.load_batch_kernel`, then finds it there): its compiler would hold
+    the GIL in the server for much of its 30-45 s. A stop ends the child."""
+    if (config.robot == robots.DEFAULT or batch_runner.kernel_loaded(config)
+            or batch_runner.kernel_cached(config)):  # fmt: skip
+        return
+    batch_warm_up.compile_in_child([config.controller], stop=stopped, robot=batch_warm_up.ARM_ROBOT)
+
+
 def kernels_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:
-    """What the blocks wait for while a law's batch kernel is not loaded in this process:
-    its compile (20-45 s, on the first Monte Carlo of a built-in law after an install, and
-    of a user law or a new set of them), else its load from numba's disk cache (~0.7 s)."""
+    """What the blocks wait for while their batch kernel is not loaded in this process:
+    its compile (on the first Monte Carlo after an install: 20-45 s a built-in law's on the
+    PUMA560, and of a user law or a new set of them; 30-45 s the n-joint kernel, once for
+    every law and robot), else its load from numba's disk cache (~0.7 s)."""
+    if blocks and blocks[0][0].robot != robots.DEFAULT:  # one robot, one n-joint kernel
+        first = blocks[0][0]
+        if batch_runner.kernel_loaded(first):
+            return ""
+        if batch_runner.kernel_cached(first):
+            return " · loading the n-joint batch kernel"
+        return " · compiling the n-joint batch kernel (once per install, every law, 30-45 s)"
     waiting = {
         block[0].controller: block[0]
         for block in blocks

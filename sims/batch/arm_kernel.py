@@ -28,6 +28,13 @@ as in `sims.arm.integrator.run_steps`: its diverged step is recorded, its state 
 before that step, and its lane is swapped with the last running lane, so the loops run
 over the running lanes only. `lane_run` follows the swaps: the run each lane holds.
 
+Asked for (`step_bucket` not empty), a pass after each recorded sample keeps, per lane,
+the minimum and maximum of the sample's tracking error and applied torque of each joint in
+its time bucket (`extremes`, `extremes_rows(n)` rows a bucket), as the PUMA560's batch
+kernel does (`sims.batch.kernel`): what the dashboard's robustness bands read
+(`sims.batch.runner.run_batch(..., bucket_edges=...)`). Without buckets the arrays are
+empty and the pass is not run: one compiled kernel serves both.
+
 The built-in laws only: a user law's per-joint function may branch, and runs on the arm
 kernel (`sims.simulate`).
 """
@@ -69,6 +76,10 @@ from sims.robots.compiled import (
 from sims.robots.puma560.friction import gaussian
 
 RUNNING = -1  # diverged_step of a run that has not diverged
+NOT_RECORDED = -1  # step_bucket of a step that records no sample in a bucket (the PUMA's too)
+# Blocks of n rows of a bucket in `extremes`: the error's minima and maxima, the torque's.
+ERROR_LOW, ERROR_HIGH, TORQUE_LOW, TORQUE_HIGH = 0, 1, 2, 3
+EXTREMES_PER_JOINT = 4
 VECTOR_LAWS = (ANTSMC, SMC, NTSMC, STA, CTPD)  # the codes of the laws `_law` has vector forms of
 # Lanes of a block: with the row length a constant, the offsets of an array's rows are
 # multiples of it that LLVM can reason about (32 and 128 ran no faster on puma560_6dof).
@@ -88,6 +99,12 @@ _ANGULAR_VELOCITY, _ANGULAR_ACCELERATION, _ACCELERATION = 0, 3, 6
 _OUTER_FORCE, _OUTER_MOMENT, _OUTER_MASS, _OUTER_FIRST_MOMENT, _OUTER_INERTIA = 9, 12, 15, 16, 19
 _COLUMN_FORCE, _COLUMN_MOMENT = 25, 28
 _CARRIED_ROWS = 31
+
+
+def extremes_rows(n: int) -> int:
+    """Rows of a bucket in `extremes` for n joints: EXTREMES_PER_JOINT blocks of n rows,
+    joint j in row block * n + j (the blocks ERROR_LOW .. TORQUE_HIGH)."""
+    return EXTREMES_PER_JOINT * n
 
 
 @njit(**_INLINE)
@@ -527,6 +544,27 @@ def _record_error(n_active: int, n: int, step: int, in_window: bool, state: np.n
         acc[_at(unsettled, lane)] = select(worst[lane] >= SETTLE_TOLERANCE, float(step), last)
 
 
+@njit(**_KERNEL)
+def _bucket_pass(n_active: int, n: int, q_des: np.ndarray, state: np.ndarray,
+                 held: np.ndarray, bucket: np.ndarray) -> None:  # fmt: skip
+    """A recorded sample into its bucket's `extremes_rows(n)` rows (`bucket`, a slice of
+    them): each joint's tracking error q - q_des and applied (clipped, held) torque, as the
+    arm kernel records them; a NaN is ignored, as `app.views.envelope.envelope` does (the
+    minima start at +inf, the maxima at -inf)."""
+    wide_vectors()
+    for j in range(n):
+        for lane in range(n_active):
+            e = state[_at(j, lane)] - q_des[j]
+            low, high = ERROR_LOW * n + j, ERROR_HIGH * n + j
+            bucket[_at(low, lane)] = minimum(bucket[_at(low, lane)], e)
+            bucket[_at(high, lane)] = maximum(bucket[_at(high, lane)], e)
+        for lane in range(n_active):
+            tau = held[_at(j, lane)]
+            low, high = TORQUE_LOW * n + j, TORQUE_HIGH * n + j
+            bucket[_at(low, lane)] = minimum(bucket[_at(low, lane)], tau)
+            bucket[_at(high, lane)] = maximum(bucket[_at(high, lane)], tau)
+
+
 # --- A step's pieces.
 
 
@@ -666,8 +704,8 @@ def _swap(a: np.ndarray, i: int, j: int) -> None:
 
 @njit(**_KERNEL)
 def _swap_lanes(i, j, plant, gains, disturbance_scale, noise, noise_seed, torque_limit, state,
-                held, acc, lane_run, diverged_step) -> None:  # fmt: skip
-    for a in (plant, gains, noise, torque_limit, state, held, acc):
+                held, acc, extremes, lane_run, diverged_step) -> None:  # fmt: skip
+    for a in (plant, gains, noise, torque_limit, state, held, acc, extremes):
         _swap(a, i, j)
     disturbance_scale[i], disturbance_scale[j] = disturbance_scale[j], disturbance_scale[i]
     noise_seed[i], noise_seed[j] = noise_seed[j], noise_seed[i]
@@ -721,6 +759,8 @@ def advance(
     lane_run: np.ndarray,
     diverged_step: np.ndarray,
     n_active: int,
+    step_bucket: np.ndarray,
+    extremes: np.ndarray,
 ) -> int:
     """Advance the running lanes 0 .. n_active - 1 through steps first_step ..
     last_step - 1 (step n_steps only samples and records its metrics), as
@@ -740,6 +780,11 @@ def advance(
             run each lane holds) and diverged_step (RUNNING or its step): one per lane.
         state (4n rows), held (2n), acc (`sims.metrics.layout(n)`): as the arm kernel's,
             per lane; updated.
+        step_bucket: per step 0 .. n_steps, the bucket its recorded sample goes into, or
+            NOT_RECORDED (`sims.batch.runner.sample_buckets`); empty: no buckets (the
+            bucket pass is not run).
+        extremes: (buckets * extremes_rows(n) rows) per lane, the minima from +inf and the
+            maxima from -inf; updated (empty without buckets).
 
     Returns:
         The number of lanes still running (they come first).
@@ -773,6 +818,8 @@ def advance(
     following = (np.empty(n), np.empty(n), np.empty(n))
     control_dt = control_steps * dt
     half_dt = 0.5 * dt
+    bucketed = step_bucket.size > 0
+    bucket_rows = EXTREMES_PER_JOINT * n * LANES  # extremes_rows(n) lanes wide
     reference_into(trajectory_kind, trajectory_params, first_step * dt, now[0], now[1], now[2])
     for step in range(first_step, last_step):
         if n_active == 0:
@@ -797,6 +844,10 @@ def advance(
             if digital and controller_has_states:
                 _euler_states(n_active, n, control_dt, sampled_law, state)
         _record_error(n_active, n, step, in_window, state, now[0], acc, total)
+        if bucketed and step_bucket[step] != NOT_RECORDED:
+            first_row = step_bucket[step] * bucket_rows  # the bucket's rows, as an array
+            _bucket_pass(n_active, n, now[0], state, held,
+                         extremes[first_row : first_row + bucket_rows])  # fmt: skip
         if step == n_steps:
             break
         if noisy_plant:
@@ -835,8 +886,8 @@ def advance(
             for lane in range(n_active - 1, -1, -1):
                 if diverged_step[lane] == step:
                     _swap_lanes(lane, n_active - 1, plant, gains, disturbance_scale, noise,
-                                noise_seed, torque_limit, state, held, acc, lane_run,
-                                diverged_step)  # fmt: skip
+                                noise_seed, torque_limit, state, held, acc, extremes,
+                                lane_run, diverged_step)  # fmt: skip
                     n_active -= 1
     return n_active
 

@@ -1,7 +1,8 @@
 """Run many configs of the arm kernel's robots (every robot but the paper's 3-DOF PUMA560)
 on the n-joint batch kernel (`sims.batch.arm_kernel`): group them into batches that can
 step together, pack each block of LANES runs as arrays with the run as the last axis, and
-turn the lanes' accumulators into each run's `Metrics` (`sims.batch.runner.BatchRun`)."""
+turn the lanes' accumulators into each run's `Metrics` (`sims.batch.runner.BatchRun`) and,
+asked for, its per-bucket extremes (`sims.batch.runner.BucketExtremes`, n joints)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,17 @@ from sims.arm.plant import PackedPlant, packed_plant
 from sims.arm.reference import pack as pack_reference
 from sims.batch import arm_kernel
 from sims.batch.arm_kernel import VECTOR_LAWS
-from sims.batch.runner import CHUNK_STEPS, MATHS, BatchRun, Math, group
+from sims.batch.runner import (
+    CHUNK_STEPS,
+    MATHS,
+    BatchRun,
+    BucketExtremes,
+    Math,
+    bucket_extremes,
+    check_bucket_edges,
+    group,
+    sample_buckets,
+)
 from sims.config import SimulationConfig
 from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
@@ -43,6 +54,7 @@ def run_many_arm(
     cancel: Callable[[], bool] | None = None,
     *,
     math: Math = "vector",
+    bucket_edges: np.ndarray | Sequence[float] | None = None,
 ) -> list[BatchRun]:
     """Run any configs of the arm kernel's robots, grouped into batches
     (`sims.batch.runner.batch_key`: robot, law, case, step, horizon, ...); the runs in the
@@ -55,32 +67,47 @@ def run_many_arm(
         math: "vector" (`sims.batch.vector_math`'s cos, sin, exp and log, vectorised with
             the loops: the runs differ from the arm kernel's by those functions' 2 ulp) or
             "libm" (the arm kernel's own functions: its runs bit for bit, about half as fast).
+        bucket_edges: time bucket edges (s), as `sims.batch.runner.run_batch` takes them:
+            each run then also reports the extremes of its recorded samples per bucket
+            (`BatchRun.extremes`, n joints). The configs of a batch must then share their
+            record stride.
 
     Returns:
         One `BatchRun` per config; its `state` is the arm kernel's (4n,): q, qd and the
         law's two states per joint.
 
     Raises:
-        ValueError: a config `check_arm_config` refuses, or an unknown `math`.
+        ValueError: a config `check_arm_config` refuses, an unknown `math`, bad bucket
+            edges, or bucket edges for a batch whose configs record at different strides.
     """
     if math not in MATHS:
         raise ValueError(f"math must be one of {', '.join(MATHS)}, got {math!r}")
+    edges = None if bucket_edges is None else check_bucket_edges(bucket_edges)
     for config in configs:
         check_arm_config(config)
     runs: list[BatchRun | None] = [None] * len(configs)
     for indices in group(configs):
         batch = [configs[i] for i in indices]
-        for index, run in zip(indices, _run_batch(batch, math, cancel)):
+        for index, run in zip(indices, _run_batch(batch, math, cancel, edges)):
             runs[index] = run
     return [run for run in runs if run is not None]
 
 
 def _run_batch(
-    configs: list[SimulationConfig], math: str, cancel: Callable[[], bool] | None
+    configs: list[SimulationConfig],
+    math: str,
+    cancel: Callable[[], bool] | None,
+    edges: np.ndarray | None,
 ) -> list[BatchRun]:
+    if edges is not None and len({config.record_stride for config in configs}) > 1:
+        raise ValueError("configs of one batch with bucket_edges must share record_every")
+    step_bucket = (np.zeros(0, dtype=np.int64) if edges is None
+                   else sample_buckets(configs[0], edges))  # fmt: skip
+    buckets = 0 if edges is None else len(edges) - 1
     runs: list[BatchRun] = []
     for start in range(0, len(configs), arm_kernel.LANES):
-        runs.extend(_run_block(configs[start : start + arm_kernel.LANES], math, cancel))
+        block = configs[start : start + arm_kernel.LANES]
+        runs.extend(_run_block(block, math, cancel, step_bucket, buckets))
     return runs
 
 
@@ -102,9 +129,14 @@ def _lanes(columns: list[np.ndarray], width: int, fill: float = 0.0) -> np.ndarr
 
 
 def _run_block(
-    configs: list[SimulationConfig], math: str, cancel: Callable[[], bool] | None
+    configs: list[SimulationConfig],
+    math: str,
+    cancel: Callable[[], bool] | None,
+    step_bucket: np.ndarray,
+    buckets: int,
 ) -> list[BatchRun]:
-    """One block of at most LANES runs of one batch key, in lockstep."""
+    """One block of at most LANES runs of one batch key, in lockstep; `buckets` buckets
+    of extremes (0: none) filled at the steps of `step_bucket`."""
     started = time.perf_counter()
     first = configs[0]
     robot = first.robot_model
@@ -129,6 +161,12 @@ def _run_block(
     lane_run = np.arange(width, dtype=np.int64)
     diverged_step = np.full(width, arm_kernel.RUNNING, dtype=np.int64)
     trajectory_kind, trajectory_params = pack_reference(first.trajectory, robot)
+    rows = arm_kernel.extremes_rows(n)
+    start = np.empty(rows)  # the minima from +inf, the maxima from -inf
+    for low, high in ((arm_kernel.ERROR_LOW, arm_kernel.ERROR_HIGH),
+                      (arm_kernel.TORQUE_LOW, arm_kernel.TORQUE_HIGH)):  # fmt: skip
+        start[low * n : (low + 1) * n], start[high * n : (high + 1) * n] = np.inf, -np.inf
+    extremes = np.repeat(start[None, :, None], buckets, axis=0).repeat(width, axis=2)
     arguments = (first.n_steps, first.dt, first.control_steps, first.digital, law.code,
                  case_of(first.case).code, first.eps, math == "vector", trajectory_kind,
                  trajectory_params, plants[0].nominal, plant,
@@ -142,9 +180,15 @@ def _run_block(
         if cancel is not None and cancel():
             break
         last = min(step + chunk, first.n_steps + 1)
-        n_active = arm_kernel.advance(step, last, *arguments, n_active)
+        n_active = arm_kernel.advance(
+            step, last, *arguments, n_active, step_bucket, extremes.reshape(-1)
+        )
         step = last
     cancelled = step <= first.n_steps and n_active > 0
+    error = bucket_extremes(extremes, arm_kernel.ERROR_LOW * n, arm_kernel.ERROR_HIGH * n,
+                            lanes, n)  # fmt: skip
+    torque = bucket_extremes(extremes, arm_kernel.TORQUE_LOW * n, arm_kernel.TORQUE_HIGH * n,
+                             lanes, n)  # fmt: skip
     wall = (time.perf_counter() - started) / lanes
     state_rows, acc_rows = state.reshape(4 * n, width), acc.reshape(-1, width)
     runs: list[BatchRun | None] = [None] * lanes
@@ -164,5 +208,6 @@ def _run_block(
             status=status, steps=steps,
             diverged_at=(steps + 1) * config.dt if status == DIVERGED else None,
             metrics=metrics, state=state_rows[:, lane].copy(), wall_time_s=wall,
+            extremes=BucketExtremes(error[lane], torque[lane]) if buckets else None,
         )  # fmt: skip
     return [run for run in runs if run is not None]

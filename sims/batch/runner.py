@@ -40,8 +40,8 @@ SECONDS_PER_RUN_STEP = 2e-7  # a first guess of the kernel's speed, for chunk si
 @dataclass(frozen=True)
 class BucketExtremes:
     """A run's recorded samples reduced per time bucket, as `app.views.envelope.envelope` buckets
-    the scalar run's samples: (3 joints, buckets, [min, max]); NaN for a bucket without a
-    sample (after a divergence, say).
+    the scalar run's samples: (n joints, buckets, [min, max]), n = 3 on the PUMA560 and the
+    robot's joints on any other; NaN for a bucket without a sample (after a divergence, say).
 
     Attributes:
         error: of the tracking error q - q_des (rad), `SimulationResult.tracking_error`.
@@ -206,16 +206,15 @@ def run_batch(
         math: "vector" (the batch kernel's own exp, log, sin, cos) or "libm".
         bucket_edges: time bucket edges (s), ascending (`app.views.envelope.time_edges`): each
             run then also reports the extremes of its recorded samples per bucket
-            (`BatchRun.extremes`). The configs must then share their record stride, and be
-            the PUMA560's (the n-joint kernel keeps no buckets).
+            (`BatchRun.extremes`, of the robot's n joints). The configs must then share
+            their record stride.
         cancel: checked before every CHUNK_STEPS steps of a block; True stops the batch,
             its runs not finished then being CANCELLED (as `sims.simulate`'s `cancel`).
 
     Raises:
         ValueError: the configs do not share a batch key (`group` sorts them), `math` is
-            unknown, the bucket edges are not edges or are asked of another robot than the
-            PUMA560, or a batch kernel does not run the configs (`runs_on_batch`: a user law
-            on another robot runs on `sims.simulate`).
+            unknown, the bucket edges are not edges, or a batch kernel does not run the
+            configs (`runs_on_batch`: a user law on another robot runs on `sims.simulate`).
 
     A user law's runs take the libm math whatever `math` says (`sims.batch.user_laws`).
     """
@@ -228,12 +227,9 @@ def run_batch(
                          "control steps, duration, digital, trajectory, window and "
                          "noise")  # fmt: skip
     if configs[0].robot != robots.DEFAULT:
-        if edges is not None:
-            raise ValueError(f"bucket_edges: the n-joint batch kernel ({configs[0].robot}) "
-                             f"keeps no buckets; the {robots.DEFAULT}'s does")  # fmt: skip
         from sims.batch.arm_runner import run_many_arm
 
-        return run_many_arm(configs, cancel, math=math)
+        return run_many_arm(configs, cancel, math=math, bucket_edges=edges)
     if edges is not None and len({config.record_stride for config in configs}) > 1:
         raise ValueError("configs of one batch with bucket_edges must share record_every")
     kernel = _kernel(math, configs[0].controller)
@@ -248,10 +244,15 @@ def run_batch(
     return runs
 
 
-def _extremes(extremes: np.ndarray, low: int, high: int, lanes: int) -> np.ndarray:
-    """(lanes, 3, buckets, [min, max]) from the block's (buckets, EXTREMES_ROWS, LANES)
-    extremes; a bucket a lane never reached (min +inf, max -inf) is NaN."""
-    pair = np.stack([extremes[:, low : low + 3, :lanes], extremes[:, high : high + 3, :lanes]],
+def bucket_extremes(
+    extremes: np.ndarray, low: int, high: int, lanes: int, joints: int = 3
+) -> np.ndarray:
+    """(lanes, joints, buckets, [min, max]) from a block's (buckets, rows, LANES) extremes
+    whose rows low .. low + joints - 1 hold the minima and high .. the maxima (the
+    PUMA560's kernel: EXTREMES_ROWS rows; the n-joint one: `arm_kernel.extremes_rows(n)`);
+    a bucket a lane never reached (min +inf, max -inf) is NaN."""
+    pair = np.stack([extremes[:, low : low + joints, :lanes],
+                     extremes[:, high : high + joints, :lanes]],
                     axis=-1).transpose(2, 1, 0, 3)  # fmt: skip
     # Contiguous: each run's (3, buckets, 2) is then one block of memory (a fast copy).
     return np.ascontiguousarray(np.where(pair[..., :1] <= pair[..., 1:], pair, np.nan))
@@ -308,8 +309,8 @@ def _run_block(
         )
         step = last
     cancelled = step <= first.n_steps and n_active > 0
-    error = _extremes(extremes, kernel.ERROR_LOW, kernel.ERROR_HIGH, lanes)
-    torque = _extremes(extremes, kernel.TORQUE_LOW, kernel.TORQUE_HIGH, lanes)
+    error = bucket_extremes(extremes, kernel.ERROR_LOW, kernel.ERROR_HIGH, lanes)
+    torque = bucket_extremes(extremes, kernel.TORQUE_LOW, kernel.TORQUE_HIGH, lanes)
     wall = (time.perf_counter() - started) / lanes
     runs: list[BatchRun | None] = [None] * lanes
     for lane in range(lanes):
@@ -334,16 +335,29 @@ def _run_block(
 
 
 _loaded: set[tuple[str, str]] = set()  # (math, law) whose kernel this process has run
+# `_loaded`'s key of the n-joint batch kernel: one compile serves every robot but the
+# PUMA560, every built-in law and both maths (they are run-time arguments there).
+ARM_KERNEL = ("any", "n-joint")
+
+
+def _loaded_key(config: SimulationConfig, math: str) -> tuple[str, str]:
+    return (math, config.controller) if config.robot == robots.DEFAULT else ARM_KERNEL
 
 
 def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
-    """Whether `load_kernel` has loaded `config`'s law's batch kernel in this process."""
-    return (math, config.controller) in _loaded
+    """Whether `load_kernel` has loaded the batch kernel that runs `config` in this process:
+    its law's on the PUMA560, the n-joint one on another robot."""
+    return _loaded_key(config, math) in _loaded
 
 
 def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
-    """Whether numba's disk cache holds the batch kernel of `config`'s law for this CPU
-    (`sims.plumbing.kernel_cache.cached_signatures`); for a user law, its law set's kernel."""
+    """Whether numba's disk cache holds the batch kernel that runs `config` for this CPU
+    (`sims.plumbing.kernel_cache.cached_signatures`): its law's on the PUMA560 (for a user
+    law, its law set's kernel), the n-joint one (`sims.batch.arm_kernel`) on another robot."""
+    if config.robot != robots.DEFAULT:
+        from sims.batch import arm_kernel
+
+        return bool(kernel_cache.cached_signatures(arm_kernel.advance))
     kernel = _kernel(math, config.controller)
     signatures = kernel_cache.cached_signatures(kernel.advance)
     if not kernel.laws.VECTOR:  # one compile serves every law
@@ -357,12 +371,12 @@ def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
 
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     """Compile (the first time after an install) or load from numba's disk cache the batch
-    kernel of `config`'s law, by a run of one step: the dashboard does it before a block
-    takes its CPU turns, so that no turn is held through a compile of 20-45 s."""
+    kernel that runs `config` (`kernel_loaded`), by a run of one step: the dashboard does it
+    before a block takes its CPU turns, so that no turn is held through a compile of 20-45 s."""
     if kernel_loaded(config, math):
         return
     run_batch([config.with_values({"duration": config.dt, "window_start": 0.0})], math)
-    _loaded.add((math, config.controller))
+    _loaded.add(_loaded_key(config, math))
 
 
 def run_many(configs: Sequence[SimulationConfig], math: Math = "vector") -> list[BatchRun]:

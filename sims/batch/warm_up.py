@@ -8,6 +8,11 @@ it beside the tests, on the second core.
     python -m sims.batch.warm_up --math vector,libm
     python -m sims.batch.warm_up --laws antsmc,smc
     python -m sims.batch.warm_up --law examples/ismc.py   # a user law's (its law set's)
+    python -m sims.batch.warm_up --robot planar2 # the n-joint kernel (every other robot)
+
+Every robot but the PUMA560 runs on one n-joint batch kernel (`sims.batch.arm_kernel`): one
+compile (30-45 s here) serves every built-in law, both maths and any robot, so `--robot NAME`
+compiles it once, whatever the laws.
 
 The dashboard runs it as a child process for a law whose kernel is not in the cache
 (`compile_in_child`, with the files of the user laws it has loaded): numba's compiler holds
@@ -27,8 +32,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from sims import controllers
-from sims.batch.runner import MATHS, run_batch
+from sims import controllers, robots
+from sims.batch.runner import MATHS, run_batch, runs_on_batch
+from sims.config import SimulationConfig
 from sims.laws import law_files, load_laws
 from sims.parameters import ConfigError
 from sims.presets import paper_case_1
@@ -36,6 +42,7 @@ from sims.warm_up import loaded_law_files
 
 PLANTS, DURATION = 2, 0.01  # s: the compile is what takes the time
 BUILT_IN_LAWS = tuple(row.name for row in controllers.TABLE if row.user_law is None)
+ARM_ROBOT = "planar2"  # any robot but the PUMA560 compiles the one n-joint kernel
 CHILD_TIMEOUT_S = 600.0
 POLL_S = 0.2  # a wait on the child checks this often whether to stop it
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
@@ -44,15 +51,22 @@ log = logging.getLogger(__name__)
 
 
 def compile_in_child(
-    names: Sequence[str], math: str = "vector", stop: Callable[[], bool] = lambda: False
+    names: Sequence[str],
+    math: str = "vector",
+    stop: Callable[[], bool] = lambda: False,
+    *,
+    robot: str = robots.DEFAULT,
 ) -> bool:
-    """Compile the batch kernels of the laws `names` into the disk cache in a child process
+    """Compile the batch kernels of the laws `names` on `robot` (a built-in name: the
+    PUMA560's, else the n-joint kernel) into the disk cache in a child process
     (`python -m sims.batch.warm_up`, which loads the user laws loaded here first); True if
     it did. On a failure, a timeout (CHILD_TIMEOUT_S) or `stop()` turning True the child is
     ended and the caller compiles (or gives up) itself; a failure is logged."""
     laws = [argument for path in loaded_law_files() for argument in ("--law", path)]
     command = [sys.executable, "-m", "sims.batch.warm_up", "--math", math, *laws,
                "--laws", ",".join(names)]  # fmt: skip
+    if robot != robots.DEFAULT:
+        command += ["--robot", robot]
     child = subprocess.Popen(command, cwd=_PACKAGE_ROOT, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE)  # fmt: skip
     deadline = time.monotonic() + CHILD_TIMEOUT_S
@@ -75,13 +89,20 @@ def compile_in_child(
 
 
 def warm_up(
-    maths: Sequence[str] = ("vector",), names: Sequence[str] = BUILT_IN_LAWS
+    maths: Sequence[str] = ("vector",),
+    names: Sequence[str] = BUILT_IN_LAWS,
+    robot: str = robots.DEFAULT,
 ) -> dict[tuple[str, str], float]:
-    """Run a short batch of each controller `names` on each math; the seconds each took."""
-    config = paper_case_1().with_values({"duration": DURATION, "window_start": 0.0})
+    """Run a short batch of each controller `names` on each math, on `robot` (the PUMA560:
+    the paper's Case 1; another: its defaults, the laws the n-joint kernel runs, a user
+    law's runs being the scalar kernel's); the seconds each took."""
+    base = paper_case_1() if robot == robots.DEFAULT else SimulationConfig.for_robot(robot)
+    config = base.with_values({"duration": DURATION, "window_start": 0.0})
     seconds = {}
     for math in maths:
         for name in names:
+            if not runs_on_batch(config.with_values({"controller": name})):
+                continue
             started = time.perf_counter()
             run_batch([config.with_values({"controller": name})] * PLANTS, math)
             seconds[(math, name)] = time.perf_counter() - started
@@ -117,6 +138,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help=f"comma-separated, of {', '.join(controllers.ALL_CONTROLLERS)} "
         "(default: the laws of --law, else the built-ins)",
     )
+    parser.add_argument(
+        "--robot",
+        default=robots.DEFAULT,
+        choices=robots.NAMES,
+        help=f"whose batch kernel (default {robots.DEFAULT}; any other: the n-joint one)",
+    )
     args = parser.parse_args(argv)
     chosen = {}
     for flag, text, known in (
@@ -132,8 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             return 2
     maths, names = chosen["math"], chosen["laws"]
-    for (math, name), seconds in warm_up(maths, names).items():
-        print(f"batch kernel {name} ({math}): {seconds:.1f} s")
+    kernel = "" if args.robot == robots.DEFAULT else f"{args.robot}, "
+    for (math, name), seconds in warm_up(maths, names, robot=args.robot).items():
+        print(f"batch kernel {name} ({kernel}{math}): {seconds:.1f} s")
     return 0
 
 
