@@ -1,7 +1,8 @@
 """Shared fixtures: viser's fixes (`app.runtime.viser_compat`) installed for the whole run, as
 the dashboard's server installs them, so a test module run alone runs patched too; a
-viser server per module for tabs without a browser (`fakes.py`); a dashboard per module
-for tabs in Chromium (`chromium.py`); and test hygiene: a
+viser server per module for tabs without a browser (`fakes.py`); a Dask client of a
+local cluster per module (`client`); a dashboard per module for tabs in Chromium
+(`chromium.py`); and test hygiene: a
 module that made the sweep engine start its shared local Dask cluster (every
 `sims.study.sweep.run_configs` call without a client does) closes it when the module
 ends, so no scheduler keeps running in this process behind later modules' memory and
@@ -38,6 +39,29 @@ def server():
     instance = viser.ViserServer(port=0, verbose=False)
     yield instance
     instance.stop()
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask client of a two-worker `distributed.LocalCluster` on 127.0.0.1 without its
+    dashboard port, for the module's sweeps; the clients the commands made for its
+    scheduler address are closed with it."""
+    import distributed
+
+    from sims.study import engine
+
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        distributed.Client(cluster, set_as_default=False) as made,
+    ):
+        yield made
+        engine.close_clients()
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import distributed
 import numpy as np
 import optuna
 import pandas as pd
@@ -24,7 +23,7 @@ from sims.batch.arm_runner import run_many_arm
 from sims.batch.runner import run_batch, run_many
 from sims.cli import main as cli
 from sims.metric_table import columns, metric_values
-from sims.study import engine, sweep, sweep_table, tune
+from sims.study import sweep, sweep_table, tune
 from tests.user_laws import EXAMPLES, laws_loaded_here
 
 SHORT = {"duration": 0.5, "window_start": 0.2}  # s: every metric exists
@@ -63,22 +62,6 @@ def _ran_in_batches(table: pd.DataFrame) -> bool:
     report the block's wall time over its runs (`BatchRun.wall_time_s`), the scalar kernel's
     runs each their own."""
     return bool((table.groupby(["controller", "case"])["wall_time_s"].nunique() == 1).all())
-
-
-@pytest.fixture(scope="module")
-def client():
-    with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        distributed.Client(cluster, set_as_default=False) as made,
-    ):
-        yield made
-        engine.close_clients()  # the clients the commands made for the --scheduler address
 
 
 def test_run_batch_hands_another_robots_configs_to_the_n_joint_kernel():

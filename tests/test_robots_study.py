@@ -11,7 +11,6 @@ import argparse
 import json
 from pathlib import Path
 
-import distributed
 import numpy as np
 import pytest
 
@@ -23,7 +22,7 @@ from sims.metric_table import columns, metric_values
 from sims.parameters import ConfigError
 from sims.robots import get
 from sims.robots.mismatch import link_scales
-from sims.study import engine, sweep, sweep_table, tune
+from sims.study import sweep, sweep_table, tune
 
 ROBOT = "planar2"
 JOINTS = 2
@@ -33,22 +32,6 @@ SPREAD = {"mismatch.mass_error": 0.2, "mismatch.inertia_error": 0.2, "mismatch.p
 
 def _base(**values) -> SimulationConfig:
     return SimulationConfig.for_robot(ROBOT).with_values({"duration": SHORT, **values})
-
-
-@pytest.fixture(scope="module")
-def client():
-    with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        distributed.Client(cluster, set_as_default=False) as made,
-    ):
-        yield made
-        engine.close_clients()  # the clients the commands made for the --scheduler address
 
 
 def test_a_planar2_sweep_over_one_gain_has_the_columns_of_its_two_joints(client, tmp_path):

@@ -14,7 +14,6 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-import distributed
 import numpy as np
 import pandas as pd
 import pytest
@@ -63,22 +62,6 @@ def _assert_rows_equal_runs(table: pd.DataFrame, configs: list) -> None:
 
 def _http_sockets(server) -> list[tuple[str, int]]:
     return [socket.getsockname()[:2] for socket in server._sockets.values()]
-
-
-@pytest.fixture(scope="module")
-def client():
-    with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        distributed.Client(cluster, set_as_default=False) as made,
-    ):
-        yield made
-        engine.close_clients()  # the shared local cluster, and clients made by address
 
 
 def test_no_dashboard_and_nothing_listens_beyond_loopback(client):
