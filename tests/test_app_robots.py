@@ -22,10 +22,11 @@ from fakes import IDLE_TIMEOUT, fake_tab
 from app.__main__ import make_parser, offered_robots
 from app.sharing import links
 from app.sharing.links import LinkError, parse_query, preset_on, query_of
+from app.views import plots
 from app.views.joint_poses import joint_map
 from app.views.plots import joint_pages
 from app.widgets.controls import joint_parts
-from sims import robots
+from sims import CONTROLLERS, SimulationConfig, robots, simulate
 from sims.cli.command import EXIT_INVALID, run_command
 from sims.robots.kinematics import tool_positions
 from sims.robots.puma560 import parameters as puma560
@@ -66,6 +67,16 @@ def test_the_drawn_joints_follow_q_and_the_others_stand_at_their_locked_angles()
 
 
 # --- The command line ---------------------------------------------------------------------
+
+
+def test_the_paper_s_error_orders_are_drawn_on_the_puma560_s_log_error_chart_only():
+    view = plots.View(quantity="Error", log_error=True)
+    for name, drawn in (("puma560", True), ("planar2", False)):
+        config = SimulationConfig.for_robot(name, duration=5.5, window_start=5.0)
+        results = {law: simulate(config.with_values({"controller": law})) for law in CONTROLLERS}
+        _, series = plots.chart_data(results, [], view, 0)
+        labels = [s["label"] for s in series if s.get("label", "").startswith("paper:")]
+        assert bool(labels) == drawn, (name, labels)
 
 
 def test_robot_flags_name_the_robots_a_tab_may_choose(capsys):

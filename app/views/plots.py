@@ -18,7 +18,7 @@ import numpy as np
 
 from app.views.envelope import bucket_times, envelope, time_edges, upper_envelope
 from app.views.kept_runs import kept_form
-from sims import CONTROLLERS, SimulationResult
+from sims import CONTROLLERS, SimulationResult, robots
 from sims.controllers import COLOURS, PROPOSED, TABLE
 from sims.joints import JOINTS, MAX_JOINTS, SUBSCRIPTS
 from sims.paper.claims import order_text, stated_error_orders
@@ -196,7 +196,7 @@ def chart_data(
                     **style,
                 }
             )
-    if log:
+    if log and longest.config.robot == robots.DEFAULT:  # the paper's orders are its PUMA560's
         data, series = _with_references(data, series, longest.config.case, view)
     return tuple(data), tuple(series)
 
