@@ -59,7 +59,7 @@ from sims.controllers import ANTSMC, CTPD, NTSMC, SMC, STA
 from sims.metrics import INITIAL_PERIOD, SETTLE_TOLERANCE, layout
 from sims.parameters import MAX_JOINT_ANGLE
 from sims.plumbing import kernel_cache
-from sims.plumbing.vector3 import add, cross, sym_times
+from sims.plumbing.vector3 import add
 from sims.robots.compiled import (
     ARMATURE,
     BODY_COLUMNS,
@@ -70,8 +70,9 @@ from sims.robots.compiled import (
     _body_rotation,  # the arm kernel's own arithmetic, so that the lanes round as it does
     _body_vec,
     _inertia_in_parent,
-    _rotate_back,
     _transmit,
+    outward_body,
+    turned,
 )
 from sims.robots.puma560.friction import gaussian
 
@@ -185,17 +186,6 @@ def _trigonometry(n_active: int, n: int, y: np.ndarray, vector_math: bool, trig:
                 trig[_at(2 * n + i, lane)] = np.sin(qd)
 
 
-@njit(**_INLINE)
-def _turned(B, c: float, s: float):
-    """R = B Rz(q): a body's frame at q = 0 turned about its z axis by q (cos c, sin s),
-    as `sims.robots.compiled._outward_pass` turns it."""
-    return (
-        c * B[0] + s * B[1], c * B[1] - s * B[0], B[2],
-        c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
-        c * B[6] + s * B[7], c * B[7] - s * B[6], B[8],
-    )  # fmt: skip
-
-
 @njit(**_KERNEL)
 def _outward_body(
     n_active: int, i: int, n: int, y: np.ndarray, bodies: np.ndarray, geometry: np.ndarray,
@@ -208,38 +198,17 @@ def _outward_body(
     origin = _body_vec(geometry, i, TRANSLATION)
     wide_vectors()
     for lane in range(n_active):
-        R = _turned(B, trig[_at(i, lane)], trig[_at(n + i, lane)])
-        angular_velocity = _vec(carried, _ANGULAR_VELOCITY, lane)
-        angular_acceleration = _vec(carried, _ANGULAR_ACCELERATION, lane)
-        acceleration = _rotate_back(
+        R = turned(B, trig[_at(i, lane)], trig[_at(n + i, lane)])
+        acceleration, angular_velocity, angular_acceleration, force, moment = outward_body(
             R,
-            add(
-                add(_vec(carried, _ACCELERATION, lane), cross(angular_acceleration, origin)),
-                cross(angular_velocity, cross(angular_velocity, origin)),
-            ),
-        )
-        inherited = _rotate_back(R, angular_velocity)
-        rate = y[_at(n + i, lane)]
-        angular_velocity = (inherited[0], inherited[1], inherited[2] + rate)
-        angular_acceleration = add(
-            _rotate_back(R, angular_acceleration), (rate * inherited[1], -rate * inherited[0], 0.0)
-        )
-        mass = bodies[_at(body + MASS, lane)]
-        first_moment = _vec(bodies, body + FIRST_MOMENT, lane)
-        inertia = _sym(bodies, body + INERTIA, lane)
-        force = add(
-            (mass * acceleration[0], mass * acceleration[1], mass * acceleration[2]),
-            add(
-                cross(angular_acceleration, first_moment),
-                cross(angular_velocity, cross(angular_velocity, first_moment)),
-            ),
-        )
-        moment = add(
-            add(
-                sym_times(inertia, angular_acceleration),
-                cross(angular_velocity, sym_times(inertia, angular_velocity)),
-            ),
-            cross(first_moment, acceleration),
+            origin,
+            y[_at(n + i, lane)],
+            bodies[_at(body + MASS, lane)],
+            _vec(bodies, body + FIRST_MOMENT, lane),
+            _sym(bodies, body + INERTIA, lane),
+            _vec(carried, _ACCELERATION, lane),
+            _vec(carried, _ANGULAR_VELOCITY, lane),
+            _vec(carried, _ANGULAR_ACCELERATION, lane),
         )
         _store(scratch, k + _BODY_ROTATION, lane, (R[0], R[1], R[2]))
         _store(scratch, k + _BODY_ROTATION + 3, lane, (R[3], R[4], R[5]))

@@ -184,6 +184,64 @@ def _inertia_in_parent(
     return (h[0] + mass * px, h[1] + mass * py, h[2] + mass * pz), moved
 
 
+@njit(cache=True, inline="always")
+def turned(B: Rot, c: float, s: float) -> Rot:
+    """R = B Rz(q): a body's frame at q = 0 (B, in its parent's frame) turned about its z
+    axis by q (cos c, sin s)."""
+    return (
+        c * B[0] + s * B[1], c * B[1] - s * B[0], B[2],
+        c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
+        c * B[6] + s * B[7], c * B[7] - s * B[6], B[8],
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def outward_body(
+    R: Rot, origin: Vec, rate: float, mass: float, first_moment: Vec, inertia: Sym,
+    acceleration: Vec, angular_velocity: Vec, angular_acceleration: Vec,
+) -> tuple[Vec, Vec, Vec, Vec, Vec]:  # fmt: skip
+    """One body of the outward pass (Featherstone Table 5.1), at qdd = 0: from its parent
+    origin's acceleration and angular velocity and acceleration (parent's frame), this
+    body's, in its frame R (`turned`) whose origin is `origin`, with its joint's `rate`;
+    and the force and moment about its origin that its motion needs. Both kernels' (the
+    scalar `_outward_pass` and the batch kernel's lanes), so that they round alike.
+
+    Returns:
+        (acceleration, angular_velocity, angular_acceleration, force, moment).
+    """
+    # The origin's acceleration, from the parent's origin's, then in this frame.
+    acceleration = _rotate_back(
+        R,
+        add(
+            add(acceleration, cross(angular_acceleration, origin)),
+            cross(angular_velocity, cross(angular_velocity, origin)),
+        ),
+    )
+    inherited = _rotate_back(R, angular_velocity)
+    angular_velocity = (inherited[0], inherited[1], inherited[2] + rate)
+    # inherited x (rate z): the joint's axis carried round by the parent's rotation.
+    angular_acceleration = add(
+        _rotate_back(R, angular_acceleration), (rate * inherited[1], -rate * inherited[0], 0.0)
+    )
+    # Newton-Euler about the origin: f = m a + wd x h + w x (w x h),
+    # n = I wd + w x (I w) + h x a.
+    force = add(
+        (mass * acceleration[0], mass * acceleration[1], mass * acceleration[2]),
+        add(
+            cross(angular_acceleration, first_moment),
+            cross(angular_velocity, cross(angular_velocity, first_moment)),
+        ),
+    )
+    moment = add(
+        add(
+            sym_times(inertia, angular_acceleration),
+            cross(angular_velocity, sym_times(inertia, angular_velocity)),
+        ),
+        cross(first_moment, acceleration),
+    )
+    return acceleration, angular_velocity, angular_acceleration, force, moment
+
+
 @njit(cache=True)
 def _outward_pass(state: np.ndarray, bodies: np.ndarray, gravity: float, work: np.ndarray) -> None:
     """Per body: its rotation into its parent and the force and moment about its origin
@@ -193,48 +251,17 @@ def _outward_pass(state: np.ndarray, bodies: np.ndarray, gravity: float, work: n
     angular_acceleration = ZERO
     acceleration = (0.0, 0.0, gravity)  # of the parent's origin
     for i in range(bodies.shape[0]):
-        c, s = math.cos(state[0, i]), math.sin(state[0, i])
-        B = _body_rotation(bodies, i)
-        # R = B Rz(q_i): the frame at q_i = 0 turned about its z axis.
-        R = (
-            c * B[0] + s * B[1], c * B[1] - s * B[0], B[2],
-            c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
-            c * B[6] + s * B[7], c * B[7] - s * B[6], B[8],
-        )  # fmt: skip
-        origin = _body_vec(bodies, i, TRANSLATION)
-        # The origin's acceleration, from the parent's origin's, then in this frame.
-        acceleration = _rotate_back(
+        R = turned(_body_rotation(bodies, i), math.cos(state[0, i]), math.sin(state[0, i]))
+        acceleration, angular_velocity, angular_acceleration, force, moment = outward_body(
             R,
-            add(
-                add(acceleration, cross(angular_acceleration, origin)),
-                cross(angular_velocity, cross(angular_velocity, origin)),
-            ),
-        )
-        inherited = _rotate_back(R, angular_velocity)
-        rate = state[1, i]
-        angular_velocity = (inherited[0], inherited[1], inherited[2] + rate)
-        # inherited x (rate z): the joint's axis carried round by the parent's rotation.
-        angular_acceleration = add(
-            _rotate_back(R, angular_acceleration), (rate * inherited[1], -rate * inherited[0], 0.0)
-        )
-        mass = bodies[i, MASS]
-        first_moment = _body_vec(bodies, i, FIRST_MOMENT)
-        inertia = _body_sym(bodies, i)
-        # Newton-Euler about the origin: f = m a + wd x h + w x (w x h),
-        # n = I wd + w x (I w) + h x a.
-        force = add(
-            (mass * acceleration[0], mass * acceleration[1], mass * acceleration[2]),
-            add(
-                cross(angular_acceleration, first_moment),
-                cross(angular_velocity, cross(angular_velocity, first_moment)),
-            ),
-        )
-        moment = add(
-            add(
-                sym_times(inertia, angular_acceleration),
-                cross(angular_velocity, sym_times(inertia, angular_velocity)),
-            ),
-            cross(first_moment, acceleration),
+            _body_vec(bodies, i, TRANSLATION),
+            state[1, i],
+            bodies[i, MASS],
+            _body_vec(bodies, i, FIRST_MOMENT),
+            _body_sym(bodies, i),
+            acceleration,
+            angular_velocity,
+            angular_acceleration,
         )
         k = _SCRATCH_PER_BODY * i
         for j in range(9):
