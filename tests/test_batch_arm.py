@@ -17,6 +17,7 @@ from sims.controllers import ALL_CONTROLLERS
 from sims.result import CANCELLED, DIVERGED, OK
 from sims.simulation import simulate
 from sims.study.sweep import monte_carlo_plants
+from tests.batch_checks import largest_metric_difference
 from tests.user_laws import EXAMPLES, laws_loaded_here
 
 ROBOTS = ("planar2", "puma560_6dof")
@@ -50,22 +51,6 @@ def _configs(robot: str, controller: str, case: str) -> list[SimulationConfig]:
             plants[2].with_values({"torque_limit": [20.0] * n})]  # fmt: skip
 
 
-def _largest_difference(runs, results) -> float:
-    """The largest relative difference of any metric, the statuses, steps and divergence
-    times asserted equal."""
-    worst = 0.0
-    for run, result in zip(runs, results, strict=True):
-        assert (run.status, run.steps, run.diverged_at) == (
-            result.status, result.steps, result.diverged_at)  # fmt: skip
-        for name, value in dataclasses.asdict(run.metrics).items():
-            expected = dataclasses.asdict(result.metrics)[name]
-            assert (value is None) == (expected is None), name
-            if value is not None:
-                a, b = np.atleast_1d(value), np.atleast_1d(expected)
-                worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300))))
-    return worst
-
-
 def _final_angles_and_rates_equal(runs, results) -> bool:
     return all(
         np.array_equal(run.state[: 2 * result.config.dof],
@@ -82,7 +67,7 @@ def test_batch_runs_agree_with_the_arm_kernel(robot, controller, case, math):
     configs = _configs(robot, controller, case)
     runs = run_many_arm(configs, math=math)
     results = [simulate(config) for config in configs]
-    assert _largest_difference(runs, results) <= TOLERANCE[math]
+    assert largest_metric_difference(runs, results) <= TOLERANCE[math]
     if math == "libm":  # bit for bit: the final angles and rates too
         assert _final_angles_and_rates_equal(runs, results)
 
@@ -100,7 +85,7 @@ def test_sampled_and_noisy_runs_equal_the_arm_kernels(robot, values):
     configs = [config.with_values(values) for config in _configs(robot, "antsmc", "sat")]
     runs = run_many_arm(configs, math="libm")
     results = [simulate(config) for config in configs]
-    assert _largest_difference(runs, results) == 0.0
+    assert largest_metric_difference(runs, results) == 0.0
     assert _final_angles_and_rates_equal(runs, results)
 
 
@@ -118,7 +103,7 @@ def test_a_diverged_run_stops_at_the_arm_kernels_step_and_leaves_the_others_alon
     runs = run_many_arm(configs, math=math)
     results = [simulate(config) for config in configs]
     assert [run.status for run in runs] == [DIVERGED, OK, DIVERGED, OK]
-    assert _largest_difference(runs, results) <= TOLERANCE[math]  # steps and times too
+    assert largest_metric_difference(runs, results) <= TOLERANCE[math]  # steps and times too
     if math == "libm":  # a diverged run's state is the one before its step
         assert _final_angles_and_rates_equal(runs, results)
 
@@ -131,7 +116,7 @@ def test_runs_of_several_robots_and_laws_come_back_in_the_order_given():
     ]
     runs = run_many_arm(configs, math="libm")
     results = [simulate(config) for config in configs]
-    assert _largest_difference(runs, results) == 0.0
+    assert largest_metric_difference(runs, results) == 0.0
     assert [run.state.size for run in runs] == [4 * config.dof for config in configs]
 
 

@@ -15,6 +15,7 @@ from sims.metric_table import COLUMNS
 from sims.presets import paper_case_1
 from sims.simulation import simulate
 from sims.study.sweep import monte_carlo_plants
+from tests.batch_checks import largest_metric_difference
 
 # Largest relative difference of any metric of any run against the scalar kernel, over a
 # short horizon of a Monte Carlo with mismatch. With libm the batch kernel computes what
@@ -30,19 +31,6 @@ def _plants(controller: str, case: str, n: int = 6):
     base = base.with_values({"duration": 0.3, "window_start": 0.1, "mismatch.mass_error": 0.2,
                              "mismatch.inertia_error": 0.2, "mismatch.payload": 1.0})  # fmt: skip
     return monte_carlo_plants(base, n)
-
-
-def _largest_difference(runs, results) -> float:
-    worst = 0.0
-    for run, result in zip(runs, results):
-        assert run.status == result.status
-        for name, value in dataclasses.asdict(run.metrics).items():
-            expected = dataclasses.asdict(result.metrics)[name]
-            assert (value is None) == (expected is None), name
-            if value is not None:
-                a, b = np.atleast_1d(value), np.atleast_1d(expected)
-                worst = max(worst, float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300))))
-    return worst
 
 
 def test_generated_files_are_current_and_say_so_in_their_first_line():
@@ -70,7 +58,7 @@ def test_batch_runs_agree_with_the_scalar_kernel(controller, case, math):
     plants = _plants(controller, case)
     runs = runner.run_batch(plants, math)
     results = [simulate(c) for c in plants]
-    assert _largest_difference(runs, results) <= TOLERANCE[math]
+    assert largest_metric_difference(runs, results) <= TOLERANCE[math]
     if math == "libm":  # bit for bit: the final angles and rates too
         for run, result in zip(runs, results):
             assert result.time[-1] == pytest.approx(run.steps * result.config.dt)
