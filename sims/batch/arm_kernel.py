@@ -72,6 +72,7 @@ from sims.robots.compiled import (
     _inertia_in_parent,
     _transmit,
     outward_body,
+    sym_sum,
     turned,
 )
 from sims.robots.puma560.friction import gaussian
@@ -239,16 +240,7 @@ def _inward_body(
         mass = bodies[_at(body + MASS, lane)] + carried[_at(_OUTER_MASS, lane)]
         first_moment = add(_vec(bodies, body + FIRST_MOMENT, lane),
                            _vec(carried, _OUTER_FIRST_MOMENT, lane))  # fmt: skip
-        own = _sym(bodies, body + INERTIA, lane)
-        outer_inertia = _sym(carried, _OUTER_INERTIA, lane)
-        inertia = (
-            own[0] + outer_inertia[0],
-            own[1] + outer_inertia[1],
-            own[2] + outer_inertia[2],
-            own[3] + outer_inertia[3],
-            own[4] + outer_inertia[4],
-            own[5] + outer_inertia[5],
-        )
+        inertia = sym_sum(_sym(bodies, body + INERTIA, lane), _sym(carried, _OUTER_INERTIA, lane))
         M[_at(i * n + i, lane)] = inertia[2] + armature
         _store(carried, _COLUMN_FORCE, lane, (-first_moment[1], first_moment[0], 0.0))
         _store(carried, _COLUMN_MOMENT, lane, (inertia[4], inertia[5], inertia[2]))

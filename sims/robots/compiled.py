@@ -152,6 +152,13 @@ def _rotate_back(R: Rot, v: Vec) -> Vec:
 
 
 @njit(cache=True, inline="always")
+def sym_sum(a: Sym, b: Sym) -> Sym:
+    """a + b of two symmetric tensors (xx, yy, zz, xy, xz, yz): a body's inertia and that of
+    the bodies beyond it, the composite's."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5])
+
+
+@njit(cache=True, inline="always")
 def _transmit(R: Rot, origin: Vec, force: Vec, moment: Vec) -> tuple[Vec, Vec]:
     """A force and a moment about a body's origin, in its parent's frame and about the
     parent's origin."""
@@ -297,15 +304,7 @@ def mass_and_bias(
         bias[i] = moment[2]
         mass = bodies[i, MASS] + outer_mass
         first_moment = add(_body_vec(bodies, i, FIRST_MOMENT), outer_first_moment)
-        own = _body_sym(bodies, i)
-        inertia = (
-            own[0] + outer_inertia[0],
-            own[1] + outer_inertia[1],
-            own[2] + outer_inertia[2],
-            own[3] + outer_inertia[3],
-            own[4] + outer_inertia[4],
-            own[5] + outer_inertia[5],
-        )
+        inertia = sym_sum(_body_sym(bodies, i), outer_inertia)
         M[i, i] = inertia[2] + bodies[i, ARMATURE]
         # Column i (Table 6.2): the composite's momentum under a unit rate of joint i,
         # z x h and I z, carried inward joint by joint.
