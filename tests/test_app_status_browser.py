@@ -46,7 +46,7 @@ def ntsmc_compiling(monkeypatch):
         ),
     )
 
-    def compile_in_child(names, math="vector", stop=lambda: False):
+    def compile_in_child(names, math="vector", stop=lambda: False, *, robot="puma560"):
         while not compiled.wait(0.05) and not stop():
             pass
         return compiled.is_set()

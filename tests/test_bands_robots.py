@@ -19,6 +19,7 @@ from numba import njit
 import sims
 from app.panels import robustness
 from app.panels.robustness import BAND_HIGH, nominal_edges, plant_extremes, result_extremes
+from app.runtime import background
 from app.views.envelope import envelope_columns, time_edges
 from sims.batch import arm_kernel, kernel, runner, warm_up
 from sims.config import SimulationConfig
@@ -236,11 +237,12 @@ def test_the_n_joint_kernel_is_compiled_by_a_child_and_the_status_says_so(monkey
     assert robustness.kernels_text([[config]]) == (
         " · compiling the n-joint batch kernel (once per install, every law, 30-45 s)"
     )
-    robustness._compile_n_joint_kernel(config, stopped=lambda: False)
+    # Stopped once the child is done: the load in this process is left to the end.
+    background.load_batch_kernel(config, stopped=lambda: True)
     assert children == [(("sta",), "planar2")]
     monkeypatch.setattr(runner, "kernel_cached", lambda config, math="vector": True)
     assert robustness.kernels_text([[config]]) == " · loading the n-joint batch kernel"
-    robustness._compile_n_joint_kernel(config, stopped=lambda: False)
+    background.load_batch_kernel(config, stopped=lambda: True)
     assert len(children) == 1  # cached: no child
     # Loaded once, for every law and robot but the PUMA560 (whose kernels are per law).
     runner.load_kernel(config.with_values({"controller": "smc"}))

@@ -66,7 +66,7 @@ def recorded(monkeypatch):
     monkeypatch.setattr(
         warm_up,
         "compile_in_child",
-        lambda names, math="vector", stop=None: calls.append(("child", *names)),
+        lambda names, math="vector", stop=None, robot="puma560": calls.append(("child", *names)),
     )
     monkeypatch.setattr(
         runner,

@@ -30,9 +30,8 @@ playing on the shared 2-core machine (10-19 s plant by plant on the scalar kerne
 `python -m bench.bands_latency`, docs/batch.md, "The dashboard's bands").
 
 A batch kernel not in numba's disk cache is compiled by a child process, not in the server
-(whose tabs its compile would stall): a law's PUMA560 kernel by
-`app.runtime.background.load_batch_kernel`, the n-joint kernel (one for every law and
-robot) by this panel first (`_compile_n_joint_kernel`).
+(whose tabs its compile would stall), by `app.runtime.background.load_batch_kernel`: a
+law's PUMA560 kernel, or the n-joint kernel (one for every law and robot).
 
 Threads: viser's callback threads tick the box or move N (`_restart`); the session's
 worker thread hands over each nominal result (`on_result`); the panel's `JobRunner`
@@ -71,7 +70,6 @@ from app.views.plots import (
 )
 from sims import CONTROLLER_NAMES, SimulationConfig, SimulationResult, robots
 from sims.batch import runner as batch_runner
-from sims.batch import warm_up as batch_warm_up
 from sims.batch.kernel import LANES
 from sims.batch.runner import VECTOR_WIDTH, BatchRun
 from sims.metric_table import metric
@@ -521,7 +519,6 @@ class RobustnessPanel(BackgroundPanel):
             f"0 of {n} plants per controller" + kernels_text(blocks)
         )
         if blocks:
-            _compile_n_joint_kernel(blocks[0][0], stale)
             run_blocks(
                 self._pool,
                 self._turns,
@@ -576,17 +573,6 @@ class RobustnessPanel(BackgroundPanel):
     @staticmethod
     def _status_html(text: str) -> str:
         return line_html("robustness-status", text)
-
-
-def _compile_n_joint_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> None:
-    """On another robot than the PUMA560, the n-joint batch kernel compiled into numba's
-    disk cache by a child process if it is neither loaded nor cached (the blocks' load,
-    `app.runtime.background.load_batch_kernel`, then finds it there): its compiler would hold
-    the GIL in the server for much of its 30-45 s. A stop ends the child."""
-    if (config.robot == robots.DEFAULT or batch_runner.kernel_loaded(config)
-            or batch_runner.kernel_cached(config)):  # fmt: skip
-        return
-    batch_warm_up.compile_in_child([config.controller], stop=stopped, robot=batch_warm_up.ARM_ROBOT)
 
 
 def kernels_text(blocks: Sequence[Sequence[SimulationConfig]]) -> str:

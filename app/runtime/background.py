@@ -30,7 +30,7 @@ import pandas as pd
 import sims
 from app.runtime.fair_share import BACKGROUND, Turns, run_in_turns
 from app.runtime.mailbox import MailboxThread
-from sims import SimulationConfig, SimulationResult
+from sims import SimulationConfig, SimulationResult, robots
 from sims.batch import runner as batch_runner
 from sims.batch import warm_up as batch_warm_up
 from sims.batch.runner import BatchRun
@@ -156,17 +156,26 @@ _locks_lock = threading.Lock()
 
 
 def load_batch_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> None:
-    """Load the batch kernel of `config`'s law into this process. One that is not in
-    numba's cache is compiled by a child process first (`sims.batch.warm_up`, with the user
+    """Load the batch kernel that runs `config` (its law's on the PUMA560, the n-joint one on
+    another robot) into this process. One that is not in numba's cache is compiled by a
+    child process first (`sims.batch.warm_up`, with the user
     laws loaded here: the compiler would stall the tabs), unless `stopped()` turns True
     meanwhile."""
     if batch_runner.kernel_loaded(config):
         return
+    # The PUMA560's batch kernel is one per law; every other robot's, one n-joint kernel
+    # for every law and robot (`sims.batch.arm_kernel`).
+    puma = config.robot == robots.DEFAULT
+    kernel = config.controller if puma else "n-joint"
     with _locks_lock:
-        lock = _kernel_locks.setdefault(config.controller, threading.Lock())
-    with lock:  # two blocks of one law: the second waits for the first's compile
+        lock = _kernel_locks.setdefault(kernel, threading.Lock())
+    with lock:  # two blocks of one kernel: the second waits for the first's compile
         if not batch_runner.kernel_loaded(config) and not batch_runner.kernel_cached(config):
-            batch_warm_up.compile_in_child([config.controller], stop=stopped)
+            batch_warm_up.compile_in_child(
+                [config.controller],
+                stop=stopped,
+                robot=robots.DEFAULT if puma else batch_warm_up.ARM_ROBOT,
+            )
         if not stopped():
             batch_runner.load_kernel(config)
 
