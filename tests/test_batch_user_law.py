@@ -12,9 +12,9 @@ import pytest
 import sims.laws
 from sims.batch import runner
 from sims.simulation import simulate
+from tests.batch_checks import largest_metric_difference
 from tests.test_batch_kernel import (
     TOLERANCE,
-    _largest_difference,
     _plants,
     assert_sweep_rows_agree,
 )
@@ -65,7 +65,7 @@ def test_a_batch_of_an_example_law_agrees_with_the_scalar_kernel(examples, name,
     plants = _plants(name, case, 4)
     # The default math: a user law's runs take libm whatever it says.
     runs = runner.run_batch(plants)
-    assert _largest_difference(runs, [simulate(c) for c in plants]) <= TOLERANCE["libm"]
+    assert largest_metric_difference(runs, [simulate(c) for c in plants]) <= TOLERANCE["libm"]
 
 
 @pytest.mark.parametrize("digital", [False, True])
@@ -82,7 +82,7 @@ def test_a_law_with_two_states_started_from_its_errors_agrees_with_the_scalar_ke
         ]
         runs = runner.run_batch(plants, "libm")
         results = [simulate(c) for c in plants]
-    assert _largest_difference(runs, results) <= TOLERANCE["libm"]
+    assert largest_metric_difference(runs, results) <= TOLERANCE["libm"]
     for run, result in zip(runs, results):
         final = np.concatenate([result.q[-1], result.qd[-1]])
         np.testing.assert_allclose(run.state[:6], final, rtol=TOLERANCE["libm"], atol=1e-12)
