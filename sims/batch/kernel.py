@@ -446,8 +446,7 @@ def advance(
     Returns:
         The number of lanes still running (they come first).
     """
-    if laws.VECTOR:  # one specialisation per law, its dispatch folded away: no branch
-        literally(controller)
+    literally(controller)  # one specialisation per law, its dispatch folded away: no branch
     has_states = _STATES[controller] > 0
     integrate_controller = has_states and not digital
     nominal_k = _coefficients(nominal, 0)

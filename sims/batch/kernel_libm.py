@@ -31,7 +31,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from numba import literally, njit
+from numba import njit
 
 from sims.batch import libm_laws as laws  # generated: do not edit
 from sims.batch.vector_math import maximum, minimum, select, wide_vectors
@@ -447,8 +447,6 @@ def advance(
     Returns:
         The number of lanes still running (they come first).
     """
-    if laws.VECTOR:  # one specialisation per law, its dispatch folded away: no branch
-        literally(controller)
     has_states = _STATES[controller] > 0
     integrate_controller = has_states and not digital
     nominal_k = _coefficients(nominal, 0)
