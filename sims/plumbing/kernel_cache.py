@@ -19,6 +19,8 @@ from types import ModuleType
 
 from numba.core.dispatcher import Dispatcher
 
+from sims.plumbing import compile_lock
+
 # Each source's hash as first read, near its import: a kernel imported later (the batch
 # kernels, on a first Monte Carlo) is keyed on the sources its process compiles from, not
 # on a text edited since, under whose key it would store code of the old one.
@@ -65,7 +67,8 @@ def _tolerant(load_index: Callable[[], dict]) -> Callable[[], dict]:
 
 def cover(modules: tuple[ModuleType, ...]) -> int:
     """Key the cache of every cached numba function of `modules` not keyed yet on all
-    their sources; returns how many functions it stamped."""
+    their sources, and make its compiles one across processes (`compile_lock`); returns
+    how many functions it stamped."""
     digest = sources_digest(modules)
     stamped = 0
     for module in modules:
@@ -73,6 +76,7 @@ def cover(modules: tuple[ModuleType, ...]) -> int:
             # numba's index check compares this stamp; not public API
             cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
             if isinstance(value, Dispatcher) and cache_file is not None:
+                compile_lock.install(value)
                 stamp = cache_file._source_stamp
                 if not isinstance(stamp, _Keyed):  # else keyed already (or seen via an import)
                     cache_file._source_stamp = _Keyed((stamp, digest))
