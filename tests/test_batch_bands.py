@@ -18,7 +18,7 @@ from sims.batch import kernel, runner, vector_laws
 from sims.controllers import ALL_CONTROLLERS
 from sims.result import SimulationResult
 from sims.simulation import simulate
-from tests.test_batch_kernel import LIBM_TWIN, _plants
+from tests.test_batch_kernel import _plants
 from tests.user_laws import EXAMPLES, laws_loaded_here
 
 # The largest relative difference of a bucket's extreme against the scalar run's: the
@@ -64,10 +64,8 @@ def _edges(config) -> np.ndarray:
 
 
 @pytest.mark.parametrize("case", ["sign", "sat"])
-@pytest.mark.parametrize(
-    ("controller", "math"),
-    [*((name, "vector") for name in ALL_CONTROLLERS), *((name, "libm") for name in LIBM_TWIN)],
-)
+@pytest.mark.parametrize("math", ["vector", "libm"])  # libm: one compile for every law
+@pytest.mark.parametrize("controller", ALL_CONTROLLERS)
 def test_batch_extremes_equal_the_scalar_runs_buckets(controller, case, math):
     plants = _plants(controller, case, 4)
     edges = _edges(plants[0])
