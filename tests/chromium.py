@@ -13,6 +13,13 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 OUTPUT = Path(__file__).resolve().parent.parent / "test-output"  # screenshots
 WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
+# A tab whose arm plays costs Chromium 1.5-1.7 cores (measured: its GPU process, software
+# WebGL) at any window size: viser's client renders frames for 250 ms after each message,
+# and the arm's poses come faster than that, so it renders without pause, as fast as the
+# cores let it. The suite's other tests (and the server under test) then wait for the
+# cores: a test whose subject is not the playing arm (settings, links, legends, history)
+# opens its dashboard paused (`autoplay=False`); the tests that name the playing arm, and
+# the end-to-end tests of the default state, keep it playing.
 FIRST_RUN_SHOWN = "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1"
 
 

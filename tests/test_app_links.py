@@ -666,6 +666,18 @@ LINKED = {
 
 
 @pytest.fixture(scope="module")
+def dashboard():
+    """The tabs' dashboard, its arm paused: these tests are about settings and links, and a
+    playing arm costs Chromium's software WebGL ~1.7 cores (`tests/chromium.py`), which the
+    suite's other tests then wait for."""
+    from app.server import Dashboard
+
+    instance = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    yield instance
+    instance.close()
+
+
+@pytest.fixture(scope="module")
 def browser():
     with chromium_browser() as chromium:
         context = chromium.new_context(viewport={"width": 1600, "height": 1000})

@@ -40,7 +40,8 @@ def rgb_hex(css: str) -> str:
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection:UserWarning")
 @pytest.mark.parametrize("width, height, presenter", [(1280, 720, True), (1600, 1000, False)])
 def test_an_overlays_legend_names_each_run_and_controller_in_its_colour(width, height, presenter):
-    with dashboard_page(width=width, height=height) as (page, session, _):
+    # Paused: a legend's subject; a playing arm costs software WebGL ~1.7 cores (chromium.py).
+    with dashboard_page(width=width, height=height, autoplay=False) as (page, session, _):
         if presenter:
             page.locator(f'[id="{session.presenter.checkbox._impl.uuid}"]').dispatch_event("click")
             wait_until(lambda: session.view.presenter, "presenter mode")
