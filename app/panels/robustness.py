@@ -438,7 +438,6 @@ class RobustnessPanel(BackgroundPanel):
 
     def on_result(self, outcome: RunOutcome) -> None:
         """A nominal result is shown: start its Monte Carlo (if the box is ticked)."""
-        self._show_spread(outcome.config)
         with self._lock:
             previous, self._nominal = self._nominal, outcome
             kept = (
@@ -450,8 +449,10 @@ class RobustnessPanel(BackgroundPanel):
                 and (self._published is not None or self._runner.busy)
             )
         if not kept:
-            self._restart()
-        elif self._published is not None:
+            self._restart()  # writes the spread line of the new config
+            return
+        self._show_spread(outcome.config)
+        if self._published is not None:
             self._redraw()  # the same settings again: the bands still hold
 
     # The callback threads and the worker thread.
