@@ -138,6 +138,7 @@ def test_the_replay_opens_from_disk_with_the_arm_the_plots_and_the_config(replay
         OUTPUT.mkdir(exist_ok=True)
         page.wait_for_timeout(3000)  # for the screenshot only: the meshes drawn, some play
         page.screenshot(path=OUTPUT / "replay_01_arm.png")
+        page.keyboard.press("Space")  # the player paused: the rest reads the page (chromium.py)
         assert box["width"] > 300 and box["height"] > 300
         assert page.locator("#replay-panel .plot svg").count() == 3
         assert page.locator("#metrics tr").count() > 10

@@ -111,6 +111,9 @@ def test_the_whole_arm_shows_beside_the_panel_as_the_replay_opens(law_replay, wi
         page.wait_for_timeout(3000)  # the meshes drawn, for the screenshot
         OUTPUT.mkdir(exist_ok=True)
         page.screenshot(path=OUTPUT / f"replay_arm_{width}x{height}.png")
+        # The player's Space pauses it: what follows reads the layout, not the playing
+        # arm, which would keep software WebGL rendering (tests/chromium.py).
+        page.keyboard.press("Space")
         left, top, canvas_width, canvas_height = page.evaluate(
             """() => { const r = document.querySelector('canvas').getBoundingClientRect();
                        return [r.left, r.top, r.width, r.height]; }"""
@@ -147,6 +150,8 @@ def test_every_plot_of_the_replay_draws_every_controller_in_its_colour(law_repla
     with chromium_browser() as browser:
         page = browser.new_page(viewport={"width": 1600, "height": 1000})
         page.goto(path.as_uri())
+        page.wait_for_selector("canvas", state="visible", timeout=30_000)
+        page.keyboard.press("Space")  # the player paused: these are the panel's plots
         page.wait_for_selector("#replay-panel .plot svg", timeout=30_000)
         # The stroke colours of each plot's vector lines: the legend's handles, and the
         # lines of the plots not drawn as a raster (angles).
