@@ -151,7 +151,7 @@ def _simulate_block(
     return batch_runner.run_batch(configs, bucket_edges=bucket_edges, cancel=cancel)
 
 
-_kernel_locks: dict[str, threading.Lock] = {}  # by law: one compile of a kernel at a time
+_kernel_locks: dict[tuple[str, str], threading.Lock] = {}  # one compile of a kernel at a time
 _locks_lock = threading.Lock()
 
 
@@ -165,17 +165,13 @@ def load_batch_kernel(config: SimulationConfig, stopped: Callable[[], bool]) -> 
         return
     # The PUMA560's batch kernel is one per law; every other robot's, one n-joint kernel
     # for every law and robot (`sims.batch.arm_kernel`).
-    puma = config.robot == robots.DEFAULT
-    kernel = config.controller if puma else "n-joint"
     with _locks_lock:
-        lock = _kernel_locks.setdefault(kernel, threading.Lock())
+        lock = _kernel_locks.setdefault(batch_runner.kernel_key(config), threading.Lock())
     with lock:  # two blocks of one kernel: the second waits for the first's compile
         if not batch_runner.kernel_loaded(config) and not batch_runner.kernel_cached(config):
-            batch_warm_up.compile_in_child(
-                [config.controller],
-                stop=stopped,
-                robot=robots.DEFAULT if puma else batch_warm_up.ARM_ROBOT,
-            )
+            on_puma560 = config.robot == robots.DEFAULT  # else any robot: the n-joint kernel
+            robot = robots.DEFAULT if on_puma560 else batch_warm_up.ARM_ROBOT
+            batch_warm_up.compile_in_child([config.controller], stop=stopped, robot=robot)
         if not stopped():
             batch_runner.load_kernel(config)
 

@@ -130,7 +130,10 @@ _entries: dict[tuple[str, int], Callable] = {}
 def _advance(kernel, *args) -> int:
     """kernel.advance(*args). With the vector laws the law is a literal argument, and
     the dispatcher re-resolves a literal on every call (~0.5 s): the law's compiled
-    specialisation is looked up once and called directly after."""
+    specialisation is looked up once and called directly after. (The kernels on the
+    scalar dispatch take the law at run time: one compile, called as it is.)"""
+    if not kernel.laws.VECTOR:
+        return kernel.advance(*args)
     code = args[_CONTROLLER_ARGUMENT]
     entry = _entries.get((kernel.__name__, code))
     if entry is not None:
@@ -340,14 +343,16 @@ _loaded: set[tuple[str, str]] = set()  # (math, law) whose kernel this process h
 ARM_KERNEL = ("any", "n-joint")
 
 
-def _loaded_key(config: SimulationConfig, math: str) -> tuple[str, str]:
+def kernel_key(config: SimulationConfig, math: str = "vector") -> tuple[str, str]:
+    """Which batch kernel runs `config`: (math, law) on the PUMA560 (a kernel per law),
+    ARM_KERNEL on every other robot."""
     return (math, config.controller) if config.robot == robots.DEFAULT else ARM_KERNEL
 
 
 def kernel_loaded(config: SimulationConfig, math: Math = "vector") -> bool:
     """Whether `load_kernel` has loaded the batch kernel that runs `config` in this process:
     its law's on the PUMA560, the n-joint one on another robot."""
-    return _loaded_key(config, math) in _loaded
+    return kernel_key(config, math) in _loaded
 
 
 def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
@@ -376,7 +381,7 @@ def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     if kernel_loaded(config, math):
         return
     run_batch([config.with_values({"duration": config.dt, "window_start": 0.0})], math)
-    _loaded.add(_loaded_key(config, math))
+    _loaded.add(kernel_key(config, math))
 
 
 def run_many(configs: Sequence[SimulationConfig], math: Math = "vector") -> list[BatchRun]:
