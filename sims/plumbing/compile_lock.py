@@ -48,10 +48,14 @@ def lock_path(dispatcher: Dispatcher, args: tuple) -> Path | None:
 def held(path: Path | None, name: str) -> Iterator[None]:
     """Hold the lock file `path` (created if need be; nothing when None or not writable),
     waiting up to WAIT_S for another process that holds it."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-    except (AttributeError, OSError):  # None, or a read-only cache: compile unlocked
+    fd = None
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError:  # a read-only cache
+            pass
+    if fd is None:  # compile unlocked
         yield
         return
     try:
