@@ -124,8 +124,6 @@ class Dashboard:
                 show_share_button=False, control_width="large", brand_color=(112, 72, 232)
             )
             server.gui.set_panel_label("Vo & Kang 2018: adaptive NTSMC")
-        self.server.on_client_connect(self._connect)
-        self.server.on_client_disconnect(self._disconnect)
         # Load the kernel now, not on the first run; on a first start a child process
         # compiles it, and the tabs' runs wait for it (`sims.warm_up`); then the arm
         # kernel, when a tab may choose another robot than the PUMA560.
@@ -145,6 +143,10 @@ class Dashboard:
                 clock=self.clock,
             )
         )
+        # Last: viser listens from its constructor on, and calls these for the tabs that
+        # connected meanwhile (a browser reconnecting to a restarted server, at once).
+        self.server.on_client_disconnect(self._disconnect)
+        self.server.on_client_connect(self._connect)
 
     @property
     def port(self) -> int:

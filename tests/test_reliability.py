@@ -35,6 +35,7 @@ import pytest
 from chromium import chromium_browser
 
 import sims
+from app import server as app_server
 from app.runtime import limits
 from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
@@ -576,6 +577,62 @@ def test_tabs_connecting_together_beyond_the_limit_get_no_session(small_dashboar
 
     built, full = run(scenario())
     assert (built, full) == (2, 2)
+
+
+def test_a_tab_that_connects_while_the_dashboard_starts_gets_its_session(monkeypatch):
+    # viser listens from its constructor on, before the dashboard is whole: a browser that
+    # reconnects to a restarted server does so at once. Such a tab got "Could not start"
+    # (AttributeError: the dashboard had no kernel warm-up yet) and never a result.
+    servers: list[LocalViserServer] = []
+    original_init = LocalViserServer.__init__
+
+    def recorded_init(self, **options):
+        original_init(self, **options)
+        servers.append(self)
+
+    starting, go, connect_called = threading.Event(), threading.Event(), threading.Event()
+    original_connect = Dashboard._connect
+
+    def connect(self, client):
+        connect_called.set()
+        original_connect(self, client)
+
+    class SlowWarmUp(app_server.KernelWarmUp):
+        def __init__(self, **options):
+            starting.set()  # the server listens; the dashboard is not built yet
+            assert go.wait(WAIT_S)
+            super().__init__(**options)
+
+    monkeypatch.setattr(LocalViserServer, "__init__", recorded_init)
+    monkeypatch.setattr(Dashboard, "_connect", connect)
+    monkeypatch.setattr(app_server, "KernelWarmUp", SlowWarmUp)
+    built: dict[str, Dashboard] = {}
+    starter = threading.Thread(
+        target=lambda: built.update(dashboard=Dashboard("127.0.0.1", 0, verbose=False))
+    )
+    starter.start()
+
+    async def scenario():
+        assert await asyncio.to_thread(starting.wait, WAIT_S)
+        address = f"ws://127.0.0.1:{servers[-1].get_port()}"
+        opening = asyncio.create_task(Tab.open(address, timeout=WAIT_S))
+        # Before the fix the tab's session was built (and failed) at once; now it waits
+        # for the dashboard, and this wait runs out.
+        await asyncio.to_thread(connect_called.wait, 2.0)
+        go.set()
+        tab = await opening
+        titles = [n.title for n in tab.client.notifications]
+        await tab.close()
+        return titles
+
+    try:
+        titles = run(scenario())
+    finally:
+        go.set()
+        starter.join(WAIT_S)
+        if "dashboard" in built:
+            built["dashboard"].close()
+    assert "Could not start" not in titles
 
 
 # --- Limits -------------------------------------------------------------------------------
