@@ -11,6 +11,7 @@ import functools
 import inspect
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import viser
 import viser._assignable_props_api as viser_props
@@ -19,15 +20,18 @@ from viser import _messages
 from viser.extras import ViserUrdf
 
 import assets
+import sims.robots
 from app.runtime import viser_compat
 from app.runtime.viser_compat import (
     LoopSafeEvent,
     LoopSafeMessageBuffer,
+    SharedMeshUrdf,
     drawn_joints,
     element_id,
     run_script,
 )
 from app.server import Dashboard, LocalViserServer
+from app.views.scene import ARM_COLOR, GHOST_COLOR, shared_urdf
 from bench.tab import Tab
 from bench.viser_client import ViserClient
 
@@ -137,6 +141,40 @@ def test_the_frames_viser_urdf_drew_pair_with_their_joints(local_server):
         assert frame.name.endswith("/" + joint.child)  # the frame of the joint's child link
         assert joint.axis is not None and joint.name in urdf.joint_map
     assert drawn.actuated_names == list(urdf.actuated_joint_names)
+
+
+class RecordingScene:
+    """A target's `scene` that keeps what a URDF drawing adds, in order: frames by name,
+    meshes by name with their float32 vertices, faces, colour and opacity."""
+
+    def __init__(self):
+        self.added: list[tuple] = []
+
+    def add_frame(self, name, show_axes=True):
+        self.added.append(("frame", name, show_axes))
+        return SimpleNamespace(name=name)
+
+    def add_mesh_simple(self, name, vertices, faces, color=None, opacity=None):
+        self.added.append(
+            ("mesh", name, np.asarray(vertices, np.float32).tobytes(),
+             np.asarray(faces, np.uint32).tobytes(), tuple(color), opacity)
+        )  # fmt: skip
+        return SimpleNamespace(name=name)
+
+
+@pytest.mark.parametrize("robot", sims.robots.NAMES)
+@pytest.mark.parametrize("color", [ARM_COLOR, GHOST_COLOR], ids=["opaque", "translucent"])
+def test_the_shared_meshes_draw_what_viser_urdf_draws(robot, color):
+    urdf = shared_urdf(sims.robots.get(robot).urdf)
+    drawings = []
+    for urdf_class in (ViserUrdf, SharedMeshUrdf, SharedMeshUrdf):  # the second from the cache
+        target = SimpleNamespace(scene=RecordingScene())
+        drawn = urdf_class(target, urdf, root_node_name="/arm", mesh_color_override=color)
+        assert len(drawn._joint_frames) == len(urdf.joint_map)
+        drawings.append(target.scene.added)
+    assert any(item[0] == "mesh" for item in drawings[0])
+    assert drawings[1] == drawings[0]
+    assert drawings[2] == drawings[0]
 
 
 # --- The flag viser reads at once --------------------------------------------------------------

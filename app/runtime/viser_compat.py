@@ -9,6 +9,8 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
   `run_script`. A failure there costs the features that run script (the address bar,
   whole typed values), never the tab.
 - `ViserUrdf._joint_frames`, `_joint_map_values` and `_urdf`: `drawn_joints`.
+- `ViserUrdf._add_joint_frames_and_meshes` (with `_target`, `_scale`, `_joint_frames`,
+  `_meshes`) and `viser.extras._urdf._viser_name_from_frame`: `SharedMeshUrdf`.
 - A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
   (presenter mode's CSS lays its checkboxes out by it).
 - `ViserServer._websock_server` (its `_handle_incoming_message`, the one dispatch of every
@@ -38,6 +40,12 @@ props class once per handle (a per-instance cached property): a third of the tim
 tab's session takes to build (0.06 of 0.18 s for its ~120 handles), which fifty tabs
 connecting at once wait for in turn. The hints of a class do not change, so they are
 kept per class.
+
+The meshes of a URDF. `ViserUrdf` copies every mesh of the model (`trimesh.Trimesh.copy`,
+its caches and checks included) and scales and places the copy, for every arm it draws:
+two for each tab (the arm and its ghost), a third of a tab's build under a room of tabs.
+The placed meshes do not depend on the tab, so `SharedMeshUrdf` makes them once per model
+and scale and sends those arrays to every tab.
 """
 
 from __future__ import annotations
@@ -49,10 +57,14 @@ import functools
 import logging
 import threading
 import typing
+import weakref
 
+import numpy as np
 import viser._assignable_props_api as viser_props
+import viser.extras._urdf as viser_urdf
 import viser.infra._infra as viser_infra
 from viser import _messages as viser_messages
+from viser.extras import ViserUrdf
 from viser.infra._async_message_buffer import AsyncMessageBuffer
 
 log = logging.getLogger(__name__)
@@ -169,6 +181,78 @@ def drawn_joints(viser_urdf) -> DrawnJoints:
         list(viser_urdf._joint_map_values),
         list(viser_urdf._urdf.actuated_joint_names),
     )
+
+
+class PlacedMesh(typing.NamedTuple):
+    """A URDF link's mesh scaled and placed in its link's frame, as viser sends it."""
+
+    link: str
+    vertices: np.ndarray  # (V, 3) float32
+    faces: np.ndarray  # (F, 3) uint32
+
+
+# The placed meshes of each live model (a yourdfpy URDF, shared by the tabs; it is not
+# hashable), by its identity, collision geometry and scale; an entry goes with its model.
+_PLACED: dict[tuple[int, bool, float], list] = {}
+_PLACED_LOCK = threading.Lock()
+
+
+def placed_meshes(urdf, scene, collision_geometry: bool, scale: float) -> list[PlacedMesh]:
+    """The meshes of `scene` (the URDF's visual or collision scene) as
+    `ViserUrdf._add_joint_frames_and_meshes` places them: copied, scaled, moved into their
+    link's frame; made once per model, collision flag and scale."""
+    key = (id(urdf), collision_geometry, scale)
+    with _PLACED_LOCK:
+        placed = _PLACED.get(key)
+        if placed is None:
+            placed = []
+            for link, mesh in scene.geometry.items():
+                transform = urdf.get_transform(
+                    link,
+                    scene.graph.transforms.parents[link],
+                    collision_geometry=collision_geometry,
+                )
+                mesh = mesh.copy()
+                mesh.apply_scale(scale)
+                mesh.apply_transform(transform)
+                vertices = np.asarray(mesh.vertices, dtype=np.float32)
+                faces = np.asarray(mesh.faces, dtype=np.uint32)
+                vertices.flags.writeable = faces.flags.writeable = False
+                placed.append(PlacedMesh(link, vertices, faces))
+            _PLACED[key] = placed
+            weakref.finalize(urdf, _PLACED.pop, key, None)
+        return placed
+
+
+class SharedMeshUrdf(ViserUrdf):
+    """`viser.extras.ViserUrdf` drawn in one colour (`mesh_color_override`, which it
+    requires) from `placed_meshes`: the same scene nodes, frames and meshes, without a copy
+    of each mesh per arm drawn."""
+
+    def _add_joint_frames_and_meshes(
+        self, scene, root_node_name: str, collision_geometry: bool, mesh_color_override
+    ):
+        if mesh_color_override is None:
+            raise ValueError("SharedMeshUrdf draws every mesh in mesh_color_override")
+        prefix = "collision" if collision_geometry else "visual"
+        root = f"{root_node_name}/{prefix}".replace("//", "/")
+        root_frame = self._target.scene.add_frame(root, show_axes=False)
+        for joint in self._urdf.joint_map.values():
+            name = viser_urdf._viser_name_from_frame(scene, joint.child, root)
+            self._joint_frames.append(self._target.scene.add_frame(name, show_axes=False))
+        color = tuple(mesh_color_override[:3])
+        opacity = mesh_color_override[3] if len(mesh_color_override) == 4 else None
+        for mesh in placed_meshes(self._urdf, scene, collision_geometry, self._scale):
+            self._meshes.append(
+                self._target.scene.add_mesh_simple(
+                    viser_urdf._viser_name_from_frame(scene, mesh.link, root),
+                    mesh.vertices,
+                    mesh.faces,
+                    color=color,
+                    opacity=opacity,
+                )
+            )
+        return root_frame
 
 
 def element_id(handle) -> str:

@@ -31,10 +31,9 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-from viser.extras import ViserUrdf
 
 import assets
-from app.runtime.viser_compat import drawn_joints
+from app.runtime.viser_compat import SharedMeshUrdf, drawn_joints
 from app.views.joint_poses import (
     JointMap,
     held_angles,
@@ -73,7 +72,7 @@ LAYOUTS = (ONE_ARM, SIDE_BY_SIDE)
 SIDE_ASPECT = 0.5
 SIDE_ELEVATION = math.radians(12.0)  # the camera a little above, to see the floors
 SIDE_MARGIN = 1.15  # the framed height over what the grid needs: room for the labels
-_BUILD_LOCK = threading.Lock()  # ViserUrdf reads the shared model while building
+_BUILD_LOCK = threading.Lock()  # the arms read the shared model while building
 
 
 def load_urdf(path: Path = assets.URDF_PATH):
@@ -108,7 +107,7 @@ class JointFrames:
             follow the angles and where the others are locked.
     """
 
-    def __init__(self, viser_urdf: ViserUrdf, robot: Robot | None = None):
+    def __init__(self, viser_urdf: SharedMeshUrdf, robot: Robot | None = None):
         self.handles, self.actuated, self.origin_wxyz, self.axes = joint_frames(viser_urdf)
         joints = drawn_joints(viser_urdf).joints
         self.names = [joints[i].name for i in self.actuated]
@@ -182,7 +181,7 @@ def joint_limits(robot: Robot) -> np.ndarray:
 class SideArm:
     """One controller's arm of the side-by-side view, built once per tab and robot."""
 
-    def __init__(self, root, viser_urdf: ViserUrdf, frames: JointFrames, floor, label):
+    def __init__(self, root, viser_urdf: SharedMeshUrdf, frames: JointFrames, floor, label):
         self.root, self.viser_urdf, self.frames = root, viser_urdf, frames
         self.floor, self.label = floor, label
         self.track: PoseTrack | None = None
@@ -269,10 +268,10 @@ class ArmScene:
         """The arm and its ghost from the robot's URDF, at its initial pose's locked angles."""
         with _BUILD_LOCK:
             urdf = shared_urdf(self.robot.urdf)
-            self._arm_urdf = ViserUrdf(
+            self._arm_urdf = SharedMeshUrdf(
                 self._client, urdf, root_node_name="/arm", mesh_color_override=ARM_COLOR
             )
-            self._ghost_urdf = ViserUrdf(
+            self._ghost_urdf = SharedMeshUrdf(
                 self._client, urdf, root_node_name="/ghost", mesh_color_override=GHOST_COLOR
             )
         self.arm = JointFrames(self._arm_urdf, self.robot)
@@ -436,7 +435,7 @@ class ArmScene:
             for name in missing:
                 root_name = f"/side/{name}"
                 root = self._scene.add_frame(root_name, show_axes=False, visible=False)
-                viser_urdf = ViserUrdf(
+                viser_urdf = SharedMeshUrdf(
                     self._client,
                     urdf,
                     root_node_name=root_name,
