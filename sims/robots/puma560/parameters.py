@@ -12,6 +12,8 @@ any payload merged into it, so the 3x3 M, C and G include them.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 GRAVITY = 9.81  # m/s^2, along -z of the base frame
@@ -180,7 +182,8 @@ def packed_model(
     seed: int = 0,
     armature: bool = True,
 ) -> np.ndarray:
-    """Build the packed (3, MODEL_COLUMNS) model array the kernels read.
+    """Build the packed (3, MODEL_COLUMNS) model array the kernels read: a new array, a
+    copy of the plant's build (the last 256 plants' builds are kept).
 
     Args:
         payload_mass: point mass at the flange (kg).
@@ -193,6 +196,15 @@ def packed_model(
     Returns:
         The packed model; `packed_model()` is the nominal arm the controllers know.
     """
+    return _built_model(
+        float(payload_mass), float(mass_error), float(inertia_error), int(seed), bool(armature)
+    ).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _built_model(
+    payload_mass: float, mass_error: float, inertia_error: float, seed: int, armature: bool
+) -> np.ndarray:
     mass_scale, inertia_scale = link_scales(mass_error, inertia_error, seed)
     model = np.zeros((3, MODEL_COLUMNS))
     model[:, [A, D, ALPHA]] = DH[:3]
@@ -210,4 +222,5 @@ def packed_model(
     model[2, COM_X : COM_Z + 1] = centre
     model[2, [I_XX, I_YY, I_ZZ]] = np.diag(inertia)
     model[2, [I_XY, I_XZ, I_YZ]] = inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    model.flags.writeable = False  # the cache's; callers get copies
     return model
