@@ -11,7 +11,25 @@ from app.views import kept_runs, plots
 from app.views.envelope import envelope, envelope_columns, time_edges
 
 
-def test_columns_at_once_equal_each_column():
+def bucket_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """The decimation by its definition, bucket by bucket in Python: the minimum and
+    maximum of each bucket's samples that are not NaN, in the order of their first
+    occurrences; NaN, NaN for a bucket without such samples."""
+    out = []
+    for k in range(len(edges) - 1):
+        last = k == len(edges) - 2
+        inside = (t >= edges[k]) & ((t <= edges[k + 1]) if last else (t < edges[k + 1]))
+        values = [v for v in y[inside] if not np.isnan(v)]
+        if not values:
+            out += [np.nan, np.nan]
+            continue
+        low, high = min(values), max(values)
+        pair = [low, high] if values.index(low) <= values.index(high) else [high, low]
+        out += pair
+    return np.array(out)
+
+
+def test_columns_at_once_are_each_columns_bucket_extremes_in_order():
     rng = np.random.default_rng(0)
     for trial in range(300):
         n = int(rng.integers(1, 60))
@@ -21,8 +39,9 @@ def test_columns_at_once_equal_each_column():
         if trial % 5 == 0:
             y[rng.random((n, 3)) < 0.2] = np.inf
         edges = np.linspace(0.0, 10.0, int(rng.integers(2, 30)))  # empty buckets too
-        expected = np.column_stack([envelope(t, y[:, j], edges) for j in range(3)])
+        expected = np.column_stack([bucket_envelope(t, y[:, j], edges) for j in range(3)])
         assert np.array_equal(envelope_columns(t, y, edges), expected, equal_nan=True)
+        assert np.array_equal(envelope(t, y[:, 1], edges), expected[:, 1], equal_nan=True)
 
 
 def test_charts_from_the_kept_form_are_the_full_runs_charts():

@@ -1,10 +1,14 @@
 """The one decimation of the charts: a sampled series reduced to the min and max of each
-time bucket, in the order they occur (pure numpy; `app.views.plots` draws it, `app.views.kept_runs`
-keeps runs in it)."""
+time bucket, in the order they occur (`app.views.plots` draws it, `app.views.kept_runs`
+keeps runs in it). The buckets' extremes are one compiled pass over the samples that
+leaves the interpreter free (`_bucket_extremes`): every result of every tab is decimated,
+and under a room of tabs the numpy form of it (a dozen array passes a column) was the
+largest Python cost of a result shown."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 MAX_POINTS = 2000  # per series: two per bucket
 
@@ -48,26 +52,38 @@ def envelope_columns(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndar
     bounds = np.searchsorted(t, edges, side="left")
     bounds[-1] = np.searchsorted(t, edges[-1], side="right")
     filled = np.diff(bounds) > 0
-    if not filled.any():
-        return out.reshape(2 * n_buckets, columns)
-    first, stop = bounds[:-1][filled][0], bounds[-1]
-    starts = bounds[:-1][filled] - first
-    # Consecutive filled buckets tile the samples exactly: empty buckets between them
-    # hold nothing.
-    bucket = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, stop - first)))
-    index = np.arange(stop - first)
-    for j in range(columns):
-        column = np.ascontiguousarray(y[first:stop, j], dtype=float)
-        low = np.fmin.reduceat(column, starts)
-        high = np.fmax.reduceat(column, starts)
-        first_low = np.minimum.reduceat(np.where(column == low[bucket], index, len(index)), starts)
-        first_high = np.minimum.reduceat(
-            np.where(column == high[bucket], index, len(index)), starts
-        )
-        low_first = first_low <= first_high
-        out[filled, 0, j] = np.where(low_first, low, high)
-        out[filled, 1, j] = np.where(low_first, high, low)
+    if filled.any():
+        # Consecutive filled buckets tile the samples exactly: empty buckets between them
+        # hold nothing.
+        starts = np.append(bounds[:-1][filled], bounds[-1])
+        out[filled] = _bucket_extremes(np.ascontiguousarray(y, dtype=float), starts)
     return out.reshape(2 * n_buckets, columns)
+
+
+@njit(cache=True, nogil=True)
+def _bucket_extremes(y: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """For buckets of rows starts[b]:starts[b + 1] of `y` (N, K): each column's minimum
+    and maximum ignoring NaN, the one that occurs first (its first occurrence) first;
+    NaN for a bucket of NaN only. Array (B, 2, K)."""
+    n_buckets, columns = len(starts) - 1, y.shape[1]
+    out = np.empty((n_buckets, 2, columns))
+    for b in range(n_buckets):
+        for j in range(columns):
+            low = high = np.nan
+            low_at = high_at = -1
+            for i in range(starts[b], starts[b + 1]):
+                value = y[i, j]
+                if value != value:  # NaN
+                    continue
+                if low_at < 0 or value < low:
+                    low, low_at = value, i
+                if high_at < 0 or value > high:
+                    high, high_at = value, i
+            if low_at <= high_at:
+                out[b, 0, j], out[b, 1, j] = low, high
+            else:
+                out[b, 0, j], out[b, 1, j] = high, low
+    return out
 
 
 def upper_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
