@@ -8,7 +8,8 @@ the share tunnel disabled. What the tabs share:
 - a cache of finished results (`app.runtime.result_cache`): every new tab's first run is the
   same, so it is computed once;
 - one clock thread that plays every tab's arm within a frame budget (`app.views.clock`).
-viser calls `_connect` and `_disconnect` from its own threads; `sessions` is guarded by
+viser calls `_connect` and `_disconnect` from its own threads (`_connect` hands the tab
+to a thread of `opening_pool`, which builds its session); `sessions` is guarded by
 `_lock`. A closed tab's session is dropped; a second after the last tab closed, the
 garbage collector frees its cycles (widget callbacks point back at the session) and the
 heap is handed back to the system (`malloc_trim`), so the server's memory returns near
@@ -103,6 +104,10 @@ class Dashboard:
         self.pool = ThreadPoolExecutor(
             max_workers=3 * max_sessions, thread_name_prefix="simulation"
         )
+        # Tabs are opened (their address read, their session built) on threads of their own.
+        self.opening_pool = ThreadPoolExecutor(
+            max_workers=max_sessions, thread_name_prefix="opening"
+        )
         # The panels' background runs wait for their turns on threads of their own.
         self.background_pool = ThreadPoolExecutor(
             max_workers=BACKGROUND_THREADS_PER_TAB * max_sessions, thread_name_prefix="background"
@@ -172,6 +177,15 @@ class Dashboard:
                 with_close_button=False,
             )
             return
+        # Opened on a thread of ours: viser runs this on the pool of 32 threads that also
+        # runs every tab's widget callbacks, and a tab opening holds its thread for its
+        # address's round trip and its turn to be built: under a room opening at once the
+        # pool was all opening tabs, the 33rd tab's round trip began only as the first tab
+        # was built, and the open tabs' changes waited behind them.
+        self.opening_pool.submit(self._open, client)
+
+    def _open(self, client: viser.ClientHandle) -> None:
+        """Build the session of a tab whose slot `_connect` reserved (`opening_pool`)."""
         try:
             page_url = read_page_url(client)  # outside the build lock: one round trip
             # One tab is built at a time: built together, fifty tabs all wait for the
@@ -243,6 +257,7 @@ class Dashboard:
         self._warm_up.close()
         self.clock.close()
         self.server.stop()
+        self.opening_pool.shutdown(wait=False, cancel_futures=True)
         self.pool.shutdown(wait=False, cancel_futures=True)
         self.background_pool.shutdown(wait=False, cancel_futures=True)
 

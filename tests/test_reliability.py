@@ -635,6 +635,44 @@ def test_a_tab_that_connects_while_the_dashboard_starts_gets_its_session(monkeyp
     assert "Could not start" not in titles
 
 
+def test_an_open_tabs_change_is_not_held_up_by_tabs_opening(monkeypatch):
+    # viser runs its connect callbacks and every tab's widget callbacks on one pool of 32
+    # threads. A tab opening held its thread for its address's round trip and its turn to
+    # be built; with 32 tabs opening at once (here: tabs slow to answer), a change in a tab
+    # already open waited until one of them was done.
+    slow, release = threading.Event(), threading.Event()
+    reading = []
+    read_page_url = app_server.read_page_url
+
+    def slow_read(client, *args, **kwargs):
+        if slow.is_set():
+            reading.append(client.client_id)
+            release.wait(WAIT_S)
+        return read_page_url(client, *args, **kwargs)
+
+    monkeypatch.setattr(app_server, "read_page_url", slow_read)
+    dashboard = Dashboard("127.0.0.1", 0, sim_threads=2, max_sessions=48, verbose=False)
+
+    async def scenario():
+        tab = await Tab.open(url(dashboard), timeout=WAIT_S)
+        slow.set()
+        openers = await asyncio.gather(*(ViserClient.connect(url(dashboard)) for _ in range(40)))
+        await until(lambda: len(reading) >= 32, "32 tabs opening")
+        try:
+            return await tab.change(GAIN, 31.0, timeout=30.0)
+        finally:
+            release.set()
+            for client in openers:
+                await client.close()
+            await tab.close()
+
+    try:
+        assert run(scenario()) < 30.0
+    finally:
+        release.set()
+        dashboard.close()
+
+
 # --- Limits -------------------------------------------------------------------------------
 
 
