@@ -23,6 +23,7 @@ The manual: docs/dashboard.md.
 from __future__ import annotations
 
 import argparse
+import gc
 import ipaddress
 import logging
 import socket
@@ -147,6 +148,11 @@ def main(
     load_laws(law or [])
     from app.server import Dashboard  # after the laws
 
+    # What the server starts with (modules, laws, robots: some 220,000 objects) stays out
+    # of the garbage collector's full passes: each scanned it, 0.2 s of the interpreter's
+    # lock, several times a minute under a room of tabs (docs/performance.md).
+    gc.collect()
+    gc.freeze()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     dashboard = Dashboard(
         host,
