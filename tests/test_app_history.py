@@ -624,8 +624,11 @@ def test_the_tabs_histories_share_one_budget():
     try:
         assert dashboard.history_bytes == HISTORY_BUDGET_BYTES // 128 < MAX_BYTES
         client = FakeClient(dashboard.server)
-        dashboard._connect(client)
-        session = dashboard.sessions[client.client_id]
+        dashboard._connect(client)  # the session is built on the dashboard's opening pool
+        deadline = time.monotonic() + 60.0
+        while (session := dashboard.sessions[client.client_id]) is None:
+            assert time.monotonic() < deadline, "the session was not built"
+            time.sleep(0.01)
         assert session.history.history.max_bytes == dashboard.history_bytes
         dashboard._disconnect(client)
     finally:
