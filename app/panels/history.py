@@ -29,7 +29,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import sims
@@ -171,7 +171,12 @@ def _preset_of(config: SimulationConfig) -> str | None:
     if any."""
     for name in sims.PRESET_TITLES:
         preset = preset_on(name, config.robot)
-        if replace(config, controller=preset.controller) == preset:
+        # Field by field: a config with the preset's controller would be validated anew.
+        if all(
+            getattr(config, f.name) == getattr(preset, f.name)
+            for f in fields(config)
+            if f.name != "controller"
+        ):
             return name
     return None
 

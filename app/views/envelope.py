@@ -67,22 +67,24 @@ def _bucket_extremes(y: np.ndarray, starts: np.ndarray) -> np.ndarray:
     NaN for a bucket of NaN only. Array (B, 2, K)."""
     n_buckets, columns = len(starts) - 1, y.shape[1]
     out = np.empty((n_buckets, 2, columns))
+    low, high = np.empty(columns), np.empty(columns)
+    low_at, high_at = np.empty(columns, np.int64), np.empty(columns, np.int64)
     for b in range(n_buckets):
-        for j in range(columns):
-            low = high = np.nan
-            low_at = high_at = -1
-            for i in range(starts[b], starts[b + 1]):
+        low[:], high[:], low_at[:], high_at[:] = np.nan, np.nan, -1, -1
+        for i in range(starts[b], starts[b + 1]):  # row by row: the samples in memory order
+            for j in range(columns):
                 value = y[i, j]
                 if value != value:  # NaN
                     continue
-                if low_at < 0 or value < low:
-                    low, low_at = value, i
-                if high_at < 0 or value > high:
-                    high, high_at = value, i
-            if low_at <= high_at:
-                out[b, 0, j], out[b, 1, j] = low, high
+                if low_at[j] < 0 or value < low[j]:
+                    low[j], low_at[j] = value, i
+                if high_at[j] < 0 or value > high[j]:
+                    high[j], high_at[j] = value, i
+        for j in range(columns):
+            if low_at[j] <= high_at[j]:
+                out[b, 0, j], out[b, 1, j] = low[j], high[j]
             else:
-                out[b, 0, j], out[b, 1, j] = high, low
+                out[b, 0, j], out[b, 1, j] = high[j], low[j]
     return out
 
 

@@ -93,12 +93,13 @@ def _kept_once(
 
 
 def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> KeptResult:
-    def decimated(values: np.ndarray | None) -> np.ndarray | None:
-        if values is None:
-            return None
-        return envelope_columns(result.time, values, edges)
-
-    series = {name: decimated(getattr(result, name)) for name in SERIES}
+    present = {name: getattr(result, name) for name in SERIES}
+    present = {name: values for name, values in present.items() if values is not None}
+    # Every series' joints in one decimation: the buckets found once for the run.
+    decimated = envelope_columns(result.time, np.hstack(list(present.values())), edges)
+    split = np.cumsum([values.shape[1] for values in present.values()])[:-1]
+    series = dict.fromkeys(SERIES)
+    series.update(zip(present, np.split(decimated, split, axis=1), strict=True))
     return KeptResult(
         result.config,
         result.status,
