@@ -21,7 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sims.robots
 from sims import simulate
+from sims.arm.integrator import disturbance_rows
+from sims.arm.plant import disturbance_array
 from sims.config import SimulationConfig
 from sims.controllers import ALL_CONTROLLERS
 
@@ -84,6 +87,23 @@ def test_the_planar_arm_sees_its_time_varying_disturbance():
     undisturbed = simulate(quiet.with_values({"disturbance.scale": 0.0}))
     difference = np.abs(disturbed.q - undisturbed.q).max()
     assert 1e-6 < difference < 1e-1
+
+
+def test_the_sidecars_sines_at_a_steps_stages_are_their_values_at_those_times():
+    """`disturbance_rows` takes each sine once a step, at its start, and turns it to the
+    midpoint and the end by the angle sum. Against the robot's own sines at those times
+    (its friction at rest is only its sines): 1e-14 N m, as a phase w t of 800 rad (26 pi
+    rad/s at 10 s) rounds to 1e-13 rad either way (measured worst over 10,001 steps:
+    3.1e-15 N m)."""
+    robot = sims.robots.get("planar2")
+    dt = 1e-3
+    disturbances = disturbance_array(robot, dt)
+    rows = np.empty((3, robot.dof))
+    for t in np.linspace(0.0, 10.0, 101):
+        disturbance_rows(disturbances, t, rows)
+        for row, time in enumerate((t, t + 0.5 * dt, t + dt)):
+            expected = robot.friction_torque(np.zeros(robot.dof), time)
+            np.testing.assert_allclose(rows[row], expected, rtol=0.0, atol=1e-14)
 
 
 @pytest.mark.parametrize("robot", ["planar2", "puma560_6dof"])

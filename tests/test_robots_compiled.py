@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import sims.robots
-from sims.robots import compiled
-from sims.robots.chain import Chain
+from sims.robots import compiled, rigid_body
+from sims.robots.chain import Chain, axis_rotation
 from sims.robots.mismatch import link_scales, perturbed_chain
 from sims.robots.puma560 import model as puma560_model
 from sims.robots.puma560 import parameters as puma560_parameters
@@ -76,6 +76,80 @@ def test_mass_and_bias_equal_the_numpy_reference_to_1e_10(name):
         assert_relative(M, robot.mass_matrix(q), 1e-10)
         expected_bias = robot.coriolis_torque(q, qd) + robot.gravity_torque(q)
         assert_relative(bias, expected_bias, 1e-10)
+
+
+def test_pack_marks_the_planar_chain_and_only_it():
+    signs = {name: compiled.pack(robot.chain, robot.armature)[:, compiled.AXIS_SIGN]
+             for name in sims.robots.NAMES for robot in [sims.robots.get(name)]}  # fmt: skip
+    np.testing.assert_array_equal(signs["planar2"], [1.0, 1.0])
+    assert not signs["puma560"].any() and not signs["puma560_6dof"].any()
+
+
+def random_planar_chain(dof: int, axis: np.ndarray) -> Chain:
+    """A serial chain whose joint axes all lie along +-`axis` (each joint's own sign at
+    random): each joint frame turned about `axis` from the one before, moved anywhere
+    (along the axis too), the first one turned anyhow in the root; bodies with centres off
+    the plane and products of inertia, so the planar passes drop real terms."""
+    origins = np.tile(np.eye(4), (dof, 1, 1))
+    origins[0, :3, :3] = axis_rotation(np.array([0.48, 0.6, 0.64]), RNG.uniform(-np.pi, np.pi))
+    for i in range(1, dof):
+        origins[i, :3, :3] = axis_rotation(axis, RNG.uniform(-np.pi, np.pi))
+    origins[:, :3, 3] = RNG.uniform(-1.0, 1.0, (dof, 3))
+    inertia = []
+    for _ in range(dof):
+        root = RNG.uniform(-0.5, 0.5, (3, 3))
+        inertia.append(root @ root.T + 0.1 * np.eye(3))
+    return Chain(
+        joints=tuple(f"j{i}" for i in range(dof)),
+        joint_origin=origins,
+        axis=axis * RNG.choice([-1.0, 1.0], (dof, 1)),
+        mass=RNG.uniform(0.5, 5.0, dof),
+        com=RNG.uniform(-0.5, 0.5, (dof, 3)),
+        inertia=np.array(inertia),
+        rating=np.ones(dof),
+        lower=np.full(dof, -np.inf),
+        upper=np.full(dof, np.inf),
+        link_body={},
+        link_pose={},
+    )
+
+
+# Along y (planar2's), z, and off the coordinate axes (rounding in every rotation).
+PLANE_AXES = {"y": [0.0, -1.0, 0.0], "z": [0.0, 0.0, 1.0], "skew": [0.6, 0.0, 0.8]}
+
+
+@pytest.mark.parametrize("axis", PLANE_AXES.values(), ids=PLANE_AXES.keys())
+@pytest.mark.parametrize("dof", [1, 2, 5])
+def test_the_planar_passes_equal_the_spatial_ones_and_the_numpy_reference(dof, axis):
+    """Against the 3-D passes on the same rows (the mark cleared) and `rigid_body`: the
+    planar passes drop only terms that enter no joint torque. Measured worst over five
+    chains of each kind, 20 states each: M 6e-16, the bias 4.4e-14 (the 3-D passes against
+    `rigid_body`: 2.2e-14; five random bodies' torques cancel to a few digits)."""
+    chain = random_planar_chain(dof, np.array(axis))
+    armature = RNG.uniform(0.0, 1.0, dof)
+    planar = compiled.pack(chain, armature)
+    assert np.all(np.abs(planar[:, compiled.AXIS_SIGN]) == 1.0)
+    spatial = planar.copy()
+    spatial[:, compiled.AXIS_SIGN] = 0.0
+    work = compiled.new_work(dof)
+    M, bias, M3, bias3 = np.empty((dof, dof)), np.empty(dof), np.empty((dof, dof)), np.empty(dof)
+    for q, qd in random_states(dof, 20):
+        compiled.mass_and_bias(np.stack([q, qd]), planar, 9.81, M, bias, work)
+        compiled.mass_and_bias(np.stack([q, qd]), spatial, 9.81, M3, bias3, work)
+        assert_relative(M, M3, 1e-12)
+        assert_relative(bias, bias3, 1e-12)
+        assert_relative(M, rigid_body.mass_matrix(chain, q) + np.diag(armature), 1e-12)
+        zero = np.zeros(dof)
+        expected = rigid_body.inverse_dynamics(chain, q, qd, zero, 9.81)
+        assert_relative(bias, expected, 1e-12)
+
+
+def test_a_chain_with_one_joint_off_the_plane_takes_the_spatial_passes():
+    chain = random_planar_chain(3, np.array([0.0, 0.0, 1.0]))
+    origins = chain.joint_origin.copy()
+    origins[2, :3, :3] = axis_rotation(np.array([1.0, 0.0, 0.0]), 1e-6) @ origins[2, :3, :3]
+    bodies = compiled.pack(dataclasses.replace(chain, joint_origin=origins), np.zeros(3))
+    assert not bodies[:, compiled.AXIS_SIGN].any()
 
 
 @pytest.mark.parametrize("name", sims.robots.NAMES)

@@ -21,6 +21,7 @@ laws (`sims.laws.kernel_module.build_arm`) is this source with that line pointed
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -28,6 +29,7 @@ from numba import njit
 
 from sims import controllers, metrics, parameters, trajectories
 from sims.arm import laws, reference
+from sims.arm import plant as packing
 from sims.arm.laws import has_states, joint_law, joint_start
 from sims.arm.reference import reference_rows
 from sims.controllers import antsmc, ctpd, ntsmc, smc, sta, switching
@@ -45,30 +47,50 @@ PLANT_NOISE_SEED_OFFSET = 2**31  # the friction noise's draws apart from the mea
 
 
 @njit(cache=True, inline="always")
-def _friction(y, t, coefficients, disturbances, scale, torque_noise, out) -> None:
-    """Eq. (45)'s form at the rates y[1] with the robot's coefficients, plus its sines at t
-    and the step's noise torque, times `scale`."""
+def disturbance_rows(disturbances: np.ndarray, t: float, out: np.ndarray) -> None:
+    """The sidecar's sines summed on each joint at a step's start t, its midpoint and its
+    end, into rows 0, 1, 2 of `out` (3, n); both kernels'. Each sine's sine and cosine are
+    taken once, at t, and carried to the stages by the angle sum
+    sin(w t + a) = sin(w t) cos a + cos(w t) sin a, a = w dt / 2 or w dt
+    (`sims.arm.plant.disturbance_array`)."""
+    n = out.shape[1]
+    for row in range(3):
+        for j in range(n):
+            out[row, j] = 0.0
+    for k in range(disturbances.shape[0]):
+        phase = disturbances[k, packing.FREQUENCY] * t
+        sine, cosine = math.sin(phase), math.cos(phase)
+        at_midpoint = (sine * disturbances[k, packing.HALF_STEP_COS]
+                       + cosine * disturbances[k, packing.HALF_STEP_SIN])  # fmt: skip
+        at_end = (
+            sine * disturbances[k, packing.STEP_COS] + cosine * disturbances[k, packing.STEP_SIN]
+        )
+        for j in range(n):
+            amplitude = disturbances[k, packing.AMPLITUDE + j]
+            out[0, j] += amplitude * sine
+            out[1, j] += amplitude * at_midpoint
+            out[2, j] += amplitude * at_end
+
+
+@njit(cache=True, inline="always")
+def _friction(y, disturbance, coefficients, scale, torque_noise, out) -> None:
+    """Eq. (45)'s form at the rates y[1] with the robot's coefficients, plus its sines'
+    torque `disturbance` (n,) and the step's noise torque, times `scale`."""
     n = out.shape[0]
     for j in range(n):
         qd = y[1, j]
         viscous_and_coulomb = coefficients[j, 0] * qd + coefficients[j, 1] * np.sign(qd)
         if coefficients[j, 2] != 0.0:  # a sine a step less where there is none (planar2's)
             viscous_and_coulomb += coefficients[j, 2] * np.sin(qd)
-        out[j] = viscous_and_coulomb + torque_noise[j]
-    for k in range(disturbances.shape[0]):  # each sine once, for every joint
-        wave = np.sin(disturbances[k, 0] * t)
-        for j in range(n):
-            out[j] += disturbances[k, 1 + j] * wave
-    for j in range(n):
-        out[j] *= scale
+        out[j] = (viscous_and_coulomb + torque_noise[j] + disturbance[j]) * scale
 
 
 @njit(cache=True, inline="always")
-def _acceleration(M, bias, y, tau, t, terms, out, work) -> None:
+def _acceleration(M, bias, y, tau, disturbance, terms, out, work) -> None:
     """out[1] = qdd = M^-1 (tau - C qd - G - F(qd, t)), Eq. (2) with the friction F, at the
-    rates y[1]."""
-    coefficients, disturbances, scale, rhs, torque_noise = terms
-    _friction(y, t, coefficients, disturbances, scale, torque_noise, rhs)
+    rates y[1], the sines' torque at the stage's time `disturbance` (n,)."""
+    coefficients, scale, rhs, torque_noise = terms
+    _friction(y, disturbance, coefficients, scale, torque_noise, rhs)
     n = rhs.shape[0]
     for j in range(n):
         rhs[j] = tau[j] - bias[j] - rhs[j]
@@ -78,16 +100,18 @@ def _acceleration(M, bias, y, tau, t, terms, out, work) -> None:
 
 
 @njit(cache=True, inline="always")
-def _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, out, work) -> None:
+def _rates(y, tau, disturbance, desired, bodies, gravity, terms, law, M, bias, out,
+           work) -> None:  # fmt: skip
     """Time derivative of y = (q, qd, x1, x2) with the torque held, into `out`.
 
     Args:
+        disturbance: (n,) the sidecar's sines at the stage's time (`disturbance_rows`).
         desired: (3, n) q_des, qd_des, qdd_des at t; read when the law's states ride along.
         law: (integrate its states, code, gains, case, eps).
     """
     integrate, controller, gains, case, eps = law
-    mass_and_bias(y, plant, gravity, M, bias, work)
-    _acceleration(M, bias, y, tau, t, terms, out, work)
+    mass_and_bias(y, bodies, gravity, M, bias, work)
+    _acceleration(M, bias, y, tau, disturbance, terms, out, work)
     n = y.shape[1]
     for j in range(n):
         out[0, j] = y[1, j]
@@ -130,7 +154,8 @@ def _finite(y) -> bool:
 _Y, _Y_NEXT, _STAGE, _K1, _K2, _K3, _K4 = 0, 4, 8, 12, 16, 20, 24
 _MEASURED, _DESIRED, _HALF_DESIRED, _X_RATES = 28, 30, 33, 36
 _TAU, _S, _V, _E, _ED, _BIAS, _RHS, _TORQUE_NOISE = 38, 39, 40, 41, 42, 43, 44, 45
-_M = 46
+_DISTURBANCE = 46  # (3, n): the sines' torques at a step's start, midpoint and end
+_M = 49
 
 
 def new_scratch(n: int) -> np.ndarray:
@@ -176,7 +201,7 @@ def run_steps(
 
     Args:
         plant, nominal: (n, BODY_COLUMNS) bodies (`sims.robots.compiled.pack`).
-        friction_coefficients: (n, 4); disturbances: (k, 1 + n) (`sims.arm.plant`).
+        friction_coefficients: (n, 4); disturbances: (k, AMPLITUDE + n) (`sims.arm.plant`).
         state: (4n,) q, qd, x1, x2, updated in place; held: (2n,) tau and s.
         acc: metric accumulators of n joints (`sims.metrics.new_accumulators(n)`).
         record: (rows, 1 + 8n) output; row k // stride gets step k.
@@ -207,12 +232,14 @@ def run_steps(
     x_rates = scratch[_X_RATES : _X_RATES + 2]
     tau, s, v, e, ed = scratch[_TAU], scratch[_S], scratch[_V], scratch[_E], scratch[_ED]
     bias, rhs, torque_noise = scratch[_BIAS], scratch[_RHS], scratch[_TORQUE_NOISE]
+    disturbance = scratch[_DISTURBANCE : _DISTURBANCE + 3]
+    at_start, at_midpoint, at_end = disturbance[0], disturbance[1], disturbance[2]
     M = scratch[_M : _M + n]
     noisy_plant = False
     for j in range(n):
         torque_noise[j] = 0.0  # the friction's Gaussian torque, held over a step
         noisy_plant = noisy_plant or friction_coefficients[j, 3] != 0.0
-    terms = (friction_coefficients, disturbances, disturbance_scale, rhs, torque_noise)
+    terms = (friction_coefficients, disturbance_scale, rhs, torque_noise)
     for i in range(4):
         for j in range(n):
             y[i, j] = state[i * n + j]
@@ -277,25 +304,28 @@ def run_steps(
             for j in range(n):
                 draw = gaussian(noise_seed + PLANT_NOISE_SEED_OFFSET, step, j)
                 torque_noise[j] = friction_coefficients[j, 3] * draw
+        disturbance_rows(disturbances, t, disturbance)
         if sampled and measured_is_state:
             if not plant_is_nominal:
                 mass_and_bias(y, plant, gravity, M, bias, work)
-            _acceleration(M, bias, y, tau, t, terms, k1, work)
+            _acceleration(M, bias, y, tau, at_start, terms, k1, work)
             for j in range(n):  # the law's rates at the sample are its states' here
                 k1[0, j] = y[1, j]
                 k1[2, j] = x_rates[0, j] if integrate_controller else 0.0
                 k1[3, j] = x_rates[1, j] if integrate_controller else 0.0
         else:
-            _rates(y, tau, t, desired, plant, gravity, terms, law, M, bias, k1, work)
+            _rates(y, tau, at_start, desired, plant, gravity, terms, law, M, bias, k1, work)
         if integrate_controller:
             reference_rows(trajectory_kind, trajectory_params, t + half, half_desired)
         _stage(y, k1, half, y_stage)
-        _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k2, work)
+        _rates(y_stage, tau, at_midpoint, half_desired, plant, gravity, terms, law, M, bias, k2,
+               work)  # fmt: skip
         _stage(y, k2, half, y_stage)
-        _rates(y_stage, tau, t + half, half_desired, plant, gravity, terms, law, M, bias, k3, work)
+        _rates(y_stage, tau, at_midpoint, half_desired, plant, gravity, terms, law, M, bias, k3,
+               work)  # fmt: skip
         reference_rows(trajectory_kind, trajectory_params, (step + 1) * dt, desired)
         _stage(y, k3, dt, y_stage)
-        _rates(y_stage, tau, t + dt, desired, plant, gravity, terms, law, M, bias, k4, work)
+        _rates(y_stage, tau, at_end, desired, plant, gravity, terms, law, M, bias, k4, work)
         _rk4_combine(y, k1, k2, k3, k4, dt, y_next)
         if not _finite(y_next):
             _save(state, held, y, tau, s)
@@ -315,7 +345,7 @@ def _save(state: np.ndarray, held: np.ndarray, y, tau, s) -> None:
         held[j], held[n + j] = tau[j], s[j]
 
 
-KERNEL_MODULES = (sys.modules[__name__], laws, reference, controllers, switching, antsmc, smc,
-                  ntsmc, sta, ctpd, controller_kernel, metrics, parameters, trajectories,
-                  compiled, friction)  # fmt: skip
+KERNEL_MODULES = (sys.modules[__name__], laws, reference, packing, controllers, switching,
+                  antsmc, smc, ntsmc, sta, ctpd, controller_kernel, metrics, parameters,
+                  trajectories, compiled, friction)  # fmt: skip
 kernel_cache.cover(KERNEL_MODULES)

@@ -4,6 +4,7 @@ disturbance), packed once per run."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,10 @@ from sims.robots.mismatch import perturbed_chain
 
 # Columns of the friction array: Eq. (45)'s form per joint, and a Gaussian torque's std.
 VISCOUS, COULOMB, SINE, NOISE = 0, 1, 2, 3
+# Columns of the disturbance array, a row per sine: its frequency w, cos and sin of w dt / 2
+# and of w dt (the turns that carry it from a step's start to its stages), then its
+# amplitude on each joint.
+FREQUENCY, HALF_STEP_COS, HALF_STEP_SIN, STEP_COS, STEP_SIN, AMPLITUDE = 0, 1, 2, 3, 4, 5
 
 
 @dataclass(frozen=True)
@@ -26,8 +31,9 @@ class PackedPlant:
         gravity: m/s^2 along -z of the root link.
         friction: (n, 4) viscous, Coulomb and sine coefficients (N m s/rad, N m, N m) and
             the standard deviation of a Gaussian torque (N m), drawn anew every step.
-        disturbances: (k, 1 + n) frequency (rad/s) and amplitude per joint (N m) of
-            each sine the robot's sidecar adds; (0, 1 + n) for none.
+        disturbances: (k, AMPLITUDE + n) each sine the robot's sidecar adds: its
+            frequency (rad/s), its turns over half a step and a step of the config's dt,
+            its amplitude per joint (N m); (0, AMPLITUDE + n) for none.
     """
 
     plant: np.ndarray
@@ -55,7 +61,7 @@ def packed_plant(config: SimulationConfig) -> PackedPlant:
         plant_is_nominal=exact,
         gravity=robot.gravity,
         friction=friction_array(robot),
-        disturbances=disturbance_array(robot),
+        disturbances=disturbance_array(robot, config.dt),
     )
 
 
@@ -66,9 +72,16 @@ def friction_array(robot: Robot) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack(columns), dtype=float)
 
 
-def disturbance_array(robot: Robot) -> np.ndarray:
-    """(k, 1 + n): each sidecar sine's frequency and amplitudes."""
-    rows = [np.concatenate([[d.frequency], d.amplitude]) for d in robot.disturbances]
+def disturbance_array(robot: Robot, dt: float) -> np.ndarray:
+    """(k, AMPLITUDE + n): each sidecar sine's frequency w, cos and sin of w dt / 2 and
+    w dt, and amplitudes."""
+    rows = [[d.frequency, *_turns(d.frequency * dt), *d.amplitude] for d in robot.disturbances]
     if not rows:
-        return np.zeros((0, 1 + robot.dof))
-    return np.ascontiguousarray(np.vstack(rows), dtype=float)
+        return np.zeros((0, AMPLITUDE + robot.dof))
+    return np.ascontiguousarray(rows, dtype=float)
+
+
+def _turns(step_angle: float) -> list[float]:
+    """cos and sin of half `step_angle` and of all of it."""
+    half = 0.5 * step_angle
+    return [math.cos(half), math.sin(half), math.cos(step_angle), math.sin(step_angle)]

@@ -38,33 +38,33 @@ def pack(trajectory: Trajectory, robot: Robot) -> tuple[int, np.ndarray]:
 
 
 @njit(cache=True, inline="always")
-def joint_reference(kind: int, params: np.ndarray, t: float, joint: int):
-    """Desired angle, rate and acceleration of one joint at time t."""
-    if kind != EXPONENTIALS:
-        return trajectories._joint_reference(kind, params, t, joint)
-    q, qd, qdd = params[_OFFSET_ROW, joint], 0.0, 0.0
-    for row in range(_OFFSET_ROW + 1, params.shape[0], 2):
-        rate = params[row, joint]
-        term = params[row + 1, joint] * np.exp(-rate * t)
-        q += term
-        qd -= rate * term
-        qdd += rate * rate * term
-    return q, qd, qdd
-
-
-@njit(cache=True, inline="always")
 def reference_into(
     kind: int, params: np.ndarray, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 ) -> None:
     """The desired angles, rates and accelerations of every joint at t, into q, qd, qdd."""
-    for joint in range(q.shape[0]):
-        q[joint], qd[joint], qdd[joint] = joint_reference(kind, params, t, joint)
+    n = q.shape[0]
+    if kind == trajectories.PAPER:  # Eq. (46), the same on every joint: evaluated once
+        first = trajectories._joint_reference(kind, params, t, 0)
+        for joint in range(n):
+            q[joint], qd[joint], qdd[joint] = first
+        return
+    if kind != EXPONENTIALS:
+        for joint in range(n):
+            q[joint], qd[joint], qdd[joint] = trajectories._joint_reference(kind, params, t, joint)
+        return
+    for joint in range(n):
+        q[joint], qd[joint], qdd[joint] = params[_OFFSET_ROW, joint], 0.0, 0.0
+    for row in range(_OFFSET_ROW + 1, params.shape[0], 2):
+        rate = params[row, 0]  # every joint's
+        decay = np.exp(-rate * t)  # once for all joints
+        for joint in range(n):
+            term = params[row + 1, joint] * decay
+            q[joint] += term
+            qd[joint] -= rate * term
+            qdd[joint] += rate * rate * term
 
 
 @njit(cache=True, inline="always")
 def reference_rows(kind: int, params: np.ndarray, t: float, desired: np.ndarray) -> None:
     """`reference_into` into the rows of one (3, n) array: q_des, qd_des, qdd_des."""
-    for joint in range(desired.shape[1]):
-        desired[0, joint], desired[1, joint], desired[2, joint] = joint_reference(
-            kind, params, t, joint
-        )
+    reference_into(kind, params, t, desired[0], desired[1], desired[2])

@@ -12,7 +12,7 @@ i * BODY_COLUMNS + c), the state (4n: q, qd, x1, x2), the held torque and slidin
 limits (n) and the noise levels (2).
 
 The loops over the joints (the bodies of the Newton-Euler and composite-inertia passes,
-the rows of the Cholesky factor) are outside; each innermost loop runs over the lanes,
+the rows of the L D L^T factor) are outside; each innermost loop runs over the lanes,
 contiguous and straight-line (selects, not branches), so that LLVM vectorises it.
 
 The arithmetic is the arm kernel's, operation for operation (the same vector algebra,
@@ -48,7 +48,7 @@ import numpy as np
 from numba import njit
 
 from sims.arm import integrator as arm_integrator
-from sims.arm.integrator import PLANT_NOISE_SEED_OFFSET
+from sims.arm.integrator import PLANT_NOISE_SEED_OFFSET, disturbance_rows
 from sims.arm.laws import has_states, joint_law
 from sims.arm.reference import reference_into
 from sims.batch import vector_laws
@@ -62,6 +62,7 @@ from sims.plumbing import kernel_cache
 from sims.plumbing.vector3 import add
 from sims.robots.compiled import (
     ARMATURE,
+    AXIS_SIGN,
     BODY_COLUMNS,
     FIRST_MOMENT,
     INERTIA,
@@ -71,7 +72,14 @@ from sims.robots.compiled import (
     _body_vec,
     _inertia_in_parent,
     _transmit,
+    body_vec2,
     outward_body,
+    plane_gravity,
+    plane_inertia_in_parent,
+    plane_outward_body,
+    plane_rotation,
+    plane_transmit,
+    plane_turned,
     sym_sum,
     turned,
 )
@@ -93,6 +101,9 @@ _INLINE = {**_KERNEL, "inline": "always"}
 # force and moment its motion needs, from the outward pass for the inward one.
 _BODY_ROTATION, _BODY_FORCE, _BODY_MOMENT = 0, 9, 12
 _PER_BODY = 15
+# The same of a planar chain's body: the rotation's in-plane block, the in-plane force, the
+# moment about z.
+_PLANE_ROTATION, _PLANE_FORCE, _PLANE_MOMENT = 0, 4, 6
 # Rows of `carried`: what the outward pass hands from a body to its child (angular
 # velocity and acceleration, the origin's acceleration), and the inward pass from a body
 # to its parent (force, moment, composite mass, first moment, inertia) and along the
@@ -101,6 +112,8 @@ _ANGULAR_VELOCITY, _ANGULAR_ACCELERATION, _ACCELERATION = 0, 3, 6
 _OUTER_FORCE, _OUTER_MOMENT, _OUTER_MASS, _OUTER_FIRST_MOMENT, _OUTER_INERTIA = 9, 12, 15, 16, 19
 _COLUMN_FORCE, _COLUMN_MOMENT = 25, 28
 _CARRIED_ROWS = 31
+# A planar chain's passes use the first rows of each: the in-plane parts (x, y) of the
+# vectors, the z parts of the angular velocity and acceleration, the moments and inertia.
 
 
 def extremes_rows(n: int) -> int:
@@ -124,6 +137,16 @@ def _vec(a: np.ndarray, row: int, lane: int):
 @njit(**_INLINE)
 def _store(a: np.ndarray, row: int, lane: int, v) -> None:
     a[_at(row, lane)], a[_at(row + 1, lane)], a[_at(row + 2, lane)] = v[0], v[1], v[2]
+
+
+@njit(**_INLINE)
+def _vec2(a: np.ndarray, row: int, lane: int):
+    return (a[_at(row, lane)], a[_at(row + 1, lane)])
+
+
+@njit(**_INLINE)
+def _store2(a: np.ndarray, row: int, lane: int, v) -> None:
+    a[_at(row, lane)], a[_at(row + 1, lane)] = v[0], v[1]
 
 
 @njit(**_INLINE)
@@ -286,6 +309,9 @@ def _mass_and_bias(
     j <= i) and bias (n rows). `bodies`' inertial columns are the lanes' own; `geometry`
     (n, BODY_COLUMNS), the robot's, gives the rotations, translations and armatures (the
     mismatch moves no joint)."""
+    if geometry[0, AXIS_SIGN] != 0.0:
+        _plane_mass_and_bias(n_active, n, y, bodies, geometry, gravity, M, bias, work)
+        return
     trig, scratch, carried = work[0], work[1], work[2]
     _fill(carried, 0, _OUTER_FORCE, n_active, 0.0)
     _fill(carried, _ACCELERATION + 2, 1, n_active, gravity)  # upward, as the base's
@@ -298,51 +324,176 @@ def _mass_and_bias(
             _column_step(n_active, i, j, n, geometry, scratch, carried, M)
 
 
+# A planar chain's: `sims.robots.compiled._plane_mass_and_bias`, lane by lane.
+
+
+@njit(**_KERNEL)
+def _plane_outward_body(
+    n_active: int, i: int, n: int, y: np.ndarray, bodies: np.ndarray, geometry: np.ndarray,
+    trig: np.ndarray, scratch: np.ndarray, carried: np.ndarray,
+) -> None:  # fmt: skip
+    """Body i of the planar outward loop: its rotation's in-plane block and the in-plane
+    force and moment about z its motion needs, into `scratch`."""
+    body, k = i * BODY_COLUMNS, i * _PER_BODY
+    B = plane_rotation(geometry, i)
+    origin = body_vec2(geometry, i, TRANSLATION)
+    sign = geometry[i, AXIS_SIGN]
+    wide_vectors()
+    for lane in range(n_active):
+        R = plane_turned(B, trig[_at(i, lane)], trig[_at(n + i, lane)])
+        acceleration, angular_velocity, angular_acceleration, force, moment = plane_outward_body(
+            R,
+            origin,
+            sign,
+            y[_at(n + i, lane)],
+            bodies[_at(body + MASS, lane)],
+            _vec2(bodies, body + FIRST_MOMENT, lane),
+            bodies[_at(body + INERTIA + 2, lane)],
+            _vec2(carried, _ACCELERATION, lane),
+            carried[_at(_ANGULAR_VELOCITY, lane)],
+            carried[_at(_ANGULAR_ACCELERATION, lane)],
+        )
+        _store2(scratch, k + _PLANE_ROTATION, lane, (R[0], R[1]))
+        _store2(scratch, k + _PLANE_ROTATION + 2, lane, (R[2], R[3]))
+        _store2(scratch, k + _PLANE_FORCE, lane, force)
+        scratch[_at(k + _PLANE_MOMENT, lane)] = moment
+        _store2(carried, _ACCELERATION, lane, acceleration)
+        carried[_at(_ANGULAR_VELOCITY, lane)] = angular_velocity
+        carried[_at(_ANGULAR_ACCELERATION, lane)] = angular_acceleration
+
+
+@njit(**_INLINE)
+def _plane_rotation_at(scratch: np.ndarray, k: int, lane: int):
+    return (scratch[_at(k + _PLANE_ROTATION, lane)], scratch[_at(k + _PLANE_ROTATION + 1, lane)],
+            scratch[_at(k + _PLANE_ROTATION + 2, lane)],
+            scratch[_at(k + _PLANE_ROTATION + 3, lane)])  # fmt: skip
+
+
+@njit(**_KERNEL)
+def _plane_inward_body(
+    n_active: int, i: int, n: int, bodies: np.ndarray, geometry: np.ndarray,
+    scratch: np.ndarray, carried: np.ndarray, M: np.ndarray, bias: np.ndarray,
+) -> None:  # fmt: skip
+    """Body i of the planar inward loop (`_inward_body` in the plane)."""
+    body, k = i * BODY_COLUMNS, i * _PER_BODY
+    origin = body_vec2(geometry, i, TRANSLATION)
+    sign, armature = geometry[i, AXIS_SIGN], geometry[i, ARMATURE]
+    wide_vectors()
+    for lane in range(n_active):
+        own, outer = _vec2(scratch, k + _PLANE_FORCE, lane), _vec2(carried, _OUTER_FORCE, lane)
+        force = (own[0] + outer[0], own[1] + outer[1])
+        moment = scratch[_at(k + _PLANE_MOMENT, lane)] + carried[_at(_OUTER_MOMENT, lane)]
+        bias[_at(i, lane)] = moment
+        mass = bodies[_at(body + MASS, lane)] + carried[_at(_OUTER_MASS, lane)]
+        own, outer = (
+            _vec2(bodies, body + FIRST_MOMENT, lane),
+            _vec2(carried, _OUTER_FIRST_MOMENT, lane),
+        )
+        first_moment = (own[0] + outer[0], own[1] + outer[1])
+        inertia = bodies[_at(body + INERTIA + 2, lane)] + carried[_at(_OUTER_INERTIA, lane)]
+        M[_at(i * n + i, lane)] = inertia + armature
+        _store2(carried, _COLUMN_FORCE, lane, (-first_moment[1], first_moment[0]))
+        carried[_at(_COLUMN_MOMENT, lane)] = inertia
+        R = _plane_rotation_at(scratch, k, lane)
+        outer_force, outer_moment = plane_transmit(R, origin, sign, force, moment)
+        outer_first_moment, moved = plane_inertia_in_parent(R, origin, mass, first_moment,
+                                                            inertia)  # fmt: skip
+        _store2(carried, _OUTER_FORCE, lane, outer_force)
+        carried[_at(_OUTER_MOMENT, lane)] = outer_moment
+        carried[_at(_OUTER_MASS, lane)] = mass
+        _store2(carried, _OUTER_FIRST_MOMENT, lane, outer_first_moment)
+        carried[_at(_OUTER_INERTIA, lane)] = moved
+
+
+@njit(**_KERNEL)
+def _plane_column_step(
+    n_active: int, i: int, j: int, n: int, geometry: np.ndarray, scratch: np.ndarray,
+    carried: np.ndarray, M: np.ndarray,
+) -> None:  # fmt: skip
+    """Column i of M carried inward through joint j + 1, in the plane: M[i, j]."""
+    child = (j + 1) * _PER_BODY
+    child_origin = body_vec2(geometry, j + 1, TRANSLATION)
+    sign = geometry[j + 1, AXIS_SIGN]
+    wide_vectors()
+    for lane in range(n_active):
+        column_force, column_moment = plane_transmit(
+            _plane_rotation_at(scratch, child, lane), child_origin, sign,
+            _vec2(carried, _COLUMN_FORCE, lane), carried[_at(_COLUMN_MOMENT, lane)],
+        )  # fmt: skip
+        M[_at(i * n + j, lane)] = column_moment
+        _store2(carried, _COLUMN_FORCE, lane, column_force)
+        carried[_at(_COLUMN_MOMENT, lane)] = column_moment
+
+
+@njit(**_KERNEL)
+def _plane_mass_and_bias(
+    n_active: int, n: int, y: np.ndarray, bodies: np.ndarray, geometry: np.ndarray,
+    gravity: float, M: np.ndarray, bias: np.ndarray, work,
+) -> None:  # fmt: skip
+    """`_mass_and_bias` of a planar chain (geometry's AXIS_SIGN not zero)."""
+    trig, scratch, carried = work[0], work[1], work[2]
+    up = plane_gravity(geometry, gravity)
+    _fill(carried, 0, _OUTER_FORCE, n_active, 0.0)
+    _fill(carried, _ACCELERATION, 1, n_active, up[0])
+    _fill(carried, _ACCELERATION + 1, 1, n_active, up[1])
+    for i in range(n):
+        _plane_outward_body(n_active, i, n, y, bodies, geometry, trig, scratch, carried)
+    _fill(carried, _OUTER_FORCE, _COLUMN_FORCE - _OUTER_FORCE, n_active, 0.0)
+    for i in range(n - 1, -1, -1):
+        _plane_inward_body(n_active, i, n, bodies, geometry, scratch, carried, M, bias)
+        for j in range(i - 1, -1, -1):
+            _plane_column_step(n_active, i, j, n, geometry, scratch, carried, M)
+
+
 @njit(**_KERNEL)
 def _solve_spd(
     n_active: int, n: int, M: np.ndarray, rhs: np.ndarray, x: np.ndarray, first_row: int,
     factor: np.ndarray, valid: np.ndarray,
 ) -> None:  # fmt: skip
     """`sims.robots.compiled.solve_spd` of every lane: x (rows first_row ..) = M^-1 rhs by
-    Cholesky (row by row, the diagonal kept as its reciprocal); a lane whose M is not
+    M = L D L^T (row by row: L's strict lower triangle, the reciprocal pivots on the
+    diagonal, L D's entries of the row in the upper triangle); a lane whose M is not
     positive definite gets x all NaN."""
     wide_vectors()
     for lane in range(n_active):
         valid[lane] = True
     for i in range(n):
-        for j in range(i + 1):
-            ij = i * n + j
+        for j in range(i):
+            ij, ji = i * n + j, j * n + i
             for lane in range(n_active):
-                factor[_at(ij, lane)] = M[_at(ij, lane)]
+                factor[_at(ji, lane)] = M[_at(ij, lane)]
             for k in range(j):
-                ik, jk = i * n + k, j * n + k
+                ki, jk = k * n + i, j * n + k
                 for lane in range(n_active):
-                    factor[_at(ij, lane)] -= factor[_at(ik, lane)] * factor[_at(jk, lane)]
-            if i == j:
-                for lane in range(n_active):
-                    s = factor[_at(ij, lane)]
-                    valid[lane] = valid[lane] & (s > 0.0)
-                    factor[_at(ij, lane)] = 1.0 / math.sqrt(s)
-            else:
-                jj = j * n + j
-                for lane in range(n_active):
-                    factor[_at(ij, lane)] = factor[_at(ij, lane)] * factor[_at(jj, lane)]
-    for i in range(n):  # L y = rhs
+                    factor[_at(ji, lane)] -= factor[_at(ki, lane)] * factor[_at(jk, lane)]
+            jj = j * n + j
+            for lane in range(n_active):
+                factor[_at(ij, lane)] = factor[_at(ji, lane)] * factor[_at(jj, lane)]
+        ii = i * n + i
+        for lane in range(n_active):
+            factor[_at(ii, lane)] = M[_at(ii, lane)]
+        for k in range(i):
+            ki, ik = k * n + i, i * n + k
+            for lane in range(n_active):
+                factor[_at(ii, lane)] -= factor[_at(ki, lane)] * factor[_at(ik, lane)]
+        for lane in range(n_active):
+            s = factor[_at(ii, lane)]
+            valid[lane] = valid[lane] & (s > 0.0)
+            factor[_at(ii, lane)] = 1.0 / s
+    for i in range(n):  # L z = rhs
         xi = first_row + i
         for lane in range(n_active):
             x[_at(xi, lane)] = rhs[_at(i, lane)]
         for k in range(i):
             for lane in range(n_active):
                 x[_at(xi, lane)] -= factor[_at(i * n + k, lane)] * x[_at(first_row + k, lane)]
+    for i in range(n - 1, -1, -1):  # L^T x = D^-1 z
+        xi = first_row + i
         for lane in range(n_active):
             x[_at(xi, lane)] = x[_at(xi, lane)] * factor[_at(i * n + i, lane)]
-    for i in range(n - 1, -1, -1):  # L^T x = y
-        xi = first_row + i
         for k in range(i + 1, n):
             for lane in range(n_active):
                 x[_at(xi, lane)] -= factor[_at(k * n + i, lane)] * x[_at(first_row + k, lane)]
-        for lane in range(n_active):
-            x[_at(xi, lane)] = x[_at(xi, lane)] * factor[_at(i * n + i, lane)]
     for i in range(n):  # NaN in every entry, as the arm kernel's
         for lane in range(n_active):
             x[_at(first_row + i, lane)] = select(valid[lane], x[_at(first_row + i, lane)], np.nan)
@@ -350,27 +501,20 @@ def _solve_spd(
 
 @njit(**_KERNEL)
 def _driving_torque(
-    n_active: int, n: int, t: float, y: np.ndarray, held: np.ndarray, bias: np.ndarray,
-    trig: np.ndarray, friction: np.ndarray, disturbances: np.ndarray, scale: np.ndarray,
+    n_active: int, n: int, y: np.ndarray, held: np.ndarray, bias: np.ndarray,
+    trig: np.ndarray, friction: np.ndarray, disturbance: np.ndarray, scale: np.ndarray,
     torque_noise: np.ndarray, rhs: np.ndarray,
 ) -> None:  # fmt: skip
     """rhs = tau - (C qd + G) - F(qd, t): `sims.arm.integrator._friction` and
-    `_acceleration`'s right-hand side, the sines' terms (shared by the lanes) added in the
-    arm kernel's order."""
+    `_acceleration`'s right-hand side, with the sines' torque at the stage's time
+    `disturbance` (n,), shared by the lanes (`sims.arm.integrator.disturbance_rows`)."""
     wide_vectors()
     for j in range(n):
         viscous, coulomb, sine = friction[j, 0], friction[j, 1], friction[j, 2]
         for lane in range(n_active):
             qd = y[_at(n + j, lane)]
-            rhs[_at(j, lane)] = (viscous * qd + coulomb * np.sign(qd)
-                                 + sine * trig[_at(2 * n + j, lane)]
-                                 + torque_noise[_at(j, lane)])  # fmt: skip
-        for k in range(disturbances.shape[0]):
-            term = disturbances[k, 1 + j] * np.sin(disturbances[k, 0] * t)
-            for lane in range(n_active):
-                rhs[_at(j, lane)] += term
-        for lane in range(n_active):
-            f = scale[lane] * rhs[_at(j, lane)]
+            f = (viscous * qd + coulomb * np.sign(qd) + sine * trig[_at(2 * n + j, lane)]
+                 + torque_noise[_at(j, lane)] + disturbance[j]) * scale[lane]  # fmt: skip
             rhs[_at(j, lane)] = held[_at(j, lane)] - bias[_at(j, lane)] - f
 
 
@@ -594,23 +738,24 @@ def _stage(n_active: int, rows: int, y: np.ndarray, k: np.ndarray, h: float,
 
 
 @njit(**_KERNEL)
-def _rates(n_active: int, n: int, t: float, y: np.ndarray, desired, law, arm, held: np.ndarray,
-           dynamics, out: np.ndarray) -> None:  # fmt: skip
+def _rates(n_active: int, n: int, disturbance: np.ndarray, y: np.ndarray, desired, law, arm,
+           held: np.ndarray, dynamics, out: np.ndarray) -> None:  # fmt: skip
     """`sims.arm.integrator._rates`: the time derivative of y = (q, qd, x1, x2) with the
     torque held, into `out`.
 
     Args:
+        disturbance: (n,) the sidecar's sines at the stage's time.
         desired: (q_des, qd_des, qdd_des) at t; read when the law's states ride along.
         law: (integrate its states, code, vector math, gains, case, eps).
-        arm: (plant, geometry, gravity, friction, disturbances, disturbance scale, the
-            step's friction noise), as `advance` takes them.
+        arm: (plant, geometry, gravity, friction, disturbance scale, the step's friction
+            noise), as `advance` takes them.
     """
     integrate, controller, vector_math, gains, case, eps = law
-    plant, geometry, gravity, friction, disturbances, scale, torque_noise = arm
+    plant, geometry, gravity, friction, scale, torque_noise = arm
     M, bias, rhs, factor, valid, work = dynamics
     _trigonometry(n_active, n, y, vector_math, work[0])
     _mass_and_bias(n_active, n, y, plant, geometry, gravity, M, bias, work)
-    _driving_torque(n_active, n, t, y, held, bias, work[0], friction, disturbances, scale,
+    _driving_torque(n_active, n, y, held, bias, work[0], friction, disturbance, scale,
                     torque_noise, rhs)  # fmt: skip
     _solve_spd(n_active, n, M, rhs, out, n, factor, valid)
     _copy(y, n, n, n_active, out, 0)
@@ -677,7 +822,7 @@ def _swap_lanes(i, j, plant, gains, disturbance_scale, noise, noise_seed, torque
 @njit(**_KERNEL)
 def _new_dynamics_work(n: int):
     """The scratch of one evaluation of the dynamics for n joints: M, bias, the driving
-    torque, the Cholesky factor, its validity, and (trig, body scratch, carried)."""
+    torque, the L D L^T factor, its validity, and (trig, body scratch, carried)."""
     return (
         np.zeros(n * n * LANES),
         np.zeros(n * LANES),
@@ -735,7 +880,8 @@ def advance(
             whose rotations, translations and armatures every plant shares; plant: each
             lane's bodies (n * BODY_COLUMNS rows per lane); plant_is_nominal: every
             lane's plant is the nominal (the sample's model then serves RK4's first stage).
-        friction: (n, 4) and disturbances: (k, 1 + n), the robot's (`sims.arm.plant`).
+        friction: (n, 4) and disturbances: (k, AMPLITUDE + n), the robot's
+            (`sims.arm.plant`).
         gains (N_GAINS rows), noise (2: the angle and rate noise's standard deviations),
             torque_limit (n): rows per lane; disturbance_scale, noise_seed, lane_run (the
             run each lane holds) and diverged_step (RUNNING or its step): one per lane.
@@ -767,7 +913,10 @@ def advance(
     M, bias = dynamics[0], dynamics[1]
     torque_noise = np.zeros(n * LANES)  # the friction's Gaussian torque, held over a step
     law = (integrate, controller, vector_math, gains, case, eps)
-    arm = (plant, geometry, gravity, friction, disturbances, disturbance_scale, torque_noise)
+    arm = (plant, geometry, gravity, friction, disturbance_scale, torque_noise)
+    # The sidecar's sines at a step's start, midpoint and end, shared by the lanes.
+    disturbance = np.zeros((3, n))
+    at_start, at_midpoint, at_end = disturbance[0], disturbance[1], disturbance[2]
     measured = np.zeros(2 * n * LANES)
     sampled_law = np.zeros(4 * n * LANES)  # v, s and the states' rates at the sample
     y_stage, y_next = np.zeros(4 * n * LANES), np.zeros(4 * n * LANES)
@@ -813,13 +962,14 @@ def advance(
             break
         if noisy_plant:
             _plant_noise(n_active, n, step, friction, noise_seed, torque_noise)
+        disturbance_rows(disturbances, t, disturbance)
         if sampled and measured_is_state:
             # The sample's model serves the first stage; the law's rates are the sample's.
             if not plant_is_nominal:  # at the sample's angles: its cosines and sines
                 _mass_and_bias(n_active, n, state, plant, geometry, gravity, M, bias,
                                dynamics[5])  # fmt: skip
-            _driving_torque(n_active, n, t, state, held, bias, dynamics[5][0], friction,
-                            disturbances, disturbance_scale, torque_noise, dynamics[2])  # fmt: skip
+            _driving_torque(n_active, n, state, held, bias, dynamics[5][0], friction, at_start,
+                            disturbance_scale, torque_noise, dynamics[2])  # fmt: skip
             _solve_spd(n_active, n, M, dynamics[2], k1, n, dynamics[3], dynamics[4])
             _copy(state, n, n, n_active, k1, 0)
             if integrate:
@@ -827,18 +977,18 @@ def advance(
             else:
                 _fill(k1, 2 * n, 2 * n, n_active, 0.0)
         else:
-            _rates(n_active, n, t, state, now, law, arm, held, dynamics, k1)
+            _rates(n_active, n, at_start, state, now, law, arm, held, dynamics, k1)
         if integrate:
             reference_into(trajectory_kind, trajectory_params, t + half_dt, half[0], half[1],
                            half[2])  # fmt: skip
         _stage(n_active, 4 * n, state, k1, half_dt, y_stage)
-        _rates(n_active, n, t + half_dt, y_stage, half, law, arm, held, dynamics, k2)
+        _rates(n_active, n, at_midpoint, y_stage, half, law, arm, held, dynamics, k2)
         _stage(n_active, 4 * n, state, k2, half_dt, y_stage)
-        _rates(n_active, n, t + half_dt, y_stage, half, law, arm, held, dynamics, k3)
+        _rates(n_active, n, at_midpoint, y_stage, half, law, arm, held, dynamics, k3)
         reference_into(trajectory_kind, trajectory_params, (step + 1) * dt, following[0],
                        following[1], following[2])  # fmt: skip
         _stage(n_active, 4 * n, state, k3, dt, y_stage)
-        _rates(n_active, n, t + dt, y_stage, following, law, arm, held, dynamics, k4)
+        _rates(n_active, n, at_end, y_stage, following, law, arm, held, dynamics, k4)
         for j in range(n):
             now[0][j], now[1][j], now[2][j] = following[0][j], following[1][j], following[2][j]
         diverged = _combine(n_active, n, step, dt, state, k1, k2, k3, k4, y_next, finite, total,

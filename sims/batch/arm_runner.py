@@ -32,7 +32,7 @@ from sims.controllers import case as case_of
 from sims.controllers import controller, pack_gains
 from sims.metrics import finish, new_accumulators
 from sims.result import CANCELLED, DIVERGED, OK
-from sims.robots.compiled import ARMATURE, ROTATION, TRANSLATION
+from sims.robots.compiled import ARMATURE, AXIS_SIGN, ROTATION, TRANSLATION
 
 
 def check_arm_config(config: SimulationConfig) -> None:
@@ -114,7 +114,7 @@ def _run_batch(
 def _check_geometry(plants: list[PackedPlant]) -> None:
     """Raise ValueError unless every plant has the nominal's joints and armatures: the
     kernel reads those of the nominal (a mismatch changes the links' inertials only)."""
-    shared = np.r_[ROTATION : TRANSLATION + 3, ARMATURE]
+    shared = np.r_[ROTATION : TRANSLATION + 3, ARMATURE, AXIS_SIGN]
     nominal = plants[0].nominal[:, shared]
     if any(not np.array_equal(packed.plant[:, shared], nominal) for packed in plants):
         raise ValueError("a plant whose joints or armatures differ from its robot's nominal "

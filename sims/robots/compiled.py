@@ -13,6 +13,12 @@ Craig's Newton-Euler) rather than 6x6 matrices. Each body lives in its joint-ali
 joint i's frame turned by a constant rotation that makes the joint axis z (the identity
 when it already is). A joint's motion is then Rz(q_i): one sine, one cosine and 12 products
 per body, shared by both passes; `pack` folds the constant rotations into the rows.
+
+A planar chain (every joint axis parallel: each body's frame turns about its parent's z)
+takes the same passes in the plane (`_plane_mass_and_bias`): every angular velocity and
+acceleration is then along z, and the joint torques, M and the bias need only the in-plane
+parts of the accelerations, forces and first moments, the z part of the moments and
+inertias (the rest is the load on the bearings). `pack` marks such a chain (AXIS_SIGN).
 """
 
 from __future__ import annotations
@@ -32,12 +38,25 @@ MASS = 12  # kg
 FIRST_MOMENT = 13  # 3: mass times centre of mass (kg m)
 INERTIA = 16  # 6: about the frame's origin (not the centre), xx, yy, zz, xy, xz, yz (kg m^2)
 ARMATURE = 22  # J_m G^2 (kg m^2), on M's diagonal
-BODY_COLUMNS = 23
+# In a planar chain, +1 or -1 as the body's joint axis lies along or against its parent
+# body's (body 0: +1); 0 in every row of a chain that is not planar.
+AXIS_SIGN = 23
+BODY_COLUMNS = 24
+# A rotation entry this close to zero counts as zero in deciding that a chain is planar:
+# a few roundings of a unit vector's, as an axis off the coordinate axes leaves them.
+_PLANAR_TOLERANCE = 1e-15
 
 # Scratch per body in `work`: the body's rotation into its parent (9), and the force (3) and
 # moment (3) its own motion needs, from the outward pass for the inward one.
 _SCRATCH_ROTATION, _SCRATCH_FORCE, _SCRATCH_MOMENT = 0, 9, 12
 _SCRATCH_PER_BODY = 15
+# The same in the plane: the in-plane block of the rotation (4), the force (2), the moment
+# about z (1).
+_PLANE_ROTATION, _PLANE_FORCE, _PLANE_MOMENT = 0, 4, 6
+_PLANE_SCRATCH_PER_BODY = 7
+
+Vec2 = tuple[float, float]
+Rot2 = tuple[float, float, float, float]  # a rotation in the plane (x, y), row-major
 
 
 def _aligning_rotation(axis: np.ndarray) -> np.ndarray:
@@ -74,7 +93,20 @@ def pack(chain: Chain, armature: np.ndarray) -> np.ndarray:
         row[INERTIA : INERTIA + 6] = inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
         row[ARMATURE] = armature[i]
         parent_alignment = alignment
+    bodies[:, AXIS_SIGN] = axis_signs(bodies)
     return bodies
+
+
+def axis_signs(bodies: np.ndarray) -> np.ndarray:
+    """(n,) +1 or -1 per body as its joint axis lies along or against its parent body's,
+    if the chain is planar (every body after the first turns about an axis parallel to
+    its parent's: its rotation into the parent keeps z, to _PLANAR_TOLERANCE), else zeros.
+    Body 0's frame at q = 0 may be any: the root does not move."""
+    rotations = bodies[:, ROTATION : ROTATION + 9].reshape(-1, 3, 3)
+    out_of_plane = np.concatenate([rotations[1:, :2, 2], rotations[1:, 2, :2]], axis=1)
+    if np.any(np.abs(out_of_plane) > _PLANAR_TOLERANCE):
+        return np.zeros(bodies.shape[0])
+    return np.concatenate([[1.0], np.sign(rotations[1:, 2, 2])])
 
 
 def work_size(n: int) -> int:
@@ -290,7 +322,24 @@ def mass_and_bias(
     """M(q) (n, n), armature included, into `M`, and C(q, qd) qd + G(q) (n,) into `bias`,
     at q = state[0], qd = state[1] (`state` of 2 rows or more, n columns; its rows are read,
     not sliced, as the kernels hold their states), gravity `gravity` (m/s^2) along -z of
-    the root link; `work` from `new_work(n)`."""
+    the root link; `work` from `new_work(n)`. A chain `pack` marked planar (AXIS_SIGN)
+    takes the passes in the plane."""
+    if bodies[0, AXIS_SIGN] != 0.0:
+        _plane_mass_and_bias(state, bodies, gravity, M, bias, work)
+    else:
+        _spatial_mass_and_bias(state, bodies, gravity, M, bias, work)
+
+
+@njit(cache=True, inline="always")
+def _spatial_mass_and_bias(
+    state: np.ndarray,
+    bodies: np.ndarray,
+    gravity: float,
+    M: np.ndarray,
+    bias: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """`mass_and_bias` of any chain, in 3-D."""
     _outward_pass(state, bodies, gravity, work)
     # Carried inward: what bodies i+1.. put on body i through joint i+1 (force, moment
     # about body i's origin) and their composite first moment and inertia, in i's frame.
@@ -329,34 +378,194 @@ def mass_and_bias(
             )
 
 
+# --- The planar chain's passes: `outward_body`, `_transmit` and `_inertia_in_parent` with
+# every angular velocity and acceleration along z, in-plane vectors (x, y) and z scalars.
+
+
+@njit(cache=True, inline="always")
+def body_vec2(bodies: np.ndarray, i: int, column: int) -> Vec2:
+    """The in-plane part (x, y) of body i's 3-vector at `column`."""
+    return (bodies[i, column], bodies[i, column + 1])
+
+
+@njit(cache=True, inline="always")
+def plane_rotation(bodies: np.ndarray, i: int) -> Rot2:
+    """The in-plane block of body i's frame at q = 0 in its parent body's; for body 0, the
+    identity: it turns in its own frame at q = 0, where `plane_gravity` gives gravity."""
+    if i == 0:
+        return (1.0, 0.0, 0.0, 1.0)
+    return (bodies[i, ROTATION], bodies[i, ROTATION + 1],
+            bodies[i, ROTATION + 3], bodies[i, ROTATION + 4])  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def plane_gravity(bodies: np.ndarray, gravity: float) -> Vec2:
+    """The base's upward acceleration `gravity` in body 0's frame at q = 0, in-plane: the
+    x, y of B^T (0, 0, g), B that frame in the root link's (its z part loads the bearings)."""
+    return (gravity * bodies[0, ROTATION + 6], gravity * bodies[0, ROTATION + 7])
+
+
+@njit(cache=True, inline="always")
+def plane_turned(B: Rot2, c: float, s: float) -> Rot2:
+    """`turned` in the plane: B Rz(q) (cos c, sin s)."""
+    return (c * B[0] + s * B[1], c * B[1] - s * B[0], c * B[2] + s * B[3], c * B[3] - s * B[2])
+
+
+@njit(cache=True, inline="always")
+def plane_outward_body(
+    R: Rot2, origin: Vec2, sign: float, rate: float, mass: float, first_moment: Vec2,
+    inertia: float, acceleration: Vec2, angular_velocity: float, angular_acceleration: float,
+) -> tuple[Vec2, float, float, Vec2, float]:  # fmt: skip
+    """`outward_body` in the plane: `inertia` is I_zz about the origin, `sign` the body's
+    AXIS_SIGN, the angular velocity and acceleration their z parts. Both kernels'.
+
+    Returns:
+        (acceleration, angular_velocity, angular_acceleration, force, moment about z).
+    """
+    w, wd = angular_velocity, angular_acceleration
+    px, py = origin
+    # a + wd x p + w x (w x p) at this origin, then in this frame (R^T).
+    vx = acceleration[0] - wd * py - w * w * px
+    vy = acceleration[1] + wd * px - w * w * py
+    ax, ay = R[0] * vx + R[2] * vy, R[1] * vx + R[3] * vy
+    # The parent's rotation about z, seen along this z (R^T z_parent = sign z), plus the
+    # joint's; the parent's w x (rate z) is zero, both along z.
+    w, wd = sign * w + rate, sign * wd
+    hx, hy = first_moment
+    # f = m a + wd x h + w x (w x h) and n_z = I_zz wd + (h x a)_z: (w x I w)_z is zero.
+    force = (mass * ax - wd * hy - w * w * hx, mass * ay + wd * hx - w * w * hy)
+    return (ax, ay), w, wd, force, inertia * wd + (hx * ay - hy * ax)
+
+
+@njit(cache=True, inline="always")
+def plane_transmit(R: Rot2, origin: Vec2, sign: float, force: Vec2,
+                   moment: float) -> tuple[Vec2, float]:  # fmt: skip
+    """`_transmit` in the plane: the in-plane force and the moment about z in the parent's
+    frame, about its origin."""
+    fx = R[0] * force[0] + R[1] * force[1]
+    fy = R[2] * force[0] + R[3] * force[1]
+    return (fx, fy), sign * moment + (origin[0] * fy - origin[1] * fx)
+
+
+@njit(cache=True, inline="always")
+def plane_inertia_in_parent(R: Rot2, origin: Vec2, mass: float, first_moment: Vec2,
+                            inertia: float) -> tuple[Vec2, float]:  # fmt: skip
+    """`_inertia_in_parent` in the plane: the in-plane first moment and I_zz (the z row of
+    R I R^T is I_zz's, R keeping z)."""
+    hx = R[0] * first_moment[0] + R[1] * first_moment[1]
+    hy = R[2] * first_moment[0] + R[3] * first_moment[1]
+    px, py = origin
+    ux, uy = hx + 0.5 * mass * px, hy + 0.5 * mass * py
+    return (hx + mass * px, hy + mass * py), inertia + 2.0 * (px * ux + py * uy)
+
+
+@njit(cache=True, inline="always")
+def _plane_mass_and_bias(
+    state: np.ndarray,
+    bodies: np.ndarray,
+    gravity: float,
+    M: np.ndarray,
+    bias: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """`mass_and_bias` of a planar chain, the passes of `_spatial_mass_and_bias` in the
+    plane."""
+    n = bodies.shape[0]
+    acceleration, angular_velocity, angular_acceleration = plane_gravity(bodies, gravity), 0.0, 0.0
+    for i in range(n):  # outward (Table 5.1); body 0's origin is not read, the root at rest
+        R = plane_turned(plane_rotation(bodies, i), math.cos(state[0, i]), math.sin(state[0, i]))
+        acceleration, angular_velocity, angular_acceleration, force, moment = plane_outward_body(
+            R,
+            body_vec2(bodies, i, TRANSLATION),
+            bodies[i, AXIS_SIGN],
+            state[1, i],
+            bodies[i, MASS],
+            body_vec2(bodies, i, FIRST_MOMENT),
+            bodies[i, INERTIA + 2],
+            acceleration,
+            angular_velocity,
+            angular_acceleration,
+        )
+        k = _PLANE_SCRATCH_PER_BODY * i
+        for j in range(4):
+            work[k + _PLANE_ROTATION + j] = R[j]
+        work[k + _PLANE_FORCE], work[k + _PLANE_FORCE + 1] = force
+        work[k + _PLANE_MOMENT] = moment
+    outer_force, outer_moment = (0.0, 0.0), 0.0
+    outer_mass, outer_first_moment, outer_inertia = 0.0, (0.0, 0.0), 0.0
+    for i in range(n - 1, -1, -1):  # inward, and M's columns (Table 6.2)
+        k = _PLANE_SCRATCH_PER_BODY * i
+        force = (work[k + _PLANE_FORCE] + outer_force[0],
+                 work[k + _PLANE_FORCE + 1] + outer_force[1])  # fmt: skip
+        moment = work[k + _PLANE_MOMENT] + outer_moment
+        bias[i] = moment
+        mass = bodies[i, MASS] + outer_mass
+        first_moment = (bodies[i, FIRST_MOMENT] + outer_first_moment[0],
+                        bodies[i, FIRST_MOMENT + 1] + outer_first_moment[1])  # fmt: skip
+        inertia = bodies[i, INERTIA + 2] + outer_inertia
+        M[i, i] = inertia + bodies[i, ARMATURE]
+        column_force, column_moment = (-first_moment[1], first_moment[0]), inertia  # z x h, I z
+        for j in range(i - 1, -1, -1):
+            column_force, column_moment = plane_transmit(
+                _stored_plane_rotation(work, j + 1),
+                body_vec2(bodies, j + 1, TRANSLATION),
+                bodies[j + 1, AXIS_SIGN],
+                column_force,
+                column_moment,
+            )
+            M[i, j] = column_moment
+            M[j, i] = column_moment
+        if i > 0:
+            R = _stored_plane_rotation(work, i)
+            origin = body_vec2(bodies, i, TRANSLATION)
+            outer_force, outer_moment = plane_transmit(R, origin, bodies[i, AXIS_SIGN], force,
+                                                       moment)  # fmt: skip
+            outer_mass = mass
+            outer_first_moment, outer_inertia = plane_inertia_in_parent(
+                R, origin, mass, first_moment, inertia
+            )
+
+
+@njit(cache=True, inline="always")
+def _stored_plane_rotation(work: np.ndarray, i: int) -> Rot2:
+    k = _PLANE_SCRATCH_PER_BODY * i + _PLANE_ROTATION
+    return (work[k], work[k + 1], work[k + 2], work[k + 3])
+
+
 @njit(cache=True)
 def solve_spd(M: np.ndarray, rhs: np.ndarray, x: np.ndarray, work: np.ndarray) -> None:
-    """x = M^-1 rhs for a symmetric positive-definite M (n, n), by Cholesky M = L L^T,
-    L built in `work` from M's lower triangle (M is left as it is; `x` may be `rhs`).
-    An M that is not positive definite gives x all NaN."""
+    """x = M^-1 rhs for a symmetric positive-definite M (n, n), by M = L D L^T from M's
+    lower triangle (M is left as it is; `x` may be `rhs`). An M that is not positive
+    definite (a pivot d_i <= 0) gives x all NaN.
+
+    L D L^T rather than Cholesky L L^T (Golub & Van Loan, Matrix Computations, ch. 4): no
+    square root, so each pivot waits on one division, not on a square root and a division
+    (the arm kernel on `planar2` ran 10 % faster, docs/performance.md). In `work` (n * n):
+    L's strict lower triangle, the reciprocal pivots 1 / d_i on the diagonal, and L D's
+    entries of the row being built in the upper triangle, transposed."""
     n = M.shape[0]
-    # Cholesky-Banachiewicz, row by row; L's diagonal is kept as its reciprocal so the
-    # solves below multiply.
     for i in range(n):
-        for j in range(i + 1):
+        for j in range(i):
             s = M[i, j]
             for k in range(j):
-                s -= work[i * n + k] * work[j * n + k]
-            if i == j:
-                if not s > 0.0:
-                    for k in range(n):
-                        x[k] = np.nan
-                    return
-                work[i * n + i] = 1.0 / math.sqrt(s)
-            else:
-                work[i * n + j] = s * work[j * n + j]
-    for i in range(n):  # L y = rhs
+                s -= work[k * n + i] * work[j * n + k]  # (L D)_ik L_jk
+            work[j * n + i] = s  # (L D)_ij
+            work[i * n + j] = s * work[j * n + j]  # L_ij = (L D)_ij / d_j
+        s = M[i, i]
+        for k in range(i):
+            s -= work[k * n + i] * work[i * n + k]  # (L D)_ik L_ik
+        if not s > 0.0:
+            for k in range(n):
+                x[k] = np.nan
+            return
+        work[i * n + i] = 1.0 / s
+    for i in range(n):  # L z = rhs
         s = rhs[i]
         for k in range(i):
             s -= work[i * n + k] * x[k]
-        x[i] = s * work[i * n + i]
-    for i in range(n - 1, -1, -1):  # L^T x = y
-        s = x[i]
+        x[i] = s
+    for i in range(n - 1, -1, -1):  # L^T x = D^-1 z
+        s = x[i] * work[i * n + i]
         for k in range(i + 1, n):
             s -= work[k * n + i] * x[k]
-        x[i] = s * work[i * n + i]
+        x[i] = s
