@@ -45,6 +45,9 @@ from sims.parameters import (
 )
 
 MAX_CONFIG_BYTES = 64 * 1024  # a config JSON is a few kB; refuse anything much larger
+DERIVED_CONFIGS = 1024  # `with_values`' results kept (a few kB each)
+_derived: dict[tuple, SimulationConfig] = {}  # (config, values) -> `with_values`' result
+_derived_table: tuple = ()  # the controllers' table `_derived` was made under
 
 Triple = tuple[float, float, float]
 
@@ -251,7 +254,30 @@ class SimulationConfig:
 
     def with_values(self, values: dict[str, Any]) -> SimulationConfig:
         """A copy with some dotted parameters replaced; the result is validated. A new
-        `robot` starts from that robot's defaults (`for_robot`), the other values on top."""
+        `robot` starts from that robot's defaults (`for_robot`), the other values on top.
+
+        The same values on an equal config give the config made the last time (configs are
+        immutable), while no user law was registered since: a tab's panels derive the same
+        configs from each result (the other case, the Monte Carlo's base, the presets),
+        each a validation of 0.5 ms, fifty tabs at once."""
+        global _derived_table
+        if controllers.TABLE is not _derived_table:  # a law registered: validate anew
+            _derived.clear()
+            _derived_table = controllers.TABLE
+        # repr tells 1 from 1.0 and 0.0 from -0.0, which equality does not.
+        key = (self, tuple((name, repr(value)) for name, value in values.items()))
+        try:
+            made = _derived.get(key)
+        except TypeError:  # a value or a gains group that cannot be hashed
+            return self._with_values(values)
+        if made is None:
+            made = self._with_values(values)
+            if len(_derived) >= DERIVED_CONFIGS:
+                _derived.clear()
+            _derived[key] = made
+        return made
+
+    def _with_values(self, values: dict[str, Any]) -> SimulationConfig:
         tree = self._base_for(values.get("robot", self.robot))
         for name, value in values.items():
             parameter(name)

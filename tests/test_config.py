@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, preset
+from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, controllers, preset
 from sims.config import _leaves
 from sims.parameters import BY_NAME, MAX_RECORDED_SAMPLES, MAX_STEPS
 
@@ -169,3 +169,20 @@ def test_automatic_recording_keeps_at_most_the_cap_with_the_smallest_stride(dura
     if config.record_stride > 1:
         finer = dataclasses.replace(config, record_every=config.record_stride - 1)
         assert finer.recorded_samples > MAX_RECORDED_SAMPLES
+
+
+def test_with_values_gives_the_config_it_made_before_until_a_law_is_registered(monkeypatch):
+    base = SimulationConfig()
+    made = base.with_values({"antsmc.g0": 25.0, "case": "sat"})
+    assert SimulationConfig().with_values({"antsmc.g0": 25.0, "case": "sat"}) is made
+    # Values equal as numbers but not as typed are validated each on their own.
+    assert base.with_values({"antsmc.g0": 25}) is not base.with_values({"antsmc.g0": 25.0})
+    assert base.with_values({"antsmc.g0": 25}) == made.with_values({"case": "sign"})
+    with pytest.raises(ConfigError):  # a refused value is refused every time
+        base.with_values({"antsmc.g0": -1.0})
+    with pytest.raises(ConfigError):
+        base.with_values({"antsmc.g0": -1.0})
+    # A registered law replaces the controllers' table: configs are validated anew.
+    monkeypatch.setattr(controllers, "TABLE", controllers.TABLE[:-1] + controllers.TABLE[-1:])
+    again = base.with_values({"antsmc.g0": 25.0, "case": "sat"})
+    assert again is not made and again == made

@@ -234,7 +234,8 @@ class Field:
             ]
         if p.kind in ("float", "int") and p.size != PER_JOINT:
             self.input.precision = TYPED_DECIMALS
-        self.disabled = is_none
+        if is_none:  # the widgets are made enabled
+            self.disabled = True
         if p.size != PER_JOINT:
             self.input.on_update(lambda _: self._changed(on_change))
 
