@@ -1,10 +1,11 @@
 """The commands on every built-in law's batch kernel: the bench's kernel rows of each
 controller, and a sweep and a tuning study of the rivals.
 
-Apart from tests/test_cli.py, and late in the suite's (alphabetical) order: on a fresh
-clone every batch kernel is cold (20-45 s of a core each), and CI's warm-up (`.ci/run`)
-compiles them beside the first tests; at the head of the suite these two waited for
-those compiles, 70-145 s of a test process, where here they find them done."""
+A file of their own, apart from tests/test_cli.py: on a fresh clone every batch kernel is
+cold (20-45 s of a core each) and CI's warm-up (`.ci/run`) compiles them beside the first
+tests. pytest-xdist (`--dist loadfile`) hands out the files with the most tests first, so
+test_cli.py starts the run, where these two waited for those compiles (70-145 s of a test
+process); a file of two starts near the end, and finds them done."""
 
 import json
 
