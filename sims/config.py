@@ -46,7 +46,8 @@ from sims.parameters import (
 
 MAX_CONFIG_BYTES = 64 * 1024  # a config JSON is a few kB; refuse anything much larger
 DERIVED_CONFIGS = 1024  # `with_values`' results kept (a few kB each)
-_derived: dict[tuple, SimulationConfig] = {}  # (config, values) -> `with_values`' result
+# (id of a config, values) -> (that config, `with_values`' result on it)
+_derived: dict[tuple, tuple[SimulationConfig, SimulationConfig]] = {}
 _derived_table: tuple = ()  # the controllers' table `_derived` was made under
 
 Triple = tuple[float, float, float]
@@ -256,25 +257,24 @@ class SimulationConfig:
         """A copy with some dotted parameters replaced; the result is validated. A new
         `robot` starts from that robot's defaults (`for_robot`), the other values on top.
 
-        The same values on an equal config give the config made the last time (configs are
+        The same values on the same config give the config made the last time (configs are
         immutable), while no user law was registered since: a tab's panels derive the same
         configs from each result (the other case, the Monte Carlo's base, the presets),
-        each a validation of 0.5 ms, fifty tabs at once."""
+        each a validation of 0.5 ms, and the tabs opened on a preset share its config. The
+        config itself, not an equal one, and the values' repr: equality would take 0.0 for
+        -0.0 and 1 for 1.0, and hand back a config of other bits."""
         global _derived_table
         if controllers.TABLE is not _derived_table:  # a law registered: validate anew
             _derived.clear()
             _derived_table = controllers.TABLE
-        # repr tells 1 from 1.0 and 0.0 from -0.0, which equality does not.
-        key = (self, tuple((name, repr(value)) for name, value in values.items()))
-        try:
-            made = _derived.get(key)
-        except TypeError:  # a value or a gains group that cannot be hashed
-            return self._with_values(values)
-        if made is None:
-            made = self._with_values(values)
-            if len(_derived) >= DERIVED_CONFIGS:
-                _derived.clear()
-            _derived[key] = made
+        key = (id(self), tuple((name, repr(value)) for name, value in values.items()))
+        found = _derived.get(key)
+        if found is not None and found[0] is self:  # the entry holds its config: ids stay
+            return found[1]
+        made = self._with_values(values)
+        if len(_derived) >= DERIVED_CONFIGS:
+            _derived.clear()
+        _derived[key] = (self, made)
         return made
 
     def _with_values(self, values: dict[str, Any]) -> SimulationConfig:

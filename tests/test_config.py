@@ -174,7 +174,11 @@ def test_automatic_recording_keeps_at_most_the_cap_with_the_smallest_stride(dura
 def test_with_values_gives_the_config_it_made_before_until_a_law_is_registered(monkeypatch):
     base = SimulationConfig()
     made = base.with_values({"antsmc.g0": 25.0, "case": "sat"})
-    assert SimulationConfig().with_values({"antsmc.g0": 25.0, "case": "sat"}) is made
+    assert base.with_values({"antsmc.g0": 25.0, "case": "sat"}) is made
+    # An equal config is validated on its own: it may hold other bits (-0.0 for 0.0).
+    equal = SimulationConfig()
+    assert equal.with_values({"antsmc.g0": 25.0, "case": "sat"}) is not made
+    assert equal.with_values({"antsmc.g0": 25.0, "case": "sat"}) == made
     # Values equal as numbers but not as typed are validated each on their own.
     assert base.with_values({"antsmc.g0": 25}) is not base.with_values({"antsmc.g0": 25.0})
     assert base.with_values({"antsmc.g0": 25}) == made.with_values({"case": "sign"})
