@@ -107,39 +107,17 @@ USER_LAW_EDITS = (
         "                                      qdd_des, (y[2], y[3]), rates_input, s)",
         1,
     ),
-    ("sub(qd, desired[1]), (y[2], y[3]))", "sub(qd, desired[1]), desired[2], (y[2], y[3]))", 1),
+    (
+        "sub(y[1], desired[1]), (y[2], y[3]))",
+        "sub(y[1], desired[1]), desired[2], (y[2], y[3]))",
+        1,
+    ),
     ("(now[0], now[1])", "now", 1),
     ("(half[0], half[1])", "half", 2),
     ("(following[0], following[1])", "following", 1),
     (
-        "_sampled_k1_pass(\n"
-        "                n_active,\n"
-        "                controller,\n"
-        "                integrate_controller,\n"
-        "                gains,\n"
-        "                plant,\n"
-        "                disturbance,\n"
-        "                state,\n"
-        "                held,\n"
-        "                surface,\n"
-        "                k1,\n"
-        "            )",
-        "_rates_pass(\n"
-        "                n_active,\n"
-        "                0.0,\n"
-        "                now,\n"
-        "                controller,\n"
-        "                integrate_controller,\n"
-        "                case,\n"
-        "                eps,\n"
-        "                gains,\n"
-        "                plant,\n"
-        "                disturbance,\n"
-        "                state,\n"
-        "                held,\n"
-        "                zeros,\n"
-        "                k1,\n"
-        "            )",
+        "_sampled_law_pass(n_active, controller, gains, held, surface, k1)",
+        "_law_pass(n_active, now, controller, case, eps, gains, staged, k1)",
         1,
     ),
     # No cover: the generated files' folder is keyed on every source (sims.batch.user_laws),

@@ -52,7 +52,7 @@ from sims.metrics import (
 )
 from sims.parameters import MAX_JOINT_ANGLE
 from sims.plumbing import kernel_cache
-from sims.plumbing.vector3 import ZERO, add, scale, sub
+from sims.plumbing.vector3 import add, scale, sub
 from sims.trajectories import reference
 
 RUNNING = -1  # diverged_step of a run that has not diverged
@@ -186,21 +186,6 @@ def _finite(y) -> bool:
 
 
 @njit(**_INLINE)
-def _rates(
-    y, tau, desired, plant_k, disturbance_scale, integrate_controller, controller, gains, case, eps
-):
-    """`sims.integrator._rates` of one lane."""
-    q, qd = y[0], y[1]
-    M, bias = laws.dynamics(q, qd, plant_k)
-    qdd = laws.acceleration(M, bias, qd, tau, disturbance_scale)
-    # Computed either way and selected: no branch in the loop.
-    rates = laws.state_rates(controller, gains, case, eps, sub(q, desired[0]),
-                             sub(qd, desired[1]), (y[2], y[3]))  # fmt: skip
-    return (qd, qdd, _select_vec(integrate_controller, rates[0], ZERO),
-            _select_vec(integrate_controller, rates[1], ZERO))  # fmt: skip
-
-
-@njit(**_INLINE)
 def _state(a: np.ndarray, lane: int):
     return (_vec(a, 0, lane), _vec(a, 3, lane), _vec(a, 6, lane), _vec(a, 9, lane))
 
@@ -213,14 +198,45 @@ def _store_state(a: np.ndarray, lane: int, y) -> None:
     _store(a, 9, lane, y[3])
 
 
+# The model's rows in `model`: M's six entries (`vector3.Sym`'s order), then the bias.
+MODEL_ROWS = 9
+
+
+@njit(**_INLINE)
+def _store_model(a: np.ndarray, lane: int, M, bias) -> None:
+    for i in range(6):  # a tuple's items: unrolled
+        a[_at(i, lane)] = M[i]
+    _store(a, 6, lane, bias)
+
+
+@njit(**_INLINE)
+def _load_model(a: np.ndarray, lane: int):
+    M = (a[_at(0, lane)], a[_at(1, lane)], a[_at(2, lane)], a[_at(3, lane)], a[_at(4, lane)],
+         a[_at(5, lane)])  # fmt: skip
+    return M, _vec(a, 6, lane)
+
+
+# The law's passes are apart from the dynamics' (`_model_pass`, `_plant_pass`): with the
+# vector laws each law is a specialisation of its own (a literal), and the dynamics, most
+# of a compile, are then compiled once for every law.
+@njit(**_KERNEL)
+def _model_pass(n_active, measured_is_state, nominal_k, state, measured, model):
+    """At a sample: the controllers' model (M and C qd + G, `nominal_k`) at the state as
+    measured, into `model` (MODEL_ROWS rows)."""
+    wide_vectors()
+    for lane in range(n_active):
+        q_meas = _select_vec(measured_is_state, _vec(state, 0, lane), _vec(measured, 0, lane))
+        qd_meas = _select_vec(measured_is_state, _vec(state, 3, lane), _vec(measured, 3, lane))
+        M, bias = laws.dynamics(q_meas, qd_meas, nominal_k)
+        _store_model(model, lane, M, bias)
+
+
 # Each pass below is one loop over the running lanes, compiled once: the loop is what LLVM
 # vectorises, and the law and the math are inlined into it once (not once per RK4 stage).
 @njit(**_KERNEL)
 def _sample_pass(
     n_active,
     step,
-    t,
-    in_window,
     control_dt,
     digital,
     controller,
@@ -228,19 +244,19 @@ def _sample_pass(
     case,
     eps,
     reference_now,
-    nominal_k,
     measured_is_state,
     measured,
+    model,
     gains,
     torque_limit,
     state,
     held,
-    acc,
     surface,
 ):
-    """At a sample: the control, its clip, the metrics and the law's states stepped at the
-    sample (digital), as `sims.integrator.run_steps`; `surface` gets what
-    `sampled_state_rates` reads."""
+    """At a sample: the control on the model `_model_pass` made, its clip and the law's
+    states stepped at the sample (digital), as `sims.integrator.run_steps`; `surface`
+    gets what `sampled_state_rates` reads. (`step`: a user law's states start at step 0,
+    `sims.batch.generate.USER_LAW_EDITS`.)"""
     q_des, qd_des, qdd_des = reference_now
     wide_vectors()
     for lane in range(n_active):
@@ -249,7 +265,7 @@ def _sample_pass(
         q_meas = _select_vec(measured_is_state, y[0], noisy_q)
         qd_meas = _select_vec(measured_is_state, y[1], noisy_qd)
         g = _gains(gains, lane)
-        M, bias = laws.dynamics(q_meas, qd_meas, nominal_k)
+        M, bias = _load_model(model, lane)
         tau, s, rates_input = laws.control(controller, g, case, eps, M, bias,
                                            sub(q_meas, q_des), sub(qd_meas, qd_des), qdd_des,
                                            y[2], y[3])  # fmt: skip
@@ -257,16 +273,23 @@ def _sample_pass(
         tau = (minimum(maximum(tau[0], -limit[0]), limit[0]),
                minimum(maximum(tau[1], -limit[1]), limit[1]),
                minimum(maximum(tau[2], -limit[2]), limit[2]))  # fmt: skip
-        _record_torque(acc, lane, t, in_window, tau)
         if has_states:  # digital: forward Euler at the sample
             rates = laws.sampled_state_rates(controller, g, rates_input, s)
             stepped = add(y[2], scale(rates[0], control_dt)), add(y[3], scale(rates[1], control_dt))
             _store(state, 6, lane, _select_vec(digital, stepped[0], y[2]))
             _store(state, 9, lane, _select_vec(digital, stepped[1], y[3]))
-        _record_error(acc, lane, step, in_window, sub(y[0], q_des))
         _store(held, 0, lane, tau)
         _store(held, 3, lane, s)
         _store(surface, 0, lane, rates_input)
+
+
+@njit(**_KERNEL)
+def _sample_metrics_pass(n_active, step, t, in_window, q_des, state, held, acc):
+    """At a sample, after the control: the metrics of its held torque and its error."""
+    wide_vectors()
+    for lane in range(n_active):
+        _record_torque(acc, lane, t, in_window, _vec(held, 0, lane))
+        _record_error(acc, lane, step, in_window, sub(_vec(state, 0, lane), q_des))
 
 
 @njit(**_KERNEL)
@@ -287,55 +310,42 @@ def _bucket_pass(n_active, q_des, state, held, bucket):
 
 
 @njit(**_KERNEL)
-def _sampled_k1_pass(
-    n_active, controller, integrate_controller, gains, plant, disturbance, state, held, surface, k
-):
-    """k1 at a sample whose measurement is the state: the law's rates from the sample."""
-    wide_vectors()
-    for lane in range(n_active):
-        y = _state(state, lane)
-        tau, s = _vec(held, 0, lane), _vec(held, 3, lane)
-        M, bias = laws.dynamics(y[0], y[1], _coefficients(plant, lane))
-        qdd = laws.acceleration(M, bias, y[1], tau, disturbance[lane])
-        rates = laws.sampled_state_rates(controller, _gains(gains, lane), _vec(surface, 0, lane),
-                                         s)  # fmt: skip
-        _store_state(
-            k,
-            lane,
-            (
-                y[1],
-                qdd,
-                _select_vec(integrate_controller, rates[0], ZERO),
-                _select_vec(integrate_controller, rates[1], ZERO),
-            ),
-        )
-
-
-@njit(**_KERNEL)
-def _rates_pass(
-    n_active,
-    h,
-    desired,
-    controller,
-    integrate_controller,
-    case,
-    eps,
-    gains,
-    plant,
-    disturbance,
-    state,
-    held,
-    k_in,
-    k_out,
-):
-    """k_out = the rates at y + h k_in."""
+def _plant_pass(n_active, h, plant, disturbance, state, held, k_in, staged, keep_staged, k_out):
+    """The plant's rates at y + h k_in under the held torque: q' and q'' into k_out's rows
+    0-5, and y + h k_in into `staged` if `keep_staged` (the law's pass reads it)."""
     wide_vectors()
     for lane in range(n_active):
         y = laws.stage(_state(state, lane), _state(k_in, lane), h)
-        rates = _rates(y, _vec(held, 0, lane), desired, _coefficients(plant, lane),
-                       disturbance[lane], integrate_controller, controller,
-                       _gains(gains, lane), case, eps)  # fmt: skip
-        _store_state(k_out, lane, rates)
+        M, bias = laws.dynamics(y[0], y[1], _coefficients(plant, lane))
+        qdd = laws.acceleration(M, bias, y[1], _vec(held, 0, lane), disturbance[lane])
+        _store(k_out, 0, lane, y[1])
+        _store(k_out, 3, lane, qdd)
+        if keep_staged:  # the same for every lane: a loop of each kind
+            _store_state(staged, lane, y)
+
+
+@njit(**_KERNEL)
+def _sampled_law_pass(n_active, controller, gains, held, surface, k):
+    """The law's states' rates at a sample whose measurement is the state, from the
+    sample's `surface` and s, into k's rows 6-11."""
+    wide_vectors()
+    for lane in range(n_active):
+        rates = laws.sampled_state_rates(controller, _gains(gains, lane), _vec(surface, 0, lane),
+                                         _vec(held, 3, lane))  # fmt: skip
+        _store(k, 6, lane, rates[0])
+        _store(k, 9, lane, rates[1])
+
+
+@njit(**_KERNEL)
+def _law_pass(n_active, desired, controller, case, eps, gains, staged, k):
+    """The law's states' rates at the staged state (`_plant_pass`) into k's rows 6-11."""
+    wide_vectors()
+    for lane in range(n_active):
+        y = _state(staged, lane)
+        rates = laws.state_rates(controller, _gains(gains, lane), case, eps, sub(y[0], desired[0]),
+                                 sub(y[1], desired[1]), (y[2], y[3]))  # fmt: skip
+        _store(k, 6, lane, rates[0])
+        _store(k, 9, lane, rates[1])
 
 
 @njit(**_KERNEL)
@@ -362,6 +372,17 @@ def _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step) -> i
         diverged_step[lane] = select(finite, diverged_step[lane], step)
         diverged += select(finite, 0, 1)
     return diverged
+
+
+@njit(**_KERNEL)
+def _noiseless(n_active: int, noise: np.ndarray) -> bool:
+    """No running lane senses noise: the controllers see the state itself. (A function: its
+    result is a run-time bool, where a literal True would compile the passes it reaches
+    once more, for the literal.)"""
+    for lane in range(n_active):
+        if noise[_at(0, lane)] != 0.0 or noise[_at(1, lane)] != 0.0:
+            return False
+    return True
 
 
 @njit(**_KERNEL)
@@ -450,15 +471,15 @@ def advance(
     has_states = _STATES[controller] > 0
     integrate_controller = has_states and not digital
     nominal_k = _coefficients(nominal, 0)
-    measured_is_state = True
-    for lane in range(n_active):
-        noiseless = noise[_at(0, lane)] == 0.0 and noise[_at(1, lane)] == 0.0
-        measured_is_state = measured_is_state and noiseless
+    measured_is_state = _noiseless(n_active, noise)
     measured = np.zeros(6 * LANES)
     surface = np.zeros(3 * LANES)
     zeros = np.zeros(12 * LANES)  # y + 0 * zeros is y: the stage of k1
+    # The law's rows of the stages (6-11) stay zero unless its states ride along.
     k1, k2 = np.zeros(12 * LANES), np.zeros(12 * LANES)
     k3, k4 = np.zeros(12 * LANES), np.zeros(12 * LANES)
+    model = np.zeros(MODEL_ROWS * LANES)
+    staged = np.zeros(12 * LANES)
     control_dt = control_steps * dt
     bucketed = step_bucket.size > 0
     for step in range(first_step, last_step):
@@ -475,11 +496,10 @@ def advance(
                                                  noise_seed[lane], sample, 3))  # fmt: skip
         now = reference(trajectory_kind, trajectory_params, t)
         if sampled:
+            _model_pass(n_active, measured_is_state, nominal_k, state, measured, model)
             _sample_pass(
                 n_active,
                 step,
-                t,
-                in_window,
                 control_dt,
                 digital,
                 controller,
@@ -487,16 +507,16 @@ def advance(
                 case,
                 eps,
                 now,
-                nominal_k,
                 measured_is_state,
                 measured,
+                model,
                 gains,
                 torque_limit,
                 state,
                 held,
-                acc,
                 surface,
             )
+            _sample_metrics_pass(n_active, step, t, in_window, now[0], state, held, acc)
         else:
             _error_pass(n_active, step, in_window, now[0], state, acc)
         if bucketed and step_bucket[step] != NOT_RECORDED:
@@ -514,84 +534,27 @@ def advance(
             break
         half = reference(trajectory_kind, trajectory_params, t + 0.5 * dt)
         following = reference(trajectory_kind, trajectory_params, (step + 1) * dt)
-        if sampled and measured_is_state:
-            _sampled_k1_pass(
-                n_active,
-                controller,
-                integrate_controller,
-                gains,
-                plant,
-                disturbance,
-                state,
-                held,
-                surface,
-                k1,
-            )
-        else:
-            _rates_pass(
-                n_active,
-                0.0,
-                (now[0], now[1]),
-                controller,
-                integrate_controller,
-                case,
-                eps,
-                gains,
-                plant,
-                disturbance,
-                state,
-                held,
-                zeros,
-                k1,
-            )
-        _rates_pass(
-            n_active,
-            0.5 * dt,
-            (half[0], half[1]),
-            controller,
-            integrate_controller,
-            case,
-            eps,
-            gains,
-            plant,
-            disturbance,
-            state,
-            held,
-            k1,
-            k2,
-        )
-        _rates_pass(
-            n_active,
-            0.5 * dt,
-            (half[0], half[1]),
-            controller,
-            integrate_controller,
-            case,
-            eps,
-            gains,
-            plant,
-            disturbance,
-            state,
-            held,
-            k2,
-            k3,
-        )
-        _rates_pass(
-            n_active,
-            dt,
-            (following[0], following[1]),
-            controller,
-            integrate_controller,
-            case,
-            eps,
-            gains,
-            plant,
-            disturbance,
-            state,
-            held,
-            k3,
-            k4,
-        )
+        # k1 .. k4: the plant's rates at each stage, then the law's if its states ride along.
+        _plant_pass(n_active, 0.0, plant, disturbance, state, held, zeros, staged,
+                    integrate_controller, k1)  # fmt: skip
+        if integrate_controller:
+            if sampled and measured_is_state:  # the law's rates are the sample's
+                _sampled_law_pass(n_active, controller, gains, held, surface, k1)
+            else:
+                _law_pass(n_active, (now[0], now[1]), controller, case, eps, gains, staged, k1)
+        _plant_pass(n_active, 0.5 * dt, plant, disturbance, state, held, k1, staged,
+                    integrate_controller, k2)  # fmt: skip
+        if integrate_controller:
+            _law_pass(n_active, (half[0], half[1]), controller, case, eps, gains, staged, k2)
+        _plant_pass(n_active, 0.5 * dt, plant, disturbance, state, held, k2, staged,
+                    integrate_controller, k3)  # fmt: skip
+        if integrate_controller:
+            _law_pass(n_active, (half[0], half[1]), controller, case, eps, gains, staged, k3)
+        _plant_pass(n_active, dt, plant, disturbance, state, held, k3, staged,
+                    integrate_controller, k4)  # fmt: skip
+        if integrate_controller:
+            _law_pass(n_active, (following[0], following[1]), controller, case, eps, gains,
+                      staged, k4)  # fmt: skip
         diverged = _combine_pass(n_active, step, dt, state, k1, k2, k3, k4, diverged_step)
         if diverged:
             for lane in range(n_active - 1, -1, -1):

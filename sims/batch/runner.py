@@ -377,7 +377,7 @@ def kernel_cached(config: SimulationConfig, math: Math = "vector") -> bool:
 def load_kernel(config: SimulationConfig, math: Math = "vector") -> None:
     """Compile (the first time after an install) or load from numba's disk cache the batch
     kernel that runs `config` (`kernel_loaded`), by a run of one step: the dashboard does it
-    before a block takes its CPU turns, so that no turn is held through a compile of 20-45 s."""
+    before a block takes its CPU turns, so that no turn is held through a compile of 8-45 s."""
     if kernel_loaded(config, math):
         return
     run_batch([config.with_values({"duration": config.dt, "window_start": 0.0})], math)
