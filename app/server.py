@@ -41,6 +41,9 @@ from app.views.clock import Clock
 from sims.warm_up import FIRST_START_TEXT, KernelWarmUp, WarmUp
 
 RECLAIM_DELAY_S = 1.0
+# How long `close` waits for the tabs being built or closed on other threads before it
+# stops the pools (building or closing one takes well under a second).
+CLOSE_WAIT_S = 10.0
 BACKGROUND_THREADS_PER_TAB = 4  # runs in flight per tab: 2 per panel (app.runtime.background)
 # What the tabs' run histories may hold together (each one's share: this / max_sessions).
 HISTORY_BUDGET_BYTES = 2 * 1024**3
@@ -118,8 +121,12 @@ class Dashboard:
         self.history_bytes = min(history.MAX_BYTES, HISTORY_BUDGET_BYTES // max_sessions)
         self.autoplay = autoplay
         self.sessions: dict[int, Session | None] = {}  # None: still being built
-        self._lock = threading.Lock()  # guards `sessions` and `_reclaim_due`
+        self._lock = threading.Lock()  # guards `sessions`, `_reclaim_due` and `_in_hand`
         self._reclaim_due = False
+        # Tabs being built or closed outside the lock; `close` waits for them to end before
+        # it stops the pools their runs and panels' jobs use.
+        self._in_hand = 0
+        self._hands_free = threading.Condition(self._lock)
         self._build_lock = threading.Lock()  # sessions are built one at a time
         hall_server = LocalViserServer(host=host, port=port, verbose=verbose) if lecture else None
         own_port = port if hall_server is None or not port else hall_server.get_port() + 1
@@ -169,6 +176,7 @@ class Dashboard:
             full = len(self.sessions) >= self.max_sessions
             if not full:
                 self.sessions[client.client_id] = None
+                self._in_hand += 1  # until `_open` is done with it
         if full:
             client.add_notification(
                 "Dashboard full",
@@ -186,6 +194,12 @@ class Dashboard:
 
     def _open(self, client: viser.ClientHandle) -> None:
         """Build the session of a tab whose slot `_connect` reserved (`opening_pool`)."""
+        try:
+            self._build(client)
+        finally:
+            self._done_with_one()
+
+    def _build(self, client: viser.ClientHandle) -> None:
         try:
             page_url = read_page_url(client)  # outside the build lock: one round trip
             # One tab is built at a time: built together, fifty tabs all wait for the
@@ -224,12 +238,22 @@ class Dashboard:
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
+            if session is not None:
+                self._in_hand += 1
         if session is not None:
-            session.close()
+            try:
+                session.close()
+            finally:
+                self._done_with_one()
             with self._lock:
                 due, self._reclaim_due = self._reclaim_due, True
             if not due:  # one reclaim for a wave of closing tabs
                 self.clock.call_later(RECLAIM_DELAY_S, self._reclaim)
+
+    def _done_with_one(self) -> None:
+        with self._lock:
+            self._in_hand -= 1
+            self._hands_free.notify_all()
 
     def _reclaim(self) -> None:
         """The clock's thread: free closed sessions and return their memory."""
@@ -252,6 +276,12 @@ class Dashboard:
         for session in sessions:
             if session is not None:
                 session.close()
+        # A tab that left as the server stops is closed on viser's thread, and one being
+        # built is closed by its builder: their panels' jobs would otherwise find the pools
+        # stopped under them (a traceback in the log).
+        with self._lock:
+            if not self._hands_free.wait_for(lambda: self._in_hand == 0, CLOSE_WAIT_S):
+                log.warning("closing with %d tabs still being built or closed", self._in_hand)
         if self.lecture is not None:
             self.lecture.close()
         self._warm_up.close()

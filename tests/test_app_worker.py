@@ -521,6 +521,37 @@ def test_tabs_beyond_the_limit_get_a_notification_and_no_session():
         dashboard.close()
 
 
+def test_the_server_stops_its_pools_only_once_a_tab_leaving_meanwhile_is_closed():
+    # viser closes a leaving tab on its own thread (`_disconnect`); a server stopped at that
+    # moment stopped its pools under the tab's panels, whose last background job then failed
+    # to start (seen in CI: "cannot schedule new futures after shutdown", a traceback).
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    closing, release = threading.Event(), threading.Event()
+    outcome: list = []
+
+    class LeavingTab:
+        def close(self) -> None:
+            closing.set()
+            release.wait(IDLE_TIMEOUT)
+            try:  # what a panel's job does as it ends: a run on the background pool
+                outcome.append(dashboard.background_pool.submit(lambda: "ran").result())
+            except RuntimeError as error:
+                outcome.append(error)
+
+    dashboard.sessions[7] = LeavingTab()
+    leaving = threading.Thread(target=dashboard._disconnect, args=(SimpleNamespace(client_id=7),))
+    leaving.start()
+    assert closing.wait(IDLE_TIMEOUT)
+    stopping = threading.Thread(target=dashboard.close)
+    stopping.start()
+    stopping.join(2.0)  # long enough to stop a server that does not wait for the tab
+    release.set()
+    leaving.join(IDLE_TIMEOUT)
+    stopping.join(IDLE_TIMEOUT)
+    assert not stopping.is_alive() and not leaving.is_alive()
+    assert outcome == ["ran"]
+
+
 def test_two_sessions_keep_their_own_settings(session, server):
     with fake_tab(server) as other:
         other.controls.handle("antsmc.g0").value = 40.0
