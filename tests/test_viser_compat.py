@@ -9,6 +9,7 @@ import asyncio
 import dataclasses
 import functools
 import inspect
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -240,7 +241,13 @@ def test_the_halls_private_parts_have_the_shape_it_uses(local_server):
     handler = type(websock)._handle_incoming_message
     assert list(inspect.signature(handler).parameters) == ["self", "client_id", "message"]
     assert inspect.iscoroutinefunction(handler)
-    assert "self._handle_incoming_message(" in inspect.getsource(type(websock))
+    # The class's text read from its file, not `inspect.getsource`, which parses the module:
+    # CPython 3.11's AST builder keeps one recursion count for every thread, and a numba
+    # compile on another thread (numba parses each function's source) made that parse raise
+    # "SystemError: AST constructor recursion depth mismatch" (seen in a cold CI run).
+    source = Path(inspect.getsourcefile(type(websock))).read_text()
+    class_text = source[source.index(f"class {type(websock).__name__}") :]
+    assert "self._handle_incoming_message(" in class_text
     # broadcast_camera builds the two camera messages from a position and a look-at.
     for message, field in (
         (_messages.SetCameraPositionMessage, "position"),
