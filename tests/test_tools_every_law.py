@@ -2,7 +2,7 @@
 controller, and a sweep and a tuning study of the rivals.
 
 A file of their own, apart from tests/test_cli.py: on a fresh clone every batch kernel is
-cold (8-18 s of a core each; 20-45 s when each law's passes held the dynamics) and CI's
+cold (8-22 s of a core each; 20-45 s when each law's passes held the dynamics) and CI's
 warm-up (`.ci/run`) compiles them beside the first tests. pytest-xdist (`--dist loadfile`)
 hands out the files with the most tests first, so test_cli.py starts the run, where these
 two waited for those compiles (70-145 s of a test process); a file of two starts near the

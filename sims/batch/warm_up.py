@@ -1,7 +1,7 @@
 """`python -m sims.batch.warm_up`: compile the batch kernel of every built-in controller,
 or of the user laws of `--law FILE`, into numba's disk cache, one short batch each, so that
 the first Monte Carlo, tuning search or `sweep --kernel batch` of a law does not wait for
-its compile (8-18 s a built-in law on this 2-core machine, 15-45 s a user law set; once
+its compile (8-22 s a built-in law on this 2-core machine, 15-45 s a user law set; once
 per install or law set). CI runs it beside the tests, on the second core.
 
     python -m sims.batch.warm_up                 # the vector math, every controller
