@@ -24,6 +24,7 @@ import gc
 import logging
 import os
 import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 
@@ -41,6 +42,10 @@ from app.views.clock import Clock
 from sims.warm_up import FIRST_START_TEXT, KernelWarmUp, WarmUp
 
 RECLAIM_DELAY_S = 1.0
+# A reclaim's full collection holds the interpreter, over every live tab's objects, for up
+# to a second under a room: it waits for a moment when no tab is being built, closed or
+# answered, but for no longer than this after the tab that made it due.
+RECLAIM_MAX_WAIT_S = 30.0
 # How long `close` waits for the tabs being built or closed on other threads before it
 # stops the pools (building or closing one takes well under a second).
 CLOSE_WAIT_S = 10.0
@@ -122,7 +127,7 @@ class Dashboard:
         self.autoplay = autoplay
         self.sessions: dict[int, Session | None] = {}  # None: still being built
         self._lock = threading.Lock()  # guards `sessions`, `_reclaim_due` and `_in_hand`
-        self._reclaim_due = False
+        self._reclaim_due: float | None = None  # since when a reclaim is due (monotonic)
         # Tabs being built or closed outside the lock; `close` waits for them to end before
         # it stops the pools their runs and panels' jobs use.
         self._in_hand = 0
@@ -246,7 +251,9 @@ class Dashboard:
             finally:
                 self._done_with_one()
             with self._lock:
-                due, self._reclaim_due = self._reclaim_due, True
+                due = self._reclaim_due is not None
+                if not due:
+                    self._reclaim_due = time.monotonic()
             if not due:  # one reclaim for a wave of closing tabs
                 self.clock.call_later(RECLAIM_DELAY_S, self._reclaim)
 
@@ -256,9 +263,18 @@ class Dashboard:
             self._hands_free.notify_all()
 
     def _reclaim(self) -> None:
-        """The clock's thread: free closed sessions and return their memory."""
+        """The clock's thread: free closed sessions and return their memory, once the room
+        is quiet (or the reclaim has waited `RECLAIM_MAX_WAIT_S`). Under 50 tabs whose
+        first ones leave while the last still open, a collection every second held back
+        the tabs still waiting for their first results (docs/performance.md)."""
+        busy = self.turns.interactive > 0
         with self._lock:
-            self._reclaim_due = False
+            busy = busy or self._in_hand > 0
+            waited = time.monotonic() - self._reclaim_due
+            if busy and waited < RECLAIM_MAX_WAIT_S:
+                self.clock.call_later(RECLAIM_DELAY_S, self._reclaim)
+                return
+            self._reclaim_due = None
         gc.collect()
         _return_freed_memory()
 

@@ -20,6 +20,7 @@ import pytest
 import viser
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
+import app.server as server_module
 import sims
 from app.__main__ import main
 from app.runtime import limits
@@ -550,6 +551,52 @@ def test_the_server_stops_its_pools_only_once_a_tab_leaving_meanwhile_is_closed(
     stopping.join(IDLE_TIMEOUT)
     assert not stopping.is_alive() and not leaving.is_alive()
     assert outcome == ["ran"]
+
+
+class ClosingTab:
+    def close(self) -> None:
+        pass
+
+
+def test_a_reclaim_waits_until_no_tab_is_answered_then_collects_once(monkeypatch):
+    # Under a room, the first tabs leave while the last still wait for their first results:
+    # a full collection every second of that held the interpreter from them.
+    collected: list[float] = []
+    monkeypatch.setattr(server_module, "gc", SimpleNamespace(collect=lambda: collected.append(1)))
+    monkeypatch.setattr(server_module, "RECLAIM_DELAY_S", 0.05)
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    try:
+        with dashboard.turns.interactive_work():  # a tab's run or result in progress
+            for client_id in (7, 8):
+                dashboard.sessions[client_id] = ClosingTab()
+                dashboard._disconnect(SimpleNamespace(client_id=client_id))
+            time.sleep(1.0)  # twenty reclaim delays
+            assert collected == []
+        deadline = time.monotonic() + IDLE_TIMEOUT
+        while not collected and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(0.2)
+        assert collected == [1]  # one for the wave of two
+    finally:
+        dashboard.close()
+
+
+def test_a_reclaim_waits_no_longer_than_its_bound_under_a_room_that_stays_busy(monkeypatch):
+    collected: list[float] = []
+    monkeypatch.setattr(server_module, "gc", SimpleNamespace(collect=lambda: collected.append(1)))
+    monkeypatch.setattr(server_module, "RECLAIM_DELAY_S", 0.05)
+    monkeypatch.setattr(server_module, "RECLAIM_MAX_WAIT_S", 0.3)
+    dashboard = Dashboard("127.0.0.1", 0, verbose=False, autoplay=False)
+    try:
+        with dashboard.turns.interactive_work():
+            dashboard.sessions[7] = ClosingTab()
+            dashboard._disconnect(SimpleNamespace(client_id=7))
+            deadline = time.monotonic() + IDLE_TIMEOUT
+            while not collected and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert collected == [1]
+    finally:
+        dashboard.close()
 
 
 def test_two_sessions_keep_their_own_settings(session, server):

@@ -9,6 +9,8 @@ import asyncio
 import dataclasses
 import functools
 import inspect
+import random
+import uuid
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -81,6 +83,34 @@ def test_installing_twice_leaves_one_patch():
     assert viser_compat.installed()
     assert viser_infra.AsyncMessageBuffer is LoopSafeMessageBuffer
     assert isinstance(viser_props.AssignablePropsBase._prop_hints, property)
+    for module in viser_compat.ELEMENT_ID_MODULES:
+        assert module._make_uuid is viser_compat.fast_element_id, module.__name__
+
+
+def test_viser_makes_its_element_ids_by_the_names_that_are_replaced():
+    original = viser_compat.VISER_MAKE_UUID
+    assert original.__module__ == "viser._gui_handles" and original.__name__ == "_make_uuid"
+    # Each module calls it by a global of that name (`_scene_api` imports it as it calls
+    # it, from `_gui_handles`), and viser's own gives a version-4 UUID's text.
+    for module in viser_compat.ELEMENT_ID_MODULES:
+        assert "_make_uuid()" in Path(module.__file__).read_text(), module.__name__
+    scene_text = Path(viser_compat.viser_gui_handles.__file__).with_name("_scene_api.py")
+    assert "from ._gui_handles import _make_uuid" in scene_text.read_text()
+    assert uuid.UUID(original()).version == 4
+
+
+def test_our_element_ids_are_distinct_version_4_uuids_and_a_served_widget_has_one(local_server):
+    ids = [viser_compat.fast_element_id() for _ in range(10_000)]
+    assert len(set(ids)) == len(ids)
+    assert all(uuid.UUID(i).version == 4 and str(uuid.UUID(i)) == i for i in ids[:100])
+    viser_compat.install()
+    following = random.Random()  # the generator's next draw, foretold
+    following.setstate(viser_compat._element_ids.getstate())
+    handle = local_server.gui.add_number("id check", initial_value=1.0)
+    try:
+        assert element_id(handle) == str(uuid.UUID(int=following.getrandbits(128), version=4))
+    finally:
+        handle.remove()
 
 
 def test_viser_builds_its_buffers_from_the_name_that_is_replaced():

@@ -11,6 +11,9 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
 - `ViserUrdf._joint_frames`, `_joint_map_values` and `_urdf`: `drawn_joints`.
 - `ViserUrdf._add_joint_frames_and_meshes` (with `_target`, `_scale`, `_joint_frames`,
   `_meshes`) and `viser.extras._urdf._viser_name_from_frame`: `SharedMeshUrdf`.
+- `viser._gui_handles._make_uuid`, the id of each GUI element, and the modules that
+  import it (`_gui_api`, `_viser`; `_scene_api` imports it as it calls it): replaced by
+  `fast_element_id` (`install`).
 - A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
   (presenter mode's CSS lays its checkboxes out by it).
 - `ViserServer._websock_server` (its `_handle_incoming_message`, the one dispatch of every
@@ -41,6 +44,16 @@ tab's session takes to build (0.06 of 0.18 s for its ~120 handles), which fifty 
 connecting at once wait for in turn. The hints of a class do not change, so they are
 kept per class.
 
+The element ids. viser makes each GUI element's id with `uuid.uuid4`, which reads
+`os.urandom`; CPython lets go of the interpreter lock for that system call, and a
+thread that lets go of it while others compute waits for its turn to get it back (up
+to the 5 ms switch interval). A tab's build makes about 220 ids, one at a time under a
+room of tabs, and waited that often. `fast_element_id` makes the same random version-4
+UUIDs from Python's own generator (seeded from `os.urandom` once), without letting go
+of the lock. The ids only have to be distinct: viser looks a tab's message up among that
+tab's own elements, and the lecture hall gates what followers send by their connection,
+not by the ids they see.
+
 The meshes of a URDF. `ViserUrdf` copies every mesh of the model (`trimesh.Trimesh.copy`,
 its caches and checks included) and scales and places the copy, for every arm it draws:
 two for each tab (the arm and its ghost), a third of a tab's build under a room of tabs.
@@ -55,12 +68,17 @@ import contextlib
 import dataclasses
 import functools
 import logging
+import random
 import threading
 import typing
+import uuid
 import weakref
 
 import numpy as np
 import viser._assignable_props_api as viser_props
+import viser._gui_api as viser_gui_api
+import viser._gui_handles as viser_gui_handles
+import viser._viser as viser_server_module
 import viser.extras._urdf as viser_urdf
 import viser.infra._infra as viser_infra
 from viser import _messages as viser_messages
@@ -72,6 +90,10 @@ log = logging.getLogger(__name__)
 # What `install` replaces, as viser ships it (the checks compare against these).
 VISER_MESSAGE_BUFFER = AsyncMessageBuffer
 VISER_PROP_HINTS = viser_props.AssignablePropsBase.__dict__["_prop_hints"]
+VISER_MAKE_UUID = viser_gui_handles._make_uuid
+# The modules that call viser's element id maker by the name they imported (`_scene_api`
+# imports it from `_gui_handles` as it calls it).
+ELEMENT_ID_MODULES = (viser_gui_handles, viser_gui_api, viser_server_module)
 
 
 class LoopSafeEvent(asyncio.Event):
@@ -115,6 +137,14 @@ class LoopSafeMessageBuffer(AsyncMessageBuffer):
         self.message_event = LoopSafeEvent(self.event_loop)
 
 
+_element_ids = random.Random()  # seeded from os.urandom
+
+
+def fast_element_id() -> str:
+    """A random version-4 UUID, as `uuid.uuid4()` gives, keeping the interpreter lock."""
+    return str(uuid.UUID(int=_element_ids.getrandbits(128), version=4))
+
+
 @functools.cache
 def _class_hints(props_class: type) -> dict[str, typing.Any]:
     return typing.get_type_hints(props_class)
@@ -125,11 +155,14 @@ def _prop_hints(handle) -> dict[str, typing.Any]:
 
 
 def install() -> None:
-    """Make viser build every message buffer as a `LoopSafeMessageBuffer`, and look up
-    a handle's prop hints per class. Call it before creating a `ViserServer` (its
-    buffers are built then); calling it again changes nothing."""
+    """Make viser build every message buffer as a `LoopSafeMessageBuffer`, look up a
+    handle's prop hints per class and make element ids with `fast_element_id`. Call it
+    before creating a `ViserServer` (its buffers are built then); calling it again
+    changes nothing."""
     viser_infra.AsyncMessageBuffer = LoopSafeMessageBuffer
     viser_props.AssignablePropsBase._prop_hints = property(_prop_hints)
+    for module in ELEMENT_ID_MODULES:
+        module._make_uuid = fast_element_id
 
 
 def installed() -> bool:
