@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import viser
 from chromium import CHROMIUM
+from fakes import FREE_HTTP_PORT
 
 from app.runtime import viser_compat
 
@@ -57,6 +58,7 @@ def client():
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            scheduler_kwargs=FREE_HTTP_PORT,
         ) as cluster,
         distributed.Client(cluster, set_as_default=False) as made,
     ):

@@ -14,6 +14,10 @@ import viser
 
 from app.session import Session
 
+# A test cluster's scheduler keeps a small HTTP server with dashboard_address=None, by
+# default on port 8787, which the clusters of the suite's two processes race for
+# ("Port 8787 is already in use"): a free loopback port instead.
+FREE_HTTP_PORT = {"dashboard_address": "127.0.0.1:0"}
 IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
 
 

@@ -9,6 +9,7 @@ import urllib.request
 import distributed
 import numpy as np
 import pytest
+from fakes import FREE_HTTP_PORT
 
 from sims import SimulationConfig, simulate, simulate_all
 from sims.controllers import _terminal_terms, sig
@@ -109,7 +110,8 @@ def test_metrics_are_bit_identical_on_every_run_thread_and_process():
     threaded = simulate_all(SHORT)
     assert threaded["antsmc"].metrics == expected[0]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
+                                  host="127.0.0.1", dashboard_address=None,
+                                  scheduler_kwargs=FREE_HTTP_PORT) as cluster:  # fmt: skip
         # dashboard_address=None: the scheduler's HTTP server has no dashboard pages.
         port = next(iter(cluster.scheduler.http_server._sockets.values())).getsockname()[1]
         with pytest.raises(urllib.error.HTTPError, match="404"):

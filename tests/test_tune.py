@@ -17,6 +17,7 @@ import distributed
 import numpy as np
 import pandas as pd
 import pytest
+from fakes import FREE_HTTP_PORT
 
 from sims import SimulationConfig, simulate
 from sims.cli.main import main, make_parser
@@ -57,7 +58,12 @@ def short_spec(controller: str = "smc", space=(), fixed=(), **options) -> TuneSp
 @pytest.fixture(scope="module")
 def cluster_address():
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        scheduler_kwargs=FREE_HTTP_PORT,
     ) as cluster:
         # No dashboard: the scheduler's HTTP server answers /health only.
         port = cluster.scheduler.http_server.port
