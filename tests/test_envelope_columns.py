@@ -8,7 +8,7 @@ import numpy as np
 
 import sims
 from app.views import kept_runs, plots
-from app.views.envelope import envelope, envelope_columns, time_edges
+from app.views.envelope import envelope, envelope_columns, envelope_series, time_edges
 
 
 def bucket_envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -61,3 +61,20 @@ def test_charts_from_the_kept_form_are_the_full_runs_charts():
             np.array_equal(a, b, equal_nan=True) for a, b in zip(data, kept_data, strict=True)
         )
     assert len(time_edges(config.duration, len(longest.time))) > 2
+
+
+def test_series_read_in_place_are_the_columns_of_their_copies():
+    # The history decimates a run's series where they lie in its record (strided views),
+    # buckets with no sample and NaN samples included.
+    rng = np.random.default_rng(1)
+    for trial in range(100):
+        n = int(rng.integers(1, 80))
+        t = np.sort(rng.uniform(0.0, 10.0, n))
+        record = rng.integers(-3, 4, (n, 11)).astype(float)
+        record[rng.random((n, 11)) < 0.2] = np.nan
+        views = [record[:, 1:4], record[:, 4:7], record[:, 9:10]]
+        edges = np.linspace(0.0, 10.0, int(rng.integers(2, 40)))
+        decimated = envelope_series(t, views, edges)
+        for view, got in zip(views, decimated, strict=True):
+            want = envelope_columns(t, np.ascontiguousarray(view), edges)
+            np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")

@@ -7,6 +7,8 @@ largest Python cost of a result shown."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numba import njit
 
@@ -43,21 +45,37 @@ def envelope(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
 
 def envelope_columns(t: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """`envelope` of every column of `y` (N, K) at once: (2 B, K). The buckets are
-    found once for all columns (the run history keeps six series of every joint for
-    every run, `app.views.kept_runs`)."""
+    """`envelope` of every column of `y` (N, K) at once: (2 B, K)."""
+    return envelope_series(t, [y], edges)[0]
+
+
+def envelope_series(
+    t: np.ndarray, series: Sequence[np.ndarray], edges: np.ndarray
+) -> list[np.ndarray]:
+    """`envelope_columns` of each array of `series` ((N, K_i) each, of any strides), the
+    buckets found once for all. The run history keeps six series of every joint of every
+    run (`app.views.kept_runs`): each is read where it lies in the run's record, not
+    copied out first (an `np.hstack` of the columns held the interpreter's lock for about
+    a millisecond a controller, the compiled pass leaves it free)."""
     t = np.asarray(t, dtype=float)
-    n_buckets, columns = len(edges) - 1, y.shape[1]
-    out = np.full((n_buckets, 2, columns), np.nan)
+    n_buckets = len(edges) - 1
     bounds = np.searchsorted(t, edges, side="left")
     bounds[-1] = np.searchsorted(t, edges[-1], side="right")
     filled = np.diff(bounds) > 0
-    if filled.any():
-        # Consecutive filled buckets tile the samples exactly: empty buckets between them
-        # hold nothing.
-        starts = np.append(bounds[:-1][filled], bounds[-1])
-        out[filled] = _bucket_extremes(np.ascontiguousarray(y, dtype=float), starts)
-    return out.reshape(2 * n_buckets, columns)
+    # Consecutive filled buckets tile the samples exactly: empty buckets between them hold
+    # nothing.
+    starts = np.append(bounds[:-1][filled], bounds[-1])
+    decimated = []
+    for y in series:
+        y = np.asarray(y, dtype=float)
+        if filled.all():
+            out = _bucket_extremes(y, starts)
+        else:
+            out = np.full((n_buckets, 2, y.shape[1]), np.nan)
+            if filled.any():
+                out[filled] = _bucket_extremes(y, starts)
+        decimated.append(out.reshape(2 * n_buckets, y.shape[1]))
+    return decimated
 
 
 @njit(cache=True, nogil=True)

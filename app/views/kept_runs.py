@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import sims
-from app.views.envelope import bucket_times, envelope_columns, time_edges
+from app.views.envelope import bucket_times, envelope_series, time_edges
 from sims import SimulationConfig, SimulationResult
 from sims.metrics import Metrics
 
@@ -95,11 +95,10 @@ def _kept_once(
 def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> KeptResult:
     present = {name: getattr(result, name) for name in SERIES}
     present = {name: values for name, values in present.items() if values is not None}
-    # Every series' joints in one decimation: the buckets found once for the run.
-    decimated = envelope_columns(result.time, np.hstack(list(present.values())), edges)
-    split = np.cumsum([values.shape[1] for values in present.values()])[:-1]
+    # The buckets found once for the run; each series read where it lies in the record.
+    decimated = envelope_series(result.time, list(present.values()), edges)
     series = dict.fromkeys(SERIES)
-    series.update(zip(present, np.split(decimated, split, axis=1), strict=True))
+    series.update(zip(present, decimated, strict=True))
     return KeptResult(
         result.config,
         result.status,
