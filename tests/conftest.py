@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 import viser
 from chromium import CHROMIUM
-from fakes import FREE_HTTP_PORT
 
 from app.runtime import viser_compat
 
@@ -48,18 +47,12 @@ def client():
     dashboard port, for the module's sweeps; the clients the commands made for its
     scheduler address are closed with it."""
     import distributed
+    from fakes import local_cluster
 
     from sims.study import engine
 
     with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            scheduler_kwargs=FREE_HTTP_PORT,
-        ) as cluster,
+        local_cluster() as cluster,
         distributed.Client(cluster, set_as_default=False) as made,
     ):
         yield made

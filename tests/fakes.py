@@ -14,10 +14,6 @@ import viser
 
 from app.session import Session
 
-# A test cluster's scheduler keeps a small HTTP server with dashboard_address=None, by
-# default on port 8787, which the clusters of the suite's two processes race for
-# ("Port 8787 is already in use"): a free loopback port instead.
-FREE_HTTP_PORT = {"dashboard_address": "127.0.0.1:0"}
 IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
 
 
@@ -80,3 +76,20 @@ def fake_tab(server: viser.ViserServer, *, threads: int = 3, **options) -> Itera
         session.close()
         executor.shutdown(wait=True)
         server.gui.reset()
+
+
+def local_cluster():
+    """A real two-worker `distributed.LocalCluster` on 127.0.0.1 without its dashboard.
+    Its scheduler keeps a small HTTP server (the health route), by default on port 8787,
+    which the clusters of the suite's two processes raced for ("Port 8787 is already in
+    use"): it gets a free loopback port."""
+    import distributed  # here: most tests that import this module start no cluster
+
+    return distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+    )

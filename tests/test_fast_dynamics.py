@@ -9,7 +9,7 @@ import urllib.request
 import distributed
 import numpy as np
 import pytest
-from fakes import FREE_HTTP_PORT
+from fakes import local_cluster
 
 from sims import SimulationConfig, simulate, simulate_all
 from sims.controllers import _terminal_terms, sig
@@ -109,9 +109,7 @@ def test_metrics_are_bit_identical_on_every_run_thread_and_process():
     assert [_metrics(config) for config in CONFIGS] == expected
     threaded = simulate_all(SHORT)
     assert threaded["antsmc"].metrics == expected[0]
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  scheduler_kwargs=FREE_HTTP_PORT) as cluster:  # fmt: skip
+    with local_cluster() as cluster:
         # dashboard_address=None: the scheduler's HTTP server has no dashboard pages.
         port = next(iter(cluster.scheduler.http_server._sockets.values())).getsockname()[1]
         with pytest.raises(urllib.error.HTTPError, match="404"):

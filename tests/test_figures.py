@@ -15,7 +15,7 @@ import distributed
 import numpy as np
 import pandas as pd
 import pytest
-from fakes import FREE_HTTP_PORT
+from fakes import local_cluster
 from matplotlib.image import imread
 
 from sims import preset
@@ -62,14 +62,7 @@ def _assert_not_blank(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        scheduler_kwargs=FREE_HTTP_PORT,
-    ) as made:
+    with local_cluster() as made:
         yield made
         engine.close_clients()  # the client the command made for the --scheduler address
 

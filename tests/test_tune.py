@@ -13,11 +13,10 @@ import dataclasses
 import urllib.error
 import urllib.request
 
-import distributed
 import numpy as np
 import pandas as pd
 import pytest
-from fakes import FREE_HTTP_PORT
+from fakes import local_cluster
 
 from sims import SimulationConfig, simulate
 from sims.cli.main import main, make_parser
@@ -57,14 +56,7 @@ def short_spec(controller: str = "smc", space=(), fixed=(), **options) -> TuneSp
 
 @pytest.fixture(scope="module")
 def cluster_address():
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        scheduler_kwargs=FREE_HTTP_PORT,
-    ) as cluster:
+    with local_cluster() as cluster:
         # No dashboard: the scheduler's HTTP server answers /health only.
         port = cluster.scheduler.http_server.port
         with pytest.raises(urllib.error.HTTPError, match="404"):
