@@ -1,27 +1,57 @@
-"""The app's modules import one another in layers: no module reaches itself again."""
+"""The app's modules import one another in layers: no module reaches itself again.
+
+Every module under `app/` (its folders included), every import of an app module (absolute
+or relative, type-checking and function-level ones included)."""
 
 from __future__ import annotations
 
 import ast
 from pathlib import Path
 
-APP = Path(__file__).resolve().parent.parent / "app"
+from numba.core.compiler_lock import global_compiler_lock
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
-def local_imports() -> dict[str, set[str]]:
-    """Each app module's imports of app modules, type-checking ones included."""
-    modules = {path.stem: path for path in APP.glob("*.py")}
+def module_name(path: Path, root: Path) -> str:
+    """`app/views/scene.py` -> "app.views.scene"; a package's `__init__.py` -> its name."""
+    parts = path.relative_to(root).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def local_imports(root: Path = ROOT, package: str = "app") -> dict[str, set[str]]:
+    """Each module of `package` under `root` and the modules of `package` it imports."""
+    modules = {module_name(path, root): path for path in (root / package).rglob("*.py")}
+
+    def module_of(name: str) -> str | None:
+        """The module `name` is, or the nearest package that holds it."""
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        return name or None
+
     imports = {}
     for name, path in modules.items():
-        found = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                found |= (
-                    {node.module.split(".")[0]}
-                    if node.module
-                    else {alias.name for alias in node.names}
-                )
-        imports[name] = found & set(modules)
+        here = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found: set[str | None] = set()
+        # Under numba's compiler lock: CPython 3.11's parser keeps one recursion count for
+        # all threads, and numba parses source as it compiles (docs/reliability.md).
+        with global_compiler_lock:
+            tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                found |= {module_of(a.name) for a in node.names if a.name.split(".")[0] == package}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = here.split(".")[: len(here.split(".")) - node.level + 1]
+                    source = ".".join([*base, *([node.module] if node.module else [])])
+                else:
+                    source = node.module or ""
+                if source.split(".")[0] != package:
+                    continue
+                for alias in node.names:  # a submodule by its own name, else the module
+                    submodule = f"{source}.{alias.name}"
+                    found.add(submodule if submodule in modules else module_of(source))
+        imports[name] = {module for module in found if module not in (None, name)}
     return imports
 
 
@@ -39,7 +69,31 @@ def circle_through(start: str, imports: dict[str, set[str]]) -> list[str] | None
     return None
 
 
+def circles(imports: dict[str, set[str]]) -> list[list[str]]:
+    return [c for c in (circle_through(m, imports) for m in sorted(imports)) if c]
+
+
 def test_no_app_module_imports_itself_through_others():
     imports = local_imports()
-    circles = [c for c in (circle_through(m, imports) for m in sorted(imports)) if c]
-    assert not circles, " ; ".join(" -> ".join(c) for c in circles)
+    # The graph is the app's: its folders' modules and the server's imports are in it.
+    assert "app.session" in imports["app.server"]
+    assert "app.runtime.viser_compat" in imports["app.server"]
+    assert "app.views.scene" in imports
+    found = circles(imports)
+    assert not found, " ; ".join(" -> ".join(c) for c in found)
+
+
+def test_a_circle_through_a_folder_and_a_relative_import_is_found(tmp_path):
+    for relative, text in {
+        "pkg/__init__.py": "",
+        "pkg/a.py": "from pkg.sub import b\n",
+        "pkg/sub/__init__.py": "",
+        "pkg/sub/b.py": "def late():\n    from .c import f\n",
+        "pkg/sub/c.py": "import pkg.a\n",
+        "pkg/d.py": "from pkg import a\n",
+    }.items():
+        (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / relative).write_text(text)
+    imports = local_imports(tmp_path, "pkg")
+    assert imports["pkg.d"] == {"pkg.a"}
+    assert ["pkg.a", "pkg.sub.b", "pkg.sub.c", "pkg.a"] in circles(imports)
