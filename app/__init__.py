@@ -7,6 +7,6 @@ law is computed in `app/`.
 The layers, each importing only those below it (and `sims`):
 `server` (the process: its tabs, the shared pool, cache and clock) > `session` (one tab:
 composes the rest) > `widgets/` (what a user changes) > `panels/` (Robustness, Tuning,
-Paper, History) > `sharing/` (links, downloads; `replay`) > `views/` (charts, metrics,
+Paper, History) > `sharing/` (links, downloads, the replay page) > `views/` (charts, metrics,
 the arm's scene, presenter) > `runtime/` (turns, worker, background jobs, limits, cache).
 """

@@ -1,4 +1,6 @@
-"""The app's modules import one another in layers: no module reaches itself again.
+"""The app's modules import one another in layers (`app/__init__.py`, docs/layout.md): no
+module reaches itself again, and a folder's modules import only their own folder's and
+those of the folders below it.
 
 Every module under `app/` (its folders included), every import of an app module (absolute
 or relative, type-checking and function-level ones included)."""
@@ -11,6 +13,9 @@ from pathlib import Path
 from numba.core.compiler_lock import global_compiler_lock
 
 ROOT = Path(__file__).resolve().parent.parent
+# The folders of `app/`, top down; the modules beside them (server, session, lecture,
+# replay) sit above them all.
+FOLDERS = ("widgets", "panels", "sharing", "views", "runtime")
 
 
 def module_name(path: Path, root: Path) -> str:
@@ -81,6 +86,22 @@ def test_no_app_module_imports_itself_through_others():
     assert "app.views.scene" in imports
     found = circles(imports)
     assert not found, " ; ".join(" -> ".join(c) for c in found)
+
+
+def folder_of(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in FOLDERS else None
+
+
+def test_each_folder_imports_only_its_own_and_the_folders_below_it():
+    upward = []
+    for module, imported in sorted(local_imports().items()):
+        folder = folder_of(module)
+        if folder is None:
+            continue
+        below = FOLDERS[FOLDERS.index(folder) :]
+        upward += [f"{module} -> {m}" for m in sorted(imported) if folder_of(m) not in below]
+    assert not upward, "; ".join(upward)
 
 
 def test_a_circle_through_a_folder_and_a_relative_import_is_found(tmp_path):

@@ -3,11 +3,13 @@ driven by setting widget values from Python and waiting for the worker to go idl
 
 from __future__ import annotations
 
+import base64
 import csv
 import inspect
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -488,6 +490,20 @@ def test_exports_hold_every_run_and_the_exact_config(session):
         downloads["vo_kang_case1-sign_antsmc-smc-ntsmc_config.json"]
     )
     assert config == session.config
+
+
+def test_the_replay_download_is_the_page_of_the_runs_shown_with_their_config(session):
+    session.files.download("replay")
+    (name, page), *_ = (
+        (n, c.decode()) for n, c in session.client.downloads.items() if "_replay_" in n
+    )
+    assert name.startswith("vo_kang_case1-sign_antsmc-smc-ntsmc_replay_") and name.endswith(".html")
+    assert 'id="replay-panel"' in page and 'id="metrics"' in page
+    link = re.search(r'id="config-download" download="config.json" href="data:application/json;'
+                     r'base64,([^"]+)"', page)  # fmt: skip
+    assert link is not None
+    config = sims.SimulationConfig.from_json(base64.b64decode(link.group(1)))
+    assert config == session.results["antsmc"].config
 
 
 def test_loading_a_config_file_applies_it_and_a_bad_file_is_refused(session):

@@ -20,7 +20,8 @@ import viser.transforms
 import zstandard
 from chromium import OUTPUT, chromium_browser
 
-from app.replay import cli, replay_figures
+from app.replay import cli
+from app.sharing.replay_page import replay_figures
 from sims import SimulationConfig, simulate_all
 from sims.config import CONTROLLER_NAMES, CONTROLLERS
 from sims.controllers import ALL_CONTROLLERS, COLOURS

@@ -156,7 +156,7 @@ def results_npz(results: Runs, overlays: Sequence[Overlay] = ()) -> bytes:
 
 
 def replay_html(results: Runs) -> bytes:
-    """The self-contained replay page of `app.replay` (the arm, plots, metrics, config)."""
-    from app import replay
+    """The self-contained replay page (the arm, plots, metrics, config)."""
+    from app.sharing import replay_page  # matplotlib and the scene serializer: on first use
 
-    return replay.replay_html(results).encode()
+    return replay_page.replay_html(results).encode()

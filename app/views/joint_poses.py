@@ -1,5 +1,6 @@
 """Poses of a URDF's joint frames from joint angles, for drawing an arm in viser: the
-dashboard's playback (`app.views.scene`) and the replay file (`app.replay`) share them.
+dashboard's playback (`app.views.scene`) and the replay page (`app.sharing.replay_page`)
+share them.
 
 A revolute joint's frame, relative to its parent, is the joint origin followed by a
 rotation of the joint angle about the joint axis, so only its orientation moves:
