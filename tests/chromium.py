@@ -23,6 +23,13 @@ WAIT_MS = 90_000  # generous: a noisy 2-core machine with software WebGL
 FIRST_RUN_SHOWN = "Number(document.querySelector('#sim-status')?.dataset.runs) >= 1"
 
 
+def wait_until(condition, what: str) -> None:
+    """`fakes.wait_until` at the browser tests' wait (`WAIT_MS`) and pace (every 50 ms)."""
+    from fakes import wait_until as poll  # here: conftest imports this module, not the app
+
+    poll(condition, what, WAIT_MS / 1000, every=0.05)
+
+
 @contextlib.contextmanager
 def chromium_browser() -> Iterator:
     """A headless Chromium (skips the test without Chromium or Playwright); closed after."""

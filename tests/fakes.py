@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from types import SimpleNamespace
 
@@ -15,6 +16,17 @@ import viser
 from app.session import Session
 
 IDLE_TIMEOUT = 120.0  # s: generous, the first run in a process loads the compiled kernel
+
+
+def wait_until(
+    condition: Callable[[], object], what: str, timeout: float = IDLE_TIMEOUT, every: float = 0.02
+) -> None:
+    """Poll `condition` every `every` s until it holds; fail, naming `what`, after
+    `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(every)
 
 
 class FakeLocalStorage:

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from chromium import OUTPUT, WAIT_MS, dashboard_page
+from chromium import OUTPUT, WAIT_MS, dashboard_page, wait_until
 
 from app.panels.robustness import view_key
 from app.views.plots import View, chart_title
@@ -46,13 +46,6 @@ VIEWS = {
     "sliding": ("Sliding s", False),
     "gain": ("Gain Ψ̂", False),
 }
-
-
-def wait_until(condition, what: str) -> None:
-    deadline = time.monotonic() + WAIT_MS / 1000
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def runs_shown(page) -> int:

@@ -17,7 +17,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from chromium import OUTPUT, WAIT_MS, chromium_browser, click
+from chromium import OUTPUT, WAIT_MS, chromium_browser, click, wait_until
 from fakes import FakeClient
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -799,13 +799,6 @@ def test_copy_link_falls_back_where_the_clipboard_api_is_missing(dashboard, brow
 
 SHOTS = OUTPUT / "links_lesson"
 LESSON_CLAIM = "c1-proposed-error-order"  # "... on the order of 10^-6 rad"
-
-
-def wait_until(condition, what: str) -> None:
-    deadline = time.monotonic() + WAIT_MS / 1000
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def press(page, handle) -> None:

@@ -16,7 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from chromium import OUTPUT, WAIT_MS, chromium_browser
+from chromium import OUTPUT, WAIT_MS, chromium_browser, wait_until
 from fakes import IDLE_TIMEOUT, fake_tab
 
 from app.__main__ import make_parser, offered_robots
@@ -268,13 +268,6 @@ def shown_charts(page, count: int) -> dict:
         assert time.monotonic() < deadline, f"timed out waiting for {count} charts: {boxes}"
         time.sleep(0.05)
     return boxes
-
-
-def wait_until(condition, what: str) -> None:
-    deadline = time.monotonic() + WAIT_MS / 1000
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 @pytest.mark.browser

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from chromium import OUTPUT, WAIT_MS, click, dashboard_page
+from chromium import OUTPUT, WAIT_MS, click, dashboard_page, wait_until
 from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
 
 import assets
@@ -243,13 +243,6 @@ TINTS = {"antsmc": (0.75, 0.25, 0.25), "smc": (0.25, 0.45, 0.7), "ntsmc": (0.3, 
 def page():
     with dashboard_page() as (tab, session, _):
         yield tab, session
-
-
-def wait_until(condition, what: str) -> None:
-    deadline = time.monotonic() + WAIT_MS / 1000
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def arm_hues(tab) -> dict[str, int]:

@@ -8,19 +8,12 @@ import time
 
 import pytest
 from chromium import dashboard_page
-from fakes import IDLE_TIMEOUT, fake_tab
+from fakes import IDLE_TIMEOUT, fake_tab, wait_until
 
 from app.views.clock import Clock
 from app.widgets import typed_input
 from app.widgets.controls import TYPED_DECIMALS
 from app.widgets.playback_controls import human_duration
-
-
-def wait_until(condition, what: str, timeout: float = IDLE_TIMEOUT) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, what
-        time.sleep(0.02)
 
 
 @pytest.fixture(scope="module")

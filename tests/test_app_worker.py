@@ -20,7 +20,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from fakes import IDLE_TIMEOUT, FakeClient, fake_tab
+from fakes import IDLE_TIMEOUT, FakeClient, fake_tab, wait_until
 
 import app.server as server_module
 import sims
@@ -588,9 +588,7 @@ def test_a_reclaim_waits_until_no_tab_is_answered_then_collects_once(monkeypatch
                 dashboard._disconnect(SimpleNamespace(client_id=client_id))
             time.sleep(1.0)  # twenty reclaim delays
             assert collected == []
-        deadline = time.monotonic() + IDLE_TIMEOUT
-        while not collected and time.monotonic() < deadline:
-            time.sleep(0.02)
+        wait_until(lambda: collected, "the reclaim")
         time.sleep(0.2)
         assert collected == [1]  # one for the wave of two
     finally:
@@ -607,9 +605,7 @@ def test_a_reclaim_waits_no_longer_than_its_bound_under_a_room_that_stays_busy(m
         with dashboard.turns.interactive_work():
             dashboard.sessions[7] = ClosingTab()
             dashboard._disconnect(SimpleNamespace(client_id=7))
-            deadline = time.monotonic() + IDLE_TIMEOUT
-            while not collected and time.monotonic() < deadline:
-                time.sleep(0.02)
+            wait_until(lambda: collected, "the reclaim")
             assert collected == [1]
     finally:
         dashboard.close()

@@ -6,10 +6,8 @@ line is whose. Headless Chromium on a dashboard, the first run overlaid on a sec
 
 from __future__ import annotations
 
-import time
-
 import pytest
-from chromium import OUTPUT, WAIT_MS, dashboard_page
+from chromium import OUTPUT, WAIT_MS, dashboard_page, wait_until
 from matplotlib.colors import to_hex
 
 from sims import CONTROLLERS
@@ -22,13 +20,6 @@ LEGEND_JS = """() => [...document.querySelectorAll('.uplot .u-legend')]
         .filter(r => getComputedStyle(r).display !== 'none')
         .map(r => [r.querySelector('.u-label').textContent.trim(),
                    getComputedStyle(r.querySelector('.u-marker')).borderColor]))"""
-
-
-def wait_until(condition, what: str) -> None:
-    deadline = time.monotonic() + WAIT_MS / 1000
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def rgb_hex(css: str) -> str:
