@@ -229,6 +229,34 @@ def test_a_message_pushed_off_the_loop_shows_in_the_event_flag_at_once():
         loop.close()
 
 
+def test_messages_pushed_off_the_loop_wake_it_once_and_all_reach_the_next_window():
+    # viser's push hands the loop a wake-up of its own for every message (a write to the
+    # loop's socket, for which the pushing thread lets go of the interpreter's lock); the
+    # message event's one scheduled set is enough to wake it.
+    loop = asyncio.new_event_loop()
+    wakeups = []
+    schedule = loop.call_soon_threadsafe
+
+    def counted(callback, *args, **kwargs):
+        wakeups.append(callback)
+        return schedule(callback, *args, **kwargs)
+
+    loop.call_soon_threadsafe = counted
+    try:
+        buffer = LoopSafeMessageBuffer(loop, persistent_messages=False)
+        for i in range(10):  # no loop runs here: every push is off it
+            buffer.push(_messages.GuiUpdateMessage(f"x{i}", {"value": float(i)}))
+        assert len(wakeups) == 1
+
+        async def first_window():
+            return await anext(buffer.window_generator(0))
+
+        window = loop.run_until_complete(asyncio.wait_for(first_window(), 5.0))
+        assert [message.uuid for message in window] == [f"x{i}" for i in range(10)]
+    finally:
+        loop.close()
+
+
 # --- A tab without scripts -----------------------------------------------------------------------
 
 

@@ -136,6 +136,23 @@ class LoopSafeMessageBuffer(AsyncMessageBuffer):
     def __post_init__(self) -> None:
         self.message_event = LoopSafeEvent(self.event_loop)
 
+    def push(self, message) -> None:
+        """viser's push, waking the loop through the message event alone: viser's own
+        push also hands the loop a wake-up of its own (`call_soon_threadsafe`, a write to
+        its socket) for every message, and the thread lets go of the interpreter's lock
+        for that write. Counted as an atomic block of one message, the push skips it, and
+        the event's set (at most one scheduled at a time) wakes the loop."""
+        with self.buffer_lock:
+            self.atomic_counter += 1
+        try:
+            super().push(message)
+        finally:
+            with self.buffer_lock:
+                self.atomic_counter -= 1
+                last = self.atomic_counter == 0
+            if last:
+                self.message_event.set()
+
 
 _element_ids = random.Random()  # seeded from os.urandom
 
