@@ -101,3 +101,37 @@ def test_a_run_and_its_result_shown_are_interactive_work():
     finally:
         worker.close()
         pool.shutdown()
+
+
+def test_a_waiting_run_and_a_waiting_job_look_at_their_stop_a_few_times_a_second():
+    # Each look takes the turns' lock and the interpreter's. At 20 looks a second, the
+    # 30-50 runs and jobs waiting under 50 tabs woke 600-1,000 times a second, and the
+    # tabs' builds waited for the locks they took (docs/performance.md). A busy machine
+    # looks less often, never more.
+    turns = Turns(1)
+    holder = turns.ticket(INTERACTIVE)
+    assert not turns.checkpoint(holder, never)  # it has the one slot
+    looks = {"run": 0, "job": 0}
+    done = threading.Event()
+
+    def counted(kind: str):
+        def stop() -> bool:
+            looks[kind] += 1
+            return done.is_set()
+
+        return stop
+
+    waiter = turns.ticket(INTERACTIVE)
+    run = threading.Thread(target=turns.checkpoint, args=(waiter, counted("run")), daemon=True)
+    job = threading.Thread(target=turns.wait_quiet, args=(counted("job"),), daemon=True)
+    with turns.interactive_work():  # the job waits for it to end
+        run.start()
+        job.start()
+        time.sleep(2.0)
+        seen = dict(looks)
+        done.set()
+        run.join(5.0)
+        job.join(5.0)
+    assert not run.is_alive() and not job.is_alive()  # each saw its stop
+    assert seen["run"] <= 10, seen  # at most 4 a second, and the first
+    assert seen["job"] <= 10, seen

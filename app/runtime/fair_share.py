@@ -34,7 +34,12 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 INTERACTIVE, BACKGROUND = 0, 1
-POLL_S = 0.05  # a waiting run checks this often whether it was cancelled
+# A waiting run (or background job) checks this often whether it was cancelled. A
+# cancelled run that waits holds only its thread: granted a turn, it checks first and passes
+# the turn on. Every check takes the turns' lock and the interpreter's: at 0.05 s, the 30-50
+# runs and jobs waiting under 50 tabs woke 600-1,000 times a second, and the tabs' builds
+# waited for the lock they took (docs/performance.md, "The waiters' polls").
+POLL_S = 0.5
 
 
 @dataclass(eq=False)
