@@ -128,13 +128,19 @@ def nearest_preset(config: SimulationConfig, preferred: str | None = None) -> st
     on `config`'s robot: `preferred` when it is one such (the preset box keeps its preset
     on a tie), else the first in `sims.PRESETS` order."""
 
-    def distance(name: str) -> int:
-        return len(differences(config, preset_on(name, config.robot)))
-
+    distance = _preset_distances(config).__getitem__
     nearest = min(PRESETS, key=distance)
     if preferred in PRESETS and distance(preferred) == distance(nearest):
         return preferred
     return nearest
+
+
+@functools.lru_cache(maxsize=256)
+def _preset_distances(config: SimulationConfig) -> dict[str, int]:
+    """How many settings `config` differs in from each preset on its robot. Configs are
+    frozen: every tab opens on the same one and asks this of it three times (0.3 ms a
+    time, each setting of each preset read by name)."""
+    return {name: len(differences(config, preset_on(name, config.robot))) for name in PRESETS}
 
 
 def query_of(
