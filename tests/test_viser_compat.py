@@ -113,6 +113,53 @@ def test_our_element_ids_are_distinct_version_4_uuids_and_a_served_widget_has_on
         handle.remove()
 
 
+def test_viser_sets_every_pose_through_the_name_that_is_replaced():
+    original = viser_compat.VISER_SET_POSE_VECTOR
+    assert original.__module__ == "viser._scene_handles"
+    assert list(inspect.signature(original).parameters) == [
+        "current", "value", "length", "queue", "make_message"
+    ]  # fmt: skip
+    text = Path(viser_compat.viser_scene_handles.__file__).read_text()
+    assert text.count("_set_pose_vector(") >= 5  # the four setters call it by that name
+    viser_compat.install()
+    assert viser_compat.viser_scene_handles._set_pose_vector is viser_compat.set_pose_vector
+
+
+def test_a_pose_is_close_exactly_when_numpy_says_so():
+    rng = np.random.default_rng(7)
+    special = [0.0, -0.0, 1e-9, -1e-9, 1.0, 1.0 + 1e-5, 1.0 + 2e-5, np.inf, -np.inf, np.nan]
+    for _ in range(5_000):
+        current = rng.normal(size=4) * 10.0 ** rng.integers(-9, 3)
+        value = current + rng.normal(size=4) * 10.0 ** rng.integers(-12, 0)
+        for i in np.flatnonzero(rng.random(4) < 0.1):
+            value[i] = rng.choice(special)
+        for i in np.flatnonzero(rng.random(4) < 0.1):
+            current[i] = rng.choice(special)
+        expected = bool(np.allclose(value, current))
+        assert viser_compat.vectors_close(tuple(value.tolist()), current) == expected
+
+
+def test_a_node_given_its_own_pose_again_sends_nothing_and_a_new_one_sends_it(local_server):
+    viser_compat.install()
+    frame = local_server.scene.add_frame("/pose check", wxyz=(1.0, 0.0, 0.0, 0.0))
+    sent: list = []
+    frame._impl.api._queue_scene_message = sent.append
+    try:
+        frame.wxyz = (1.0, 0.0, 0.0, 1e-12)
+        frame.position = (0.0, 0.0, 0.0)
+        assert sent == []
+        frame.wxyz = (0.0, 1.0, 0.0, 0.0)
+        frame.position = np.array([0.5, 0.0, 0.0])
+        assert [type(message).__name__ for message in sent] == [
+            "SetOrientationMessage", "SetPositionMessage"
+        ]  # fmt: skip
+        assert np.array_equal(frame.wxyz, (0.0, 1.0, 0.0, 0.0))
+        assert np.array_equal(frame.position, (0.5, 0.0, 0.0))
+    finally:
+        del frame._impl.api._queue_scene_message
+        frame.remove()
+
+
 def test_viser_builds_its_buffers_from_the_name_that_is_replaced():
     buffer = viser_compat.VISER_MESSAGE_BUFFER
     assert dataclasses.is_dataclass(buffer)

@@ -14,6 +14,9 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
 - `viser._gui_handles._make_uuid`, the id of each GUI element, and the modules that
   import it (`_gui_api`, `_viser`; `_scene_api` imports it as it calls it): replaced by
   `fast_element_id` (`install`).
+- `viser._scene_handles._set_pose_vector` (the setters of a scene node's `position` and
+  `wxyz` call it by that name) and `viser._scene_api.cast_vector`: replaced by
+  `set_pose_vector` (`install`).
 - A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
   (presenter mode's CSS lays its checkboxes out by it).
 - `ViserServer._websock_server` (its `_handle_incoming_message`, the one dispatch of every
@@ -54,6 +57,11 @@ of the lock. The ids only have to be distinct: viser looks a tab's message up am
 tab's own elements, and the lecture hall gates what followers send by their connection,
 not by the ids they see.
 
+The poses. viser checks each position and orientation a scene node is given against the
+one it has with `np.allclose`, 26 us for four floats: 4 ms of a tab's build (about 160
+of them) and a dozen in every frame of every playing tab. `set_pose_vector` makes the
+same check in plain Python.
+
 The meshes of a URDF. `ViserUrdf` copies every mesh of the model (`trimesh.Trimesh.copy`,
 its caches and checks included) and scales and places the copy, for every arm it draws:
 two for each tab (the arm and its ghost), a third of a tab's build under a room of tabs.
@@ -68,6 +76,7 @@ import contextlib
 import dataclasses
 import functools
 import logging
+import math
 import random
 import threading
 import typing
@@ -78,6 +87,8 @@ import numpy as np
 import viser._assignable_props_api as viser_props
 import viser._gui_api as viser_gui_api
 import viser._gui_handles as viser_gui_handles
+import viser._scene_api as viser_scene_api
+import viser._scene_handles as viser_scene_handles
 import viser._viser as viser_server_module
 import viser.extras._urdf as viser_urdf
 import viser.infra._infra as viser_infra
@@ -91,6 +102,7 @@ log = logging.getLogger(__name__)
 VISER_MESSAGE_BUFFER = AsyncMessageBuffer
 VISER_PROP_HINTS = viser_props.AssignablePropsBase.__dict__["_prop_hints"]
 VISER_MAKE_UUID = viser_gui_handles._make_uuid
+VISER_SET_POSE_VECTOR = viser_scene_handles._set_pose_vector
 # The modules that call viser's element id maker by the name they imported (`_scene_api`
 # imports it from `_gui_handles` as it calls it).
 ELEMENT_ID_MODULES = (viser_gui_handles, viser_gui_api, viser_server_module)
@@ -171,15 +183,36 @@ def _prop_hints(handle) -> dict[str, typing.Any]:
     return _class_hints(type(handle._impl.props))
 
 
+def vectors_close(value: typing.Sequence[float], current: np.ndarray) -> bool:
+    """`np.allclose(value, current)` (rtol 1e-5, atol 1e-8) for a pose's few floats, in
+    plain Python while both are finite: 1-2 us against numpy's 26 us."""
+    pairs = tuple(zip(value, current.tolist(), strict=True))
+    if not all(math.isfinite(a) and math.isfinite(b) for a, b in pairs):
+        return bool(np.allclose(np.asarray(value, dtype=float), current))
+    return all(abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in pairs)
+
+
+def set_pose_vector(current, value, length, queue, make_message) -> None:
+    """viser's `_set_pose_vector` (every position and orientation a scene node is given:
+    about 160 in a tab's build, a dozen in each frame the arm plays), with its check of an
+    unchanged value by `vectors_close`."""
+    value_cast = viser_scene_api.cast_vector(value, length)
+    if vectors_close(value_cast, current):
+        return
+    current[:] = value_cast
+    queue(make_message(value_cast))
+
+
 def install() -> None:
     """Make viser build every message buffer as a `LoopSafeMessageBuffer`, look up a
-    handle's prop hints per class and make element ids with `fast_element_id`. Call it
-    before creating a `ViserServer` (its buffers are built then); calling it again
-    changes nothing."""
+    handle's prop hints per class, make element ids with `fast_element_id` and check a
+    pose's change with `vectors_close`. Call it before creating a `ViserServer` (its
+    buffers are built then); calling it again changes nothing."""
     viser_infra.AsyncMessageBuffer = LoopSafeMessageBuffer
     viser_props.AssignablePropsBase._prop_hints = property(_prop_hints)
     for module in ELEMENT_ID_MODULES:
         module._make_uuid = fast_element_id
+    viser_scene_handles._set_pose_vector = set_pose_vector
 
 
 def installed() -> bool:
