@@ -200,11 +200,16 @@ def test_a_magnified_arm_is_drawn_at_the_reference_plus_k_times_the_error(tab):
         assert side.label.text.endswith("error x1000")
 
 
+class StandInRun(SimpleNamespace):
+    """A run's time and angles alone; like a result, it can be referred to weakly (the
+    tracks the tabs share go with their run, `app.views.per_run`)."""
+
+
 def test_a_magnified_arm_sends_a_pose_once_its_drawn_joints_moved_visibly(server):
     t = np.linspace(0.0, 2.0, 2001)
     q_des = np.zeros((len(t), 3))
     q = q_des + 1e-4 * t[:, None]  # an error growing by 1e-4 rad/s: invisible at k = 1
-    run = SimpleNamespace(time=t, q=q, q_des=q_des)
+    run = StandInRun(time=t, q=q, q_des=q_des)
     scene = ArmScene(FakeClient(server))
     try:
         scene.follow(run, runs={name: run for name in CONTROLLERS})

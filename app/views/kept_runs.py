@@ -13,13 +13,12 @@ at most one kept bucket (a thousandth of the run) in time.
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 import sims
+from app.views import per_run
 from app.views.envelope import bucket_times, envelope_series, time_edges
 from sims import SimulationConfig, SimulationResult
 from sims.metrics import Metrics
@@ -63,33 +62,17 @@ def keep(results: dict[str, SimulationResult]) -> dict[str, KeptResult]:
     return {name: _kept_once(result, buckets, edges, times) for name, result in results.items()}
 
 
-# The kept form of each live result, by its identity and the buckets it was kept on; an
-# entry goes with its result. Kept forms are immutable, so tabs can share them.
-_KEPT: dict[tuple[int, float, int], KeptResult] = {}
-_KEPT_LOCK = threading.Lock()
-
-
 def kept_form(result: SimulationResult, buckets: tuple[float, int]) -> KeptResult | None:
     """The kept form of a live result on `buckets` (duration, samples), if it was made
     (`keep`): the charts of a run the history kept read their series from it."""
-    with _KEPT_LOCK:
-        return _KEPT.get((id(result), *buckets))
+    return per_run.made(result, ("kept", *buckets))
 
 
 def _kept_once(
     result: SimulationResult, buckets: tuple[float, int], edges: np.ndarray, times: np.ndarray
 ) -> KeptResult:
-    key = (id(result), *buckets)
-    with _KEPT_LOCK:
-        kept = _KEPT.get(key)
-    if kept is not None:
-        return kept
-    kept = _kept(result, edges, times)
-    with _KEPT_LOCK:
-        if key not in _KEPT:
-            _KEPT[key] = kept
-            weakref.finalize(result, _KEPT.pop, key, None)
-        return _KEPT[key]
+    # Kept forms are immutable, so tabs share them (`app.views.per_run`).
+    return per_run.once(result, ("kept", *buckets), lambda: _kept(result, edges, times))
 
 
 def _kept(result: SimulationResult, edges: np.ndarray, times: np.ndarray) -> KeptResult:

@@ -34,6 +34,7 @@ import numpy as np
 
 import assets
 from app.runtime.viser_compat import SharedMeshUrdf, drawn_joints
+from app.views import per_run
 from app.views.joint_poses import (
     JointMap,
     held_angles,
@@ -113,6 +114,13 @@ class JointFrames:
         self.names = [joints[i].name for i in self.actuated]
         self.positions = joint_offsets(viser_urdf)
         self.map: JointMap = joint_map(self.names, robot or robots.get(robots.DEFAULT))
+        # What a run's poses depend on (`PoseTrack.of`): the same for every tab drawing
+        # this robot.
+        self.key = (
+            tuple(self.names),
+            *(a.tobytes() for a in (self.origin_wxyz[self.actuated], self.axes)),
+            *(a.tobytes() for a in (self.map.columns, self.map.locked)),
+        )
 
     def orientations(self, angles: np.ndarray) -> np.ndarray:
         """wxyz of the movable frames for their angles (N, n_movable): (N, n_movable, 4)."""
@@ -159,6 +167,22 @@ class PoseTrack:
         self.angles = np.concatenate([drawn, desired], axis=1)  # the arm's, then the ghost's
         self.arm = frames.orientations(self.angles[:, :n])
         self.ghost = frames.orientations(self.angles[:, n:])
+
+    @classmethod
+    def of(cls, result: SimulationResult, frames: JointFrames, magnification: float) -> PoseTrack:
+        """The track of `result` on `frames`, made once for every tab that plays it (a
+        room's tabs all play the cache's first run; `app.views.per_run`)."""
+        return per_run.once(
+            result,
+            ("poses", frames.key, magnification),
+            lambda: cls(result, frames, magnification).frozen(),
+        )
+
+    def frozen(self) -> PoseTrack:
+        """This track with its arrays read only (tabs share it)."""
+        for values in (self.times, self.actual, self.angles, self.arm, self.ghost):
+            values.flags.writeable = False
+        return self
 
     def frame(self, t: float) -> int:
         return min(int(np.searchsorted(self.times, t)), len(self.times) - 1)
@@ -412,10 +436,10 @@ class ArmScene:
         if self.layout == SIDE_BY_SIDE:
             self._build_side_arms()
         k = self.magnification
-        self.track = None if self._followed is None else PoseTrack(self._followed, self.arm, k)
+        self.track = None if self._followed is None else PoseTrack.of(self._followed, self.arm, k)
         for name, side in self.side.items():
             run = self._runs.get(name) if self.layout == SIDE_BY_SIDE else None
-            side.track = None if run is None else PoseTrack(run, side.frames, k)
+            side.track = None if run is None else PoseTrack.of(run, side.frames, k)
         self._forget_shown()
 
     def _forget_shown(self) -> None:
@@ -487,20 +511,42 @@ class ArmScene:
 
     def set_traces(self, result: SimulationResult, color: str) -> None:
         """Draw the desired and the actual tool path of one run."""
-        rows = slice(None, None, max(1, len(result.time) // TRACE_POINTS))
         desired_key = (result.config.trajectory, result.time[-1], len(result.time))
         if desired_key != self._desired_key:
             self._desired_key = desired_key
-            self._trace("/traces/desired", result.q_des[rows], DESIRED_TRACE_COLOR, 0.006)
-        self._trace("/traces/actual", result.q[rows], _rgb(color), 0.009)
+            self._trace("/traces/desired", result, "q_des", DESIRED_TRACE_COLOR, 0.006)
+        self._trace("/traces/actual", result, "q", _rgb(color), 0.009)
 
-    def _trace(self, name: str, angles: np.ndarray, rgb: tuple[int, int, int], size: float) -> None:
-        finite = angles[np.all(np.isfinite(angles), axis=1)]
-        if len(finite) >= 2:
-            points = tool_positions(self.robot, finite).astype(np.float32)
+    def _trace(
+        self,
+        name: str,
+        result: SimulationResult,
+        angles: str,
+        rgb: tuple[int, int, int],
+        size: float,
+    ) -> None:
+        points = per_run.once(
+            result,
+            ("tool path", angles, self.robot.name, str(self.robot.urdf)),
+            lambda: tool_path(self.robot, result, angles),
+        )
+        if points is not None:
             self._scene.add_point_cloud(
                 name, points, rgb, point_size=size, point_shape="circle", point_shading="flat"
             )
+
+
+def tool_path(robot: Robot, result: SimulationResult, angles: str) -> np.ndarray | None:
+    """The tool's positions (float32, (N, 3)) along `TRACE_POINTS` samples of the run's
+    angles `angles` ("q" or "q_des") on `robot`; None below two finite samples."""
+    rows = slice(None, None, max(1, len(result.time) // TRACE_POINTS))
+    sampled = getattr(result, angles)[rows]
+    finite = sampled[np.all(np.isfinite(sampled), axis=1)]
+    if len(finite) < 2:
+        return None
+    points = tool_positions(robot, finite).astype(np.float32)
+    points.flags.writeable = False  # tabs share it
+    return points
 
 
 def side_grid(count: int, stage: Staging = PUMA_STAGING) -> tuple[int, int]:
