@@ -244,6 +244,19 @@ class SimulationConfig:
         """Samples a run keeps: every `record_stride`-th step and the final state."""
         return _samples(self.n_steps, self.record_stride)
 
+    @property
+    def run_key(self) -> tuple:
+        """What determines this config's run: every field but the gains of the laws that
+        do not run (a run of the SMC is the same whatever the ANTSMC's g0). Configs with
+        the same key give the same result, bit for bit (`tests/test_config.py`), so a
+        change of one law's gain reruns that law alone (`app.runtime.result_cache`)."""
+        idle = {law.name for law in TABLE} - {self.controller}
+        return tuple(
+            (f.name, getattr(self, f.name))
+            for f in dataclasses.fields(self)
+            if f.name not in idle and f.name != "user_gains"
+        ) + tuple(group for group in self.user_gains if group[0] == self.controller)
+
     # Access by dotted name.
     def get(self, name: str) -> Any:
         """The value of a dotted parameter name, e.g. `config.get("antsmc.g0")`."""

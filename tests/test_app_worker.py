@@ -26,6 +26,7 @@ import app.server as server_module
 import sims
 from app.__main__ import main
 from app.runtime import limits
+from app.runtime.result_cache import ResultCache
 from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
 from app.session import INVALID_GRACE_S, Session
@@ -99,6 +100,36 @@ def make_worker(pool, monkeypatch, fake: FakeSimulate, **options):
 
 def gains(g0: float) -> sims.SimulationConfig:
     return sims.SimulationConfig().with_values({"antsmc.g0": g0})
+
+
+def test_a_change_of_one_laws_gain_reruns_that_law_alone(pool, monkeypatch):
+    # The SMC's and the NTSMC's runs do not depend on the ANTSMC's g0: a g0 change takes
+    # them from the cache (their arrays, under the config asked for) and runs one kernel.
+    ran: list[str] = []
+    simulate = sims.simulate
+
+    def counted(config, *args, **kwargs):
+        ran.append(config.controller)
+        return simulate(config, *args, **kwargs)
+
+    monkeypatch.setattr(sims, "simulate", counted)
+    outcomes: list = []
+    worker = SimulationWorker(pool, on_result=outcomes.append, cache=ResultCache())
+    short = {"duration": 0.5, "window_start": 0.25}
+    try:
+        for g0 in (20.0, 21.0):
+            worker.submit(sims.SimulationConfig().with_values({**short, "antsmc.g0": g0}))
+            assert worker.wait_idle(IDLE_TIMEOUT)
+    finally:
+        worker.close()
+    first, second = outcomes
+    assert sorted(ran) == sorted([*first.results, "antsmc"])  # three runs, then one
+    assert first.from_cache == () and set(second.from_cache) == set(first.results) - {"antsmc"}
+    for name, result in second.results.items():
+        assert result.config == second.config.with_values({"controller": name})
+        if name != "antsmc":
+            assert result.q is first.results[name].q  # shared, not copied
+    assert second.results["antsmc"].q.tobytes() != first.results["antsmc"].q.tobytes()
 
 
 def test_a_request_runs_every_controller_and_reports_from_the_worker_thread(pool, monkeypatch):

@@ -190,3 +190,31 @@ def test_with_values_gives_the_config_it_made_before_until_a_law_is_registered(m
     monkeypatch.setattr(controllers, "TABLE", controllers.TABLE[:-1] + controllers.TABLE[-1:])
     again = base.with_values({"antsmc.g0": 25.0, "case": "sat"})
     assert again is not made and again == made
+
+
+def _another_gain(config: SimulationConfig, law: str) -> SimulationConfig:
+    """`config` with one float gain of `law` moved by 10 % (the first its checks accept)."""
+    for parameter in PARAMETERS:
+        value = config.get(parameter.name)
+        if parameter.name.startswith(f"{law}.") and isinstance(value, float) and value:
+            try:
+                return config.with_values({parameter.name: value * 1.1})
+            except ConfigError:
+                continue
+    raise AssertionError(f"no gain of {law} to move")
+
+
+@pytest.mark.parametrize("law", [row.name for row in controllers.TABLE])
+def test_a_run_is_keyed_by_its_own_laws_gains_and_the_others_change_no_bit(law):
+    import sims
+
+    config = SimulationConfig(controller=law, duration=0.5, window_start=0.25)
+    run = sims.simulate(config)
+    for other in (row.name for row in controllers.TABLE if row.name != law):
+        moved = _another_gain(config, other)
+        assert moved != config and moved.run_key == config.run_key, other
+        rerun = sims.simulate(moved)
+        for name in ("q", "qd", "torque", "sliding_variable", "tracking_error"):
+            assert getattr(rerun, name).tobytes() == getattr(run, name).tobytes(), (other, name)
+    assert _another_gain(config, law).run_key != config.run_key
+    assert config.with_values({"eps": 0.2}).run_key != config.run_key

@@ -37,6 +37,7 @@ from chromium import chromium_browser
 import sims
 from app import server as app_server
 from app.runtime import limits
+from app.runtime.result_cache import ResultCache
 from app.runtime.worker import SimulationWorker
 from app.server import Dashboard, LocalViserServer
 from app.session import Session
@@ -401,6 +402,10 @@ def test_a_heavy_tab_delays_a_small_one_by_at_most_the_run_already_in_the_pool(
 ):
     # The tabs' own runs, not the Paper tab's background runs of the other case.
     nominal = HEAVY.case
+    # Every g0 change runs all three controllers, as a change of a setting they share
+    # does: with the cache, the SMC's and the NTSMC's runs of the heavy tab would come
+    # from its first heavy run (they do not depend on g0), and it would not fill the pool.
+    monkeypatch.setattr(dashboard, "cache", ResultCache(capacity_bytes=0))
 
     submitted: list[tuple[str, float]] = []  # (controller, g0) of each run, as submitted
     submit = dashboard.pool.submit

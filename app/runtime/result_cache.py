@@ -1,10 +1,13 @@
 """Finished runs kept for reuse: the same config always gives the same result (the
 kernel is deterministic), so a new tab's first run of the default preset, or a return
-to settings just seen, costs nothing. Bounded in bytes; shared by every session;
-thread-safe."""
+to settings just seen, costs nothing. Runs are kept by what determines them
+(`SimulationConfig.run_key`: not the gains of the laws that do not run), so a change of
+the ANTSMC's g0 reruns the ANTSMC alone: the other laws' runs are the ones before, given
+the config asked for. Bounded in bytes; shared by every session; thread-safe."""
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections import OrderedDict
 
@@ -27,25 +30,30 @@ class ResultCache:
     def __init__(self, capacity_bytes: int = CAPACITY_BYTES):
         self.capacity_bytes = capacity_bytes
         self._lock = threading.Lock()
-        self._results: OrderedDict[SimulationConfig, tuple[SimulationResult, int]] = OrderedDict()
+        self._results: OrderedDict[tuple, tuple[SimulationResult, int]] = OrderedDict()
         self._bytes = 0
 
     def get(self, config: SimulationConfig) -> SimulationResult | None:
+        """The run of `config`, or of a config with the same `run_key` given `config` as
+        its own (its arrays shared, not copied)."""
+        key = config.run_key
         with self._lock:
-            entry = self._results.get(config)
+            entry = self._results.get(key)
             if entry is None:
                 return None
-            self._results.move_to_end(config)
-            return entry[0]
+            self._results.move_to_end(key)
+        result = entry[0]
+        return result if result.config == config else dataclasses.replace(result, config=config)
 
     def put(self, result: SimulationResult) -> None:
         size = result_bytes(result)
         if result.status != OK or size > self.capacity_bytes:
             return
+        key = result.config.run_key
         with self._lock:
-            old = self._results.pop(result.config, None)
+            old = self._results.pop(key, None)
             self._bytes -= old[1] if old else 0
-            self._results[result.config] = (result, size)
+            self._results[key] = (result, size)
             self._bytes += size
             while self._bytes > self.capacity_bytes:
                 _, (_, dropped) = self._results.popitem(last=False)
