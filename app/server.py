@@ -195,22 +195,22 @@ class Dashboard:
         # address's round trip and its turn to be built: under a room opening at once the
         # pool was all opening tabs, the 33rd tab's round trip began only as the first tab
         # was built, and the open tabs' changes waited behind them.
-        self.opening_pool.submit(self._open, client)
+        self.opening_pool.submit(self._open, client, time.perf_counter())
 
-    def _open(self, client: viser.ClientHandle) -> None:
+    def _open(self, client: viser.ClientHandle, connected_at: float) -> None:
         """Build the session of a tab whose slot `_connect` reserved (`opening_pool`)."""
         try:
-            self._build(client)
+            self._build(client, connected_at)
         finally:
             self._done_with_one()
 
-    def _build(self, client: viser.ClientHandle) -> None:
+    def _build(self, client: viser.ClientHandle, connected_at: float) -> None:
         try:
             page_url = read_page_url(client)  # outside the build lock: one round trip
             # One tab is built at a time: built together, fifty tabs all wait for the
             # slowest; one by one, the first ones are served at once.
             with self._build_lock:
-                session = self._new_session(client, page_url)
+                session = self._new_session(client, page_url, connected_at)
         except Exception:
             log.exception("could not build the session of client %d", client.client_id)
             with self._lock:
@@ -224,7 +224,9 @@ class Dashboard:
         if not still_open:
             session.close()
 
-    def _new_session(self, client, page_url: str | None) -> Session:
+    def _new_session(
+        self, client, page_url: str | None, connected_at: float | None = None
+    ) -> Session:
         """A session on the shared pools, cache and clock (under `_build_lock`)."""
         return Session(
             client,
@@ -238,6 +240,7 @@ class Dashboard:
             page_url=page_url,
             history_bytes=self.history_bytes,
             robots=self.robots,
+            connected_at=connected_at,
         )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:

@@ -93,6 +93,8 @@ class Session:
             `app.panels.history.MAX_BYTES`).
         robots: the robots the tab may choose from (`python -m app --robot`: built-in
             names and files given there); a tab whose link names none opens on the first.
+        connected_at: when the tab connected (`time.perf_counter`; default: now), for the
+            log's time to its first results.
     """
 
     def __init__(
@@ -109,8 +111,11 @@ class Session:
         page_url: str | None = None,
         history_bytes: int = MAX_BYTES,
         robots: Sequence[str] = sims.robots.NAMES,
+        connected_at: float | None = None,
     ):
         self._started = time.perf_counter()
+        # Its build may have waited for the tabs before it.
+        self._connected_at = self._started if connected_at is None else connected_at
         self.client = client
         self.robots = tuple(robots)
         self._config_lock = threading.RLock()
@@ -440,9 +445,10 @@ class Session:
         if first and self._autoplay:
             self.playback_controls.set_playing(True)
             log.info(
-                "tab %d: first results shown %.2f s after connecting",
+                "tab %d: first results shown %.2f s after connecting (built from %.2f s on)",
                 self.client.client_id,
-                time.perf_counter() - self._started,
+                time.perf_counter() - self._connected_at,
+                self._started - self._connected_at,
             )
         if text.startswith("diverged"):
             self.notify("A run diverged", text.removeprefix("diverged: "), color="yellow")

@@ -330,6 +330,17 @@ def session(server):
         yield tab
 
 
+def test_the_log_times_a_tabs_first_results_from_its_connection(server, caplog):
+    # Under a room the build waits for the tabs before it: the log line counts that wait.
+    caplog.set_level("INFO", logger="app.session")
+    connected_at = time.perf_counter() - 5.0
+    with fake_tab(server, autoplay=True, connected_at=connected_at):
+        pass
+    (line,) = [r.getMessage() for r in caplog.records if "first results shown" in r.getMessage()]
+    shown_after, built_from = map(float, re.findall(r"([\d.]+) s", line))
+    assert 5.0 <= built_from < shown_after, line
+
+
 def settle(tab: Session) -> None:
     assert tab.worker.wait_idle(IDLE_TIMEOUT)
 
