@@ -173,6 +173,8 @@ class KernelWarmUp:
         finally:
             compile_wait.reopen(kernel)  # runs may go: it is in the cache, or they compile it
         if self._child.returncode != 0:
+            if self._closed:  # `close` killed it: nothing failed, and nothing compiles here
+                return False
             log.warning(
                 "the kernel's child compile failed (exit %s); compiling it here: %s",
                 self._child.returncode,

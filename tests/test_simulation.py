@@ -1,9 +1,11 @@
 """The integrator and the result object: agreement with an independent NumPy loop,
 sampling, limits, divergence, cancellation, progress."""
 
+import concurrent.futures
 import dataclasses
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -182,6 +184,22 @@ def test_a_run_waits_while_a_child_process_compiles_the_kernel(tmp_path):
     run.join(60.0)
     assert not run.is_alive()
     assert warm_up.result.result(60.0).how == IN_CHILD
+
+
+def test_a_warm_up_closed_while_its_child_compiles_stops_it_and_says_no_failure(caplog):
+    # A server stopped during its first start: its warm-up kills the child and neither
+    # compiles the kernel in the closing process nor reports the killed child as a failure.
+    caplog.set_level("WARNING", logger="sims.warm_up")
+    child = [sys.executable, "-c", "import time; time.sleep(60)"]
+    warm_up = KernelWarmUp(child_command=child, cached=lambda: False)
+    deadline = time.monotonic() + 30.0
+    while warm_up._child is None and time.monotonic() < deadline:  # the child started
+        time.sleep(0.01)
+    warm_up.close()
+    with pytest.raises(concurrent.futures.CancelledError):
+        warm_up.result.result(30.0)
+    assert warm_up._child.returncode not in (None, 0)
+    assert [r.getMessage() for r in caplog.records] == []
 
 
 def test_a_failed_child_compile_leaves_the_kernel_to_this_process():
