@@ -13,7 +13,8 @@ from viser.extras import ViserUrdf
 
 import sims
 from app.views import per_run
-from app.views.scene import JointFrames, PoseTrack, shared_urdf, tool_path
+from app.views.scene import TRACE_POINTS, JointFrames, PoseTrack, shared_urdf, tool_path
+from sims.robots.kinematics import tool_positions
 
 
 class Run:
@@ -69,9 +70,10 @@ def test_two_tabs_playing_one_run_share_its_track_and_paths_which_equal_their_ow
     assert magnified is not track
     np.testing.assert_array_equal(magnified.arm, PoseTrack(run, first, 100.0).arm)
     robot = run.config.robot_model
-    key = ("tool path", "q", robot.name, str(robot.urdf))
-    assert per_run.made(run, key) is None
-    path = per_run.once(run, key, lambda: tool_path(robot, run, "q"))
-    assert per_run.once(run, key, lambda: None) is path
-    assert path.shape == (len(run.time[:: max(1, len(run.time) // 400)]), 3)
+    path = tool_path(robot, run, "q")
+    assert tool_path(robot, run, "q") is path  # the second tab's
+    stride = max(1, len(run.time) // TRACE_POINTS)  # this run is finite throughout
+    expected = tool_positions(robot, run.q[::stride]).astype(np.float32)
+    np.testing.assert_array_equal(path, expected)  # shape included
     assert not path.flags.writeable
+    assert tool_path(robot, run, "q_des") is not path

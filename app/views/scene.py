@@ -525,11 +525,7 @@ class ArmScene:
         rgb: tuple[int, int, int],
         size: float,
     ) -> None:
-        points = per_run.once(
-            result,
-            ("tool path", angles, self.robot.name, str(self.robot.urdf)),
-            lambda: tool_path(self.robot, result, angles),
-        )
+        points = tool_path(self.robot, result, angles)
         if points is not None:
             self._scene.add_point_cloud(
                 name, points, rgb, point_size=size, point_shape="circle", point_shading="flat"
@@ -537,16 +533,21 @@ class ArmScene:
 
 
 def tool_path(robot: Robot, result: SimulationResult, angles: str) -> np.ndarray | None:
-    """The tool's positions (float32, (N, 3)) along `TRACE_POINTS` samples of the run's
-    angles `angles` ("q" or "q_des") on `robot`; None below two finite samples."""
-    rows = slice(None, None, max(1, len(result.time) // TRACE_POINTS))
-    sampled = getattr(result, angles)[rows]
-    finite = sampled[np.all(np.isfinite(sampled), axis=1)]
-    if len(finite) < 2:
-        return None
-    points = tool_positions(robot, finite).astype(np.float32)
-    points.flags.writeable = False  # tabs share it
-    return points
+    """The tool's positions (float32, (N, 3), read only) along `TRACE_POINTS` samples of
+    the run's angles `angles` ("q" or "q_des") on `robot`; None below two finite samples.
+    Made once for every tab that draws the run (`app.views.per_run`)."""
+
+    def make() -> np.ndarray | None:
+        rows = slice(None, None, max(1, len(result.time) // TRACE_POINTS))
+        sampled = getattr(result, angles)[rows]
+        finite = sampled[np.all(np.isfinite(sampled), axis=1)]
+        if len(finite) < 2:
+            return None
+        points = tool_positions(robot, finite).astype(np.float32)
+        points.flags.writeable = False  # tabs share it
+        return points
+
+    return per_run.once(result, ("tool path", angles, robot.name, str(robot.urdf)), make)
 
 
 def side_grid(count: int, stage: Staging = PUMA_STAGING) -> tuple[int, int]:
