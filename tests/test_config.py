@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, controllers, preset
+from sims import PARAMETERS, PRESETS, ConfigError, SimulationConfig, controllers, preset, simulate
 from sims.config import _leaves
 from sims.parameters import BY_NAME, MAX_RECORDED_SAMPLES, MAX_STEPS
 
@@ -206,14 +206,12 @@ def _another_gain(config: SimulationConfig, law: str) -> SimulationConfig:
 
 @pytest.mark.parametrize("law", [row.name for row in controllers.TABLE])
 def test_a_run_is_keyed_by_its_own_laws_gains_and_the_others_change_no_bit(law):
-    import sims
-
     config = SimulationConfig(controller=law, duration=0.5, window_start=0.25)
-    run = sims.simulate(config)
+    run = simulate(config)
     for other in (row.name for row in controllers.TABLE if row.name != law):
         moved = _another_gain(config, other)
         assert moved != config and moved.run_key == config.run_key, other
-        rerun = sims.simulate(moved)
+        rerun = simulate(moved)
         for name in ("q", "qd", "torque", "sliding_variable", "tracking_error"):
             assert getattr(rerun, name).tobytes() == getattr(run, name).tobytes(), (other, name)
     assert _another_gain(config, law).run_key != config.run_key

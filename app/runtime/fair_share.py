@@ -38,7 +38,7 @@ INTERACTIVE, BACKGROUND = 0, 1
 # cancelled run that waits holds only its thread: granted a turn, it checks first and passes
 # the turn on. Every check takes the turns' lock and the interpreter's: at 0.05 s, the 30-50
 # runs and jobs waiting under 50 tabs woke 600-1,000 times a second, and the tabs' builds
-# waited for the lock they took (docs/performance.md, "The waiters' polls").
+# waited for the lock they took (docs/performance.md, "Six more cuts").
 POLL_S = 0.5
 
 

@@ -185,7 +185,7 @@ def _prop_hints(handle) -> dict[str, typing.Any]:
 
 def vectors_close(value: typing.Sequence[float], current: np.ndarray) -> bool:
     """`np.allclose(value, current)` (rtol 1e-5, atol 1e-8) for a pose's few floats, in
-    plain Python while both are finite: 1-2 us against numpy's 26 us."""
+    plain Python while both are finite: about 3 us against numpy's 26 us."""
     pairs = tuple(zip(value, current.tolist(), strict=True))
     if not all(math.isfinite(a) and math.isfinite(b) for a, b in pairs):
         return bool(np.allclose(np.asarray(value, dtype=float), current))
