@@ -10,15 +10,19 @@ import dataclasses
 import functools
 import inspect
 import random
+import typing
 import uuid
+import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
+import msgspec
 import numpy as np
 import pytest
 import viser
 import viser._assignable_props_api as viser_props
 import viser.infra._infra as viser_infra
+from fakes import fake_tab, wait_until
 from viser import _messages
 from viser.extras import ViserUrdf
 
@@ -85,6 +89,9 @@ def test_installing_twice_leaves_one_patch():
     assert isinstance(viser_props.AssignablePropsBase._prop_hints, property)
     for module in viser_compat.ELEMENT_ID_MODULES:
         assert module._make_uuid is viser_compat.fast_element_id, module.__name__
+    assert viser_compat.viser_scene_handles._set_pose_vector is viser_compat.set_pose_vector
+    prepare = viser_compat.viser_infra_messages._prepare_for_serialization
+    assert prepare is viser_compat.prepare_for_serialization
 
 
 def test_viser_makes_its_element_ids_by_the_names_that_are_replaced():
@@ -158,6 +165,79 @@ def test_a_node_given_its_own_pose_again_sends_nothing_and_a_new_one_sends_it(lo
     finally:
         del frame._impl.api._queue_scene_message
         frame.remove()
+
+
+def test_viser_prepares_every_field_through_the_name_that_is_replaced():
+    original = viser_compat.VISER_PREPARE_FOR_SERIALIZATION
+    assert original.__module__ == "viser.infra._messages"
+    assert list(inspect.signature(original).parameters) == [
+        "value", "annotation", "binary_buffers"
+    ]  # fmt: skip
+    text = Path(viser_compat.viser_infra_messages.__file__).read_text()
+    # The message's fields, and the props, tuples, lists and dicts they hold, by that name.
+    assert text.count("_prepare_for_serialization(") >= 6
+    viser_compat.install()
+    assert viser_compat.viser_infra_messages._prepare_for_serialization is (
+        viser_compat.prepare_for_serialization
+    )
+
+
+SERIALIZED_VALUES = (
+    "text", "", None, True, False, 0, 3, -7, 2.5, float("inf"), float("nan"),
+    np.float32(1.5), np.float64(2.0), np.int64(4), np.bool_(True), np.str_("label"),
+    (1, 2.0, "a"), [1, None, True], {"k": 1.0, "b": False}, np.arange(3.0), (np.int32(1), 2),
+)  # fmt: skip
+ANNOTATIONS = (
+    typing.Any, str, float, int, bool, str | None, float | None,
+    tuple[float, float, float], tuple[int, ...], typing.Literal["a", "b"], dict, list,
+)  # fmt: skip
+
+
+def _prepared(prepare, value, annotation):
+    """The bytes msgpack makes of what `prepare` gives, with its binary buffers, or the
+    type of the error either raises (viser lets a mismatched tuple through as it is)."""
+    buffers: list = []
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "... does not match annotation ..."
+            packed = msgspec.msgpack.encode(prepare(value, annotation, buffers))
+    except (TypeError, ValueError, OverflowError) as error:
+        return type(error)
+    return packed, [bytes(b) for b in buffers]
+
+
+def test_a_field_is_prepared_to_the_bytes_viser_gives_it():
+    """Every pair of a value and a declared type, plain or not, cast or not."""
+    for value in SERIALIZED_VALUES:
+        for annotation in ANNOTATIONS:
+            expected = _prepared(viser_compat.VISER_PREPARE_FOR_SERIALIZATION, value, annotation)
+            got = _prepared(viser_compat.prepare_for_serialization, value, annotation)
+            assert got == expected, (value, annotation)
+
+
+def test_a_tabs_messages_are_packed_to_the_bytes_viser_packs(server):
+    """The build, first result and playing frames of a tab, packed with viser's own
+    preparation and with ours."""
+    viser_compat.install()
+    buffer = server._websock_server.get_message_buffer()
+    with fake_tab(server) as tab:
+        wait_until(lambda: tab.playback.playing, "the arm plays")
+        messages = list(buffer.message_from_id.values())
+    assert len(messages) > 400
+    packed = {}
+    for prepare in (
+        viser_compat.VISER_PREPARE_FOR_SERIALIZATION,
+        viser_compat.prepare_for_serialization,
+    ):
+        viser_compat.viser_infra_messages._prepare_for_serialization = prepare
+        buffers: list = []
+        dicts = [message.as_serializable_dict(buffers) for message in messages]
+        packed[prepare] = (msgspec.msgpack.encode(dicts), [bytes(b) for b in buffers])
+    viser_compat.install()
+    assert (
+        packed[viser_compat.VISER_PREPARE_FOR_SERIALIZATION]
+        == packed[viser_compat.prepare_for_serialization]
+    )
 
 
 def test_viser_builds_its_buffers_from_the_name_that_is_replaced():

@@ -17,6 +17,9 @@ still there with the shape used here, so an upgrade fails in CI, not in a tab:
 - `viser._scene_handles._set_pose_vector` (the setters of a scene node's `position` and
   `wxyz` call it by that name) and `viser._scene_api.cast_vector`: replaced by
   `set_pose_vector` (`install`).
+- `viser.infra._messages._prepare_for_serialization`, called by that name for every field
+  of every message sent (and by itself, for what the fields hold): replaced by
+  `prepare_for_serialization` (`install`).
 - A GUI handle's `_impl.uuid`, the id of its input element in the page: `element_id`
   (presenter mode's CSS lays its checkboxes out by it).
 - `ViserServer._websock_server` (its `_handle_incoming_message`, the one dispatch of every
@@ -62,6 +65,13 @@ one it has with `np.allclose`, 26 us for four floats: 4 ms of a tab's build (abo
 of them) and a dozen in every frame of every playing tab. `set_pose_vector` makes the
 same check in plain Python.
 
+The messages' fields. viser's event loop turns every message into plain data before it
+packs it, field by field and through each field's contents, with a chain of about ten
+type checks per value: 6 ms of the loop's time for the 521 messages of a tab's build, on
+the one thread every tab's messages go through. Most values are already plain (a label,
+a flag, a number of the declared type); `prepare_for_serialization` hands those back at
+once and leaves the rest to viser's, for the same bytes.
+
 The meshes of a URDF. `ViserUrdf` copies every mesh of the model (`trimesh.Trimesh.copy`,
 its caches and checks included) and scales and places the copy, for every arm it draws:
 two for each tab (the arm and its ghost), a third of a tab's build under a room of tabs.
@@ -92,6 +102,7 @@ import viser._scene_handles as viser_scene_handles
 import viser._viser as viser_server_module
 import viser.extras._urdf as viser_urdf
 import viser.infra._infra as viser_infra
+import viser.infra._messages as viser_infra_messages
 from viser import _messages as viser_messages
 from viser.extras import ViserUrdf
 from viser.infra._async_message_buffer import AsyncMessageBuffer
@@ -103,6 +114,7 @@ VISER_MESSAGE_BUFFER = AsyncMessageBuffer
 VISER_PROP_HINTS = viser_props.AssignablePropsBase.__dict__["_prop_hints"]
 VISER_MAKE_UUID = viser_gui_handles._make_uuid
 VISER_SET_POSE_VECTOR = viser_scene_handles._set_pose_vector
+VISER_PREPARE_FOR_SERIALIZATION = viser_infra_messages._prepare_for_serialization
 # The modules that call viser's element id maker by the name they imported (`_scene_api`
 # imports it from `_gui_handles` as it calls it).
 ELEMENT_ID_MODULES = (viser_gui_handles, viser_gui_api, viser_server_module)
@@ -203,16 +215,36 @@ def set_pose_vector(current, value, length, queue, make_message) -> None:
     queue(make_message(value_cast))
 
 
+PLAIN_TYPES = frozenset({str, type(None), bool, int, float})
+
+
+def prepare_for_serialization(
+    value: typing.Any, annotation: object, binary_buffers: list[memoryview] | None = None
+) -> typing.Any:
+    """viser's `_prepare_for_serialization`, which returns a plain value unchanged unless
+    its field is declared a float, int or bool of another type (it then casts it): such a
+    value is returned here at once, the rest goes to viser's."""
+    kind = type(value)
+    if kind in PLAIN_TYPES and (
+        annotation is kind
+        or (annotation is not float and annotation is not int and annotation is not bool)
+    ):
+        return value
+    return VISER_PREPARE_FOR_SERIALIZATION(value, annotation, binary_buffers)
+
+
 def install() -> None:
     """Make viser build every message buffer as a `LoopSafeMessageBuffer`, look up a
-    handle's prop hints per class, make element ids with `fast_element_id` and check a
-    pose's change with `vectors_close`. Call it before creating a `ViserServer` (its
-    buffers are built then); calling it again changes nothing."""
+    handle's prop hints per class, make element ids with `fast_element_id`, check a
+    pose's change with `vectors_close` and pass plain fields through
+    `prepare_for_serialization`. Call it before creating a `ViserServer` (its buffers are
+    built then); calling it again changes nothing."""
     viser_infra.AsyncMessageBuffer = LoopSafeMessageBuffer
     viser_props.AssignablePropsBase._prop_hints = property(_prop_hints)
     for module in ELEMENT_ID_MODULES:
         module._make_uuid = fast_element_id
     viser_scene_handles._set_pose_vector = set_pose_vector
+    viser_infra_messages._prepare_for_serialization = prepare_for_serialization
 
 
 def installed() -> bool:
