@@ -384,6 +384,41 @@ def test_messages_pushed_off_the_loop_wake_it_once_and_all_reach_the_next_window
         loop.close()
 
 
+def test_messages_pushed_inside_an_atomic_block_wake_the_loop_only_at_its_end():
+    # Inside `client.atomic()` the loop sends nothing from the buffer; waking it for a
+    # push there made it look, find the block open and wait, and the pushing thread let go
+    # of the interpreter's lock for each of those wake-ups.
+    loop = asyncio.new_event_loop()
+    wakeups = []
+    schedule = loop.call_soon_threadsafe
+
+    def counted(callback, *args, **kwargs):
+        if getattr(callback, "__self__", None) is buffer.message_event:  # not the loop's own
+            wakeups.append(callback)
+        return schedule(callback, *args, **kwargs)
+
+    loop.call_soon_threadsafe = counted
+    try:
+        buffer = LoopSafeMessageBuffer(loop, persistent_messages=False)
+        buffer.atomic_start()
+        for i in range(10):
+            buffer.push(_messages.GuiUpdateMessage(f"x{i}", {"value": float(i)}))
+            loop.run_until_complete(asyncio.sleep(0))  # the loop runs between pushes
+        assert wakeups == []
+        buffer.atomic_end()
+        assert len(wakeups) == 1
+
+        async def first_window():
+            return await anext(buffer.window_generator(0))
+
+        window = loop.run_until_complete(asyncio.wait_for(first_window(), 5.0))
+        assert [message.uuid for message in window] == [f"x{i}" for i in range(10)]
+        buffer.push(_messages.GuiUpdateMessage("after", {"value": 1.0}))  # outside a block
+        assert len(wakeups) == 2 and buffer.message_event.is_set()
+    finally:
+        loop.close()
+
+
 # --- A tab without scripts -----------------------------------------------------------------------
 
 

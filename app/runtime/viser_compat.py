@@ -124,11 +124,16 @@ class LoopSafeEvent(asyncio.Event):
     """An `asyncio.Event` that may be set from any thread: off its loop, `set()` is
     scheduled on the loop instead of mutating the event there and then. Sets from other
     threads before the loop runs the scheduled one share it (one wake-up of the loop,
-    not one per queued message). `is_set()` counts a scheduled set."""
+    not one per queued message), and sets while `deferred()` is true wake nothing (the
+    buffer's atomic block is open, and its end wakes the loop). `is_set()` counts a
+    scheduled set."""
 
-    def __init__(self, loop: asyncio.AbstractEventLoop):
+    def __init__(
+        self, loop: asyncio.AbstractEventLoop, deferred: typing.Callable[[], bool] = lambda: False
+    ):
         super().__init__()
         self._home_loop = loop
+        self._deferred = deferred
         self._set_scheduled = False
 
     def set(self) -> None:
@@ -140,6 +145,8 @@ class LoopSafeEvent(asyncio.Event):
             super().set()
             return
         if self._set_scheduled:  # that set runs after this thread's message was queued
+            return
+        if self._deferred():
             return
         self._set_scheduled = True
         with contextlib.suppress(RuntimeError):  # a closed loop: nobody is left to wake
@@ -155,10 +162,17 @@ class LoopSafeEvent(asyncio.Event):
 
 @dataclasses.dataclass
 class LoopSafeMessageBuffer(AsyncMessageBuffer):
-    """viser's message buffer with a `LoopSafeEvent` as its message event."""
+    """viser's message buffer with a `LoopSafeEvent` as its message event, which wakes
+    the loop for no message pushed inside an atomic block (`client.atomic()`, a tab's
+    build and each result shown): the loop sends nothing from a buffer in such a block,
+    and the block's end wakes it (`atomic_end`). Woken before, the loop found the block
+    open, waited a window and was woken again by the next push, whose thread let go of
+    the interpreter's lock for that wake-up (a write to the loop's socket) each time."""
 
     def __post_init__(self) -> None:
-        self.message_event = LoopSafeEvent(self.event_loop)
+        # Read by the event's `set` inside `push`, under the buffer's lock: an atomic block
+        # beside the push's own (`push` counts itself as one).
+        self.message_event = LoopSafeEvent(self.event_loop, lambda: self.atomic_counter > 1)
 
     def push(self, message) -> None:
         """viser's push, waking the loop through the message event alone: viser's own
