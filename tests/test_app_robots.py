@@ -8,6 +8,7 @@ closed form; the browser test serves two robots at once and screenshots each at
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import time
@@ -25,6 +26,7 @@ from app.sharing.links import LinkError, parse_query, preset_on, query_of
 from app.views import plots
 from app.views.joint_poses import joint_map
 from app.views.plots import joint_pages
+from app.views.staging import PUMA_STAGING, is_puma, staging
 from app.widgets.controls import joint_parts
 from sims import CONTROLLERS, SimulationConfig, robots, simulate
 from sims.cli.command import EXIT_INVALID, run_command
@@ -309,3 +311,13 @@ def test_the_dashboard_serves_the_robots_of_its_command_line():
                 wait_until(lambda: not dashboard.sessions, "the tab closed")
     finally:
         dashboard.close()
+
+
+def test_the_puma560s_urdf_is_known_by_any_path_to_it():
+    assert [is_puma(robots.get(name)) for name in ("puma560", "puma560_6dof", "planar2")] == [
+        True, True, False
+    ]  # fmt: skip
+    puma = robots.get("puma560")
+    roundabout = puma.urdf.parent / ".." / puma.urdf.parent.name / puma.urdf.name
+    assert roundabout != puma.urdf
+    assert staging(dataclasses.replace(puma, urdf=roundabout)) is PUMA_STAGING

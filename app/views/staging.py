@@ -10,8 +10,10 @@ joint axes parallel) is seen face on, any other from the PUMA560's side.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -75,7 +77,14 @@ PUMA_STAGING = Staging(
 
 def is_puma(robot: Robot) -> bool:
     """Whether the robot is drawn from the PUMA560's URDF (3 or 6 joints)."""
-    return robot.urdf.resolve() == assets.URDF_PATH.resolve()
+    return _resolved(robot.urdf) == _resolved(assets.URDF_PATH)
+
+
+@functools.cache
+def _resolved(path: Path) -> Path:
+    """`path.resolve()`, once a path: its 13 system calls each let go of the interpreter's
+    lock, and every tab's build asks (under a room of tabs, a wait for the lock each)."""
+    return path.resolve()
 
 
 def reach_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
