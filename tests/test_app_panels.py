@@ -291,6 +291,33 @@ def test_closing_the_tab_cancels_its_tuning_job(server):
         server.gui.reset()
 
 
+def test_a_panels_thread_starts_with_its_first_job(server):
+    # A thread's start waits for the new thread to take the interpreter's lock; a tab's
+    # build, under a room of tabs opening, waited behind every busy thread for each.
+    executor = ThreadPoolExecutor(max_workers=8)
+    session = Session(FakeClient(server), executor, autoplay=False)
+    try:
+        assert session.worker.wait_idle(IDLE_TIMEOUT)
+        runner = session.tuning._runner
+        assert not runner._thread.is_alive()
+        assert runner.wait_idle(0.0) and not runner.busy
+        session.tuning.trials.value = 500
+        session.tuning.start()
+        assert runner._thread.is_alive()
+    finally:
+        session.close()
+        executor.shutdown(wait=True)
+        server.gui.reset()
+    assert not runner._thread.is_alive()
+
+
+def test_a_runner_closed_before_any_job_never_starts_its_thread():
+    runner = JobRunner("never-used")
+    runner.close()
+    runner.start(lambda stopped: None)  # refused once closed
+    assert not runner._thread.is_alive() and runner._thread.ident is None
+
+
 # --- In headless Chromium -----------------------------------------------------------
 
 

@@ -230,7 +230,6 @@ class JobRunner(MailboxThread[Job]):
         self._generation = 0  # bumped by every start and cancel: a job sees it change
         self._on_error = on_error
         self._before_job = before_job
-        self._start_thread()
 
     def start(self, job: Job) -> None:
         """Run `job(stopped)` next; the job running now is told to stop."""

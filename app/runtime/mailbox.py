@@ -15,7 +15,10 @@ Item = TypeVar("Item")
 
 class MailboxThread(Generic[Item]):
     """The mailbox and its flags; a subclass's `_loop` takes the items and calls `_done`
-    after each. The thread starts on `_start_thread`, once the subclass is set up."""
+    after each. The thread starts with the first item put: a panel whose jobs never run
+    costs no thread, and a tab's build starts none for its panels (a thread's start waits
+    for the new thread to take the interpreter's lock, under a room of tabs a wait behind
+    every busy thread)."""
 
     def __init__(self, name: str):
         self._cond = threading.Condition()
@@ -23,9 +26,7 @@ class MailboxThread(Generic[Item]):
         self._busy = False  # an item taken and not yet done
         self._closed = False
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-
-    def _start_thread(self) -> None:
-        self._thread.start()
+        self._started = False
 
     def _put(self, item: Item) -> bool:
         """Under `_cond` (taken here too): `item` replaces the pending one; False once closed."""
@@ -33,6 +34,9 @@ class MailboxThread(Generic[Item]):
             if self._closed:
                 return False
             self._pending = item
+            if not self._started:
+                self._started = True
+                self._thread.start()
             self._cond.notify_all()
             return True
 
@@ -69,7 +73,8 @@ class MailboxThread(Generic[Item]):
             self._closed = True
             self._pending = None
             self._cond.notify_all()
-        if threading.current_thread() is not self._thread:
+            started = self._started
+        if started and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
     def _loop(self) -> None:

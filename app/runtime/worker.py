@@ -144,7 +144,6 @@ class SimulationWorker(MailboxThread[_Request]):
         self.runs_started = 0
         self.runs_finished = 0
         self.runs_cancelled = 0
-        self._start_thread()
 
     def submit(self, config: SimulationConfig, controllers: tuple[str, ...] | None = None) -> None:
         """Ask for a run of `config` by `controllers` (None: the worker's own), replacing
