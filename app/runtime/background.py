@@ -7,9 +7,9 @@ floods the pool's threads, which the interactive runs of all tabs need. A task i
 on the scalar kernel (`run_batch`) or a block of runs on the batch kernel (`run_blocks`,
 its turns taken between chunks of steps, `sims.batch.runner.CHUNK_STEPS`).
 
-Threads: a `JobRunner` owns one thread per panel (an `app.runtime.mailbox.MailboxThread`); the
-job it runs calls `run_batch` or `run_blocks`, which submit to the pool and collect on that
-same thread.
+Threads: a `JobRunner` owns one thread per panel (an `app.runtime.mailbox.MailboxThread`,
+started with the panel's first job); the job it runs calls `run_batch` or `run_blocks`,
+which submit to the pool and collect on that same thread.
 `start`, `cancel` and `close` may be called from any thread; `_cond` guards the mailbox,
 the flags and the job's generation.
 """
