@@ -67,10 +67,11 @@ same check in plain Python.
 
 The messages' fields. viser's event loop turns every message into plain data before it
 packs it, field by field and through each field's contents, with a chain of about ten
-type checks per value: 6 ms of the loop's time for the 521 messages of a tab's build, on
-the one thread every tab's messages go through. Most values are already plain (a label,
-a flag, a number of the declared type); `prepare_for_serialization` hands those back at
-once and leaves the rest to viser's, for the same bytes.
+type checks per value: 3.3 ms of the loop's time for the 521 messages of a tab's build (on
+a quiet machine; 1.9 ms now), on the one thread every tab's messages go through. Most
+values are already plain (a label, a flag, a number of the declared type);
+`prepare_for_serialization` hands those back at once and leaves the rest to viser's, for
+the same bytes.
 
 The meshes of a URDF. `ViserUrdf` copies every mesh of the model (`trimesh.Trimesh.copy`,
 its caches and checks included) and scales and places the copy, for every arm it draws:
@@ -163,11 +164,12 @@ class LoopSafeEvent(asyncio.Event):
 @dataclasses.dataclass
 class LoopSafeMessageBuffer(AsyncMessageBuffer):
     """viser's message buffer with a `LoopSafeEvent` as its message event, which wakes
-    the loop for no message pushed inside an atomic block (`client.atomic()`, a tab's
-    build and each result shown): the loop sends nothing from a buffer in such a block,
-    and the block's end wakes it (`atomic_end`). Woken before, the loop found the block
-    open, waited a window and was woken again by the next push, whose thread let go of
-    the interpreter's lock for that wake-up (a write to the loop's socket) each time."""
+    the loop for no message pushed inside an atomic block (`client.atomic()`: a tab's
+    build, each result shown, each frame played): the loop sends nothing from a buffer in
+    such a block, and the block's end wakes it (`atomic_end`). Woken before, the loop found
+    the block open, waited a window and was woken again by the next push, whose thread let
+    go of the interpreter's lock for that wake-up (a write to the loop's socket) each
+    time."""
 
     def __post_init__(self) -> None:
         # Read by the event's `set` inside `push`, under the buffer's lock: an atomic block
