@@ -26,7 +26,6 @@ class MailboxThread(Generic[Item]):
         self._busy = False  # an item taken and not yet done
         self._closed = False
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-        self._started = False
 
     def _put(self, item: Item) -> bool:
         """Under `_cond` (taken here too): `item` replaces the pending one; False once closed."""
@@ -34,8 +33,7 @@ class MailboxThread(Generic[Item]):
             if self._closed:
                 return False
             self._pending = item
-            if not self._started:
-                self._started = True
+            if self._thread.ident is None:  # not started yet (`start` returns once it has)
                 self._thread.start()
             self._cond.notify_all()
             return True
@@ -73,7 +71,7 @@ class MailboxThread(Generic[Item]):
             self._closed = True
             self._pending = None
             self._cond.notify_all()
-            started = self._started
+            started = self._thread.ident is not None
         if started and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
